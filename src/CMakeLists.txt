@@ -1,0 +1,25 @@
+# raycurve::core: curves, layouts, studies, reports. Everything the CLI, benchmarks and tests share.
+add_library(raycurve_core
+  curve.cpp
+  layout.cpp
+  coherence.cpp
+  report.cpp
+)
+add_library(raycurve::core ALIAS raycurve_core)
+target_include_directories(raycurve_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(raycurve_core PUBLIC raycurve_flags nlohmann_json::nlohmann_json)
+target_compile_definitions(raycurve_core PRIVATE
+  RAYCURVE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  RAYCURVE_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
+  RAYCURVE_BUILD_FLAGS="${RAYCURVE_BUILD_FLAGS}"
+  RAYCURVE_VERSION="${PROJECT_VERSION}")
+
+# The command-line program; one file per subcommand in cli/.
+add_executable(raycurve
+  cli/main.cpp
+  cli/cli.cpp
+  cli/run.cpp
+  cli/curve.cpp
+  cli/coherence.cpp
+)
+target_link_libraries(raycurve PRIVATE raycurve::core raycurve::sim CLI11::CLI11)

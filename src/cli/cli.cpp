@@ -1,0 +1,141 @@
+#include "cli.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <charconv>
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <tuple>
+
+#include "raycurve/error.hpp"
+
+namespace raycurve::cli {
+
+namespace {
+
+std::vector<std::string> split(const std::string& text, char sep) {
+  std::vector<std::string> parts;
+  size_t start = 0;
+  while (true) {
+    const size_t end = text.find(sep, start);
+    parts.push_back(text.substr(start, end == std::string::npos ? std::string::npos : end - start));
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  return parts;
+}
+
+double now_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+uint64_t parse_uint(const std::string& text, const std::string& option, uint64_t min, uint64_t max) {
+  uint64_t v = 0;
+  const char* first = text.data();
+  const char* last = first + text.size();
+  const auto [ptr, ec] = std::from_chars(first, last, v);
+  const std::string range = std::to_string(min) + ".." + std::to_string(max);
+  if (text.empty() || ec == std::errc::invalid_argument || ptr != last)
+    throw UsageError(option + ": '" + text + "' is not a whole number (expected " + range + ")");
+  if (ec == std::errc::result_out_of_range || v < min || v > max)
+    throw UsageError(option + ": " + text + " is out of range (expected " + range + ")");
+  return v;
+}
+
+std::vector<uint32_t> parse_uint_list(const std::string& text, const std::string& option, uint32_t min,
+                                      uint32_t max) {
+  std::vector<uint32_t> out;
+  for (const std::string& part : split(text, ','))
+    out.push_back(uint32_t(parse_uint(part, option, min, max)));
+  return out;
+}
+
+Coord3 parse_coord3(const std::string& text, const std::string& option, uint32_t max) {
+  const auto parts = split(text, ',');
+  if (parts.size() != 3) throw UsageError(option + ": '" + text + "' is not X,Y,Z");
+  return {uint32_t(parse_uint(parts[0], option, 0, max)), uint32_t(parse_uint(parts[1], option, 0, max)),
+          uint32_t(parse_uint(parts[2], option, 0, max))};
+}
+
+Dims parse_dims(const std::string& text, const std::string& option) {
+  const auto parts = split(text, ',');
+  if (parts.size() != 3) throw UsageError(option + ": '" + text + "' is not X,Y,Z");
+  const uint64_t max = uint64_t{1} << kMaxOrder;
+  return {uint32_t(parse_uint(parts[0], option, 1, max)), uint32_t(parse_uint(parts[1], option, 1, max)),
+          uint32_t(parse_uint(parts[2], option, 1, max))};
+}
+
+std::vector<LayoutKind> parse_layouts(const std::string& text, const std::string& option) {
+  std::vector<LayoutKind> out;
+  for (const std::string& part : split(text, ',')) {
+    const auto k = parse_layout_kind(part);
+    if (!k)
+      throw UsageError(option + ": unknown layout '" + part +
+                       "' (expected scanline, morton, hilbert or bricked)");
+    out.push_back(*k);
+  }
+  return out;
+}
+
+Progress::Progress(std::string label)
+    : label_(std::move(label)), enabled_(isatty(STDERR_FILENO) == 1), start_(now_seconds()) {}
+
+void Progress::update(size_t done, size_t total) {
+  if (!enabled_) return;
+  const double elapsed = now_seconds() - start_;
+  const double eta = done > 0 ? elapsed / double(done) * double(total - done) : 0.0;
+  std::fprintf(stderr, "\r%s: %zu/%zu, %.1f s elapsed, about %.1f s left   ", label_.c_str(), done, total,
+               elapsed, eta);
+  std::fflush(stderr);
+  drawn_ = true;
+}
+
+void Progress::finish() {
+  if (enabled_ && drawn_) std::fprintf(stderr, "\r%*s\r", int(label_.size()) + 60, "");
+  drawn_ = false;
+}
+
+void print_coherence_tables(const std::vector<CoherenceRow>& rows, const CoherenceOptions& o) {
+  // Group by dims, then radius x layout.
+  std::map<std::tuple<uint32_t, uint32_t, uint32_t>, std::vector<const CoherenceRow*>> by_dims;
+  for (const auto& r : rows) by_dims[{r.dims.x, r.dims.y, r.dims.z}].push_back(&r);
+  for (const auto& [dims, group] : by_dims) {
+    std::vector<LayoutKind> layouts;
+    std::vector<uint32_t> radii;
+    for (const CoherenceRow* r : group) {
+      if (std::find(layouts.begin(), layouts.end(), r->layout) == layouts.end()) layouts.push_back(r->layout);
+      if (std::find(radii.begin(), radii.end(), r->radius) == radii.end()) radii.push_back(r->radius);
+    }
+    auto find = [&](LayoutKind l, uint32_t radius) -> const CoherenceRow* {
+      for (const CoherenceRow* r : group)
+        if (r->layout == l && r->radius == radius) return r;
+      return nullptr;
+    };
+    auto table = [&](const std::string& title, auto value) {
+      std::printf("\n%s, dims %ux%ux%u\n%8s", title.c_str(), std::get<0>(dims), std::get<1>(dims),
+                  std::get<2>(dims), "radius");
+      for (LayoutKind l : layouts) std::printf(" %12s", layout_name(l));
+      std::printf("\n");
+      for (uint32_t radius : radii) {
+        std::printf("%8u", radius);
+        for (LayoutKind l : layouts) {
+          const CoherenceRow* r = find(l, radius);
+          std::printf(" %12.2f", r ? value(*r) : 0.0);
+        }
+        std::printf("\n");
+      }
+    };
+    table("mean |offset difference| to neighbours within the radius (voxels)",
+          [](const CoherenceRow& r) { return r.mean_abs_offset_difference; });
+    for (size_t vi = 0; vi < o.voxel_bytes.size(); ++vi)
+      table("distinct " + std::to_string(o.line_bytes) + "-byte lines per neighbourhood, " +
+                std::to_string(o.voxel_bytes[vi]) + "-byte voxels",
+            [vi](const CoherenceRow& r) { return r.mean_lines[vi]; });
+  }
+}
+
+}  // namespace raycurve::cli

@@ -1,0 +1,52 @@
+// Shared pieces of the subcommands: registration, strict parsing of option values (each error names the
+// option and says what was expected, as a UsageError: exit status 2), and terminal progress.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "raycurve/coherence.hpp"
+#include "raycurve/layout.hpp"
+
+namespace raycurve::cli {
+
+// What a subcommand does once the whole command line parsed; returns the exit status.
+using Action = std::function<int()>;
+
+void add_run(CLI::App& app, Action& action);
+void add_curve(CLI::App& app, Action& action);
+void add_coherence(CLI::App& app, Action& action);
+
+// "X,Y,Z" with each axis 1 .. 2^21.
+Dims parse_dims(const std::string& text, const std::string& option);
+// "X,Y,Z" with each coordinate 0 .. max.
+Coord3 parse_coord3(const std::string& text, const std::string& option, uint32_t max);
+// A decimal integer in [min, max]; no sign, spaces, fraction or trailing characters.
+uint64_t parse_uint(const std::string& text, const std::string& option, uint64_t min, uint64_t max);
+// "a,b,c" of parse_uint values.
+std::vector<uint32_t> parse_uint_list(const std::string& text, const std::string& option, uint32_t min,
+                                      uint32_t max);
+std::vector<LayoutKind> parse_layouts(const std::string& text, const std::string& option);
+
+// Progress on stderr when it is a terminal, silent otherwise: "label: i/n, elapsed, estimate".
+class Progress {
+ public:
+  explicit Progress(std::string label);
+  void update(size_t done, size_t total);
+  void finish();
+
+ private:
+  std::string label_;
+  bool enabled_;
+  double start_;
+  bool drawn_ = false;
+};
+
+// The coherence results as readable tables (one per measure), for the terminal.
+void print_coherence_tables(const std::vector<CoherenceRow>& rows, const CoherenceOptions& options);
+
+}  // namespace raycurve::cli

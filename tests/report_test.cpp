@@ -1,0 +1,120 @@
+#include "raycurve/report.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <cctype>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "raycurve/error.hpp"
+
+using namespace raycurve;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() / ("raycurve-report-test-" + std::to_string(getpid()));
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+};
+
+// True when `s` has the shape of `pattern`, where 'd' stands for any digit and other characters for
+// themselves.
+bool matches_shape(const std::string& s, const std::string& pattern) {
+  if (s.size() != pattern.size()) return false;
+  for (size_t i = 0; i < s.size(); ++i)
+    if (pattern[i] == 'd' ? !std::isdigit(static_cast<unsigned char>(s[i])) : s[i] != pattern[i])
+      return false;
+  return true;
+}
+
+size_t files_in(const fs::path& dir) {
+  return size_t(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
+}
+
+}  // namespace
+
+TEST_CASE("The report context names the machine and the build", "[report]") {
+  const auto c = report_context();
+  for (const char* key : {"date", "host", "cpu", "kernel", "compiler", "flags", "build_type", "git_commit"}) {
+    INFO(key);
+    REQUIRE(c.contains(key));
+    CHECK_FALSE(c.at(key).get<std::string>().empty());
+  }
+  CHECK(matches_shape(c.at("date").get<std::string>(), "dddd-dd-ddTdd:dd:ddZ"));
+  CHECK(c.at("kernel").get<std::string>().rfind("Linux", 0) == 0);
+}
+
+TEST_CASE("Default report paths are named by host and UTC time under reports/runs", "[report]") {
+  const std::string p = default_report_path();
+  CHECK(p.rfind("reports/runs/", 0) == 0);
+  REQUIRE(p.size() > 22);
+  CHECK(matches_shape(p.substr(p.size() - 22), "-ddddddddTddddddZ.json"));
+  CHECK(p.find(report_context().at("host").get<std::string>()) != std::string::npos);
+}
+
+TEST_CASE("Atomic writes create folders, replace files whole and leave no temporary", "[report]") {
+  TempDir t;
+  const fs::path target = t.path / "a" / "b" / "report.json";
+  write_file_atomically(target.string(), "first");
+  CHECK(slurp(target) == "first");
+  write_file_atomically(target.string(), "second, longer");
+  CHECK(slurp(target) == "second, longer");
+  CHECK(files_in(target.parent_path()) == 1);
+}
+
+TEST_CASE("A failed write leaves the previous file intact", "[report]") {
+  TempDir t;
+  const fs::path target = t.path / "report.json";
+  write_file_atomically(target.string(), "good report");
+  // Make the write itself fail part-way: a 16-byte file size limit, with SIGXFSZ ignored so write()
+  // reports EFBIG instead of killing the process.
+  rlimit old{};
+  REQUIRE(getrlimit(RLIMIT_FSIZE, &old) == 0);
+  auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit small = old;
+  small.rlim_cur = 16;
+  REQUIRE(setrlimit(RLIMIT_FSIZE, &small) == 0);
+  bool threw = false;
+  std::string message;
+  try {
+    write_file_atomically(target.string(), std::string(4096, 'x'));
+  } catch (const InputError& e) {
+    threw = true;
+    message = e.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, old_handler);
+  CHECK(threw);
+  CHECK(message.find(target.string()) != std::string::npos);
+  CHECK(slurp(target) == "good report");
+  CHECK(files_in(t.path) == 1);
+}
+
+TEST_CASE("Unwritable paths are refused with the path named", "[report]") {
+  TempDir t;
+  const fs::path file = t.path / "plain-file";
+  write_file_atomically(file.string(), "x");
+  // A folder where a file is expected, and a file where a folder is expected.
+  CHECK_THROWS_WITH(write_file_atomically(t.path.string(), "y"), Catch::Contains("is a directory"));
+  CHECK_THROWS_WITH(write_file_atomically((file / "report.json").string(), "y"),
+                    Catch::Contains("plain-file"));
+  CHECK(slurp(file) == "x");
+}
