@@ -1,6 +1,10 @@
 # raycurve::sim: the cache simulator, usable on any address trace. It depends on nothing of the renderer.
 add_library(raycurve_sim
   src/spec.cpp
+  src/cache.cpp
+  src/hierarchy.cpp
+  src/trace.cpp
+  src/sweep.cpp
 )
 add_library(raycurve::sim ALIAS raycurve_sim)
 target_include_directories(raycurve_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -1,0 +1,117 @@
+// A cache hierarchy: levels listed from the top (L1 first), fed with byte accesses.
+//
+// Inclusion policies:
+//   non-inclusive (default; what pycachesim's load_from chain and cachegrind do): a level is accessed only
+//     on a miss in the level above and is filled on its own miss; levels evict independently.
+//   inclusive: as non-inclusive, and a line evicted from a level is also removed from every level above
+//     (back-invalidation), so each level holds a superset of the one above.
+//   exclusive: a line lives in one level at a time. A miss fills only the top level; a hit below moves
+//     the line up; each level's victims go into the level below (a victim cache), the last one's out.
+// An access spanning several lines is one access per line touched. Writes allocate (the top level's line
+// becomes dirty); a dirty eviction counts as a write-back at the evicting level and, in the non-inclusive
+// and inclusive modes, marks the line dirty in the level below (allocating it there when absent) without
+// counting as a demand access. A repeat of the top level's last line is a hit that changes no state in
+// any policy, so it is counted without a search.
+//
+// Set sampling: with sample_every = N > 1 only lines whose address is congruent to 0 mod N are simulated
+// (for set counts divisible by N exactly the sets with index 0 mod N, consistently at every level), and
+// counts are scaled by N: an estimate, whose error against a full run the caller measures.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "raycurve/sim/cache.hpp"
+#include "raycurve/sim/spec.hpp"
+
+namespace raycurve::sim {
+
+enum class Inclusion { non_inclusive, inclusive, exclusive };
+const char* inclusion_name(Inclusion i) noexcept;
+// Throws SpecError for an unknown name.
+Inclusion parse_inclusion(const std::string& name);
+
+struct HierarchyOptions {
+  Inclusion inclusion = Inclusion::non_inclusive;
+  bool classify_misses = true;  // compulsory / capacity / conflict, at some cost in speed
+  uint32_t sample_every = 1;    // set sampling: simulate 1/N of the lines
+  uint64_t seed = 1;            // random replacement
+};
+
+// Where addresses go: the renderer's traced memory policy streams into one of these without files.
+class AccessSink {
+ public:
+  virtual ~AccessSink() = default;
+  virtual void access(uint64_t address, uint32_t size, bool write) = 0;
+};
+
+class Hierarchy final : public AccessSink {
+ public:
+  // Levels from the top; line sizes may differ between levels. Throws SpecError for an empty list,
+  // repeated names, or a sample_every of 0.
+  Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options = {});
+  ~Hierarchy() override;
+  Hierarchy(Hierarchy&&) noexcept;
+  Hierarchy& operator=(Hierarchy&&) noexcept;
+
+  // Bytes [address, address + size); an access running past the top of the address space stops there.
+  void access(uint64_t address, uint32_t size, bool write) override {
+    if (size == 0) return;
+    const uint64_t end = address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
+    const uint64_t first = address >> top_shift_, last = end >> top_shift_;
+    for (uint64_t line = first;; ++line) {
+      if (sampled(line)) access_top_line(line, write);
+      if (line == last) break;
+    }
+  }
+  void read(uint64_t address, uint32_t size = 1) { access(address, size, false); }
+  void write(uint64_t address, uint32_t size = 1) { access(address, size, true); }
+
+  size_t level_count() const { return levels_.size(); }
+  const LevelSpec& spec(size_t level) const { return levels_[level].spec(); }
+  // Counts so far; with sampling, scaled by sample_every.
+  LevelStats stats(size_t level) const;
+  const HierarchyOptions& options() const { return options_; }
+  // Clears the contents and the counts.
+  void reset();
+
+ private:
+  struct Classifier;
+
+  bool sampled(uint64_t line) const {
+    return sample_mask_ != ~uint64_t{0} ? (line & sample_mask_) == 0 : line % options_.sample_every == 0;
+  }
+  void access_top_line(uint64_t line, bool write) {
+    if (line == last_line_) [[likely]] {
+      ++stats_[0].accesses;
+      ++stats_[0].hits;
+      if (write && !last_dirty_) {
+        levels_[0].mark_dirty(line);
+        last_dirty_ = true;
+      }
+      return;
+    }
+    access_line_slow(line, write);
+  }
+  void access_line_slow(uint64_t top_line, bool write);
+  // Demand access of a line (in level `level`'s own line units) that missed everywhere above.
+  bool demand(size_t level, uint64_t byte_address, bool write);
+  void demand_exclusive(uint64_t byte_address, bool write);
+  void write_back(size_t level, uint64_t byte_address);
+  void evicted(size_t level, const CacheLevel::Victim& v);
+  // Classification of one demand access (when enabled).
+  void classify(size_t level, uint64_t line, bool hit);
+
+  std::vector<CacheLevel> levels_;
+  std::vector<LevelStats> stats_;
+  std::vector<std::unique_ptr<Classifier>> classifiers_;
+  HierarchyOptions options_;
+  unsigned top_shift_;
+  uint64_t sample_mask_;  // sample_every - 1 when it is a power of two, all ones otherwise
+  uint64_t last_line_ = CacheLevel::kInvalid;
+  bool last_dirty_ = false;
+};
+
+}  // namespace raycurve::sim

@@ -1,0 +1,78 @@
+// Address traces: reading them from files, writing them from a running program.
+//
+// Text (din), one access per line; blank lines and lines starting with '#' are ignored, as is anything
+// after a '#':
+//   extended din, DineroIV's default:  r|w|i HEXADDR HEXSIZE     e.g. "r 7ffd1234 4"
+//   traditional din:                   LABEL HEXADDR             label 0 read, 1 write, 2 instruction fetch
+// Both dialects may be mixed; hex may carry a 0x prefix; a traditional access is one byte. Addresses are
+// at most 64 bits, sizes 1..ffffffff, and an access may not run past the top of the address space.
+//
+// Binary (bin), raycurve's compact format: the 8 bytes "RCTRACE\x01", then one record per access:
+//   one tag byte: bits 0-1 kind (0 read, 1 write, 2 instruction fetch), bit 2 set when a size follows,
+//                 bits 3-7 zero;
+//   the address as the difference to the previous record's address (the first: to 0), zigzag-encoded
+//   (0, -1, 1, -2, ... -> 0, 1, 2, 3, ...) in LEB128 (7 bits per byte, low first, high bit = more);
+//   when bit 2 is set, the size in LEB128 (1..2^32-1); otherwise the previous record's size (first: 1).
+// A ray's accesses are near each other, so a record is typically 2-3 bytes (16 as plain fields).
+//
+// Malformed content throws TraceError naming the file and line (din) or byte offset (bin).
+#pragma once
+
+#include <cstdint>
+#include <ostream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "raycurve/sim/hierarchy.hpp"
+
+namespace raycurve::sim {
+
+enum class AccessKind : uint8_t { read = 0, write = 1, instruction = 2 };
+
+struct Access {
+  uint64_t address;
+  uint32_t size;
+  AccessKind kind;
+  bool operator==(const Access&) const = default;
+};
+
+enum class TraceFormat { din, bin };
+
+inline constexpr std::string_view kBinMagic{"RCTRACE\x01", 8};
+
+std::vector<Access> parse_din(std::string_view text, const std::string& name);
+std::vector<Access> parse_bin(std::string_view bytes, const std::string& name);
+
+// Reads a file; the format is given, or detected from the magic when `detect` is true.
+std::vector<Access> read_trace(const std::string& path, TraceFormat format, bool detect = false);
+
+// Streams data accesses (no instruction fetches) to another tool, as extended din.
+class DinWriter final : public AccessSink {
+ public:
+  explicit DinWriter(std::ostream& out) : out_(out) {}
+  void access(uint64_t address, uint32_t size, bool write) override;
+  void instruction(uint64_t address, uint32_t size);
+
+ private:
+  std::ostream& out_;
+};
+
+class BinWriter final : public AccessSink {
+ public:
+  explicit BinWriter(std::ostream& out);
+  void access(uint64_t address, uint32_t size, bool write) override {
+    put(address, size, write ? AccessKind::write : AccessKind::read);
+  }
+  void put(uint64_t address, uint32_t size, AccessKind kind);
+  ~BinWriter() override;
+
+ private:
+  void flush();
+  std::ostream& out_;
+  std::string buf_;
+  uint64_t prev_address_ = 0;
+  uint32_t prev_size_ = 1;
+};
+
+}  // namespace raycurve::sim

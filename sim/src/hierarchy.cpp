@@ -1,0 +1,317 @@
+#include "raycurve/sim/hierarchy.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <set>
+
+#include "raycurve/sim/error.hpp"
+
+namespace raycurve::sim {
+
+namespace {
+
+uint64_t mix(uint64_t x) {
+  x ^= x >> 33;
+  x *= 0xff51afd7ed558ccdULL;
+  x ^= x >> 33;
+  return x;
+}
+
+// Lines seen at least once: open addressing, linear probing, insert only.
+class LineSet {
+ public:
+  LineSet() : keys_(1024, kEmpty) {}
+  // True when the line is new.
+  bool insert(uint64_t line) {
+    if (line == kEmpty) return insert_special();
+    if ((count_ + 1) * 2 > keys_.size()) grow();
+    for (size_t i = mix(line) & (keys_.size() - 1);; i = (i + 1) & (keys_.size() - 1)) {
+      if (keys_[i] == line) return false;
+      if (keys_[i] == kEmpty) {
+        keys_[i] = line;
+        ++count_;
+        return true;
+      }
+    }
+  }
+
+ private:
+  static constexpr uint64_t kEmpty = ~uint64_t{0};
+  bool insert_special() {
+    const bool fresh = !has_special_;
+    has_special_ = true;
+    return fresh;
+  }
+  void grow() {
+    std::vector<uint64_t> old(keys_.size() * 2, kEmpty);
+    old.swap(keys_);
+    count_ = 0;
+    for (uint64_t k : old)
+      if (k != kEmpty) insert(k);
+  }
+  std::vector<uint64_t> keys_;
+  size_t count_ = 0;
+  bool has_special_ = false;
+};
+
+// A fully associative LRU cache of `capacity` lines: hash (line -> node) plus a doubly linked recency list.
+class FullyAssociativeLru {
+ public:
+  explicit FullyAssociativeLru(uint64_t capacity) : capacity_(capacity), table_(1024, kNone) {}
+
+  // True on a hit; either way the line ends most recently used.
+  bool access(uint64_t line) {
+    const size_t slot = find(line);
+    if (table_[slot] != kNone) {
+      const uint32_t n = table_[slot];
+      unlink(n);
+      push_front(n);
+      return true;
+    }
+    uint32_t n;
+    if (size_ == capacity_) {
+      n = tail_;
+      unlink(n);
+      erase(nodes_[n].line);
+      --size_;
+    } else {
+      n = uint32_t(nodes_.size());
+      nodes_.push_back({});
+    }
+    nodes_[n].line = line;
+    push_front(n);
+    ++size_;
+    if ((size_ + 1) * 2 > table_.size()) rehash(table_.size() * 2);
+    table_[find(line)] = n;
+    return false;
+  }
+
+ private:
+  static constexpr uint32_t kNone = ~uint32_t{0};
+  struct Node {
+    uint64_t line = 0;
+    uint32_t prev = kNone, next = kNone;
+  };
+  size_t home(uint64_t line) const { return mix(line) & (table_.size() - 1); }
+  size_t find(uint64_t line) const {
+    size_t i = home(line);
+    while (table_[i] != kNone && nodes_[table_[i]].line != line) i = (i + 1) & (table_.size() - 1);
+    return i;
+  }
+  // Linear probing deletion by backward shift: no tombstones.
+  void erase(uint64_t line) {
+    size_t i = find(line);
+    const size_t mask = table_.size() - 1;
+    table_[i] = kNone;
+    for (size_t j = (i + 1) & mask; table_[j] != kNone; j = (j + 1) & mask) {
+      const size_t h = home(nodes_[table_[j]].line);
+      // Move j's entry into the hole at i if its home does not lie cyclically in (i, j].
+      if ((j > i && (h <= i || h > j)) || (j < i && (h <= i && h > j))) {
+        table_[i] = table_[j];
+        table_[j] = kNone;
+        i = j;
+      }
+    }
+  }
+  void rehash(size_t n) {
+    table_.assign(n, kNone);
+    for (uint32_t k = head_; k != kNone; k = nodes_[k].next) table_[find(nodes_[k].line)] = k;
+  }
+  void unlink(uint32_t n) {
+    Node& x = nodes_[n];
+    if (x.prev != kNone) nodes_[x.prev].next = x.next;
+    else head_ = x.next;
+    if (x.next != kNone) nodes_[x.next].prev = x.prev;
+    else tail_ = x.prev;
+    x.prev = x.next = kNone;
+  }
+  void push_front(uint32_t n) {
+    nodes_[n].prev = kNone;
+    nodes_[n].next = head_;
+    if (head_ != kNone) nodes_[head_].prev = n;
+    head_ = n;
+    if (tail_ == kNone) tail_ = n;
+  }
+
+  uint64_t capacity_;
+  uint64_t size_ = 0;
+  std::vector<uint32_t> table_;
+  std::vector<Node> nodes_;
+  uint32_t head_ = kNone, tail_ = kNone;
+};
+
+}  // namespace
+
+struct Hierarchy::Classifier {
+  explicit Classifier(uint64_t lines) : shadow(lines) {}
+  LineSet seen;
+  FullyAssociativeLru shadow;
+};
+
+const char* inclusion_name(Inclusion i) noexcept {
+  switch (i) {
+    case Inclusion::non_inclusive: return "non-inclusive";
+    case Inclusion::inclusive: return "inclusive";
+    case Inclusion::exclusive: return "exclusive";
+  }
+  return "?";
+}
+
+Inclusion parse_inclusion(const std::string& name) {
+  for (Inclusion i : {Inclusion::non_inclusive, Inclusion::inclusive, Inclusion::exclusive})
+    if (name == inclusion_name(i)) return i;
+  throw SpecError("unknown inclusion '" + name + "' (expected non-inclusive, inclusive or exclusive)");
+}
+
+Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options) : options_(options) {
+  if (levels.empty()) throw SpecError("a cache hierarchy needs at least one level");
+  if (options.sample_every == 0) throw SpecError("set sampling 1/0: the fraction must be 1/N with N >= 1");
+  std::set<std::string> names;
+  for (const LevelSpec& l : levels)
+    if (!names.insert(l.name).second) throw SpecError("cache level name '" + l.name + "' is used twice");
+  if (options.inclusion == Inclusion::exclusive)
+    for (const LevelSpec& l : levels)
+      if (l.line != levels.front().line)
+        throw SpecError("an exclusive hierarchy needs one line size at every level (" + l.name + " has " +
+                        std::to_string(l.line) + ", " + levels.front().name + " " +
+                        std::to_string(levels.front().line) + ")");
+  for (size_t i = 0; i < levels.size(); ++i) {
+    levels_.emplace_back(levels[i], options.seed + 0x1000 * i);
+    if (options.classify_misses) classifiers_.push_back(std::make_unique<Classifier>(levels[i].size / levels[i].line));
+  }
+  stats_.resize(levels_.size());
+  top_shift_ = levels_.front().line_shift();
+  sample_mask_ = std::has_single_bit(options.sample_every) ? options.sample_every - 1 : ~uint64_t{0};
+}
+
+Hierarchy::~Hierarchy() = default;
+Hierarchy::Hierarchy(Hierarchy&&) noexcept = default;
+Hierarchy& Hierarchy::operator=(Hierarchy&&) noexcept = default;
+
+void Hierarchy::reset() {
+  for (CacheLevel& l : levels_) l.clear();
+  for (LevelStats& s : stats_) s = {};
+  for (size_t i = 0; i < classifiers_.size(); ++i)
+    classifiers_[i] = std::make_unique<Classifier>(levels_[i].spec().size / levels_[i].spec().line);
+  last_line_ = CacheLevel::kInvalid;
+  last_dirty_ = false;
+}
+
+LevelStats Hierarchy::stats(size_t level) const {
+  LevelStats s = stats_.at(level);
+  const uint64_t n = options_.sample_every;
+  if (n > 1) {
+    for (uint64_t* v : {&s.accesses, &s.hits, &s.misses, &s.evictions, &s.writebacks, &s.invalidations, &s.compulsory,
+                        &s.capacity, &s.conflict})
+      *v *= n;
+  }
+  return s;
+}
+
+void Hierarchy::classify(size_t level, uint64_t line, bool hit) {
+  Classifier& c = *classifiers_[level];
+  const bool fresh = c.seen.insert(line);
+  const bool shadow_hit = c.shadow.access(line);
+  if (hit) return;
+  LevelStats& s = stats_[level];
+  if (fresh) ++s.compulsory;
+  else if (!shadow_hit) ++s.capacity;
+  else ++s.conflict;
+}
+
+void Hierarchy::access_line_slow(uint64_t top_line, bool write) {
+  const uint64_t address = top_line << top_shift_;
+  if (options_.inclusion == Inclusion::exclusive) demand_exclusive(address, write);
+  else demand(0, address, write);
+  last_line_ = top_line;
+  last_dirty_ = write;
+}
+
+bool Hierarchy::demand(size_t level, uint64_t address, bool write) {
+  CacheLevel& cache = levels_[level];
+  LevelStats& s = stats_[level];
+  const uint64_t line = address >> cache.line_shift();
+  const bool dirty = write && level == 0;
+  ++s.accesses;
+  const bool hit = cache.lookup(line, dirty);
+  if (!classifiers_.empty()) classify(level, line, hit);
+  if (hit) {
+    ++s.hits;
+    return true;
+  }
+  ++s.misses;
+  if (level + 1 < levels_.size()) demand(level + 1, address, false);
+  const CacheLevel::Victim v = cache.fill(line, dirty);
+  if (v.valid) evicted(level, v);
+  return false;
+}
+
+void Hierarchy::demand_exclusive(uint64_t address, bool write) {
+  const uint64_t line = address >> top_shift_;  // one line size at every level
+  ++stats_[0].accesses;
+  const bool hit = levels_[0].lookup(line, write);
+  if (!classifiers_.empty()) classify(0, line, hit);
+  if (hit) {
+    ++stats_[0].hits;
+    return;
+  }
+  ++stats_[0].misses;
+  bool dirty = write;
+  for (size_t k = 1; k < levels_.size(); ++k) {
+    ++stats_[k].accesses;
+    bool was_dirty = false;
+    const bool found = levels_[k].remove(line, &was_dirty);
+    if (!classifiers_.empty()) classify(k, line, found);
+    if (found) {
+      ++stats_[k].hits;
+      dirty |= was_dirty;
+      break;
+    }
+    ++stats_[k].misses;
+  }
+  const CacheLevel::Victim v = levels_[0].fill(line, dirty);
+  if (v.valid) evicted(0, v);
+}
+
+void Hierarchy::evicted(size_t level, const CacheLevel::Victim& v) {
+  LevelStats& s = stats_[level];
+  ++s.evictions;
+  bool dirty = v.dirty;
+  const unsigned shift = levels_[level].line_shift();
+  if (options_.inclusion == Inclusion::inclusive) {
+    // Back-invalidate every copy above of the bytes this line held.
+    const uint64_t first_byte = v.line << shift;
+    const uint64_t last_byte = first_byte + ((uint64_t{1} << shift) - 1);
+    for (size_t up = 0; up < level; ++up) {
+      const unsigned us = levels_[up].line_shift();
+      for (uint64_t l = first_byte >> us;; ++l) {
+        bool d = false;
+        if (levels_[up].remove(l, &d)) {
+          ++stats_[up].invalidations;
+          dirty |= d;
+          if (up == 0 && l == last_line_) last_line_ = CacheLevel::kInvalid;
+        }
+        if (l == last_byte >> us) break;
+      }
+    }
+  }
+  if (!dirty && options_.inclusion != Inclusion::exclusive) return;
+  if (dirty) ++s.writebacks;
+  if (level + 1 >= levels_.size()) return;
+  if (options_.inclusion == Inclusion::exclusive) {
+    const CacheLevel::Victim next = levels_[level + 1].fill(v.line, v.dirty);
+    if (next.valid) evicted(level + 1, next);
+  } else {
+    write_back(level + 1, v.line << shift);
+  }
+}
+
+void Hierarchy::write_back(size_t level, uint64_t address) {
+  CacheLevel& cache = levels_[level];
+  const uint64_t line = address >> cache.line_shift();
+  if (cache.mark_dirty(line)) return;
+  const CacheLevel::Victim v = cache.fill(line, true);
+  if (v.valid) evicted(level, v);
+}
+
+}  // namespace raycurve::sim

@@ -1,0 +1,80 @@
+#include "raycurve/sim/cache.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <set>
+
+using namespace raycurve::sim;
+
+TEST_CASE("A cache level fills, hits, evicts and reports dirty victims", "[cache]") {
+  CacheLevel c(parse_level_spec("c=256:2:64"));  // 2 sets of 2 ways
+  CHECK(c.sets() == 2);
+  CHECK_FALSE(c.lookup(0, false));
+  CHECK_FALSE(c.fill(0, true).valid);
+  CHECK(c.lookup(0, false));
+  CHECK_FALSE(c.fill(2, false).valid);  // same set (even lines)
+  CHECK(c.lookup(2, false));
+  const auto v = c.fill(4, false);      // evicts the least recently used: line 0, dirty
+  CHECK(v.valid);
+  CHECK(v.line == 0);
+  CHECK(v.dirty);
+  CHECK_FALSE(c.contains(0));
+  CHECK(c.contains(4));
+  bool dirty = true;
+  CHECK(c.remove(2, &dirty));
+  CHECK_FALSE(dirty);
+  CHECK_FALSE(c.remove(2, &dirty));
+  CHECK(c.mark_dirty(4));
+  CHECK_FALSE(c.mark_dirty(6));
+  c.clear();
+  CHECK_FALSE(c.contains(4));
+}
+
+TEST_CASE("Set index is the line modulo a set count that need not be a power of two", "[cache]") {
+  CacheLevel c(parse_level_spec("c=3K:1:64"));  // 48 sets, direct mapped
+  CHECK(c.sets() == 48);
+  c.fill(5, false);
+  CHECK(c.fill(5 + 48, false).line == 5);  // same set
+  CHECK_FALSE(c.fill(5 + 32, false).valid);  // a mask would have put 37 in set 5; modulo does not
+}
+
+TEST_CASE("Tree PLRU with 12 ways only ever picks real ways and behaves like a pseudo-LRU", "[cache]") {
+  CacheLevel c(parse_level_spec("c=768:12:64:plru"));  // one set of 12 ways (tree over 16 leaves)
+  for (uint64_t l = 0; l < 12; ++l) c.fill(l, false);
+  std::set<uint64_t> victims;
+  for (uint64_t l = 12; l < 400; ++l) {
+    const auto v = c.fill(l, false);
+    REQUIRE(v.valid);
+    victims.insert(v.line);
+    CHECK(c.contains(l));
+  }
+  // The most recently filled line is never the next victim.
+  for (uint64_t l = 400; l < 450; ++l) CHECK(c.fill(l, false).line != l - 1);
+  CHECK(victims.size() > 12);
+}
+
+TEST_CASE("Random replacement is reproducible for a seed and differs across seeds", "[cache]") {
+  auto run = [](uint64_t seed) {
+    CacheLevel c(parse_level_spec("c=512:8:64:random"), seed);
+    std::vector<uint64_t> v;
+    for (uint64_t l = 0; l < 200; ++l) {
+      const auto x = c.fill(l, false);
+      if (x.valid) v.push_back(x.line);
+    }
+    return v;
+  };
+  CHECK(run(7) == run(7));
+  CHECK(run(7) != run(8));
+}
+
+TEST_CASE("FIFO ignores hits; LRU does not", "[cache]") {
+  for (Policy p : {Policy::lru, Policy::fifo}) {
+    LevelSpec s = parse_level_spec("c=128:2:64");
+    s.policy = p;
+    CacheLevel c(s);
+    c.fill(0, false);
+    c.fill(1, false);
+    c.lookup(0, false);
+    CHECK(c.fill(2, false).line == (p == Policy::lru ? 1u : 0u));
+  }
+}

@@ -1,0 +1,184 @@
+#include "raycurve/sim/hierarchy.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <string>
+#include <vector>
+
+#include "raycurve/sim/error.hpp"
+#include "reference_sim.hpp"
+#include "sim_traces.hpp"
+
+using namespace raycurve::sim;
+using namespace raycurve::sim::testing;
+
+namespace {
+
+std::vector<LevelSpec> specs(std::initializer_list<const char*> texts) {
+  std::vector<LevelSpec> out;
+  for (const char* t : texts) out.push_back(parse_level_spec(t));
+  return out;
+}
+
+void check_equal(const std::vector<LevelSpec>& levels, HierarchyOptions o, const std::vector<Access>& trace,
+                 const std::string& what) {
+  Hierarchy fast(levels, o);
+  reference::Hierarchy ref(levels, o);
+  replay(fast, trace);
+  replay(ref, trace);
+  for (size_t i = 0; i < levels.size(); ++i) {
+    const LevelStats f = fast.stats(i), r = ref.result(i);
+    INFO(what << " level " << levels[i].name << " (" << to_string(levels[i]) << ") " << inclusion_name(o.inclusion)
+              << ": accesses " << f.accesses << "/" << r.accesses << " misses " << f.misses << "/" << r.misses
+              << " evictions " << f.evictions << "/" << r.evictions << " writebacks " << f.writebacks << "/" << r.writebacks
+              << " conflict " << f.conflict << "/" << r.conflict);
+    CHECK(f == r);
+    CHECK(f.hits + f.misses == f.accesses);
+    if (o.classify_misses) CHECK(f.compulsory + f.capacity + f.conflict == f.misses);
+  }
+}
+
+const std::vector<std::pair<std::string, std::vector<Access>>>& traces() {
+  static const std::vector<std::pair<std::string, std::vector<Access>>> t = {
+      {"random", random_trace(20000, 1 << 15, 1)},
+      {"random-wide", random_trace(20000, 1 << 22, 2)},
+      {"stream", stream_trace(3000, 64, 2)},
+      {"thrash", strided_trace(24, 64 * 64, 30)},
+      {"rays", ray_trace(40, 3)},
+      {"unaligned", unaligned_trace(5000, 4)},
+  };
+  return t;
+}
+
+}  // namespace
+
+TEST_CASE("The fast hierarchy equals the reference for every policy, associativity and set count", "[sim]") {
+  const char* l1s[] = {"L1=1K:1:64",  "L1=3K:1:64",   "L1=2K:2:32", "L1=48K:12:64", "L1=4K:full:64",
+                       "L1=6K:3:64",  "L1=1280:5:64", "L1=4K:8:16"};
+  for (const char* l1 : l1s)
+    for (const char* policy : {"lru", "plru", "fifo", "random"}) {
+      const std::string spec = std::string(l1) + ":" + policy;
+      for (const auto& [name, trace] : traces()) check_equal(specs({spec.c_str()}), {}, trace, name + " " + spec);
+    }
+}
+
+TEST_CASE("Two- and three-level hierarchies equal the reference in every inclusion mode", "[sim]") {
+  const std::vector<std::vector<LevelSpec>> hierarchies = {
+      specs({"L1=2K:4:64", "L2=16K:8:64"}),
+      specs({"L1=2K:2:64:plru", "L2=12K:6:64:fifo"}),
+      specs({"L1=1K:2:64:random", "L2=8K:4:64:lru", "L3=48K:12:64:plru"}),
+      specs({"L1=48K:12:64", "L2=1M:8:64"}),
+  };
+  for (const auto& h : hierarchies)
+    for (Inclusion inc : {Inclusion::non_inclusive, Inclusion::inclusive, Inclusion::exclusive})
+      for (const auto& [name, trace] : traces()) {
+        HierarchyOptions o;
+        o.inclusion = inc;
+        check_equal(h, o, trace, name);
+      }
+  // Different line sizes per level (non-inclusive and inclusive only).
+  const auto mixed = specs({"L1=1K:2:32", "L2=8K:4:128"});
+  for (Inclusion inc : {Inclusion::non_inclusive, Inclusion::inclusive})
+    for (const auto& [name, trace] : traces()) {
+      HierarchyOptions o;
+      o.inclusion = inc;
+      check_equal(mixed, o, trace, name + " mixed lines");
+    }
+}
+
+TEST_CASE("Sampled runs equal the reference's sampled runs", "[sim]") {
+  for (uint32_t n : {2u, 4u, 3u, 64u}) {
+    HierarchyOptions o;
+    o.sample_every = n;
+    check_equal(specs({"L1=2K:4:64", "L2=16K:8:64"}), o, traces()[4].second, "rays 1/" + std::to_string(n));
+    check_equal(specs({"L1=2K:4:64"}), o, traces()[0].second, "random 1/" + std::to_string(n));
+  }
+}
+
+TEST_CASE("Known answers: streams, thrashing, FIFO against LRU", "[sim]") {
+  SECTION("a stream over N distinct lines misses N times") {
+    Hierarchy h(specs({"L1=4K:4:64"}));
+    for (uint64_t i = 0; i < 1000; ++i) h.read(i * 64, 4);
+    CHECK(h.stats(0).misses == 1000);
+    CHECK(h.stats(0).compulsory == 1000);
+  }
+  SECTION("k > ways lines of one set thrash under LRU; k == ways lines stay") {
+    for (uint32_t k : {4u, 5u}) {
+      Hierarchy h(specs({"L1=4K:4:64"}));  // 16 sets: lines 1024 bytes apart share a set
+      for (int pass = 0; pass < 10; ++pass)
+        for (uint32_t i = 0; i < k; ++i) h.read(i * 1024);
+      CHECK(h.stats(0).misses == (k == 4 ? 4 : 50));
+      if (k == 5) CHECK(h.stats(0).conflict == 45);  // a fully associative cache of 64 lines would hold them
+    }
+  }
+  SECTION("FIFO and LRU differ where a hit refreshes recency") {
+    // 2-way, one set: A B A C A. LRU keeps A (hit refreshed it): misses A B C = 3, then A hits.
+    // FIFO evicts A (oldest fill) for C: misses A B C A = 4.
+    for (const char* p : {"lru", "fifo"}) {
+      Hierarchy h({parse_level_spec(std::string("c=128:2:64:") + p)});
+      for (uint64_t line : {0, 1, 0, 2, 0}) h.read(line * 64);
+      CHECK(h.stats(0).misses == (std::string(p) == "lru" ? 3 : 4));
+    }
+  }
+  SECTION("tree PLRU picks the way the tree points at") {
+    // 4 ways, one set: fill A B C D, touch A, then E replaces the way the tree points to (C's half, then C).
+    Hierarchy h({parse_level_spec("c=256:4:64:plru")});
+    for (uint64_t line : {0, 1, 2, 3, 0, 4}) h.read(line * 64);
+    h.read(2 * 64);  // C was evicted
+    h.read(0);       // A survived
+    CHECK(h.stats(0).misses == 6);
+  }
+  SECTION("writes allocate and dirty evictions are write-backs") {
+    Hierarchy h(specs({"L1=128:1:64", "L2=1K:1:64"}));
+    h.write(0);       // miss, L1 line dirty
+    h.read(128);      // same L1 set: evicts the dirty line -> write-back into L2
+    CHECK(h.stats(0).writebacks == 1);
+    CHECK(h.stats(1).writebacks == 0);
+    CHECK(h.stats(1).accesses == 2);
+  }
+  SECTION("an access spanning lines is one access per line") {
+    Hierarchy h(specs({"L1=4K:4:64"}));
+    h.read(60, 8);    // lines 0 and 1
+    h.read(0, 192);   // lines 0, 1, 2
+    CHECK(h.stats(0).accesses == 5);
+    CHECK(h.stats(0).misses == 3);
+  }
+  SECTION("inclusive back-invalidation and exclusive victims") {
+    HierarchyOptions o;
+    o.inclusion = Inclusion::inclusive;
+    Hierarchy inc(specs({"L1=256:4:64", "L2=128:2:64"}), o);  // L2 smaller than L1: inclusion bites
+    for (uint64_t line : {0, 1, 2}) inc.read(line * 64);
+    CHECK(inc.stats(0).invalidations == 1);
+    inc.read(0);  // invalidated from L1 when L2 evicted it
+    CHECK(inc.stats(0).misses == 4);
+    o.inclusion = Inclusion::exclusive;
+    Hierarchy exc(specs({"L1=128:2:64", "L2=256:4:64"}), o);
+    for (uint64_t line : {0, 1, 2, 0}) exc.read(line * 64);
+    CHECK(exc.stats(1).hits == 1);  // line 0 went to L2 as L1's victim and came back
+  }
+}
+
+TEST_CASE("Addresses at the top of the address space and empty traces", "[sim]") {
+  Hierarchy h(specs({"L1=4K:4:64", "L2=16K:4:64"}));
+  CHECK(h.stats(0).accesses == 0);
+  CHECK(h.stats(1).misses == 0);
+  h.read(~uint64_t{0} - 3, 4);   // the last line
+  h.read(~uint64_t{0} - 70, 200); // runs past the top: stops at the last byte (two lines)
+  CHECK(h.stats(0).accesses == 3);
+  CHECK(h.stats(0).misses == 2);
+  h.read(~uint64_t{0}, 0);  // empty access: nothing
+  CHECK(h.stats(0).accesses == 3);
+}
+
+TEST_CASE("Bad hierarchies are refused", "[sim]") {
+  CHECK_THROWS_AS(Hierarchy({}), SpecError);
+  CHECK_THROWS_WITH(Hierarchy(specs({"L1=1K:1:64", "L1=2K:1:64"})), Catch::Contains("used twice"));
+  HierarchyOptions o;
+  o.inclusion = Inclusion::exclusive;
+  CHECK_THROWS_WITH(Hierarchy(specs({"L1=1K:1:64", "L2=2K:1:128"}), o), Catch::Contains("one line size"));
+  o = {};
+  o.sample_every = 0;
+  CHECK_THROWS_AS(Hierarchy(specs({"L1=1K:1:64"}), o), SpecError);
+  CHECK(parse_inclusion("exclusive") == Inclusion::exclusive);
+  CHECK_THROWS_AS(parse_inclusion("mostly"), SpecError);
+}

@@ -1,0 +1,53 @@
+#include "raycurve/sim/sweep.hpp"
+
+#include <catch2/catch.hpp>
+
+#include "raycurve/sim/error.hpp"
+#include "sim_traces.hpp"
+
+using namespace raycurve::sim;
+using namespace raycurve::sim::testing;
+
+TEST_CASE("Sweep specs parse ranges and lists", "[sweep]") {
+  const SweepSpec s = parse_sweep("sizes=1K..512K,ways=1,2,4,line=16");
+  CHECK(s.sizes.size() == 10);
+  CHECK(s.sizes.front() == 1024);
+  CHECK(s.sizes.back() == 512 * 1024);
+  CHECK(s.ways == std::vector<uint32_t>{1, 2, 4});
+  CHECK(s.line == 16);
+  const SweepSpec l = parse_sweep("line=64,sizes=48K,1M,ways=12");
+  CHECK(l.sizes == std::vector<uint64_t>{48 * 1024, 1 << 20});
+  for (const char* bad : {"sizes=1K", "sizes=1K,ways=1", "sizes=4K..1K,ways=1,line=16", "sizes=1K,ways=0,line=16",
+                          "sizes=1K,ways=1,line=24", "sizes=1K,ways=1,line=16,color=red", "1K,ways=1,line=16",
+                          "sizes=1K,ways=x,line=16", "sizes=1K,ways=1,line=16,line=32"})
+    CHECK_THROWS_AS(parse_sweep(bad), SpecError);
+  CHECK_THROWS_AS(LruSweep(parse_sweep("sizes=1K,ways=3,line=16")), SpecError);  // 64 lines, not 3-way sets
+}
+
+TEST_CASE("One sweep pass equals simulating every configuration alone", "[sweep]") {
+  const std::vector<std::vector<Access>> traces = {ray_trace(30, 1), random_trace(20000, 1 << 18, 2),
+                                                   strided_trace(40, 4096, 20), unaligned_trace(3000, 3)};
+  for (const char* text : {"sizes=1K..512K,ways=1,2,4,line=16", "sizes=3K,6K,48K,ways=1,3,12,line=64"}) {
+    const SweepSpec spec = parse_sweep(text);
+    for (const auto& trace : traces) {
+      LruSweep sweep(spec);
+      replay(sweep, trace);
+      for (const SweepResult& r : sweep.results()) {
+        LevelSpec l;
+        l.name = "c";
+        l.size = r.size;
+        l.ways = r.ways;
+        l.line = r.line;
+        l.policy = Policy::lru;
+        HierarchyOptions o;
+        o.classify_misses = false;
+        Hierarchy alone({l}, o);
+        replay(alone, trace);
+        INFO(text << ": " << r.size << " bytes " << r.ways << " ways");
+        CHECK(r.accesses == alone.stats(0).accesses);
+        CHECK(r.misses == alone.stats(0).misses);
+        CHECK(r.hits == alone.stats(0).hits);
+      }
+    }
+  }
+}
