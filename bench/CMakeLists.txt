@@ -5,3 +5,8 @@ target_link_libraries(raycurve-bench-curves PRIVATE raycurve::core benchmark::be
 
 add_executable(raycurve-bench-layouts layouts_bench.cpp)
 target_link_libraries(raycurve-bench-layouts PRIVATE raycurve::core benchmark::benchmark)
+
+# The simulator against the plain reference simulator of the tests.
+add_executable(raycurve-bench-sim sim_bench.cpp)
+target_include_directories(raycurve-bench-sim PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(raycurve-bench-sim PRIVATE raycurve::sim raycurve::core benchmark::benchmark)

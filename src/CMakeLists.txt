@@ -21,5 +21,6 @@ add_executable(raycurve
   cli/run.cpp
   cli/curve.cpp
   cli/coherence.cpp
+  cli/simulate.cpp
 )
 target_link_libraries(raycurve PRIVATE raycurve::core raycurve::sim CLI11::CLI11)

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <list>
 #include <map>
+#include <numeric>
 #include <set>
 #include <vector>
 
@@ -172,7 +173,7 @@ class Hierarchy {
     uint64_t end = address + (size - 1);
     if (end < address) end = ~uint64_t{0};
     for (uint64_t line = address / line_bytes; line <= end / line_bytes; ++line) {
-      if (line % options.sample_every == 0) {
+      if (chosen(line)) {
         if (options.inclusion == Inclusion::exclusive) exclusive(line, write);
         else demand(0, line * line_bytes, write);
       }
@@ -182,13 +183,26 @@ class Hierarchy {
 
   LevelStats result(size_t i) const {
     LevelStats s = stats[i];
-    const uint64_t n = options.sample_every;
-    s.accesses *= n, s.hits *= n, s.misses *= n, s.evictions *= n, s.writebacks *= n, s.invalidations *= n;
-    s.compulsory *= n, s.capacity *= n, s.conflict *= n;
+    const uint64_t sets = levels[0].spec.sets(), k = (sets + options.sample_every - 1) / options.sample_every;
+    __extension__ typedef unsigned __int128 U128;
+    auto scale = [&](uint64_t& v) { v = uint64_t((U128(v) * sets + k / 2) / k); };
+    for (uint64_t* v : {&s.accesses, &s.hits, &s.misses, &s.evictions, &s.writebacks, &s.invalidations, &s.compulsory,
+                        &s.capacity, &s.conflict})
+      scale(*v);
     return s;
   }
 
  private:
+  // The sampled lines: the top-level set s is kept when (s * m) mod sets < ceil(sets / N), m the first
+  // number from 2654435761 up (in steps of 2) that shares no factor with the set count.
+  bool chosen(uint64_t line) const {
+    const uint64_t sets = levels[0].spec.sets(), k = (sets + options.sample_every - 1) / options.sample_every;
+    uint64_t m = 2654435761u;
+    while (std::gcd(m, sets) != 1) m += 2;
+    __extension__ typedef unsigned __int128 U128;
+    return uint64_t((U128(line % sets) * m) % sets) < k;
+  }
+
   void classify(size_t i, uint64_t line, bool hit) {
     if (!options.classify_misses) return;
     const bool fresh = seen[i].insert(line).second;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <numeric>
 #include <set>
 
 #include "raycurve/sim/error.hpp"
@@ -163,7 +164,28 @@ Inclusion parse_inclusion(const std::string& name) {
   throw SpecError("unknown inclusion '" + name + "' (expected non-inclusive, inclusive or exclusive)");
 }
 
-Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options) : options_(options) {
+namespace {
+__extension__ typedef unsigned __int128 Uint128;
+}  // namespace
+
+SetSampler::SetSampler(uint64_t sets, uint32_t every)
+    : sets_(sets), chosen_((sets + every - 1) / every), multiplier_(2654435761u), pow2_(std::has_single_bit(sets)) {
+  // A multiplier coprime with the set count makes s -> s * m mod sets a permutation.
+  while (std::gcd(multiplier_, sets_) != 1) multiplier_ += 2;
+}
+
+uint64_t SetSampler::permute(uint64_t set) const {
+  const Uint128 p = Uint128(set) * multiplier_;
+  return pow2_ ? uint64_t(p) & (sets_ - 1) : uint64_t(p % sets_);
+}
+
+uint64_t SetSampler::scale(uint64_t count) const {
+  return uint64_t((Uint128(count) * sets_ + chosen_ / 2) / chosen_);
+}
+
+Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
+    : options_(options),
+      sampler_(levels.empty() ? 1 : levels.front().sets(), options.sample_every == 0 ? 1 : options.sample_every) {
   if (levels.empty()) throw SpecError("a cache hierarchy needs at least one level");
   if (options.sample_every == 0) throw SpecError("set sampling 1/0: the fraction must be 1/N with N >= 1");
   std::set<std::string> names;
@@ -181,7 +203,6 @@ Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options) : 
   }
   stats_.resize(levels_.size());
   top_shift_ = levels_.front().line_shift();
-  sample_mask_ = std::has_single_bit(options.sample_every) ? options.sample_every - 1 : ~uint64_t{0};
 }
 
 Hierarchy::~Hierarchy() = default;
@@ -195,15 +216,19 @@ void Hierarchy::reset() {
     classifiers_[i] = std::make_unique<Classifier>(levels_[i].spec().size / levels_[i].spec().line);
   last_line_ = CacheLevel::kInvalid;
   last_dirty_ = false;
+  top_accesses_ = 0;
 }
 
 LevelStats Hierarchy::stats(size_t level) const {
   LevelStats s = stats_.at(level);
-  const uint64_t n = options_.sample_every;
-  if (n > 1) {
+  if (level == 0) {
+    s.accesses += top_accesses_;
+    s.hits = s.accesses - s.misses;
+  }
+  if (options_.sample_every > 1) {
     for (uint64_t* v : {&s.accesses, &s.hits, &s.misses, &s.evictions, &s.writebacks, &s.invalidations, &s.compulsory,
                         &s.capacity, &s.conflict})
-      *v *= n;
+      *v = sampler_.scale(*v);
   }
   return s;
 }
@@ -256,6 +281,10 @@ void Hierarchy::demand_exclusive(uint64_t address, bool write) {
     return;
   }
   ++stats_[0].misses;
+  exclusive_below(line, write);
+}
+
+void Hierarchy::exclusive_below(uint64_t line, bool write) {
   bool dirty = write;
   for (size_t k = 1; k < levels_.size(); ++k) {
     ++stats_[k].accesses;
@@ -270,6 +299,16 @@ void Hierarchy::demand_exclusive(uint64_t address, bool write) {
     ++stats_[k].misses;
   }
   const CacheLevel::Victim v = levels_[0].fill(line, dirty);
+  if (v.valid) evicted(0, v);
+}
+
+void Hierarchy::top_missed(uint64_t top_line, bool write) {
+  if (options_.inclusion == Inclusion::exclusive) {
+    exclusive_below(top_line, write);
+    return;
+  }
+  if (levels_.size() > 1) demand(1, top_line << top_shift_, false);
+  const CacheLevel::Victim v = levels_[0].fill(top_line, write);
   if (v.valid) evicted(0, v);
 }
 

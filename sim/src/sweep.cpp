@@ -92,18 +92,26 @@ LruSweep::LruSweep(const SweepSpec& spec) : spec_(spec), shift_(unsigned(std::co
     g.histogram.assign(d + 1, 0);
     groups_.push_back(std::move(g));
   }
+  for (size_t i = 0; i < groups_.size(); ++i) {
+    groups_[i].refined_by_rest = true;
+    for (size_t j = i + 1; j < groups_.size(); ++j)
+      if (groups_[j].sets % groups_[i].sets != 0) groups_[i].refined_by_rest = false;
+  }
 }
 
-void LruSweep::Group::access(uint64_t line) {
-  const uint64_t set = pow2 ? (line & (sets - 1)) : line % sets;
-  uint64_t* s = &stacks[set * depth];
-  uint32_t d = 0;
+uint32_t LruSweep::Group::access(uint64_t* s, uint64_t line) {
+  if (s[0] == line) {  // most recent already: nothing moves
+    ++histogram[0];
+    return 0;
+  }
+  uint32_t d = 1;
   while (d < depth && s[d] != line) ++d;
   ++histogram[d];
   // Move to the front: shift the more recent ones down by one (the deepest falls off on a miss).
   const uint32_t from = d < depth ? d : depth - 1;
   for (uint32_t i = from; i > 0; --i) s[i] = s[i - 1];
   s[0] = line;
+  return d;
 }
 
 std::vector<SweepResult> LruSweep::results() const {

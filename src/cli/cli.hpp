@@ -20,6 +20,7 @@ using Action = std::function<int()>;
 void add_run(CLI::App& app, Action& action);
 void add_curve(CLI::App& app, Action& action);
 void add_coherence(CLI::App& app, Action& action);
+void add_simulate(CLI::App& app, Action& action);
 
 // "X,Y,Z" with each axis 1 .. 2^21.
 Dims parse_dims(const std::string& text, const std::string& option);

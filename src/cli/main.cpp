@@ -10,6 +10,7 @@
 
 #include "cli.hpp"
 #include "raycurve/error.hpp"
+#include "raycurve/sim/error.hpp"
 
 int main(int argc, char** argv) {
   using namespace raycurve;
@@ -24,6 +25,7 @@ int main(int argc, char** argv) {
   cli::add_run(app, action);
   cli::add_curve(app, action);
   cli::add_coherence(app, action);
+  cli::add_simulate(app, action);
   std::string known;
   bool is_known = false;
   for (const CLI::App* sub : app.get_subcommands({})) {
@@ -54,7 +56,13 @@ int main(int argc, char** argv) {
   } catch (const UsageError& e) {
     std::fprintf(stderr, "raycurve: %s\n", e.what());
     return 2;
+  } catch (const sim::SpecError& e) {
+    std::fprintf(stderr, "raycurve: %s\n", e.what());
+    return 2;
   } catch (const InputError& e) {
+    std::fprintf(stderr, "raycurve: %s\n", e.what());
+    return 1;
+  } catch (const sim::TraceError& e) {
     std::fprintf(stderr, "raycurve: %s\n", e.what());
     return 1;
   } catch (const std::bad_alloc&) {

@@ -11,6 +11,7 @@
 // Empty ways are always filled first, lowest way first.
 #pragma once
 
+#include <bit>
 #include <cstdint>
 #include <vector>
 
@@ -49,15 +50,33 @@ class CacheLevel {
   // true; on a miss changes nothing and returns false.
   bool lookup(uint64_t line, bool write) {
     const uint64_t set = set_of(line);
-    uint64_t* tags = &tags_[set * ways_];
-    for (uint32_t w = 0; w < ways_; ++w) {
-      if (tags[w] == line) {
-        touch(set, w);
-        if (write) dirty_[set * ways_ + w] = 1;
-        return true;
-      }
+    const uint64_t base = set * ways_;
+    // The two most recently used ways first: rays revisit a few lines per set in turn.
+    uint32_t w = mru_[set];
+    if (tags_[base + w] == line) {  // already the most recent: no state changes
+      if (write) dirty_[base + w] = 1;
+      return true;
     }
-    return false;
+    w = mru2_[set];
+    if (tags_[base + w] != line) {
+      const int found = find_way(set, line);
+      if (found < 0) return false;
+      w = uint32_t(found);
+    }
+    touch(set, w);
+    if (write) dirty_[base + w] = 1;
+    return true;
+  }
+
+  // A hit on the most recently used way of the line's set: no replacement state changes in any policy
+  // (LRU: it is already the most recent; PLRU: the tree already points away from it; FIFO and random
+  // ignore hits), so only the dirty bit may. False means "not that way", not "a miss".
+  bool hit_most_recent(uint64_t line, bool write) {
+    const uint64_t set = set_of(line);
+    const uint64_t i = set * ways_ + mru_[set];
+    if (tags_[i] != line) return false;
+    if (write) dirty_[i] = 1;
+    return true;
   }
 
   // Inserts a line that is not present, evicting if the set is full.
@@ -71,10 +90,35 @@ class CacheLevel {
 
  private:
   uint64_t set_of(uint64_t line) const { return sets_pow2_ ? (line & set_mask_) : line % sets_; }
+  // The way holding `line` in `set`, or -1. Up to 16 ways the comparison runs without early exit, as a
+  // bit mask the compiler vectorises; wider sets search linearly.
+  int find_way(uint64_t set, uint64_t line) const {
+    const uint64_t* tags = &tags_[set * ways_];
+    if (ways_ <= 16) {
+      // Reads 16 tags whatever the ways: the ones past this set belong to other sets (or the padding at
+      // the end) and never hold this line, since a line lives only in its own set.
+      uint32_t mask = 0;
+      for (uint32_t w = 0; w < 16; ++w) mask |= uint32_t(tags[w] == line) << w;
+      return mask ? std::countr_zero(mask) : -1;
+    }
+    for (uint32_t w = 0; w < ways_; ++w)
+      if (tags[w] == line) return int(w);
+    return -1;
+  }
   void touch(uint64_t set, uint32_t way) {
+    if (mru_[set] != way) {
+      mru2_[set] = mru_[set];
+      mru_[set] = way;
+    }
     switch (spec_.policy) {
-      case Policy::lru: stamp_[set * ways_ + way] = ++clock_; break;
-      case Policy::plru: plru_touch(set, way); break;
+      case Policy::lru:
+        if (!order_.empty()) order_[set] = move_to_front(order_[set], way);
+        else stamp_[set * ways_ + way] = ++clock_;
+        break;
+      case Policy::plru:
+        if (!plru_words_.empty()) plru_words_[set] = (plru_words_[set] & ~path_mask_[way]) | path_bits_[way];
+        else plru_touch(set, way);
+        break;
       case Policy::fifo:
       case Policy::random: break;
     }
@@ -91,10 +135,28 @@ class CacheLevel {
   bool sets_pow2_;
   uint64_t set_mask_;
   uint32_t plru_leaves_ = 1;  // ways rounded up to a power of two
-  std::vector<uint64_t> tags_;
-  std::vector<uint64_t> stamp_;  // lru: last use; fifo: fill time
+  std::vector<uint64_t> tags_;  // sets * ways, then 16 invalid entries of padding for find_way
+  // Recency (lru) or fill order (fifo). Up to 16 ways: one word per set holding the way numbers as 4-bit
+  // digits, most recent first, updated with a few bit operations; wider sets: a time stamp per way.
+  std::vector<uint64_t> order_;
+  std::vector<uint32_t> valid_;  // per set, filled ways (with order_)
+  std::vector<uint64_t> stamp_;
+  static uint64_t move_to_front(uint64_t order, uint32_t way) {
+    constexpr uint64_t kOnes = 0x1111111111111111ULL, kHighs = 0x8888888888888888ULL;
+    const uint64_t x = order ^ (kOnes * way);
+    const unsigned p = unsigned(std::countr_zero((x - kOnes) & ~x & kHighs)) >> 2;  // the digit equal to way
+    const uint64_t before = (uint64_t{1} << (4 * p)) - 1;
+    const uint64_t after = p == 15 ? 0 : ~uint64_t{0} << (4 * (p + 1));
+    return (order & after) | ((order & before) << 4) | way;
+  }
   std::vector<uint8_t> dirty_;
-  std::vector<uint8_t> plru_;  // per set: plru_leaves_ - 1 tree bits, heap order (node n: children 2n+1, 2n+2)
+  std::vector<uint32_t> mru_, mru2_;  // per set: the way used last, and the one before
+  // PLRU tree bits, heap order (node n: children 2n+1, 2n+2; bit 1 = the victim is to the right). Up to 64
+  // leaves one word per set, where a touch is one masked update: path_mask_[w] covers the nodes on way w's
+  // path and path_bits_[w] their new values; wider trees keep a byte per node.
+  std::vector<uint64_t> plru_words_;
+  std::vector<uint64_t> path_mask_, path_bits_;
+  std::vector<uint8_t> plru_;
   uint64_t clock_ = 0;
   uint64_t rng_;
 };

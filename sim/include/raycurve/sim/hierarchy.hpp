@@ -10,12 +10,15 @@
 // An access spanning several lines is one access per line touched. Writes allocate (the top level's line
 // becomes dirty); a dirty eviction counts as a write-back at the evicting level and, in the non-inclusive
 // and inclusive modes, marks the line dirty in the level below (allocating it there when absent) without
-// counting as a demand access. A repeat of the top level's last line is a hit that changes no state in
-// any policy, so it is counted without a search.
+// counting as a demand access. A repeat of the top level's last line changes no state in any policy and
+// is counted without a search.
 //
-// Set sampling: with sample_every = N > 1 only lines whose address is congruent to 0 mod N are simulated
-// (for set counts divisible by N exactly the sets with index 0 mod N, consistently at every level), and
-// counts are scaled by N: an estimate, whose error against a full run the caller measures.
+// Set sampling: with sample_every = N > 1 only ceil(S/N) of the top level's S sets are simulated, chosen
+// by a fixed permutation of the set indices (so that the chosen sets are spread over the address space,
+// not every N-th one, which structured traces such as scanline volumes would alias with). A line is
+// simulated when its top-level set is chosen; every level below whose set count is a multiple of S then
+// sees whole sets too. Counts are scaled by S / ceil(S/N): an estimate, whose error against a full run
+// the caller measures.
 #pragma once
 
 #include <cstdint>
@@ -29,6 +32,26 @@
 namespace raycurve::sim {
 
 enum class Inclusion { non_inclusive, inclusive, exclusive };
+
+// Which lines a sampled run simulates (see above).
+class SetSampler {
+ public:
+  SetSampler(uint64_t sets, uint32_t every);
+  bool take(uint64_t line) const {
+    if (chosen_ == sets_) return true;
+    const uint64_t set = pow2_ ? (line & (sets_ - 1)) : line % sets_;
+    return permute(set) < chosen_;
+  }
+  uint64_t sets() const { return sets_; }
+  uint64_t chosen() const { return chosen_; }
+  // Scales a sampled count to the whole cache.
+  uint64_t scale(uint64_t count) const;
+
+ private:
+  uint64_t permute(uint64_t set) const;
+  uint64_t sets_, chosen_, multiplier_;
+  bool pow2_;
+};
 const char* inclusion_name(Inclusion i) noexcept;
 // Throws SpecError for an unknown name.
 Inclusion parse_inclusion(const std::string& name);
@@ -80,25 +103,39 @@ class Hierarchy final : public AccessSink {
  private:
   struct Classifier;
 
-  bool sampled(uint64_t line) const {
-    return sample_mask_ != ~uint64_t{0} ? (line & sample_mask_) == 0 : line % options_.sample_every == 0;
-  }
+  bool sampled(uint64_t line) const { return options_.sample_every == 1 || sampler_.take(line); }
   void access_top_line(uint64_t line, bool write) {
+    // One counter for the top level's accesses on the inline paths (hits follow as accesses - misses):
+    // a single scalar increment per access keeps the loop free of store-forwarding stalls.
     if (line == last_line_) [[likely]] {
-      ++stats_[0].accesses;
-      ++stats_[0].hits;
+      ++top_accesses_;
       if (write && !last_dirty_) {
         levels_[0].mark_dirty(line);
         last_dirty_ = true;
       }
       return;
     }
+    // Without classification (whose fully associative shadow must see every access) the top level's hit
+    // path stays inline and only misses leave it.
+    if (classifiers_.empty()) {
+      ++top_accesses_;
+      last_line_ = line;
+      last_dirty_ = write;
+      if (levels_[0].lookup(line, write)) [[likely]]
+        return;
+      ++stats_[0].misses;
+      top_missed(line, write);
+      return;
+    }
     access_line_slow(line, write);
   }
   void access_line_slow(uint64_t top_line, bool write);
+  // After a miss in the top level (counted): the levels below, then the fill.
+  void top_missed(uint64_t top_line, bool write);
   // Demand access of a line (in level `level`'s own line units) that missed everywhere above.
   bool demand(size_t level, uint64_t byte_address, bool write);
   void demand_exclusive(uint64_t byte_address, bool write);
+  void exclusive_below(uint64_t line, bool write);
   void write_back(size_t level, uint64_t byte_address);
   void evicted(size_t level, const CacheLevel::Victim& v);
   // Classification of one demand access (when enabled).
@@ -109,7 +146,8 @@ class Hierarchy final : public AccessSink {
   std::vector<std::unique_ptr<Classifier>> classifiers_;
   HierarchyOptions options_;
   unsigned top_shift_;
-  uint64_t sample_mask_;  // sample_every - 1 when it is a power of two, all ones otherwise
+  SetSampler sampler_;
+  uint64_t top_accesses_ = 0;  // top-level accesses counted on the inline paths
   uint64_t last_line_ = CacheLevel::kInvalid;
   bool last_dirty_ = false;
 };

@@ -4,7 +4,9 @@
 // set were used since its line's last use: its stack distance within the set. One pass per distinct set
 // count S therefore gives the hits of every associativity at once; keeping each set's stack only as deep
 // as the largest associativity asked for at that S makes the pass cheap. Repeats of the previous line are
-// hits at distance 0 in every configuration and skip the stacks. The result equals simulating each
+// hits at distance 0 in every configuration and skip the stacks, and so does a line found most recent in
+// its set at some set count for every finer set count that it divides (its set there holds a subset of
+// the lines, the line still first). The result equals simulating each
 // configuration alone (tests/sweep_test.cpp), for any set count, power of two or not.
 #pragma once
 
@@ -48,7 +50,14 @@ class LruSweep final : public AccessSink {
       ++accesses_;
       if (line != previous_) [[unlikely]] {
         previous_ = line;
-        for (Group& g : groups_) g.access(line);
+        // Set counts ascend. A line at distance 0 (most recent in its set) stays so in every finer set
+        // count that the coarser one divides, where the access then changes nothing: count it, skip it.
+        for (size_t i = 0; i < groups_.size(); ++i) {
+          if (groups_[i].access(groups_[i].stack_of(line), line) == 0 && groups_[i].refined_by_rest) {
+            for (size_t j = i + 1; j < groups_.size(); ++j) ++groups_[j].histogram[0];
+            break;
+          }
+        }
       } else {
         ++repeats_;
       }
@@ -66,7 +75,10 @@ class LruSweep final : public AccessSink {
     uint32_t depth;
     std::vector<uint64_t> stacks;     // sets * depth, most recent first
     std::vector<uint64_t> histogram;  // hits by stack distance 0..depth-1, then misses beyond
-    void access(uint64_t line);
+    bool refined_by_rest = false;     // every later group's set count is a multiple of this one's
+    uint64_t* stack_of(uint64_t line) { return &stacks[(pow2 ? (line & (sets - 1)) : line % sets) * depth]; }
+    // Returns the stack distance (depth for a miss beyond the stack).
+    uint32_t access(uint64_t* stack, uint64_t line);
   };
   SweepSpec spec_;
   unsigned shift_;

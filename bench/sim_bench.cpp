@@ -1,0 +1,213 @@
+// Simulator speed, in accesses per second, on ray-like traces through a 128^3 float volume stored in
+// scanline order, each sample reading a trilinear footprint:
+//   image order: 96x96 orthographic rays in image (scanline) order along a tilted direction, as a
+//                raycaster casts them (about 19 M accesses, much reuse between neighbouring rays);
+//   scattered:   1500 rays from random points in random directions (about 2.3 M accesses, little reuse).
+// Benchmarks:
+//   plain_c/lru[/scattered]     the common design of a C simulator: per set a tag array in recency order,
+//                               linear search, array shift; the baseline of the 5x target
+//   reference/lru               the plain reference simulator of the tests (same design, every feature)
+//   hierarchy/<policy>[/scattered]  raycurve::sim, L1=48K:12:64 + L2=1M:8:64, no miss classification
+//   hierarchy/lru_classified    the same with the compulsory/capacity/conflict breakdown
+//   sweep/thesis                the thesis sweep (sizes 1K..512K x ways 1,2,4, 16-byte lines), one pass
+//   sweep/one_config            one of its configurations (32K, 4 ways) simulated alone
+//   sample/<N>                  L1+L2 LRU simulating 1/N of the sets; l1_error and l2_error are the
+//                               relative errors of the miss estimates against the full run
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "raycurve/random.hpp"
+#include "raycurve/sim/hierarchy.hpp"
+#include "raycurve/sim/sweep.hpp"
+#include "reference_sim.hpp"
+
+namespace {
+
+using namespace raycurve::sim;
+
+constexpr int kN = 128;
+
+void footprint(std::vector<uint64_t>& t, double px, double py, double pz) {
+  const int x = int(px), y = int(py), z = int(pz);
+  for (int k = 0; k < 2; ++k)
+    for (int j = 0; j < 2; ++j)
+      for (int i = 0; i < 2; ++i) t.push_back(uint64_t(((z + k) * kN + (y + j)) * kN + (x + i)) * 4);
+}
+
+const std::vector<uint64_t>& image_order() {
+  static const std::vector<uint64_t> t = [] {
+    std::vector<uint64_t> tr;
+    const double dir[3] = {0.3, 0.2, 0.93};
+    for (int v = 0; v < 96; ++v)
+      for (int u = 0; u < 96; ++u)
+        for (double px = 8 + u, py = 8 + v, pz = 0; pz < kN - 1 && px < kN - 1 && py < kN - 1;
+             px += dir[0] * 0.5, py += dir[1] * 0.5, pz += dir[2] * 0.5)
+          footprint(tr, px, py, pz);
+    return tr;
+  }();
+  return t;
+}
+
+const std::vector<uint64_t>& scattered() {
+  static const std::vector<uint64_t> t = [] {
+    std::vector<uint64_t> tr;
+    raycurve::SplitMix64 r(3);
+    for (int ray = 0; ray < 1500; ++ray) {
+      double px = r.uniform() * kN, py = r.uniform() * kN;
+      const double dx = r.uniform() - 0.5, dy = r.uniform() - 0.5;
+      for (double pz = 0; pz < kN - 1 && px >= 0 && py >= 0 && px < kN - 1 && py < kN - 1;
+           px += dx * 0.5, py += dy * 0.5, pz += 0.5)
+        footprint(tr, px, py, pz);
+    }
+    return tr;
+  }();
+  return t;
+}
+
+const std::vector<uint64_t>& trace_of(bool scatter) { return scatter ? scattered() : image_order(); }
+
+template <class Sim>
+void feed(Sim& sim, const std::vector<uint64_t>& trace) {
+  for (uint64_t a : trace) sim.access(a, 4, false);
+  benchmark::DoNotOptimize(&sim);
+}
+
+void items(benchmark::State& state, const std::vector<uint64_t>& trace) {
+  state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(trace.size()));
+}
+
+// The common design of a plain C cache simulator: per set an array of tags kept in recency order, a
+// linear search, and on every access the array shifted to bring the line to the front.
+class PlainLru {
+ public:
+  PlainLru(uint64_t size, uint32_t ways, uint32_t line) : ways_(ways), sets_(size / line / ways) {
+    tags_.assign(sets_ * ways_, ~uint64_t{0});
+  }
+  bool access(uint64_t line) {
+    uint64_t* set = &tags_[(line % sets_) * ways_];
+    uint32_t w = 0;
+    while (w < ways_ && set[w] != line) ++w;
+    const bool hit = w < ways_;
+    if (!hit) w = ways_ - 1;  // the last one is the least recent: it goes
+    for (uint32_t i = w; i > 0; --i) set[i] = set[i - 1];
+    set[0] = line;
+    return hit;
+  }
+  uint64_t misses = 0;
+
+ private:
+  uint32_t ways_;
+  uint64_t sets_;
+  std::vector<uint64_t> tags_;
+};
+
+// Two levels, LRU, non-inclusive, reads only: the configuration of the speed target.
+struct PlainHierarchy {
+  PlainLru l1{48 * 1024, 12, 64}, l2{1024 * 1024, 8, 64};
+  void access(uint64_t address, uint32_t size, bool) {
+    for (uint64_t l = address / 64; l <= (address + size - 1) / 64; ++l)
+      if (!l1.access(l)) {
+        ++l1.misses;
+        if (!l2.access(l)) ++l2.misses;
+      }
+  }
+};
+
+std::vector<LevelSpec> l1_l2(const std::string& policy) {
+  return {parse_level_spec("L1=48K:12:64:" + policy), parse_level_spec("L2=1M:8:64:" + policy)};
+}
+
+void plain_lru(benchmark::State& state, bool scatter) {
+  for (auto _ : state) {
+    PlainHierarchy sim;
+    feed(sim, trace_of(scatter));
+  }
+  items(state, trace_of(scatter));
+}
+
+void reference_lru(benchmark::State& state) {
+  HierarchyOptions o;
+  o.classify_misses = false;
+  for (auto _ : state) {
+    reference::Hierarchy sim(l1_l2("lru"), o);
+    feed(sim, image_order());
+  }
+  items(state, image_order());
+}
+
+void hierarchy(benchmark::State& state, const char* policy, bool classify, bool scatter) {
+  HierarchyOptions o;
+  o.classify_misses = classify;
+  for (auto _ : state) {
+    Hierarchy sim(l1_l2(policy), o);
+    feed(sim, trace_of(scatter));
+  }
+  items(state, trace_of(scatter));
+}
+
+void sweep_thesis(benchmark::State& state) {
+  const SweepSpec spec = parse_sweep("sizes=1K..512K,ways=1,2,4,line=16");
+  for (auto _ : state) {
+    LruSweep sweep(spec);
+    feed(sweep, image_order());
+  }
+  items(state, image_order());
+  state.counters["configurations"] = double(spec.sizes.size() * spec.ways.size());
+}
+
+void sweep_one_config(benchmark::State& state) {
+  HierarchyOptions o;
+  o.classify_misses = false;
+  for (auto _ : state) {
+    Hierarchy sim({parse_level_spec("c=32K:4:16")}, o);
+    feed(sim, image_order());
+  }
+  items(state, image_order());
+}
+
+void sample(benchmark::State& state) {
+  HierarchyOptions o;
+  o.classify_misses = false;
+  Hierarchy full(l1_l2("lru"), o);
+  feed(full, image_order());
+  o.sample_every = uint32_t(state.range(0));
+  LevelStats l1{}, l2{};
+  for (auto _ : state) {
+    Hierarchy sim(l1_l2("lru"), o);
+    feed(sim, image_order());
+    l1 = sim.stats(0);
+    l2 = sim.stats(1);
+  }
+  auto err = [](uint64_t est, uint64_t exact) { return exact ? std::abs(double(est) - double(exact)) / double(exact) : 0.0; };
+  state.counters["l1_error"] = err(l1.misses, full.stats(0).misses);
+  state.counters["l2_error"] = err(l2.misses, full.stats(1).misses);
+  items(state, image_order());
+}
+
+}  // namespace
+
+BENCHMARK_CAPTURE(plain_lru, image, false)->Name("plain_c/lru")->Unit(benchmark::kMillisecond);
+BENCHMARK(reference_lru)->Name("reference/lru")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, lru, "lru", false, false)->Name("hierarchy/lru")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, plru, "plru", false, false)->Name("hierarchy/plru")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, fifo, "fifo", false, false)->Name("hierarchy/fifo")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, random, "random", false, false)->Name("hierarchy/random")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, classified, "lru", true, false)->Name("hierarchy/lru_classified")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(plain_lru, scattered, true)->Name("plain_c/lru/scattered")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, scattered, "lru", false, true)->Name("hierarchy/lru/scattered")->Unit(benchmark::kMillisecond);
+BENCHMARK(sweep_thesis)->Name("sweep/thesis")->Unit(benchmark::kMillisecond);
+BENCHMARK(sweep_one_config)->Name("sweep/one_config")->Unit(benchmark::kMillisecond);
+BENCHMARK(sample)->Name("sample")->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond);
+
+int main(int argc, char** argv) {
+  image_order();  // build the traces before any timing
+  scattered();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
