@@ -109,6 +109,16 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"coherence --samples nan", "--samples"},
       {"coherence --layout zorder", "--layout"},
       {"run --samples 0", "--samples"},
+      {"simulate --trace x.din", "--cache"},
+      {"simulate --trace x.din --cache L1=32K:0:64", "WAYS is zero"},
+      {"simulate --trace x.din --cache L1=32K:8:48", "not a power of two"},
+      {"simulate --trace x.din --cache L1=33K:64:64", "divide into sets"},
+      {"simulate --trace x.din --cache L1=garbage", "L1=garbage"},
+      {"simulate --trace x.din --cache L1=32K:8:64 --inclusion sometimes", "sometimes"},
+      {"simulate --trace x.din --cache L1=32K:8:64 --sample-sets 1/0", "--sample-sets"},
+      {"simulate --trace x.din --cache L1=32K:8:64 --sample-sets half", "--sample-sets"},
+      {"simulate --trace x.din --sweep sizes=1K,ways=1", "line="},
+      {"simulate --trace x.din --cache L1=32K:8:64 --format elf", "--format"},
       {"nosuchcommand", "nosuchcommand"},
       {"", "subcommand"},
   };
@@ -122,7 +132,7 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
 }
 
 TEST_CASE("--help explains each subcommand and exits 0", "[cli]") {
-  for (const char* args : {"--help", "run --help", "curve --help", "coherence --help"}) {
+  for (const char* args : {"--help", "run --help", "curve --help", "coherence --help", "simulate --help"}) {
     const auto r = run(args);
     INFO(args);
     CHECK(r.status == 0);
@@ -166,4 +176,70 @@ TEST_CASE("run that cannot write its report exits 1 and keeps the old one", "[cl
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("plain-file") != std::string::npos);
   CHECK(slurp(file) == "keep");
+}
+
+namespace {
+
+fs::path write_file(const std::string& name, const std::string& content) {
+  const fs::path p = scratch() / name;
+  std::ofstream(p, std::ios::binary) << content;
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("simulate reads din, prints a table or one JSON object", "[cli][simulate]") {
+  const fs::path trace = write_file("t.din",
+                                    "# two reads of one line, a write, an instruction fetch\n"
+                                    "r 0 4\nr 8 4\nw 1000 4\ni 400 4\n0 2000\n1 40\n");
+  auto r = run("simulate --trace " + trace.string() + " --cache L1=1K:2:64 --cache L2=8K:4:64:plru");
+  REQUIRE(r.status == 0);
+  CHECK(r.out.find("L2=8K:4:64:plru") != std::string::npos);
+  CHECK(r.out.find("1 instruction fetches skipped") != std::string::npos);
+  r = run("simulate --trace " + trace.string() + " --cache L1=1K:2:64 --cache L2=8K:4:64 --json");
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  CHECK(j.at("trace_accesses") == 5);
+  CHECK(j.at("instruction_fetches_skipped") == 1);
+  CHECK(j.at("simulate_seconds").get<double>() >= 0);
+  REQUIRE(j.at("levels").size() == 2);
+  const auto& l1 = j.at("levels")[0];
+  CHECK(l1.at("name") == "L1");
+  CHECK(l1.at("accesses") == 5);
+  CHECK(l1.at("misses") == 4);
+  CHECK(l1.at("hits") == 1);
+  CHECK(l1.at("compulsory") == 4);
+  CHECK(j.at("levels")[1].at("accesses") == 4);
+}
+
+TEST_CASE("simulate sweeps in one pass and samples with its error", "[cli][simulate]") {
+  std::string text;
+  for (int i = 0; i < 4000; ++i) text += "r " + std::to_string(100000 + (i * 37) % 5000 * 16) + " 4\n";
+  const fs::path trace = write_file("s.din", text);
+  auto r = run("simulate --trace " + trace.string() + " --sweep sizes=1K..8K,ways=1,2,line=16 --json");
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  CHECK(j.at("results").size() == 4 * 2);
+  for (const auto& row : j.at("results")) CHECK(row.at("accesses") == 4000);
+  r = run("simulate --trace " + trace.string() + " --cache L1=4K:4:16 --sample-sets 1/4 --json");
+  REQUIRE(r.status == 0);
+  const auto s = nlohmann::json::parse(r.out);
+  CHECK(s.at("sampling").at("fraction") == "1/4");
+  CHECK(s.at("sampling").at("levels")[0].contains("relative_error"));
+  CHECK(s.at("sampling").contains("speedup"));
+}
+
+TEST_CASE("simulate refuses bad traces with the file and line, exit 1", "[cli][simulate]") {
+  const fs::path bad = write_file("bad.din", "r 0 4\nr 0 0\n");
+  auto r = run("simulate --trace " + bad.string() + " --cache L1=1K:2:64");
+  CHECK(r.status == 1);
+  CHECK(lines(r.err) == 1);
+  CHECK(r.err.find("bad.din:2: size 0") != std::string::npos);
+  r = run("simulate --trace " + (scratch() / "missing.din").string() + " --cache L1=1K:2:64");
+  CHECK(r.status == 1);
+  CHECK(r.err.find("missing.din") != std::string::npos);
+  const fs::path bin = write_file("bad.bin", std::string("RCTRACE\x01\x00", 9));
+  r = run("simulate --trace " + bin.string() + " --cache L1=1K:2:64");
+  CHECK(r.status == 1);
+  CHECK(r.err.find("truncated") != std::string::npos);
 }

@@ -2,6 +2,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -181,4 +182,48 @@ TEST_CASE("Bad hierarchies are refused", "[sim]") {
   CHECK_THROWS_AS(Hierarchy(specs({"L1=1K:1:64"}), o), SpecError);
   CHECK(parse_inclusion("exclusive") == Inclusion::exclusive);
   CHECK_THROWS_AS(parse_inclusion("mostly"), SpecError);
+}
+
+TEST_CASE("The set sampler keeps exactly ceil(S/N) sets, spread by a permutation", "[sim][sampling]") {
+  for (uint64_t sets : {64ull, 48ull, 2048ull, 1ull, 7ull}) {
+    for (uint32_t n : {1u, 2u, 3u, 16u, 64u}) {
+      const SetSampler s(sets, n);
+      uint64_t kept = 0;
+      for (uint64_t set = 0; set < sets; ++set) kept += s.take(set) ? 1 : 0;
+      INFO(sets << " sets, 1/" << n);
+      CHECK(kept == (sets + n - 1) / n);
+      CHECK(s.chosen() == kept);
+      // Lines of a kept set are all kept: sampling is by set.
+      for (uint64_t set = 0; set < sets; ++set) CHECK(s.take(set) == s.take(set + 5 * sets));
+      CHECK(s.scale(kept) == sets);
+    }
+  }
+  // Not simply every N-th set: the kept sets of 64 at 1/4 are not {0, 4, 8, ...}.
+  const SetSampler s(64, 4);
+  bool every_fourth = true;
+  for (uint64_t set = 0; set < 64; ++set) every_fourth &= s.take(set) == (set % 4 == 0);
+  CHECK_FALSE(every_fourth);
+}
+
+TEST_CASE("Sampling error shrinks as the sampled fraction grows", "[sim][sampling]") {
+  // A cache with many sets and a trace that uses all of them: the estimate converges to the full count.
+  const auto trace = random_trace(200000, 1 << 22, 11, 0.0);
+  const std::vector<LevelSpec> levels = specs({"L1=256K:4:64"});
+  HierarchyOptions o;
+  o.classify_misses = false;
+  Hierarchy full(levels, o);
+  replay(full, trace);
+  const double exact = double(full.stats(0).misses);
+  std::vector<double> errors;
+  for (uint32_t n : {64u, 16u, 4u, 2u, 1u}) {
+    o.sample_every = n;
+    Hierarchy h(levels, o);
+    replay(h, trace);
+    errors.push_back(std::abs(double(h.stats(0).misses) - exact) / exact);
+  }
+  INFO("errors at 1/64, 1/16, 1/4, 1/2, 1: " << errors[0] << " " << errors[1] << " " << errors[2] << " " << errors[3]);
+  CHECK(errors[4] == 0.0);
+  CHECK(errors[0] < 0.2);
+  CHECK(errors[3] < errors[0]);
+  CHECK(errors[2] < errors[0]);
 }
