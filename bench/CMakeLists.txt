@@ -10,3 +10,6 @@ target_link_libraries(raycurve-bench-layouts PRIVATE raycurve::core benchmark::b
 add_executable(raycurve-bench-sim sim_bench.cpp)
 target_include_directories(raycurve-bench-sim PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(raycurve-bench-sim PRIVATE raycurve::sim raycurve::core benchmark::benchmark)
+
+add_executable(raycurve-bench-counters counters_bench.cpp)
+target_link_libraries(raycurve-bench-counters PRIVATE raycurve::core benchmark::benchmark)

@@ -67,7 +67,9 @@ const std::vector<uint64_t>& scattered() {
   return t;
 }
 
-const std::vector<uint64_t>& trace_of(bool scatter) { return scatter ? scattered() : image_order(); }
+const std::vector<uint64_t>& trace_of(bool scatter) {
+  return scatter ? scattered() : image_order();
+}
 
 template <class Sim>
 void feed(Sim& sim, const std::vector<uint64_t>& trace) {
@@ -181,7 +183,9 @@ void sample(benchmark::State& state) {
     l1 = sim.stats(0);
     l2 = sim.stats(1);
   }
-  auto err = [](uint64_t est, uint64_t exact) { return exact ? std::abs(double(est) - double(exact)) / double(exact) : 0.0; };
+  auto err = [](uint64_t est, uint64_t exact) {
+    return exact ? std::abs(double(est) - double(exact)) / double(exact) : 0.0;
+  };
   state.counters["l1_error"] = err(l1.misses, full.stats(0).misses);
   state.counters["l2_error"] = err(l2.misses, full.stats(1).misses);
   items(state, image_order());
@@ -192,12 +196,22 @@ void sample(benchmark::State& state) {
 BENCHMARK_CAPTURE(plain_lru, image, false)->Name("plain_c/lru")->Unit(benchmark::kMillisecond);
 BENCHMARK(reference_lru)->Name("reference/lru")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(hierarchy, lru, "lru", false, false)->Name("hierarchy/lru")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy, plru, "plru", false, false)->Name("hierarchy/plru")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy, fifo, "fifo", false, false)->Name("hierarchy/fifo")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy, random, "random", false, false)->Name("hierarchy/random")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy, classified, "lru", true, false)->Name("hierarchy/lru_classified")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, plru, "plru", false, false)
+    ->Name("hierarchy/plru")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, fifo, "fifo", false, false)
+    ->Name("hierarchy/fifo")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, random, "random", false, false)
+    ->Name("hierarchy/random")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, classified, "lru", true, false)
+    ->Name("hierarchy/lru_classified")
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(plain_lru, scattered, true)->Name("plain_c/lru/scattered")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy, scattered, "lru", false, true)->Name("hierarchy/lru/scattered")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, scattered, "lru", false, true)
+    ->Name("hierarchy/lru/scattered")
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(sweep_thesis)->Name("sweep/thesis")->Unit(benchmark::kMillisecond);
 BENCHMARK(sweep_one_config)->Name("sweep/one_config")->Unit(benchmark::kMillisecond);
 BENCHMARK(sample)->Name("sample")->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond);

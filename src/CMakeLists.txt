@@ -4,10 +4,12 @@ add_library(raycurve_core
   layout.cpp
   coherence.cpp
   report.cpp
+  topology.cpp
+  counters.cpp
 )
 add_library(raycurve::core ALIAS raycurve_core)
 target_include_directories(raycurve_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(raycurve_core PUBLIC raycurve_flags nlohmann_json::nlohmann_json)
+target_link_libraries(raycurve_core PUBLIC raycurve_flags raycurve::sim nlohmann_json::nlohmann_json PRIVATE PkgConfig::HWLOC raycurve_pfm ${CMAKE_DL_LIBS})
 target_compile_definitions(raycurve_core PRIVATE
   RAYCURVE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   RAYCURVE_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
@@ -22,5 +24,6 @@ add_executable(raycurve
   cli/curve.cpp
   cli/coherence.cpp
   cli/simulate.cpp
+  cli/probe.cpp
 )
 target_link_libraries(raycurve PRIVATE raycurve::core raycurve::sim CLI11::CLI11)

@@ -14,7 +14,7 @@ TEST_CASE("A cache level fills, hits, evicts and reports dirty victims", "[cache
   CHECK(c.lookup(0, false));
   CHECK_FALSE(c.fill(2, false).valid);  // same set (even lines)
   CHECK(c.lookup(2, false));
-  const auto v = c.fill(4, false);      // evicts the least recently used: line 0, dirty
+  const auto v = c.fill(4, false);  // evicts the least recently used: line 0, dirty
   CHECK(v.valid);
   CHECK(v.line == 0);
   CHECK(v.dirty);
@@ -34,7 +34,7 @@ TEST_CASE("Set index is the line modulo a set count that need not be a power of 
   CacheLevel c(parse_level_spec("c=3K:1:64"));  // 48 sets, direct mapped
   CHECK(c.sets() == 48);
   c.fill(5, false);
-  CHECK(c.fill(5 + 48, false).line == 5);  // same set
+  CHECK(c.fill(5 + 48, false).line == 5);    // same set
   CHECK_FALSE(c.fill(5 + 32, false).valid);  // a mask would have put 37 in set 5; modulo does not
 }
 

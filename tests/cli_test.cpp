@@ -39,10 +39,11 @@ fs::path scratch() {
   return dir;
 }
 
-Result run(const std::string& args) {
+// env: NAME=VALUE assignments for the command, or empty.
+Result run(const std::string& args, const std::string& env = "") {
   const fs::path out = scratch() / "stdout", err = scratch() / "stderr";
-  const std::string cmd =
-      std::string(RAYCURVE_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string() + " </dev/null";
+  const std::string cmd = env + " " + std::string(RAYCURVE_BINARY) + " " + args + " >" + out.string() +
+                          " 2>" + err.string() + " </dev/null";
   const int raw = std::system(cmd.c_str());
   return {WIFEXITED(raw) ? WEXITSTATUS(raw) : 128, slurp(out), slurp(err)};
 }
@@ -162,6 +163,10 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
   const auto j = nlohmann::json::parse(slurp(report));
   CHECK(j.at("schema") == "raycurve-report/1");
   CHECK(j.at("context").contains("git_commit"));
+  CHECK(j.at("context").at("caches").is_array());
+  CHECK(j.at("context").at("counters").contains("available"));
+  if (!j.at("context").at("counters").at("available").get<bool>())
+    CHECK(j.at("context").at("counters").at("reason").is_string());
   CHECK(j.at("results").is_array());
   CHECK_FALSE(j.at("results").empty());
 }
@@ -242,4 +247,51 @@ TEST_CASE("simulate refuses bad traces with the file and line, exit 1", "[cli][s
   r = run("simulate --trace " + bin.string() + " --cache L1=1K:2:64");
   CHECK(r.status == 1);
   CHECK(r.err.find("truncated") != std::string::npos);
+}
+
+TEST_CASE("probe reports caches, counters with their reason, software counters and protocol facts",
+          "[cli][probe]") {
+  const auto r = run("probe --json");
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  REQUIRE(j.at("caches").is_array());
+  REQUIRE_FALSE(j.at("caches").empty());
+  for (const auto& c : j.at("caches")) {
+    CHECK(c.at("size").get<uint64_t>() > 0);
+    CHECK((c.at("type") == "data" || c.at("type") == "unified" || c.at("type") == "instruction"));
+    CHECK(c.contains("inclusive"));
+    CHECK(c.at("source") == "hwloc");
+  }
+  const auto& counters = j.at("counters");
+  CHECK(counters.at("available").is_boolean());
+  if (!counters.at("available").get<bool>()) CHECK_FALSE(counters.at("reason").get<std::string>().empty());
+  CHECK(counters.at("software").at("ok") == true);
+  CHECK(counters.at("software").at("events").at("task-clock").at("value").get<uint64_t>() > 0);
+  CHECK(j.at("protocol").at("pinned_cpu").get<int>() >= 0);
+  CHECK_FALSE(j.at("simulated").at("levels").empty());
+  CHECK(run("probe").out.find("hardware counters:") != std::string::npos);
+}
+
+TEST_CASE("Every event of every PMU table encodes with Debian's libpfm4 (PMU forced)", "[cli][probe]") {
+  // LIBPFM_FORCE_PMU makes libpfm treat the named PMU as present, so each table is checked on any host.
+  const struct {
+    const char* family;
+    std::vector<const char*> pmus;
+  } tables[] = {{"intel_core", {"skl", "skx", "clx", "icl", "icx", "spr"}},
+                {"amd_zen3", {"amd64_fam19h_zen3", "amd64_fam19h_zen4"}},
+                {"amd_zen2", {"amd64_fam17h_zen2"}}};
+  for (const auto& t : tables)
+    for (const char* pmu : t.pmus) {
+      const auto r = run("probe --json", std::string("LIBPFM_FORCE_PMU=") + pmu);
+      INFO(pmu << ": " << r.err);
+      REQUIRE(r.status == 0);
+      const auto j = nlohmann::json::parse(r.out);
+      const auto& c = j.at("counters");
+      CHECK(c.at("family") == t.family);
+      CHECK(c.at("pmu").at("name") == pmu);
+      for (const auto& e : c.at("events")) {
+        INFO(e.at("key"));
+        CHECK_FALSE(e.at("event").is_null());
+      }
+    }
 }

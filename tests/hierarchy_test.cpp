@@ -29,10 +29,11 @@ void check_equal(const std::vector<LevelSpec>& levels, HierarchyOptions o, const
   replay(ref, trace);
   for (size_t i = 0; i < levels.size(); ++i) {
     const LevelStats f = fast.stats(i), r = ref.result(i);
-    INFO(what << " level " << levels[i].name << " (" << to_string(levels[i]) << ") " << inclusion_name(o.inclusion)
-              << ": accesses " << f.accesses << "/" << r.accesses << " misses " << f.misses << "/" << r.misses
-              << " evictions " << f.evictions << "/" << r.evictions << " writebacks " << f.writebacks << "/" << r.writebacks
-              << " conflict " << f.conflict << "/" << r.conflict);
+    INFO(what << " level " << levels[i].name << " (" << to_string(levels[i]) << ") "
+              << inclusion_name(o.inclusion) << ": accesses " << f.accesses << "/" << r.accesses << " misses "
+              << f.misses << "/" << r.misses << " evictions " << f.evictions << "/" << r.evictions
+              << " writebacks " << f.writebacks << "/" << r.writebacks << " conflict " << f.conflict << "/"
+              << r.conflict);
     CHECK(f == r);
     CHECK(f.hits + f.misses == f.accesses);
     if (o.classify_misses) CHECK(f.compulsory + f.capacity + f.conflict == f.misses);
@@ -54,12 +55,13 @@ const std::vector<std::pair<std::string, std::vector<Access>>>& traces() {
 }  // namespace
 
 TEST_CASE("The fast hierarchy equals the reference for every policy, associativity and set count", "[sim]") {
-  const char* l1s[] = {"L1=1K:1:64",  "L1=3K:1:64",   "L1=2K:2:32", "L1=48K:12:64", "L1=4K:full:64",
-                       "L1=6K:3:64",  "L1=1280:5:64", "L1=4K:8:16"};
+  const char* l1s[] = {"L1=1K:1:64",    "L1=3K:1:64", "L1=2K:2:32",   "L1=48K:12:64",
+                       "L1=4K:full:64", "L1=6K:3:64", "L1=1280:5:64", "L1=4K:8:16"};
   for (const char* l1 : l1s)
     for (const char* policy : {"lru", "plru", "fifo", "random"}) {
       const std::string spec = std::string(l1) + ":" + policy;
-      for (const auto& [name, trace] : traces()) check_equal(specs({spec.c_str()}), {}, trace, name + " " + spec);
+      for (const auto& [name, trace] : traces())
+        check_equal(specs({spec.c_str()}), {}, trace, name + " " + spec);
     }
 }
 
@@ -131,16 +133,16 @@ TEST_CASE("Known answers: streams, thrashing, FIFO against LRU", "[sim]") {
   }
   SECTION("writes allocate and dirty evictions are write-backs") {
     Hierarchy h(specs({"L1=128:1:64", "L2=1K:1:64"}));
-    h.write(0);       // miss, L1 line dirty
-    h.read(128);      // same L1 set: evicts the dirty line -> write-back into L2
+    h.write(0);   // miss, L1 line dirty
+    h.read(128);  // same L1 set: evicts the dirty line -> write-back into L2
     CHECK(h.stats(0).writebacks == 1);
     CHECK(h.stats(1).writebacks == 0);
     CHECK(h.stats(1).accesses == 2);
   }
   SECTION("an access spanning lines is one access per line") {
     Hierarchy h(specs({"L1=4K:4:64"}));
-    h.read(60, 8);    // lines 0 and 1
-    h.read(0, 192);   // lines 0, 1, 2
+    h.read(60, 8);   // lines 0 and 1
+    h.read(0, 192);  // lines 0, 1, 2
     CHECK(h.stats(0).accesses == 5);
     CHECK(h.stats(0).misses == 3);
   }
@@ -163,8 +165,8 @@ TEST_CASE("Addresses at the top of the address space and empty traces", "[sim]")
   Hierarchy h(specs({"L1=4K:4:64", "L2=16K:4:64"}));
   CHECK(h.stats(0).accesses == 0);
   CHECK(h.stats(1).misses == 0);
-  h.read(~uint64_t{0} - 3, 4);   // the last line
-  h.read(~uint64_t{0} - 70, 200); // runs past the top: stops at the last byte (two lines)
+  h.read(~uint64_t{0} - 3, 4);     // the last line
+  h.read(~uint64_t{0} - 70, 200);  // runs past the top: stops at the last byte (two lines)
   CHECK(h.stats(0).accesses == 3);
   CHECK(h.stats(0).misses == 2);
   h.read(~uint64_t{0}, 0);  // empty access: nothing
@@ -221,7 +223,8 @@ TEST_CASE("Sampling error shrinks as the sampled fraction grows", "[sim][samplin
     replay(h, trace);
     errors.push_back(std::abs(double(h.stats(0).misses) - exact) / exact);
   }
-  INFO("errors at 1/64, 1/16, 1/4, 1/2, 1: " << errors[0] << " " << errors[1] << " " << errors[2] << " " << errors[3]);
+  INFO("errors at 1/64, 1/16, 1/4, 1/2, 1: " << errors[0] << " " << errors[1] << " " << errors[2] << " "
+                                             << errors[3]);
   CHECK(errors[4] == 0.0);
   CHECK(errors[0] < 0.2);
   CHECK(errors[3] < errors[0]);

@@ -72,8 +72,10 @@ class Level {
       forget(set, w);
     }
     set.ways[w] = {true, line, dirty};
-    if (spec.policy == Policy::fifo) set.order.insert(set.order.begin(), w);
-    else used(set, w);
+    if (spec.policy == Policy::fifo)
+      set.order.insert(set.order.begin(), w);
+    else
+      used(set, w);
     return v;
   }
 
@@ -128,7 +130,8 @@ class Level {
   size_t choose_victim(Set& set) {
     switch (spec.policy) {
       case Policy::lru:
-      case Policy::fifo: return set.order.back();
+      case Policy::fifo:
+        return set.order.back();
       case Policy::plru: {
         size_t node = 0, lo = 0, size = leaves();
         while (size > 1) {
@@ -174,8 +177,10 @@ class Hierarchy {
     if (end < address) end = ~uint64_t{0};
     for (uint64_t line = address / line_bytes; line <= end / line_bytes; ++line) {
       if (chosen(line)) {
-        if (options.inclusion == Inclusion::exclusive) exclusive(line, write);
-        else demand(0, line * line_bytes, write);
+        if (options.inclusion == Inclusion::exclusive)
+          exclusive(line, write);
+        else
+          demand(0, line * line_bytes, write);
       }
       if (line == ~uint64_t{0}) break;
     }
@@ -186,8 +191,8 @@ class Hierarchy {
     const uint64_t sets = levels[0].spec.sets(), k = (sets + options.sample_every - 1) / options.sample_every;
     __extension__ typedef unsigned __int128 U128;
     auto scale = [&](uint64_t& v) { v = uint64_t((U128(v) * sets + k / 2) / k); };
-    for (uint64_t* v : {&s.accesses, &s.hits, &s.misses, &s.evictions, &s.writebacks, &s.invalidations, &s.compulsory,
-                        &s.capacity, &s.conflict})
+    for (uint64_t* v : {&s.accesses, &s.hits, &s.misses, &s.evictions, &s.writebacks, &s.invalidations,
+                        &s.compulsory, &s.capacity, &s.conflict})
       scale(*v);
     return s;
   }
@@ -213,9 +218,12 @@ class Hierarchy {
     lru.push_front(line);
     if (lru.size() > levels[i].spec.size / levels[i].spec.line) lru.pop_back();
     if (hit) return;
-    if (fresh) ++stats[i].compulsory;
-    else if (!fa_hit) ++stats[i].capacity;
-    else ++stats[i].conflict;
+    if (fresh)
+      ++stats[i].compulsory;
+    else if (!fa_hit)
+      ++stats[i].capacity;
+    else
+      ++stats[i].conflict;
   }
 
   void demand(size_t i, uint64_t address, bool write) {

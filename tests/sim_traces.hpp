@@ -14,7 +14,8 @@ inline std::vector<Access> random_trace(size_t n, uint64_t span, uint64_t seed, 
   SplitMix64 r(seed);
   std::vector<Access> t;
   for (size_t i = 0; i < n; ++i)
-    t.push_back({r.below(span), 1 + uint32_t(r.below(8)), r.uniform() < write_fraction ? AccessKind::write : AccessKind::read});
+    t.push_back({r.below(span), 1 + uint32_t(r.below(8)),
+                 r.uniform() < write_fraction ? AccessKind::write : AccessKind::read});
   return t;
 }
 
@@ -29,7 +30,8 @@ inline std::vector<Access> stream_trace(size_t lines, uint32_t line_bytes, int p
 inline std::vector<Access> strided_trace(size_t count, uint64_t stride, int passes) {
   std::vector<Access> t;
   for (int p = 0; p < passes; ++p)
-    for (size_t i = 0; i < count; ++i) t.push_back({0x100000 + i * stride, 4, (i + p) % 5 == 0 ? AccessKind::write : AccessKind::read});
+    for (size_t i = 0; i < count; ++i)
+      t.push_back({0x100000 + i * stride, 4, (i + p) % 5 == 0 ? AccessKind::write : AccessKind::read});
   return t;
 }
 
@@ -45,7 +47,8 @@ inline std::vector<Access> ray_trace(size_t rays, uint64_t seed) {
       const int x = int(px), y = int(py), z = int(pz);
       for (int k = 0; k < 2; ++k)
         for (int j = 0; j < 2; ++j)
-          for (int i = 0; i < 2; ++i) t.push_back({uint64_t(((z + k) * n + (y + j)) * n + (x + i)) * 4, 4, AccessKind::read});
+          for (int i = 0; i < 2; ++i)
+            t.push_back({uint64_t(((z + k) * n + (y + j)) * n + (x + i)) * 4, 4, AccessKind::read});
       px += dx * 0.5, py += dy * 0.5, pz += dz * 0.5;
     }
   }
@@ -56,7 +59,9 @@ inline std::vector<Access> ray_trace(size_t rays, uint64_t seed) {
 inline std::vector<Access> unaligned_trace(size_t n, uint64_t seed) {
   SplitMix64 r(seed);
   std::vector<Access> t;
-  for (size_t i = 0; i < n; ++i) t.push_back({r.below(1 << 16) * 7 + 61, 8 + uint32_t(r.below(120)), i % 3 ? AccessKind::read : AccessKind::write});
+  for (size_t i = 0; i < n; ++i)
+    t.push_back({r.below(1 << 16) * 7 + 61, 8 + uint32_t(r.below(120)),
+                 i % 3 ? AccessKind::read : AccessKind::write});
   return t;
 }
 

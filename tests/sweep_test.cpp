@@ -17,9 +17,10 @@ TEST_CASE("Sweep specs parse ranges and lists", "[sweep]") {
   CHECK(s.line == 16);
   const SweepSpec l = parse_sweep("line=64,sizes=48K,1M,ways=12");
   CHECK(l.sizes == std::vector<uint64_t>{48 * 1024, 1 << 20});
-  for (const char* bad : {"sizes=1K", "sizes=1K,ways=1", "sizes=4K..1K,ways=1,line=16", "sizes=1K,ways=0,line=16",
-                          "sizes=1K,ways=1,line=24", "sizes=1K,ways=1,line=16,color=red", "1K,ways=1,line=16",
-                          "sizes=1K,ways=x,line=16", "sizes=1K,ways=1,line=16,line=32"})
+  for (const char* bad :
+       {"sizes=1K", "sizes=1K,ways=1", "sizes=4K..1K,ways=1,line=16", "sizes=1K,ways=0,line=16",
+        "sizes=1K,ways=1,line=24", "sizes=1K,ways=1,line=16,color=red", "1K,ways=1,line=16",
+        "sizes=1K,ways=x,line=16", "sizes=1K,ways=1,line=16,line=32"})
     CHECK_THROWS_AS(parse_sweep(bad), SpecError);
   CHECK_THROWS_AS(LruSweep(parse_sweep("sizes=1K,ways=3,line=16")), SpecError);  // 64 lines, not 3-way sets
 }

@@ -2,10 +2,10 @@
 
 #include <catch2/catch.hpp>
 
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-#include <unistd.h>
 
 #include "raycurve/sim/error.hpp"
 #include "sim_traces.hpp"
@@ -81,19 +81,25 @@ TEST_CASE("Malformed binary traces are refused with the byte offset", "[trace]")
   const std::string magic(kBinMagic);
   CHECK_THROWS_WITH(parse_bin("RCTRACE\x02", "t.bin"), Catch::Contains("not a raycurve binary trace"));
   CHECK_THROWS_WITH(parse_bin("", "t.bin"), Catch::Contains("not a raycurve binary trace"));
-  CHECK_THROWS_WITH(parse_bin(magic + std::string(1, '\0'), "t.bin"), Catch::Contains("byte 8: record truncated"));
+  CHECK_THROWS_WITH(parse_bin(magic + std::string(1, '\0'), "t.bin"),
+                    Catch::Contains("byte 8: record truncated"));
   CHECK_THROWS_WITH(parse_bin(magic + std::string("\x00\x80", 2), "t.bin"), Catch::Contains("truncated"));
-  CHECK_THROWS_WITH(parse_bin(magic + std::string("\x03\x00", 2), "t.bin"), Catch::Contains("bad record tag"));
-  CHECK_THROWS_WITH(parse_bin(magic + std::string("\x08\x00", 2), "t.bin"), Catch::Contains("bad record tag"));
+  CHECK_THROWS_WITH(parse_bin(magic + std::string("\x03\x00", 2), "t.bin"),
+                    Catch::Contains("bad record tag"));
+  CHECK_THROWS_WITH(parse_bin(magic + std::string("\x08\x00", 2), "t.bin"),
+                    Catch::Contains("bad record tag"));
   CHECK_THROWS_WITH(parse_bin(magic + std::string("\x04\x00\x00", 3), "t.bin"), Catch::Contains("size 0"));
-  CHECK_THROWS_WITH(parse_bin(magic + std::string("\x00\xff\xff\xff\xff\xff\xff\xff\xff\xff\x7f", 11), "t.bin"), Catch::Contains("overflows"));
+  CHECK_THROWS_WITH(
+      parse_bin(magic + std::string("\x00\xff\xff\xff\xff\xff\xff\xff\xff\xff\x7f", 11), "t.bin"),
+      Catch::Contains("overflows"));
   // Address -2 (zigzag 3) with size 4 runs past the top of the address space.
   CHECK_THROWS_WITH(parse_bin(magic + "\x04\x03\x04", "t.bin"), Catch::Contains("past the top"));
   CHECK(parse_bin(magic, "t.bin").empty());
 }
 
 TEST_CASE("din writer output reads back; files are read and formats detected", "[trace]") {
-  const auto dir = std::filesystem::temp_directory_path() / ("raycurve-trace-test-" + std::to_string(getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("raycurve-trace-test-" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
   const auto rays = raycurve::sim::testing::ray_trace(5, 9);
   {
@@ -113,6 +119,7 @@ TEST_CASE("din writer output reads back; files are read and formats detected", "
   }
   CHECK(read_trace((dir / "t.bin").string(), TraceFormat::din, true) == rays);
   CHECK(read_trace((dir / "t.din").string(), TraceFormat::bin, true).size() == rays.size() + 1);
-  CHECK_THROWS_WITH(read_trace((dir / "missing.din").string(), TraceFormat::din), Catch::Contains("missing.din: cannot open"));
+  CHECK_THROWS_WITH(read_trace((dir / "missing.din").string(), TraceFormat::din),
+                    Catch::Contains("missing.din: cannot open"));
   std::filesystem::remove_all(dir);
 }

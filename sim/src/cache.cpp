@@ -129,9 +129,12 @@ uint32_t CacheLevel::victim_way(uint64_t set) {
     if (tags_[base + w] == kInvalid) return w;
   switch (spec_.policy) {
     case Policy::lru:
-    case Policy::fifo: return 0;  // handled above
-    case Policy::plru: return plru_victim(set);
-    case Policy::random: return uint32_t((static_cast<Uint128>(next_random()) * ways_) >> 64);
+    case Policy::fifo:
+      return 0;  // handled above
+    case Policy::plru:
+      return plru_victim(set);
+    case Policy::random:
+      return uint32_t((static_cast<Uint128>(next_random()) * ways_) >> 64);
   }
   return 0;
 }
@@ -156,7 +159,9 @@ CacheLevel::Victim CacheLevel::fill(uint64_t line, bool dirty) {
       if (mru_[set] != w) mru2_[set] = mru_[set], mru_[set] = w;
       break;
     case Policy::plru:
-    case Policy::random: touch(set, w); break;
+    case Policy::random:
+      touch(set, w);
+      break;
   }
   return v;
 }

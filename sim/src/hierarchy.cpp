@@ -120,10 +120,14 @@ class FullyAssociativeLru {
   }
   void unlink(uint32_t n) {
     Node& x = nodes_[n];
-    if (x.prev != kNone) nodes_[x.prev].next = x.next;
-    else head_ = x.next;
-    if (x.next != kNone) nodes_[x.next].prev = x.prev;
-    else tail_ = x.prev;
+    if (x.prev != kNone)
+      nodes_[x.prev].next = x.next;
+    else
+      head_ = x.next;
+    if (x.next != kNone)
+      nodes_[x.next].prev = x.prev;
+    else
+      tail_ = x.prev;
     x.prev = x.next = kNone;
   }
   void push_front(uint32_t n) {
@@ -151,9 +155,12 @@ struct Hierarchy::Classifier {
 
 const char* inclusion_name(Inclusion i) noexcept {
   switch (i) {
-    case Inclusion::non_inclusive: return "non-inclusive";
-    case Inclusion::inclusive: return "inclusive";
-    case Inclusion::exclusive: return "exclusive";
+    case Inclusion::non_inclusive:
+      return "non-inclusive";
+    case Inclusion::inclusive:
+      return "inclusive";
+    case Inclusion::exclusive:
+      return "exclusive";
   }
   return "?";
 }
@@ -169,7 +176,10 @@ __extension__ typedef unsigned __int128 Uint128;
 }  // namespace
 
 SetSampler::SetSampler(uint64_t sets, uint32_t every)
-    : sets_(sets), chosen_((sets + every - 1) / every), multiplier_(2654435761u), pow2_(std::has_single_bit(sets)) {
+    : sets_(sets),
+      chosen_((sets + every - 1) / every),
+      multiplier_(2654435761u),
+      pow2_(std::has_single_bit(sets)) {
   // A multiplier coprime with the set count makes s -> s * m mod sets a permutation.
   while (std::gcd(multiplier_, sets_) != 1) multiplier_ += 2;
 }
@@ -185,7 +195,8 @@ uint64_t SetSampler::scale(uint64_t count) const {
 
 Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
     : options_(options),
-      sampler_(levels.empty() ? 1 : levels.front().sets(), options.sample_every == 0 ? 1 : options.sample_every) {
+      sampler_(levels.empty() ? 1 : levels.front().sets(),
+               options.sample_every == 0 ? 1 : options.sample_every) {
   if (levels.empty()) throw SpecError("a cache hierarchy needs at least one level");
   if (options.sample_every == 0) throw SpecError("set sampling 1/0: the fraction must be 1/N with N >= 1");
   std::set<std::string> names;
@@ -199,7 +210,8 @@ Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
                         std::to_string(levels.front().line) + ")");
   for (size_t i = 0; i < levels.size(); ++i) {
     levels_.emplace_back(levels[i], options.seed + 0x1000 * i);
-    if (options.classify_misses) classifiers_.push_back(std::make_unique<Classifier>(levels[i].size / levels[i].line));
+    if (options.classify_misses)
+      classifiers_.push_back(std::make_unique<Classifier>(levels[i].size / levels[i].line));
   }
   stats_.resize(levels_.size());
   top_shift_ = levels_.front().line_shift();
@@ -226,8 +238,8 @@ LevelStats Hierarchy::stats(size_t level) const {
     s.hits = s.accesses - s.misses;
   }
   if (options_.sample_every > 1) {
-    for (uint64_t* v : {&s.accesses, &s.hits, &s.misses, &s.evictions, &s.writebacks, &s.invalidations, &s.compulsory,
-                        &s.capacity, &s.conflict})
+    for (uint64_t* v : {&s.accesses, &s.hits, &s.misses, &s.evictions, &s.writebacks, &s.invalidations,
+                        &s.compulsory, &s.capacity, &s.conflict})
       *v = sampler_.scale(*v);
   }
   return s;
@@ -239,15 +251,20 @@ void Hierarchy::classify(size_t level, uint64_t line, bool hit) {
   const bool shadow_hit = c.shadow.access(line);
   if (hit) return;
   LevelStats& s = stats_[level];
-  if (fresh) ++s.compulsory;
-  else if (!shadow_hit) ++s.capacity;
-  else ++s.conflict;
+  if (fresh)
+    ++s.compulsory;
+  else if (!shadow_hit)
+    ++s.capacity;
+  else
+    ++s.conflict;
 }
 
 void Hierarchy::access_line_slow(uint64_t top_line, bool write) {
   const uint64_t address = top_line << top_shift_;
-  if (options_.inclusion == Inclusion::exclusive) demand_exclusive(address, write);
-  else demand(0, address, write);
+  if (options_.inclusion == Inclusion::exclusive)
+    demand_exclusive(address, write);
+  else
+    demand(0, address, write);
   last_line_ = top_line;
   last_dirty_ = write;
 }

@@ -68,21 +68,24 @@ SweepSpec parse_sweep(const std::string& text) {
   if (values["line"].size() != 1) throw SpecError("sweep '" + text + "': line= takes one value");
   const uint64_t line = number(values["line"][0], "line", text);
   if (line < 2 || !std::has_single_bit(line) || line > (1u << 20))
-    throw SpecError("sweep '" + text + "': line " + values["line"][0] + " is not a power of two from 2 to 1M");
+    throw SpecError("sweep '" + text + "': line " + values["line"][0] +
+                    " is not a power of two from 2 to 1M");
   spec.line = uint32_t(line);
   return spec;
 }
 
 LruSweep::LruSweep(const SweepSpec& spec) : spec_(spec), shift_(unsigned(std::countr_zero(spec.line))) {
-  if (spec.sizes.empty() || spec.ways.empty()) throw SpecError("a sweep needs at least one size and one way count");
-  if (!std::has_single_bit(spec.line) || spec.line < 2) throw SpecError("sweep line size must be a power of two >= 2");
+  if (spec.sizes.empty() || spec.ways.empty())
+    throw SpecError("a sweep needs at least one size and one way count");
+  if (!std::has_single_bit(spec.line) || spec.line < 2)
+    throw SpecError("sweep line size must be a power of two >= 2");
   std::map<uint64_t, uint32_t> depth;  // set count -> deepest associativity asked for
   for (uint64_t size : spec.sizes)
     for (uint32_t ways : spec.ways) {
       const uint64_t per_set = uint64_t{ways} * spec.line;
       if (size % per_set != 0 || size < per_set)
-        throw SpecError("sweep: " + std::to_string(size) + " bytes do not divide into sets of " + std::to_string(ways) +
-                        " ways of " + std::to_string(spec.line) + "-byte lines");
+        throw SpecError("sweep: " + std::to_string(size) + " bytes do not divide into sets of " +
+                        std::to_string(ways) + " ways of " + std::to_string(spec.line) + "-byte lines");
       uint32_t& d = depth[size / per_set];
       d = std::max(d, ways);
     }
@@ -119,7 +122,8 @@ std::vector<SweepResult> LruSweep::results() const {
   for (uint64_t size : spec_.sizes)
     for (uint32_t ways : spec_.ways) {
       const uint64_t sets = size / (uint64_t{ways} * spec_.line);
-      const Group& g = *std::find_if(groups_.begin(), groups_.end(), [&](const Group& x) { return x.sets == sets; });
+      const Group& g =
+          *std::find_if(groups_.begin(), groups_.end(), [&](const Group& x) { return x.sets == sets; });
       uint64_t hits = repeats_;
       for (uint32_t d = 0; d < ways; ++d) hits += g.histogram[d];
       out.push_back({size, ways, spec_.line, sets, accesses_, hits, accesses_ - hits});

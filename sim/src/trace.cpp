@@ -13,7 +13,9 @@ namespace raycurve::sim {
 
 namespace {
 
-bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r'; }
+bool is_space(char c) {
+  return c == ' ' || c == '\t' || c == '\r';
+}
 
 // Parses hex (optional 0x prefix) of at most 16 digits; false on anything else.
 bool parse_hex(std::string_view s, uint64_t& v, bool& overflow) {
@@ -30,10 +32,14 @@ bool parse_hex(std::string_view s, uint64_t& v, bool& overflow) {
   v = 0;
   for (char c : s) {
     int d;
-    if (c >= '0' && c <= '9') d = c - '0';
-    else if (c >= 'a' && c <= 'f') d = c - 'a' + 10;
-    else if (c >= 'A' && c <= 'F') d = c - 'A' + 10;
-    else return false;
+    if (c >= '0' && c <= '9')
+      d = c - '0';
+    else if (c >= 'a' && c <= 'f')
+      d = c - 'a' + 10;
+    else if (c >= 'A' && c <= 'F')
+      d = c - 'A' + 10;
+    else
+      return false;
     v = v << 4 | uint64_t(d);
   }
   return true;
@@ -74,7 +80,8 @@ std::vector<Access> parse_din(std::string_view text, const std::string& name) {
       a.kind = AccessKind(label[0] - '0');
       expected = 2;
     } else if (label == "3" || label == "4") {
-      throw fail("traditional din label " + std::string(label) + " (" + (label == "3" ? "escape" : "cache flush") +
+      throw fail("traditional din label " + std::string(label) + " (" +
+                 (label == "3" ? "escape" : "cache flush") +
                  ") is not supported; expected 0 (read), 1 (write) or 2 (instruction fetch)");
     } else {
       throw fail("unknown access type '" + std::string(label) +
@@ -82,7 +89,8 @@ std::vector<Access> parse_din(std::string_view text, const std::string& name) {
     }
     if (fields.size() != expected)
       throw fail("expected " + std::to_string(expected) + " fields (" +
-                 (expected == 3 ? "r|w|i HEXADDR HEXSIZE" : "LABEL HEXADDR") + "), got " + std::to_string(fields.size()));
+                 (expected == 3 ? "r|w|i HEXADDR HEXSIZE" : "LABEL HEXADDR") + "), got " +
+                 std::to_string(fields.size()));
     bool overflow = false;
     if (!parse_hex(fields[1], a.address, overflow))
       throw fail(overflow ? "address " + std::string(fields[1]) + " overflows 64 bits"
@@ -90,7 +98,8 @@ std::vector<Access> parse_din(std::string_view text, const std::string& name) {
     if (expected == 3) {
       uint64_t size = 0;
       if (!parse_hex(fields[2], size, overflow))
-        throw fail(overflow ? "size " + std::string(fields[2]) + " overflows" : "size '" + std::string(fields[2]) + "' is not hexadecimal");
+        throw fail(overflow ? "size " + std::string(fields[2]) + " overflows"
+                            : "size '" + std::string(fields[2]) + "' is not hexadecimal");
       if (size == 0) throw fail("size 0: an access covers at least one byte");
       if (size > 0xffffffffULL) throw fail("size " + std::string(fields[2]) + " exceeds ffffffff");
       a.size = uint32_t(size);
@@ -134,7 +143,8 @@ std::vector<Access> parse_bin(std::string_view bytes, const std::string& name) {
     address += delta;
     if (tag & 4) {
       const uint64_t s = varint(record);
-      if (s == 0 || s > 0xffffffffULL) throw fail(record, "size " + std::to_string(s) + " not in 1..4294967295");
+      if (s == 0 || s > 0xffffffffULL)
+        throw fail(record, "size " + std::to_string(s) + " not in 1..4294967295");
       size = uint32_t(s);
     }
     if (address + (size - 1) < address) throw fail(record, "access runs past the top of the address space");
@@ -150,13 +160,16 @@ std::vector<Access> read_trace(const std::string& path, TraceFormat format, bool
   ss << in.rdbuf();
   if (in.bad()) throw TraceError(path + ": read error");
   const std::string data = ss.str();
-  if (detect) format = std::string_view(data).substr(0, kBinMagic.size()) == kBinMagic ? TraceFormat::bin : TraceFormat::din;
+  if (detect)
+    format =
+        std::string_view(data).substr(0, kBinMagic.size()) == kBinMagic ? TraceFormat::bin : TraceFormat::din;
   return format == TraceFormat::bin ? parse_bin(data, path) : parse_din(data, path);
 }
 
 void DinWriter::access(uint64_t address, uint32_t size, bool write) {
   char buf[48];
-  const int n = std::snprintf(buf, sizeof buf, "%c %llx %x\n", write ? 'w' : 'r', static_cast<unsigned long long>(address), size);
+  const int n = std::snprintf(buf, sizeof buf, "%c %llx %x\n", write ? 'w' : 'r',
+                              static_cast<unsigned long long>(address), size);
   out_.write(buf, n);
 }
 
@@ -166,9 +179,13 @@ void DinWriter::instruction(uint64_t address, uint32_t size) {
   out_.write(buf, n);
 }
 
-BinWriter::BinWriter(std::ostream& out) : out_(out) { buf_.append(kBinMagic); }
+BinWriter::BinWriter(std::ostream& out) : out_(out) {
+  buf_.append(kBinMagic);
+}
 
-BinWriter::~BinWriter() { flush(); }
+BinWriter::~BinWriter() {
+  flush();
+}
 
 void BinWriter::flush() {
   out_.write(buf_.data(), std::streamsize(buf_.size()));

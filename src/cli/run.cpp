@@ -6,8 +6,10 @@
 #include <string>
 
 #include "cli.hpp"
+#include "raycurve/counters.hpp"
 #include "raycurve/error.hpp"
 #include "raycurve/report.hpp"
+#include "raycurve/topology.hpp"
 
 namespace raycurve::cli {
 
@@ -43,10 +45,16 @@ int run_run(const RunArgs& a) {
     }
   }
   progress.finish();
-  const nlohmann::json doc = {{"schema", kReportSchema},
-                              {"context", report_context()},
-                              {"studies", {"coherence"}},
-                              {"results", results}};
+  nlohmann::json context = report_context();
+  // What raycurve probe says of this machine: the caches, the counters (or why there are none), the
+  // protocol facts. The studies of today do not measure yet; the suite's experiments will.
+  const Topology topo = discover_topology();
+  context["caches"] = to_json(topo).at("caches");
+  context["topology_flags"] = topo.flags;
+  context["counters"] = to_json(counter_support());
+  context["protocol"] = to_json(protocol_facts());
+  const nlohmann::json doc = {
+      {"schema", kReportSchema}, {"context", context}, {"studies", {"coherence"}}, {"results", results}};
   write_file_atomically(path, doc.dump(2) + "\n");
   CoherenceOptions shown = base;
   shown.voxel_bytes = {4};

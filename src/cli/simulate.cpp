@@ -66,11 +66,14 @@ uint32_t parse_fraction(const std::string& text) {
 
 int run_simulate(const SimulateArgs& a) {
   if (a.caches.empty() == a.sweep.empty())
-    throw UsageError("give the hierarchy with --cache NAME=SIZE:WAYS:LINE[:POLICY] (one per level), or --sweep");
+    throw UsageError(
+        "give the hierarchy with --cache NAME=SIZE:WAYS:LINE[:POLICY] (one per level), or --sweep");
   TraceFormat format = TraceFormat::din;
   const bool detect = a.format.empty();
-  if (a.format == "bin") format = TraceFormat::bin;
-  else if (!detect && a.format != "din") throw UsageError("--format: '" + a.format + "' (expected din or bin)");
+  if (a.format == "bin")
+    format = TraceFormat::bin;
+  else if (!detect && a.format != "din")
+    throw UsageError("--format: '" + a.format + "' (expected din or bin)");
 
   // Options first (exit 2 before reading a possibly large file), then the trace (exit 1 on bad content).
   std::vector<LevelSpec> levels;
@@ -86,7 +89,8 @@ int run_simulate(const SimulateArgs& a) {
   options.classify_misses = !a.no_classify;
   options.seed = parse_uint(a.seed, "--seed", 0, UINT64_MAX);
   const uint32_t sample = a.sample.empty() ? 1 : parse_fraction(a.sample);
-  if (sample > 1 && !a.sweep.empty()) throw UsageError("--sample-sets applies to --cache hierarchies, not to --sweep");
+  if (sample > 1 && !a.sweep.empty())
+    throw UsageError("--sample-sets applies to --cache hierarchies, not to --sweep");
 
   std::vector<Access> trace;
   try {
@@ -97,14 +101,21 @@ int run_simulate(const SimulateArgs& a) {
   uint64_t data = 0, fetches = 0;
   for (const Access& x : trace) (x.kind == AccessKind::instruction ? fetches : data)++;
 
-  nlohmann::json out = {{"trace", a.trace}, {"trace_accesses", data}, {"instruction_fetches_skipped", fetches}};
+  nlohmann::json out = {
+      {"trace", a.trace}, {"trace_accesses", data}, {"instruction_fetches_skipped", fetches}};
   if (!a.sweep.empty()) {
     LruSweep sweep(sweep_spec);
     const double s = replay(sweep, trace);
     nlohmann::json rows = nlohmann::json::array();
     for (const SweepResult& r : sweep.results())
-      rows.push_back({{"size", r.size}, {"ways", r.ways}, {"line", r.line}, {"sets", r.sets}, {"policy", "lru"},
-                      {"accesses", r.accesses}, {"hits", r.hits}, {"misses", r.misses},
+      rows.push_back({{"size", r.size},
+                      {"ways", r.ways},
+                      {"line", r.line},
+                      {"sets", r.sets},
+                      {"policy", "lru"},
+                      {"accesses", r.accesses},
+                      {"hits", r.hits},
+                      {"misses", r.misses},
                       {"miss_ratio", r.accesses ? double(r.misses) / double(r.accesses) : 0.0}});
     out["sweep"] = a.sweep;
     out["results"] = rows;
@@ -114,12 +125,15 @@ int run_simulate(const SimulateArgs& a) {
     } else {
       std::printf("%llu data accesses (%llu instruction fetches skipped), LRU sweep in one pass: %.3f s\n\n",
                   static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches), s);
-      std::printf("%12s %6s %6s %8s %14s %14s %10s\n", "size", "ways", "line", "sets", "accesses", "misses", "miss ratio");
+      std::printf("%12s %6s %6s %8s %14s %14s %10s\n", "size", "ways", "line", "sets", "accesses", "misses",
+                  "miss ratio");
       for (const auto& r : rows)
-        std::printf("%12llu %6u %6u %8llu %14llu %14llu %10.5f\n", static_cast<unsigned long long>(r["size"].get<uint64_t>()),
-                    r["ways"].get<uint32_t>(), r["line"].get<uint32_t>(), static_cast<unsigned long long>(r["sets"].get<uint64_t>()),
+        std::printf("%12llu %6u %6u %8llu %14llu %14llu %10.5f\n",
+                    static_cast<unsigned long long>(r["size"].get<uint64_t>()), r["ways"].get<uint32_t>(),
+                    r["line"].get<uint32_t>(), static_cast<unsigned long long>(r["sets"].get<uint64_t>()),
                     static_cast<unsigned long long>(r["accesses"].get<uint64_t>()),
-                    static_cast<unsigned long long>(r["misses"].get<uint64_t>()), r["miss_ratio"].get<double>());
+                    static_cast<unsigned long long>(r["misses"].get<uint64_t>()),
+                    r["miss_ratio"].get<double>());
     }
     return 0;
   }
@@ -140,17 +154,19 @@ int run_simulate(const SimulateArgs& a) {
     nlohmann::json err = nlohmann::json::array();
     for (size_t i = 0; i < levels.size(); ++i) {
       const LevelStats e = sampled->stats(i), f = full.stats(i);
-      err.push_back({{"name", levels[i].name},
-                     {"misses_estimate", e.misses},
-                     {"misses_full", f.misses},
-                     {"relative_error", f.misses ? (double(e.misses) - double(f.misses)) / double(f.misses) : 0.0}});
+      err.push_back(
+          {{"name", levels[i].name},
+           {"misses_estimate", e.misses},
+           {"misses_full", f.misses},
+           {"relative_error", f.misses ? (double(e.misses) - double(f.misses)) / double(f.misses) : 0.0}});
     }
     sampling = {{"fraction", "1/" + std::to_string(sample)},
                 {"simulate_seconds_full", full_s},
                 {"speedup", shown_s > 0 ? full_s / shown_s : 0.0},
                 {"levels", err}};
   }
-  for (size_t i = 0; i < levels.size(); ++i) lv.push_back(level_json(levels[i], shown->stats(i), options.classify_misses));
+  for (size_t i = 0; i < levels.size(); ++i)
+    lv.push_back(level_json(levels[i], shown->stats(i), options.classify_misses));
   out["inclusion"] = inclusion_name(options.inclusion);
   out["levels"] = lv;
   out["simulate_seconds"] = shown_s;
@@ -160,14 +176,17 @@ int run_simulate(const SimulateArgs& a) {
     return 0;
   }
   std::printf("%llu data accesses (%llu instruction fetches skipped), %s, simulated in %.3f s%s\n\n",
-              static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches), inclusion_name(options.inclusion),
-              shown_s, sample > 1 ? (" (1/" + std::to_string(sample) + " of the sets, scaled)").c_str() : "");
-  std::printf("%-8s %-22s %14s %14s %10s %12s %12s", "level", "spec", "accesses", "misses", "miss ratio", "evictions", "writebacks");
+              static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches),
+              inclusion_name(options.inclusion), shown_s,
+              sample > 1 ? (" (1/" + std::to_string(sample) + " of the sets, scaled)").c_str() : "");
+  std::printf("%-8s %-22s %14s %14s %10s %12s %12s", "level", "spec", "accesses", "misses", "miss ratio",
+              "evictions", "writebacks");
   if (options.classify_misses) std::printf(" %12s %12s %12s", "compulsory", "capacity", "conflict");
   std::printf("\n");
   for (const auto& l : lv) {
     std::printf("%-8s %-22s %14llu %14llu %10.5f %12llu %12llu", l["name"].get<std::string>().c_str(),
-                l["spec"].get<std::string>().c_str(), static_cast<unsigned long long>(l["accesses"].get<uint64_t>()),
+                l["spec"].get<std::string>().c_str(),
+                static_cast<unsigned long long>(l["accesses"].get<uint64_t>()),
                 static_cast<unsigned long long>(l["misses"].get<uint64_t>()), l["miss_ratio"].get<double>(),
                 static_cast<unsigned long long>(l["evictions"].get<uint64_t>()),
                 static_cast<unsigned long long>(l["writebacks"].get<uint64_t>()));
@@ -178,10 +197,11 @@ int run_simulate(const SimulateArgs& a) {
     std::printf("\n");
   }
   if (sample > 1) {
-    std::printf("\nsampling 1/%u: %.1fx faster than the full run (%.3f s); error of the miss estimate:", sample,
-                sampling["speedup"].get<double>(), full_s);
+    std::printf("\nsampling 1/%u: %.1fx faster than the full run (%.3f s); error of the miss estimate:",
+                sample, sampling["speedup"].get<double>(), full_s);
     for (const auto& e : sampling["levels"])
-      std::printf(" %s %+.2f%%", e["name"].get<std::string>().c_str(), 100 * e["relative_error"].get<double>());
+      std::printf(" %s %+.2f%%", e["name"].get<std::string>().c_str(),
+                  100 * e["relative_error"].get<double>());
     std::printf("\n");
   }
   return 0;
@@ -191,25 +211,31 @@ int run_simulate(const SimulateArgs& a) {
 
 void add_simulate(CLI::App& app, Action& action) {
   auto args = std::make_shared<SimulateArgs>();
-  CLI::App* sub = app.add_subcommand("simulate", "Run the cache simulator on an address trace (din or binary)");
+  CLI::App* sub =
+      app.add_subcommand("simulate", "Run the cache simulator on an address trace (din or binary)");
   sub->footer(
       "Examples:\n"
       "  raycurve simulate --trace t.din --cache L1=48K:12:64 --cache L2=1M:8:64:plru\n"
       "  raycurve simulate --trace t.din --sweep sizes=1K..512K,ways=1,2,4,line=16 --json\n"
       "  raycurve simulate --trace t.bin --cache L1=32K:8:64 --sample-sets 1/16\n"
-      "Cache spec: NAME=SIZE:WAYS:LINE[:POLICY]; SIZE with K/M/G; WAYS a number or 'full'; POLICY lru (default),\n"
+      "Cache spec: NAME=SIZE:WAYS:LINE[:POLICY]; SIZE with K/M/G; WAYS a number or 'full'; POLICY lru "
+      "(default),\n"
       "plru, fifo or random. Levels are listed from the top. Traces: extended din 'r|w|i HEXADDR HEXSIZE',\n"
-      "traditional din 'LABEL HEXADDR', or raycurve's binary format (see the README); instruction fetches are\n"
+      "traditional din 'LABEL HEXADDR', or raycurve's binary format (see the README); instruction fetches "
+      "are\n"
       "skipped and counted. With --sample-sets 1/N only 1/N of the sets are simulated and scaled, and the\n"
-      "estimate's error against a full run is reported with the speed-up. simulate_seconds excludes loading.");
+      "estimate's error against a full run is reported with the speed-up. simulate_seconds excludes "
+      "loading.");
   sub->add_option("--trace", args->trace, "Trace file")->required();
   sub->add_option("--format", args->format, "din or bin (default: detected from the file's first bytes)");
-  sub->add_option("--cache", args->caches, "A level, from the top: NAME=SIZE:WAYS:LINE[:POLICY] (repeat per level)");
+  sub->add_option("--cache", args->caches,
+                  "A level, from the top: NAME=SIZE:WAYS:LINE[:POLICY] (repeat per level)");
   sub->add_option("--inclusion", args->inclusion, "non-inclusive (default), inclusive or exclusive");
   sub->add_option("--sample-sets", args->sample, "Simulate 1/N of the sets (N = 1..64) and report the error");
   sub->add_option("--sweep", args->sweep, "LRU sweep in one pass: sizes=A..B|list,ways=list,line=N");
   sub->add_option("--seed", args->seed, "Seed of random replacement (default 1)");
-  sub->add_flag("--no-classify", args->no_classify, "Skip the compulsory/capacity/conflict breakdown (faster)");
+  sub->add_flag("--no-classify", args->no_classify,
+                "Skip the compulsory/capacity/conflict breakdown (faster)");
   sub->add_flag("--json", args->json, "Print one JSON object instead of the table");
   sub->callback([args, &action] { action = [args] { return run_simulate(*args); }; });
 }

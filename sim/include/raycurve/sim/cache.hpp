@@ -112,15 +112,20 @@ class CacheLevel {
     }
     switch (spec_.policy) {
       case Policy::lru:
-        if (!order_.empty()) order_[set] = move_to_front(order_[set], way);
-        else stamp_[set * ways_ + way] = ++clock_;
+        if (!order_.empty())
+          order_[set] = move_to_front(order_[set], way);
+        else
+          stamp_[set * ways_ + way] = ++clock_;
         break;
       case Policy::plru:
-        if (!plru_words_.empty()) plru_words_[set] = (plru_words_[set] & ~path_mask_[way]) | path_bits_[way];
-        else plru_touch(set, way);
+        if (!plru_words_.empty())
+          plru_words_[set] = (plru_words_[set] & ~path_mask_[way]) | path_bits_[way];
+        else
+          plru_touch(set, way);
         break;
       case Policy::fifo:
-      case Policy::random: break;
+      case Policy::random:
+        break;
     }
   }
   void plru_touch(uint64_t set, uint32_t way);
@@ -134,7 +139,7 @@ class CacheLevel {
   unsigned line_shift_;
   bool sets_pow2_;
   uint64_t set_mask_;
-  uint32_t plru_leaves_ = 1;  // ways rounded up to a power of two
+  uint32_t plru_leaves_ = 1;    // ways rounded up to a power of two
   std::vector<uint64_t> tags_;  // sets * ways, then 16 invalid entries of padding for find_way
   // Recency (lru) or fill order (fifo). Up to 16 ways: one word per set holding the way numbers as 4-bit
   // digits, most recent first, updated with a few bit operations; wider sets: a time stamp per way.

@@ -1,8 +1,8 @@
 // Cache level specifications: NAME=SIZE:WAYS:LINE[:POLICY], e.g. L1=48K:12:64, L2=1M:8:64:plru,
 // LLC=8M:full:64:random. SIZE in bytes with an optional K, M or G suffix (powers of 1024); WAYS a number or
-// "full" (one set); LINE a power of two of at least 2 bytes; POLICY lru (the default), plru, fifo or random. The set count is
-// SIZE / (WAYS * LINE) and need not be a power of two (a 48K 12-way cache has 64 sets, a 1.25M 10-way one
-// 2048; 40K 10-way has 64: the set index is the line address modulo the set count).
+// "full" (one set); LINE a power of two of at least 2 bytes; POLICY lru (the default), plru, fifo or random.
+// The set count is SIZE / (WAYS * LINE) and need not be a power of two (a 48K 12-way cache has 64 sets,
+// a 1.25M 10-way one 2048; 40K 10-way has 64: the set index is the line address modulo the set count).
 #pragma once
 
 #include <cstdint>

@@ -1,0 +1,116 @@
+// raycurve probe: what this machine offers for measurement: its caches (hwloc, checked), the simulator
+// hierarchy they give, hardware counters (libpfm4 + perf_event) or why there are none, software counters,
+// and the facts of the measurement protocol.
+#include <cstdio>
+#include <string>
+
+#include "cli.hpp"
+#include "raycurve/counters.hpp"
+#include "raycurve/topology.hpp"
+
+namespace raycurve::cli {
+
+namespace {
+
+struct ProbeArgs {
+  bool json = false;
+};
+
+nlohmann::json software_check() {
+  EventList events;
+  for (const std::string& s : kSoftwareEvents) events.push_back({s, s});
+  CounterGroup g(events);
+  if (!g.ok()) return {{"ok", false}, {"reason", g.reason()}};
+  g.start();
+  volatile uint64_t acc = 0;
+  for (uint64_t i = 0; i < 2000000; ++i) acc = acc + i * i;
+  g.stop();
+  nlohmann::json values = nlohmann::json::object();
+  bool ok = true;
+  for (const CounterValue& v : g.read()) {
+    values[v.key] = to_json(v);
+    ok = ok && v.flags.empty();
+  }
+  return {{"ok", ok}, {"events", values}};
+}
+
+int run_probe(const ProbeArgs& a) {
+  const int cpu = pin_to_current_cpu();
+  const Topology topo = discover_topology(cpu);
+  const SimulatedHierarchy sim = to_simulated(topo, sim::Policy::lru);
+  const CounterSupport counters = counter_support();
+  nlohmann::json j = to_json(topo);
+  nlohmann::json levels = nlohmann::json::array();
+  for (const auto& l : sim.levels) levels.push_back(sim::to_string(l));
+  j["simulated"] = {{"levels", levels}, {"notes", sim.notes}};
+  j["counters"] = to_json(counters);
+  j["counters"]["software"] = software_check();
+  j["protocol"] = to_json(protocol_facts());
+  if (a.json) {
+    std::printf("%s\n", j.dump(2).c_str());
+    return 0;
+  }
+  std::printf("caches (%s, processing unit %d):\n", topo.source.c_str(), topo.pu);
+  for (const CacheInfo& c : topo.caches) {
+    std::string flags;
+    for (const auto& f : c.flags) flags += (flags.empty() ? "  [" : ", ") + f;
+    if (!flags.empty()) flags += "]";
+    std::printf("  L%u %-11s %10llu bytes  %3u-byte lines  %s ways  shared by %u%s\n", c.level,
+                cache_type_name(c.type), static_cast<unsigned long long>(c.size), c.line,
+                c.ways < 0    ? "full"
+                : c.ways == 0 ? "unknown"
+                              : std::to_string(c.ways).c_str(),
+                c.shared_by, flags.c_str());
+  }
+  for (const auto& f : topo.flags) std::printf("  note: %s\n", f.c_str());
+  std::printf("simulated hierarchy:");
+  for (const auto& l : sim.levels) std::printf(" %s", sim::to_string(l).c_str());
+  std::printf("\n");
+  for (const auto& n : sim.notes) std::printf("  %s\n", n.c_str());
+  std::printf("hardware counters: %s\n",
+              counters.reason.empty() ? "available" : ("unavailable: " + counters.reason).c_str());
+  std::printf("  libpfm %s, PMU %s, event table %s\n", counters.libpfm_version.c_str(),
+              counters.pmu ? (counters.pmu->name + " (" + counters.pmu->description + ", " +
+                              std::to_string(counters.pmu->counters) + " counters)")
+                                 .c_str()
+                           : "none detected",
+              counters.family.c_str());
+  for (const EventChoice& e : counters.hardware)
+    std::printf("  %-22s %s\n", e.key.c_str(),
+                e.encoded.empty() ? ("(not encodable: " + e.request + ")").c_str() : e.encoded.c_str());
+  const auto sw = j["counters"]["software"];
+  std::printf("software counters: %s\n",
+              sw["ok"].get<bool>()
+                  ? "working"
+                  : ("failed: " + sw.value("reason", std::string("flagged values"))).c_str());
+  const auto p = j["protocol"];
+  std::printf(
+      "protocol: %s, pinned to CPU %d, perf_event_paranoid %s, NMI watchdog %s, THP %s, hypervisor %s\n",
+      p["kernel"].get<std::string>().c_str(), p["pinned_cpu"].get<int>(),
+      p["perf_event_paranoid"].is_null() ? "unknown"
+                                         : std::to_string(p["perf_event_paranoid"].get<int>()).c_str(),
+      p["nmi_watchdog"].get<std::string>().c_str(), p["transparent_hugepages"].get<std::string>().c_str(),
+      p["hypervisor"].get<bool>() ? "yes" : "no");
+  return 0;
+}
+
+}  // namespace
+
+void add_probe(CLI::App& app, Action& action) {
+  auto args = std::make_shared<ProbeArgs>();
+  CLI::App* sub =
+      app.add_subcommand("probe", "Show the caches, counters and measurement facts of this machine");
+  sub->footer(
+      "Caches come from hwloc for the CPU this process is pinned to, with implausible values flagged (e.g. "
+      "an\n"
+      "L3 over 256 MB per processing unit); the simulated hierarchy says what it assumes. Hardware counters "
+      "are\n"
+      "encoded with libpfm4 from one event table per PMU family and opened with perf_event_open; when that "
+      "is\n"
+      "impossible the reason is given (no PMU, not permitted, unknown event). Software counters are checked\n"
+      "through the same path.");
+  sub->add_flag("--json", args->json, "Print one JSON object: caches, simulated, counters, protocol");
+  sub->callback([args, &action] { action = [args] { return run_probe(*args); }; });
+}
+
+}  // namespace raycurve::cli

@@ -1,0 +1,401 @@
+#include "raycurve/counters.hpp"
+
+#include <dlfcn.h>
+#include <fcntl.h>
+#include <linux/perf_event.h>
+#include <perfmon/pfmlib.h>
+#include <perfmon/pfmlib_perf_event.h>
+#include <sched.h>
+#include <sys/ioctl.h>
+#include <sys/syscall.h>
+#include <sys/utsname.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <climits>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+
+namespace raycurve {
+
+namespace {
+
+// One table per PMU family: key -> candidate libpfm strings, tried in order. Names checked against the
+// libpfm4 that Debian ships (tests/counters_test.cpp encodes every one with its PMU forced).
+const std::vector<EventTableInfo> kTables = {
+    {"intel_core",
+     {"skl", "skx", "clx", "icl", "icx", "spr"},
+     {{"l1d_demand_misses", {"MEM_LOAD_RETIRED:L1_MISS"}},
+      {"l1d_fills", {"L1D:REPLACEMENT"}},
+      {"l2_demand_misses", {"L2_RQSTS:DEMAND_DATA_RD_MISS"}},
+      {"l2_fills", {"L2_LINES_IN:ALL"}},
+      {"instructions", {"INST_RETIRED:ANY_P"}},
+      {"cycles", {"CPU_CLK_UNHALTED:THREAD_P", "CPU_CLK_UNHALTED"}},
+      {"dtlb_misses", {"DTLB_LOAD_MISSES:WALK_COMPLETED"}}}},
+    {"amd_zen3",
+     {"amd64_fam19h_zen3", "amd64_fam19h_zen4"},
+     {{"l1d_demand_misses", {"MAB_ALLOCATION_BY_TYPE:LS"}},
+      {"l1d_fills",
+       {"ANY_DATA_CACHE_FILLS_FROM_SYSTEM:LCL_L2:INT_CACHE:EXT_CACHE_LCL:MEM_IO_LCL:EXT_CACHE_RMT:MEM_IO_RMT",
+        "ANY_DATA_CACHE_FILLS_FROM_SYSTEM:LCL_L2:LOCAL_CCX:NEAR_CACHE_NEAR_FAR:DRAM_IO_NEAR:FAR_CACHE_NEAR_"
+        "FAR:"
+        "DRAM_IO_FAR:ALT_MEM_NEAR_FAR"}},
+      {"l2_demand_misses", {"CORE_TO_L2_CACHEABLE_REQUEST_ACCESS_STATUS:LS_RD_BLK_C"}},
+      {"l2_prefetch_requests", {"REQUESTS_TO_L2_GROUP1:L2_HW_PF"}},
+      {"instructions", {"RETIRED_INSTRUCTIONS"}},
+      {"cycles", {"CYCLES_NOT_IN_HALT"}},
+      {"dtlb_misses",
+       {"L1_DTLB_MISS:TLB_RELOAD_4K_L2_MISS:TLB_RELOAD_2M_L2_MISS:TLB_RELOAD_1G_L2_MISS:TLB_RELOAD_COALESCED_"
+        "PAGE_MISS:"
+        "TLB_RELOAD_4K_L2_HIT:TLB_RELOAD_2M_L2_HIT:TLB_RELOAD_1G_L2_HIT:TLB_RELOAD_COALESCED_PAGE_HIT"}}}},
+    {"amd_zen2",
+     {"amd64_fam17h_zen2"},  // Zen 1 lacks a data-cache fill event in libpfm 4.13: generic there
+     {{"l1d_fills",
+       {"DATA_CACHE_REFILLS_FROM_SYSTEM:MABRESP_LCL_L2:LS_MABRESP_LCL_CACHE:LS_MABRESP_LCL_DRAM:LS_MABRESP_"
+        "RMT_CACHE:"
+        "LS_MABRESP_RMT_DRAM"}},
+      {"l2_demand_misses", {"CORE_TO_L2_CACHEABLE_REQUEST_ACCESS_STATUS:LS_RD_BLK_C"}},
+      {"l2_prefetch_requests", {"REQUESTS_TO_L2_GROUP1:L2_HW_PF"}},
+      {"instructions", {"RETIRED_INSTRUCTIONS"}},
+      {"cycles", {"CYCLES_NOT_IN_HALT"}},
+      {"dtlb_misses",
+       {"L1_DTLB_MISS:TLB_RELOAD_4K_L2_MISS:TLB_RELOAD_2M_L2_MISS:TLB_RELOAD_1G_L2_MISS:TLB_RELOAD_COALESCED_"
+        "PAGE_MISS:"
+        "TLB_RELOAD_4K_L2_HIT:TLB_RELOAD_2M_L2_HIT:TLB_RELOAD_1G_L2_HIT:TLB_RELOAD_COALESCED_PAGE_HIT"}}}},
+    // The kernel's generic events, when no table knows the PMU: coarser, marked generic in reports.
+    {"generic",
+     {},
+     {{"l1d_demand_misses", {"perf::L1-DCACHE-LOAD-MISSES"}},
+      {"instructions", {"perf::INSTRUCTIONS"}},
+      {"cycles", {"perf::CYCLES"}},
+      {"dtlb_misses", {"perf::DTLB-LOAD-MISSES"}}}},
+};
+
+bool init_libpfm(std::string& error) {
+  static int rc = [] { return pfm_initialize(); }();
+  if (rc != PFM_SUCCESS) error = std::string("libpfm could not initialise: ") + pfm_strerror(rc);
+  return rc == PFM_SUCCESS;
+}
+
+std::string read_first_line(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  if (!std::getline(in, line)) return "";
+  return line;
+}
+
+std::optional<int> read_int(const std::string& path) {
+  const std::string s = read_first_line(path);
+  if (s.empty()) return std::nullopt;
+  char* end = nullptr;
+  const long v = std::strtol(s.c_str(), &end, 10);
+  if (end == s.c_str()) return std::nullopt;
+  return int(v);
+}
+
+// Encodes one event for perf_event_open; returns the libpfm error (PFM_SUCCESS on success).
+int encode(const std::string& request, perf_event_attr& attr, std::string& full) {
+  std::memset(&attr, 0, sizeof attr);
+  char* fstr = nullptr;
+  pfm_perf_encode_arg_t arg;
+  std::memset(&arg, 0, sizeof arg);
+  arg.size = sizeof arg;
+  arg.attr = &attr;
+  arg.fstr = &fstr;
+  const int rc = pfm_get_os_event_encoding(request.c_str(), PFM_PLM3, PFM_OS_PERF_EVENT_EXT, &arg);
+  if (rc == PFM_SUCCESS && fstr) full = fstr;
+  std::free(fstr);
+  return rc;
+}
+
+bool is_must_count(const std::string& key) {
+  return key == "instructions" || key == "cycles" || key == "task-clock";
+}
+
+std::string libpfm_version() {
+  std::string v = "API " + std::to_string(PFM_MAJ_VERSION(pfm_get_version())) + "." +
+                  std::to_string(PFM_MIN_VERSION(pfm_get_version()));
+  Dl_info info;
+  if (dladdr(reinterpret_cast<void*>(&pfm_initialize), &info) && info.dli_fname) {
+    std::error_code ec;
+    const auto real = std::filesystem::canonical(info.dli_fname, ec);
+    if (!ec) v += ", " + real.filename().string();
+  }
+  return v;
+}
+
+}  // namespace
+
+const std::vector<EventTableInfo>& event_tables() {
+  return kTables;
+}
+
+std::string explain_open_error(int err, const std::string& event) {
+  const std::string what = "perf_event_open(" + event + "): " + std::strerror(err);
+  switch (err) {
+    case ENOENT:
+    case ENODEV:
+    case EOPNOTSUPP:
+      return "no PMU: the kernel offers no such hardware event here (" + what +
+             "); virtual machines usually expose no hardware counters";
+    case EACCES:
+    case EPERM: {
+      const auto paranoid = read_int("/proc/sys/kernel/perf_event_paranoid");
+      return "not permitted (" + what + "): perf_event_paranoid is " +
+             (paranoid ? std::to_string(*paranoid) : std::string("unreadable")) +
+             " (counting one's own threads needs 2 or less, or CAP_PERFMON); a container's seccomp profile "
+             "can also "
+             "forbid perf_event_open";
+    }
+    case ENOSYS:
+      return "perf_event_open is not available (" + what + "): a kernel without perf events, or seccomp";
+    case EINVAL:
+      return "the kernel refused the event's encoding (" + what + ")";
+    case ENOSPC:
+    case E2BIG:
+      return "group too large for the PMU (" + what + ")";
+    case EMFILE:
+      return "too many open files (" + what + ")";
+    default:
+      return what;
+  }
+}
+
+CounterSupport counter_support() {
+  CounterSupport s;
+  std::string error;
+  if (!init_libpfm(error)) {
+    s.reason = error;
+    s.family = "generic";
+    return s;
+  }
+  s.libpfm_version = libpfm_version();
+  pfm_pmu_info_t info;
+  for (int p = PFM_PMU_NONE; p < PFM_PMU_MAX; ++p) {
+    std::memset(&info, 0, sizeof info);
+    info.size = sizeof info;
+    if (pfm_get_pmu_info(pfm_pmu_t(p), &info) != PFM_SUCCESS || !info.is_present ||
+        info.type != PFM_PMU_TYPE_CORE)
+      continue;
+    s.pmu = PmuInfo{info.name, info.desc ? info.desc : "", info.num_cntrs, info.num_fixed_cntrs};
+    break;
+  }
+  const EventTableInfo* table = &kTables.back();
+  if (s.pmu)
+    for (const EventTableInfo& t : kTables)
+      if (std::find(t.pmus.begin(), t.pmus.end(), s.pmu->name) != t.pmus.end()) table = &t;
+  s.family = table->family;
+  for (const auto& [key, candidates] : table->events) {
+    EventChoice c{key, candidates.front(), "", table->family == "generic"};
+    for (const std::string& cand : candidates) {
+      perf_event_attr attr;
+      std::string full;
+      if (encode(cand, attr, full) == PFM_SUCCESS) {
+        c.request = cand;
+        c.encoded = full;
+        break;
+      }
+    }
+    s.hardware.push_back(c);
+  }
+  if (!s.pmu && s.family == "generic" &&
+      std::none_of(s.hardware.begin(), s.hardware.end(),
+                   [](const EventChoice& c) { return !c.encoded.empty(); }))
+    s.reason = "no core PMU known to libpfm " + s.libpfm_version + " (a CPU newer than the library?)";
+  // Whether the kernel lets us count: open the first encodable event alone.
+  for (const EventChoice& c : s.hardware) {
+    if (c.encoded.empty()) continue;
+    CounterGroup probe(EventList{{c.key, c.request}});
+    if (!probe.ok()) s.reason = probe.reason();
+    break;
+  }
+  if (s.reason.empty() && std::all_of(s.hardware.begin(), s.hardware.end(),
+                                      [](const EventChoice& c) { return c.encoded.empty(); }))
+    s.reason = "no event of the " + s.family + " table is known to libpfm " + s.libpfm_version;
+  return s;
+}
+
+CounterGroup::CounterGroup(const EventList& events, size_t max_events) {
+  std::string error;
+  if (!init_libpfm(error)) {
+    reason_ = error;
+    return;
+  }
+  if (events.empty()) {
+    reason_ = "an empty counter group";
+    return;
+  }
+  if (max_events > 0 && events.size() > max_events) {
+    reason_ = "group too large: " + std::to_string(events.size()) + " events for " +
+              std::to_string(max_events) + " counters";
+    return;
+  }
+  for (const auto& [key, request] : events) {
+    perf_event_attr attr;
+    std::string full;
+    const int rc = encode(request, attr, full);
+    if (rc != PFM_SUCCESS) {
+      reason_ = "event '" + request + "' unknown to libpfm " + libpfm_version() + ": " + pfm_strerror(rc) +
+                " (a CPU newer than the library?)";
+      break;
+    }
+    attr.size = sizeof attr;
+    attr.read_format =
+        PERF_FORMAT_GROUP | PERF_FORMAT_ID | PERF_FORMAT_TOTAL_TIME_ENABLED | PERF_FORMAT_TOTAL_TIME_RUNNING;
+    attr.disabled = members_.empty() ? 1 : 0;
+    attr.exclude_kernel = 1;
+    attr.exclude_hv = 1;
+    const int leader = members_.empty() ? -1 : members_.front().fd;
+    const int fd = int(syscall(SYS_perf_event_open, &attr, 0, -1, leader, PERF_FLAG_FD_CLOEXEC));
+    if (fd < 0) {
+      reason_ = explain_open_error(errno, full);
+      break;
+    }
+    Member m{key, full, fd, 0, is_must_count(key), request.rfind("perf::", 0) == 0};
+    if (ioctl(fd, PERF_EVENT_IOC_ID, &m.id) != 0) {
+      reason_ = "perf_event ioctl(ID) failed: " + std::string(std::strerror(errno));
+      ::close(fd);
+      break;
+    }
+    members_.push_back(m);
+  }
+  if (!reason_.empty()) {
+    for (Member& m : members_) ::close(m.fd);
+    members_.clear();
+  }
+}
+
+CounterGroup::~CounterGroup() {
+  for (Member& m : members_)
+    if (m.fd >= 0) ::close(m.fd);
+}
+
+CounterGroup::CounterGroup(CounterGroup&& o) noexcept
+    : members_(std::move(o.members_)), reason_(std::move(o.reason_)) {
+  o.members_.clear();
+}
+
+CounterGroup& CounterGroup::operator=(CounterGroup&& o) noexcept {
+  if (this != &o) {
+    for (Member& m : members_) ::close(m.fd);
+    members_ = std::move(o.members_);
+    reason_ = std::move(o.reason_);
+    o.members_.clear();
+  }
+  return *this;
+}
+
+void CounterGroup::start() {
+  if (members_.empty()) return;
+  ioctl(members_.front().fd, PERF_EVENT_IOC_RESET, PERF_IOC_FLAG_GROUP);
+  ioctl(members_.front().fd, PERF_EVENT_IOC_ENABLE, PERF_IOC_FLAG_GROUP);
+}
+
+void CounterGroup::stop() {
+  if (members_.empty()) return;
+  ioctl(members_.front().fd, PERF_EVENT_IOC_DISABLE, PERF_IOC_FLAG_GROUP);
+}
+
+std::vector<CounterValue> CounterGroup::read() const {
+  std::vector<CounterValue> out;
+  if (members_.empty()) return out;
+  // nr, time_enabled, time_running, then (value, id) per member.
+  std::vector<uint64_t> buf(3 + 2 * members_.size(), 0);
+  const ssize_t n = ::read(members_.front().fd, buf.data(), buf.size() * sizeof(uint64_t));
+  const bool whole = n == ssize_t(buf.size() * sizeof(uint64_t)) && buf[0] == members_.size();
+  for (const Member& m : members_) {
+    CounterValue v{m.key, m.event, 0, whole ? buf[1] : 0, whole ? buf[2] : 0, {}, m.generic};
+    bool found = false;
+    for (size_t i = 0; whole && i < members_.size(); ++i)
+      if (buf[4 + 2 * i] == m.id) {
+        v.value = buf[3 + 2 * i];
+        found = true;
+      }
+    if (!found || v.time_running == 0)
+      v.flags.push_back("not_counted");
+    else if (v.time_running < v.time_enabled)
+      v.flags.push_back("multiplexed");
+    if (found && m.must_count && v.value == 0) v.flags.push_back("zero");
+    out.push_back(v);
+  }
+  return out;
+}
+
+ProtocolFacts protocol_facts() {
+  ProtocolFacts p;
+  utsname u{};
+  if (uname(&u) == 0) p.kernel = std::string(u.sysname) + " " + u.release;
+  p.transparent_hugepages = read_first_line("/sys/kernel/mm/transparent_hugepage/enabled");
+  if (p.transparent_hugepages.empty()) p.transparent_hugepages = "unknown";
+  const auto nmi = read_int("/proc/sys/kernel/nmi_watchdog");
+  p.nmi_watchdog = nmi ? (*nmi ? "on" : "off") : "unknown";
+  p.perf_event_paranoid = read_int("/proc/sys/kernel/perf_event_paranoid");
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(cpuinfo, line))
+    if (line.rfind("flags", 0) == 0) {
+      p.hypervisor = line.find(" hypervisor") != std::string::npos;
+      break;
+    }
+  cpu_set_t set;
+  if (sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) == 1)
+    for (int c = 0; c < CPU_SETSIZE; ++c)
+      if (CPU_ISSET(c, &set)) p.pinned_cpu = c;
+  return p;
+}
+
+int pin_to_current_cpu() {
+  const int cpu = sched_getcpu();
+  if (cpu < 0) return -1;
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  return sched_setaffinity(0, sizeof set, &set) == 0 ? cpu : -1;
+}
+
+nlohmann::json to_json(const CounterSupport& s) {
+  nlohmann::json events = nlohmann::json::array();
+  for (const EventChoice& e : s.hardware)
+    events.push_back({{"key", e.key},
+                      {"request", e.request},
+                      {"event", e.encoded.empty() ? nlohmann::json(nullptr) : nlohmann::json(e.encoded)},
+                      {"generic", e.generic}});
+  nlohmann::json pmu = nullptr;
+  if (s.pmu)
+    pmu = {{"name", s.pmu->name},
+           {"description", s.pmu->description},
+           {"counters", s.pmu->counters},
+           {"fixed_counters", s.pmu->fixed_counters}};
+  return {{"available", s.reason.empty()},
+          {"reason", s.reason.empty() ? nlohmann::json(nullptr) : nlohmann::json(s.reason)},
+          {"pmu", pmu},
+          {"family", s.family},
+          {"libpfm", s.libpfm_version},
+          {"events", events}};
+}
+
+nlohmann::json to_json(const ProtocolFacts& p) {
+  return {{"kernel", p.kernel},
+          {"transparent_hugepages", p.transparent_hugepages},
+          {"nmi_watchdog", p.nmi_watchdog},
+          {"perf_event_paranoid",
+           p.perf_event_paranoid ? nlohmann::json(*p.perf_event_paranoid) : nlohmann::json(nullptr)},
+          {"hypervisor", p.hypervisor},
+          {"pinned_cpu", p.pinned_cpu}};
+}
+
+nlohmann::json to_json(const CounterValue& v) {
+  return {{"key", v.key},
+          {"event", v.event},
+          {"value", v.value},
+          {"time_enabled", v.time_enabled},
+          {"time_running", v.time_running},
+          {"flags", v.flags},
+          {"generic", v.generic}};
+}
+
+}  // namespace raycurve
