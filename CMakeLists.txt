@@ -45,6 +45,7 @@ string(STRIP "${RAYCURVE_BUILD_FLAGS}" RAYCURVE_BUILD_FLAGS)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(PNG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HWLOC REQUIRED IMPORTED_TARGET hwloc)
 # libpfm4 ships no pkg-config file.

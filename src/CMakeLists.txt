@@ -6,10 +6,15 @@ add_library(raycurve_core
   report.cpp
   topology.cpp
   counters.cpp
+  volume.cpp
+  volume_io.cpp
+  camera.cpp
+  transfer.cpp
+  render.cpp
 )
 add_library(raycurve::core ALIAS raycurve_core)
 target_include_directories(raycurve_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(raycurve_core PUBLIC raycurve_flags raycurve::sim nlohmann_json::nlohmann_json PRIVATE PkgConfig::HWLOC raycurve_pfm ${CMAKE_DL_LIBS})
+target_link_libraries(raycurve_core PUBLIC raycurve_flags raycurve::sim nlohmann_json::nlohmann_json PRIVATE PkgConfig::HWLOC raycurve_pfm PNG::PNG Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_definitions(raycurve_core PRIVATE
   RAYCURVE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   RAYCURVE_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
@@ -25,5 +30,6 @@ add_executable(raycurve
   cli/coherence.cpp
   cli/simulate.cpp
   cli/probe.cpp
+  cli/render.cpp
 )
 target_link_libraries(raycurve PRIVATE raycurve::core raycurve::sim CLI11::CLI11)

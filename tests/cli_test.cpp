@@ -120,6 +120,20 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"simulate --trace x.din --cache L1=32K:8:64 --sample-sets half", "--sample-sets"},
       {"simulate --trace x.din --sweep sizes=1K,ways=1", "line="},
       {"simulate --trace x.din --cache L1=32K:8:64 --format elf", "--format"},
+      {"render --scene engine", "--out"},
+      {"render --out x.png", "--scene"},
+      {"render --scene teapot --out x.png", "--scene"},
+      {"render --scene engine --camera 17 --out x.png", "--camera"},
+      {"render --scene engine --step nan --out x.png", "--step"},
+      {"render --scene engine --step inf --out x.png", "--step"},
+      {"render --scene engine --step -1 --out x.png", "--step"},
+      {"render --scene engine --image 0,10 --out x.png", "--image"},
+      {"render --scene engine --image 10 --out x.png", "--image"},
+      {"render --scene engine --filter bicubic --out x.png", "--filter"},
+      {"render --scene engine --rays curly --out x.png", "--rays"},
+      {"render --scene engine --gradient precomputed --out x.png", "rgba32f"},
+      {"render --scene engine --seed -3 --out x.png", "--seed"},
+      {"render --scene engine --threads 0 --out x.png", "--threads"},
       {"nosuchcommand", "nosuchcommand"},
       {"", "subcommand"},
   };
@@ -133,7 +147,8 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
 }
 
 TEST_CASE("--help explains each subcommand and exits 0", "[cli]") {
-  for (const char* args : {"--help", "run --help", "curve --help", "coherence --help", "simulate --help"}) {
+  for (const char* args : {"--help", "run --help", "curve --help", "coherence --help", "simulate --help",
+                           "render --help", "probe --help"}) {
     const auto r = run(args);
     INFO(args);
     CHECK(r.status == 0);
@@ -294,4 +309,43 @@ TEST_CASE("Every event of every PMU table encodes with Debian's libpfm4 (PMU for
         CHECK_FALSE(e.at("event").is_null());
       }
     }
+}
+
+TEST_CASE("render writes the same PNG for every layout and prints its counts", "[cli][render]") {
+  std::string first;
+  for (const char* layout : {"scanline", "morton", "hilbert", "bricked"}) {
+    const fs::path png = scratch() / (std::string(layout) + ".png");
+    const auto r = run(
+        std::string("render --scene vessels --image 32,24 --filter tricubic --gradient central --layout ") +
+        layout + " --out " + png.string());
+    INFO(layout << ": " << r.err);
+    REQUIRE(r.status == 0);
+    CHECK(r.out.find("voxel fetches") != std::string::npos);
+    const std::string bytes = slurp(png);
+    CHECK(bytes.substr(1, 3) == "PNG");
+    if (first.empty()) first = bytes;
+    CHECK(bytes == first);
+  }
+  const fs::path trace = scratch() / "render.din";
+  const auto r = run("render --scene engine --image 8,8 --filter nearest --trace " + trace.string() +
+                     " --out " + (scratch() / "t.png").string());
+  REQUIRE(r.status == 0);
+  const auto s = run("simulate --trace " + trace.string() + " --cache L1=32K:8:64 --json");
+  REQUIRE(s.status == 0);
+  CHECK(nlohmann::json::parse(s.out).at("trace_accesses").get<uint64_t>() > 0);
+}
+
+TEST_CASE("render refuses bad volume files with exit 1", "[cli][render]") {
+  const fs::path bad = write_file("bad.den", "not a density file at all, far too short");
+  auto r = run("render --volume " + bad.string() + " --out " + (scratch() / "x.png").string());
+  CHECK(r.status == 1);
+  CHECK(lines(r.err) == 1);
+  r = run("render --volume " + (scratch() / "volume.nrrd").string() + " --out " +
+          (scratch() / "x.png").string());
+  CHECK(r.status == 1);
+  CHECK(r.err.find("only VolPack .den") != std::string::npos);
+  r = run("render --scene engine --tf " + write_file("tf.json", "{\"points\": 3}").string() + " --out " +
+          (scratch() / "x.png").string());
+  CHECK(r.status == 1);
+  CHECK(r.err.find("tf.json") != std::string::npos);
 }

@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   cli::add_curve(app, action);
   cli::add_coherence(app, action);
   cli::add_simulate(app, action);
+  cli::add_render(app, action);
   cli::add_probe(app, action);
   std::string known;
   bool is_known = false;

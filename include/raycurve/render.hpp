@@ -1,0 +1,101 @@
+// The raycaster, written once, run on any voxel format, any layout and either memory policy:
+//   Native        plain loads (for timing and hardware counters);
+//   Traced        every voxel fetch also goes to an AccessSink: a simulator hierarchy or a trace writer.
+// The image never depends on the layout or the policy: positions, taps and arithmetic are the same, only
+// the storage offsets differ.
+//
+// Sampling: voxel centres sit at integer coordinates; a sample position is clamped per tap to the volume
+// (clamp-to-edge), so positions at and beyond the last voxel read the last voxel. Filters: nearest (1
+// voxel), trilinear (2^3), tricubic B-spline (4^3) and Catmull-Rom (4^3). Gradients: none; central
+// differences of six more filter applications one voxel apart (the enlarged footprint the thesis
+// measured), at every sample; or precomputed (rgba32f), interpolated from the same voxels. Phong shading
+// with a headlight when there is a gradient; a zero gradient leaves the sample unshaded.
+//
+// Rays: straight; bent (each step turns the direction by a fixed angle towards -y, like refraction in a
+// graded medium); scatter (every k steps a new direction, drawn from a generator seeded per ray). Front-to-
+// back compositing with the transfer function's opacity corrected for the step, early termination at an
+// opacity threshold, and at most max_steps samples per ray.
+//
+// Counts (samples, filter applications, voxel fetches) are part of the result and equal across layouts.
+// Multi-threaded over 16x16 tiles; the image is the same for any thread count. Traced renders run on one
+// thread (a sink sees one ordered stream).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "raycurve/camera.hpp"
+#include "raycurve/sim/hierarchy.hpp"
+#include "raycurve/transfer.hpp"
+#include "raycurve/volume.hpp"
+
+namespace raycurve {
+
+enum class Filter { nearest, trilinear, tricubic, catmull_rom };
+enum class GradientMode { none, central, precomputed };
+enum class RayModel { straight, bent, scatter };
+
+const char* filter_name(Filter f) noexcept;
+const char* gradient_name(GradientMode g) noexcept;
+const char* ray_model_name(RayModel r) noexcept;
+bool parse_filter(const std::string& s, Filter& f) noexcept;
+bool parse_gradient(const std::string& s, GradientMode& g) noexcept;
+bool parse_ray_model(const std::string& s, RayModel& r) noexcept;
+int filter_taps(Filter f) noexcept;  // voxels per filter application: 1, 8, 64, 64
+
+struct RenderOptions {
+  Filter filter = Filter::trilinear;
+  GradientMode gradient = GradientMode::none;
+  RayModel rays = RayModel::straight;
+  Projection projection = Projection::orthographic;
+  int camera = 0;  // 0..16
+  int width = 128, height = 128;
+  float step = 0.5f;          // voxels
+  float termination = 0.99f;  // stop a ray once its opacity reaches this (0..1)
+  float bend_degrees = 0.5f;  // bent rays: turn per step
+  int scatter_every = 8;      // scatter rays: steps between direction changes
+  uint64_t seed = 1;
+  int threads = 1;
+  uint64_t max_steps = 1 << 20;  // per ray
+};
+
+struct RenderStats {
+  uint64_t rays = 0, samples = 0, filter_applications = 0, voxel_fetches = 0;
+  bool operator==(const RenderStats&) const = default;
+};
+
+struct Image {
+  int width = 0, height = 0;
+  std::vector<uint8_t> rgba;  // 8 bits per channel, row-major, top row first
+};
+
+struct RenderResult {
+  Image image;
+  RenderStats stats;
+  std::vector<float> opacity;  // accumulated opacity per pixel, unquantised (for analytic checks)
+};
+
+// Checks options (InputError naming the field and the expected range).
+void validate(const RenderOptions& o);
+
+// Stores the field in the layout and format, renders, and (with a sink) traces every voxel fetch at its
+// real address. The volume is built on each call: callers that render many times use render_volume.
+RenderResult render_field(const ScalarField& field, LayoutKind layout, uint32_t brick, VoxelFormat format,
+                          const RenderOptions& options, const TransferFunction& tf,
+                          sim::AccessSink* sink = nullptr);
+
+// The same on a stored volume (any format, any layout); instantiated in render.cpp.
+template <class V, class L>
+RenderResult render_volume(const Volume<V, L>& volume, const RenderOptions& options,
+                           const TransferFunction& tf, sim::AccessSink* sink = nullptr);
+
+// One filter application at p (voxel coordinates) on a float volume: the reconstruction the renderer uses.
+template <class L>
+float sample_density(const Volume<float, L>& volume, Filter filter, Vec3 p);
+
+// PNG, 8-bit RGBA, written atomically (InputError on failure, the previous file kept).
+void write_png(const Image& image, const std::string& path);
+std::vector<uint8_t> encode_png(const Image& image);
+
+}  // namespace raycurve

@@ -1,0 +1,148 @@
+// raycurve render: one image of a scene or volume file, in a chosen layout and voxel format, with a filter,
+// gradient mode and ray model; prints what it fetched; optionally writes the voxel trace as din.
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "cli.hpp"
+#include "raycurve/error.hpp"
+#include "raycurve/render.hpp"
+#include "raycurve/sim/trace.hpp"
+#include "raycurve/volume_io.hpp"
+
+namespace raycurve::cli {
+
+namespace {
+
+struct RenderArgs {
+  std::string scene, volume, layout = "scanline", brick = "8", voxel = "f32", filter = "trilinear",
+                             gradient = "none", rays = "straight", camera = "0", image = "256,256",
+                             step = "0.5", seed = "1", threads = "1", tf, trace, out,
+                             projection = "orthographic", termination = "0.99";
+};
+
+// A finite decimal number in [lo, hi]; NaN, infinities and garbage exit 2 naming the option.
+float parse_float(const std::string& text, const std::string& option, float lo, float hi) {
+  float v = 0;
+  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || ec != std::errc() || ptr != text.data() + text.size() || !std::isfinite(v))
+    throw UsageError(option + ": '" + text + "' is not a finite number");
+  if (v < lo || v > hi)
+    throw UsageError(option + ": " + text + " is out of range (expected " + std::to_string(lo) + " .. " +
+                     std::to_string(hi) + ")");
+  return v;
+}
+
+int run_render(const RenderArgs& a) {
+  if (a.scene.empty() == a.volume.empty())
+    throw UsageError("give --scene brain|engine|vessels or --volume PATH");
+  if (a.out.empty()) throw UsageError("--out IMAGE.png is required");
+  RenderOptions o;
+  const auto layout = parse_layout_kind(a.layout);
+  if (!layout)
+    throw UsageError("--layout: unknown layout '" + a.layout +
+                     "' (expected scanline, morton, hilbert or bricked)");
+  const uint32_t brick = uint32_t(parse_uint(a.brick, "--brick", 1, 1u << 21));
+  if ((brick & (brick - 1)) != 0) throw UsageError("--brick: " + a.brick + " is not a power of two");
+  const auto format = parse_voxel_format(a.voxel);
+  if (!format) throw UsageError("--voxel: '" + a.voxel + "' (expected u8, u16, f32 or rgba32f)");
+  if (!parse_filter(a.filter, o.filter))
+    throw UsageError("--filter: '" + a.filter + "' (expected nearest, trilinear, tricubic or catmull-rom)");
+  if (!parse_gradient(a.gradient, o.gradient))
+    throw UsageError("--gradient: '" + a.gradient + "' (expected none, central or precomputed)");
+  if (!parse_ray_model(a.rays, o.rays))
+    throw UsageError("--rays: '" + a.rays + "' (expected straight, bent or scatter)");
+  if (o.gradient == GradientMode::precomputed && *format != VoxelFormat::rgba32f)
+    throw UsageError("--gradient precomputed needs --voxel rgba32f");
+  if (a.projection == "orthographic")
+    o.projection = Projection::orthographic;
+  else if (a.projection == "perspective")
+    o.projection = Projection::perspective;
+  else
+    throw UsageError("--projection: '" + a.projection + "' (expected orthographic or perspective)");
+  o.camera = int(parse_uint(a.camera, "--camera", 0, kCameraCount - 1));
+  const auto wh = parse_uint_list(a.image, "--image", 1, 16384);
+  if (wh.size() != 2) throw UsageError("--image: '" + a.image + "' is not W,H");
+  o.width = int(wh[0]);
+  o.height = int(wh[1]);
+  o.step = parse_float(a.step, "--step", 0.001f, 64.0f);
+  o.termination = parse_float(a.termination, "--termination", 0.0f, 1.0f);
+  o.seed = parse_uint(a.seed, "--seed", 0, UINT64_MAX);
+  o.threads = int(parse_uint(a.threads, "--threads", 1, 1024));
+
+  ScalarField field;
+  std::string scene = a.scene;
+  if (!a.scene.empty()) {
+    if (a.scene != "brain" && a.scene != "engine" && a.scene != "vessels")
+      throw UsageError("--scene: unknown scene '" + a.scene + "' (expected brain, engine or vessels)");
+    field = load_scene(a.scene);
+  } else {
+    const std::string& p = a.volume;
+    if (p.size() < 4 || p.substr(p.size() - 4) != ".den")
+      throw InputError(p + ": only VolPack .den volumes are read so far (raw, NRRD and NIfTI are not yet)");
+    field = load_den(p);
+    scene = "volume";
+  }
+  const TransferFunction tf =
+      a.tf.empty() ? TransferFunction::for_scene(scene) : TransferFunction::load(a.tf);
+  std::unique_ptr<std::ofstream> trace_file;
+  std::unique_ptr<sim::DinWriter> din;
+  if (!a.trace.empty()) {
+    trace_file = std::make_unique<std::ofstream>(a.trace);
+    if (!*trace_file) throw InputError("cannot write " + a.trace);
+    din = std::make_unique<sim::DinWriter>(*trace_file);
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const RenderResult r = render_field(field, *layout, brick, *format, o, tf, din.get());
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  write_png(r.image, a.out);
+  std::printf("%s %ux%ux%u, %s %s, %s filter, %s gradient, %s rays, camera %d, %dx%d, step %g\n",
+              field.name.c_str(), field.dims.x, field.dims.y, field.dims.z, layout_name(*layout),
+              voxel_format_name(*format), filter_name(o.filter), gradient_name(o.gradient),
+              ray_model_name(o.rays), o.camera, o.width, o.height, double(o.step));
+  std::printf(
+      "rays %llu, samples %llu, filter applications %llu, voxel fetches %llu, %.3f s (volume built and "
+      "rendered)\n",
+      static_cast<unsigned long long>(r.stats.rays), static_cast<unsigned long long>(r.stats.samples),
+      static_cast<unsigned long long>(r.stats.filter_applications),
+      static_cast<unsigned long long>(r.stats.voxel_fetches), seconds);
+  std::printf("image: %s%s\n", a.out.c_str(), a.trace.empty() ? "" : (", trace: " + a.trace).c_str());
+  return 0;
+}
+
+}  // namespace
+
+void add_render(CLI::App& app, Action& action) {
+  auto args = std::make_shared<RenderArgs>();
+  CLI::App* sub =
+      app.add_subcommand("render", "Render one image of a scene or volume and count what it fetched");
+  sub->footer(
+      "The image is identical for every layout, voxel storage order being the only difference; the counts "
+      "of\n"
+      "samples, filter applications and voxel fetches too. --trace writes every voxel fetch as extended din\n"
+      "(one thread), for raycurve simulate or other simulators.");
+  sub->add_option("--scene", args->scene, "brain (the real UNC MR brain), engine or vessels");
+  sub->add_option("--volume", args->volume, "A volume file (VolPack .den)");
+  sub->add_option("--layout", args->layout, "scanline (default), morton, hilbert or bricked");
+  sub->add_option("--brick", args->brick, "Brick side for bricked (default 8)");
+  sub->add_option("--voxel", args->voxel, "u8, u16, f32 (default) or rgba32f (density + gradient)");
+  sub->add_option("--filter", args->filter, "nearest, trilinear (default), tricubic or catmull-rom");
+  sub->add_option("--gradient", args->gradient, "none (default), central or precomputed (rgba32f)");
+  sub->add_option("--rays", args->rays, "straight (default), bent or scatter");
+  sub->add_option("--projection", args->projection, "orthographic (default) or perspective");
+  sub->add_option("--camera", args->camera, "View 0..16 (default 0)");
+  sub->add_option("--image", args->image, "W,H in pixels (default 256,256)");
+  sub->add_option("--step", args->step, "Sample spacing in voxels (default 0.5)");
+  sub->add_option("--termination", args->termination, "Early ray termination opacity 0..1 (default 0.99)");
+  sub->add_option("--seed", args->seed, "Seed of scatter rays (default 1)");
+  sub->add_option("--threads", args->threads, "Threads (default 1; the image is the same for any count)");
+  sub->add_option("--tf", args->tf, "Transfer function JSON {\"points\": [[density, r, g, b, a], ...]}");
+  sub->add_option("--trace", args->trace, "Write the voxel fetches as extended din to this file");
+  sub->add_option("--out", args->out, "The PNG image to write")->required();
+  sub->callback([args, &action] { action = [args] { return run_render(*args); }; });
+}
+
+}  // namespace raycurve::cli

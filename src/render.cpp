@@ -1,0 +1,426 @@
+#include "raycurve/render.hpp"
+
+#include <png.h>
+
+#include <array>
+#include <cstring>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+#include "raycurve/error.hpp"
+#include "raycurve/random.hpp"
+#include "raycurve/report.hpp"
+
+namespace raycurve {
+
+const char* filter_name(Filter f) noexcept {
+  switch (f) {
+    case Filter::nearest:
+      return "nearest";
+    case Filter::trilinear:
+      return "trilinear";
+    case Filter::tricubic:
+      return "tricubic";
+    case Filter::catmull_rom:
+      return "catmull-rom";
+  }
+  return "?";
+}
+const char* gradient_name(GradientMode g) noexcept {
+  switch (g) {
+    case GradientMode::none:
+      return "none";
+    case GradientMode::central:
+      return "central";
+    case GradientMode::precomputed:
+      return "precomputed";
+  }
+  return "?";
+}
+const char* ray_model_name(RayModel r) noexcept {
+  switch (r) {
+    case RayModel::straight:
+      return "straight";
+    case RayModel::bent:
+      return "bent";
+    case RayModel::scatter:
+      return "scatter";
+  }
+  return "?";
+}
+bool parse_filter(const std::string& s, Filter& f) noexcept {
+  for (Filter x : {Filter::nearest, Filter::trilinear, Filter::tricubic, Filter::catmull_rom})
+    if (s == filter_name(x)) return f = x, true;
+  return false;
+}
+bool parse_gradient(const std::string& s, GradientMode& g) noexcept {
+  for (GradientMode x : {GradientMode::none, GradientMode::central, GradientMode::precomputed})
+    if (s == gradient_name(x)) return g = x, true;
+  return false;
+}
+bool parse_ray_model(const std::string& s, RayModel& r) noexcept {
+  for (RayModel x : {RayModel::straight, RayModel::bent, RayModel::scatter})
+    if (s == ray_model_name(x)) return r = x, true;
+  return false;
+}
+int filter_taps(Filter f) noexcept {
+  return f == Filter::nearest ? 1 : f == Filter::trilinear ? 8 : 64;
+}
+
+void validate(const RenderOptions& o) {
+  auto bad = [](const std::string& field, const std::string& want) {
+    throw InputError(field + ": expected " + want);
+  };
+  if (o.camera < 0 || o.camera >= kCameraCount) bad("camera", "0..16");
+  if (o.width < 1 || o.width > 16384 || o.height < 1 || o.height > 16384)
+    bad("image", "1..16384 pixels per side");
+  if (!(o.step >= 1e-3f && o.step <= 64.0f)) bad("step", "a number of voxels in [0.001, 64]");
+  if (!(o.termination >= 0.0f && o.termination <= 1.0f)) bad("termination", "an opacity in [0, 1]");
+  if (!(o.bend_degrees >= 0.0f && o.bend_degrees <= 45.0f)) bad("bend", "degrees in [0, 45]");
+  if (o.scatter_every < 1) bad("scatter", "at least 1 step between direction changes");
+  if (o.threads < 1 || o.threads > 1024) bad("threads", "1..1024");
+  if (o.max_steps < 1) bad("max_steps", "at least 1");
+}
+
+namespace {
+
+struct Native {
+  template <class V>
+  const V& load(const V* base, uint64_t offset) const {
+    return base[offset];
+  }
+};
+
+struct Traced {
+  sim::AccessSink* sink;
+  template <class V>
+  const V& load(const V* base, uint64_t offset) const {
+    sink->access(reinterpret_cast<uint64_t>(base + offset), uint32_t(sizeof(V)), false);
+    return base[offset];
+  }
+};
+
+// Filter weights for the fractional position t in [0, 1) of the four taps -1, 0, 1, 2.
+void cubic_weights(Filter f, float t, float w[4]) {
+  const float t2 = t * t, t3 = t2 * t;
+  if (f == Filter::tricubic) {  // uniform cubic B-spline
+    w[0] = (1 - 3 * t + 3 * t2 - t3) / 6;
+    w[1] = (4 - 6 * t2 + 3 * t3) / 6;
+    w[2] = (1 + 3 * t + 3 * t2 - 3 * t3) / 6;
+    w[3] = t3 / 6;
+  } else {  // Catmull-Rom
+    w[0] = 0.5f * (-t + 2 * t2 - t3);
+    w[1] = 0.5f * (2 - 5 * t2 + 3 * t3);
+    w[2] = 0.5f * (t + 4 * t2 - 3 * t3);
+    w[3] = 0.5f * (-t2 + t3);
+  }
+}
+
+struct Sample {
+  float value = 0;
+  float g[3] = {0, 0, 0};  // interpolated precomputed gradient (rgba32f only)
+};
+
+template <class V, class L, class Mem>
+class Sampler {
+ public:
+  Sampler(const Volume<V, L>& v, const Mem& mem, RenderStats& st)
+      : vol_(v), d_(v.dims()), mem_(mem), st_(st) {}
+
+  // One filter application at p (voxel coordinates).
+  template <bool kChannels>
+  Sample filter(Filter f, Vec3 p) {
+    ++st_.filter_applications;
+    const V* base = vol_.voxels();
+    Sample s;
+    auto add = [&](const V& v, float w) {
+      s.value += w * VoxelTraits<V>::density(v);
+      if constexpr (kChannels) {
+        s.g[0] += w * v.gx;
+        s.g[1] += w * v.gy;
+        s.g[2] += w * v.gz;
+      }
+    };
+    if (f == Filter::nearest) {
+      const uint32_t x = clamp_index(std::floor(p.x + 0.5f), d_.x),
+                     y = clamp_index(std::floor(p.y + 0.5f), d_.y),
+                     z = clamp_index(std::floor(p.z + 0.5f), d_.z);
+      ++st_.voxel_fetches;
+      add(mem_.load(base, vol_.layout().offset(x, y, z)), 1.0f);
+      return s;
+    }
+    const float fx = std::floor(p.x), fy = std::floor(p.y), fz = std::floor(p.z);
+    const float tx = p.x - fx, ty = p.y - fy, tz = p.z - fz;
+    if (f == Filter::trilinear) {
+      Taps<2> t;
+      for (int i = 0; i < 2; ++i) {
+        t.x[i] = clamp_index(fx + float(i), d_.x);
+        t.y[i] = clamp_index(fy + float(i), d_.y);
+        t.z[i] = clamp_index(fz + float(i), d_.z);
+      }
+      uint64_t off[8];
+      vol_.layout().template footprint<2>(t, off);
+      const float wx[2] = {1 - tx, tx}, wy[2] = {1 - ty, ty}, wz[2] = {1 - tz, tz};
+      st_.voxel_fetches += 8;
+      for (int k = 0; k < 2; ++k)
+        for (int j = 0; j < 2; ++j)
+          for (int i = 0; i < 2; ++i) add(mem_.load(base, off[i + 2 * j + 4 * k]), wx[i] * wy[j] * wz[k]);
+      return s;
+    }
+    Taps<4> t;
+    for (int i = 0; i < 4; ++i) {
+      t.x[i] = clamp_index(fx + float(i - 1), d_.x);
+      t.y[i] = clamp_index(fy + float(i - 1), d_.y);
+      t.z[i] = clamp_index(fz + float(i - 1), d_.z);
+    }
+    uint64_t off[64];
+    vol_.layout().template footprint<4>(t, off);
+    float wx[4], wy[4], wz[4];
+    cubic_weights(f, tx, wx);
+    cubic_weights(f, ty, wy);
+    cubic_weights(f, tz, wz);
+    st_.voxel_fetches += 64;
+    for (int k = 0; k < 4; ++k)
+      for (int j = 0; j < 4; ++j)
+        for (int i = 0; i < 4; ++i) add(mem_.load(base, off[i + 4 * j + 16 * k]), wx[i] * wy[j] * wz[k]);
+    return s;
+  }
+
+ private:
+  static uint32_t clamp_index(float v, uint32_t dim) {
+    return v <= 0.0f ? 0u : v >= float(dim - 1) ? dim - 1 : uint32_t(v);
+  }
+  const Volume<V, L>& vol_;
+  Dims d_;
+  const Mem& mem_;
+  RenderStats& st_;
+};
+
+Vec3 rotate_towards(Vec3 d, Vec3 target, float cos_a, float sin_a) {
+  const Vec3 axis = cross(d, target);
+  const float n = length(axis);
+  if (n < 1e-6f) return d;  // already along the target (or opposite): no plane to turn in
+  const Vec3 a = axis * (1.0f / n);
+  return normalize(d * cos_a + cross(a, d) * sin_a);
+}
+
+Vec3 random_direction(SplitMix64& rng) {
+  const float z = float(2.0 * rng.uniform() - 1.0), phi = float(6.283185307179586 * rng.uniform());
+  const float r = std::sqrt(std::max(0.0f, 1 - z * z));
+  return {r * std::cos(phi), r * std::sin(phi), z};
+}
+
+template <class V, class L, class Mem>
+RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const TransferFunction& tf,
+                         const Mem& mem, int threads) {
+  validate(o);
+  const bool precomputed = o.gradient == GradientMode::precomputed;
+  if (precomputed && VoxelTraits<V>::kFormat != VoxelFormat::rgba32f)
+    throw InputError("gradient precomputed needs rgba32f voxels (density plus gradient)");
+  const Dims d = vol.dims();
+  const Camera cam = make_camera(d, o.camera, o.projection, o.width, o.height);
+  const Vec3 lo{-0.5f, -0.5f, -0.5f}, hi{float(d.x) - 0.5f, float(d.y) - 0.5f, float(d.z) - 0.5f};
+  // Opacity per step from opacity per voxel: 1 - (1 - a)^step, tabulated once.
+  std::array<Rgba, 1024> table;
+  for (int i = 0; i < 1024; ++i) {
+    Rgba c = tf(float(i) / 1023.0f);
+    c.a = 1.0f - std::pow(1.0f - std::min(c.a, 1.0f), o.step);
+    table[size_t(i)] = c;
+  }
+  auto classify = [&table](float density) {
+    const float x = std::clamp(density, 0.0f, 1.0f) * 1023.0f;
+    const int i = int(x);
+    const int j = std::min(i + 1, 1023);
+    const float f = x - float(i);
+    const Rgba& p = table[size_t(i)];
+    const Rgba& q = table[size_t(j)];
+    return Rgba{p.r + (q.r - p.r) * f, p.g + (q.g - p.g) * f, p.b + (q.b - p.b) * f, p.a + (q.a - p.a) * f};
+  };
+  const float cos_b = std::cos(o.bend_degrees * 3.14159265f / 180.0f),
+              sin_b = std::sin(o.bend_degrees * 3.14159265f / 180.0f);
+  const float diagonal =
+      std::sqrt(float(d.x) * float(d.x) + float(d.y) * float(d.y) + float(d.z) * float(d.z));
+  const uint64_t max_steps = std::min<uint64_t>(o.max_steps, uint64_t(4.0f * diagonal / o.step) + 2);
+
+  RenderResult result;
+  result.image = {o.width, o.height, std::vector<uint8_t>(size_t(o.width) * size_t(o.height) * 4, 0)};
+  result.opacity.assign(size_t(o.width) * size_t(o.height), 0.0f);
+  const int tiles_x = (o.width + 15) / 16, tiles_y = (o.height + 15) / 16;
+  std::atomic<int> next_tile{0};
+  std::vector<RenderStats> per_thread(static_cast<size_t>(threads));
+
+  auto shade_pixel = [&](Sampler<V, L, Mem>& sampler, RenderStats& st, int px, int py) {
+    Vec3 origin, dir;
+    primary_ray(cam, o.width, o.height, px, py, origin, dir);
+    ++st.rays;
+    float t0, t1;
+    float r = 0, g = 0, b = 0, a = 0;
+    if (clip_ray(origin, dir, lo, hi, t0, t1)) {
+      SplitMix64 rng(o.seed ^
+                     (0x9e3779b97f4a7c15ULL * (uint64_t(py) * uint64_t(o.width) + uint64_t(px) + 1)));
+      Vec3 p = origin + dir * t0;
+      const uint64_t straight_steps = uint64_t(std::floor((t1 - t0) / o.step)) + 1;
+      const uint64_t steps = o.rays == RayModel::straight ? std::min(straight_steps, max_steps) : max_steps;
+      for (uint64_t i = 0; i < steps; ++i) {
+        if (o.rays != RayModel::straight) {
+          if (p.x < lo.x || p.y < lo.y || p.z < lo.z || p.x > hi.x || p.y > hi.y || p.z > hi.z) break;
+        } else {
+          p = origin + dir * (t0 + float(i) * o.step);
+        }
+        ++st.samples;
+        const Sample s =
+            precomputed
+                ? sampler.template filter<VoxelTraits<V>::kFormat == VoxelFormat::rgba32f>(o.filter, p)
+                : sampler.template filter<false>(o.filter, p);
+        Rgba c = classify(s.value);
+        if (o.gradient != GradientMode::none) {
+          Vec3 grad;
+          if (precomputed) {
+            grad = {s.g[0], s.g[1], s.g[2]};
+          } else {
+            const float gx = sampler.template filter<false>(o.filter, p + Vec3{1, 0, 0}).value -
+                             sampler.template filter<false>(o.filter, p - Vec3{1, 0, 0}).value;
+            const float gy = sampler.template filter<false>(o.filter, p + Vec3{0, 1, 0}).value -
+                             sampler.template filter<false>(o.filter, p - Vec3{0, 1, 0}).value;
+            const float gz = sampler.template filter<false>(o.filter, p + Vec3{0, 0, 1}).value -
+                             sampler.template filter<false>(o.filter, p - Vec3{0, 0, 1}).value;
+            grad = Vec3{gx, gy, gz} * 0.5f;
+          }
+          const float gl = length(grad);
+          if (gl > 1e-6f) {
+            const float ndotl = std::fabs(dot(grad * (1.0f / gl), dir));
+            const float k = 0.3f + 0.7f * ndotl;
+            const float spec = 0.25f * std::pow(ndotl, 16.0f);
+            c.r = std::min(1.0f, c.r * k + spec);
+            c.g = std::min(1.0f, c.g * k + spec);
+            c.b = std::min(1.0f, c.b * k + spec);
+          }
+        }
+        const float w = (1.0f - a) * c.a;
+        r += w * c.r;
+        g += w * c.g;
+        b += w * c.b;
+        a += w;
+        if (a >= o.termination) break;
+        if (o.rays == RayModel::bent) {
+          dir = rotate_towards(dir, {0, -1, 0}, cos_b, sin_b);
+          p = p + dir * o.step;
+        } else if (o.rays == RayModel::scatter) {
+          if ((i + 1) % uint64_t(o.scatter_every) == 0) dir = random_direction(rng);
+          p = p + dir * o.step;
+        }
+      }
+    }
+    auto q = [](float v) { return uint8_t(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f)); };
+    uint8_t* px_out = &result.image.rgba[(size_t(py) * size_t(o.width) + size_t(px)) * 4];
+    px_out[0] = q(r);
+    px_out[1] = q(g);
+    px_out[2] = q(b);
+    px_out[3] = q(a);
+    result.opacity[size_t(py) * size_t(o.width) + size_t(px)] = a;
+  };
+
+  auto worker = [&](int id) {
+    RenderStats& st = per_thread[size_t(id)];
+    Sampler<V, L, Mem> sampler(vol, mem, st);
+    for (int tile = next_tile++; tile < tiles_x * tiles_y; tile = next_tile++) {
+      const int tx = tile % tiles_x, ty = tile / tiles_x;
+      for (int py = ty * 16; py < std::min(o.height, ty * 16 + 16); ++py)
+        for (int px = tx * 16; px < std::min(o.width, tx * 16 + 16); ++px) shade_pixel(sampler, st, px, py);
+    }
+  };
+  if (threads == 1) {
+    worker(0);
+  } else {
+    std::vector<std::thread> pool;
+    for (int i = 0; i < threads; ++i) pool.emplace_back(worker, i);
+    for (auto& t : pool) t.join();
+  }
+  for (const RenderStats& s : per_thread) {
+    result.stats.rays += s.rays;
+    result.stats.samples += s.samples;
+    result.stats.filter_applications += s.filter_applications;
+    result.stats.voxel_fetches += s.voxel_fetches;
+  }
+  return result;
+}
+
+}  // namespace
+
+template <class V, class L>
+RenderResult render_volume(const Volume<V, L>& volume, const RenderOptions& options,
+                           const TransferFunction& tf, sim::AccessSink* sink) {
+  if (sink) return render_impl(volume, options, tf, Traced{sink}, 1);
+  return render_impl(volume, options, tf, Native{}, options.threads);
+}
+
+RenderResult render_field(const ScalarField& field, LayoutKind layout, uint32_t brick, VoxelFormat format,
+                          const RenderOptions& options, const TransferFunction& tf, sim::AccessSink* sink) {
+  validate(options);
+  const Layout any = Layout::make(layout, field.dims, brick);
+  return any.visit([&](const auto& l) {
+    using L = std::decay_t<decltype(l)>;
+    switch (format) {
+      case VoxelFormat::u8:
+        return render_volume(Volume<uint8_t, L>(field, l), options, tf, sink);
+      case VoxelFormat::u16:
+        return render_volume(Volume<uint16_t, L>(field, l), options, tf, sink);
+      case VoxelFormat::f32:
+        return render_volume(Volume<float, L>(field, l), options, tf, sink);
+      case VoxelFormat::rgba32f:
+        return render_volume(Volume<Rgba32f, L>(field, l), options, tf, sink);
+    }
+    throw InputError("unknown voxel format");
+  });
+}
+
+template <class L>
+float sample_density(const Volume<float, L>& volume, Filter filter, Vec3 p) {
+  RenderStats st;
+  Native mem;
+  Sampler<float, L, Native> s(volume, mem, st);
+  return s.template filter<false>(filter, p).value;
+}
+
+#define RAYCURVE_RENDER_INSTANCES(L)                                                    \
+  template RenderResult render_volume(const Volume<uint8_t, L>&, const RenderOptions&,  \
+                                      const TransferFunction&, sim::AccessSink*);       \
+  template RenderResult render_volume(const Volume<uint16_t, L>&, const RenderOptions&, \
+                                      const TransferFunction&, sim::AccessSink*);       \
+  template RenderResult render_volume(const Volume<float, L>&, const RenderOptions&,    \
+                                      const TransferFunction&, sim::AccessSink*);       \
+  template RenderResult render_volume(const Volume<Rgba32f, L>&, const RenderOptions&,  \
+                                      const TransferFunction&, sim::AccessSink*);       \
+  template float sample_density(const Volume<float, L>&, Filter, Vec3);
+RAYCURVE_RENDER_INSTANCES(ScanlineLayout)
+RAYCURVE_RENDER_INSTANCES(MortonLayout)
+RAYCURVE_RENDER_INSTANCES(HilbertLayout)
+RAYCURVE_RENDER_INSTANCES(BrickedLayout)
+#undef RAYCURVE_RENDER_INSTANCES
+
+std::vector<uint8_t> encode_png(const Image& image) {
+  png_image img;
+  std::memset(&img, 0, sizeof img);
+  img.version = PNG_IMAGE_VERSION;
+  img.width = png_uint_32(image.width);
+  img.height = png_uint_32(image.height);
+  img.format = PNG_FORMAT_RGBA;
+  png_alloc_size_t size = 0;
+  if (!png_image_write_to_memory(&img, nullptr, &size, 0, image.rgba.data(), 0, nullptr))
+    throw InputError(std::string("PNG encoding failed: ") + img.message);
+  std::vector<uint8_t> out(size);
+  if (!png_image_write_to_memory(&img, out.data(), &size, 0, image.rgba.data(), 0, nullptr))
+    throw InputError(std::string("PNG encoding failed: ") + img.message);
+  out.resize(size);
+  return out;
+}
+
+void write_png(const Image& image, const std::string& path) {
+  const std::vector<uint8_t> bytes = encode_png(image);
+  write_file_atomically(path, std::string(bytes.begin(), bytes.end()));
+}
+
+}  // namespace raycurve

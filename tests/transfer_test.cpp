@@ -1,0 +1,33 @@
+#include "raycurve/transfer.hpp"
+
+#include <catch2/catch.hpp>
+
+#include "raycurve/error.hpp"
+
+using namespace raycurve;
+
+TEST_CASE("Transfer functions interpolate linearly between their points", "[transfer]") {
+  const TransferFunction tf({{0.0f, {0, 0, 0, 0}}, {0.5f, {1, 0.5f, 0, 0.2f}}, {1.0f, {1, 1, 1, 1}}});
+  CHECK(tf(0.0f).a == Approx(0.0f));
+  CHECK(tf(0.25f).r == Approx(0.5f).margin(2e-3));
+  CHECK(tf(0.5f).g == Approx(0.5f).margin(2e-3));
+  CHECK(tf(0.75f).a == Approx(0.6f).margin(2e-3));
+  CHECK(tf(2.0f).a == Approx(1.0f));  // clamped
+  CHECK(tf(-1.0f).a == Approx(0.0f));
+  for (const char* s : {"brain", "engine", "vessels"})
+    CHECK_FALSE(TransferFunction::for_scene(s).points().empty());
+}
+
+TEST_CASE("Transfer-function JSON is read and bad files are refused", "[transfer]") {
+  const auto tf =
+      TransferFunction::from_json(R"({"points": [[0, 0, 0, 0, 0], [1, 1, 1, 1, 0.5]]})", "t.json");
+  CHECK(tf(1.0f).a == Approx(0.5f));
+  for (const char* bad :
+       {"", "[]", R"({"points": []})", R"({"points": [[0, 0, 0, 0]]})", R"({"points": [[0, 0, 0, 0, "x"]]})",
+        R"({"points": [[0.5, 0, 0, 0, 0], [0.2, 0, 0, 0, 0]]})", R"({"points": [[0, 2, 0, 0, 0]]})",
+        R"({"points": [[-0.1, 0, 0, 0, 0]]})"}) {
+    INFO(bad);
+    CHECK_THROWS_AS(TransferFunction::from_json(bad, "t.json"), InputError);
+  }
+  CHECK_THROWS_WITH(TransferFunction::load("/nonexistent/tf.json"), Catch::Contains("/nonexistent/tf.json"));
+}
