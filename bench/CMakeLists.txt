@@ -13,3 +13,6 @@ target_link_libraries(raycurve-bench-sim PRIVATE raycurve::sim raycurve::core be
 
 add_executable(raycurve-bench-counters counters_bench.cpp)
 target_link_libraries(raycurve-bench-counters PRIVATE raycurve::core benchmark::benchmark)
+
+add_executable(raycurve-bench-render render_bench.cpp)
+target_link_libraries(raycurve-bench-render PRIVATE raycurve::core benchmark::benchmark)

@@ -14,7 +14,7 @@ add_library(raycurve_core
 )
 add_library(raycurve::core ALIAS raycurve_core)
 target_include_directories(raycurve_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(raycurve_core PUBLIC raycurve_flags raycurve::sim nlohmann_json::nlohmann_json PRIVATE PkgConfig::HWLOC raycurve_pfm PNG::PNG Threads::Threads ${CMAKE_DL_LIBS})
+target_link_libraries(raycurve_core PUBLIC raycurve_flags raycurve::sim nlohmann_json::nlohmann_json PRIVATE PkgConfig::HWLOC raycurve_pfm PNG::PNG raycurve_volume_formats Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_definitions(raycurve_core PRIVATE
   RAYCURVE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   RAYCURVE_BUILD_TYPE="${CMAKE_BUILD_TYPE}"

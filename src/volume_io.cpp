@@ -1,5 +1,11 @@
 #include "raycurve/volume_io.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <nifti1_io.h>
+#include <teem/nrrd.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -147,6 +153,294 @@ ScalarField load_scene(const std::string& name) {
   if (name == "engine") return engine_phantom();
   if (name == "vessels") return vessels_phantom();
   throw InputError("unknown scene '" + name + "' (expected brain, engine or vessels)");
+}
+
+namespace {
+
+// Rescales raw values to [0, 1] by their range (a constant volume becomes all zero).
+template <class T>
+std::vector<float> normalised(const T* data, uint64_t n) {
+  std::vector<float> out(n);
+  double lo = INFINITY, hi = -INFINITY;
+  for (uint64_t i = 0; i < n; ++i) {
+    const double v = double(data[i]);
+    if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
+  }
+  const double scale = hi > lo ? 1.0 / (hi - lo) : 0.0;
+  for (uint64_t i = 0; i < n; ++i) {
+    const double v = double(data[i]);
+    out[i] = std::isfinite(v) ? float((v - lo) * scale) : 0.0f;
+  }
+  return out;
+}
+
+Dims checked_dims(const std::string& path, uint64_t x, uint64_t y, uint64_t z, size_t bytes_per_voxel) {
+  const uint64_t limit = uint64_t{1} << kMaxOrder;
+  if (x == 0 || y == 0 || z == 0 || x > limit || y > limit || z > limit)
+    throw InputError(path + ": dims " + std::to_string(x) + "x" + std::to_string(y) + "x" +
+                     std::to_string(z) + " (each axis must be 1 .. 2097152)");
+  checked_voxel_bytes(x * y * z, std::max<size_t>(bytes_per_voxel, sizeof(float)));
+  return {uint32_t(x), uint32_t(y), uint32_t(z)};
+}
+
+bool ends_with(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+}  // namespace
+
+std::optional<RawSpec> raw_spec_from_name(const std::string& path) {
+  std::string name = std::filesystem::path(path).filename().string();
+  if (!ends_with(name, ".raw")) return std::nullopt;
+  name.resize(name.size() - 4);
+  const size_t type_at = name.rfind('_');
+  if (type_at == std::string::npos) return std::nullopt;
+  const std::string type = name.substr(type_at + 1);
+  const size_t dims_at = name.rfind('_', type_at - 1);
+  const std::string dims = name.substr(dims_at == std::string::npos ? 0 : dims_at + 1,
+                                       type_at - (dims_at == std::string::npos ? 0 : dims_at + 1));
+  RawSpec spec{};
+  if (type == "uint8")
+    spec.type = RawType::uint8;
+  else if (type == "uint16")
+    spec.type = RawType::uint16;
+  else if (type == "float32")
+    spec.type = RawType::float32;
+  else
+    return std::nullopt;
+  uint64_t v[3];
+  size_t pos = 0;
+  for (int a = 0; a < 3; ++a) {
+    const size_t end = a < 2 ? dims.find('x', pos) : dims.size();
+    if (end == std::string::npos || end == pos) return std::nullopt;
+    const std::string part = dims.substr(pos, end - pos);
+    if (part.find_first_not_of("0123456789") != std::string::npos || part.size() > 8) return std::nullopt;
+    v[a] = std::stoull(part);
+    pos = end + 1;
+  }
+  if (v[0] == 0 || v[1] == 0 || v[2] == 0 || v[0] > (1u << 21) || v[1] > (1u << 21) || v[2] > (1u << 21))
+    return std::nullopt;
+  spec.dims = {uint32_t(v[0]), uint32_t(v[1]), uint32_t(v[2])};
+  return spec;
+}
+
+ScalarField load_raw(const std::string& path, const RawSpec& spec) {
+  const size_t bytes = spec.type == RawType::uint8 ? 1 : spec.type == RawType::uint16 ? 2 : 4;
+  const Dims d = checked_dims(path, spec.dims.x, spec.dims.y, spec.dims.z, bytes);
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) throw InputError(path + ": cannot open: " + ec.message());
+  if (size != d.voxels() * bytes)
+    throw InputError(path + ": " + std::to_string(size) + " bytes, but " + std::to_string(d.x) + "x" +
+                     std::to_string(d.y) + "x" + std::to_string(d.z) + " voxels of " + std::to_string(bytes) +
+                     " bytes need " + std::to_string(d.voxels() * bytes));
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> raw(size);
+  in.read(raw.data(), std::streamsize(size));
+  if (!in) throw InputError(path + ": read error");
+  ScalarField f;
+  f.dims = d;
+  f.name = path;
+  if (spec.type == RawType::uint8) {
+    f.values.resize(d.voxels());
+    for (size_t i = 0; i < raw.size(); ++i) f.values[i] = float(uint8_t(raw[i])) / 255.0f;
+  } else if (spec.type == RawType::uint16) {
+    std::vector<uint16_t> v(d.voxels());
+    for (size_t i = 0; i < v.size(); ++i) v[i] = uint16_t(uint8_t(raw[2 * i]) | uint8_t(raw[2 * i + 1]) << 8);
+    f.values.resize(v.size());
+    for (size_t i = 0; i < v.size(); ++i) f.values[i] = float(v[i]) / 65535.0f;
+  } else {
+    std::vector<float> v(d.voxels());
+    std::memcpy(v.data(), raw.data(), raw.size());
+    f.values = normalised(v.data(), v.size());
+  }
+  return f;
+}
+
+ScalarField load_nrrd(const std::string& path) {
+  auto fail = [&path](const std::string& what) {
+    char* err = biffGetDone(NRRD);
+    std::string msg = err ? err : "";
+    free(err);
+    while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+    for (char& c : msg)
+      if (c == '\n') c = ' ';
+    return InputError(path + ": " + what + (msg.empty() ? "" : " (teem: " + msg + ")"));
+  };
+  if (!std::filesystem::exists(path)) throw InputError(path + ": cannot open: no such file");
+  // Header first, without data: the sizes it claims are checked before anything is allocated.
+  Nrrd* header = nrrdNew();
+  NrrdIoState* nio = nrrdIoStateNew();
+  nio->skipData = AIR_TRUE;
+  if (nrrdLoad(header, path.c_str(), nio)) {
+    nrrdIoStateNix(nio);
+    nrrdNuke(header);
+    throw fail("not a readable NRRD header");
+  }
+  nrrdIoStateNix(nio);
+  const unsigned dim = header->dim;
+  uint64_t size[5] = {1, 1, 1, 1, 1};
+  for (unsigned a = 0; a < std::min(dim, 5u); ++a) size[a] = header->axis[a].size;
+  const int type = header->type;
+  nrrdNuke(header);
+  if (dim < 2 || dim > 5)
+    throw InputError(path + ": a " + std::to_string(dim) + "-D NRRD; expected 2-D to 5-D");
+  ScalarField f;
+  f.name = path;
+  if (dim == 2) f.notes.push_back("2-D file: read as one slice");
+  if (dim > 3) f.notes.push_back(std::to_string(dim) + "-D file: its first 3-D volume");
+  const size_t elem = nrrdTypeSize[type];
+  f.dims = checked_dims(path, size[0], size[1], size[2], elem);
+  uint64_t all = 0;
+  if (__builtin_mul_overflow(size[0] * size[1] * size[2], size[3] * size[4], &all))
+    throw InputError(path + ": sizes overflow");
+  checked_voxel_bytes(all, elem);
+  Nrrd* n = nrrdNew();
+  if (nrrdLoad(n, path.c_str(), nullptr)) {
+    nrrdNuke(n);
+    throw fail("cannot read the NRRD data");
+  }
+  const uint64_t count = f.dims.voxels();
+  switch (n->type) {
+    case nrrdTypeUChar:
+      f.values = normalised(static_cast<const uint8_t*>(n->data), count);
+      break;
+    case nrrdTypeChar:
+      f.values = normalised(static_cast<const int8_t*>(n->data), count);
+      break;
+    case nrrdTypeUShort:
+      f.values = normalised(static_cast<const uint16_t*>(n->data), count);
+      break;
+    case nrrdTypeShort:
+      f.values = normalised(static_cast<const int16_t*>(n->data), count);
+      break;
+    case nrrdTypeUInt:
+      f.values = normalised(static_cast<const uint32_t*>(n->data), count);
+      break;
+    case nrrdTypeInt:
+      f.values = normalised(static_cast<const int32_t*>(n->data), count);
+      break;
+    case nrrdTypeFloat:
+      f.values = normalised(static_cast<const float*>(n->data), count);
+      break;
+    case nrrdTypeDouble:
+      f.values = normalised(static_cast<const double*>(n->data), count);
+      break;
+    default:
+      nrrdNuke(n);
+      throw InputError(path + ": NRRD type " + std::to_string(type) +
+                       " is not supported (integers, float or double)");
+  }
+  nrrdNuke(n);
+  return f;
+}
+
+namespace {
+// niftilib reports some errors on stderr itself; ours is the one line that counts, so its stderr is
+// silenced while it reads.
+class QuietStderr {
+ public:
+  QuietStderr() : saved_(dup(STDERR_FILENO)) {
+    const int null = ::open("/dev/null", O_WRONLY | O_CLOEXEC);
+    if (null >= 0) {
+      dup2(null, STDERR_FILENO);
+      ::close(null);
+    }
+  }
+  ~QuietStderr() {
+    if (saved_ >= 0) {
+      dup2(saved_, STDERR_FILENO);
+      ::close(saved_);
+    }
+  }
+
+ private:
+  int saved_;
+};
+}  // namespace
+
+ScalarField load_nifti(const std::string& path) {
+  nifti_set_debug_level(0);
+  const QuietStderr quiet;
+  if (!std::filesystem::exists(path)) throw InputError(path + ": cannot open: no such file");
+  nifti_image* nim = nifti_image_read(path.c_str(), 0);  // header only
+  if (!nim) throw InputError(path + ": not a readable NIfTI file");
+  struct Free {
+    nifti_image* p;
+    ~Free() { nifti_image_free(p); }
+  } guard{nim};
+  const int ndim = nim->dim[0];
+  if (ndim < 2 || ndim > 7)
+    throw InputError(path + ": NIfTI header gives " + std::to_string(ndim) + " dimensions");
+  ScalarField f;
+  f.name = path;
+  if (ndim == 2) f.notes.push_back("2-D file: read as one slice");
+  if (ndim > 3) f.notes.push_back(std::to_string(ndim) + "-D file: its first 3-D volume");
+  for (int a = 1; a <= 3; ++a)
+    if (nim->dim[a] < 1 && a <= std::max(ndim, 2))
+      throw InputError(path + ": NIfTI dimension " + std::to_string(a) + " is " +
+                       std::to_string(nim->dim[a]));
+  f.dims = checked_dims(path, uint64_t(nim->dim[1]), uint64_t(std::max(nim->dim[2], 1)),
+                        ndim >= 3 ? uint64_t(std::max(nim->dim[3], 1)) : 1, size_t(nim->nbyper));
+  checked_voxel_bytes(nim->nvox, size_t(nim->nbyper));
+  // Uncompressed files must hold what the header claims.
+  if (!ends_with(path, ".gz") && nim->iname) {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(nim->iname, ec);
+    const uint64_t need = uint64_t(nim->iname_offset) + uint64_t(nim->nvox) * uint64_t(nim->nbyper);
+    if (ec || size < need)
+      throw InputError(path + ": " +
+                       (ec ? std::string("data file missing")
+                           : std::to_string(size) + " bytes, the header needs " + std::to_string(need)));
+  }
+  if (nifti_image_load(nim) != 0 || !nim->data)
+    throw InputError(path + ": cannot read the NIfTI data (truncated or corrupt)");
+  const uint64_t count = f.dims.voxels();
+  switch (nim->datatype) {
+    case DT_UINT8:
+      f.values = normalised(static_cast<const uint8_t*>(nim->data), count);
+      break;
+    case DT_INT8:
+      f.values = normalised(static_cast<const int8_t*>(nim->data), count);
+      break;
+    case DT_UINT16:
+      f.values = normalised(static_cast<const uint16_t*>(nim->data), count);
+      break;
+    case DT_INT16:
+      f.values = normalised(static_cast<const int16_t*>(nim->data), count);
+      break;
+    case DT_UINT32:
+      f.values = normalised(static_cast<const uint32_t*>(nim->data), count);
+      break;
+    case DT_INT32:
+      f.values = normalised(static_cast<const int32_t*>(nim->data), count);
+      break;
+    case DT_FLOAT32:
+      f.values = normalised(static_cast<const float*>(nim->data), count);
+      break;
+    case DT_FLOAT64:
+      f.values = normalised(static_cast<const double*>(nim->data), count);
+      break;
+    default:
+      throw InputError(path + ": NIfTI datatype " + std::to_string(nim->datatype) +
+                       " is not supported (integers, float32, float64)");
+  }
+  return f;
+}
+
+ScalarField load_volume(const std::string& path, const std::optional<RawSpec>& raw) {
+  if (ends_with(path, ".den")) return load_den(path);
+  if (ends_with(path, ".nrrd") || ends_with(path, ".nhdr")) return load_nrrd(path);
+  if (ends_with(path, ".nii") || ends_with(path, ".nii.gz")) return load_nifti(path);
+  if (ends_with(path, ".raw")) {
+    const auto spec = raw ? raw : raw_spec_from_name(path);
+    if (!spec)
+      throw InputError(path +
+                       ": a raw file needs its dims and type, from a name like head_256x256x128_uint8.raw or "
+                       "from --dims and --type");
+    return load_raw(path, *spec);
+  }
+  throw InputError(path + ": unknown volume format (expected .den, .raw, .nrrd, .nhdr, .nii or .nii.gz)");
 }
 
 }  // namespace raycurve

@@ -343,7 +343,22 @@ TEST_CASE("render refuses bad volume files with exit 1", "[cli][render]") {
   r = run("render --volume " + (scratch() / "volume.nrrd").string() + " --out " +
           (scratch() / "x.png").string());
   CHECK(r.status == 1);
-  CHECK(r.err.find("only VolPack .den") != std::string::npos);
+  CHECK(r.err.find("volume.nrrd") != std::string::npos);
+  r = run("render --volume " + write_file("x.nii", std::string(500, 'x')).string() + " --out " +
+          (scratch() / "x.png").string());
+  CHECK(r.status == 1);
+  CHECK(lines(r.err) == 1);
+  const fs::path raw = write_file("cube_4x4x4_uint8.raw", std::string(64, char(200)));
+  r = run("render --volume " + raw.string() + " --image 8,8 --out " + (scratch() / "raw.png").string());
+  CHECK(r.status == 0);
+  r = run("render --volume " + raw.string() + " --dims 8,8,1 --type uint8 --image 8,8 --out " +
+          (scratch() / "raw.png").string());
+  CHECK(r.status == 0);
+  r = run("render --volume " + raw.string() + " --dims 8,8,2 --type uint8 --out " +
+          (scratch() / "raw.png").string());
+  CHECK(r.status == 1);
+  r = run("render --volume " + raw.string() + " --dims 8,8,1 --out " + (scratch() / "raw.png").string());
+  CHECK(r.status == 2);
   r = run("render --scene engine --tf " + write_file("tf.json", "{\"points\": 3}").string() + " --out " +
           (scratch() / "x.png").string());
   CHECK(r.status == 1);

@@ -82,3 +82,112 @@ TEST_CASE("Generated scenes are deterministic and shaped like the thesis's", "[v
   CHECK(low);
   CHECK(high);
 }
+
+#include <nifti1_io.h>
+#include <teem/nrrd.h>
+
+namespace {
+
+std::string temp_path(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("raycurve-vio-" + std::to_string(getpid()) + "-" + name))
+      .string();
+}
+
+// A 6x5x4 ramp written through teem.
+std::string write_nrrd(const std::string& name, unsigned dim) {
+  static std::vector<uint16_t> data(6 * 5 * 4 * 2);
+  for (size_t i = 0; i < data.size(); ++i) data[i] = uint16_t(i * 10);
+  Nrrd* n = nrrdNew();
+  const size_t sizes[4] = {6, 5, 4, 2};
+  REQUIRE(nrrdWrap_nva(n, data.data(), nrrdTypeUShort, dim, sizes) == 0);
+  const std::string path = temp_path(name);
+  REQUIRE(nrrdSave(path.c_str(), n, nullptr) == 0);
+  nrrdNix(n);
+  return path;
+}
+
+std::string write_nifti(const std::string& name, int ndim) {
+  const int dims[8] = {ndim, 6, 5, 4, ndim >= 4 ? 3 : 1, 1, 1, 1};
+  nifti_image* nim = nifti_make_new_nim(dims, DT_FLOAT32, 1);
+  REQUIRE(nim != nullptr);
+  float* v = static_cast<float*>(nim->data);
+  for (size_t i = 0; i < nim->nvox; ++i) v[i] = float(i);
+  const std::string path = temp_path(name);
+  REQUIRE(nifti_set_filenames(nim, path.c_str(), 0, 1) == 0);
+  nifti_image_write(nim);
+  nifti_image_free(nim);
+  return path;
+}
+
+}  // namespace
+
+TEST_CASE("NRRD files load through teem, attached or detached, with their sizes checked", "[volume_io]") {
+  const ScalarField f = load_volume(write_nrrd("a.nrrd", 3));
+  CHECK(f.dims == Dims{6, 5, 4});
+  CHECK(f.values.front() == 0.0f);
+  CHECK(f.values.back() == 1.0f);
+  CHECK(f.at(1, 0, 0) == Approx(1.0f / 119.0f));
+  const ScalarField four = load_volume(write_nrrd("b.nrrd", 4));
+  CHECK(four.dims == Dims{6, 5, 4});
+  REQUIRE(four.notes.size() == 1);
+  CHECK_THAT(four.notes[0], Catch::Contains("first 3-D volume"));
+  const ScalarField flat = load_volume(write_nrrd("c.nrrd", 2));
+  CHECK(flat.dims == Dims{6, 5, 1});
+  CHECK_THAT(flat.notes[0], Catch::Contains("one slice"));
+  const std::string nhdr = write_nrrd("d.nhdr", 3);
+  CHECK(load_volume(nhdr).dims == Dims{6, 5, 4});
+  // A detached header whose data file is gone, or too short, is refused naming the file.
+  std::string data_file;
+  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(nhdr).parent_path()))
+    if (e.path().string().rfind(temp_path("d."), 0) == 0 && e.path().extension() != ".nhdr")
+      data_file = e.path().string();
+  REQUIRE_FALSE(data_file.empty());
+  std::filesystem::resize_file(data_file, 10);
+  CHECK_THROWS_WITH(load_volume(nhdr), Catch::Contains(nhdr));
+  std::filesystem::remove(data_file);
+  CHECK_THROWS_WITH(load_volume(nhdr), Catch::Contains(nhdr));
+  CHECK_THROWS_WITH(load_volume(temp_file("junk.nrrd", "NRRD0004\ngarbage\n")), Catch::Contains("junk.nrrd"));
+  // A header claiming terabytes is refused before anything is allocated.
+  CHECK_THROWS_WITH(load_volume(temp_file("huge.nrrd",
+                                          "NRRD0004\ntype: float\ndimension: 3\nsizes: 100000 100000 "
+                                          "100000\nendian: little\nencoding: raw\n\n")),
+                    Catch::Contains("memory"));
+}
+
+TEST_CASE("NIfTI files load through niftilib: .nii, .nii.gz, 4-D", "[volume_io]") {
+  const ScalarField f = load_volume(write_nifti("a.nii", 3));
+  CHECK(f.dims == Dims{6, 5, 4});
+  CHECK(f.at(5, 4, 3) == 1.0f);
+  const ScalarField gz = load_volume(write_nifti("b.nii.gz", 3));
+  CHECK(gz.values == f.values);
+  const ScalarField four = load_volume(write_nifti("c.nii", 4));
+  CHECK(four.dims == Dims{6, 5, 4});
+  CHECK_THAT(four.notes.at(0), Catch::Contains("4-D"));
+  CHECK(four.values == f.values);  // the first of three volumes, rescaled by its own range
+  // Truncated data, gzip that is not gzip, and a non-NIfTI file are refused.
+  const std::string nii = write_nifti("d.nii", 3);
+  std::filesystem::resize_file(nii, 400);
+  CHECK_THROWS_WITH(load_volume(nii), Catch::Contains("d.nii"));
+  CHECK_THROWS_AS(load_volume(temp_file("e.nii.gz", "this is not gzip at all")), InputError);
+  CHECK_THROWS_AS(load_volume(temp_file("f.nii", std::string(400, 'x'))), InputError);
+}
+
+TEST_CASE("Raw files take dims and type from their name or from the caller", "[volume_io]") {
+  const auto spec = raw_spec_from_name("/data/head_8x4x2_uint16.raw");
+  REQUIRE(spec);
+  CHECK(spec->dims == Dims{8, 4, 2});
+  CHECK(spec->type == RawType::uint16);
+  CHECK_FALSE(raw_spec_from_name("head.raw"));
+  CHECK_FALSE(raw_spec_from_name("head_8x4_uint8.raw"));
+  CHECK_FALSE(raw_spec_from_name("head_8x4x2_int64.raw"));
+  std::string bytes(8 * 4 * 2 * 2, '\0');
+  bytes[2] = char(0xff), bytes[3] = char(0xff);  // voxel 1 = 65535
+  const std::string path = temp_file("vol_8x4x2_uint16.raw", bytes);
+  const ScalarField f = load_volume(path);
+  CHECK(f.at(1, 0, 0) == 1.0f);
+  CHECK(f.at(0, 0, 0) == 0.0f);
+  CHECK_THROWS_WITH(load_volume(temp_file("vol_9x4x2_uint16.raw", bytes)), Catch::Contains("bytes"));
+  CHECK(load_volume(path, RawSpec{{16, 4, 2}, RawType::uint8}).dims == Dims{16, 4, 2});
+  CHECK_THROWS_WITH(load_volume(temp_file("plain.raw", bytes)), Catch::Contains("--dims"));
+  CHECK_THROWS_WITH(load_volume(temp_file("x.vtk", bytes)), Catch::Contains("unknown volume format"));
+}

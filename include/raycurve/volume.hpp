@@ -23,7 +23,8 @@ namespace raycurve {
 struct ScalarField {
   Dims dims;
   std::vector<float> values;
-  std::string name;  // where it came from
+  std::string name;                // where it came from
+  std::vector<std::string> notes;  // what the loader decided (e.g. "first 3-D volume of a 4-D file")
   float at(uint32_t x, uint32_t y, uint32_t z) const {
     return values[x + uint64_t{dims.x} * (y + uint64_t{dims.y} * z)];
   }

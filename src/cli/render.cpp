@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <string>
 
 #include "cli.hpp"
@@ -21,7 +22,7 @@ struct RenderArgs {
   std::string scene, volume, layout = "scanline", brick = "8", voxel = "f32", filter = "trilinear",
                              gradient = "none", rays = "straight", camera = "0", image = "256,256",
                              step = "0.5", seed = "1", threads = "1", tf, trace, out,
-                             projection = "orthographic", termination = "0.99";
+                             projection = "orthographic", termination = "0.99", dims, type;
 };
 
 // A finite decimal number in [lo, hi]; NaN, infinities and garbage exit 2 naming the option.
@@ -80,10 +81,22 @@ int run_render(const RenderArgs& a) {
       throw UsageError("--scene: unknown scene '" + a.scene + "' (expected brain, engine or vessels)");
     field = load_scene(a.scene);
   } else {
-    const std::string& p = a.volume;
-    if (p.size() < 4 || p.substr(p.size() - 4) != ".den")
-      throw InputError(p + ": only VolPack .den volumes are read so far (raw, NRRD and NIfTI are not yet)");
-    field = load_den(p);
+    std::optional<RawSpec> raw;
+    if (!a.dims.empty() || !a.type.empty()) {
+      if (a.dims.empty() || a.type.empty()) throw UsageError("--dims and --type go together (for raw files)");
+      RawSpec spec{parse_dims(a.dims, "--dims"), RawType::uint8};
+      if (a.type == "uint8")
+        spec.type = RawType::uint8;
+      else if (a.type == "uint16")
+        spec.type = RawType::uint16;
+      else if (a.type == "float32")
+        spec.type = RawType::float32;
+      else
+        throw UsageError("--type: '" + a.type + "' (expected uint8, uint16 or float32)");
+      raw = spec;
+    }
+    field = load_volume(a.volume, raw);
+    for (const std::string& note : field.notes) std::printf("note: %s\n", note.c_str());
     scene = "volume";
   }
   const TransferFunction tf =
@@ -125,7 +138,10 @@ void add_render(CLI::App& app, Action& action) {
       "samples, filter applications and voxel fetches too. --trace writes every voxel fetch as extended din\n"
       "(one thread), for raycurve simulate or other simulators.");
   sub->add_option("--scene", args->scene, "brain (the real UNC MR brain), engine or vessels");
-  sub->add_option("--volume", args->volume, "A volume file (VolPack .den)");
+  sub->add_option("--volume", args->volume, "A volume file: .den, .raw, .nrrd/.nhdr, .nii/.nii.gz");
+  sub->add_option("--dims", args->dims,
+                  "X,Y,Z of a raw file (else from its name, e.g. head_256x256x128_uint8.raw)");
+  sub->add_option("--type", args->type, "Voxel type of a raw file: uint8, uint16 or float32");
   sub->add_option("--layout", args->layout, "scanline (default), morton, hilbert or bricked");
   sub->add_option("--brick", args->brick, "Brick side for bricked (default 8)");
   sub->add_option("--voxel", args->voxel, "u8, u16, f32 (default) or rgba32f (density + gradient)");
