@@ -48,6 +48,8 @@ const char* ray_model_name(RayModel r) noexcept {
       return "bent";
     case RayModel::scatter:
       return "scatter";
+    case RayModel::refract:
+      return "refract";
   }
   return "?";
 }
@@ -62,7 +64,7 @@ bool parse_gradient(const std::string& s, GradientMode& g) noexcept {
   return false;
 }
 bool parse_ray_model(const std::string& s, RayModel& r) noexcept {
-  for (RayModel x : {RayModel::straight, RayModel::bent, RayModel::scatter})
+  for (RayModel x : {RayModel::straight, RayModel::bent, RayModel::scatter, RayModel::refract})
     if (s == ray_model_name(x)) return r = x, true;
   return false;
 }
@@ -262,6 +264,7 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
       SplitMix64 rng(o.seed ^
                      (0x9e3779b97f4a7c15ULL * (uint64_t(py) * uint64_t(o.width) + uint64_t(px) + 1)));
       Vec3 p = origin + dir * t0;
+      float index = 1.0f;  // refract: the refractive index at the previous sample
       const uint64_t straight_steps = uint64_t(std::floor((t1 - t0) / o.step)) + 1;
       const uint64_t steps = o.rays == RayModel::straight ? std::min(straight_steps, max_steps) : max_steps;
       for (uint64_t i = 0; i < steps; ++i) {
@@ -276,19 +279,20 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
                 ? sampler.template filter<VoxelTraits<V>::kFormat == VoxelFormat::rgba32f>(o.filter, p)
                 : sampler.template filter<false>(o.filter, p);
         Rgba c = classify(s.value);
+        auto central_gradient = [&] {
+          const float gx = sampler.template filter<false>(o.filter, p + Vec3{1, 0, 0}).value -
+                           sampler.template filter<false>(o.filter, p - Vec3{1, 0, 0}).value;
+          const float gy = sampler.template filter<false>(o.filter, p + Vec3{0, 1, 0}).value -
+                           sampler.template filter<false>(o.filter, p - Vec3{0, 1, 0}).value;
+          const float gz = sampler.template filter<false>(o.filter, p + Vec3{0, 0, 1}).value -
+                           sampler.template filter<false>(o.filter, p - Vec3{0, 0, 1}).value;
+          return Vec3{gx, gy, gz} * 0.5f;
+        };
+        Vec3 grad{0, 0, 0};
+        bool have_grad = false;
         if (o.gradient != GradientMode::none) {
-          Vec3 grad;
-          if (precomputed) {
-            grad = {s.g[0], s.g[1], s.g[2]};
-          } else {
-            const float gx = sampler.template filter<false>(o.filter, p + Vec3{1, 0, 0}).value -
-                             sampler.template filter<false>(o.filter, p - Vec3{1, 0, 0}).value;
-            const float gy = sampler.template filter<false>(o.filter, p + Vec3{0, 1, 0}).value -
-                             sampler.template filter<false>(o.filter, p - Vec3{0, 1, 0}).value;
-            const float gz = sampler.template filter<false>(o.filter, p + Vec3{0, 0, 1}).value -
-                             sampler.template filter<false>(o.filter, p - Vec3{0, 0, 1}).value;
-            grad = Vec3{gx, gy, gz} * 0.5f;
-          }
+          grad = precomputed ? Vec3{s.g[0], s.g[1], s.g[2]} : central_gradient();
+          have_grad = true;
           const float gl = length(grad);
           if (gl > 1e-6f) {
             const float ndotl = std::fabs(dot(grad * (1.0f / gl), dir));
@@ -310,6 +314,17 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
           p = p + dir * o.step;
         } else if (o.rays == RayModel::scatter) {
           if ((i + 1) % uint64_t(o.scatter_every) == 0) dir = random_direction(rng);
+          p = p + dir * o.step;
+        } else if (o.rays == RayModel::refract) {
+          const float n = 1.0f + 0.5f * std::clamp(s.value, 0.0f, 1.0f);
+          if (i > 0 && std::fabs(n - index) > 1e-4f) {
+            if (!have_grad) grad = central_gradient();
+            if (length(grad) > 1e-6f) {
+              bool tir = false;
+              dir = refract_direction(dir, grad, index, n, tir);
+            }
+          }
+          index = n;
           p = p + dir * o.step;
         }
       }
@@ -349,6 +364,24 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
 }
 
 }  // namespace
+
+Vec3 refract_direction(Vec3 dir, Vec3 normal, float n1, float n2, bool& total_internal) {
+  total_internal = false;
+  if (n1 == n2 || dot(normal, normal) == 0.0f) return dir;
+  Vec3 n = normalize(normal);
+  float cosi = -dot(n, dir);
+  if (cosi < 0) {  // face the normal against the ray
+    n = -n;
+    cosi = -cosi;
+  }
+  const float eta = n1 / n2;
+  const float k = 1.0f - eta * eta * (1.0f - cosi * cosi);
+  if (k < 0.0f) {
+    total_internal = true;
+    return normalize(dir + n * (2.0f * cosi));
+  }
+  return normalize(dir * eta + n * (eta * cosi - std::sqrt(k)));
+}
 
 template <class V, class L>
 RenderResult render_volume(const Volume<V, L>& volume, const RenderOptions& options,

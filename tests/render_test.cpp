@@ -171,3 +171,27 @@ TEST_CASE("PNG output round trips through libpng and replaces files atomically",
   CHECK(bytes[2] == 'N');
   CHECK(bytes[3] == 'G');
 }
+
+TEST_CASE("Snell's law: normal incidence, equal indices, the sine ratio, total internal reflection",
+          "[render]") {
+  bool tir = true;
+  const Vec3 down{0, 0, 1};
+  Vec3 d = refract_direction(down, {0, 0, -1}, 1.0f, 1.5f, tir);
+  CHECK_FALSE(tir);
+  CHECK(d.z == Approx(1.0f));
+  d = refract_direction(normalize({1, 0, 1}), {0, 0, 1}, 1.3f, 1.3f, tir);  // equal indices: unchanged
+  CHECK(d.x == Approx(std::sqrt(0.5f)));
+  CHECK_FALSE(tir);
+  const Vec3 in = normalize({std::sin(0.5f), 0, std::cos(0.5f)});
+  d = refract_direction(in, {0, 0, 1}, 1.0f, 1.5f, tir);  // either normal orientation
+  CHECK_FALSE(tir);
+  CHECK(1.0f * std::sin(0.5f) == Approx(1.5f * d.x).margin(1e-5));
+  CHECK(length(d) == Approx(1.0f));
+  // From dense to thin beyond the critical angle (asin(1/1.5) = 0.73 rad): mirrored.
+  const Vec3 steep = normalize({std::sin(1.0f), 0, std::cos(1.0f)});
+  d = refract_direction(steep, {0, 0, -1}, 1.5f, 1.0f, tir);
+  CHECK(tir);
+  CHECK(d.x == Approx(steep.x));
+  CHECK(d.z == Approx(-steep.z));
+  CHECK(std::isfinite(refract_direction(down, {0, 0, 0}, 1.0f, 1.2f, tir).z));  // zero normal: no NaN
+}

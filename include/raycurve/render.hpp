@@ -12,7 +12,9 @@
 // with a headlight when there is a gradient; a zero gradient leaves the sample unshaded.
 //
 // Rays: straight; bent (each step turns the direction by a fixed angle towards -y, like refraction in a
-// graded medium); scatter (every k steps a new direction, drawn from a generator seeded per ray). Front-to-
+// graded medium); scatter (every k steps a new direction, drawn from a generator seeded per ray); refract
+// (Snell's law wherever the refractive index n = 1 + 0.5 density changes between samples, the interface
+// normal from the density gradient, total internal reflection where Snell has no solution). Front-to-
 // back compositing with the transfer function's opacity corrected for the step, early termination at an
 // opacity threshold, and at most max_steps samples per ray.
 //
@@ -34,7 +36,7 @@ namespace raycurve {
 
 enum class Filter { nearest, trilinear, tricubic, catmull_rom };
 enum class GradientMode { none, central, precomputed };
-enum class RayModel { straight, bent, scatter };
+enum class RayModel { straight, bent, scatter, refract };
 
 const char* filter_name(Filter f) noexcept;
 const char* gradient_name(GradientMode g) noexcept;
@@ -89,6 +91,11 @@ RenderResult render_field(const ScalarField& field, LayoutKind layout, uint32_t 
 template <class V, class L>
 RenderResult render_volume(const Volume<V, L>& volume, const RenderOptions& options,
                            const TransferFunction& tf, sim::AccessSink* sink = nullptr);
+
+// Snell's law: the direction after crossing from index n1 into n2 at an interface with unit normal
+// `normal` (either orientation). Sets total_internal and returns the mirror direction when there is no
+// refracted ray. Equal indices leave the direction as it is.
+Vec3 refract_direction(Vec3 dir, Vec3 normal, float n1, float n2, bool& total_internal);
 
 // One filter application at p (voxel coordinates) on a float volume: the reconstruction the renderer uses.
 template <class L>

@@ -55,7 +55,7 @@ int run_render(const RenderArgs& a) {
   if (!parse_gradient(a.gradient, o.gradient))
     throw UsageError("--gradient: '" + a.gradient + "' (expected none, central or precomputed)");
   if (!parse_ray_model(a.rays, o.rays))
-    throw UsageError("--rays: '" + a.rays + "' (expected straight, bent or scatter)");
+    throw UsageError("--rays: '" + a.rays + "' (expected straight, bent, scatter or refract)");
   if (o.gradient == GradientMode::precomputed && *format != VoxelFormat::rgba32f)
     throw UsageError("--gradient precomputed needs --voxel rgba32f");
   if (a.projection == "orthographic")
@@ -147,7 +147,7 @@ void add_render(CLI::App& app, Action& action) {
   sub->add_option("--voxel", args->voxel, "u8, u16, f32 (default) or rgba32f (density + gradient)");
   sub->add_option("--filter", args->filter, "nearest, trilinear (default), tricubic or catmull-rom");
   sub->add_option("--gradient", args->gradient, "none (default), central or precomputed (rgba32f)");
-  sub->add_option("--rays", args->rays, "straight (default), bent or scatter");
+  sub->add_option("--rays", args->rays, "straight (default), bent, scatter or refract");
   sub->add_option("--projection", args->projection, "orthographic (default) or perspective");
   sub->add_option("--camera", args->camera, "View 0..16 (default 0)");
   sub->add_option("--image", args->image, "W,H in pixels (default 256,256)");
