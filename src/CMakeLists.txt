@@ -11,6 +11,7 @@ add_library(raycurve_core
   camera.cpp
   transfer.cpp
   render.cpp
+  suite.cpp
 )
 add_library(raycurve::core ALIAS raycurve_core)
 target_include_directories(raycurve_core PUBLIC ${PROJECT_SOURCE_DIR}/include)

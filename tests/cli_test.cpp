@@ -175,15 +175,53 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
   const auto r = run("run --quick --out " + report.string());
   REQUIRE(r.status == 0);
   CHECK(r.out.find("report: " + report.string()) != std::string::npos);
+  CHECK(r.out.find("L1 miss/filter app") != std::string::npos);
   const auto j = nlohmann::json::parse(slurp(report));
   CHECK(j.at("schema") == "raycurve-report/1");
-  CHECK(j.at("context").contains("git_commit"));
-  CHECK(j.at("context").at("caches").is_array());
-  CHECK(j.at("context").at("counters").contains("available"));
-  if (!j.at("context").at("counters").at("available").get<bool>())
-    CHECK(j.at("context").at("counters").at("reason").is_string());
-  CHECK(j.at("results").is_array());
-  CHECK_FALSE(j.at("results").empty());
+  CHECK(j.at("partial") == false);
+  const auto& c = j.at("context");
+  CHECK(c.contains("git_commit"));
+  CHECK(c.at("caches").is_array());
+  CHECK(c.at("counters").contains("available"));
+  CHECK(c.at("simulated_hierarchy").contains("lru"));
+  CHECK(c.at("simulated_hierarchy").contains("plru"));
+  // --quick: engine x 4 layouts x 2 filters x 2 ray models.
+  REQUIRE(j.at("results").size() == 16);
+  for (const auto& e : j.at("results")) {
+    CHECK(e.at("scene") == "engine");
+    CHECK(e.at("samples").get<uint64_t>() > 0);
+    CHECK(e.at("filter_applications") == 7 * e.at("samples").get<uint64_t>());
+    CHECK(e.at("time").at("median_s").get<double>() > 0);
+    CHECK(e.at("time").at("repetitions") == 1);
+    CHECK(e.at("software").at("task-clock").at("value").get<uint64_t>() > 0);
+    if (e.at("measured").is_null()) CHECK(e.at("measured_reason").is_string());
+    for (const char* policy : {"lru", "plru"}) {
+      INFO(policy);
+      const double l1 = e.at("misses_per_filter_application").at(policy).at("L1").get<double>();
+      CHECK(l1 > 0);
+      CHECK(e.at("simulated").at(policy).at("L1").at("accesses").get<uint64_t>() ==
+            e.at("voxel_fetches").get<uint64_t>());
+    }
+  }
+  // The same experiment gives the same counts in every layout; misses differ.
+  CHECK(j.at("results")[0].at("samples") == j.at("results")[4].at("samples"));
+  CHECK_FALSE(j.at("coherence").empty());
+}
+
+TEST_CASE("run --shard splits the experiments; bad filters exit 2", "[cli]") {
+  const fs::path a = scratch() / "shard0.json", b = scratch() / "shard1.json";
+  REQUIRE(run("run --quick --shard 0/2 --out " + a.string()).status == 0);
+  REQUIRE(run("run --quick --shard 1/2 --out " + b.string()).status == 0);
+  CHECK(nlohmann::json::parse(slurp(a)).at("results").size() == 8);
+  CHECK(nlohmann::json::parse(slurp(b)).at("results").size() == 8);
+  for (const char* bad :
+       {"run --shard 2/2", "run --shard x", "run --scene teapot", "run --filter sharp", "run --rays zigzag",
+        "run --cameras 17", "run --repetitions 0", "run --cache L2=3K:7:64"}) {
+    const auto r = run(bad);
+    INFO(bad << " -> " << r.err);
+    CHECK(r.status == 2);
+    CHECK(lines(r.err) == 1);
+  }
 }
 
 TEST_CASE("run that cannot write its report exits 1 and keeps the old one", "[cli]") {

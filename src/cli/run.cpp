@@ -1,72 +1,163 @@
-// raycurve run: the main job. It runs every study that exists on the dims of the default scenes and writes
-// one JSON report (by default reports/runs/<host>-<UTC time>.json), printing a summary and the path. Today
-// that is the coherence study; the suite grows it with rendering, counters and simulation.
-#include <algorithm>
+// raycurve run: the main job. Experiments (scene x layout x filter x ray model over the 17 cameras) are
+// timed natively with counters and replayed through the simulator of this machine's caches under lru and
+// plru; the coherence study of the layouts comes along. One JSON report (by default
+// reports/runs/<host>-<UTC time>.json, written atomically; on Ctrl-C the finished experiments are kept in
+// a report marked partial), a summary table, and the report's path.
+#include <csignal>
 #include <cstdio>
+#include <map>
 #include <string>
 
 #include "cli.hpp"
-#include "raycurve/counters.hpp"
 #include "raycurve/error.hpp"
 #include "raycurve/report.hpp"
-#include "raycurve/topology.hpp"
+#include "raycurve/sim/error.hpp"
+#include "raycurve/suite.hpp"
 
 namespace raycurve::cli {
 
 namespace {
 
+std::atomic<bool> g_interrupted{false};
+extern "C" void on_interrupt(int) {
+  g_interrupted = true;
+}
+
 struct RunArgs {
-  std::string out, samples = "1000", seed = "1";
+  std::string out, scenes, layouts, filters, rays, image, repetitions, cameras, shard, samples = "400";
+  std::vector<std::string> caches;
   bool quick = false;
 };
 
-// The dims of the three default scenes: the UNC MR brain shipped by Debian (128x128x84), the engine
-// (128x128x64) and the vessels (128^3) of the thesis.
-constexpr Dims kSceneDims[] = {{128, 128, 84}, {128, 128, 64}, {128, 128, 128}};
+template <class T>
+std::vector<T> parse_list(const std::string& text, const std::string& option,
+                          bool (*parse)(const std::string&, T&), const std::string& expected) {
+  std::vector<T> out;
+  size_t start = 0;
+  while (true) {
+    const size_t end = text.find(',', start);
+    const std::string part = text.substr(start, end == std::string::npos ? std::string::npos : end - start);
+    T v;
+    if (!parse(part, v))
+      throw UsageError(option + ": unknown value '" + part + "' (expected " + expected + ")");
+    out.push_back(v);
+    if (end == std::string::npos) return out;
+    start = end + 1;
+  }
+}
+
+bool parse_scene(const std::string& s, std::string& out) {
+  if (s != "brain" && s != "engine" && s != "vessels") return false;
+  out = s;
+  return true;
+}
+
+SuiteOptions suite_options(const RunArgs& a) {
+  SuiteOptions o = a.quick ? SuiteOptions::quick() : SuiteOptions{};
+  if (!a.scenes.empty())
+    o.scenes = parse_list<std::string>(a.scenes, "--scene", parse_scene, "brain, engine or vessels");
+  if (!a.layouts.empty()) o.layouts = parse_layouts(a.layouts, "--layout");
+  if (!a.filters.empty())
+    o.filters = parse_list<Filter>(a.filters, "--filter", parse_filter,
+                                   "nearest, trilinear, tricubic or catmull-rom");
+  if (!a.rays.empty())
+    o.rays = parse_list<RayModel>(a.rays, "--rays", parse_ray_model, "straight, bent, scatter or refract");
+  if (!a.image.empty()) {
+    const auto wh = parse_uint_list(a.image, "--image", 1, 4096);
+    if (wh.size() != 2) throw UsageError("--image: '" + a.image + "' is not W,H");
+    o.width = int(wh[0]);
+    o.height = int(wh[1]);
+  }
+  if (!a.repetitions.empty()) o.repetitions = int(parse_uint(a.repetitions, "--repetitions", 1, 1000));
+  if (!a.cameras.empty()) {
+    o.cameras.clear();
+    for (uint32_t c : parse_uint_list(a.cameras, "--cameras", 0, kCameraCount - 1))
+      o.cameras.push_back(int(c));
+  }
+  if (!a.shard.empty()) {
+    const size_t slash = a.shard.find('/');
+    if (slash == std::string::npos) throw UsageError("--shard: '" + a.shard + "' is not I/N");
+    o.shards = uint32_t(parse_uint(a.shard.substr(slash + 1), "--shard", 1, 100000));
+    o.shard = uint32_t(parse_uint(a.shard.substr(0, slash), "--shard", 0, o.shards - 1));
+  }
+  try {
+    for (const std::string& c : a.caches) o.cache_overrides.push_back(sim::parse_level_spec(c));
+  } catch (const sim::SpecError& e) {
+    throw UsageError(std::string("--cache: ") + e.what());
+  }
+  return o;
+}
+
+void print_summary(const nlohmann::json& results) {
+  struct Row {
+    double ns = 0, l1_lru = 0, l1_plru = 0, l2_lru = 0, l2_plru = 0;
+    int n = 0;
+    std::string measured = "-";
+  };
+  std::map<std::pair<std::string, std::string>, Row> rows;
+  for (const auto& r : results) {
+    Row& row = rows[{r["layout"].get<std::string>(), r["filter"].get<std::string>()}];
+    row.ns += r["ns_per_sample"].get<double>();
+    auto get = [&](const char* policy, const char* level) {
+      const auto& m = r["misses_per_filter_application"];
+      return m.contains(policy) && m[policy].contains(level) ? m[policy][level].get<double>() : 0.0;
+    };
+    row.l1_lru += get("lru", "L1");
+    row.l1_plru += get("plru", "L1");
+    row.l2_lru += get("lru", "L2");
+    row.l2_plru += get("plru", "L2");
+    if (!r["measured"].is_null() && r["measured"].contains("l1d_fills"))
+      row.measured = std::to_string(r["measured"]["l1d_fills"]["value"].get<double>() /
+                                    r["filter_applications"].get<double>());
+    ++row.n;
+  }
+  std::printf("\n%-9s %-12s %10s %19s %19s %14s\n", "layout", "filter", "ns/sample", "L1 miss/filter app",
+              "L2 miss/filter app", "measured L1");
+  std::printf("%-9s %-12s %10s %9s %9s %9s %9s %14s\n", "", "", "", "lru", "plru", "lru", "plru",
+              "fills/app");
+  for (const auto& [key, r] : rows)
+    std::printf("%-9s %-12s %10.1f %9.4f %9.4f %9.4f %9.4f %14s\n", key.first.c_str(), key.second.c_str(),
+                r.ns / r.n, r.l1_lru / r.n, r.l1_plru / r.n, r.l2_lru / r.n, r.l2_plru / r.n,
+                r.measured.c_str());
+}
 
 int run_run(const RunArgs& a) {
-  CoherenceOptions base;
-  base.samples = uint32_t(parse_uint(a.samples, "--samples", 1, 1000000));
-  base.seed = parse_uint(a.seed, "--seed", 0, UINT64_MAX);
-  if (a.quick) base.samples = std::min<uint32_t>(base.samples, 200);
+  const SuiteOptions so = suite_options(a);
+  const uint32_t samples = uint32_t(parse_uint(a.samples, "--samples", 1, 1000000));
   const std::string path = a.out.empty() ? default_report_path() : a.out;
+  g_interrupted = false;
+  auto previous = std::signal(SIGINT, on_interrupt);
+  Progress progress("run");
+  SuiteProgress sp{[&](size_t d, size_t n) { progress.update(d, n); }, &g_interrupted};
+  SuiteOutcome outcome = run_suite(so, sp);
+  progress.finish();
+  std::signal(SIGINT, previous);
 
-  nlohmann::json results = nlohmann::json::array();
-  std::vector<CoherenceRow> all;
-  const size_t n = a.quick ? 1 : std::size(kSceneDims);
-  Progress progress("run: coherence");
-  for (size_t i = 0; i < n; ++i) {
-    CoherenceOptions o = base;
-    o.dims = kSceneDims[i];
-    const auto rows = coherence_study(o, [&](size_t d, size_t m) { progress.update(i * m + d, n * m); });
-    for (const auto& r : rows) {
-      results.push_back(to_json(r, o));
-      all.push_back(r);
+  nlohmann::json coherence = nlohmann::json::array();
+  if (!outcome.partial) {
+    CoherenceOptions co;
+    co.samples = a.quick ? std::min<uint32_t>(samples, 100) : samples;
+    for (const std::string& scene : so.scenes) {
+      co.dims = scene == "brain"    ? Dims{128, 128, 84}
+                : scene == "engine" ? Dims{128, 128, 64}
+                                    : Dims{128, 128, 128};
+      for (const auto& r : coherence_study(co)) coherence.push_back(to_json(r, co));
     }
   }
-  progress.finish();
   nlohmann::json context = report_context();
-  // What raycurve probe says of this machine: the caches, the counters (or why there are none), the
-  // protocol facts. The studies of today do not measure yet; the suite's experiments will.
-  const Topology topo = discover_topology();
-  context["caches"] = to_json(topo).at("caches");
-  context["topology_flags"] = topo.flags;
-  context["counters"] = to_json(counter_support());
-  context["protocol"] = to_json(protocol_facts());
-  const nlohmann::json doc = {
-      {"schema", kReportSchema}, {"context", context}, {"studies", {"coherence"}}, {"results", results}};
+  for (auto& [k, v] : outcome.context_additions.items()) context[k] = v;
+  const nlohmann::json doc = {{"schema", kReportSchema},
+                              {"context", context},
+                              {"partial", outcome.partial},
+                              {"results", outcome.results},
+                              {"coherence", coherence}};
   write_file_atomically(path, doc.dump(2) + "\n");
-  CoherenceOptions shown = base;
-  shown.voxel_bytes = {4};
-  // Summary: offset distance and lines at 4-byte voxels (the thesis's float voxels), per dims.
-  std::vector<CoherenceRow> summary;
-  for (CoherenceRow r : all) {
-    r.mean_lines = {r.mean_lines[2]};
-    summary.push_back(std::move(r));
-  }
-  print_coherence_tables(summary, shown);
-  std::printf("\nreport: %s (%zu results)\n", path.c_str(), results.size());
-  return 0;
+  print_summary(outcome.results);
+  if (outcome.results.size() > 0 && outcome.results[0]["measured"].is_null())
+    std::printf("\nmeasured: none (%s)\n", outcome.results[0]["measured_reason"].get<std::string>().c_str());
+  std::printf("\nreport: %s (%zu experiments%s)\n", path.c_str(), outcome.results.size(),
+              outcome.partial ? ", partial: interrupted" : "");
+  return outcome.partial ? 130 : 0;
 }
 
 }  // namespace
@@ -75,14 +166,31 @@ void add_run(CLI::App& app, Action& action) {
   auto args = std::make_shared<RunArgs>();
   CLI::App* sub = app.add_subcommand("run", "Run the suite and write a JSON report (the main job)");
   sub->footer(
-      "Runs every study on the dims of the default scenes (brain 128x128x84, engine 128x128x64, vessels "
-      "128^3)\n"
-      "and writes one report: by default reports/runs/<host>-<UTC time>.json, its path printed at the end.\n"
-      "Studies today: coherence (see 'raycurve coherence --help'). The report is written atomically.");
+      "Default: scenes brain, engine, vessels x layouts scanline, morton, hilbert, bricked x filters "
+      "trilinear,\n"
+      "tricubic (central-difference gradients) x rays straight, bent, scatter, over the 17 cameras (24x24 "
+      "images,\n"
+      "step 1): native time (1 warm-up, 3 repetitions, median/min/max) with counters around it, and the same "
+      "rays\n"
+      "traced into this machine's cache hierarchy (from hwloc) under lru and plru. The report goes to\n"
+      "reports/runs/<host>-<UTC time>.json unless --out says otherwise; Ctrl-C keeps the finished "
+      "experiments in\n"
+      "a report marked partial. --shard I/N runs every N-th experiment from the I-th, for job arrays.");
   sub->add_option("--out", args->out, "Write the report here instead of reports/runs/");
-  sub->add_option("--samples", args->samples, "Sampled voxels per study (default 1000)");
-  sub->add_option("--seed", args->seed, "Seed (default 1)");
-  sub->add_flag("--quick", args->quick, "One scene's dims and fewer samples: a few seconds");
+  sub->add_flag("--quick", args->quick,
+                "Engine only, 3 cameras, 16x16 images, straight and bent rays, 1 repetition");
+  sub->add_option("--scene", args->scenes, "Scenes, comma-separated: brain, engine, vessels");
+  sub->add_option("--layout", args->layouts, "Layouts, comma-separated");
+  sub->add_option("--filter", args->filters,
+                  "Filters, comma-separated: nearest, trilinear, tricubic, catmull-rom");
+  sub->add_option("--rays", args->rays, "Ray models, comma-separated: straight, bent, scatter, refract");
+  sub->add_option("--cameras", args->cameras, "Cameras, comma-separated 0..16 (default all 17)");
+  sub->add_option("--image", args->image, "W,H of each image (default 24,24)");
+  sub->add_option("--repetitions", args->repetitions, "Timed repetitions per experiment (default 3)");
+  sub->add_option("--cache", args->caches,
+                  "Override a level of the discovered hierarchy: L2=512K:8:64 (repeatable)");
+  sub->add_option("--shard", args->shard, "I/N: run this slice of the experiments");
+  sub->add_option("--samples", args->samples, "Sampled voxels of the coherence study (default 400)");
   sub->callback([args, &action] { action = [args] { return run_run(*args); }; });
 }
 

@@ -1,0 +1,269 @@
+#include "raycurve/suite.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <memory>
+
+#include "raycurve/counters.hpp"
+#include "raycurve/sim/hierarchy.hpp"
+#include "raycurve/topology.hpp"
+#include "raycurve/volume_io.hpp"
+
+namespace raycurve {
+
+SuiteOptions SuiteOptions::quick() {
+  SuiteOptions o;
+  o.scenes = {"engine"};
+  o.rays = {RayModel::straight, RayModel::bent};
+  o.cameras = {0, 6, 14};
+  o.width = o.height = 16;
+  o.repetitions = 1;
+  return o;
+}
+
+std::vector<Experiment> build_experiments(const SuiteOptions& o) {
+  std::vector<Experiment> all;
+  std::vector<int> cameras = o.cameras;
+  if (cameras.empty())
+    for (int c = 0; c < kCameraCount; ++c) cameras.push_back(c);
+  for (const std::string& scene : o.scenes)
+    for (LayoutKind layout : o.layouts)
+      for (Filter filter : o.filters)
+        for (RayModel rays : o.rays)
+          all.push_back({scene, layout, VoxelFormat::f32, filter, GradientMode::central, rays, cameras,
+                         o.width, o.height, o.step});
+  std::vector<Experiment> mine;
+  for (size_t i = 0; i < all.size(); ++i)
+    if (i % o.shards == o.shard) mine.push_back(all[i]);
+  return mine;
+}
+
+namespace {
+
+// Forwards to a hierarchy and counts the distinct lines of the levels that hold the whole volume.
+class CountingHierarchy final : public sim::AccessSink {
+ public:
+  CountingHierarchy(std::vector<sim::LevelSpec> levels, uint64_t base, uint64_t bytes)
+      : hierarchy_(std::move(levels), options()), base_(base), seen_((bytes + 63) / 64 + 1, false) {}
+  void access(uint64_t address, uint32_t size, bool write) override {
+    hierarchy_.access(address, size, write);
+    for (uint64_t l = (address - base_) / 64; l <= (address + size - 1 - base_) / 64 && l < seen_.size(); ++l)
+      if (!seen_[l]) seen_[l] = true, ++distinct_;
+  }
+  const sim::Hierarchy& hierarchy() const { return hierarchy_; }
+  uint64_t distinct_lines() const { return distinct_; }
+
+ private:
+  static sim::HierarchyOptions options() {
+    sim::HierarchyOptions o;
+    o.classify_misses = false;
+    return o;
+  }
+  sim::Hierarchy hierarchy_;
+  uint64_t base_;
+  std::vector<bool> seen_;
+  uint64_t distinct_ = 0;
+};
+
+RenderOptions options_for(const Experiment& e, int camera) {
+  RenderOptions o;
+  o.filter = e.filter;
+  o.gradient = e.gradient;
+  o.rays = e.rays;
+  o.camera = camera;
+  o.width = e.width;
+  o.height = e.height;
+  o.step = e.step;
+  o.threads = 1;
+  return o;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+template <class L>
+nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const TransferFunction& tf,
+                       const Topology& topo, const SuiteOptions& so, const CounterSupport& counters,
+                       const EventList& hw_events) {
+  RenderStats stats;
+  auto render_all = [&](sim::AccessSink* sink) {
+    RenderStats total;
+    for (int c : e.cameras) {
+      const RenderResult r = render_volume(vol, options_for(e, c), tf, sink);
+      total.rays += r.stats.rays;
+      total.samples += r.stats.samples;
+      total.filter_applications += r.stats.filter_applications;
+      total.voxel_fetches += r.stats.voxel_fetches;
+    }
+    return total;
+  };
+  // Native: one warm-up, then the timed repetitions, each inside the counter groups.
+  stats = render_all(nullptr);
+  EventList sw;
+  for (const std::string& s : kSoftwareEvents) sw.push_back({s, s});
+  CounterGroup software(sw);
+  CounterGroup hardware(hw_events.empty() ? EventList{} : hw_events,
+                        size_t(counters.pmu ? counters.pmu->counters : 0));
+  const bool hw_ok = !hw_events.empty() && hardware.ok();
+  std::vector<double> seconds;
+  std::map<std::string, std::vector<double>> hw_values;
+  std::vector<CounterValue> last_hw, last_sw;
+  for (int r = 0; r < so.repetitions; ++r) {
+    if (software.ok()) software.start();
+    if (hw_ok) hardware.start();
+    const auto t0 = std::chrono::steady_clock::now();
+    render_all(nullptr);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (hw_ok) hardware.stop();
+    if (software.ok()) software.stop();
+    seconds.push_back(s);
+    if (hw_ok) {
+      last_hw = hardware.read();
+      for (const CounterValue& v : last_hw) hw_values[v.key].push_back(double(v.value));
+    }
+    if (software.ok()) last_sw = software.read();
+  }
+  nlohmann::json j = {{"scene", e.scene},
+                      {"layout", layout_name(e.layout)},
+                      {"voxel", voxel_format_name(e.voxel)},
+                      {"filter", filter_name(e.filter)},
+                      {"gradient", gradient_name(e.gradient)},
+                      {"rays", ray_model_name(e.rays)},
+                      {"cameras", e.cameras},
+                      {"image", {e.width, e.height}},
+                      {"step", e.step},
+                      {"samples", stats.samples},
+                      {"filter_applications", stats.filter_applications},
+                      {"voxel_fetches", stats.voxel_fetches}};
+  const double med = median(seconds);
+  j["time"] = {{"median_s", med},
+               {"min_s", *std::min_element(seconds.begin(), seconds.end())},
+               {"max_s", *std::max_element(seconds.begin(), seconds.end())},
+               {"repetitions", so.repetitions}};
+  j["ns_per_sample"] = stats.samples ? med * 1e9 / double(stats.samples) : 0.0;
+  nlohmann::json sw_json = nlohmann::json::object();
+  for (const CounterValue& v : last_sw) sw_json[v.key] = to_json(v);
+  j["software"] = sw_json;
+  std::map<std::string, double> measured_median;
+  if (hw_ok) {
+    nlohmann::json m = nlohmann::json::object();
+    for (const CounterValue& v : last_hw) {
+      nlohmann::json x = to_json(v);
+      x["value"] = median(hw_values[v.key]);  // median over the repetitions
+      m[v.key] = x;
+      measured_median[v.key] = median(hw_values[v.key]);
+    }
+    j["measured"] = m;
+  } else {
+    j["measured"] = nullptr;
+    j["measured_reason"] = !counters.reason.empty() ? counters.reason
+                           : hw_events.empty()
+                               ? std::string("no hardware event of the PMU table could be encoded")
+                               : hardware.reason();
+  }
+  // Simulated: the same rays, traced into this machine's hierarchy, once per policy.
+  nlohmann::json sim_json = nlohmann::json::object(), mpfa = nlohmann::json::object(),
+                 err = nlohmann::json::object();
+  for (sim::Policy p : so.policies) {
+    const SimulatedHierarchy h = to_simulated(topo, p, vol.bytes());
+    nlohmann::json levels = nlohmann::json::object(), per = nlohmann::json::object();
+    if (h.levels.empty()) {
+      sim_json[sim::policy_name(p)] = nullptr;
+      continue;
+    }
+    CountingHierarchy sink(h.levels, reinterpret_cast<uint64_t>(vol.voxels()), vol.bytes());
+    const RenderStats traced = render_all(&sink);
+    (void)traced;
+    for (size_t i = 0; i < h.levels.size(); ++i) {
+      const sim::LevelStats s = sink.hierarchy().stats(i);
+      levels[h.levels[i].name] = {{"spec", sim::to_string(h.levels[i])},
+                                  {"accesses", s.accesses},
+                                  {"misses", s.misses},
+                                  {"evictions", s.evictions}};
+      per[h.levels[i].name] =
+          stats.filter_applications ? double(s.misses) / double(stats.filter_applications) : 0.0;
+    }
+    for (const std::string& name : h.counted_only) {
+      levels[name] = {{"counted", true}, {"misses", sink.distinct_lines()}};
+      per[name] =
+          stats.filter_applications ? double(sink.distinct_lines()) / double(stats.filter_applications) : 0.0;
+    }
+    sim_json[sim::policy_name(p)] = levels;
+    mpfa[sim::policy_name(p)] = per;
+    if (hw_ok && levels.contains("L1") && measured_median.count("l1d_fills") &&
+        measured_median["l1d_fills"] > 0) {
+      const double sim_l1 = double(levels["L1"]["misses"].get<uint64_t>());
+      err[sim::policy_name(p)] = {
+          {"L1_vs_l1d_fills", (sim_l1 - measured_median["l1d_fills"]) / measured_median["l1d_fills"]}};
+    }
+  }
+  j["simulated"] = sim_json;
+  j["misses_per_filter_application"] = mpfa;
+  j["relative_error"] = hw_ok ? err : nlohmann::json(nullptr);
+  return j;
+}
+
+}  // namespace
+
+SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
+  SuiteOutcome out;
+  const int cpu = pin_to_current_cpu();
+  Topology topo = discover_topology(cpu);
+  if (!o.cache_overrides.empty()) apply_overrides(topo, o.cache_overrides);
+  const CounterSupport counters = counter_support();
+  EventList hw;
+  if (counters.reason.empty()) {
+    const size_t limit = counters.pmu ? size_t(std::max(1, counters.pmu->counters)) : 4;
+    for (const char* key :
+         {"l1d_fills", "l1d_demand_misses", "l2_demand_misses", "l2_fills", "instructions", "cycles"})
+      for (const EventChoice& e : counters.hardware)
+        if (e.key == key && !e.encoded.empty() && hw.size() < limit) hw.push_back({e.key, e.request});
+  }
+  nlohmann::json hierarchies = nlohmann::json::object();
+  for (sim::Policy p : o.policies) {
+    const SimulatedHierarchy h = to_simulated(topo, p);
+    nlohmann::json levels = nlohmann::json::array();
+    for (const auto& l : h.levels) levels.push_back(sim::to_string(l));
+    hierarchies[sim::policy_name(p)] = {{"levels", levels}, {"notes", h.notes}};
+  }
+  out.context_additions = {{"caches", to_json(topo).at("caches")},
+                           {"topology_flags", topo.flags},
+                           {"simulated_hierarchy", hierarchies},
+                           {"counters", to_json(counters)},
+                           {"measured_events", nlohmann::json::array()},
+                           {"protocol", to_json(protocol_facts())},
+                           {"suite",
+                            {{"repetitions", o.repetitions},
+                             {"warmup_renders", 1},
+                             {"threads", 1},
+                             {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)}}}};
+  for (const auto& [k, r] : hw)
+    out.context_additions["measured_events"].push_back({{"key", k}, {"request", r}});
+
+  const std::vector<Experiment> experiments = build_experiments(o);
+  std::map<std::string, ScalarField> fields;
+  for (size_t i = 0; i < experiments.size(); ++i) {
+    if (progress.interrupted && progress.interrupted->load()) {
+      out.partial = true;
+      break;
+    }
+    const Experiment& e = experiments[i];
+    if (!fields.count(e.scene)) fields.emplace(e.scene, load_scene(e.scene));
+    const ScalarField& f = fields.at(e.scene);
+    const TransferFunction tf = TransferFunction::for_scene(e.scene);
+    const Layout layout = Layout::make(e.layout, f.dims);
+    layout.visit([&](const auto& l) {
+      using L = std::decay_t<decltype(l)>;
+      const Volume<float, L> vol(f, l);
+      out.results.push_back(run_one(e, vol, tf, topo, o, counters, hw));
+    });
+    if (progress.update) progress.update(i + 1, experiments.size());
+  }
+  return out;
+}
+
+}  // namespace raycurve

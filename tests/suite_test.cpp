@@ -1,0 +1,54 @@
+#include "raycurve/suite.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <set>
+
+using namespace raycurve;
+
+TEST_CASE("The default experiments cover the thesis's matrix; shards partition them", "[suite]") {
+  const SuiteOptions o;
+  const auto all = build_experiments(o);
+  CHECK(all.size() == 3 * 4 * 2 * 3);
+  CHECK(all.front().cameras.size() == 17);
+  std::set<std::string> seen;
+  size_t total = 0;
+  for (uint32_t s = 0; s < 5; ++s) {
+    SuiteOptions shard = o;
+    shard.shard = s;
+    shard.shards = 5;
+    for (const Experiment& e : build_experiments(shard)) {
+      ++total;
+      seen.insert(e.scene + layout_name(e.layout) + filter_name(e.filter) + ray_model_name(e.rays));
+    }
+  }
+  CHECK(total == all.size());
+  CHECK(seen.size() == all.size());
+  CHECK(build_experiments(SuiteOptions::quick()).size() == 16);
+}
+
+TEST_CASE("A suite run measures, simulates under both policies, and stops when interrupted", "[suite]") {
+  SuiteOptions o;
+  o.scenes = {"vessels"};
+  o.layouts = {LayoutKind::morton, LayoutKind::scanline};
+  o.filters = {Filter::trilinear};
+  o.rays = {RayModel::straight};
+  o.cameras = {3};
+  o.width = o.height = 8;
+  o.repetitions = 2;
+  const SuiteOutcome out = run_suite(o);
+  CHECK_FALSE(out.partial);
+  REQUIRE(out.results.size() == 2);
+  for (const auto& r : out.results) {
+    CHECK(r.at("time").at("repetitions") == 2);
+    CHECK(r.at("time").at("min_s").get<double>() <= r.at("time").at("median_s").get<double>());
+    CHECK(r.at("simulated").contains("lru"));
+    CHECK(r.at("simulated").contains("plru"));
+  }
+  CHECK(out.results[0].at("voxel_fetches") == out.results[1].at("voxel_fetches"));
+  CHECK(out.context_additions.at("simulated_hierarchy").at("lru").at("levels").size() >= 1);
+  std::atomic<bool> stop{true};
+  const SuiteOutcome cut = run_suite(o, {{}, &stop});
+  CHECK(cut.partial);
+  CHECK(cut.results.empty());
+}
