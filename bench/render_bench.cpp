@@ -2,8 +2,9 @@
 //   resident/<layout>/<filter>   a 64^3 float volume (1 MB: the L2 holds it): addressing cost alone
 //   large/<layout>/<filter>      a 512^3 float volume (512 MB): the memory hierarchy's effect
 // Each iteration renders one 64x64 orthographic view along a cube diagonal with straight rays and no
-// early termination. Counter per_sample = time / samples. Target: on the resident volume, morton and
-// hilbert at most 2x scanline per sample.
+// early termination. Counter per_sample = time / samples. sample/native_trilinear against
+// sample/plain_array_trilinear checks that the Native memory policy adds nothing to plain loads. Target: on
+// the resident volume, morton and hilbert at most 2x scanline per sample.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -63,6 +64,56 @@ void render_bench(benchmark::State& state, uint32_t n, Filter filter) {
 
 }  // namespace
 
+// Native memory costs nothing: the renderer's trilinear reconstruction (sample_density, through the Native
+// policy and the scanline layout) against the same arithmetic written by hand on a plain array.
+struct Positions {
+  std::vector<Vec3> p;
+};
+const Positions& positions() {
+  static const Positions pos = [] {
+    Positions out;
+    uint64_t s = 7;
+    auto u = [&s] {
+      s = s * 6364136223846793005ULL + 1442695040888963407ULL;
+      return float(s >> 40) / float(1 << 24);
+    };
+    for (int i = 0; i < 16384; ++i) out.p.push_back({u() * 62.0f, u() * 62.0f, u() * 62.0f});
+    return out;
+  }();
+  return pos;
+}
+
+void sample_native(benchmark::State& state) {
+  const ScalarField f = make_field(64);
+  const Volume<float, ScanlineLayout> vol(f, ScanlineLayout(f.dims));
+  for (auto _ : state) {
+    float acc = 0;
+    for (const Vec3& p : positions().p) acc += sample_density(vol, Filter::trilinear, p);
+    benchmark::DoNotOptimize(acc);
+  }
+  state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(positions().p.size()));
+}
+
+void sample_plain(benchmark::State& state) {
+  const ScalarField f = make_field(64);
+  const float* v = f.values.data();
+  for (auto _ : state) {
+    float acc = 0;
+    for (const Vec3& p : positions().p) {
+      const int x = int(p.x), y = int(p.y), z = int(p.z);
+      const float tx = p.x - float(x), ty = p.y - float(y), tz = p.z - float(z);
+      auto at = [&](int i, int j, int k) { return v[(x + i) + 64 * ((y + j) + 64 * (z + k))]; };
+      const float c00 = at(0, 0, 0) * (1 - tx) + at(1, 0, 0) * tx,
+                  c10 = at(0, 1, 0) * (1 - tx) + at(1, 1, 0) * tx;
+      const float c01 = at(0, 0, 1) * (1 - tx) + at(1, 0, 1) * tx,
+                  c11 = at(0, 1, 1) * (1 - tx) + at(1, 1, 1) * tx;
+      acc += (c00 * (1 - ty) + c10 * ty) * (1 - tz) + (c01 * (1 - ty) + c11 * ty) * tz;
+    }
+    benchmark::DoNotOptimize(acc);
+  }
+  state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(positions().p.size()));
+}
+
 template <class L>
 void register_layout(const char* name) {
   for (const auto& [size, n] : {std::pair{"resident", 64u}, std::pair{"large", 512u}})
@@ -73,6 +124,8 @@ void register_layout(const char* name) {
 }
 
 int main(int argc, char** argv) {
+  benchmark::RegisterBenchmark("sample/native_trilinear", sample_native);
+  benchmark::RegisterBenchmark("sample/plain_array_trilinear", sample_plain);
   register_layout<ScanlineLayout>("scanline");
   register_layout<MortonLayout>("morton");
   register_layout<HilbertLayout>("hilbert");

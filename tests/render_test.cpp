@@ -134,6 +134,16 @@ TEST_CASE("Filters reproduce what they should: ramps, quadratics, the clamp at t
     CHECK(sample_density(vq, Filter::catmull_rom, p) ==
           Approx(0.002f * p.x * p.x).margin(1e-5));  // and quadratics
   }
+  // The central difference of the ramp, one voxel apart as the renderer takes it, is its slope.
+  const Vec3 q{6.4f, 5.2f, 3.9f};
+  for (Filter f : {Filter::trilinear, Filter::tricubic, Filter::catmull_rom}) {
+    const float gx =
+        0.5f * (sample_density(vr, f, q + Vec3{1, 0, 0}) - sample_density(vr, f, q - Vec3{1, 0, 0}));
+    const float gz =
+        0.5f * (sample_density(vr, f, q + Vec3{0, 0, 1}) - sample_density(vr, f, q - Vec3{0, 0, 1}));
+    CHECK(gx == Approx(0.01f).margin(1e-5));
+    CHECK(gz == Approx(0.03f).margin(1e-5));
+  }
   // At and beyond the last voxel every filter reads the clamped face.
   const float last = ramp.at(19, 11, 8);
   for (Filter f : {Filter::nearest, Filter::trilinear, Filter::tricubic, Filter::catmull_rom}) {

@@ -85,6 +85,7 @@ TEST_CASE("Generated scenes are deterministic and shaped like the thesis's", "[v
 
 #include <nifti1_io.h>
 #include <teem/nrrd.h>
+#include <cstring>
 
 namespace {
 
@@ -170,6 +171,29 @@ TEST_CASE("NIfTI files load through niftilib: .nii, .nii.gz, 4-D", "[volume_io]"
   CHECK_THROWS_WITH(load_volume(nii), Catch::Contains("d.nii"));
   CHECK_THROWS_AS(load_volume(temp_file("e.nii.gz", "this is not gzip at all")), InputError);
   CHECK_THROWS_AS(load_volume(temp_file("f.nii", std::string(400, 'x'))), InputError);
+}
+
+TEST_CASE("NIfTI files of the other byte order read the same", "[volume_io]") {
+  // A .nii written by hand in the opposite byte order of this machine: niftilib's header, swapped, then
+  // the four extension bytes and the swapped data.
+  const int dims[8] = {3, 6, 5, 4, 1, 1, 1, 1};
+  nifti_image* nim = nifti_make_new_nim(dims, DT_FLOAT32, 1);
+  REQUIRE(nim != nullptr);
+  std::vector<float> values(nim->nvox);
+  for (size_t i = 0; i < values.size(); ++i) values[i] = float(i) * 0.5f;
+  nim->iname_offset = 352;
+  nifti_1_header h = nifti_convert_nim2nhdr(nim);
+  nifti_image_free(nim);
+  std::memcpy(h.magic, "n+1", 4);
+  h.vox_offset = 352;
+  swap_nifti_header(&h, 1);
+  nifti_swap_4bytes(values.size(), values.data());
+  std::string bytes(reinterpret_cast<const char*>(&h), sizeof h);
+  bytes.append(4, '\0');
+  bytes.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(float));
+  const ScalarField swapped = load_volume(temp_file("swapped.nii", bytes));
+  CHECK(swapped.dims == Dims{6, 5, 4});
+  CHECK(swapped.values == load_volume(write_nifti("native.nii", 3)).values);
 }
 
 TEST_CASE("Raw files take dims and type from their name or from the caller", "[volume_io]") {
