@@ -24,6 +24,17 @@ namespace raycurve {
 
 namespace {
 
+// Events that Zen 2, 3 and 4 share in libpfm4.
+using TableEvent = std::pair<std::string, std::vector<std::string>>;
+const TableEvent kZenL2Demand{"l2_demand_misses", {"CORE_TO_L2_CACHEABLE_REQUEST_ACCESS_STATUS:LS_RD_BLK_C"}};
+const TableEvent kZenL2Prefetch{"l2_prefetch_requests", {"REQUESTS_TO_L2_GROUP1:L2_HW_PF"}};
+const TableEvent kZenInstructions{"instructions", {"RETIRED_INSTRUCTIONS"}};
+const TableEvent kZenCycles{"cycles", {"CYCLES_NOT_IN_HALT"}};
+const TableEvent kZenDtlb{"dtlb_misses",
+                          {"L1_DTLB_MISS:TLB_RELOAD_4K_L2_MISS:TLB_RELOAD_2M_L2_MISS:TLB_RELOAD_1G_L2_MISS:"
+                           "TLB_RELOAD_COALESCED_PAGE_MISS:TLB_RELOAD_4K_L2_HIT:TLB_RELOAD_2M_L2_HIT:"
+                           "TLB_RELOAD_1G_L2_HIT:TLB_RELOAD_COALESCED_PAGE_HIT"}};
+
 // One table per PMU family: key -> candidate libpfm strings, tried in order. Names checked against the
 // libpfm4 that Debian ships (tests/counters_test.cpp encodes every one with its PMU forced).
 const std::vector<EventTableInfo> kTables = {
@@ -44,28 +55,22 @@ const std::vector<EventTableInfo> kTables = {
         "ANY_DATA_CACHE_FILLS_FROM_SYSTEM:LCL_L2:LOCAL_CCX:NEAR_CACHE_NEAR_FAR:DRAM_IO_NEAR:FAR_CACHE_NEAR_"
         "FAR:"
         "DRAM_IO_FAR:ALT_MEM_NEAR_FAR"}},
-      {"l2_demand_misses", {"CORE_TO_L2_CACHEABLE_REQUEST_ACCESS_STATUS:LS_RD_BLK_C"}},
-      {"l2_prefetch_requests", {"REQUESTS_TO_L2_GROUP1:L2_HW_PF"}},
-      {"instructions", {"RETIRED_INSTRUCTIONS"}},
-      {"cycles", {"CYCLES_NOT_IN_HALT"}},
-      {"dtlb_misses",
-       {"L1_DTLB_MISS:TLB_RELOAD_4K_L2_MISS:TLB_RELOAD_2M_L2_MISS:TLB_RELOAD_1G_L2_MISS:TLB_RELOAD_COALESCED_"
-        "PAGE_MISS:"
-        "TLB_RELOAD_4K_L2_HIT:TLB_RELOAD_2M_L2_HIT:TLB_RELOAD_1G_L2_HIT:TLB_RELOAD_COALESCED_PAGE_HIT"}}}},
+      kZenL2Demand,
+      kZenL2Prefetch,
+      kZenInstructions,
+      kZenCycles,
+      kZenDtlb}},
     {"amd_zen2",
      {"amd64_fam17h_zen2"},  // Zen 1 lacks a data-cache fill event in libpfm 4.13: generic there
      {{"l1d_fills",
        {"DATA_CACHE_REFILLS_FROM_SYSTEM:MABRESP_LCL_L2:LS_MABRESP_LCL_CACHE:LS_MABRESP_LCL_DRAM:LS_MABRESP_"
         "RMT_CACHE:"
         "LS_MABRESP_RMT_DRAM"}},
-      {"l2_demand_misses", {"CORE_TO_L2_CACHEABLE_REQUEST_ACCESS_STATUS:LS_RD_BLK_C"}},
-      {"l2_prefetch_requests", {"REQUESTS_TO_L2_GROUP1:L2_HW_PF"}},
-      {"instructions", {"RETIRED_INSTRUCTIONS"}},
-      {"cycles", {"CYCLES_NOT_IN_HALT"}},
-      {"dtlb_misses",
-       {"L1_DTLB_MISS:TLB_RELOAD_4K_L2_MISS:TLB_RELOAD_2M_L2_MISS:TLB_RELOAD_1G_L2_MISS:TLB_RELOAD_COALESCED_"
-        "PAGE_MISS:"
-        "TLB_RELOAD_4K_L2_HIT:TLB_RELOAD_2M_L2_HIT:TLB_RELOAD_1G_L2_HIT:TLB_RELOAD_COALESCED_PAGE_HIT"}}}},
+      kZenL2Demand,
+      kZenL2Prefetch,
+      kZenInstructions,
+      kZenCycles,
+      kZenDtlb}},
     // The kernel's generic events, when no table knows the PMU: coarser, marked generic in reports.
     {"generic",
      {},

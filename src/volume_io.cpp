@@ -104,10 +104,10 @@ ScalarField vessels_phantom() {
     float p[3], d[3], radius;
     int depth;
   };
-  std::vector<Branch> todo = {{{64, 64, 4}, {0, 0, 1}, 5.0f, 0}};
-  while (!todo.empty()) {
-    Branch b = todo.back();
-    todo.pop_back();
+  std::vector<Branch> pending = {{{64, 64, 4}, {0, 0, 1}, 5.0f, 0}};
+  while (!pending.empty()) {
+    Branch b = pending.back();
+    pending.pop_back();
     const float length = 20.0f + float(rng.uniform()) * 20.0f;
     float q[3];
     for (int a = 0; a < 3; ++a) q[a] = b.p[a] + b.d[a] * length;
@@ -136,7 +136,7 @@ ScalarField vessels_phantom() {
       }
       n = std::sqrt(n);
       for (float& x : c.d) x /= n;
-      todo.push_back(c);
+      pending.push_back(c);
     }
   }
   return f;
