@@ -93,19 +93,13 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
   auto render_all = [&](sim::AccessSink* sink) {
     RenderStats total;
     for (int c : e.cameras) {
-      const RenderResult r = render_volume(vol, options_for(e, c), tf, sink);
-      total.rays += r.stats.rays;
-      total.samples += r.stats.samples;
-      total.filter_applications += r.stats.filter_applications;
-      total.voxel_fetches += r.stats.voxel_fetches;
+      total += render_volume(vol, options_for(e, c), tf, sink).stats;
     }
     return total;
   };
   // Native: one warm-up, then the timed repetitions, each inside the counter groups.
   stats = render_all(nullptr);
-  EventList sw;
-  for (const std::string& s : kSoftwareEvents) sw.push_back({s, s});
-  CounterGroup software(sw);
+  CounterGroup software(software_events());
   CounterGroup hardware(hw_events.empty() ? EventList{} : hw_events,
                         size_t(counters.pmu ? counters.pmu->counters : 0));
   const bool hw_ok = !hw_events.empty() && hardware.ok();
@@ -176,8 +170,7 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
       continue;
     }
     CountingHierarchy sink(h.levels, reinterpret_cast<uint64_t>(vol.voxels()), vol.bytes());
-    const RenderStats traced = render_all(&sink);
-    (void)traced;
+    render_all(&sink);
     for (size_t i = 0; i < h.levels.size(); ++i) {
       const sim::LevelStats s = sink.hierarchy().stats(i);
       levels[h.levels[i].name] = {{"spec", sim::to_string(h.levels[i])},
@@ -246,22 +239,29 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
 
   const std::vector<Experiment> experiments = build_experiments(o);
   std::map<std::string, ScalarField> fields;
-  for (size_t i = 0; i < experiments.size(); ++i) {
-    if (progress.interrupted && progress.interrupted->load()) {
-      out.partial = true;
-      break;
-    }
-    const Experiment& e = experiments[i];
-    if (!fields.count(e.scene)) fields.emplace(e.scene, load_scene(e.scene));
-    const ScalarField& f = fields.at(e.scene);
-    const TransferFunction tf = TransferFunction::for_scene(e.scene);
-    const Layout layout = Layout::make(e.layout, f.dims);
-    layout.visit([&](const auto& l) {
+  // Experiments come ordered by scene and layout: each run of one (scene, layout) shares one volume.
+  for (size_t first = 0; first < experiments.size() && !out.partial;) {
+    const Experiment& head = experiments[first];
+    size_t last = first;
+    while (last + 1 < experiments.size() && experiments[last + 1].scene == head.scene &&
+           experiments[last + 1].layout == head.layout)
+      ++last;
+    if (!fields.count(head.scene)) fields.emplace(head.scene, load_scene(head.scene));
+    const ScalarField& f = fields.at(head.scene);
+    const TransferFunction tf = TransferFunction::for_scene(head.scene);
+    Layout::make(head.layout, f.dims).visit([&](const auto& l) {
       using L = std::decay_t<decltype(l)>;
       const Volume<float, L> vol(f, l);
-      out.results.push_back(run_one(e, vol, tf, topo, o, counters, hw));
+      for (size_t i = first; i <= last; ++i) {
+        if (progress.interrupted && progress.interrupted->load()) {
+          out.partial = true;
+          return;
+        }
+        out.results.push_back(run_one(experiments[i], vol, tf, topo, o, counters, hw));
+        if (progress.update) progress.update(i + 1, experiments.size());
+      }
     });
-    if (progress.update) progress.update(i + 1, experiments.size());
+    first = last + 1;
   }
   return out;
 }
