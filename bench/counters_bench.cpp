@@ -9,14 +9,8 @@ namespace {
 
 using namespace raycurve;
 
-EventList software() {
-  EventList e;
-  for (const std::string& s : kSoftwareEvents) e.push_back({s, s});
-  return e;
-}
-
 void read_software_group(benchmark::State& state) {
-  CounterGroup g(software());
+  CounterGroup g(software_events());
   if (!g.ok()) {
     state.SkipWithError(g.reason().c_str());
     return;
@@ -27,7 +21,7 @@ void read_software_group(benchmark::State& state) {
 }
 
 void start_stop_software_group(benchmark::State& state) {
-  CounterGroup g(software());
+  CounterGroup g(software_events());
   if (!g.ok()) {
     state.SkipWithError(g.reason().c_str());
     return;

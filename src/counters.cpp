@@ -139,6 +139,12 @@ const std::vector<EventTableInfo>& event_tables() {
   return kTables;
 }
 
+EventList software_events() {
+  EventList e;
+  for (const std::string& s : kSoftwareEvents) e.push_back({s, s});
+  return e;
+}
+
 std::string explain_open_error(int err, const std::string& event) {
   const std::string what = "perf_event_open(" + event + "): " + std::strerror(err);
   switch (err) {

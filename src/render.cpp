@@ -354,12 +354,7 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
     for (int i = 0; i < threads; ++i) pool.emplace_back(worker, i);
     for (auto& t : pool) t.join();
   }
-  for (const RenderStats& s : per_thread) {
-    result.stats.rays += s.rays;
-    result.stats.samples += s.samples;
-    result.stats.filter_applications += s.filter_applications;
-    result.stats.voxel_fetches += s.voxel_fetches;
-  }
+  for (const RenderStats& s : per_thread) result.stats += s;
   return result;
 }
 

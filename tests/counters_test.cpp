@@ -12,12 +12,6 @@ using namespace raycurve;
 
 namespace {
 
-EventList software_events() {
-  EventList e;
-  for (const std::string& s : kSoftwareEvents) e.push_back({s, s});
-  return e;
-}
-
 const CounterValue& find(const std::vector<CounterValue>& v, const std::string& key) {
   for (const CounterValue& c : v)
     if (c.key == key) return c;

@@ -68,6 +68,9 @@ struct CounterValue {
 // key + libpfm event string, per event of a group.
 using EventList = std::vector<std::pair<std::string, std::string>>;
 
+// The software events as a group's event list.
+EventList software_events();
+
 // One perf_event group: the first event leads. Opening failures are kept as a reason, not thrown.
 class CounterGroup {
  public:

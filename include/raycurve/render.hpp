@@ -64,6 +64,13 @@ struct RenderOptions {
 
 struct RenderStats {
   uint64_t rays = 0, samples = 0, filter_applications = 0, voxel_fetches = 0;
+  RenderStats& operator+=(const RenderStats& o) {
+    rays += o.rays;
+    samples += o.samples;
+    filter_applications += o.filter_applications;
+    voxel_fetches += o.voxel_fetches;
+    return *this;
+  }
   bool operator==(const RenderStats&) const = default;
 };
 

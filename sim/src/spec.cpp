@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "raycurve/sim/error.hpp"
+#include "text.hpp"
 
 namespace raycurve::sim {
 
@@ -22,17 +23,6 @@ uint64_t parse_number(std::string_view s, std::string_view what, std::string_vie
     throw SpecError("cache spec '" + std::string(spec) + "': " + std::string(what) + " '" + std::string(s) +
                     "' is not a whole number");
   return v;
-}
-
-std::vector<std::string_view> split(std::string_view s, char sep) {
-  std::vector<std::string_view> parts;
-  size_t start = 0;
-  while (true) {
-    const size_t end = s.find(sep, start);
-    parts.push_back(s.substr(start, end == std::string_view::npos ? std::string_view::npos : end - start));
-    if (end == std::string_view::npos) return parts;
-    start = end + 1;
-  }
 }
 
 uint64_t parse_size_in(std::string_view text, std::string_view spec) {
@@ -97,7 +87,7 @@ LevelSpec parse_level_spec(std::string_view text) {
   for (char c : s.name)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.'))
       throw fail("NAME may hold letters, digits, '_', '-' and '.' only");
-  const auto parts = split(text.substr(eq + 1), ':');
+  const auto parts = detail::split(text.substr(eq + 1), ':');
   if (parts.size() < 3 || parts.size() > 4) throw fail("wrong number of fields");
   s.size = parse_size_in(parts[0], spec);
   const uint64_t line = parse_number(parts[2], "LINE", spec);

@@ -6,21 +6,11 @@
 
 #include "raycurve/sim/error.hpp"
 #include "raycurve/sim/spec.hpp"
+#include "text.hpp"
 
 namespace raycurve::sim {
 
 namespace {
-
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  size_t start = 0;
-  while (true) {
-    const size_t end = s.find(sep, start);
-    out.push_back(s.substr(start, end == std::string::npos ? std::string::npos : end - start));
-    if (end == std::string::npos) return out;
-    start = end + 1;
-  }
-}
 
 uint64_t number(const std::string& s, const std::string& what, const std::string& spec) {
   if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos || s.size() > 12)
@@ -35,7 +25,8 @@ SweepSpec parse_sweep(const std::string& text) {
   spec.line = 0;
   std::string key;
   std::map<std::string, std::vector<std::string>> values;
-  for (const std::string& token : split(text, ',')) {
+  for (const std::string_view piece : detail::split(text, ',')) {
+    const std::string token(piece);
     const size_t eq = token.find('=');
     if (eq != std::string::npos) {
       key = token.substr(0, eq);

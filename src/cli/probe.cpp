@@ -17,9 +17,7 @@ struct ProbeArgs {
 };
 
 nlohmann::json software_check() {
-  EventList events;
-  for (const std::string& s : kSoftwareEvents) events.push_back({s, s});
-  CounterGroup g(events);
+  CounterGroup g(software_events());
   if (!g.ok()) return {{"ok", false}, {"reason", g.reason()}};
   g.start();
   volatile uint64_t acc = 0;
