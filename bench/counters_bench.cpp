@@ -1,7 +1,14 @@
 // Counter overhead: what starting, stopping and reading a perf_event group costs, through the same code
 // the suite measures with. Software events everywhere; the hardware group as well where the machine has a
-// PMU (otherwise that benchmark reports why it was skipped). Target: a group read well under a microsecond.
+// PMU (otherwise that benchmark reports why it was skipped). Target: a group read well under a microsecond,
+// which only the user-space read (rdpmc) can give where a null system call costs about that (this VM:
+// syscall/getppid ~1.1 us, read_raw/software_group ~1.7 us).
 #include <benchmark/benchmark.h>
+
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <vector>
 
 #include "raycurve/counters.hpp"
 
@@ -18,6 +25,25 @@ void read_software_group(benchmark::State& state) {
   g.start();
   for (auto _ : state) benchmark::DoNotOptimize(g.read());
   g.stop();
+}
+
+// The allocation-free read the suite's hot loop can afford: one system call, nothing built.
+void read_raw_software_group(benchmark::State& state) {
+  CounterGroup g(software_events());
+  if (!g.ok()) {
+    state.SkipWithError(g.reason().c_str());
+    return;
+  }
+  std::vector<uint64_t> values(g.size());
+  uint64_t enabled = 0, running = 0;
+  g.start();
+  for (auto _ : state) benchmark::DoNotOptimize(g.read_raw(values.data(), enabled, running));
+  g.stop();
+}
+
+// One system call that does nothing, for scale: what the kernel entry alone costs on this machine.
+void getppid_syscall(benchmark::State& state) {
+  for (auto _ : state) benchmark::DoNotOptimize(syscall(SYS_getppid));
 }
 
 void start_stop_software_group(benchmark::State& state) {
@@ -48,14 +74,41 @@ void read_hardware_group(benchmark::State& state) {
     return;
   }
   g.start();
-  for (auto _ : state) benchmark::DoNotOptimize(g.read());
+  std::vector<uint64_t> values(g.size());
+  uint64_t enabled = 0, running = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(g.read_raw(values.data(), enabled, running));
+  g.stop();
+}
+
+// The same group read from user space with rdpmc (hardware events only; skipped with the reason elsewhere).
+void read_user_hardware_group(benchmark::State& state) {
+  const CounterSupport s = counter_support();
+  if (!s.reason.empty()) {
+    state.SkipWithError(("no hardware counters: " + s.reason).c_str());
+    return;
+  }
+  EventList events;
+  for (const EventChoice& e : s.hardware)
+    if (!e.encoded.empty() && events.size() < size_t(s.pmu ? s.pmu->counters : 4))
+      events.push_back({e.key, e.request});
+  CounterGroup g(events, size_t(s.pmu ? s.pmu->counters : 0));
+  if (!g.ok() || !g.user_readable()) {
+    state.SkipWithError(g.ok() ? "the kernel does not allow rdpmc for this group" : g.reason().c_str());
+    return;
+  }
+  std::vector<uint64_t> values(g.size());
+  g.start();
+  for (auto _ : state) benchmark::DoNotOptimize(g.read_user(values.data()));
   g.stop();
 }
 
 }  // namespace
 
 BENCHMARK(read_software_group)->Name("read/software_group");
+BENCHMARK(read_raw_software_group)->Name("read_raw/software_group");
+BENCHMARK(getppid_syscall)->Name("syscall/getppid");
 BENCHMARK(start_stop_software_group)->Name("start_stop/software_group");
-BENCHMARK(read_hardware_group)->Name("read/hardware_group");
+BENCHMARK(read_hardware_group)->Name("read_raw/hardware_group");
+BENCHMARK(read_user_hardware_group)->Name("read_user/hardware_group");
 
 BENCHMARK_MAIN();

@@ -2,7 +2,9 @@
 //   resident/<layout>/<filter>   a 64^3 float volume (1 MB: the L2 holds it): addressing cost alone
 //   large/<layout>/<filter>      a 512^3 float volume (512 MB): the memory hierarchy's effect
 // Each iteration renders one 64x64 orthographic view along a cube diagonal with straight rays and no
-// early termination. Counter per_sample = time / samples. sample/native_trilinear against
+// early termination. Counter per_sample = time / samples; hw_<event>/sample and sw_<event>/sample are the
+// counters (bench_counters.hpp; hardware where the machine has a PMU, the label says why not), and
+// sim_L1/sample, sim_L2/sample the simulator's misses for the same render through this machine's caches. sample/native_trilinear against
 // sample/plain_array_trilinear checks that the Native memory policy adds nothing to plain loads. Target: on
 // the resident volume, morton and hilbert at most 2x scanline per sample.
 #include <benchmark/benchmark.h>
@@ -13,6 +15,7 @@
 #include <string>
 #include <utility>
 
+#include "bench_counters.hpp"
 #include "raycurve/render.hpp"
 
 namespace {
@@ -52,11 +55,20 @@ void render_bench(benchmark::State& state, uint32_t n, Filter filter) {
   o.termination = 1.0f;
   o.step = n > 64 ? 4.0f : 0.5f;
   uint64_t samples = 0;
+  raycurve::bench::BenchCounters counters;
+  counters.start();
   for (auto _ : state) {
     const RenderResult r = render_volume(vol, o, tf());
     samples += r.stats.samples;
     benchmark::DoNotOptimize(r.image.rgba.data());
   }
+  counters.stop();
+  counters.report(state, double(samples));
+  // The simulator's misses for one render of the same view, per sample, beside the measured ones.
+  const double one_render = samples ? double(samples) / double(state.iterations()) : 0.0;
+  raycurve::bench::BenchCounters::predict(state, one_render, [&](sim::AccessSink& sink) {
+    render_volume(vol, o, tf(), &sink);
+  });
   // Seconds per sample (printed with an SI prefix: "31n" is 31 ns).
   state.counters["per_sample"] =
       benchmark::Counter(double(samples), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);

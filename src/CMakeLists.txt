@@ -12,6 +12,7 @@ add_library(raycurve_core
   transfer.cpp
   render.cpp
   suite.cpp
+  selfcheck.cpp
 )
 add_library(raycurve::core ALIAS raycurve_core)
 target_include_directories(raycurve_core PUBLIC ${PROJECT_SOURCE_DIR}/include)

@@ -7,11 +7,13 @@
 #include <perfmon/pfmlib_perf_event.h>
 #include <sched.h>
 #include <sys/ioctl.h>
+#include <sys/mman.h>
 #include <sys/syscall.h>
 #include <sys/utsname.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <climits>
 #include <cstdlib>
@@ -278,22 +280,76 @@ CounterGroup::CounterGroup(const EventList& events, size_t max_events) {
     for (Member& m : members_) ::close(m.fd);
     members_.clear();
   }
+  buffer_.assign(3 + 2 * members_.size(), 0);
+  // User-space reading: map each event's control page; keep them only when every one offers rdpmc.
+  const size_t page = size_t(sysconf(_SC_PAGESIZE));
+  for (const Member& m : members_) {
+    void* p = mmap(nullptr, page, PROT_READ, MAP_SHARED, m.fd, 0);
+    if (p == MAP_FAILED) break;
+    pages_.push_back(p);
+    if (!static_cast<const perf_event_mmap_page*>(p)->cap_user_rdpmc) break;
+  }
+  if (pages_.empty() || pages_.size() != members_.size() ||
+      !static_cast<const perf_event_mmap_page*>(pages_.back())->cap_user_rdpmc)
+    unmap();
+}
+
+void CounterGroup::unmap() {
+  const size_t page = size_t(sysconf(_SC_PAGESIZE));
+  for (void* p : pages_) munmap(p, page);
+  pages_.clear();
+}
+
+bool CounterGroup::read_user(uint64_t* values) const {
+#if defined(__x86_64__) || defined(__i386__)
+  if (pages_.empty()) return false;
+  for (size_t m = 0; m < pages_.size(); ++m) {
+    const volatile perf_event_mmap_page* pc = static_cast<const volatile perf_event_mmap_page*>(pages_[m]);
+    uint32_t seq;
+    uint64_t value;
+    do {  // the kernel's sequence lock: retry when the page changed under us
+      seq = pc->lock;
+      std::atomic_signal_fence(std::memory_order_seq_cst);
+      const uint32_t index = pc->index;
+      if (!pc->cap_user_rdpmc || index == 0) return false;  // not on a counter right now
+      int64_t count = int64_t(__builtin_ia32_rdpmc(int(index - 1)));
+      const unsigned width = pc->pmc_width;
+      count = int64_t(uint64_t(count) << (64 - width)) >> (64 - width);
+      value = uint64_t(int64_t(pc->offset) + count);
+      std::atomic_signal_fence(std::memory_order_seq_cst);
+    } while (pc->lock != seq);
+    values[m] = value;
+  }
+  return true;
+#else
+  (void)values;
+  return false;
+#endif
 }
 
 CounterGroup::~CounterGroup() {
+  unmap();
   for (Member& m : members_)
     if (m.fd >= 0) ::close(m.fd);
 }
 
 CounterGroup::CounterGroup(CounterGroup&& o) noexcept
-    : members_(std::move(o.members_)), reason_(std::move(o.reason_)) {
+    : members_(std::move(o.members_)),
+      buffer_(std::move(o.buffer_)),
+      pages_(std::move(o.pages_)),
+      reason_(std::move(o.reason_)) {
   o.members_.clear();
+  o.pages_.clear();
 }
 
 CounterGroup& CounterGroup::operator=(CounterGroup&& o) noexcept {
   if (this != &o) {
+    unmap();
     for (Member& m : members_) ::close(m.fd);
     members_ = std::move(o.members_);
+    buffer_ = std::move(o.buffer_);
+    pages_ = std::move(o.pages_);
+    o.pages_.clear();
     reason_ = std::move(o.reason_);
     o.members_.clear();
   }
@@ -311,29 +367,74 @@ void CounterGroup::stop() {
   ioctl(members_.front().fd, PERF_EVENT_IOC_DISABLE, PERF_IOC_FLAG_GROUP);
 }
 
+bool CounterGroup::read_raw(uint64_t* values, uint64_t& time_enabled, uint64_t& time_running) const {
+  if (members_.empty()) return false;
+  const ssize_t want = ssize_t(buffer_.size() * sizeof(uint64_t));
+  if (::read(members_.front().fd, buffer_.data(), size_t(want)) != want || buffer_[0] != members_.size())
+    return false;
+  time_enabled = buffer_[1];
+  time_running = buffer_[2];
+  for (size_t m = 0; m < members_.size(); ++m) {
+    // The kernel returns the members in the order they joined the group; the ids confirm it.
+    size_t i = m;
+    if (buffer_[4 + 2 * i] != members_[m].id)
+      for (i = 0; i < members_.size() && buffer_[4 + 2 * i] != members_[m].id; ++i) {
+      }
+    if (i == members_.size()) return false;
+    values[m] = buffer_[3 + 2 * i];
+  }
+  return true;
+}
+
 std::vector<CounterValue> CounterGroup::read() const {
   std::vector<CounterValue> out;
   if (members_.empty()) return out;
-  // nr, time_enabled, time_running, then (value, id) per member.
-  std::vector<uint64_t> buf(3 + 2 * members_.size(), 0);
-  const ssize_t n = ::read(members_.front().fd, buf.data(), buf.size() * sizeof(uint64_t));
-  const bool whole = n == ssize_t(buf.size() * sizeof(uint64_t)) && buf[0] == members_.size();
-  for (const Member& m : members_) {
-    CounterValue v{m.key, m.event, 0, whole ? buf[1] : 0, whole ? buf[2] : 0, {}, m.generic};
-    bool found = false;
-    for (size_t i = 0; whole && i < members_.size(); ++i)
-      if (buf[4 + 2 * i] == m.id) {
-        v.value = buf[3 + 2 * i];
-        found = true;
-      }
-    if (!found || v.time_running == 0)
+  std::vector<uint64_t> values(members_.size(), 0);
+  uint64_t enabled = 0, running = 0;
+  const bool whole = read_raw(values.data(), enabled, running);
+  for (size_t i = 0; i < members_.size(); ++i) {
+    const Member& m = members_[i];
+    CounterValue v{m.key, m.event, values[i], enabled, running, 0, {}, m.generic};
+    if (!whole || v.time_running == 0)
       v.flags.push_back("not_counted");
     else if (v.time_running < v.time_enabled)
       v.flags.push_back("multiplexed");
-    if (found && m.must_count && v.value == 0) v.flags.push_back("zero");
+    if (whole && m.must_count && v.value == 0) v.flags.push_back("zero");
     out.push_back(v);
   }
   return out;
+}
+
+std::vector<CounterValue> CounterGroup::measure_empty(int repetitions) {
+  std::vector<CounterValue> best;
+  for (int r = 0; r < std::max(1, repetitions); ++r) {
+    start();
+    stop();
+    std::vector<CounterValue> v = read();
+    if (best.empty()) {
+      best = std::move(v);
+      continue;
+    }
+    for (size_t i = 0; i < v.size() && i < best.size(); ++i)
+      if (v[i].value < best[i].value) best[i].value = v[i].value;
+  }
+  return best;
+}
+
+std::vector<CounterValue> subtract_empty(std::vector<CounterValue> measured,
+                                         const std::vector<CounterValue>& empty) {
+  for (CounterValue& v : measured)
+    for (const CounterValue& e : empty) {
+      if (e.key != v.key) continue;
+      v.empty_region = e.value;
+      if (v.value >= e.value) {
+        v.value -= e.value;
+      } else {
+        v.value = 0;
+        v.flags.push_back("below_empty_region");
+      }
+    }
+  return measured;
 }
 
 ProtocolFacts protocol_facts() {
@@ -405,6 +506,7 @@ nlohmann::json to_json(const CounterValue& v) {
           {"value", v.value},
           {"time_enabled", v.time_enabled},
           {"time_running", v.time_running},
+          {"empty_region", v.empty_region},
           {"flags", v.flags},
           {"generic", v.generic}};
 }

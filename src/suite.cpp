@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "raycurve/counters.hpp"
+#include "raycurve/selfcheck.hpp"
 #include "raycurve/sim/hierarchy.hpp"
 #include "raycurve/topology.hpp"
 #include "raycurve/volume_io.hpp"
@@ -88,7 +89,7 @@ double median(std::vector<double> v) {
 template <class L>
 nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const TransferFunction& tf,
                        const Topology& topo, const SuiteOptions& so, const CounterSupport& counters,
-                       const EventList& hw_events) {
+                       const EventList& hw_events, bool cache_events_trusted) {
   RenderStats stats;
   auto render_all = [&](sim::AccessSink* sink) {
     RenderStats total;
@@ -103,6 +104,10 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
   CounterGroup hardware(hw_events.empty() ? EventList{} : hw_events,
                         size_t(counters.pmu ? counters.pmu->counters : 0));
   const bool hw_ok = !hw_events.empty() && hardware.ok();
+  // What starting and stopping the groups counts by itself, subtracted from every repetition.
+  const std::vector<CounterValue> sw_empty =
+      software.ok() ? software.measure_empty() : std::vector<CounterValue>{};
+  const std::vector<CounterValue> hw_empty = hw_ok ? hardware.measure_empty() : std::vector<CounterValue>{};
   std::vector<double> seconds;
   std::map<std::string, std::vector<double>> hw_values;
   std::vector<CounterValue> last_hw, last_sw;
@@ -116,10 +121,10 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
     if (software.ok()) software.stop();
     seconds.push_back(s);
     if (hw_ok) {
-      last_hw = hardware.read();
+      last_hw = subtract_empty(hardware.read(), hw_empty);
       for (const CounterValue& v : last_hw) hw_values[v.key].push_back(double(v.value));
     }
-    if (software.ok()) last_sw = software.read();
+    if (software.ok()) last_sw = subtract_empty(software.read(), sw_empty);
   }
   nlohmann::json j = {{"scene", e.scene},
                       {"layout", layout_name(e.layout)},
@@ -148,6 +153,8 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
     for (const CounterValue& v : last_hw) {
       nlohmann::json x = to_json(v);
       x["value"] = median(hw_values[v.key]);  // median over the repetitions
+      if (!cache_events_trusted && (v.key.rfind("l1d", 0) == 0 || v.key.rfind("l2", 0) == 0))
+        x["flags"].push_back("self_check_failed");
       m[v.key] = x;
       measured_median[v.key] = median(hw_values[v.key]);
     }
@@ -223,6 +230,10 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
     for (const auto& l : h.levels) levels.push_back(sim::to_string(l));
     hierarchies[sim::policy_name(p)] = {{"levels", levels}, {"notes", h.notes}};
   }
+  // The known-answer self-check, on the hierarchy's L1, before any hardware cache count is reported.
+  const SimulatedHierarchy lru = to_simulated(topo, sim::Policy::lru);
+  const SelfCheck check = lru.levels.empty() ? SelfCheck{false, "not run: no L1 to model", "", {}}
+                                             : run_self_check(lru.levels.front(), counters);
   out.context_additions = {{"caches", to_json(topo).at("caches")},
                            {"topology_flags", topo.flags},
                            {"simulated_hierarchy", hierarchies},
@@ -232,8 +243,10 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
                            {"suite",
                             {{"repetitions", o.repetitions},
                              {"warmup_renders", 1},
+                            {"empty_region_subtracted", true},
                              {"threads", 1},
                              {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)}}}};
+  out.context_additions["counters"]["self_check"] = to_json(check);
   for (const auto& [k, r] : hw)
     out.context_additions["measured_events"].push_back({{"key", k}, {"request", r}});
 
@@ -257,7 +270,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
           out.partial = true;
           return;
         }
-        out.results.push_back(run_one(experiments[i], vol, tf, topo, o, counters, hw));
+        out.results.push_back(run_one(experiments[i], vol, tf, topo, o, counters, hw, check.passed()));
         if (progress.update) progress.update(i + 1, experiments.size());
       }
     });

@@ -119,3 +119,56 @@ TEST_CASE("Protocol facts are read from the system; pinning is recorded", "[coun
   CHECK(to_json(p).contains("perf_event_paranoid"));
   sched_setaffinity(0, sizeof old, &old);
 }
+
+TEST_CASE("The allocation-free read gives what read() gives, in the order of the events", "[counters]") {
+  CounterGroup g(software_events());
+  REQUIRE(g.ok());
+  REQUIRE(g.size() == 4);
+  g.start();
+  CHECK(work(64) != 1);
+  g.stop();
+  std::vector<uint64_t> raw(g.size(), 0);
+  uint64_t enabled = 0, running = 0;
+  REQUIRE(g.read_raw(raw.data(), enabled, running));
+  const auto v = g.read();  // stopped: nothing changes between the two reads
+  for (size_t i = 0; i < v.size(); ++i) {
+    INFO(v[i].key);
+    CHECK(raw[i] == v[i].value);
+  }
+  CHECK(enabled == v[0].time_enabled);
+  CHECK(running == v[0].time_running);
+  // Software events are not on a hardware counter: no user-space read, and read_user says so.
+  CHECK_FALSE(g.user_readable());
+  CHECK_FALSE(g.read_user(raw.data()));
+  // A group that failed to open reads nothing.
+  const CounterGroup bad(EventList{{"x", "NO_SUCH_EVENT_ANYWHERE"}});
+  CHECK_FALSE(bad.read_raw(raw.data(), enabled, running));
+}
+
+TEST_CASE("An empty region's counts are measured and subtracted, never below zero", "[counters]") {
+  CounterGroup g(software_events());
+  REQUIRE(g.ok());
+  const auto empty = g.measure_empty(5);
+  REQUIRE(empty.size() == 4);
+  const uint64_t empty_clock = find(empty, "task-clock").value;
+  g.start();
+  CHECK(work(256) != 1);
+  g.stop();
+  const auto raw = g.read();
+  const uint64_t raw_clock = find(raw, "task-clock").value;
+  CHECK(empty_clock < raw_clock);  // starting and stopping costs less than real work
+  const auto net = subtract_empty(raw, empty);
+  CHECK(find(net, "task-clock").value == raw_clock - empty_clock);
+  CHECK(find(net, "task-clock").empty_region == empty_clock);
+  CHECK(find(net, "task-clock").flags.empty());
+  CHECK(to_json(find(net, "task-clock")).at("empty_region") == empty_clock);
+
+  // Hand-made counts: a value below the empty region's becomes 0 and is flagged; keys match by name.
+  const std::vector<CounterValue> m{CounterValue{"a", "ev-a", 3, 1, 1, 0, {}, false}, CounterValue{"b", "ev-b", 10, 1, 1, 0, {}, false}},
+      e{CounterValue{"a", "ev-a", 5, 1, 1, 0, {}, false}};
+  const auto r = subtract_empty(m, e);
+  CHECK(r[0].value == 0);
+  CHECK(r[0].flags == std::vector<std::string>{"below_empty_region"});
+  CHECK(r[1].value == 10);
+  CHECK(r[1].empty_region == 0);
+}

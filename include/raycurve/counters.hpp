@@ -61,7 +61,9 @@ inline const std::vector<std::string> kSoftwareEvents = {"task-clock", "page-fau
 struct CounterValue {
   std::string key, event;
   uint64_t value = 0, time_enabled = 0, time_running = 0;
-  std::vector<std::string> flags;  // "multiplexed", "not_counted", "zero"
+  // What the same group counted around an empty region, already subtracted from value (0: none measured).
+  uint64_t empty_region = 0;
+  std::vector<std::string> flags;  // "multiplexed", "not_counted", "zero", "below_empty_region"
   bool generic = false;
 };
 
@@ -89,6 +91,21 @@ class CounterGroup {
   void stop();   // disable it
   // Reads the group (ok() only). Costs one read() system call.
   std::vector<CounterValue> read() const;
+  // The same read without building anything: one count per event (in the order given) into `values`,
+  // which must hold size() entries. False when the read failed or came back incomplete. No allocation.
+  bool read_raw(uint64_t* values, uint64_t& time_enabled, uint64_t& time_running) const;
+  size_t size() const { return members_.size(); }
+  // Reads the running counts from user space with rdpmc where the kernel allows it for every event of
+  // the group (hardware events on x86 with perf_event_mmap_page.cap_user_rdpmc): no system call, tens of
+  // nanoseconds instead of a read() (about 1 us on a VM, where a null system call costs that). False when
+  // any event is not readable so (software events, a disabled or descheduled group, no rdpmc): then use
+  // read_raw(). No allocation.
+  bool read_user(uint64_t* values) const;
+  bool user_readable() const { return !pages_.empty(); }
+
+  // What measuring costs: the group started, stopped and read around nothing, `repetitions` times; per
+  // event the smallest count (the rest is noise above it). ok() only.
+  std::vector<CounterValue> measure_empty(int repetitions = 5);
 
  private:
   struct Member {
@@ -99,8 +116,16 @@ class CounterGroup {
     bool generic = false;
   };
   std::vector<Member> members_;
+  mutable std::vector<uint64_t> buffer_;
+  std::vector<void*> pages_;  // one mapped perf_event_mmap_page per member, when all have cap_user_rdpmc
+  void unmap();  // nr, time_enabled, time_running, then (value, id) per member
   std::string reason_;
 };
+
+// Counts minus what the same group counted around an empty region (matched by key); a count below the
+// empty region's becomes 0 and is flagged "below_empty_region". The amount subtracted is kept.
+std::vector<CounterValue> subtract_empty(std::vector<CounterValue> measured,
+                                         const std::vector<CounterValue>& empty);
 
 // Why perf_event_open failed, in words, for an errno (perf_event_paranoid read when relevant).
 std::string explain_open_error(int err, const std::string& event);

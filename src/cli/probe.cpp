@@ -6,6 +6,7 @@
 
 #include "cli.hpp"
 #include "raycurve/counters.hpp"
+#include "raycurve/selfcheck.hpp"
 #include "raycurve/topology.hpp"
 
 namespace raycurve::cli {
@@ -43,6 +44,9 @@ int run_probe(const ProbeArgs& a) {
   j["simulated"] = {{"levels", levels}, {"notes", sim.notes}};
   j["counters"] = to_json(counters);
   j["counters"]["software"] = software_check();
+  const SelfCheck check = sim.levels.empty() ? SelfCheck{false, "not run: no L1 to model", "", {}}
+                                             : run_self_check(sim.levels.front(), counters);
+  j["counters"]["self_check"] = to_json(check);
   j["protocol"] = to_json(protocol_facts());
   if (a.json) {
     std::printf("%s\n", j.dump(2).c_str());
@@ -81,6 +85,13 @@ int run_probe(const ProbeArgs& a) {
               sw["ok"].get<bool>()
                   ? "working"
                   : ("failed: " + sw.value("reason", std::string("flagged values"))).c_str());
+  std::printf("known-answer self-check (%s): %s\n", check.l1.c_str(),
+              !check.ran ? check.reason.c_str() : check.passed() ? "passed" : "FAILED");
+  for (const SelfCheckCase& c : check.cases)
+    std::printf("  %-10s %8llu loads  predicted %8llu  measured %s  %s\n", c.name.c_str(),
+                static_cast<unsigned long long>(c.loads), static_cast<unsigned long long>(c.predicted),
+                c.measured ? std::to_string(*c.measured).c_str() : ("- (" + c.reason + ")").c_str(),
+                c.pass ? "ok" : "off");
   const auto p = j["protocol"];
   std::printf(
       "protocol: %s, pinned to CPU %d, perf_event_paranoid %s, NMI watchdog %s, THP %s, hypervisor %s\n",
@@ -106,8 +117,10 @@ void add_probe(CLI::App& app, Action& action) {
       "encoded with libpfm4 from one event table per PMU family and opened with perf_event_open; when that "
       "is\n"
       "impossible the reason is given (no PMU, not permitted, unknown event). Software counters are checked\n"
-      "through the same path.");
-  sub->add_flag("--json", args->json, "Print one JSON object: caches, simulated, counters, protocol");
+      "through the same path. Before hardware cache counts are trusted, a known-answer self-check runs three\n"
+      "pointer chases (a stream over 4x the L1, 2 x ways lines in one set, ways/2 lines in one set) and holds\n"
+      "the L1 event against the simulator's prediction for the same addresses.");
+  sub->add_flag("--json", args->json, "Print one JSON object: caches, simulated, counters (with software and self_check), protocol");
   sub->callback([args, &action] { action = [args] { return run_probe(*args); }; });
 }
 
