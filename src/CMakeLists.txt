@@ -13,6 +13,7 @@ add_library(raycurve_core
   render.cpp
   suite.cpp
   selfcheck.cpp
+  thesis.cpp
 )
 add_library(raycurve::core ALIAS raycurve_core)
 target_include_directories(raycurve_core PUBLIC ${PROJECT_SOURCE_DIR}/include)

@@ -13,6 +13,7 @@
 #include "raycurve/report.hpp"
 #include "raycurve/sim/error.hpp"
 #include "raycurve/suite.hpp"
+#include "raycurve/thesis.hpp"
 
 namespace raycurve::cli {
 
@@ -24,7 +25,7 @@ extern "C" void on_interrupt(int) {
 }
 
 struct RunArgs {
-  std::string out, scenes, layouts, filters, rays, image, repetitions, cameras, shard, samples = "400";
+  std::string out, scenes, layouts, filters, rays, image, repetitions, cameras, shard, samples = "400", sweep;
   std::vector<std::string> caches;
   bool quick = false;
 };
@@ -121,8 +122,60 @@ void print_summary(const nlohmann::json& results) {
                 r.measured.c_str());
 }
 
+ThesisOptions thesis_options(const RunArgs& a, const SuiteOptions& so) {
+  ThesisOptions t;
+  if (!a.scenes.empty()) t.scenes = so.scenes;
+  if (!a.layouts.empty()) t.layouts = so.layouts;
+  if (!a.filters.empty()) t.filters = so.filters;
+  if (!a.rays.empty()) t.rays = so.rays;
+  if (!a.cameras.empty()) t.cameras = so.cameras;
+  if (!a.image.empty()) t.width = so.width, t.height = so.height;
+  if (!a.caches.empty()) throw UsageError("--cache: not with --sweep thesis, whose caches are its sweep");
+  t.shard = so.shard;
+  t.shards = so.shards;
+  return t;
+}
+
+void print_claims(const nlohmann::json& claims) {
+  std::printf("\n%-22s %-6s %s\n", "thesis claim", "holds", "");
+  for (const auto& c : claims)
+    std::printf("%-22s %-6s %s\n", c["id"].get<std::string>().c_str(),
+                c["holds"].is_null() ? "n/a" : c["holds"].get<bool>() ? "yes" : "NO",
+                c["claim"].get<std::string>().c_str());
+}
+
+int run_thesis_sweep(const RunArgs& a, const SuiteOptions& so, const std::string& path) {
+  const ThesisOptions t = thesis_options(a, so);
+  g_interrupted = false;
+  auto previous = std::signal(SIGINT, on_interrupt);
+  Progress progress("thesis sweep");
+  ThesisOutcome outcome;
+  try {
+    outcome = run_thesis(t, {[&](size_t d, size_t n) { progress.update(d, n); }, &g_interrupted});
+  } catch (const sim::SpecError& e) {
+    throw UsageError(std::string("--sweep: ") + e.what());
+  }
+  progress.finish();
+  std::signal(SIGINT, previous);
+  nlohmann::json context = report_context();
+  context["suite"] = {{"sweep", "thesis"}, {"threads", t.threads}};
+  const nlohmann::json doc = {{"schema", kReportSchema},
+                              {"context", context},
+                              {"partial", outcome.partial},
+                              {"results", nlohmann::json::array()},
+                              {"thesis", outcome.thesis}};
+  write_file_atomically(path, doc.dump(1) + "\n");
+  print_claims(outcome.thesis["claims"]);
+  std::printf("\nreport: %s (%zu rows%s)\n", path.c_str(), outcome.thesis["rows"].size(),
+              outcome.partial ? ", partial: interrupted" : "");
+  return outcome.partial ? 130 : 0;
+}
+
 int run_run(const RunArgs& a) {
   const SuiteOptions so = suite_options(a);
+  if (!a.sweep.empty() && a.sweep != "thesis")
+    throw UsageError("--sweep: unknown sweep '" + a.sweep + "' (expected thesis)");
+  if (!a.sweep.empty()) return run_thesis_sweep(a, so, a.out.empty() ? default_report_path() : a.out);
   const uint32_t samples = uint32_t(parse_uint(a.samples, "--samples", 1, 1000000));
   const std::string path = a.out.empty() ? default_report_path() : a.out;
   g_interrupted = false;
@@ -190,6 +243,10 @@ void add_run(CLI::App& app, Action& action) {
   sub->add_option("--cache", args->caches,
                   "Override a level of the discovered hierarchy: L2=512K:8:64 (repeatable)");
   sub->add_option("--shard", args->shard, "I/N: run this slice of the experiments");
+  sub->add_option("--sweep", args->sweep,
+                  "thesis: the thesis's experiments instead (3 volumes x 4 layouts x nearest/trilinear/"
+                  "tricubic x straight/bent/scatter, LRU 1K..512K x 1/2/4 ways, 16-byte lines, 24x24 "
+                  "images), simulated in one pass each, with the thesis's claims checked");
   sub->add_option("--samples", args->samples, "Sampled voxels of the coherence study (default 400)");
   sub->callback([args, &action] { action = [args] { return run_run(*args); }; });
 }

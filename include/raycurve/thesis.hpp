@@ -1,0 +1,59 @@
+// The thesis's experiments (`raycurve run --sweep thesis`): its three volumes, float voxels with 4 voxels
+// per cache line (16-byte lines), LRU caches of 1K..512K with associativity 1, 2 and 4, nearest/trilinear/
+// tricubic reconstruction with central-difference gradients, straight, bent and random (scatter) rays,
+// the 17 cameras together, and misses per filter application as the figure of merit (its Figures 3.1,
+// 3.3, 3.4). Every layout's rays are traced once into a one-pass LRU sweep (sim/sweep.hpp), which equals
+// simulating each of the 30 configurations alone.
+//
+// The claims of the thesis are then checked against the rows, each with the numbers it rests on and
+// whether it holds here; where it does not, the report says so.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "raycurve/render.hpp"
+
+namespace raycurve {
+
+struct ThesisOptions {
+  std::vector<std::string> scenes{"brain", "engine", "vessels"};
+  std::vector<LayoutKind> layouts{std::begin(kAllLayouts), std::end(kAllLayouts)};
+  std::vector<Filter> filters{Filter::nearest, Filter::trilinear, Filter::tricubic};
+  std::vector<RayModel> rays{RayModel::straight, RayModel::bent, RayModel::scatter};
+  std::vector<int> cameras;  // empty: all 17
+  int width = 24, height = 24;
+  float step = 1.0f;
+  std::string sweep = "sizes=1K..512K,ways=1,2,4,line=16";
+  unsigned threads = 0;  // 0: one per hardware thread
+  uint32_t shard = 0, shards = 1;
+};
+
+struct ThesisProgress {
+  std::function<void(size_t done, size_t total)> update;
+  const std::atomic<bool>* interrupted = nullptr;
+};
+
+struct ThesisOutcome {
+  nlohmann::json thesis;  // {sweep, image, cameras, rows, claims, index_speed}
+  bool partial = false;
+};
+
+// Throws sim::SpecError (bad usage) for a bad sweep.
+ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress = {});
+
+// How fast Hilbert and Z indices are computed on this machine, both as the thesis wrote them (its
+// Figure 2.5 code against a bit-by-bit Z interleave) and as raycurve computes them (state tables
+// against BMI2 pdep): {thesis_code: {hilbert_ns, z_ns, ratio}, raycurve: {...}}.
+nlohmann::json index_speed();
+
+// The claims, from rows ({volume, layout, filter, rays, cache_bytes, ways, misses_per_filter_application})
+// and index_speed(): a list of {id, claim, measured, holds}. Rows missing for a claim give holds = null
+// with the reason.
+nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& index_speed);
+
+}  // namespace raycurve

@@ -1,0 +1,353 @@
+#include "raycurve/thesis.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "raycurve/curve.hpp"
+#include "raycurve/random.hpp"
+#include "raycurve/sim/sweep.hpp"
+#include "raycurve/volume_io.hpp"
+
+namespace raycurve {
+
+namespace {
+
+struct Job {
+  std::string scene;
+  LayoutKind layout;
+  Filter filter;
+  RayModel rays;
+};
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+nlohmann::json number_or_null(double x) {
+  return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr);
+}
+
+}  // namespace
+
+ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress) {
+  const sim::SweepSpec spec = sim::parse_sweep(o.sweep);
+  std::vector<int> cameras = o.cameras;
+  if (cameras.empty())
+    for (int c = 0; c < kCameraCount; ++c) cameras.push_back(c);
+  std::vector<Job> all, jobs;
+  for (const std::string& scene : o.scenes)
+    for (LayoutKind layout : o.layouts)
+      for (Filter f : o.filters)
+        for (RayModel r : o.rays) all.push_back({scene, layout, f, r});
+  for (size_t i = 0; i < all.size(); ++i)
+    if (i % o.shards == o.shard) jobs.push_back(all[i]);
+
+  ThesisOutcome out;
+  nlohmann::json rows = nlohmann::json::array();
+  std::vector<nlohmann::json> job_rows(jobs.size());
+  std::vector<bool> job_done(jobs.size(), false);
+  const unsigned threads = o.threads ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+  std::mutex progress_mutex;
+  size_t done = 0;
+  std::map<std::string, ScalarField> fields;
+  // Jobs come ordered by scene and layout: each run of one (scene, layout) shares one stored volume,
+  // and its jobs are spread over the threads.
+  for (size_t first = 0; first < jobs.size();) {
+    size_t last = first;
+    while (last + 1 < jobs.size() && jobs[last + 1].scene == jobs[first].scene &&
+           jobs[last + 1].layout == jobs[first].layout)
+      ++last;
+    if (progress.interrupted && progress.interrupted->load()) break;
+    if (!fields.count(jobs[first].scene)) fields.emplace(jobs[first].scene, load_scene(jobs[first].scene));
+    const ScalarField& field = fields.at(jobs[first].scene);
+    const TransferFunction tf = TransferFunction::for_scene(jobs[first].scene);
+    Layout::make(jobs[first].layout, field.dims).visit([&](const auto& l) {
+      using L = std::decay_t<decltype(l)>;
+      const Volume<float, L> vol(field, l);
+      std::atomic<size_t> next{first};
+      auto work = [&] {
+        for (size_t i; (i = next.fetch_add(1)) <= last;) {
+          if (progress.interrupted && progress.interrupted->load()) return;
+          const Job& j = jobs[i];
+          sim::LruSweep sweep(spec);
+          RenderStats stats;
+          for (int c : cameras) {
+            RenderOptions ro;
+            ro.filter = j.filter;
+            ro.gradient = GradientMode::central;
+            ro.rays = j.rays;
+            ro.camera = c;
+            ro.width = o.width;
+            ro.height = o.height;
+            ro.step = o.step;
+            ro.threads = 1;
+            stats += render_volume(vol, ro, tf, &sweep).stats;
+          }
+          nlohmann::json r = nlohmann::json::array();
+          for (const sim::SweepResult& s : sweep.results())
+            r.push_back({{"volume", j.scene},
+                         {"layout", layout_name(j.layout)},
+                         {"filter", filter_name(j.filter)},
+                         {"rays", ray_model_name(j.rays)},
+                         {"cache_bytes", s.size},
+                         {"ways", s.ways},
+                         {"line_bytes", s.line},
+                         {"accesses", s.accesses},
+                         {"misses", s.misses},
+                         {"filter_applications", stats.filter_applications},
+                         {"misses_per_filter_application",
+                          stats.filter_applications ? double(s.misses) / double(stats.filter_applications)
+                                                    : 0.0}});
+          job_rows[i] = std::move(r);
+          std::lock_guard<std::mutex> lock(progress_mutex);
+          job_done[i] = true;
+          ++done;
+          if (progress.update) progress.update(done, jobs.size());
+        }
+      };
+      std::vector<std::thread> pool;
+      for (unsigned t = 1; t < std::min<size_t>(threads, last - first + 1); ++t) pool.emplace_back(work);
+      work();
+      for (std::thread& t : pool) t.join();
+    });
+    first = last + 1;
+  }
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    if (!job_done[i]) {
+      out.partial = true;
+      continue;
+    }
+    for (auto& r : job_rows[i]) rows.push_back(std::move(r));
+  }
+  const nlohmann::json speed = index_speed();
+  out.thesis = {{"sweep", o.sweep},
+                {"voxel", "f32"},
+                {"gradient", "central"},
+                {"image", {o.width, o.height}},
+                {"step", o.step},
+                {"cameras", cameras},
+                {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)},
+                {"index_speed", speed},
+                {"claims", thesis_claims(rows, speed)},
+                {"rows", rows}};
+  return out;
+}
+
+nlohmann::json index_speed() {
+  constexpr unsigned kOrder = 7;  // 128^3, the thesis's volumes
+  constexpr size_t kPoints = 1 << 16;
+  std::vector<Coord3> points(kPoints);
+  SplitMix64 rng(11);
+  for (Coord3& p : points)
+    p = {uint32_t(rng.below(128)), uint32_t(rng.below(128)), uint32_t(rng.below(128))};
+  auto time_ns = [&](auto&& encode) {
+    std::vector<double> runs;
+    uint64_t sink = 0;
+    for (int r = 0; r < 7; ++r) {
+      const auto t0 = std::chrono::steady_clock::now();
+      for (const Coord3& p : points) sink += encode(p);
+      runs.push_back(std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() /
+                     double(kPoints));
+    }
+    volatile uint64_t keep = sink;
+    (void)keep;
+    return median_of(runs);
+  };
+  const double thesis_h = time_ns([](Coord3 p) { return hilbert_reference(p.x, p.y, p.z, kOrder); });
+  const double thesis_z = time_ns([](Coord3 p) { return morton_encode_portable(p.x, p.y, p.z); });
+  const double fast_h = time_ns([](Coord3 p) { return hilbert_encode(p.x, p.y, p.z, kOrder); });
+  const double fast_z = time_ns([](Coord3 p) { return morton_encode(p.x, p.y, p.z); });
+  return {{"points", kPoints},
+          {"order", kOrder},
+          {"thesis_code",
+           {{"hilbert", "Figure 2.5, transcribed"},
+            {"z", "bit interleave with shifts and masks"},
+            {"hilbert_ns", thesis_h},
+            {"z_ns", thesis_z},
+            {"ratio", thesis_h / thesis_z}}},
+          {"raycurve",
+           {{"hilbert", "state tables, 3 levels per load"},
+            {"z", cpu_has_bmi2() ? "BMI2 pdep" : "bit interleave with shifts and masks"},
+            {"hilbert_ns", fast_h},
+            {"z_ns", fast_z},
+            {"ratio", fast_h / fast_z}}}};
+}
+
+nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& speed) {
+  // (volume, filter, rays, size, ways) -> layout -> misses per filter application
+  using Key = std::tuple<std::string, std::string, std::string, uint64_t, uint32_t>;
+  std::map<Key, std::map<std::string, double>> cell;
+  std::vector<uint64_t> sizes;
+  for (const auto& r : rows) {
+    const Key k{r.at("volume").get<std::string>(), r.at("filter").get<std::string>(),
+                r.at("rays").get<std::string>(), r.at("cache_bytes").get<uint64_t>(),
+                r.at("ways").get<uint32_t>()};
+    cell[k][r.at("layout").get<std::string>()] = r.at("misses_per_filter_application").get<double>();
+    sizes.push_back(std::get<3>(k));
+  }
+  std::sort(sizes.begin(), sizes.end());
+  sizes.erase(std::unique(sizes.begin(), sizes.end()), sizes.end());
+  const uint64_t smallest = sizes.empty() ? 0 : sizes.front(), largest = sizes.empty() ? 0 : sizes.back();
+  auto has = [](const std::map<std::string, double>& m, std::initializer_list<const char*> names) {
+    for (const char* n : names)
+      if (!m.count(n)) return false;
+    return true;
+  };
+  nlohmann::json claims = nlohmann::json::array();
+  auto add = [&](const char* id, const char* claim, nlohmann::json measured, std::optional<bool> holds,
+                 const std::string& missing = "") {
+    nlohmann::json c = {{"id", id}, {"claim", claim}, {"measured", measured}};
+    c["holds"] = holds ? nlohmann::json(*holds) : nlohmann::json(nullptr);
+    if (!holds) c["reason"] = missing.empty() ? "the rows this claim needs were not run" : missing;
+    claims.push_back(c);
+  };
+
+  // Scanline against the curves (straight rays): the ratio per configuration.
+  std::map<uint64_t, std::vector<double>> ratio_by_size;
+  std::vector<double> ratios;
+  for (const auto& [k, m] : cell) {
+    if (std::get<2>(k) != "straight" || !has(m, {"scanline", "morton", "hilbert"})) continue;
+    const double curves = 0.5 * (m.at("morton") + m.at("hilbert"));
+    if (curves <= 0) continue;
+    ratio_by_size[std::get<3>(k)].push_back(m.at("scanline") / curves);
+    ratios.push_back(m.at("scanline") / curves);
+  }
+  nlohmann::json by_size = nlohmann::json::object();
+  for (const auto& [s, v] : ratio_by_size) by_size[std::to_string(s)] = median_of(v);
+  const double ratio = median_of(ratios);
+  add("scanline_2_3x", "Scanline has 2-3x the misses of the space-filling curves (straight rays)",
+      {{"median_ratio_scanline_to_curves", number_or_null(ratio)}, {"median_ratio_by_cache_bytes", by_size},
+       {"configurations", ratios.size()}},
+      ratios.empty() ? std::nullopt : std::optional<bool>(ratio >= 2.0 && ratio <= 3.0));
+
+  std::vector<double> small_ratios;
+  for (const auto& [s, v] : ratio_by_size)
+    if (s <= 32 * 1024) small_ratios.insert(small_ratios.end(), v.begin(), v.end());
+  const double small = median_of(small_ratios),
+               large = ratio_by_size.count(largest) ? median_of(ratio_by_size[largest]) : std::nan("");
+  add("gap_narrows_large",
+      "The gap narrows at the largest cache (512K, a typical L2) but a considerable difference remains",
+      {{"median_ratio_up_to_32K", number_or_null(small)},
+       {"median_ratio_at_largest", number_or_null(large)},
+       {"largest_cache_bytes", largest}},
+      std::isfinite(small) && std::isfinite(large) && largest > 32 * 1024
+          ? std::optional<bool>(large < small && large > 1.2)
+          : std::nullopt);
+
+  // Z against Hilbert, by cache size, every ray model.
+  auto z_vs_h = [&](auto&& in_range) {
+    int z_fewer = 0, n = 0;
+    std::vector<double> h_over_z;
+    for (const auto& [k, m] : cell) {
+      if (!in_range(std::get<3>(k)) || !has(m, {"morton", "hilbert"})) continue;
+      ++n;
+      z_fewer += m.at("morton") < m.at("hilbert");
+      if (m.at("morton") > 0) h_over_z.push_back(m.at("hilbert") / m.at("morton"));
+    }
+    return std::tuple{z_fewer, n, median_of(h_over_z)};
+  };
+  {
+    const auto [z_fewer, n, h_over_z] = z_vs_h([](uint64_t s) { return s <= 16 * 1024; });
+    add("z_beats_hilbert_small", "The Z curve has fewer misses than Hilbert with small caches (up to 16K)",
+        {{"configurations", n},
+         {"z_fewer", z_fewer},
+         {"fraction_z_fewer", n ? double(z_fewer) / n : 0.0},
+         {"median_hilbert_to_z", number_or_null(h_over_z)}},
+        n ? std::optional<bool>(2 * z_fewer > n) : std::nullopt);
+  }
+  {
+    const auto [z_fewer, n, h_over_z] = z_vs_h([](uint64_t s) { return s >= 256 * 1024; });
+    add("hilbert_pays_large", "Hilbert's better clustering pays only with large caches (256K and 512K)",
+        {{"configurations", n},
+         {"hilbert_at_most_z", n - z_fewer},
+         {"fraction_hilbert_at_most_z", n ? double(n - z_fewer) / n : 0.0},
+         {"median_hilbert_to_z", number_or_null(h_over_z)}},
+        n ? std::optional<bool>(2 * (n - z_fewer) > n) : std::nullopt);
+  }
+
+  // Ray models, for the curves: per (volume, layout, filter, size, ways) compare straight, bent, scatter.
+  using RayKey = std::tuple<std::string, std::string, std::string, uint64_t, uint32_t>;
+  std::map<RayKey, std::map<std::string, double>> by_rays;
+  for (const auto& [k, m] : cell)
+    for (const auto& [layout, v] : m)
+      if (layout != "scanline")
+        by_rays[{std::get<0>(k), layout, std::get<1>(k), std::get<3>(k), std::get<4>(k)}][std::get<2>(k)] = v;
+  int bent_fewest = 0, scatter_more = 0, n_rays = 0;
+  std::map<std::string, std::vector<double>> per_model;
+  for (const auto& [k, m] : by_rays) {
+    if (!has(m, {"straight", "bent", "scatter"})) continue;
+    ++n_rays;
+    bent_fewest += m.at("bent") < m.at("straight") && m.at("bent") < m.at("scatter");
+    scatter_more += m.at("scatter") > m.at("straight");
+    for (const auto& [model, v] : m) per_model[model].push_back(v);
+  }
+  nlohmann::json medians = nlohmann::json::object();
+  for (const auto& [model, v] : per_model) medians[model] = median_of(v);
+  add("bent_fewest", "Bent rays give the fewest misses of the ray models (curves)",
+      {{"configurations", n_rays},
+       {"bent_fewest", bent_fewest},
+       {"fraction_bent_fewest", n_rays ? double(bent_fewest) / n_rays : 0.0},
+       {"median_misses_per_filter_application", medians}},
+      n_rays ? std::optional<bool>(2 * bent_fewest > n_rays) : std::nullopt);
+  add("random_more_misses", "Random (scattered) rays give more misses than straight rays (curves)",
+      {{"configurations", n_rays},
+       {"scatter_more", scatter_more},
+       {"fraction_scatter_more", n_rays ? double(scatter_more) / n_rays : 0.0}},
+      n_rays ? std::optional<bool>(2 * scatter_more > n_rays) : std::nullopt);
+
+  // Random rays: the curves alike; little gain from bigger caches.
+  auto spread = [&](const char* rays) {
+    std::vector<double> d;
+    for (const auto& [k, m] : cell)
+      if (std::get<2>(k) == rays && has(m, {"morton", "hilbert"}) && m.at("morton") + m.at("hilbert") > 0)
+        d.push_back(std::abs(m.at("morton") - m.at("hilbert")) / (0.5 * (m.at("morton") + m.at("hilbert"))));
+    return median_of(d);
+  };
+  const double spread_scatter = spread("scatter"), spread_straight = spread("straight");
+  add("random_curves_alike", "With random rays Z and Hilbert behave almost the same",
+      {{"median_relative_difference_scatter", number_or_null(spread_scatter)},
+       {"median_relative_difference_straight", number_or_null(spread_straight)}},
+      std::isfinite(spread_scatter) && std::isfinite(spread_straight)
+          ? std::optional<bool>(spread_scatter < 0.1 && spread_scatter <= spread_straight)
+          : std::nullopt);
+  auto gain = [&](const char* rays) {
+    std::vector<double> g;
+    for (const auto& [k, m] : by_rays) {
+      if (std::get<3>(k) != smallest || !m.count(rays) || m.at(rays) <= 0) continue;
+      const auto big = by_rays.find({std::get<0>(k), std::get<1>(k), std::get<2>(k), largest, std::get<4>(k)});
+      if (big != by_rays.end() && big->second.count(rays)) g.push_back(big->second.at(rays) / m.at(rays));
+    }
+    return median_of(g);
+  };
+  const double gain_scatter = gain("scatter"), gain_straight = gain("straight");
+  add("random_little_gain",
+      "Random rays gain only modestly from bigger caches: misses at the largest cache over the smallest "
+      "stay higher than with straight rays (curves)",
+      {{"median_largest_to_smallest_scatter", number_or_null(gain_scatter)},
+       {"median_largest_to_smallest_straight", number_or_null(gain_straight)},
+       {"smallest_cache_bytes", smallest},
+       {"largest_cache_bytes", largest}},
+      std::isfinite(gain_scatter) && std::isfinite(gain_straight) && largest > smallest
+          ? std::optional<bool>(gain_scatter > gain_straight)
+          : std::nullopt);
+
+  // Index computation.
+  if (speed.is_object() && speed.contains("thesis_code")) {
+    const double r = speed["thesis_code"]["ratio"].get<double>();
+    add("hilbert_index_2_5x", "Hilbert index computation is about 2.5x slower than Z (2x-3x)",
+        {{"thesis_code_ratio", r}, {"raycurve_ratio", speed["raycurve"]["ratio"]}},
+        std::optional<bool>(r >= 2.0 && r <= 3.0));
+  } else {
+    add("hilbert_index_2_5x", "Hilbert index computation is about 2.5x slower than Z (2x-3x)", nullptr,
+        std::nullopt, "index speed not measured");
+  }
+  return claims;
+}
+
+}  // namespace raycurve
