@@ -14,6 +14,8 @@ add_library(raycurve_core
   suite.cpp
   selfcheck.cpp
   thesis.cpp
+  analysis.cpp
+  compare.cpp
 )
 add_library(raycurve::core ALIAS raycurve_core)
 target_include_directories(raycurve_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
@@ -33,6 +35,7 @@ add_executable(raycurve
   cli/coherence.cpp
   cli/simulate.cpp
   cli/probe.cpp
+  cli/compare.cpp
   cli/render.cpp
 )
 target_link_libraries(raycurve PRIVATE raycurve::core raycurve::sim CLI11::CLI11)

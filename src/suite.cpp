@@ -6,6 +6,7 @@
 #include <map>
 #include <memory>
 
+#include "raycurve/analysis.hpp"
 #include "raycurve/counters.hpp"
 #include "raycurve/selfcheck.hpp"
 #include "raycurve/sim/hierarchy.hpp"
@@ -275,6 +276,19 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
       }
     });
     first = last + 1;
+  }
+  if (o.analysis && !out.partial && !o.scenes.empty()) {
+    SpeedVsErrorOptions se;
+    se.scene = o.scenes.front();
+    se.width = o.width;
+    se.height = o.height;
+    se.levels = lru.levels;
+    if (o.repetitions <= 1) {  // quick: fewer variants
+      se.steps = {0.5f, 1.0f, 2.0f};
+      se.filters = {Filter::trilinear, Filter::tricubic};
+    }
+    out.speed_vs_error = speed_vs_error(se);
+    out.cost_model = cost_model(out.results);
   }
   return out;
 }

@@ -36,6 +36,7 @@ struct SuiteOptions {
   int width = 24, height = 24;
   float step = 1.0f;
   int repetitions = 3;
+  bool analysis = true;  // speed_vs_error and cost_model after the experiments
   std::vector<sim::Policy> policies{sim::Policy::lru, sim::Policy::plru};
   std::vector<sim::LevelSpec> cache_overrides;
   uint32_t shard = 0, shards = 1;  // run experiments i with i % shards == shard
@@ -53,6 +54,7 @@ struct SuiteProgress {
 struct SuiteOutcome {
   nlohmann::json context_additions;  // simulated hierarchy, its notes, counters status
   nlohmann::json results = nlohmann::json::array();
+  nlohmann::json speed_vs_error, cost_model;  // analysis.hpp; null when interrupted
   bool partial = false;
 };
 

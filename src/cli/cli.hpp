@@ -23,6 +23,7 @@ void add_coherence(CLI::App& app, Action& action);
 void add_simulate(CLI::App& app, Action& action);
 void add_probe(CLI::App& app, Action& action);
 void add_render(CLI::App& app, Action& action);
+void add_compare(CLI::App& app, Action& action);  // compare and merge
 
 // "X,Y,Z" with each axis 1 .. 2^21.
 Dims parse_dims(const std::string& text, const std::string& option);

@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   cli::add_simulate(app, action);
   cli::add_render(app, action);
   cli::add_probe(app, action);
+  cli::add_compare(app, action);
   std::string known;
   bool is_known = false;
   for (const CLI::App* sub : app.get_subcommands({})) {

@@ -203,6 +203,8 @@ int run_run(const RunArgs& a) {
                               {"context", context},
                               {"partial", outcome.partial},
                               {"results", outcome.results},
+                              {"speed_vs_error", outcome.speed_vs_error},
+                              {"cost_model", outcome.cost_model},
                               {"coherence", coherence}};
   write_file_atomically(path, doc.dump(2) + "\n");
   print_summary(outcome.results);

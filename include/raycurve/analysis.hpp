@@ -1,0 +1,47 @@
+// What a run learns beyond its experiments: the price of each approximation against its error, and a
+// cost model of this machine.
+//
+// speed_vs_error:
+//   simulator: the set sampling of sim/hierarchy.hpp at 1, 1/4, 1/16, 1/64 on one traced view, each
+//     with its simulation time and the relative error of every level's misses against the full run;
+//   renderer: step size (0.25 .. 2 voxels) and filter against image error (RMSE of RGBA in [0,1] against
+//     a tricubic, quarter-step reference of the same view) and render time (median of 3).
+// cost_model: per filter, a least-squares fit time_s = a[layout]*samples + b*L1_misses + c*L2_misses
+//   across the results (simulated LRU misses, or measured ones where counters exist): each layout's cost
+//   of a sample (its addressing and arithmetic), this machine's cost of a miss at each level, the fit's
+//   R^2, and per layout the share of time spent on addressing (a term) and on memory (b and c terms).
+//   Negative coefficients are kept and flagged: they mean the misses explain too little of the time to
+//   be priced from these results.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "raycurve/render.hpp"
+
+namespace raycurve {
+
+struct SpeedVsErrorOptions {
+  std::string scene = "engine";
+  int camera = 0;
+  int width = 24, height = 24;
+  std::vector<uint32_t> sample_every{1, 4, 16, 64};
+  std::vector<float> steps{0.25f, 0.5f, 1.0f, 2.0f};
+  std::vector<Filter> filters{Filter::nearest, Filter::trilinear, Filter::tricubic};
+  std::vector<sim::LevelSpec> levels;  // the simulated hierarchy (lru)
+};
+
+nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o);
+
+// RMSE of two RGBA images of equal size, channels scaled to [0, 1]. Throws InputError on a size mismatch.
+double image_rmse(const Image& a, const Image& b);
+
+// Least squares y = X b for the columns of X (rows of equal length); empty when singular.
+std::vector<double> least_squares(const std::vector<std::vector<double>>& x, const std::vector<double>& y);
+
+// The cost model over a report's results (see above).
+nlohmann::json cost_model(const nlohmann::json& results);
+
+}  // namespace raycurve

@@ -1,0 +1,49 @@
+// Working with reports after the fact: reading one (checked), comparing two, merging shards.
+//
+// compare: experiments are matched by what defines them (scene, layout, voxel, filter, gradient, rays,
+//   cameras, image, step). For each match: the median time's ratio B/A with its noise (the larger relative
+//   spread (max - min) / median of the two), flagged beyond the noise when |ratio - 1| exceeds both the
+//   noise and the threshold; simulated misses (deterministic, so any change is real) per level and policy.
+//   Like Google Benchmark's compare tool, but with the spread each report carries.
+// merge: the reports of the shards of one run (--shard I/N) joined into one: results (and thesis rows)
+//   concatenated in experiment order, claims and the cost model recomputed, partial when any shard was or
+//   one is missing. Shards from different schemas, sweeps or shard counts are refused.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace raycurve {
+
+// Reads and checks the basics of a report (JSON, schema "raycurve-report/1", results a list). Throws
+// InputError naming the file and what is wrong.
+nlohmann::json read_report(const std::string& path);
+
+struct CompareOptions {
+  double threshold = 0.05;  // relative change that counts, on top of the noise
+};
+
+struct ComparisonRow {
+  std::string key;  // "engine hilbert f32 tricubic central bent 24x24 step 1 cams 17"
+  double time_a = 0, time_b = 0, ratio = 1, noise = 0;
+  bool slower = false, faster = false;  // beyond noise and threshold
+  // level@policy -> misses in A and B
+  std::vector<std::tuple<std::string, uint64_t, uint64_t>> misses;
+  bool misses_worse = false, misses_better = false;
+};
+
+struct Comparison {
+  std::vector<ComparisonRow> rows;
+  std::vector<std::string> only_a, only_b;  // unmatched experiments
+  bool worse() const;                       // anything slower or with more misses
+};
+
+Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, const CompareOptions& o = {});
+nlohmann::json to_json(const Comparison& c);
+
+// `names` label the reports in errors (file names). Throws InputError.
+nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const std::vector<std::string>& names);
+
+}  // namespace raycurve

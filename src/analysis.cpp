@@ -1,0 +1,262 @@
+#include "raycurve/analysis.hpp"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <map>
+
+#include "raycurve/error.hpp"
+#include "raycurve/sim/hierarchy.hpp"
+#include "raycurve/volume_io.hpp"
+
+namespace raycurve {
+
+namespace {
+
+// Keeps every access of a traced render, to replay it into differently sampled hierarchies.
+class Recorder final : public sim::AccessSink {
+ public:
+  void access(uint64_t address, uint32_t size, bool write) override {
+    (void)write;
+    addresses.push_back(address);
+    sizes.push_back(size);
+  }
+  std::vector<uint64_t> addresses;
+  std::vector<uint32_t> sizes;
+};
+
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+double image_rmse(const Image& a, const Image& b) {
+  if (a.width != b.width || a.height != b.height || a.rgba.size() != b.rgba.size())
+    throw InputError("image_rmse: images of different sizes (" + std::to_string(a.width) + "x" +
+                     std::to_string(a.height) + " and " + std::to_string(b.width) + "x" +
+                     std::to_string(b.height) + ")");
+  if (a.rgba.empty()) return 0.0;
+  double sum = 0;
+  for (size_t i = 0; i < a.rgba.size(); ++i) {
+    const double d = (double(a.rgba[i]) - double(b.rgba[i])) / 255.0;
+    sum += d * d;
+  }
+  return std::sqrt(sum / double(a.rgba.size()));
+}
+
+nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
+  const ScalarField field = load_scene(o.scene);
+  const TransferFunction tf = TransferFunction::for_scene(o.scene);
+  const Volume<float, ScanlineLayout> vol(field, ScanlineLayout(field.dims));
+  RenderOptions base;
+  base.gradient = GradientMode::central;
+  base.camera = o.camera;
+  base.width = o.width;
+  base.height = o.height;
+  base.threads = 1;
+
+  nlohmann::json simulator = nlohmann::json::array();
+  if (!o.levels.empty()) {
+    Recorder trace;
+    RenderOptions ro = base;
+    ro.filter = Filter::trilinear;
+    ro.step = 1.0f;
+    render_volume(vol, ro, tf, &trace);
+    std::vector<uint64_t> full;
+    for (uint32_t every : o.sample_every) {
+      sim::HierarchyOptions ho;
+      ho.classify_misses = false;
+      ho.sample_every = every;
+      std::vector<double> times;
+      std::vector<uint64_t> misses;
+      for (int r = 0; r < 3; ++r) {
+        sim::Hierarchy h(o.levels, ho);
+        const auto t0 = std::chrono::steady_clock::now();
+        for (size_t i = 0; i < trace.addresses.size(); ++i) h.access(trace.addresses[i], trace.sizes[i], false);
+        times.push_back(seconds_since(t0));
+        misses.clear();
+        for (size_t l = 0; l < h.level_count(); ++l) misses.push_back(h.stats(l).misses);
+      }
+      if (every == 1 || full.empty()) full = misses;
+      nlohmann::json errors = nlohmann::json::object(), m = nlohmann::json::object();
+      for (size_t l = 0; l < misses.size(); ++l) {
+        m[o.levels[l].name] = misses[l];
+        errors[o.levels[l].name] =
+            full[l] ? std::abs(double(misses[l]) - double(full[l])) / double(full[l]) : 0.0;
+      }
+      simulator.push_back({{"sample_every", every},
+                           {"fraction", 1.0 / every},
+                           {"seconds", median_of(times)},
+                           {"accesses", trace.addresses.size()},
+                           {"misses", m},
+                           {"relative_error", errors}});
+    }
+    const double full_s = simulator.empty() ? 0.0 : simulator[0]["seconds"].get<double>();
+    for (auto& s : simulator)
+      s["speedup"] = s["seconds"].get<double>() > 0 ? full_s / s["seconds"].get<double>() : 0.0;
+  }
+
+  RenderOptions ref_opts = base;
+  ref_opts.filter = Filter::tricubic;
+  ref_opts.step = 0.25f;
+  const RenderResult reference = render_volume(vol, ref_opts, tf);
+  nlohmann::json renderer = nlohmann::json::array();
+  for (Filter f : o.filters)
+    for (float step : o.steps) {
+      RenderOptions ro = base;
+      ro.filter = f;
+      ro.step = step;
+      std::vector<double> times;
+      RenderResult r;
+      for (int k = 0; k < 3; ++k) {
+        const auto t0 = std::chrono::steady_clock::now();
+        r = render_volume(vol, ro, tf);
+        times.push_back(seconds_since(t0));
+      }
+      renderer.push_back({{"filter", filter_name(f)},
+                          {"step", step},
+                          {"seconds", median_of(times)},
+                          {"samples", r.stats.samples},
+                          {"rmse", image_rmse(r.image, reference.image)}});
+    }
+  return {{"simulator",
+           {{"scene", o.scene}, {"layout", "scanline"}, {"filter", "trilinear"}, {"camera", o.camera},
+            {"rows", simulator}}},
+          {"renderer",
+           {{"scene", o.scene},
+            {"layout", "scanline"},
+            {"camera", o.camera},
+            {"image", {o.width, o.height}},
+            {"reference", {{"filter", "tricubic"}, {"step", 0.25}}},
+            {"rows", renderer}}}};
+}
+
+std::vector<double> least_squares(const std::vector<std::vector<double>>& x, const std::vector<double>& y) {
+  const size_t n = x.size(), k = n ? x[0].size() : 0;
+  if (n < k || k == 0) return {};
+  // Normal equations on columns scaled to unit norm, solved with partial pivoting.
+  std::vector<double> scale(k, 0.0);
+  for (const auto& row : x)
+    for (size_t j = 0; j < k; ++j) scale[j] += row[j] * row[j];
+  for (double& s : scale) s = s > 0 ? std::sqrt(s) : 0.0;
+  for (double s : scale)
+    if (s == 0) return {};
+  std::vector<std::vector<double>> a(k, std::vector<double>(k + 1, 0.0));
+  for (size_t r = 0; r < n; ++r)
+    for (size_t i = 0; i < k; ++i) {
+      for (size_t j = 0; j < k; ++j) a[i][j] += x[r][i] / scale[i] * x[r][j] / scale[j];
+      a[i][k] += x[r][i] / scale[i] * y[r];
+    }
+  for (size_t c = 0; c < k; ++c) {
+    size_t p = c;
+    for (size_t r = c + 1; r < k; ++r)
+      if (std::abs(a[r][c]) > std::abs(a[p][c])) p = r;
+    if (std::abs(a[p][c]) < 1e-12) return {};
+    std::swap(a[c], a[p]);
+    for (size_t r = 0; r < k; ++r) {
+      if (r == c) continue;
+      const double f = a[r][c] / a[c][c];
+      for (size_t j = c; j <= k; ++j) a[r][j] -= f * a[c][j];
+    }
+  }
+  std::vector<double> b(k);
+  for (size_t i = 0; i < k; ++i) b[i] = a[i][k] / a[i][i] / scale[i];
+  return b;
+}
+
+nlohmann::json cost_model(const nlohmann::json& results) {
+  struct Obs {
+    std::string layout;
+    double time, samples, l1, l2;
+  };
+  std::map<std::string, std::vector<Obs>> by_filter;
+  std::string source = "simulated lru";
+  for (const auto& r : results) {
+    const auto& sim = r.at("simulated");
+    if (!sim.contains("lru") || sim["lru"].is_null() || !sim["lru"].contains("L1")) continue;
+    double l1 = sim["lru"]["L1"]["misses"].get<double>();
+    double l2 = sim["lru"].contains("L2") ? sim["lru"]["L2"]["misses"].get<double>() : 0.0;
+    const auto& m = r.at("measured");
+    if (!m.is_null() && m.contains("l1d_fills") && m.contains("l2_demand_misses")) {
+      l1 = m["l1d_fills"]["value"].get<double>();
+      l2 = m["l2_demand_misses"]["value"].get<double>();
+      source = "measured";
+    }
+    by_filter[r.at("filter").get<std::string>()].push_back(
+        {r.at("layout").get<std::string>(), r.at("time").at("median_s").get<double>(),
+         r.at("samples").get<double>(), l1, l2});
+  }
+  nlohmann::json fits = nlohmann::json::array();
+  for (const auto& [filter, obs] : by_filter) {
+    nlohmann::json f = {{"filter", filter}, {"observations", obs.size()}};
+    // Columns: samples of each layout (its own addressing cost), then L1 and L2 misses (shared costs).
+    std::vector<std::string> layouts;
+    for (const Obs& o : obs)
+      if (std::find(layouts.begin(), layouts.end(), o.layout) == layouts.end()) layouts.push_back(o.layout);
+    const size_t k = layouts.size() + 2;
+    std::vector<std::vector<double>> x;
+    std::vector<double> y;
+    for (const Obs& o : obs) {
+      std::vector<double> row(k, 0.0);
+      row[size_t(std::find(layouts.begin(), layouts.end(), o.layout) - layouts.begin())] = o.samples;
+      row[k - 2] = o.l1;
+      row[k - 1] = o.l2;
+      x.push_back(row);
+      y.push_back(o.time);
+    }
+    const std::vector<double> b = obs.size() > k ? least_squares(x, y) : std::vector<double>{};
+    if (b.empty()) {
+      f["fit"] = nullptr;
+      f["reason"] = obs.size() <= k ? "no more results than coefficients (" + std::to_string(k) + ")"
+                                    : "the columns are collinear (e.g. no L2 misses at all)";
+      fits.push_back(f);
+      continue;
+    }
+    double mean = 0, ss_tot = 0, ss_res = 0;
+    for (double v : y) mean += v / double(y.size());
+    for (size_t i = 0; i < y.size(); ++i) {
+      double pred = 0;
+      for (size_t j = 0; j < k; ++j) pred += b[j] * x[i][j];
+      ss_res += (y[i] - pred) * (y[i] - pred);
+      ss_tot += (y[i] - mean) * (y[i] - mean);
+    }
+    nlohmann::json flags = nlohmann::json::array();
+    for (size_t j = 0; j < k; ++j)
+      if (b[j] < 0)
+        flags.push_back("negative " + (j < layouts.size() ? "ns_per_sample of " + layouts[j]
+                                       : j == k - 2     ? std::string("ns_per_L1_miss")
+                                                        : std::string("ns_per_L2_miss")));
+    std::map<std::string, std::array<double, 3>> share;  // layout -> addressing, memory, total
+    for (const Obs& o : obs) {
+      auto& s = share[o.layout];
+      s[0] += b[size_t(std::find(layouts.begin(), layouts.end(), o.layout) - layouts.begin())] * o.samples;
+      s[1] += b[k - 2] * o.l1 + b[k - 1] * o.l2;
+      s[2] += o.time;
+    }
+    nlohmann::json per_layout = nlohmann::json::object();
+    for (size_t j = 0; j < layouts.size(); ++j) {
+      const auto& s = share[layouts[j]];
+      per_layout[layouts[j]] = {{"ns_per_sample", b[j] * 1e9},
+                                {"addressing_share", s[2] > 0 ? s[0] / s[2] : 0.0},
+                                {"memory_share", s[2] > 0 ? s[1] / s[2] : 0.0}};
+    }
+    f["fit"] = {{"ns_per_L1_miss", b[k - 2] * 1e9},
+                {"ns_per_L2_miss", b[k - 1] * 1e9},
+                {"r2", ss_tot > 0 ? 1.0 - ss_res / ss_tot : 1.0},
+                {"flags", flags}};
+    f["layouts"] = per_layout;
+    fits.push_back(f);
+  }
+  return {{"model", "time_s = a[layout]*samples + b*L1_misses + c*L2_misses, per filter"},
+          {"misses", source},
+          {"fits", fits}};
+}
+
+}  // namespace raycurve

@@ -1,0 +1,111 @@
+// raycurve compare A.json B.json: matched experiments, time and miss changes with their spread, what is
+// beyond the noise; exit status 3 when anything got worse by more than the threshold.
+// raycurve merge --out FILE SHARD.json...: the shards of one run joined into one report.
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "cli.hpp"
+#include "raycurve/compare.hpp"
+#include "raycurve/error.hpp"
+#include "raycurve/report.hpp"
+
+namespace raycurve::cli {
+
+namespace {
+
+struct CompareArgs {
+  std::string a, b, threshold = "0.05";
+  bool json = false;
+};
+
+double parse_fraction(const std::string& text, const std::string& option) {
+  size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || text.empty() || !(v >= 0 && v <= 10))
+    throw UsageError(option + ": '" + text + "' is not a number in 0..10");
+  return v;
+}
+
+int run_compare(const CompareArgs& a) {
+  CompareOptions o;
+  o.threshold = parse_fraction(a.threshold, "--threshold");
+  const nlohmann::json ra = read_report(a.a), rb = read_report(a.b);
+  const Comparison c = compare_reports(ra, rb, o);
+  if (a.json) {
+    std::printf("%s\n", to_json(c).dump(2).c_str());
+    return c.worse() ? 3 : 0;
+  }
+  std::printf("A: %s\nB: %s\nthreshold %.1f%% beyond the noise (larger relative spread of the two)\n\n",
+              a.a.c_str(), a.b.c_str(), 100 * o.threshold);
+  std::printf("%-60s %10s %10s %8s %7s  %s\n", "experiment", "A ms", "B ms", "B/A", "noise", "misses (B/A)");
+  for (const ComparisonRow& r : c.rows) {
+    std::string misses;
+    for (const auto& [name, ma, mb] : r.misses)
+      if (name.find("@lru") != std::string::npos)
+        misses += name.substr(0, name.find('@')) + " " +
+                  (ma ? std::to_string(double(mb) / double(ma)).substr(0, 5) : std::string(mb ? "new" : "=")) +
+                  "  ";
+    std::printf("%-60s %10.3f %10.3f %8.3f %6.1f%%  %s%s%s\n", r.key.c_str(), 1e3 * r.time_a, 1e3 * r.time_b,
+                r.ratio, 100 * r.noise, misses.c_str(), r.slower ? " SLOWER" : r.faster ? " faster" : "",
+                r.misses_worse ? " MORE MISSES" : r.misses_better ? " fewer misses" : "");
+  }
+  for (const std::string& k : c.only_a) std::printf("only in A: %s\n", k.c_str());
+  for (const std::string& k : c.only_b) std::printf("only in B: %s\n", k.c_str());
+  size_t slower = 0, faster = 0, worse_m = 0;
+  for (const ComparisonRow& r : c.rows) slower += r.slower, faster += r.faster, worse_m += r.misses_worse;
+  std::printf("\n%zu matched: %zu slower, %zu faster beyond the noise, %zu with more misses\n", c.rows.size(),
+              slower, faster, worse_m);
+  return c.worse() ? 3 : 0;
+}
+
+struct MergeArgs {
+  std::string out;
+  std::vector<std::string> inputs;
+};
+
+int run_merge(const MergeArgs& a) {
+  std::vector<nlohmann::json> shards;
+  for (const std::string& p : a.inputs) shards.push_back(read_report(p));
+  const nlohmann::json merged = merge_reports(shards, a.inputs);
+  write_file_atomically(a.out, merged.dump(1) + "\n");
+  const auto& m = merged["context"]["merged"];
+  std::printf("merged %zu of %d shards (%zu results%s) into %s\n", m["present"].get<size_t>(),
+              m["shards"].get<int>(), merged["results"].size(),
+              merged["partial"].get<bool>() ? ", partial" : "", a.out.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void add_compare(CLI::App& app, Action& action) {
+  auto args = std::make_shared<CompareArgs>();
+  CLI::App* sub = app.add_subcommand("compare", "Compare two reports: time and miss changes beyond the noise");
+  sub->footer(
+      "Experiments are matched by scene, layout, voxel, filter, gradient, rays, image, step and cameras.\n"
+      "A time change counts when |B/A - 1| exceeds both the threshold and the noise (the larger (max-min)/\n"
+      "median of the two reports); simulated misses are deterministic, so they count beyond the threshold.\n"
+      "Exit status: 0 nothing worse, 3 something slower or with more misses, 1 bad report, 2 bad usage.");
+  sub->add_option("A", args->a, "The baseline report")->required();
+  sub->add_option("B", args->b, "The report compared with it")->required();
+  sub->add_option("--threshold", args->threshold, "Relative change that counts (default 0.05)");
+  sub->add_flag("--json", args->json, "Print the comparison as one JSON object");
+  sub->callback([args, &action] { action = [args] { return run_compare(*args); }; });
+
+  auto margs = std::make_shared<MergeArgs>();
+  CLI::App* msub = app.add_subcommand("merge", "Join the reports of the shards of one run (--shard I/N)");
+  msub->footer(
+      "Results are put back in experiment order; thesis claims and the cost model are recomputed over the\n"
+      "whole. A missing shard makes the merged report partial (and says which); a shard given twice, or\n"
+      "shards of different counts or kinds, are refused. The output is written atomically.");
+  msub->add_option("--out", margs->out, "The merged report")->required();
+  msub->add_option("SHARDS", margs->inputs, "The shards' reports")->required();
+  msub->callback([margs, &action] { action = [margs] { return run_merge(*margs); }; });
+}
+
+}  // namespace raycurve::cli

@@ -1,0 +1,194 @@
+#include "raycurve/compare.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "raycurve/analysis.hpp"
+#include "raycurve/error.hpp"
+#include "raycurve/report.hpp"
+#include "raycurve/thesis.hpp"
+
+namespace raycurve {
+
+namespace {
+
+std::string experiment_key(const nlohmann::json& r) {
+  std::ostringstream k;
+  k << r.value("scene", "?") << ' ' << r.value("layout", "?") << ' ' << r.value("voxel", "?") << ' '
+    << r.value("filter", "?") << ' ' << r.value("gradient", "?") << ' ' << r.value("rays", "?");
+  if (r.contains("image") && r["image"].is_array() && r["image"].size() == 2)
+    k << ' ' << r["image"][0].get<int>() << 'x' << r["image"][1].get<int>();
+  if (r.contains("step") && r["step"].is_number()) k << " step " << r["step"].get<double>();
+  if (r.contains("cameras") && r["cameras"].is_array()) {
+    k << " cams";
+    for (const auto& c : r["cameras"]) k << (c == r["cameras"][0] ? " " : ",") << c.get<int>();
+  }
+  return k.str();
+}
+
+double spread(const nlohmann::json& time) {
+  const double med = time.value("median_s", 0.0);
+  return med > 0 ? (time.value("max_s", med) - time.value("min_s", med)) / med : 0.0;
+}
+
+}  // namespace
+
+nlohmann::json read_report(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open the report");
+  nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded()) throw InputError(path + ": not JSON");
+  if (!j.is_object() || !j.contains("schema") || !j["schema"].is_string())
+    throw InputError(path + ": not a raycurve report (no \"schema\")");
+  if (j["schema"] != kReportSchema)
+    throw InputError(path + ": schema '" + j["schema"].get<std::string>() + "', expected '" + kReportSchema +
+                     "'");
+  if (!j.contains("results") || !j["results"].is_array())
+    throw InputError(path + ": \"results\" is missing or not a list");
+  for (size_t i = 0; i < j["results"].size(); ++i) {
+    const auto& r = j["results"][i];
+    if (!r.is_object() || !r.contains("time") || !r["time"].is_object() ||
+        !r["time"].contains("median_s") || !r["time"]["median_s"].is_number() || !r.contains("simulated") ||
+        !r["simulated"].is_object())
+      throw InputError(path + ": results[" + std::to_string(i) + "] lacks time.median_s or simulated");
+  }
+  return j;
+}
+
+bool Comparison::worse() const {
+  return std::any_of(rows.begin(), rows.end(), [](const ComparisonRow& r) { return r.slower || r.misses_worse; });
+}
+
+Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, const CompareOptions& o) {
+  std::map<std::string, const nlohmann::json*> in_b;
+  for (const auto& r : b.at("results")) in_b[experiment_key(r)] = &r;
+  Comparison c;
+  std::set<std::string> matched;
+  for (const auto& ra : a.at("results")) {
+    const std::string key = experiment_key(ra);
+    const auto it = in_b.find(key);
+    if (it == in_b.end()) {
+      c.only_a.push_back(key);
+      continue;
+    }
+    matched.insert(key);
+    const nlohmann::json& rb = *it->second;
+    ComparisonRow row;
+    row.key = key;
+    row.time_a = ra["time"]["median_s"].get<double>();
+    row.time_b = rb["time"]["median_s"].get<double>();
+    row.ratio = row.time_a > 0 ? row.time_b / row.time_a : 1.0;
+    row.noise = std::max(spread(ra["time"]), spread(rb["time"]));
+    const double limit = std::max(row.noise, o.threshold);
+    row.slower = row.ratio - 1 > limit;
+    row.faster = 1 - row.ratio > limit;
+    for (const auto& [policy, levels] : ra["simulated"].items()) {
+      if (!levels.is_object() || !rb["simulated"].contains(policy) || !rb["simulated"][policy].is_object())
+        continue;
+      for (const auto& [level, s] : levels.items()) {
+        if (!rb["simulated"][policy].contains(level) || !s.contains("misses")) continue;
+        const uint64_t ma = s["misses"].get<uint64_t>(),
+                       mb = rb["simulated"][policy][level]["misses"].get<uint64_t>();
+        row.misses.emplace_back(level + "@" + policy, ma, mb);
+        const double rel = ma ? (double(mb) - double(ma)) / double(ma) : (mb ? 1.0 : 0.0);
+        row.misses_worse |= rel > o.threshold;
+        row.misses_better |= -rel > o.threshold;
+      }
+    }
+    c.rows.push_back(row);
+  }
+  for (const auto& [key, r] : in_b)
+    if (!matched.count(key)) c.only_b.push_back(key);
+  return c;
+}
+
+nlohmann::json to_json(const Comparison& c) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (const ComparisonRow& r : c.rows) {
+    nlohmann::json m = nlohmann::json::object();
+    for (const auto& [name, ma, mb] : r.misses) m[name] = {{"a", ma}, {"b", mb}};
+    rows.push_back({{"experiment", r.key},
+                    {"time_a_s", r.time_a},
+                    {"time_b_s", r.time_b},
+                    {"ratio", r.ratio},
+                    {"noise", r.noise},
+                    {"slower", r.slower},
+                    {"faster", r.faster},
+                    {"misses", m},
+                    {"misses_worse", r.misses_worse},
+                    {"misses_better", r.misses_better}});
+  }
+  return {{"rows", rows}, {"only_a", c.only_a}, {"only_b", c.only_b}, {"worse", c.worse()}};
+}
+
+nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const std::vector<std::string>& names) {
+  if (shards.empty()) throw InputError("merge: no reports given");
+  auto name = [&](size_t i) { return i < names.size() ? names[i] : "report " + std::to_string(i); };
+  auto shard_of = [&](size_t i, uint32_t& index, uint32_t& count) {
+    const auto& ctx = shards[i].at("context");
+    std::string s = "0/1";
+    if (ctx.contains("suite") && ctx["suite"].contains("shard") && ctx["suite"]["shard"].is_string())
+      s = ctx["suite"]["shard"].get<std::string>();
+    else if (shards[i].contains("thesis") && shards[i]["thesis"].contains("shard"))
+      s = shards[i]["thesis"]["shard"].get<std::string>();
+    if (std::sscanf(s.c_str(), "%u/%u", &index, &count) != 2 || count == 0 || index >= count)
+      throw InputError(name(i) + ": shard '" + s + "' is not I/N");
+  };
+  const bool thesis = shards[0].contains("thesis") && shards[0]["thesis"].is_object();
+  uint32_t count0 = 0, dummy = 0;
+  shard_of(0, dummy, count0);
+  std::map<uint32_t, size_t> by_index;
+  for (size_t i = 0; i < shards.size(); ++i) {
+    uint32_t index = 0, count = 0;
+    shard_of(i, index, count);
+    if (count != count0)
+      throw InputError(name(i) + ": shard of " + std::to_string(count) + ", the first report's is of " +
+                       std::to_string(count0));
+    if ((shards[i].contains("thesis") && shards[i]["thesis"].is_object()) != thesis)
+      throw InputError(name(i) + ": a thesis sweep and a suite run cannot be merged");
+    if (by_index.count(index))
+      throw InputError(name(i) + ": shard " + std::to_string(index) + " given twice (also " +
+                       name(by_index[index]) + ")");
+    by_index[index] = i;
+  }
+  nlohmann::json merged = shards[by_index.begin()->second];
+  // Shard I holds experiments I, I+N, I+2N, ...: interleave them back into the full order.
+  std::vector<const nlohmann::json*> lists;
+  for (const auto& [index, i] : by_index) lists.push_back(&shards[i]["results"]);
+  nlohmann::json results = nlohmann::json::array();
+  for (size_t k = 0;; ++k) {
+    bool any = false;
+    for (const auto* l : lists)
+      if (k < l->size()) {
+        results.push_back((*l)[k]);
+        any = true;
+      }
+    if (!any) break;
+  }
+  merged["results"] = results;
+  bool partial = by_index.size() != count0;
+  for (const auto& s : shards) partial = partial || s.value("partial", false);
+  merged["partial"] = partial;
+  std::vector<std::string> missing;
+  for (uint32_t i = 0; i < count0; ++i)
+    if (!by_index.count(i)) missing.push_back(std::to_string(i));
+  merged["context"]["merged"] = {{"shards", count0}, {"present", by_index.size()}, {"missing", missing}};
+  if (merged["context"].contains("suite")) merged["context"]["suite"]["shard"] = "merged";
+  if (thesis) {
+    nlohmann::json rows = nlohmann::json::array();
+    for (const auto& [index, i] : by_index)
+      for (const auto& r : shards[i]["thesis"]["rows"]) rows.push_back(r);
+    merged["thesis"]["rows"] = rows;
+    merged["thesis"]["shard"] = "merged";
+    merged["thesis"]["claims"] = thesis_claims(rows, merged["thesis"].value("index_speed", nlohmann::json()));
+  } else if (!results.empty()) {
+    merged["cost_model"] = cost_model(results);
+  }
+  return merged;
+}
+
+}  // namespace raycurve

@@ -1,0 +1,100 @@
+#include "raycurve/analysis.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "raycurve/error.hpp"
+#include "raycurve/sim/spec.hpp"
+
+using namespace raycurve;
+
+TEST_CASE("Image RMSE: known answers and a size mismatch refused", "[analysis]") {
+  Image a{2, 1, std::vector<uint8_t>(8, 0)}, b = a;
+  CHECK(image_rmse(a, b) == 0.0);
+  b.rgba[0] = 255;  // one channel of eight off by 1.0
+  CHECK(image_rmse(a, b) == Approx(std::sqrt(1.0 / 8)));
+  for (auto& v : b.rgba) v = 255;
+  CHECK(image_rmse(a, b) == Approx(1.0));
+  Image c{1, 1, std::vector<uint8_t>(4, 0)};
+  CHECK_THROWS_AS(image_rmse(a, c), InputError);
+}
+
+TEST_CASE("Least squares recovers exact coefficients and refuses singular systems", "[analysis]") {
+  std::vector<std::vector<double>> x;
+  std::vector<double> y;
+  for (int i = 1; i <= 12; ++i) {
+    const double s = 1e5 * i, l1 = 3e3 * ((i * 7) % 5 + 1), l2 = 40.0 * ((i * 3) % 4 + 1);
+    x.push_back({s, l1, l2});
+    y.push_back(2e-8 * s + 5e-9 * l1 + 8e-8 * l2);  // 20 ns/sample, 5 ns/L1 miss, 80 ns/L2 miss
+  }
+  const auto b = least_squares(x, y);
+  REQUIRE(b.size() == 3);
+  CHECK(b[0] == Approx(2e-8).epsilon(1e-6));
+  CHECK(b[1] == Approx(5e-9).epsilon(1e-6));
+  CHECK(b[2] == Approx(8e-8).epsilon(1e-6));
+  for (auto& row : x) row[2] = 2 * row[1];  // collinear
+  CHECK(least_squares(x, y).empty());
+  CHECK(least_squares({{1, 2}}, {1}).empty());  // fewer rows than unknowns
+}
+
+TEST_CASE("The cost model prices samples per layout and misses per level from results", "[analysis]") {
+  nlohmann::json results = nlohmann::json::array();
+  const double ns_sample[2] = {30, 45}, ns_l1 = 4, ns_l2 = 90;
+  for (int i = 0; i < 10; ++i)
+    for (int l = 0; l < 2; ++l) {
+      const double samples = 1e4 * (i + 1), l1 = 500.0 * ((i * 7 + l) % 6 + 1), l2 = 20.0 * ((i * 5 + 3 * l) % 7 + 1);
+      const double t = 1e-9 * (ns_sample[l] * samples + ns_l1 * l1 + ns_l2 * l2);
+      results.push_back({{"filter", "trilinear"},
+                         {"layout", l ? "hilbert" : "scanline"},
+                         {"samples", samples},
+                         {"time", {{"median_s", t}}},
+                         {"measured", nullptr},
+                         {"simulated", {{"lru", {{"L1", {{"misses", uint64_t(l1)}}}, {"L2", {{"misses", uint64_t(l2)}}}}}}}});
+    }
+  const auto m = cost_model(results);
+  REQUIRE(m.at("fits").size() == 1);
+  const auto& f = m["fits"][0];
+  CHECK(f.at("observations") == 20);
+  CHECK(f["fit"]["ns_per_L1_miss"].get<double>() == Approx(ns_l1).epsilon(1e-4));
+  CHECK(f["fit"]["ns_per_L2_miss"].get<double>() == Approx(ns_l2).epsilon(1e-4));
+  CHECK(f["fit"]["r2"].get<double>() == Approx(1.0));
+  CHECK(f["fit"]["flags"].empty());
+  CHECK(f["layouts"]["scanline"]["ns_per_sample"].get<double>() == Approx(30).epsilon(1e-4));
+  CHECK(f["layouts"]["hilbert"]["ns_per_sample"].get<double>() == Approx(45).epsilon(1e-4));
+  const double share = f["layouts"]["hilbert"]["addressing_share"].get<double>() +
+                       f["layouts"]["hilbert"]["memory_share"].get<double>();
+  CHECK(share == Approx(1.0));  // an exact model explains all the time
+  CHECK(m.at("misses") == "simulated lru");
+  // Too few results: no fit, and why.
+  results.erase(results.begin() + 3, results.end());
+  const auto few = cost_model(results);
+  CHECK(few["fits"][0]["fit"].is_null());
+  CHECK_THAT(few["fits"][0]["reason"].get<std::string>(), Catch::Contains("coefficients"));
+}
+
+TEST_CASE("Speed against error: full sampling is exact, the reference has no error", "[analysis]") {
+  SpeedVsErrorOptions o;
+  o.scene = "engine";
+  o.width = o.height = 8;
+  o.steps = {0.25f, 1.0f};
+  o.filters = {Filter::trilinear, Filter::tricubic};
+  o.levels = {sim::parse_level_spec("L1=48K:12:64"), sim::parse_level_spec("L2=1M:8:64")};
+  const auto j = speed_vs_error(o);
+  const auto& sim = j.at("simulator").at("rows");
+  REQUIRE(sim.size() == 4);
+  CHECK(sim[0]["sample_every"] == 1);
+  CHECK(sim[0]["relative_error"]["L1"] == 0.0);
+  CHECK(sim[0]["accesses"].get<uint64_t>() > 1000);
+  for (const auto& r : sim) CHECK(r["seconds"].get<double>() > 0);
+  const auto& ren = j.at("renderer").at("rows");
+  REQUIRE(ren.size() == 4);
+  for (const auto& r : ren) {
+    INFO(r.dump());
+    if (r["filter"] == "tricubic" && r["step"] == 0.25) CHECK(r["rmse"] == 0.0);  // the reference itself
+    CHECK(r["rmse"].get<double>() >= 0);
+    CHECK(r["rmse"].get<double>() < 0.5);
+  }
+  // Coarser steps take fewer samples.
+  CHECK(ren[0]["samples"].get<uint64_t>() > ren[1]["samples"].get<uint64_t>());
+}

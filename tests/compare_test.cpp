@@ -1,0 +1,122 @@
+#include "raycurve/compare.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+#include "raycurve/error.hpp"
+#include "raycurve/report.hpp"
+#include "raycurve/suite.hpp"
+
+using namespace raycurve;
+
+namespace {
+
+nlohmann::json result(const char* layout, double median, double min, double max, uint64_t l1) {
+  return {{"scene", "engine"},  {"layout", layout},   {"voxel", "f32"},   {"filter", "trilinear"},
+          {"gradient", "central"}, {"rays", "straight"}, {"cameras", {0, 6}}, {"image", {16, 16}},
+          {"step", 1.0},
+          {"time", {{"median_s", median}, {"min_s", min}, {"max_s", max}, {"repetitions", 3}}},
+          {"simulated", {{"lru", {{"L1", {{"misses", l1}}}}}}}};
+}
+
+nlohmann::json report(nlohmann::json results, const std::string& shard = "0/1") {
+  return {{"schema", kReportSchema},
+          {"context", {{"suite", {{"shard", shard}}}}},
+          {"partial", false},
+          {"results", results}};
+}
+
+std::string write_temp(const std::string& name, const std::string& text) {
+  const auto p = std::filesystem::temp_directory_path() / ("raycurve-compare-" + name);
+  std::ofstream(p) << text;
+  return p.string();
+}
+
+}  // namespace
+
+TEST_CASE("Compare flags time changes beyond noise and threshold, and any miss change", "[compare]") {
+  const auto a = report({result("scanline", 1.0, 0.98, 1.02, 100), result("hilbert", 1.0, 0.7, 1.3, 100),
+                         result("morton", 1.0, 1.0, 1.0, 100), result("bricked", 1.0, 1.0, 1.0, 100)});
+  const auto b = report({result("scanline", 1.2, 1.19, 1.21, 100),  // 20% slower, 2% noise: slower
+                         result("hilbert", 1.2, 1.1, 1.3, 100),     // 20% slower, 60% noise: not flagged
+                         result("morton", 0.5, 0.5, 0.5, 90),       // faster, fewer misses
+                         result("vessels-only", 1.0, 1.0, 1.0, 1)});
+  const Comparison c = compare_reports(a, b);
+  REQUIRE(c.rows.size() == 3);
+  CHECK(c.rows[0].slower);
+  CHECK(c.rows[0].ratio == Approx(1.2));
+  CHECK(c.rows[0].noise == Approx(0.04));
+  CHECK_FALSE(c.rows[1].slower);
+  CHECK(c.rows[1].noise == Approx(0.6));
+  CHECK(c.rows[2].faster);
+  CHECK(c.rows[2].misses_better);
+  CHECK_FALSE(c.rows[2].misses_worse);
+  CHECK(c.only_a.size() == 1);
+  CHECK_THAT(c.only_a[0], Catch::Contains("bricked"));
+  CHECK(c.only_b.size() == 1);
+  CHECK(c.worse());
+  // Against itself: nothing changes.
+  const Comparison same = compare_reports(a, a);
+  CHECK_FALSE(same.worse());
+  for (const auto& r : same.rows) CHECK(r.ratio == 1.0);
+  // More misses alone is worse.
+  const Comparison m = compare_reports(report({result("morton", 1, 1, 1, 100)}), report({result("morton", 1, 1, 1, 120)}));
+  CHECK(m.rows[0].misses_worse);
+  CHECK(m.worse());
+  CHECK(to_json(m).at("worse") == true);
+}
+
+TEST_CASE("Reports are checked when read: each problem named with the file", "[compare]") {
+  CHECK_THROWS_WITH(read_report("/nonexistent/r.json"), Catch::Contains("cannot open"));
+  CHECK_THROWS_WITH(read_report(write_temp("a.json", "{not json")), Catch::Contains("not JSON"));
+  CHECK_THROWS_WITH(read_report(write_temp("b.json", "{}")), Catch::Contains("no \"schema\""));
+  CHECK_THROWS_WITH(read_report(write_temp("c.json", R"({"schema":"other/2","results":[]})")),
+                    Catch::Contains("expected 'raycurve-report/1'"));
+  CHECK_THROWS_WITH(read_report(write_temp("d.json", R"({"schema":"raycurve-report/1","results":[{}]})")),
+                    Catch::Contains("results[0]"));
+  const std::string ok = write_temp("e.json", report({result("morton", 1, 1, 1, 1)}).dump());
+  CHECK(read_report(ok).at("results").size() == 1);
+}
+
+TEST_CASE("Merged shards equal the whole run, in its order", "[compare]") {
+  SuiteOptions o;
+  o.scenes = {"engine"};
+  o.layouts = {LayoutKind::scanline, LayoutKind::morton, LayoutKind::hilbert};
+  o.filters = {Filter::trilinear};
+  o.rays = {RayModel::straight};
+  o.cameras = {0};
+  o.width = o.height = 4;
+  o.repetitions = 1;
+  o.analysis = false;
+  auto as_report = [](const SuiteOutcome& out, const std::string& shard) {
+    nlohmann::json r = report(out.results, shard);
+    return r;
+  };
+  const SuiteOutcome whole = run_suite(o);
+  std::vector<nlohmann::json> shards;
+  for (uint32_t i = 0; i < 2; ++i) {
+    SuiteOptions s = o;
+    s.shard = i;
+    s.shards = 2;
+    shards.push_back(as_report(run_suite(s), std::to_string(i) + "/2"));
+  }
+  const auto merged = merge_reports({shards[1], shards[0]}, {"s1", "s0"});
+  REQUIRE(merged["results"].size() == whole.results.size());
+  for (size_t i = 0; i < whole.results.size(); ++i) {
+    CHECK(merged["results"][i]["layout"] == whole.results[i]["layout"]);
+    CHECK(merged["results"][i]["simulated"] == whole.results[i]["simulated"]);  // deterministic
+  }
+  CHECK(merged["partial"] == false);
+  CHECK(merged["context"]["merged"]["present"] == 2);
+  // A missing shard: partial, and named.
+  const auto half = merge_reports({shards[0]}, {"s0"});
+  CHECK(half["partial"] == true);
+  CHECK(half["context"]["merged"]["missing"] == nlohmann::json::array({"1"}));
+  // Refused: the same shard twice; shards of different counts; a bad shard string.
+  CHECK_THROWS_WITH(merge_reports({shards[0], shards[0]}, {"x", "y"}), Catch::Contains("given twice"));
+  CHECK_THROWS_WITH(merge_reports({shards[0], report({}, "0/3")}, {"x", "y"}), Catch::Contains("shard of 3"));
+  CHECK_THROWS_WITH(merge_reports({report({}, "5/2")}, {"z"}), Catch::Contains("is not I/N"));
+  CHECK_THROWS_AS(merge_reports({}, {}), InputError);
+}

@@ -1,0 +1,131 @@
+#include "raycurve/thesis.hpp"
+
+#include <catch2/catch.hpp>
+
+#include "raycurve/sim/error.hpp"
+#include "raycurve/sim/hierarchy.hpp"
+#include "raycurve/volume_io.hpp"
+
+using namespace raycurve;
+
+namespace {
+
+nlohmann::json row(const char* volume, const char* layout, const char* rays, uint64_t size, double mpfa) {
+  return {{"volume", volume}, {"layout", layout}, {"filter", "trilinear"}, {"rays", rays},
+          {"cache_bytes", size}, {"ways", 1}, {"misses_per_filter_application", mpfa}};
+}
+
+const nlohmann::json& claim(const nlohmann::json& claims, const std::string& id) {
+  for (const auto& c : claims)
+    if (c["id"] == id) return c;
+  FAIL("no claim " << id);
+  return claims[0];
+}
+
+}  // namespace
+
+TEST_CASE("The thesis sweep's rows equal simulating each configuration alone", "[thesis]") {
+  ThesisOptions o;
+  o.scenes = {"engine"};
+  o.layouts = {LayoutKind::scanline, LayoutKind::hilbert};
+  o.filters = {Filter::trilinear};
+  o.rays = {RayModel::straight, RayModel::scatter};
+  o.cameras = {3};
+  o.width = o.height = 6;
+  o.sweep = "sizes=1K..4K,ways=1,2,line=16";
+  o.threads = 2;
+  const ThesisOutcome out = run_thesis(o);
+  CHECK_FALSE(out.partial);
+  const auto& rows = out.thesis.at("rows");
+  REQUIRE(rows.size() == 2 * 2 * 6);
+  // Check one experiment's rows against a hierarchy per configuration.
+  const ScalarField f = load_scene("engine");
+  const Volume<float, HilbertLayout> vol(f, HilbertLayout(f.dims));
+  RenderOptions ro;
+  ro.filter = Filter::trilinear;
+  ro.gradient = GradientMode::central;
+  ro.rays = RayModel::scatter;
+  ro.camera = 3;
+  ro.width = ro.height = 6;
+  ro.step = 1.0f;
+  int checked = 0;
+  for (const auto& r : rows) {
+    if (r["layout"] != "hilbert" || r["rays"] != "scatter") continue;
+    const std::string spec = "c=" + std::to_string(r["cache_bytes"].get<uint64_t>()) + ":" +
+                             std::to_string(r["ways"].get<int>()) + ":16";
+    sim::HierarchyOptions ho;
+    ho.classify_misses = false;
+    sim::Hierarchy h({sim::parse_level_spec(spec)}, ho);
+    const RenderResult rr = render_volume(vol, ro, TransferFunction::for_scene("engine"), &h);
+    INFO(spec);
+    CHECK(r["misses"].get<uint64_t>() == h.stats(0).misses);
+    CHECK(r["filter_applications"].get<uint64_t>() == rr.stats.filter_applications);
+    ++checked;
+  }
+  CHECK(checked == 6);
+  CHECK(out.thesis.at("claims").size() == 9);
+  o.sweep = "sizes=1K..,ways=1";
+  CHECK_THROWS_AS(run_thesis(o), sim::SpecError);
+}
+
+TEST_CASE("Thesis claims are judged from the rows, both ways", "[thesis]") {
+  nlohmann::json rows = nlohmann::json::array();
+  // Scanline 2.5x the curves everywhere but 1.5x at the largest; Z below Hilbert at small sizes.
+  for (uint64_t size : {1024u, 8192u, 524288u}) {
+    const double curves = 1.0 / double(size / 1024 + 1);
+    const double gap = size == 524288 ? 1.5 : 2.5;
+    rows.push_back(row("engine", "scanline", "straight", size, gap * curves));
+    rows.push_back(row("engine", "morton", "straight", size, curves * (size < 65536 ? 0.9 : 1.1)));
+    rows.push_back(row("engine", "hilbert", "straight", size, curves * (size < 65536 ? 1.1 : 0.9)));
+    const double z = size < 65536 ? 0.97 : 1.03, h = size < 65536 ? 1.03 : 0.97;  // curves nearly alike
+    rows.push_back(row("engine", "morton", "bent", size, 0.5 * curves * z));
+    rows.push_back(row("engine", "hilbert", "bent", size, 0.5 * curves * h));
+    rows.push_back(row("engine", "morton", "scatter", size, 3 * curves * z * (size == 524288 ? 4 : 1)));
+    rows.push_back(row("engine", "hilbert", "scatter", size, 3 * curves * h * (size == 524288 ? 4 : 1)));
+  }
+  const nlohmann::json speed = {{"thesis_code", {{"ratio", 2.4}}}, {"raycurve", {{"ratio", 3.5}}}};
+  const auto claims = thesis_claims(rows, speed);
+  CHECK(claim(claims, "scanline_2_3x")["holds"] == true);
+  CHECK(claim(claims, "gap_narrows_large")["holds"] == true);
+  CHECK(claim(claims, "z_beats_hilbert_small")["holds"] == true);
+  CHECK(claim(claims, "hilbert_pays_large")["holds"] == true);
+  CHECK(claim(claims, "bent_fewest")["holds"] == true);
+  CHECK(claim(claims, "random_more_misses")["holds"] == true);
+  CHECK(claim(claims, "random_curves_alike")["holds"] == true);
+  CHECK(claim(claims, "random_little_gain")["holds"] == true);
+  CHECK(claim(claims, "hilbert_index_2_5x")["holds"] == true);
+  CHECK(claim(claims, "scanline_2_3x")["measured"]["median_ratio_scanline_to_curves"].get<double>() ==
+        Approx(2.5));
+
+  // The opposite world: Hilbert wins small, bent worst, index speed far off.
+  nlohmann::json flipped = nlohmann::json::array();
+  for (auto r : rows) {
+    if (r["layout"] == "morton") r["layout"] = "hilbert";
+    else if (r["layout"] == "hilbert") r["layout"] = "morton";
+    if (r["rays"] == "bent") r["misses_per_filter_application"] = 100.0;
+    flipped.push_back(r);
+  }
+  const auto f = thesis_claims(flipped, {{"thesis_code", {{"ratio", 86.0}}}, {"raycurve", {{"ratio", 3.5}}}});
+  CHECK(claim(f, "z_beats_hilbert_small")["holds"] == false);
+  CHECK(claim(f, "hilbert_pays_large")["holds"] == false);
+  CHECK(claim(f, "bent_fewest")["holds"] == false);
+  CHECK(claim(f, "hilbert_index_2_5x")["holds"] == false);
+
+  // No rows: every row-based claim says it could not be judged.
+  const auto none = thesis_claims(nlohmann::json::array(), nullptr);
+  for (const auto& c : none) {
+    INFO(c.dump());
+    CHECK(c["holds"].is_null());
+    CHECK(c.contains("reason"));
+  }
+}
+
+TEST_CASE("Index speed is measured for both pairs of encoders", "[thesis]") {
+  const auto s = index_speed();
+  for (const char* pair : {"thesis_code", "raycurve"}) {
+    INFO(pair);
+    CHECK(s[pair]["hilbert_ns"].get<double>() > 0);
+    CHECK(s[pair]["z_ns"].get<double>() > 0);
+    CHECK(s[pair]["ratio"].get<double>() == Approx(s[pair]["hilbert_ns"].get<double>() / s[pair]["z_ns"].get<double>()));
+  }
+}
