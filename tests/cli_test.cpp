@@ -208,6 +208,99 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
   CHECK_FALSE(j.at("coherence").empty());
 }
 
+namespace {
+
+// reports/validate.py against reports/schema.json: "" when valid, else what it said.
+std::string schema_violation(const fs::path& report) {
+  const fs::path out = scratch() / "validate.out";
+  const std::string cmd = "/usr/bin/python3 " + std::string(RAYCURVE_TEST_DIR) + "/../reports/validate.py " +
+                          report.string() + " >" + out.string() + " 2>&1";
+  const int raw = std::system(cmd.c_str());
+  return WIFEXITED(raw) && WEXITSTATUS(raw) == 0 ? "" : slurp(out);
+}
+
+}  // namespace
+
+TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json", "[cli][schema]") {
+  const fs::path quick = scratch() / "schema-quick.json", thesis = scratch() / "schema-thesis.json",
+                 s0 = scratch() / "schema-s0.json", s1 = scratch() / "schema-s1.json",
+                 merged = scratch() / "schema-merged.json";
+  REQUIRE(run("run --quick --out " + quick.string()).status == 0);
+  CHECK(schema_violation(quick) == "");
+  const auto q = nlohmann::json::parse(slurp(quick));
+  CHECK(q.at("speed_vs_error").at("simulator").at("rows").size() == 4);
+  CHECK(q.at("cost_model").at("fits").size() == 2);
+  CHECK(q.at("context").at("counters").at("self_check").contains("ran"));
+  const std::string tiny = " --scene engine --layout scanline,morton,hilbert --filter nearest --rays straight,scatter "
+                           "--cameras 0 --image 6,6";
+  const auto t = run("run --sweep thesis" + tiny + " --out " + thesis.string());
+  REQUIRE(t.status == 0);
+  CHECK(t.out.find("scanline_2_3x") != std::string::npos);
+  CHECK(schema_violation(thesis) == "");
+  const auto tj = nlohmann::json::parse(slurp(thesis));
+  CHECK(tj.at("thesis").at("rows").size() == 3 * 2 * 30);
+  CHECK(tj.at("thesis").at("claims").size() == 9);
+  REQUIRE(run("run --sweep thesis" + tiny + " --shard 0/2 --out " + s0.string()).status == 0);
+  REQUIRE(run("run --sweep thesis" + tiny + " --shard 1/2 --out " + s1.string()).status == 0);
+  const auto m = run("merge --out " + merged.string() + " " + s0.string() + " " + s1.string());
+  REQUIRE(m.status == 0);
+  CHECK(m.out.find("merged 2 of 2 shards") != std::string::npos);
+  CHECK(schema_violation(merged) == "");
+  const auto mj = nlohmann::json::parse(slurp(merged));
+  CHECK(mj.at("thesis").at("rows").size() == tj.at("thesis").at("rows").size());
+  // The merged claims equal the unsharded run's, except index speed, which is timed.
+  for (size_t i = 0; i + 1 < mj["thesis"]["claims"].size(); ++i)
+    CHECK(mj["thesis"]["claims"][i]["holds"] == tj["thesis"]["claims"][i]["holds"]);
+  // The schema rejects what it must: a wrong schema string, a negative count, a missing reason.
+  auto broken = q;
+  broken["schema"] = "raycurve-report/2";
+  std::ofstream(scratch() / "broken1.json") << broken.dump();
+  CHECK_THAT(schema_violation(scratch() / "broken1.json"), Catch::Contains("schema"));
+  broken = q;
+  broken["results"][0]["samples"] = -1;
+  std::ofstream(scratch() / "broken2.json") << broken.dump();
+  CHECK_THAT(schema_violation(scratch() / "broken2.json"), Catch::Contains("results/0/samples"));
+  broken = q;
+  broken["results"][0].erase("measured_reason");
+  std::ofstream(scratch() / "broken3.json") << broken.dump();
+  CHECK_THAT(schema_violation(scratch() / "broken3.json"), Catch::Contains("measured_reason"));
+}
+
+TEST_CASE("compare matches experiments and says by its status whether anything got worse", "[cli][compare]") {
+  const fs::path a = scratch() / "cmp-a.json", b = scratch() / "cmp-b.json";
+  REQUIRE(run("run --quick --layout scanline,hilbert --out " + a.string()).status == 0);
+  auto r = run("compare " + a.string() + " " + a.string());
+  CHECK(r.status == 0);
+  CHECK(r.out.find("8 matched: 0 slower") != std::string::npos);
+  // B: every experiment twice as slow and with more L1 misses.
+  auto j = nlohmann::json::parse(slurp(a));
+  for (auto& e : j["results"]) {
+    for (const char* k : {"median_s", "min_s", "max_s"}) e["time"][k] = 2 * e["time"][k].get<double>();
+    e["simulated"]["lru"]["L1"]["misses"] = e["simulated"]["lru"]["L1"]["misses"].get<uint64_t>() * 2;
+  }
+  std::ofstream(b) << j.dump();
+  r = run("compare " + a.string() + " " + b.string());
+  CHECK(r.status == 3);
+  CHECK(r.out.find("8 slower") != std::string::npos);
+  CHECK(r.out.find("MORE MISSES") != std::string::npos);
+  r = run("compare --json " + a.string() + " " + b.string());
+  CHECK(r.status == 3);
+  CHECK(nlohmann::json::parse(r.out).at("worse") == true);
+  // Bad input and usage.
+  r = run("compare " + a.string() + " /nonexistent.json");
+  CHECK(r.status == 1);
+  CHECK(lines(r.err) == 1);
+  CHECK(r.err.find("/nonexistent.json") != std::string::npos);
+  for (const char* bad : {"compare", "compare --threshold x A B", "merge", "run --sweep nope"}) {
+    r = run(bad);
+    INFO(bad << " -> " << r.err);
+    CHECK(r.status == 2);
+    CHECK(lines(r.err) == 1);
+  }
+  r = run("compare --threshold nan " + a.string() + " " + a.string());
+  CHECK(r.status == 2);
+}
+
 TEST_CASE("run --shard splits the experiments; bad filters exit 2", "[cli]") {
   const fs::path a = scratch() / "shard0.json", b = scratch() / "shard1.json";
   REQUIRE(run("run --quick --shard 0/2 --out " + a.string()).status == 0);

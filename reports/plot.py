@@ -1,0 +1,264 @@
+#!/usr/bin/python3
+"""Figures from raycurve reports (PNG, matplotlib).
+
+usage: reports/plot.py [--out DIR] REPORT.json [REPORT.json ...]
+
+From whatever sections the reports hold (a thesis sweep and a suite run can be given together):
+  thesis_fig3_1.png      misses per filter application vs cache size, brain, straight rays, direct mapped,
+                         one panel per filter, one line per layout (the thesis's Figure 3.1)
+  thesis_fig3_3.png      the same per volume (rows) and associativity (columns), trilinear (Figure 3.3)
+  thesis_fig3_4.png      per ray model (columns) and volume (rows), trilinear, 4 ways (Figure 3.4)
+  speed_vs_error.png     set sampling: error and speed-up per fraction; renderer: time vs image RMSE
+                         per filter, each point a step size
+  simulated_vs_measured.png  simulated L1 misses against measured L1 fills per experiment (or, without
+                         counters, the reason they are missing)
+  ns_per_sample.png      median ns/sample per layout, per filter and ray model
+DIR defaults to reports/figures/<first report's name>/. Prints the files written. Exit status 1 for a
+report that cannot be read, 2 for bad usage.
+"""
+import json
+import pathlib
+import sys
+from collections import defaultdict
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+LAYOUT_STYLE = {
+    "scanline": ("tab:red", "o"),
+    "morton": ("tab:blue", "s"),
+    "hilbert": ("tab:green", "^"),
+    "bricked": ("tab:purple", "D"),
+}
+
+
+def kib(n):
+    return f"{n // 1024}K" if n < 1 << 20 else f"{n >> 20}M"
+
+
+def thesis_panel(ax, rows, title):
+    by_layout = defaultdict(list)
+    for r in rows:
+        by_layout[r["layout"]].append((r["cache_bytes"], r["misses_per_filter_application"]))
+    for layout, pts in sorted(by_layout.items()):
+        pts.sort()
+        color, marker = LAYOUT_STYLE.get(layout, ("black", "x"))
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker=marker, color=color, label=layout, lw=1.2, ms=4)
+    ax.set_xscale("log", base=2)
+    sizes = sorted({r["cache_bytes"] for r in rows})
+    if sizes:
+        ax.set_xticks(sizes)
+        ax.set_xticklabels([kib(s) for s in sizes], rotation=45, fontsize=7)
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+
+
+def select(rows, **kw):
+    return [r for r in rows if all(r.get(k) == v for k, v in kw.items())]
+
+
+def thesis_figures(thesis, out, written):
+    rows = thesis["rows"]
+    if not rows:
+        return
+    note = f"{thesis['sweep']}, {thesis['image'][0]}x{thesis['image'][1]} images, {len(thesis['cameras'])} cameras"
+    volumes = sorted({r["volume"] for r in rows})
+    filters = [f for f in ("nearest", "trilinear", "tricubic", "catmull-rom") if select(rows, filter=f)]
+    ways = sorted({r["ways"] for r in rows})
+    rays = [m for m in ("straight", "bent", "scatter", "refract") if select(rows, rays=m)]
+
+    vol = "brain" if "brain" in volumes else volumes[0]
+    fig, axes = plt.subplots(1, len(filters), figsize=(4 * len(filters), 3.6), squeeze=False)
+    for ax, f in zip(axes[0], filters):
+        thesis_panel(ax, select(rows, volume=vol, filter=f, rays=rays[0], ways=ways[0]), f"{vol}, {f}")
+    axes[0][0].set_ylabel("misses per filter application")
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(f"Cache misses per filter application ({rays[0]} rays, {ways[0]}-way LRU; {note})", fontsize=9)
+    fig.tight_layout()
+    save(fig, out / "thesis_fig3_1.png", written)
+
+    f = "trilinear" if "trilinear" in filters else filters[0]
+    fig, axes = plt.subplots(len(volumes), len(ways), figsize=(3.6 * len(ways), 3 * len(volumes)), squeeze=False)
+    for i, v in enumerate(volumes):
+        for j, w in enumerate(ways):
+            thesis_panel(axes[i][j], select(rows, volume=v, filter=f, rays=rays[0], ways=w), f"{v}, {w}-way")
+        axes[i][0].set_ylabel("misses / filter app.")
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(f"Linear ray traversal, {f} ({note})", fontsize=9)
+    fig.tight_layout()
+    save(fig, out / "thesis_fig3_3.png", written)
+
+    w = 4 if 4 in ways else ways[-1]
+    fig, axes = plt.subplots(len(volumes), len(rays), figsize=(3.6 * len(rays), 3 * len(volumes)), squeeze=False)
+    for i, v in enumerate(volumes):
+        for j, m in enumerate(rays):
+            thesis_panel(axes[i][j], select(rows, volume=v, filter=f, rays=m, ways=w), f"{v}, {m} rays")
+        axes[i][0].set_ylabel("misses / filter app.")
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(f"Ray models, {f}, {w}-way LRU ({note})", fontsize=9)
+    fig.tight_layout()
+    save(fig, out / "thesis_fig3_4.png", written)
+
+
+def speed_vs_error_figure(sve, out, written):
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
+    sim = sve["simulator"]["rows"]
+    if sim:
+        fractions = [r["fraction"] for r in sim]
+        levels = sorted(sim[0]["relative_error"].keys())
+        for level in levels:
+            a.plot(fractions, [100 * r["relative_error"][level] for r in sim], marker="o", label=f"{level} error")
+        a.set_xscale("log", base=2)
+        a.set_xlabel("fraction of sets simulated")
+        a.set_ylabel("miss estimate error (%)")
+        a2 = a.twinx()
+        a2.plot(fractions, [r["speedup"] for r in sim], color="gray", ls="--", marker="x", label="speed-up")
+        a2.set_ylabel("speed-up over the full simulation")
+        a.legend(loc="upper left", fontsize=7)
+        a2.legend(loc="upper right", fontsize=7)
+        a.set_title(f"Set sampling ({sve['simulator']['scene']}, {sve['simulator']['filter']})", fontsize=9)
+    ren = sve["renderer"]["rows"]
+    by_filter = defaultdict(list)
+    for r in ren:
+        by_filter[r["filter"]].append(r)
+    for f, rs in by_filter.items():
+        rs.sort(key=lambda r: r["step"])
+        b.plot([1e3 * r["seconds"] for r in rs], [r["rmse"] for r in rs], marker="o", label=f)
+        for r in rs:
+            b.annotate(f"{r['step']:g}", (1e3 * r["seconds"], r["rmse"]), fontsize=6, xytext=(3, 3),
+                       textcoords="offset points")
+    b.set_xscale("log")
+    b.set_xlabel("render time (ms, one view)")
+    b.set_ylabel("RMSE against tricubic, step 0.25")
+    b.set_title("Renderer: step (labels, voxels) and filter", fontsize=9)
+    b.legend(fontsize=7)
+    b.grid(alpha=0.3)
+    fig.tight_layout()
+    save(fig, out / "speed_vs_error.png", written)
+
+
+def simulated_vs_measured_figure(results, out, written):
+    fig, ax = plt.subplots(figsize=(5, 4))
+    pts = []
+    for r in results:
+        m = r.get("measured")
+        if m and "l1d_fills" in m and r["simulated"].get("lru"):
+            pts.append((r["simulated"]["lru"]["L1"]["misses"], m["l1d_fills"]["value"], r["layout"]))
+    if pts:
+        for layout in sorted({p[2] for p in pts}):
+            color, marker = LAYOUT_STYLE.get(layout, ("black", "x"))
+            sel = [p for p in pts if p[2] == layout]
+            ax.scatter([p[0] for p in sel], [p[1] for p in sel], color=color, marker=marker, label=layout, s=14)
+        lo = min(min(p[0], p[1]) for p in pts)
+        hi = max(max(p[0], p[1]) for p in pts)
+        ax.plot([lo, hi], [lo, hi], color="gray", lw=0.8, ls="--", label="equal")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("simulated L1 misses (lru)")
+        ax.set_ylabel("measured L1 fills")
+        ax.legend(fontsize=7)
+    else:
+        reason = next((r.get("measured_reason") for r in results if r.get("measured_reason")), "no measurements")
+        ax.axis("off")
+        ax.text(0.5, 0.5, "No hardware counts in this report:\n" + wrap(reason, 60), ha="center", va="center",
+                fontsize=8, transform=ax.transAxes)
+    ax.set_title("Simulated against measured L1 misses", fontsize=9)
+    fig.tight_layout()
+    save(fig, out / "simulated_vs_measured.png", written)
+
+
+def ns_per_sample_figure(results, out, written):
+    groups = defaultdict(lambda: defaultdict(list))
+    for r in results:
+        groups[(r["filter"], r["rays"])][r["layout"]].append(r["ns_per_sample"])
+    if not groups:
+        return
+    keys = sorted(groups)
+    layouts = [l for l in LAYOUT_STYLE if any(l in groups[k] for k in keys)]
+    fig, ax = plt.subplots(figsize=(max(6, 1.4 * len(keys)), 3.8))
+    width = 0.8 / max(1, len(layouts))
+    for i, layout in enumerate(layouts):
+        xs, ys = [], []
+        for j, k in enumerate(keys):
+            v = sorted(groups[k].get(layout, []))
+            if v:
+                xs.append(j + i * width)
+                ys.append(v[len(v) // 2])
+        ax.bar(xs, ys, width, color=LAYOUT_STYLE[layout][0], label=layout)
+    ax.set_xticks([j + 0.4 - width / 2 for j in range(len(keys))])
+    ax.set_xticklabels([f"{f}\n{r}" for f, r in keys], fontsize=7)
+    ax.set_ylabel("ns per sample (median over scenes)")
+    ax.legend(fontsize=7)
+    ax.set_title("Native time per sample by layout", fontsize=9)
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    save(fig, out / "ns_per_sample.png", written)
+
+
+def wrap(text, width):
+    words, lines, line = text.split(), [], ""
+    for w in words:
+        if len(line) + len(w) + 1 > width:
+            lines.append(line)
+            line = w
+        else:
+            line = f"{line} {w}".strip()
+    lines.append(line)
+    return "\n".join(lines)
+
+
+def save(fig, path, written):
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    written.append(path)
+
+
+def main(argv):
+    args = argv[1:]
+    if not args or args[0] in ("-h", "--help"):
+        print(__doc__.strip(), file=sys.stdout if args else sys.stderr)
+        return 0 if args else 2
+    out = None
+    if args[0] == "--out":
+        if len(args) < 3:
+            print("plot.py: --out needs a folder and at least one report", file=sys.stderr)
+            return 2
+        out = pathlib.Path(args[1])
+        args = args[2:]
+    reports = []
+    for name in args:
+        try:
+            reports.append(json.loads(pathlib.Path(name).read_text()))
+        except (OSError, ValueError) as e:
+            print(f"plot.py: {name}: cannot read the report: {e}", file=sys.stderr)
+            return 1
+        if not isinstance(reports[-1], dict) or reports[-1].get("schema") != "raycurve-report/1":
+            print(f"plot.py: {name}: not a raycurve-report/1 report", file=sys.stderr)
+            return 1
+    if out is None:
+        out = pathlib.Path("reports/figures") / pathlib.Path(args[0]).stem
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    results = [r for rep in reports for r in rep.get("results", [])]
+    for rep in reports:
+        if isinstance(rep.get("thesis"), dict):
+            thesis_figures(rep["thesis"], out, written)
+        if isinstance(rep.get("speed_vs_error"), dict):
+            speed_vs_error_figure(rep["speed_vs_error"], out, written)
+    if results:
+        simulated_vs_measured_figure(results, out, written)
+        ns_per_sample_figure(results, out, written)
+    for p in written:
+        print(p)
+    if not written:
+        print("plot.py: nothing to plot in these reports", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

@@ -1,0 +1,47 @@
+#!/usr/bin/python3
+"""Checks raycurve reports against reports/schema.json.
+
+usage: reports/validate.py REPORT.json [REPORT.json ...]
+
+Prints one line per report, "ok" or the first violation with its JSON path; exit status 0 when all are
+valid, 1 otherwise, 2 for bad usage. Needs python3-jsonschema (scripts/setup.sh installs it).
+"""
+import json
+import pathlib
+import sys
+
+try:
+    import jsonschema
+except ImportError:
+    print("validate.py: python3-jsonschema is not installed (run scripts/setup.sh)", file=sys.stderr)
+    sys.exit(1)
+
+
+def main(argv):
+    if len(argv) < 2 or argv[1] in ("-h", "--help"):
+        print(__doc__.strip(), file=sys.stderr if len(argv) < 2 else sys.stdout)
+        return 2 if len(argv) < 2 else 0
+    schema = json.loads((pathlib.Path(__file__).resolve().parent / "schema.json").read_text())
+    jsonschema.Draft202012Validator.check_schema(schema)
+    validator = jsonschema.Draft202012Validator(schema)
+    bad = 0
+    for name in argv[1:]:
+        try:
+            report = json.loads(pathlib.Path(name).read_text())
+        except (OSError, ValueError) as e:
+            print(f"{name}: cannot read: {e}")
+            bad += 1
+            continue
+        errors = sorted(validator.iter_errors(report), key=lambda e: list(e.absolute_path))
+        if errors:
+            e = errors[0]
+            path = "/".join(str(p) for p in e.absolute_path) or "(top)"
+            print(f"{name}: {len(errors)} violation(s); first at {path}: {e.message[:300]}")
+            bad += 1
+        else:
+            print(f"{name}: ok")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
