@@ -27,8 +27,8 @@ target_compile_definitions(raycurve_core PRIVATE
   RAYCURVE_VERSION="${PROJECT_VERSION}")
 
 # The command-line program; one file per subcommand in cli/.
-add_executable(raycurve
-  cli/main.cpp
+# The subcommands as a library, so that the fuzz targets parse command lines exactly as the program does.
+add_library(raycurve_cli STATIC
   cli/cli.cpp
   cli/run.cpp
   cli/curve.cpp
@@ -38,4 +38,7 @@ add_executable(raycurve
   cli/compare.cpp
   cli/render.cpp
 )
-target_link_libraries(raycurve PRIVATE raycurve::core raycurve::sim CLI11::CLI11)
+target_include_directories(raycurve_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+target_link_libraries(raycurve_cli PUBLIC raycurve::core raycurve::sim CLI11::CLI11)
+add_executable(raycurve cli/main.cpp)
+target_link_libraries(raycurve PRIVATE raycurve_cli)

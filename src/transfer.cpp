@@ -80,7 +80,9 @@ TransferFunction TransferFunction::from_json(const std::string& text, const std:
       if (!p[size_t(i)].is_number())
         throw InputError("transfer function " + name + ": point " + std::to_string(points.size()) +
                          " holds a non-number");
-      v[i] = p[size_t(i)].get<float>();
+      // Through double: a value beyond float's range becomes NaN, which the constructor refuses.
+      const double d = p[size_t(i)].get<double>();
+      v[i] = std::isfinite(d) && std::abs(d) <= 1e30 ? float(d) : std::nanf("");
     }
     points.push_back({v[0], {v[1], v[2], v[3], v[4]}});
   }

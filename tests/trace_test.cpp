@@ -45,7 +45,8 @@ TEST_CASE("Malformed din lines are refused with file and line", "[trace]") {
       {"r zz 4\n", "t.din:1: address 'zz' is not hexadecimal"},
       {"r 10000000000000000 4\n", "overflows 64 bits"},
       {"r 10 0\n", "t.din:1: size 0"},
-      {"r 10 100000000\n", "exceeds ffffffff"},
+      {"r 10 100000000\n", "exceeds 1000"},
+      {"r 10 1001\n", "exceeds 1000"},
       {"r fffffffffffffffe 4\n", "runs past the top"},
       {"3 10\n", "escape"},
       {"\n\n4 10\n", "t.din:3: traditional din label 4 (cache flush)"},
@@ -63,7 +64,7 @@ TEST_CASE("The binary format round trips any trace and is compact on ray-like tr
   const auto rays = raycurve::sim::testing::ray_trace(20, 5);
   std::vector<Access> mixed = raycurve::sim::testing::random_trace(2000, ~uint64_t{0} - 1000, 6);
   mixed.push_back({~uint64_t{0}, 1, AccessKind::instruction});
-  mixed.push_back({0, 0xffffffff, AccessKind::write});
+  mixed.push_back({0, 0x1000, AccessKind::write});
   for (const std::vector<Access>* trace : {&rays, static_cast<const std::vector<Access>*>(&mixed)}) {
     std::ostringstream out;
     {

@@ -24,8 +24,9 @@ class TransferFunction {
   explicit TransferFunction(std::vector<Point> points, std::string source = "given");
 
   // Tabulated at 1024 densities, read with linear interpolation: cheap and smooth at every step.
+  // Densities are clamped to [0, 1]; NaN reads as 0 (no NaN reaches the table index or the image).
   Rgba operator()(float density) const {
-    const float x = (density < 0 ? 0 : density > 1 ? 1 : density) * float(kTable - 1);
+    const float x = (!(density > 0) ? 0 : density > 1 ? 1 : density) * float(kTable - 1);
     const int i = int(x);
     const int j = i + 1 < kTable ? i + 1 : i;
     const float f = x - float(i);

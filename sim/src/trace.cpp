@@ -101,7 +101,8 @@ std::vector<Access> parse_din(std::string_view text, const std::string& name) {
         throw fail(overflow ? "size " + std::string(fields[2]) + " overflows"
                             : "size '" + std::string(fields[2]) + "' is not hexadecimal");
       if (size == 0) throw fail("size 0: an access covers at least one byte");
-      if (size > 0xffffffffULL) throw fail("size " + std::string(fields[2]) + " exceeds ffffffff");
+      if (size > kMaxAccessBytes)
+        throw fail("size " + std::string(fields[2]) + " exceeds 1000 (4096 bytes, the most one access may span)");
       a.size = uint32_t(size);
     }
     if (a.address + (a.size - 1) < a.address)
@@ -143,8 +144,8 @@ std::vector<Access> parse_bin(std::string_view bytes, const std::string& name) {
     address += delta;
     if (tag & 4) {
       const uint64_t s = varint(record);
-      if (s == 0 || s > 0xffffffffULL)
-        throw fail(record, "size " + std::to_string(s) + " not in 1..4294967295");
+      if (s == 0 || s > kMaxAccessBytes)
+        throw fail(record, "size " + std::to_string(s) + " not in 1..4096");
       size = uint32_t(s);
     }
     if (address + (size - 1) < address) throw fail(record, "access runs past the top of the address space");

@@ -103,7 +103,9 @@ void print_coherence_tables(const std::vector<CoherenceRow>& rows, const Coheren
   // Group by dims, then radius x layout.
   std::map<std::tuple<uint32_t, uint32_t, uint32_t>, std::vector<const CoherenceRow*>> by_dims;
   for (const auto& r : rows) by_dims[{r.dims.x, r.dims.y, r.dims.z}].push_back(&r);
-  for (const auto& [dims, group] : by_dims) {
+  for (const auto& entry : by_dims) {
+    const auto& dims = entry.first;
+    const auto& group = entry.second;
     std::vector<LayoutKind> layouts;
     std::vector<uint32_t> radii;
     for (const CoherenceRow* r : group) {

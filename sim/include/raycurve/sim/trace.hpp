@@ -5,14 +5,15 @@
 //   extended din, DineroIV's default:  r|w|i HEXADDR HEXSIZE     e.g. "r 7ffd1234 4"
 //   traditional din:                   LABEL HEXADDR             label 0 read, 1 write, 2 instruction fetch
 // Both dialects may be mixed; hex may carry a 0x prefix; a traditional access is one byte. Addresses are
-// at most 64 bits, sizes 1..ffffffff, and an access may not run past the top of the address space.
+// at most 64 bits, sizes 1..1000 (hex: 4096 bytes, a page; no single access spans more, and the bound keeps
+// the simulator's memory proportional to the trace), and an access may not run past the top of the address space.
 //
 // Binary (bin), raycurve's compact format: the 8 bytes "RCTRACE\x01", then one record per access:
 //   one tag byte: bits 0-1 kind (0 read, 1 write, 2 instruction fetch), bit 2 set when a size follows,
 //                 bits 3-7 zero;
 //   the address as the difference to the previous record's address (the first: to 0), zigzag-encoded
 //   (0, -1, 1, -2, ... -> 0, 1, 2, 3, ...) in LEB128 (7 bits per byte, low first, high bit = more);
-//   when bit 2 is set, the size in LEB128 (1..2^32-1); otherwise the previous record's size (first: 1).
+//   when bit 2 is set, the size in LEB128 (1..4096); otherwise the previous record's size (first: 1).
 // A ray's accesses are near each other, so a record is typically 2-3 bytes (16 as plain fields).
 //
 // Malformed content throws TraceError naming the file and line (din) or byte offset (bin).
@@ -40,6 +41,7 @@ struct Access {
 enum class TraceFormat { din, bin };
 
 inline constexpr std::string_view kBinMagic{"RCTRACE\x01", 8};
+inline constexpr uint64_t kMaxAccessBytes = 4096;  // the largest access a trace may hold
 
 std::vector<Access> parse_din(std::string_view text, const std::string& name);
 std::vector<Access> parse_bin(std::string_view bytes, const std::string& name);

@@ -1,0 +1,14 @@
+# libFuzzer targets (the fuzz preset; clang with ASan + UBSan). Seed corpora: tests/fuzz/<target>/.
+# Run one: ./build/fuzz/bin/raycurve-fuzz-volume -max_total_time=30 -rss_limit_mb=2048 tests/fuzz/volume
+# (scripts/fuzz.sh runs them all for a fixed time, on copies of the corpora).
+function(raycurve_fuzz name)
+  add_executable(raycurve-fuzz-${name} ${name}_fuzz.cpp)
+  target_link_libraries(raycurve-fuzz-${name} PRIVATE ${ARGN})
+  target_link_options(raycurve-fuzz-${name} PRIVATE -fsanitize=fuzzer)
+endfunction()
+
+raycurve_fuzz(volume raycurve::core raycurve_volume_formats)
+raycurve_fuzz(trace raycurve::sim)
+raycurve_fuzz(spec raycurve::sim)
+raycurve_fuzz(transfer raycurve::core)
+raycurve_fuzz(cli raycurve_cli)
