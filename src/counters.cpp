@@ -356,15 +356,55 @@ CounterGroup& CounterGroup::operator=(CounterGroup&& o) noexcept {
   return *this;
 }
 
-void CounterGroup::start() {
-  if (members_.empty()) return;
-  ioctl(members_.front().fd, PERF_EVENT_IOC_RESET, PERF_IOC_FLAG_GROUP);
-  ioctl(members_.front().fd, PERF_EVENT_IOC_ENABLE, PERF_IOC_FLAG_GROUP);
+bool CounterGroup::start() {
+  if (members_.empty()) return false;
+  return ioctl(members_.front().fd, PERF_EVENT_IOC_RESET, PERF_IOC_FLAG_GROUP) == 0 &&
+         ioctl(members_.front().fd, PERF_EVENT_IOC_ENABLE, PERF_IOC_FLAG_GROUP) == 0;
 }
 
-void CounterGroup::stop() {
-  if (members_.empty()) return;
-  ioctl(members_.front().fd, PERF_EVENT_IOC_DISABLE, PERF_IOC_FLAG_GROUP);
+bool CounterGroup::stop() {
+  if (members_.empty()) return false;
+  return ioctl(members_.front().fd, PERF_EVENT_IOC_DISABLE, PERF_IOC_FLAG_GROUP) == 0;
+}
+
+MeasuredSummary summarize_repetitions(const std::vector<std::vector<CounterValue>>& reps) {
+  if (reps.empty()) return {nullptr, "no repetition was measured"};
+  for (size_t r = 0; r < reps.size(); ++r) {
+    if (reps[r].size() != reps[0].size() || reps[r].empty())
+      return {nullptr, "repetition " + std::to_string(r + 1) + " read " + std::to_string(reps[r].size()) +
+                           " events where the first read " + std::to_string(reps[0].size())};
+    for (size_t i = 0; i < reps[r].size(); ++i) {
+      const CounterValue& v = reps[r][i];
+      if (v.key != reps[0][i].key)
+        return {nullptr, "repetition " + std::to_string(r + 1) + " read " + v.key + " where the first read " +
+                             reps[0][i].key};
+      if (std::find(v.flags.begin(), v.flags.end(), "not_counted") != v.flags.end())
+        return {nullptr, "the hardware group stopped counting in repetition " + std::to_string(r + 1) + " of " +
+                             std::to_string(reps.size()) + " (" + v.key +
+                             " not counted: the group could not be scheduled, was disabled, or its read failed)"};
+    }
+  }
+  nlohmann::json m = nlohmann::json::object();
+  for (size_t i = 0; i < reps[0].size(); ++i) {
+    std::vector<uint64_t> values;
+    std::vector<std::string> flags;
+    for (const auto& rep : reps) {
+      values.push_back(rep[i].value);
+      for (const std::string& f : rep[i].flags)
+        if (std::find(flags.begin(), flags.end(), f) == flags.end()) flags.push_back(f);
+    }
+    std::sort(values.begin(), values.end());
+    const size_t n = values.size();
+    const double med = n % 2 ? double(values[n / 2]) : 0.5 * (double(values[n / 2 - 1]) + double(values[n / 2]));
+    CounterValue last = reps.back()[i];
+    last.flags = flags;
+    nlohmann::json x = to_json(last);
+    x["value"] = med;  // the median over the repetitions
+    x["min"] = values.front();
+    x["max"] = values.back();
+    m[last.key] = x;
+  }
+  return {m, ""};
 }
 
 bool CounterGroup::read_raw(uint64_t* values, uint64_t& time_enabled, uint64_t& time_running) const {

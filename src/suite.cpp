@@ -110,20 +110,22 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
       software.ok() ? software.measure_empty() : std::vector<CounterValue>{};
   const std::vector<CounterValue> hw_empty = hw_ok ? hardware.measure_empty() : std::vector<CounterValue>{};
   std::vector<double> seconds;
-  std::map<std::string, std::vector<double>> hw_values;
-  std::vector<CounterValue> last_hw, last_sw;
+  std::vector<std::vector<CounterValue>> hw_reps;
+  std::vector<CounterValue> last_sw;
   for (int r = 0; r < so.repetitions; ++r) {
     if (software.ok()) software.start();
-    if (hw_ok) hardware.start();
+    bool hw_started = hw_ok && hardware.start();
     const auto t0 = std::chrono::steady_clock::now();
     render_all(nullptr);
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (hw_ok) hardware.stop();
+    if (hw_ok) hw_started = hardware.stop() && hw_started;
     if (software.ok()) software.stop();
     seconds.push_back(s);
     if (hw_ok) {
-      last_hw = subtract_empty(hardware.read(), hw_empty);
-      for (const CounterValue& v : last_hw) hw_values[v.key].push_back(double(v.value));
+      std::vector<CounterValue> v = subtract_empty(hardware.read(), hw_empty);
+      if (!hw_started)  // a start or stop the kernel refused: this repetition did not count
+        for (CounterValue& c : v) c.flags.push_back("not_counted");
+      hw_reps.push_back(std::move(v));
     }
     if (software.ok()) last_sw = subtract_empty(software.read(), sw_empty);
   }
@@ -149,17 +151,21 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
   for (const CounterValue& v : last_sw) sw_json[v.key] = to_json(v);
   j["software"] = sw_json;
   std::map<std::string, double> measured_median;
-  if (hw_ok) {
-    nlohmann::json m = nlohmann::json::object();
-    for (const CounterValue& v : last_hw) {
-      nlohmann::json x = to_json(v);
-      x["value"] = median(hw_values[v.key]);  // median over the repetitions
-      if (!cache_events_trusted && (v.key.rfind("l1d", 0) == 0 || v.key.rfind("l2", 0) == 0))
+  const MeasuredSummary summary = hw_ok ? summarize_repetitions(hw_reps) : MeasuredSummary{};
+  if (hw_ok && !summary.measured.is_null()) {
+    nlohmann::json m = summary.measured;
+    for (auto it = m.begin(); it != m.end(); ++it) {
+      const std::string& key = it.key();
+      nlohmann::json& x = it.value();
+      if (!cache_events_trusted && (key.rfind("l1d", 0) == 0 || key.rfind("l2", 0) == 0))
         x["flags"].push_back("self_check_failed");
-      m[v.key] = x;
-      measured_median[v.key] = median(hw_values[v.key]);
+      measured_median[key] = double(x["value"]);
     }
     j["measured"] = m;
+  } else if (hw_ok) {
+    // The group failed during this experiment: no measurement for it, the run goes on.
+    j["measured"] = nullptr;
+    j["measured_reason"] = summary.reason;
   } else {
     j["measured"] = nullptr;
     j["measured_reason"] = !counters.reason.empty() ? counters.reason
@@ -195,7 +201,7 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
     }
     sim_json[sim::policy_name(p)] = levels;
     mpfa[sim::policy_name(p)] = per;
-    if (hw_ok && levels.contains("L1") && measured_median.count("l1d_fills") &&
+    if (levels.contains("L1") && measured_median.count("l1d_fills") &&
         measured_median["l1d_fills"] > 0) {
       const double sim_l1 = double(levels["L1"]["misses"].get<uint64_t>());
       err[sim::policy_name(p)] = {
@@ -204,7 +210,7 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
   }
   j["simulated"] = sim_json;
   j["misses_per_filter_application"] = mpfa;
-  j["relative_error"] = hw_ok ? err : nlohmann::json(nullptr);
+  j["relative_error"] = measured_median.empty() ? nlohmann::json(nullptr) : err;
   return j;
 }
 

@@ -5,6 +5,7 @@
 
 #include <nifti1_io.h>
 #include <teem/nrrd.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -383,6 +384,21 @@ ScalarField load_nifti(const std::string& path) {
   f.dims = checked_dims(path, uint64_t(nim->dim[1]), uint64_t(std::max(nim->dim[2], 1)),
                         ndim >= 3 ? uint64_t(std::max(nim->dim[3], 1)) : 1, size_t(nim->nbyper));
   checked_voxel_bytes(nim->nvox, size_t(nim->nbyper));
+  // Compressed files must decompress to what the header claims: counted by streaming through zlib in
+  // constant memory before niftilib allocates the header's size.
+  if (ends_with(path, ".gz")) {
+    const uint64_t need = uint64_t(nim->iname_offset) + uint64_t(nim->nvox) * uint64_t(nim->nbyper);
+    gzFile gz = gzopen(path.c_str(), "rb");
+    if (!gz) throw InputError(path + ": cannot open");
+    std::vector<char> chunk(1 << 16);
+    uint64_t total = 0;
+    int got = 0;
+    while (total < need && (got = gzread(gz, chunk.data(), unsigned(chunk.size()))) > 0) total += uint64_t(got);
+    gzclose(gz);
+    if (total < need)
+      throw InputError(path + ": decompresses to " + std::to_string(total) + " bytes, the header needs " +
+                       std::to_string(need) + (got < 0 ? " (corrupt gzip data)" : ""));
+  }
   // Uncompressed files must hold what the header claims.
   if (!ends_with(path, ".gz") && nim->iname) {
     std::error_code ec;

@@ -4,6 +4,7 @@
 
 #include <sched.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <vector>
@@ -171,4 +172,47 @@ TEST_CASE("An empty region's counts are measured and subtracted, never below zer
   CHECK(r[0].flags == std::vector<std::string>{"below_empty_region"});
   CHECK(r[1].value == 10);
   CHECK(r[1].empty_region == 0);
+}
+
+TEST_CASE("Repetitions summarise to medians; a group that stops counting gives no measurement", "[counters]") {
+  CounterGroup g(software_events());
+  REQUIRE(g.ok());
+  std::vector<std::vector<CounterValue>> reps;
+  for (size_t pages : {16u, 64u, 32u}) {
+    REQUIRE(g.start());
+    CHECK(work(pages) != 1);
+    REQUIRE(g.stop());
+    reps.push_back(g.read());
+  }
+  const MeasuredSummary s = summarize_repetitions(reps);
+  REQUIRE_FALSE(s.measured.is_null());
+  CHECK(s.reason.empty());
+  const auto& clock = s.measured.at("task-clock");
+  CHECK(clock.at("min").get<double>() <= clock.at("value").get<double>());
+  CHECK(clock.at("value").get<double>() <= clock.at("max").get<double>());
+  std::vector<uint64_t> clocks;
+  for (const auto& r : reps) clocks.push_back(find(r, "task-clock").value);
+  std::sort(clocks.begin(), clocks.end());
+  CHECK(clock.at("value").get<double>() == double(clocks[1]));  // the median of three
+  // A multiplexed repetition is kept, flagged; a repetition that did not count voids the measurement.
+  auto flagged = reps;
+  flagged[0][0].flags.push_back("multiplexed");
+  const MeasuredSummary m = summarize_repetitions(flagged);
+  REQUIRE_FALSE(m.measured.is_null());
+  CHECK(m.measured.at(flagged[0][0].key).at("flags") == nlohmann::json::array({"multiplexed"}));
+  flagged[1][2].flags.push_back("not_counted");
+  const MeasuredSummary lost = summarize_repetitions(flagged);
+  CHECK(lost.measured.is_null());
+  CHECK_THAT(lost.reason, Catch::Contains("stopped counting in repetition 2 of 3"));
+  CHECK_THAT(lost.reason, Catch::Contains(flagged[1][2].key));
+  // Repetitions that disagree on their events, or none at all.
+  auto uneven = reps;
+  uneven[2].pop_back();
+  CHECK_THAT(summarize_repetitions(uneven).reason, Catch::Contains("repetition 3 read 3 events"));
+  CHECK_THAT(summarize_repetitions({}).reason, Catch::Contains("no repetition"));
+  // A group that never opened cannot start, stop or read.
+  CounterGroup bad(EventList{{"x", "NO_SUCH_EVENT_ANYWHERE"}});
+  CHECK_FALSE(bad.start());
+  CHECK_FALSE(bad.stop());
+  CHECK(bad.read().empty());
 }

@@ -205,3 +205,118 @@ TEST_CASE("Snell's law: normal incidence, equal indices, the sine ratio, total i
   CHECK(d.z == Approx(-steep.z));
   CHECK(std::isfinite(refract_direction(down, {0, 0, 0}, 1.0f, 1.2f, tir).z));  // zero normal: no NaN
 }
+
+namespace {
+
+bool all_finite(const RenderResult& r) {
+  for (float a : r.opacity)
+    if (!std::isfinite(a) || a < 0.0f || a > 1.0f) return false;
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("Long accumulations: 10^5 steps stay in [0,1], grow with length, match double precision",
+          "[render][numerics]") {
+  const float sigma = 0.01f;
+  const float a = 1.0f - std::exp(-sigma);
+  const TransferFunction tf({{0.0f, {1, 1, 1, a}}, {1.0f, {1, 1, 1, a}}});
+  float previous = 0.0f;
+  for (uint32_t length : {25u, 50u, 100u}) {
+    const ScalarField slab = field({length, 5, 5}, [](float, float, float) { return 0.5f; });
+    RenderOptions o;
+    o.width = o.height = 3;
+    o.camera = 0;  // along an axis
+    o.step = 0.001f;  // 10^5 steps through the 100-voxel slab
+    o.termination = 1.0f;
+    o.filter = Filter::nearest;
+    const RenderResult r = render_field(slab, LayoutKind::scanline, 8, VoxelFormat::f32, o, tf);
+    REQUIRE(all_finite(r));
+    // Camera 0 looks along +x: the centre ray crosses the slab's whole length.
+    const float centre = r.opacity[4];
+    const double reference = 1.0 - std::exp(-double(sigma) * double(length));
+    INFO("length " << length << " opacity " << centre << " reference " << reference);
+    CHECK(std::fabs(double(centre) - reference) < 2e-3);
+    CHECK(centre > previous);  // monotone in the path length
+    previous = centre;
+    if (length == 100) CHECK(r.stats.samples >= 99000);  // the centre ray alone takes 10^5 steps
+  }
+}
+
+TEST_CASE("Extreme steps, opaque and transparent transfer functions, termination 0 and 1",
+          "[render][numerics]") {
+  const ScalarField f = field({16, 16, 16}, [](float x, float y, float z) { return (x + y + z) / 45.0f; });
+  RenderOptions o = small(Filter::trilinear, GradientMode::central);
+  o.width = o.height = 12;
+  const TransferFunction tf({{0.0f, {0.2f, 0.3f, 0.4f, 0.1f}}, {1.0f, {1, 1, 1, 0.5f}}});
+  // The smallest allowed step is bounded by max_steps per ray; the largest crosses the box in one step.
+  o.step = 0.001f;
+  o.max_steps = 2000;
+  RenderResult r = render_field(f, LayoutKind::morton, 8, VoxelFormat::f32, o, tf);
+  CHECK(all_finite(r));
+  CHECK(r.stats.samples <= uint64_t(o.width * o.height) * o.max_steps);
+  o.step = 64.0f;
+  o.max_steps = 1 << 20;
+  r = render_field(f, LayoutKind::morton, 8, VoxelFormat::f32, o, tf);
+  CHECK(all_finite(r));
+  CHECK(r.stats.samples <= uint64_t(o.width * o.height));  // at most one sample per ray
+  o.step = 1e-4f;
+  CHECK_THROWS_WITH(render_field(f, LayoutKind::morton, 8, VoxelFormat::f32, o, tf), Catch::Contains("step"));
+  o.step = 0.5f;
+  // Fully transparent: nothing accumulates. Fully opaque: the first sample decides, and rays stop.
+  const TransferFunction clear({{0.0f, {1, 1, 1, 0}}, {1.0f, {1, 1, 1, 0}}});
+  r = render_field(f, LayoutKind::hilbert, 8, VoxelFormat::f32, o, clear);
+  for (float a : r.opacity) CHECK(a == 0.0f);
+  const TransferFunction opaque({{0.0f, {1, 0, 0, 1}}, {1.0f, {1, 0, 0, 1}}});
+  o.termination = 0.99f;
+  r = render_field(f, LayoutKind::hilbert, 8, VoxelFormat::f32, o, opaque);
+  uint64_t hits = 0;
+  for (float a : r.opacity) {
+    CHECK((a == 0.0f || a == Approx(1.0f)));
+    hits += a > 0.5f;
+  }
+  CHECK(hits > 0);
+  CHECK(r.stats.samples == hits);  // early termination after the first sample of each hitting ray
+  // Termination 0 stops every ray at its first sample with any opacity; 1 never stops early.
+  o.termination = 0.0f;
+  const RenderResult first = render_field(f, LayoutKind::scanline, 8, VoxelFormat::f32, o, tf);
+  o.termination = 1.0f;
+  const RenderResult full = render_field(f, LayoutKind::scanline, 8, VoxelFormat::f32, o, tf);
+  CHECK(all_finite(first));
+  CHECK(all_finite(full));
+  CHECK(first.stats.samples < full.stats.samples);
+  CHECK(first.stats.samples <= first.stats.rays);
+}
+
+TEST_CASE("Zero gradients: flat regions shade and refract without NaN", "[render][numerics]") {
+  const ScalarField flat = field({12, 12, 12}, [](float, float, float) { return 0.6f; });
+  const TransferFunction tf({{0.0f, {0.5f, 0.5f, 0.5f, 0.05f}}, {1.0f, {1, 1, 1, 0.3f}}});
+  for (RayModel rays : {RayModel::straight, RayModel::refract, RayModel::bent, RayModel::scatter}) {
+    INFO(ray_model_name(rays));
+    RenderOptions o = small(Filter::tricubic, GradientMode::central, rays);
+    o.width = o.height = 10;
+    const RenderResult r = render_field(flat, LayoutKind::bricked, 4, VoxelFormat::f32, o, tf);
+    CHECK(all_finite(r));
+    for (uint8_t c : r.image.rgba) CHECK(c <= 255);
+    CHECK(r.stats.samples > 0);
+  }
+}
+
+TEST_CASE("Tricubic at the volume's corners reads clamped neighbours, finite everywhere", "[render][numerics]") {
+  const Dims d{5, 6, 7};
+  const ScalarField ramp = field(d, [](float x, float y, float z) { return 0.1f * x + 0.05f * y + 0.02f * z; });
+  const Volume<float, HilbertLayout> v(ramp, HilbertLayout(d));
+  for (float x : {0.0f, 4.0f})
+    for (float y : {0.0f, 5.0f})
+      for (float z : {0.0f, 6.0f}) {
+        const float corner = ramp.at(uint32_t(x), uint32_t(y), uint32_t(z));
+        for (Filter f : {Filter::nearest, Filter::trilinear, Filter::tricubic, Filter::catmull_rom}) {
+          INFO(filter_name(f) << " at " << x << "," << y << "," << z);
+          const float s = sample_density(v, f, {x, y, z});
+          CHECK(std::isfinite(s));
+          // B-spline tricubic smooths over the clamped neighbours; the others interpolate the corner.
+          CHECK(s == Approx(corner).margin(f == Filter::tricubic ? 0.08 : 1e-5));
+          CHECK(std::isfinite(sample_density(v, f, {x + 0.999f, y - 0.5f, z + 1e-6f})));
+        }
+      }
+}

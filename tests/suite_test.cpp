@@ -52,3 +52,22 @@ TEST_CASE("A suite run measures, simulates under both policies, and stops when i
   CHECK(cut.partial);
   CHECK(cut.results.empty());
 }
+
+TEST_CASE("Suite runs are deterministic: the same simulated counts on every run", "[suite][determinism]") {
+  SuiteOptions o;
+  o.scenes = {"brain"};
+  o.layouts = {LayoutKind::hilbert};
+  o.filters = {Filter::tricubic};
+  o.rays = {RayModel::scatter};
+  o.cameras = {5};
+  o.width = o.height = 6;
+  o.repetitions = 1;
+  o.analysis = false;
+  const SuiteOutcome a = run_suite(o), b = run_suite(o);
+  REQUIRE(a.results.size() == 1);
+  for (const char* key : {"samples", "filter_applications", "voxel_fetches", "simulated",
+                          "misses_per_filter_application"}) {
+    INFO(key);
+    CHECK(a.results[0].at(key) == b.results[0].at(key));
+  }
+}

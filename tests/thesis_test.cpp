@@ -129,3 +129,23 @@ TEST_CASE("Index speed is measured for both pairs of encoders", "[thesis]") {
     CHECK(s[pair]["ratio"].get<double>() == Approx(s[pair]["hilbert_ns"].get<double>() / s[pair]["z_ns"].get<double>()));
   }
 }
+
+TEST_CASE("The thesis sweep is deterministic: same rows for one thread, two threads, and a rerun",
+          "[thesis][determinism]") {
+  ThesisOptions o;
+  o.scenes = {"vessels"};
+  o.layouts = {LayoutKind::morton, LayoutKind::bricked};
+  o.filters = {Filter::nearest, Filter::trilinear};
+  o.rays = {RayModel::scatter, RayModel::bent};
+  o.cameras = {1, 9};
+  o.width = o.height = 5;
+  o.sweep = "sizes=1K..8K,ways=1,4,line=16";
+  o.threads = 1;
+  const auto one = run_thesis(o).thesis.at("rows");
+  o.threads = 2;
+  const auto two = run_thesis(o).thesis.at("rows");
+  const auto again = run_thesis(o).thesis.at("rows");
+  REQUIRE(one.size() == 2 * 2 * 2 * 8);
+  CHECK(one == two);
+  CHECK(two == again);
+}

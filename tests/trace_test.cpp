@@ -96,6 +96,11 @@ TEST_CASE("Malformed binary traces are refused with the byte offset", "[trace]")
   // Address -2 (zigzag 3) with size 4 runs past the top of the address space.
   CHECK_THROWS_WITH(parse_bin(magic + "\x04\x03\x04", "t.bin"), Catch::Contains("past the top"));
   CHECK(parse_bin(magic, "t.bin").empty());
+  // Found by fuzzing: a record claiming a 4 GB access made the miss classifier allocate gigabytes.
+  // Sizes stop at a page: 4096 is accepted, 4097 refused (LEB128 0x81 0x20).
+  CHECK(parse_bin(magic + std::string("\x04\x00\x80\x20", 4), "t.bin").at(0).size == 4096);
+  CHECK_THROWS_WITH(parse_bin(magic + std::string("\x04\x00\x81\x20", 4), "t.bin"),
+                    Catch::Contains("not in 1..4096"));
 }
 
 TEST_CASE("din writer output reads back; files are read and formats detected", "[trace]") {

@@ -2,6 +2,9 @@
 
 #include <catch2/catch.hpp>
 
+#include <cmath>
+#include <limits>
+
 #include "raycurve/error.hpp"
 
 using namespace raycurve;
@@ -30,4 +33,17 @@ TEST_CASE("Transfer-function JSON is read and bad files are refused", "[transfer
     CHECK_THROWS_AS(TransferFunction::from_json(bad, "t.json"), InputError);
   }
   CHECK_THROWS_WITH(TransferFunction::load("/nonexistent/tf.json"), Catch::Contains("/nonexistent/tf.json"));
+}
+
+TEST_CASE("Transfer values beyond float's range are refused; NaN densities read as zero", "[transfer]") {
+  // Found by fuzzing: 1e300 used to be converted to float unchecked.
+  CHECK_THROWS_AS(TransferFunction::from_json(R"({"points": [[0, 0, 0, 0, 1e300]]})", "big.json"), InputError);
+  CHECK_THROWS_AS(TransferFunction::from_json(R"({"points": [[-1e39, 0, 0, 0, 0]]})", "big.json"), InputError);
+  const TransferFunction tf({{0.0f, {0.1f, 0.2f, 0.3f, 0.4f}}, {1.0f, {1, 1, 1, 1}}});
+  const Rgba nan = tf(std::nanf(""));
+  const Rgba zero = tf(0.0f);
+  CHECK(nan.r == zero.r);
+  CHECK(nan.a == zero.a);
+  CHECK(tf(std::numeric_limits<float>::infinity()).a == 1.0f);
+  CHECK(tf(-std::numeric_limits<float>::infinity()).a == zero.a);
 }

@@ -85,6 +85,7 @@ TEST_CASE("Generated scenes are deterministic and shaped like the thesis's", "[v
 
 #include <nifti1_io.h>
 #include <teem/nrrd.h>
+#include <zlib.h>
 #include <cstring>
 
 namespace {
@@ -214,4 +215,28 @@ TEST_CASE("Raw files take dims and type from their name or from the caller", "[v
   CHECK(load_volume(path, RawSpec{{16, 4, 2}, RawType::uint8}).dims == Dims{16, 4, 2});
   CHECK_THROWS_WITH(load_volume(temp_file("plain.raw", bytes)), Catch::Contains("--dims"));
   CHECK_THROWS_WITH(load_volume(temp_file("x.vtk", bytes)), Catch::Contains("unknown volume format"));
+}
+
+TEST_CASE("Compressed NIfTI must decompress to what its header claims, checked before allocating",
+          "[volume_io]") {
+  // A valid 6x5x4 float file, then its header edited to claim 1000x1000x500 floats (2 GB) and recompressed:
+  // refused after counting the stream, without niftilib allocating the claim.
+  const std::string nii = write_nifti("claim.nii", 3);
+  std::string bytes = read_all(nii);
+  REQUIRE(bytes.size() > 352);
+  int16_t dim[8];
+  std::memcpy(dim, bytes.data() + 40, sizeof dim);
+  dim[1] = 1000, dim[2] = 1000, dim[3] = 500;
+  std::memcpy(bytes.data() + 40, dim, sizeof dim);
+  const std::string gz = temp_path("claim.nii.gz");
+  gzFile out = gzopen(gz.c_str(), "wb");
+  REQUIRE(out != nullptr);
+  REQUIRE(gzwrite(out, bytes.data(), unsigned(bytes.size())) == int(bytes.size()));
+  gzclose(out);
+  CHECK_THROWS_WITH(load_volume(gz), Catch::Contains("decompresses to") && Catch::Contains("2000000352"));
+  // The same file uncompressed is refused by its size, and 2-D files read as one slice.
+  CHECK_THROWS_WITH(load_volume(temp_file("claim2.nii", bytes)), Catch::Contains("the header needs"));
+  const ScalarField slice = load_volume(write_nifti("flat.nii", 2));
+  CHECK(slice.dims.z == 1);
+  CHECK_THAT(slice.notes.at(0), Catch::Contains("one slice"));
 }

@@ -87,8 +87,10 @@ class CounterGroup {
   bool ok() const { return reason_.empty(); }
   const std::string& reason() const { return reason_; }
 
-  void start();  // reset and enable the whole group
-  void stop();   // disable it
+  // Reset and enable the whole group; disable it. False when the kernel refused (the group is then not
+  // counting, and a read says so).
+  bool start();
+  bool stop();
   // Reads the group (ok() only). Costs one read() system call.
   std::vector<CounterValue> read() const;
   // The same read without building anything: one count per event (in the order given) into `values`,
@@ -126,6 +128,17 @@ class CounterGroup {
 // empty region's becomes 0 and is flagged "below_empty_region". The amount subtracted is kept.
 std::vector<CounterValue> subtract_empty(std::vector<CounterValue> measured,
                                          const std::vector<CounterValue>& empty);
+
+// The repetitions of one measurement (each one group read, empty region subtracted) as a report's
+// `measured`: per event the median value over the repetitions, with every flag any repetition raised.
+// A group that stopped counting in any repetition (an event not counted: descheduled, disabled, or a
+// failed read or start), or repetitions that disagree on their events, give no measurement at all, only
+// the reason: counts from some repetitions and not others would not be comparable.
+struct MeasuredSummary {
+  nlohmann::json measured;  // null when there is no trustworthy measurement
+  std::string reason;       // why, when null
+};
+MeasuredSummary summarize_repetitions(const std::vector<std::vector<CounterValue>>& repetitions);
 
 // Why perf_event_open failed, in words, for an errno (perf_event_paranoid read when relevant).
 std::string explain_open_error(int err, const std::string& event);
