@@ -52,7 +52,7 @@ double image_rmse(const Image& a, const Image& b) {
 }
 
 nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
-  const ScalarField field = load_scene(o.scene);
+  const ScalarField field = load_scene_or_volume(o.scene);
   const TransferFunction tf = TransferFunction::for_scene(o.scene);
   const Volume<float, ScanlineLayout> vol(field, ScanlineLayout(field.dims));
   RenderOptions base;

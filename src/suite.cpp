@@ -266,7 +266,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
     while (last + 1 < experiments.size() && experiments[last + 1].scene == head.scene &&
            experiments[last + 1].layout == head.layout)
       ++last;
-    if (!fields.count(head.scene)) fields.emplace(head.scene, load_scene(head.scene));
+    if (!fields.count(head.scene)) fields.emplace(head.scene, load_scene_or_volume(head.scene));
     const ScalarField& f = fields.at(head.scene);
     const TransferFunction tf = TransferFunction::for_scene(head.scene);
     Layout::make(head.layout, f.dims).visit([&](const auto& l) {

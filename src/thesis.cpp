@@ -64,7 +64,7 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
            jobs[last + 1].layout == jobs[first].layout)
       ++last;
     if (progress.interrupted && progress.interrupted->load()) break;
-    if (!fields.count(jobs[first].scene)) fields.emplace(jobs[first].scene, load_scene(jobs[first].scene));
+    if (!fields.count(jobs[first].scene)) fields.emplace(jobs[first].scene, load_scene_or_volume(jobs[first].scene));
     const ScalarField& field = fields.at(jobs[first].scene);
     const TransferFunction tf = TransferFunction::for_scene(jobs[first].scene);
     Layout::make(jobs[first].layout, field.dims).visit([&](const auto& l) {

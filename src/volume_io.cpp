@@ -156,6 +156,12 @@ ScalarField load_scene(const std::string& name) {
   throw InputError("unknown scene '" + name + "' (expected brain, engine or vessels)");
 }
 
+ScalarField load_scene_or_volume(const std::string& name) {
+  for (const char* s : kScenes)
+    if (name == s) return load_scene(name);
+  return load_volume(name);
+}
+
 namespace {
 
 // Rescales raw values to [0, 1] by their range (a constant volume becomes all zero).

@@ -318,6 +318,23 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
   CHECK(r.status == 2);
 }
 
+TEST_CASE("run --volume runs a user's file as a scene; a bad file exits 1 naming it", "[cli]") {
+  const fs::path out = scratch() / "volume-run.json";
+  const std::string brain = "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den";
+  auto r = run("run --quick --layout scanline,morton --volume " + brain + " --out " + out.string());
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(slurp(out));
+  REQUIRE(j.at("results").size() == 2 * 2 * 2);
+  for (const auto& e : j["results"]) CHECK(e.at("scene") == brain);
+  CHECK(j.at("coherence").at(0).at("dims") == nlohmann::json::array({128, 128, 84}));
+  std::ofstream(scratch() / "broken.nrrd") << "NRRD0004\ntype: float\n";
+  r = run("run --quick --volume " + (scratch() / "broken.nrrd").string() + " --out " + out.string());
+  CHECK(r.status == 1);
+  CHECK(lines(r.err) == 1);
+  CHECK(r.err.find("broken.nrrd") != std::string::npos);
+  CHECK(nlohmann::json::parse(slurp(out)).at("results").size() == 8);  // the previous report is intact
+}
+
 TEST_CASE("run --shard splits the experiments; bad filters exit 2", "[cli]") {
   const fs::path a = scratch() / "shard0.json", b = scratch() / "shard1.json";
   REQUIRE(run("run --quick --shard 0/2 --out " + a.string()).status == 0);

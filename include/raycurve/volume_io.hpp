@@ -45,5 +45,8 @@ ScalarField vessels_phantom();
 // "brain", "engine" or "vessels"; InputError for others (and for a missing brain file, naming the package).
 ScalarField load_scene(const std::string& name);
 inline constexpr const char* kScenes[] = {"brain", "engine", "vessels"};
+// A built-in scene by name, or else a volume file by path (load_volume): what the suite's --scene and
+// --volume lists hold.
+ScalarField load_scene_or_volume(const std::string& name);
 
 }  // namespace raycurve

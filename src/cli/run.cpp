@@ -14,6 +14,7 @@
 #include "raycurve/sim/error.hpp"
 #include "raycurve/suite.hpp"
 #include "raycurve/thesis.hpp"
+#include "raycurve/volume_io.hpp"
 
 namespace raycurve::cli {
 
@@ -26,7 +27,7 @@ extern "C" void on_interrupt(int) {
 
 struct RunArgs {
   std::string out, scenes, layouts, filters, rays, image, repetitions, cameras, shard, samples = "400", sweep;
-  std::vector<std::string> caches;
+  std::vector<std::string> caches, volumes;
   bool quick = false;
 };
 
@@ -57,6 +58,14 @@ SuiteOptions suite_options(const RunArgs& a) {
   SuiteOptions o = a.quick ? SuiteOptions::quick() : SuiteOptions{};
   if (!a.scenes.empty())
     o.scenes = parse_list<std::string>(a.scenes, "--scene", parse_scene, "brain, engine or vessels");
+  if (!a.volumes.empty()) {
+    // Volume files join the scenes given (or replace the default scenes when none are).
+    if (a.scenes.empty()) o.scenes.clear();
+    for (const std::string& v : a.volumes) {
+      if (v.empty()) throw UsageError("--volume: an empty path");
+      o.scenes.push_back(v);
+    }
+  }
   if (!a.layouts.empty()) o.layouts = parse_layouts(a.layouts, "--layout");
   if (!a.filters.empty())
     o.filters = parse_list<Filter>(a.filters, "--filter", parse_filter,
@@ -124,7 +133,7 @@ void print_summary(const nlohmann::json& results) {
 
 ThesisOptions thesis_options(const RunArgs& a, const SuiteOptions& so) {
   ThesisOptions t;
-  if (!a.scenes.empty()) t.scenes = so.scenes;
+  if (!a.scenes.empty() || !a.volumes.empty()) t.scenes = so.scenes;
   if (!a.layouts.empty()) t.layouts = so.layouts;
   if (!a.filters.empty()) t.filters = so.filters;
   if (!a.rays.empty()) t.rays = so.rays;
@@ -191,9 +200,10 @@ int run_run(const RunArgs& a) {
     CoherenceOptions co;
     co.samples = a.quick ? std::min<uint32_t>(samples, 100) : samples;
     for (const std::string& scene : so.scenes) {
-      co.dims = scene == "brain"    ? Dims{128, 128, 84}
-                : scene == "engine" ? Dims{128, 128, 64}
-                                    : Dims{128, 128, 128};
+      co.dims = scene == "brain"     ? Dims{128, 128, 84}
+                : scene == "engine"  ? Dims{128, 128, 64}
+                : scene == "vessels" ? Dims{128, 128, 128}
+                                     : load_scene_or_volume(scene).dims;
       for (const auto& r : coherence_study(co)) coherence.push_back(to_json(r, co));
     }
   }
@@ -235,6 +245,9 @@ void add_run(CLI::App& app, Action& action) {
   sub->add_flag("--quick", args->quick,
                 "Engine only, 3 cameras, 16x16 images, straight and bent rays, 1 repetition");
   sub->add_option("--scene", args->scenes, "Scenes, comma-separated: brain, engine, vessels");
+  sub->add_option("--volume", args->volumes,
+                  "A volume file (.den, .raw named name_XxYxZ_type.raw, .nrrd/.nhdr, .nii/.nii.gz) to run as a "
+                  "scene; repeatable; replaces the default scenes unless --scene is given too");
   sub->add_option("--layout", args->layouts, "Layouts, comma-separated");
   sub->add_option("--filter", args->filters,
                   "Filters, comma-separated: nearest, trilinear, tricubic, catmull-rom");
