@@ -27,13 +27,9 @@ class BenchCounters {
     if (!s.reason.empty()) {
       why_ = "no hardware counters: " + s.reason;
     } else {
-      EventList events;
-      const size_t limit = size_t(s.pmu && s.pmu->counters > 0 ? s.pmu->counters : 4);
-      for (const char* key : {"l1d_demand_misses", "l1d_fills", "l2_demand_misses", "l2_fills", "instructions",
-                              "cycles"})
-        for (const EventChoice& e : s.hardware)
-          if (e.key == key && !e.encoded.empty() && events.size() < limit) events.push_back({e.key, e.request});
-      hardware_ = CounterGroup(events, limit);
+      hardware_ = CounterGroup(hardware_events(s, {"l1d_demand_misses", "l1d_fills", "l2_demand_misses",
+                                                   "l2_fills", "instructions", "cycles"}),
+                               hardware_counter_limit(s));
       if (!hardware_.ok()) why_ = "hardware counters: " + hardware_.reason();
     }
     if (software_.ok()) software_empty_ = software_.measure_empty();

@@ -8,6 +8,7 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <string>
 #include <vector>
 
 #include "raycurve/counters.hpp"
@@ -58,19 +59,23 @@ void start_stop_software_group(benchmark::State& state) {
   }
 }
 
-void read_hardware_group(benchmark::State& state) {
+// The hardware group of the PMU's table, or why there is none (the benchmark is then skipped with it).
+CounterGroup hardware_group(std::string& why) {
   const CounterSupport s = counter_support();
   if (!s.reason.empty()) {
-    state.SkipWithError(("no hardware counters: " + s.reason).c_str());
-    return;
+    why = "no hardware counters: " + s.reason;
+    return CounterGroup(EventList{});
   }
-  EventList events;
-  for (const EventChoice& e : s.hardware)
-    if (!e.encoded.empty() && events.size() < size_t(s.pmu ? s.pmu->counters : 4))
-      events.push_back({e.key, e.request});
-  CounterGroup g(events, size_t(s.pmu ? s.pmu->counters : 0));
-  if (!g.ok()) {
-    state.SkipWithError(g.reason().c_str());
+  CounterGroup g(hardware_events(s), hardware_counter_limit(s));
+  if (!g.ok()) why = g.reason();
+  return g;
+}
+
+void read_hardware_group(benchmark::State& state) {
+  std::string why;
+  CounterGroup g = hardware_group(why);
+  if (!why.empty()) {
+    state.SkipWithError(why.c_str());
     return;
   }
   g.start();
@@ -82,18 +87,11 @@ void read_hardware_group(benchmark::State& state) {
 
 // The same group read from user space with rdpmc (hardware events only; skipped with the reason elsewhere).
 void read_user_hardware_group(benchmark::State& state) {
-  const CounterSupport s = counter_support();
-  if (!s.reason.empty()) {
-    state.SkipWithError(("no hardware counters: " + s.reason).c_str());
-    return;
-  }
-  EventList events;
-  for (const EventChoice& e : s.hardware)
-    if (!e.encoded.empty() && events.size() < size_t(s.pmu ? s.pmu->counters : 4))
-      events.push_back({e.key, e.request});
-  CounterGroup g(events, size_t(s.pmu ? s.pmu->counters : 0));
-  if (!g.ok() || !g.user_readable()) {
-    state.SkipWithError(g.ok() ? "the kernel does not allow rdpmc for this group" : g.reason().c_str());
+  std::string why;
+  CounterGroup g = hardware_group(why);
+  if (why.empty() && !g.user_readable()) why = "the kernel does not allow rdpmc for this group";
+  if (!why.empty()) {
+    state.SkipWithError(why.c_str());
     return;
   }
   std::vector<uint64_t> values(g.size());

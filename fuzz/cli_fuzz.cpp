@@ -29,13 +29,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     CLI::App app{"raycurve", "raycurve"};
     app.require_subcommand(1);
     cli::Action action;
-    cli::add_run(app, action);
-    cli::add_curve(app, action);
-    cli::add_coherence(app, action);
-    cli::add_simulate(app, action);
-    cli::add_render(app, action);
-    cli::add_probe(app, action);
-    cli::add_compare(app, action);
+    cli::add_all(app, action);
     std::vector<char*> argv;
     for (std::string& a : args) argv.push_back(a.data());
     try {

@@ -147,6 +147,25 @@ EventList software_events() {
   return e;
 }
 
+size_t hardware_counter_limit(const CounterSupport& s) {
+  return s.pmu && s.pmu->counters > 0 ? size_t(s.pmu->counters) : 4;
+}
+
+EventList hardware_events(const CounterSupport& s, const std::vector<std::string>& keys) {
+  EventList out;
+  if (!s.reason.empty()) return out;
+  const size_t limit = hardware_counter_limit(s);
+  auto take = [&](const EventChoice& e) {
+    if (!e.encoded.empty() && out.size() < limit) out.push_back({e.key, e.request});
+  };
+  if (keys.empty())
+    for (const EventChoice& e : s.hardware) take(e);
+  for (const std::string& key : keys)
+    for (const EventChoice& e : s.hardware)
+      if (e.key == key) take(e);
+  return out;
+}
+
 std::string explain_open_error(int err, const std::string& event) {
   const std::string what = "perf_event_open(" + event + "): " + std::strerror(err);
   switch (err) {

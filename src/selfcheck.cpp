@@ -76,10 +76,7 @@ SelfCheck run_self_check(const sim::LevelSpec& l1, const CounterSupport& support
     c.reason = "not run: " + support.reason;
     return c;
   }
-  EventList events;
-  for (const EventChoice& e : support.hardware)
-    if (!e.encoded.empty() && (e.key == "l1d_fills" || e.key == "l1d_demand_misses"))
-      events.push_back({e.key, e.request});
+  const EventList events = hardware_events(support, {"l1d_fills", "l1d_demand_misses"});
   if (events.empty()) {
     SelfCheck c;
     c.l1 = sim::to_string(l1);

@@ -25,6 +25,19 @@ SuiteOptions SuiteOptions::quick() {
   return o;
 }
 
+RenderOptions render_options(const Experiment& e, int camera) {
+  RenderOptions o;
+  o.filter = e.filter;
+  o.gradient = e.gradient;
+  o.rays = e.rays;
+  o.camera = camera;
+  o.width = e.width;
+  o.height = e.height;
+  o.step = e.step;
+  o.threads = 1;
+  return o;
+}
+
 std::vector<Experiment> build_experiments(const SuiteOptions& o) {
   std::vector<Experiment> all;
   std::vector<int> cameras = o.cameras;
@@ -69,19 +82,6 @@ class CountingHierarchy final : public sim::AccessSink {
   uint64_t distinct_ = 0;
 };
 
-RenderOptions options_for(const Experiment& e, int camera) {
-  RenderOptions o;
-  o.filter = e.filter;
-  o.gradient = e.gradient;
-  o.rays = e.rays;
-  o.camera = camera;
-  o.width = e.width;
-  o.height = e.height;
-  o.step = e.step;
-  o.threads = 1;
-  return o;
-}
-
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0.0 : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
@@ -95,7 +95,7 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
   auto render_all = [&](sim::AccessSink* sink) {
     RenderStats total;
     for (int c : e.cameras) {
-      total += render_volume(vol, options_for(e, c), tf, sink).stats;
+      total += render_volume(vol, render_options(e, c), tf, sink).stats;
     }
     return total;
   };
@@ -222,14 +222,8 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
   Topology topo = discover_topology(cpu);
   if (!o.cache_overrides.empty()) apply_overrides(topo, o.cache_overrides);
   const CounterSupport counters = counter_support();
-  EventList hw;
-  if (counters.reason.empty()) {
-    const size_t limit = counters.pmu ? size_t(std::max(1, counters.pmu->counters)) : 4;
-    for (const char* key :
-         {"l1d_fills", "l1d_demand_misses", "l2_demand_misses", "l2_fills", "instructions", "cycles"})
-      for (const EventChoice& e : counters.hardware)
-        if (e.key == key && !e.encoded.empty() && hw.size() < limit) hw.push_back({e.key, e.request});
-  }
+  const EventList hw = hardware_events(
+      counters, {"l1d_fills", "l1d_demand_misses", "l2_demand_misses", "l2_fills", "instructions", "cycles"});
   nlohmann::json hierarchies = nlohmann::json::object();
   for (sim::Policy p : o.policies) {
     const SimulatedHierarchy h = to_simulated(topo, p);

@@ -10,6 +10,7 @@
 #include "raycurve/curve.hpp"
 #include "raycurve/random.hpp"
 #include "raycurve/sim/sweep.hpp"
+#include "raycurve/suite.hpp"
 #include "raycurve/volume_io.hpp"
 
 namespace raycurve {
@@ -77,18 +78,9 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
           const Job& j = jobs[i];
           sim::LruSweep sweep(spec);
           RenderStats stats;
-          for (int c : cameras) {
-            RenderOptions ro;
-            ro.filter = j.filter;
-            ro.gradient = GradientMode::central;
-            ro.rays = j.rays;
-            ro.camera = c;
-            ro.width = o.width;
-            ro.height = o.height;
-            ro.step = o.step;
-            ro.threads = 1;
-            stats += render_volume(vol, ro, tf, &sweep).stats;
-          }
+          const Experiment e{j.scene, j.layout, VoxelFormat::f32, j.filter, GradientMode::central,
+                             j.rays, cameras, o.width, o.height, o.step};
+          for (int c : cameras) stats += render_volume(vol, render_options(e, c), tf, &sweep).stats;
           nlohmann::json r = nlohmann::json::array();
           for (const sim::SweepResult& s : sweep.results())
             r.push_back({{"volume", j.scene},

@@ -73,6 +73,13 @@ using EventList = std::vector<std::pair<std::string, std::string>>;
 // The software events as a group's event list.
 EventList software_events();
 
+// The events of the PMU's table that libpfm could encode, as a group's event list: those of `keys` in
+// that order (empty: the table's order), at most as many as the PMU has counters (4 when it does not
+// say). Empty when hardware counting is impossible (support.reason).
+EventList hardware_events(const CounterSupport& support, const std::vector<std::string>& keys = {});
+// The group size that hardware_events() keeps to.
+size_t hardware_counter_limit(const CounterSupport& support);
+
 // One perf_event group: the first event leads. Opening failures are kept as a reason, not thrown.
 class CounterGroup {
  public:

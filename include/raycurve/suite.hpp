@@ -43,6 +43,9 @@ struct SuiteOptions {
   static SuiteOptions quick();
 };
 
+// How one camera of an experiment is rendered: its filter, gradient, rays, image and step, one thread.
+RenderOptions render_options(const Experiment& e, int camera);
+
 // The experiments in a stable order (scene, layout, filter, rays), this shard's only.
 std::vector<Experiment> build_experiments(const SuiteOptions& o);
 

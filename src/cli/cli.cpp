@@ -61,6 +61,16 @@ Coord3 parse_coord3(const std::string& text, const std::string& option, uint32_t
           uint32_t(parse_uint(parts[2], option, 0, max))};
 }
 
+void add_all(CLI::App& app, Action& action) {
+  add_run(app, action);
+  add_curve(app, action);
+  add_coherence(app, action);
+  add_simulate(app, action);
+  add_render(app, action);
+  add_probe(app, action);
+  add_compare(app, action);
+}
+
 Dims parse_dims(const std::string& text, const std::string& option) {
   const auto parts = split(text, ',');
   if (parts.size() != 3) throw UsageError(option + ": '" + text + "' is not X,Y,Z");

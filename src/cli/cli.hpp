@@ -24,6 +24,8 @@ void add_simulate(CLI::App& app, Action& action);
 void add_probe(CLI::App& app, Action& action);
 void add_render(CLI::App& app, Action& action);
 void add_compare(CLI::App& app, Action& action);  // compare and merge
+// Every subcommand above, in the order --help lists them.
+void add_all(CLI::App& app, Action& action);
 
 // "X,Y,Z" with each axis 1 .. 2^21.
 Dims parse_dims(const std::string& text, const std::string& option);

@@ -22,13 +22,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_help_all_flag("--help-all", "Print help for every subcommand");
   cli::Action action;
-  cli::add_run(app, action);
-  cli::add_curve(app, action);
-  cli::add_coherence(app, action);
-  cli::add_simulate(app, action);
-  cli::add_render(app, action);
-  cli::add_probe(app, action);
-  cli::add_compare(app, action);
+  cli::add_all(app, action);
   std::string known;
   bool is_known = false;
   for (const CLI::App* sub : app.get_subcommands({})) {
