@@ -180,6 +180,37 @@ int run_thesis_sweep(const RunArgs& a, const SuiteOptions& so, const std::string
   return outcome.partial ? 130 : 0;
 }
 
+// The cost model's fits and the set sampling's error, a line each.
+void print_analysis(const nlohmann::json& cost, const nlohmann::json& sve) {
+  if (cost.is_object()) {
+    std::printf("\ncost model (%s misses): %s\n", cost["misses"].get<std::string>().c_str(),
+                cost["model"].get<std::string>().c_str());
+    for (const auto& f : cost["fits"]) {
+      if (f["fit"].is_null()) {
+        std::printf("  %-10s no fit: %s\n", f["filter"].get<std::string>().c_str(),
+                    f["reason"].get<std::string>().c_str());
+        continue;
+      }
+      std::string layouts;
+      for (const auto& [l, v] : f["layouts"].items())
+        layouts += " " + l + " " + std::to_string(int(v["ns_per_sample"].get<double>())) + " ns";
+      std::printf("  %-10s %d results, R^2 %.2f, L1 miss %.1f ns, L2 miss %.1f ns, per sample:%s%s\n",
+                  f["filter"].get<std::string>().c_str(), f["observations"].get<int>(), f["fit"]["r2"].get<double>(),
+                  f["fit"]["ns_per_L1_miss"].get<double>(), f["fit"]["ns_per_L2_miss"].get<double>(),
+                  layouts.c_str(), f["fit"]["flags"].empty() ? "" : " (flagged: negative coefficients)");
+    }
+  }
+  if (sve.is_object() && !sve["simulator"]["rows"].empty()) {
+    std::printf("set sampling (L1 miss error, speed-up):");
+    for (const auto& r : sve["simulator"]["rows"]) {
+      const auto& e = r["relative_error"];
+      std::printf("  1/%d %.1f%% %.1fx", r["sample_every"].get<int>(),
+                  e.empty() ? 0.0 : 100 * e.begin()->get<double>(), r["speedup"].get<double>());
+    }
+    std::printf("\n");
+  }
+}
+
 int run_run(const RunArgs& a) {
   const SuiteOptions so = suite_options(a);
   if (!a.sweep.empty() && a.sweep != "thesis")
@@ -218,6 +249,7 @@ int run_run(const RunArgs& a) {
                               {"coherence", coherence}};
   write_file_atomically(path, doc.dump(2) + "\n");
   print_summary(outcome.results);
+  print_analysis(outcome.cost_model, outcome.speed_vs_error);
   if (outcome.results.size() > 0 && outcome.results[0]["measured"].is_null())
     std::printf("\nmeasured: none (%s)\n", outcome.results[0]["measured_reason"].get<std::string>().c_str());
   std::printf("\nreport: %s (%zu experiments%s)\n", path.c_str(), outcome.results.size(),
