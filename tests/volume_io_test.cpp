@@ -240,3 +240,41 @@ TEST_CASE("Compressed NIfTI must decompress to what its header claims, checked b
   CHECK(slice.dims.z == 1);
   CHECK_THAT(slice.notes.at(0), Catch::Contains("one slice"));
 }
+
+TEST_CASE("Unsupported voxel types, 5-D and 1-D files, zero and overflowing sizes are refused or read as said",
+          "[volume_io]") {
+  // NRRD: a 'block' type (opaque bytes) is refused naming the type; a 1-D file is refused; zero sizes too.
+  CHECK_THROWS_WITH(load_volume(temp_file("block.nrrd", "NRRD0004\ntype: block\nblock size: 2\ndimension: 3\n"
+                                                        "sizes: 2 2 2\nencoding: raw\n\n" + std::string(16, 'x'))),
+                    Catch::Contains("block.nrrd"));
+  CHECK_THROWS_WITH(load_volume(temp_file("line.nrrd", "NRRD0004\ntype: uint8\ndimension: 1\nsizes: 8\n"
+                                                       "encoding: raw\n\n" + std::string(8, 'x'))),
+                    Catch::Contains("1-D"));
+  CHECK_THROWS_AS(load_volume(temp_file("zero.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 0 2\n"
+                                                     "encoding: raw\n\n")),
+                  InputError);
+  CHECK_THROWS_AS(load_volume(temp_file("over.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: "
+                                                     "4294967296 4294967296 4294967296\nencoding: raw\n\n")),
+                  InputError);
+  // NIfTI: 5-D gives its first 3-D volume; a complex datatype is refused naming it.
+  const int dims5[8] = {5, 3, 2, 2, 2, 2, 1, 1};
+  nifti_image* nim = nifti_make_new_nim(dims5, DT_FLOAT32, 1);
+  REQUIRE(nim != nullptr);
+  float* v = static_cast<float*>(nim->data);
+  for (size_t i = 0; i < nim->nvox; ++i) v[i] = float(i % 12);
+  const std::string five = temp_path("five.nii");
+  REQUIRE(nifti_set_filenames(nim, five.c_str(), 0, 1) == 0);
+  nifti_image_write(nim);
+  nifti_image_free(nim);
+  const ScalarField f = load_volume(five);
+  CHECK(f.dims == Dims{3, 2, 2});
+  CHECK_THAT(f.notes.at(0), Catch::Contains("5-D"));
+  const int dims3[8] = {3, 2, 2, 2, 1, 1, 1, 1};
+  nim = nifti_make_new_nim(dims3, DT_COMPLEX64, 1);
+  REQUIRE(nim != nullptr);
+  const std::string complex = temp_path("complex.nii");
+  REQUIRE(nifti_set_filenames(nim, complex.c_str(), 0, 1) == 0);
+  nifti_image_write(nim);
+  nifti_image_free(nim);
+  CHECK_THROWS_WITH(load_volume(complex), Catch::Contains("datatype"));
+}
