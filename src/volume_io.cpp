@@ -8,6 +8,7 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -284,11 +285,29 @@ ScalarField load_nrrd(const std::string& path) {
     nrrdNuke(header);
     throw fail("not a readable NRRD header");
   }
-  nrrdIoStateNix(nio);
   const unsigned dim = header->dim;
   uint64_t size[5] = {1, 1, 1, 1, 1};
   for (unsigned a = 0; a < std::min(dim, 5u); ++a) size[a] = header->axis[a].size;
   const int type = header->type;
+  // The bytes the data can come from: the detached data files, or the file itself.
+  std::string missing_file;
+  uint64_t available = 0, data_files = 0;
+  if (nio->dataFNArr && nio->dataFNArr->len > 0) {
+    const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+    for (unsigned i = 0; i < nio->dataFNArr->len; ++i) {
+      const std::filesystem::path name(nio->dataFN[i] ? nio->dataFN[i] : "");
+      const std::filesystem::path full = name.is_absolute() ? name : dir / name;
+      std::error_code ec;
+      const auto bytes = std::filesystem::file_size(full, ec);
+      if (ec) missing_file = full.string();
+      available += ec ? 0 : uint64_t(bytes);
+      ++data_files;
+    }
+  } else if (!nio->dataFNFormat) {
+    available = uint64_t(std::filesystem::file_size(path));
+  }
+  const NrrdEncoding* encoding = nio->encoding;
+  nrrdIoStateNix(nio);
   nrrdNuke(header);
   if (dim < 2 || dim > 5)
     throw InputError(path + ": a " + std::to_string(dim) + "-D NRRD; expected 2-D to 5-D");
@@ -302,6 +321,23 @@ ScalarField load_nrrd(const std::string& path) {
   if (__builtin_mul_overflow(size[0] * size[1] * size[2], size[3] * size[4], &all))
     throw InputError(path + ": sizes overflow");
   checked_voxel_bytes(all, elem);
+  // What the header claims must fit in the bytes there are, before teem allocates it: raw data one to
+  // one, hex two characters a byte, text at least one character a value, deflate at most 1032:1.
+  if (!missing_file.empty()) throw InputError(path + ": its data file " + missing_file + " is missing");
+  if (available > 0 || data_files > 0) {
+    std::string enc = encoding ? encoding->name : "";
+    for (char& c : enc) c = char(std::tolower(static_cast<unsigned char>(c)));  // teem says "ASCII"
+    const uint64_t need = all * elem;
+    const bool fits = enc == "raw"    ? need <= available
+                      : enc == "hex"  ? need <= available / 2
+                      : enc == "ascii" ? all <= available
+                      : enc == "gzip" ? need / 1032 <= available
+                                       : true;  // bzip2 and others: teem's own checks
+    if (!fits)
+      throw InputError(path + ": the header claims " + std::to_string(need) + " bytes of " + enc + " data, but " +
+                       (data_files ? "its data files hold " : "the file holds ") + std::to_string(available) +
+                       " bytes");
+  }
   Nrrd* n = nrrdNew();
   if (nrrdLoad(n, path.c_str(), nullptr)) {
     nrrdNuke(n);

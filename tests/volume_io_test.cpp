@@ -278,3 +278,26 @@ TEST_CASE("Unsupported voxel types, 5-D and 1-D files, zero and overflowing size
   nifti_image_free(nim);
   CHECK_THROWS_WITH(load_volume(complex), Catch::Contains("datatype"));
 }
+
+TEST_CASE("NRRD data must fit in the bytes there are before teem allocates the header's claim", "[volume_io]") {
+  // 100 MB claimed, 10 bytes given: refused by the size check, for raw, hex, text and gzip encodings.
+  for (const char* encoding : {"raw", "hex", "ascii", "gzip"}) {
+    INFO(encoding);
+    const std::string text = std::string("NRRD0004\ntype: uint8\ndimension: 3\nsizes: 1000 1000 100\nencoding: ") +
+                             encoding + "\n\n0123456789";
+    CHECK_THROWS_WITH(load_volume(temp_file(std::string("claim-") + encoding + ".nrrd", text)),
+                      Catch::Contains("the header claims 100000000 bytes of " + std::string(encoding)));
+  }
+  // Detached: the data file's size counts, and a missing data file is named.
+  const std::string data = temp_file("claim-data.raw", std::string(64, 'x'));
+  const std::string nhdr = temp_file("claim.nhdr", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 8 8 2\nencoding: raw\n"
+                                                   "data file: " + data + "\n");
+  CHECK_THROWS_WITH(load_volume(nhdr), Catch::Contains("its data files hold 64 bytes"));
+  const std::string gone = temp_file("gone.nhdr", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\n"
+                                                  "data file: /nonexistent/data.raw\n");
+  CHECK_THROWS_WITH(load_volume(gone), Catch::Contains("gone.nhdr") && Catch::Contains("/nonexistent/data.raw"));
+  // Exactly enough is read.
+  const std::string fits = temp_file("fits.nhdr", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 8 8 1\nencoding: raw\n"
+                                                  "data file: " + data + "\n");
+  CHECK(load_volume(fits).dims == Dims{8, 8, 1});
+}
