@@ -262,6 +262,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
       ++last;
     if (!fields.count(head.scene)) fields.emplace(head.scene, load_scene_or_volume(head.scene));
     const ScalarField& f = fields.at(head.scene);
+    out.scene_dims[head.scene] = f.dims;
     const TransferFunction tf = TransferFunction::for_scene(head.scene);
     Layout::make(head.layout, f.dims).visit([&](const auto& l) {
       using L = std::decay_t<decltype(l)>;

@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -58,6 +59,7 @@ struct SuiteOutcome {
   nlohmann::json context_additions;  // simulated hierarchy, its notes, counters status
   nlohmann::json results = nlohmann::json::array();
   nlohmann::json speed_vs_error, cost_model;  // analysis.hpp; null when interrupted
+  std::map<std::string, Dims> scene_dims;      // of every scene loaded
   bool partial = false;
 };
 

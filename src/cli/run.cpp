@@ -234,7 +234,8 @@ int run_run(const RunArgs& a) {
       co.dims = scene == "brain"     ? Dims{128, 128, 84}
                 : scene == "engine"  ? Dims{128, 128, 64}
                 : scene == "vessels" ? Dims{128, 128, 128}
-                                     : load_scene_or_volume(scene).dims;
+                : outcome.scene_dims.count(scene) ? outcome.scene_dims.at(scene)
+                                                  : load_scene_or_volume(scene).dims;
       for (const auto& r : coherence_study(co)) coherence.push_back(to_json(r, co));
     }
   }
@@ -272,7 +273,13 @@ void add_run(CLI::App& app, Action& action) {
       "traced into this machine's cache hierarchy (from hwloc) under lru and plru. The report goes to\n"
       "reports/runs/<host>-<UTC time>.json unless --out says otherwise; Ctrl-C keeps the finished "
       "experiments in\n"
-      "a report marked partial. --shard I/N runs every N-th experiment from the I-th, for job arrays.");
+      "a report marked partial. --shard I/N runs every N-th experiment from the I-th, for job arrays;\n"
+      "raycurve merge joins their reports. After the experiments: speed_vs_error (set sampling; step and "
+      "filter\n"
+      "against image error) and a cost model of this machine (ns per sample per layout, ns per L1 and L2 "
+      "miss).\n"
+      "The report follows reports/schema.json; reports/plot.py draws its figures; raycurve compare A B "
+      "compares two.");
   sub->add_option("--out", args->out, "Write the report here instead of reports/runs/");
   sub->add_flag("--quick", args->quick,
                 "Engine only, 3 cameras, 16x16 images, straight and bent rays, 1 repetition");
