@@ -8,6 +8,7 @@
 
 #include "raycurve/error.hpp"
 #include "raycurve/sim/hierarchy.hpp"
+#include "raycurve/statistics.hpp"
 #include "raycurve/volume_io.hpp"
 
 namespace raycurve {
@@ -25,11 +26,6 @@ class Recorder final : public sim::AccessSink {
   std::vector<uint64_t> addresses;
   std::vector<uint32_t> sizes;
 };
-
-double median_of(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -93,7 +89,7 @@ nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
       }
       simulator.push_back({{"sample_every", every},
                            {"fraction", 1.0 / every},
-                           {"seconds", median_of(times)},
+                           {"seconds", median(times)},
                            {"accesses", trace.addresses.size()},
                            {"misses", m},
                            {"relative_error", errors}});
@@ -122,7 +118,7 @@ nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
       }
       renderer.push_back({{"filter", filter_name(f)},
                           {"step", step},
-                          {"seconds", median_of(times)},
+                          {"seconds", median(times)},
                           {"samples", r.stats.samples},
                           {"rmse", image_rmse(r.image, reference.image)}});
     }

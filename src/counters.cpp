@@ -22,6 +22,8 @@
 #include <fstream>
 #include <mutex>
 
+#include "raycurve/statistics.hpp"
+
 namespace raycurve {
 
 namespace {
@@ -412,15 +414,12 @@ MeasuredSummary summarize_repetitions(const std::vector<std::vector<CounterValue
       for (const std::string& f : rep[i].flags)
         if (std::find(flags.begin(), flags.end(), f) == flags.end()) flags.push_back(f);
     }
-    std::sort(values.begin(), values.end());
-    const size_t n = values.size();
-    const double med = n % 2 ? double(values[n / 2]) : 0.5 * (double(values[n / 2 - 1]) + double(values[n / 2]));
     CounterValue last = reps.back()[i];
     last.flags = flags;
     nlohmann::json x = to_json(last);
-    x["value"] = med;  // the median over the repetitions
-    x["min"] = values.front();
-    x["max"] = values.back();
+    x["value"] = median(std::vector<double>(values.begin(), values.end()));  // over the repetitions
+    x["min"] = *std::min_element(values.begin(), values.end());
+    x["max"] = *std::max_element(values.begin(), values.end());
     m[last.key] = x;
   }
   return {m, ""};

@@ -86,6 +86,11 @@ SelfCheck run_self_check(const sim::LevelSpec& l1, const CounterSupport& support
   return run_self_check(l1, events);
 }
 
+SelfCheck run_self_check(const std::vector<sim::LevelSpec>& levels, const CounterSupport& support) {
+  if (levels.empty()) return SelfCheck{false, "not run: no L1 to model", "", {}};
+  return run_self_check(levels.front(), support);
+}
+
 SelfCheck run_self_check(const sim::LevelSpec& l1, const EventList& events) {
   SelfCheck out;
   out.l1 = sim::to_string(l1);

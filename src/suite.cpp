@@ -10,6 +10,7 @@
 #include "raycurve/counters.hpp"
 #include "raycurve/selfcheck.hpp"
 #include "raycurve/sim/hierarchy.hpp"
+#include "raycurve/statistics.hpp"
 #include "raycurve/topology.hpp"
 #include "raycurve/volume_io.hpp"
 
@@ -81,11 +82,6 @@ class CountingHierarchy final : public sim::AccessSink {
   std::vector<bool> seen_;
   uint64_t distinct_ = 0;
 };
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 template <class L>
 nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const TransferFunction& tf,
@@ -233,8 +229,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
   }
   // The known-answer self-check, on the hierarchy's L1, before any hardware cache count is reported.
   const SimulatedHierarchy lru = to_simulated(topo, sim::Policy::lru);
-  const SelfCheck check = lru.levels.empty() ? SelfCheck{false, "not run: no L1 to model", "", {}}
-                                             : run_self_check(lru.levels.front(), counters);
+  const SelfCheck check = run_self_check(lru.levels, counters);
   out.context_additions = {{"caches", to_json(topo).at("caches")},
                            {"topology_flags", topo.flags},
                            {"simulated_hierarchy", hierarchies},

@@ -10,6 +10,7 @@
 #include "raycurve/curve.hpp"
 #include "raycurve/random.hpp"
 #include "raycurve/sim/sweep.hpp"
+#include "raycurve/statistics.hpp"
 #include "raycurve/suite.hpp"
 #include "raycurve/volume_io.hpp"
 
@@ -23,12 +24,6 @@ struct Job {
   Filter filter;
   RayModel rays;
 };
-
-double median_of(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 nlohmann::json number_or_null(double x) {
   return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr);
@@ -149,7 +144,7 @@ nlohmann::json index_speed() {
     }
     volatile uint64_t keep = sink;
     (void)keep;
-    return median_of(runs);
+    return median(runs);
   };
   const double thesis_h = time_ns([](Coord3 p) { return hilbert_reference(p.x, p.y, p.z, kOrder); });
   const double thesis_z = time_ns([](Coord3 p) { return morton_encode_portable(p.x, p.y, p.z); });
@@ -211,8 +206,8 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
     ratios.push_back(m.at("scanline") / curves);
   }
   nlohmann::json by_size = nlohmann::json::object();
-  for (const auto& [s, v] : ratio_by_size) by_size[std::to_string(s)] = median_of(v);
-  const double ratio = median_of(ratios);
+  for (const auto& [s, v] : ratio_by_size) by_size[std::to_string(s)] = median(v);
+  const double ratio = median(ratios);
   add("scanline_2_3x", "Scanline has 2-3x the misses of the space-filling curves (straight rays)",
       {{"median_ratio_scanline_to_curves", number_or_null(ratio)}, {"median_ratio_by_cache_bytes", by_size},
        {"configurations", ratios.size()}},
@@ -221,8 +216,8 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
   std::vector<double> small_ratios;
   for (const auto& [s, v] : ratio_by_size)
     if (s <= 32 * 1024) small_ratios.insert(small_ratios.end(), v.begin(), v.end());
-  const double small = median_of(small_ratios),
-               large = ratio_by_size.count(largest) ? median_of(ratio_by_size[largest]) : std::nan("");
+  const double small = median(small_ratios),
+               large = ratio_by_size.count(largest) ? median(ratio_by_size[largest]) : std::nan("");
   add("gap_narrows_large",
       "The gap narrows at the largest cache (512K, a typical L2) but a considerable difference remains",
       {{"median_ratio_up_to_32K", number_or_null(small)},
@@ -242,7 +237,7 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
       z_fewer += m.at("morton") < m.at("hilbert");
       if (m.at("morton") > 0) h_over_z.push_back(m.at("hilbert") / m.at("morton"));
     }
-    return std::tuple{z_fewer, n, median_of(h_over_z)};
+    return std::tuple{z_fewer, n, median(h_over_z)};
   };
   {
     const auto [z_fewer, n, h_over_z] = z_vs_h([](uint64_t s) { return s <= 16 * 1024; });
@@ -280,7 +275,7 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
     for (const auto& [model, v] : m) per_model[model].push_back(v);
   }
   nlohmann::json medians = nlohmann::json::object();
-  for (const auto& [model, v] : per_model) medians[model] = median_of(v);
+  for (const auto& [model, v] : per_model) medians[model] = median(v);
   add("bent_fewest", "Bent rays give the fewest misses of the ray models (curves)",
       {{"configurations", n_rays},
        {"bent_fewest", bent_fewest},
@@ -299,7 +294,7 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
     for (const auto& [k, m] : cell)
       if (std::get<2>(k) == rays && has(m, {"morton", "hilbert"}) && m.at("morton") + m.at("hilbert") > 0)
         d.push_back(std::abs(m.at("morton") - m.at("hilbert")) / (0.5 * (m.at("morton") + m.at("hilbert"))));
-    return median_of(d);
+    return median(d);
   };
   const double spread_scatter = spread("scatter"), spread_straight = spread("straight");
   add("random_curves_alike", "With random rays Z and Hilbert behave almost the same",
@@ -315,7 +310,7 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
       const auto big = by_rays.find({std::get<0>(k), std::get<1>(k), std::get<2>(k), largest, std::get<4>(k)});
       if (big != by_rays.end() && big->second.count(rays)) g.push_back(big->second.at(rays) / m.at(rays));
     }
-    return median_of(g);
+    return median(g);
   };
   const double gain_scatter = gain("scatter"), gain_straight = gain("straight");
   add("random_little_gain",

@@ -114,3 +114,9 @@ TEST_CASE("The kernels run and are measured through the counter path (software e
   }
   CHECK_FALSE(none.passed());
 }
+
+TEST_CASE("Without a level to model, the self-check says so", "[selfcheck]") {
+  const SelfCheck c = run_self_check(std::vector<sim::LevelSpec>{}, counter_support());
+  CHECK_FALSE(c.ran);
+  CHECK(c.reason == "not run: no L1 to model");
+}

@@ -64,6 +64,8 @@ struct SelfCheck {
 
 // Runs the kernels with the hardware events of `support` (when it has none, ran = false with its reason).
 SelfCheck run_self_check(const sim::LevelSpec& l1, const CounterSupport& support);
+// The same on the top level of a simulated hierarchy (none: ran = false, saying so).
+SelfCheck run_self_check(const std::vector<sim::LevelSpec>& levels, const CounterSupport& support);
 // Runs them measuring the given events (key -> libpfm string), whatever they count: what the tests use to
 // drive the same path with software events.
 SelfCheck run_self_check(const sim::LevelSpec& l1, const EventList& events);

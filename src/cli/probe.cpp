@@ -44,8 +44,7 @@ int run_probe(const ProbeArgs& a) {
   j["simulated"] = {{"levels", levels}, {"notes", sim.notes}};
   j["counters"] = to_json(counters);
   j["counters"]["software"] = software_check();
-  const SelfCheck check = sim.levels.empty() ? SelfCheck{false, "not run: no L1 to model", "", {}}
-                                             : run_self_check(sim.levels.front(), counters);
+  const SelfCheck check = run_self_check(sim.levels, counters);
   j["counters"]["self_check"] = to_json(check);
   j["protocol"] = to_json(protocol_facts());
   if (a.json) {
