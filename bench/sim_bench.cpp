@@ -10,7 +10,10 @@
 //   hierarchy/<policy>[/scattered]  raycurve::sim, L1=48K:12:64 + L2=1M:8:64, no miss classification
 //   hierarchy/lru_classified    the same with the compulsory/capacity/conflict breakdown
 //   sweep/thesis                the thesis sweep (sizes 1K..512K x ways 1,2,4, 16-byte lines), one pass
-//   sweep/one_config            one of its configurations (32K, 4 ways) simulated alone
+//   sweep/one_config            one of its configurations (32K, 4 ways) simulated alone by the hierarchy:
+//                               the baseline of the "sweep at most 2x one configuration" target
+//   sweep/one_set_count         the same configuration through the sweep's own stack pass (hits and
+//                               misses only): the cost of one of the sweep's 12 set counts
 //   sample/<N>                  L1+L2 LRU simulating 1/N of the sets; l1_error and l2_error are the
 //                               relative errors of the miss estimates against the full run
 #include <benchmark/benchmark.h>
@@ -170,6 +173,15 @@ void sweep_one_config(benchmark::State& state) {
   items(state, image_order());
 }
 
+void sweep_one_set_count(benchmark::State& state) {
+  const SweepSpec spec = parse_sweep("sizes=32K,ways=4,line=16");
+  for (auto _ : state) {
+    LruSweep sweep(spec);
+    feed(sweep, image_order());
+  }
+  items(state, image_order());
+}
+
 void sample(benchmark::State& state) {
   HierarchyOptions o;
   o.classify_misses = false;
@@ -214,6 +226,7 @@ BENCHMARK_CAPTURE(hierarchy, scattered, "lru", false, true)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(sweep_thesis)->Name("sweep/thesis")->Unit(benchmark::kMillisecond);
 BENCHMARK(sweep_one_config)->Name("sweep/one_config")->Unit(benchmark::kMillisecond);
+BENCHMARK(sweep_one_set_count)->Name("sweep/one_set_count")->Unit(benchmark::kMillisecond);
 BENCHMARK(sample)->Name("sample")->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond);
 
 int main(int argc, char** argv) {

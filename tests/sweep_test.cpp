@@ -25,30 +25,63 @@ TEST_CASE("Sweep specs parse ranges and lists", "[sweep]") {
   CHECK_THROWS_AS(LruSweep(parse_sweep("sizes=1K,ways=3,line=16")), SpecError);  // 64 lines, not 3-way sets
 }
 
+namespace {
+
+// Every result of `sweep` against the same configuration simulated alone on `trace`.
+void check_against_alone(LruSweep& sweep, const std::vector<Access>& trace, const std::string& what) {
+  for (const SweepResult& r : sweep.results()) {
+    LevelSpec l;
+    l.name = "c";
+    l.size = r.size;
+    l.ways = r.ways;
+    l.line = r.line;
+    l.policy = Policy::lru;
+    HierarchyOptions o;
+    o.classify_misses = false;
+    Hierarchy alone({l}, o);
+    replay(alone, trace);
+    INFO(what << ": " << r.size << " bytes " << r.ways << " ways");
+    CHECK(r.accesses == alone.stats(0).accesses);
+    CHECK(r.misses == alone.stats(0).misses);
+    CHECK(r.hits == alone.stats(0).hits);
+  }
+}
+
+}  // namespace
+
 TEST_CASE("One sweep pass equals simulating every configuration alone", "[sweep]") {
   const std::vector<std::vector<Access>> traces = {ray_trace(30, 1), random_trace(20000, 1 << 18, 2),
                                                    strided_trace(40, 4096, 20), unaligned_trace(3000, 3)};
-  for (const char* text : {"sizes=1K..512K,ways=1,2,4,line=16", "sizes=3K,6K,48K,ways=1,3,12,line=64"}) {
+  // The thesis sweep (set counts in a chain of doublings, run in pairs); non-powers of two and a depth
+  // past the unrolled ones; depths 2 and 1 only; set counts that do not divide each other (16 and 24
+  // sets, so no line may skip a finer set count); one set count alone.
+  for (const char* text :
+       {"sizes=1K..512K,ways=1,2,4,line=16", "sizes=3K,6K,48K,ways=1,3,12,line=64",
+        "sizes=2K..64K,ways=1,2,line=32", "sizes=1K,1536,ways=1,4,line=16", "sizes=48K,ways=12,line=64",
+        "sizes=4K..32K,ways=8,line=16"}) {
     const SweepSpec spec = parse_sweep(text);
     for (const auto& trace : traces) {
       LruSweep sweep(spec);
       replay(sweep, trace);
-      for (const SweepResult& r : sweep.results()) {
-        LevelSpec l;
-        l.name = "c";
-        l.size = r.size;
-        l.ways = r.ways;
-        l.line = r.line;
-        l.policy = Policy::lru;
-        HierarchyOptions o;
-        o.classify_misses = false;
-        Hierarchy alone({l}, o);
-        replay(alone, trace);
-        INFO(text << ": " << r.size << " bytes " << r.ways << " ways");
-        CHECK(r.accesses == alone.stats(0).accesses);
-        CHECK(r.misses == alone.stats(0).misses);
-        CHECK(r.hits == alone.stats(0).hits);
-      }
+      check_against_alone(sweep, trace, text);
     }
+  }
+}
+
+TEST_CASE("Sweep results may be read mid-stream and the pass goes on exactly", "[sweep]") {
+  // Lines are run through the stacks in batches: reading results between batches must neither lose nor
+  // repeat any, however the trace splits.
+  const std::vector<Access> trace = ray_trace(60, 4);
+  REQUIRE(trace.size() > 3 * 4096);
+  const SweepSpec spec = parse_sweep("sizes=1K..64K,ways=1,2,4,line=16");
+  LruSweep sweep(spec);
+  std::vector<Access> prefix;
+  for (size_t cut : {size_t{1}, size_t{4095}, size_t{4097}, trace.size() / 2, trace.size()}) {
+    while (prefix.size() < cut) {
+      const Access& a = trace[prefix.size()];
+      sweep.access(a.address, a.size, a.kind == AccessKind::write);
+      prefix.push_back(a);
+    }
+    check_against_alone(sweep, prefix, "after " + std::to_string(cut) + " accesses");
   }
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <map>
+#include <type_traits>
 
 #include "raycurve/sim/error.hpp"
 #include "raycurve/sim/spec.hpp"
@@ -86,6 +87,7 @@ LruSweep::LruSweep(const SweepSpec& spec) : spec_(spec), shift_(unsigned(std::co
     g.histogram.assign(d + 1, 0);
     groups_.push_back(std::move(g));
   }
+  pending_.assign(kBatch, 0);
   for (size_t i = 0; i < groups_.size(); ++i) {
     groups_[i].refined_by_rest = true;
     for (size_t j = i + 1; j < groups_.size(); ++j)
@@ -93,22 +95,170 @@ LruSweep::LruSweep(const SweepSpec& spec) : spec_(spec), shift_(unsigned(std::co
   }
 }
 
-uint32_t LruSweep::Group::access(uint64_t* s, uint64_t line) {
-  if (s[0] == line) {  // most recent already: nothing moves
-    ++histogram[0];
-    return 0;
+namespace {
+
+// One access to a stack of a fixed depth D <= 4 (most recent first): moves the line to the front and
+// counts it in below[i] for every slot i at or after the one it was found in, so that below[i] ends as
+// the number of accesses at a distance under i + 1 and the histogram is written once per batch. Returns
+// whether the line was already the most recent, when nothing moves. Slot i takes its predecessor's line
+// unless the line was found above it.
+template <uint32_t D>
+inline bool stack_access(uint64_t* s, uint64_t line, uint64_t (&below)[D]) {
+  if (s[0] == line) {
+    for (uint32_t i = 0; i < D; ++i) ++below[i];
+    return true;
   }
-  uint32_t d = 1;
-  while (d < depth && s[d] != line) ++d;
-  ++histogram[d];
-  // Move to the front: shift the more recent ones down by one (the deepest falls off on a miss).
-  const uint32_t from = d < depth ? d : depth - 1;
-  for (uint32_t i = from; i > 0; --i) s[i] = s[i - 1];
+  uint64_t t[D];
+  bool at[D];
+  for (uint32_t i = 0; i < D; ++i) t[i] = s[i], at[i] = t[i] == line;
+  bool above = false;  // found in a slot before i
+  for (uint32_t i = 1; i < D; ++i) {
+    above = above || at[i - 1];
+    s[i] = above ? t[i] : t[i - 1];
+  }
   s[0] = line;
-  return d;
+  bool within = false;
+  for (uint32_t i = 0; i < D; ++i) {
+    within = within || at[i];
+    below[i] += within ? 1 : 0;
+  }
+  return false;
 }
 
-std::vector<SweepResult> LruSweep::results() const {
+// below[i] - below[i-1] accesses at distance exactly i; the rest of the n missed.
+template <uint32_t D>
+void add_histogram(std::vector<uint64_t>& hist, const uint64_t (&below)[D], uint64_t n) {
+  uint64_t prev = 0;
+  for (uint32_t i = 0; i < D; ++i) hist[i] += below[i] - prev, prev = below[i];
+  hist[D] += n - prev;
+}
+
+}  // namespace
+
+uint64_t* LruSweep::Group::stack_of(uint64_t line) {
+  return stacks.data() + (pow2 ? (line & (sets - 1)) : line % sets) * depth;
+}
+
+template <uint32_t D, bool Pow2>
+size_t LruSweep::Group::run_fixed(uint64_t* lines, size_t n, bool drop) {
+  uint64_t below[D] = {};
+  uint64_t* const st = stacks.data();
+  const uint64_t mask = sets - 1, count = sets;
+  size_t out = 0;
+  for (size_t k = 0; k < n; ++k) {
+    const uint64_t line = lines[k];
+    const bool first = stack_access<D>(st + (Pow2 ? (line & mask) : line % count) * D, line, below);
+    lines[out] = line;
+    out += (!drop || !first) ? 1 : 0;
+  }
+  add_histogram<D>(histogram, below, n);
+  return out;
+}
+
+template <uint32_t D1, uint32_t D2>
+size_t LruSweep::Group::run_pair(Group& next, uint64_t* lines, size_t n, bool drop, uint64_t* dropped_here) {
+  uint64_t below1[D1] = {}, below2[D2] = {};
+  uint64_t* const st1 = stacks.data();
+  uint64_t* const st2 = next.stacks.data();
+  const uint64_t mask1 = sets - 1, mask2 = next.sets - 1;
+  size_t out = 0;
+  uint64_t seen2 = 0;
+  for (size_t k = 0; k < n; ++k) {
+    const uint64_t line = lines[k];
+    if (stack_access<D1>(st1 + (line & mask1) * D1, line, below1)) continue;  // also first in `next`
+    ++seen2;
+    const bool first = stack_access<D2>(st2 + (line & mask2) * D2, line, below2);
+    lines[out] = line;
+    out += (!drop || !first) ? 1 : 0;
+  }
+  add_histogram<D1>(histogram, below1, n);
+  add_histogram<D2>(next.histogram, below2, seen2);
+  *dropped_here = n - seen2;
+  return out;
+}
+
+size_t LruSweep::Group::run(uint64_t* lines, size_t n, bool drop) {
+  switch (depth) {
+    case 1:
+      return pow2 ? run_fixed<1, true>(lines, n, drop) : run_fixed<1, false>(lines, n, drop);
+    case 2:
+      return pow2 ? run_fixed<2, true>(lines, n, drop) : run_fixed<2, false>(lines, n, drop);
+    case 4:
+      return pow2 ? run_fixed<4, true>(lines, n, drop) : run_fixed<4, false>(lines, n, drop);
+    default:
+      break;
+  }
+  size_t out = 0;
+  for (size_t k = 0; k < n; ++k) {
+    const uint64_t line = lines[k];
+    uint64_t* s = stack_of(line);
+    uint32_t d = 0;
+    while (d < depth && s[d] != line) ++d;
+    for (uint32_t i = d < depth ? d : depth - 1; i > 0; --i) s[i] = s[i - 1];
+    s[0] = line;
+    ++histogram[d];
+    lines[out] = line;
+    out += (!drop || d != 0) ? 1 : 0;
+  }
+  return out;
+}
+
+bool LruSweep::Group::pairs_with(const Group& next) const {
+  auto fixed = [](uint32_t d) { return d == 1 || d == 2 || d == 4; };
+  return refined_by_rest && pow2 && next.pow2 && fixed(depth) && fixed(next.depth);
+}
+
+size_t LruSweep::Group::run_with(Group& next, uint64_t* lines, size_t n, bool drop, uint64_t* dropped_here) {
+  // Every combination of the fixed depths, so that both stacks' updates are unrolled.
+  const auto pick = [&](auto d1) -> size_t {
+    constexpr uint32_t D1 = decltype(d1)::value;
+    switch (next.depth) {
+      case 1:
+        return run_pair<D1, 1>(next, lines, n, drop, dropped_here);
+      case 2:
+        return run_pair<D1, 2>(next, lines, n, drop, dropped_here);
+      default:
+        return run_pair<D1, 4>(next, lines, n, drop, dropped_here);
+    }
+  };
+  switch (depth) {
+    case 1:
+      return pick(std::integral_constant<uint32_t, 1>{});
+    case 2:
+      return pick(std::integral_constant<uint32_t, 2>{});
+    default:
+      return pick(std::integral_constant<uint32_t, 4>{});
+  }
+}
+
+void LruSweep::flush() {
+  size_t n = pending_count_;
+  uint64_t dropped = 0;  // lines at distance 0 in a coarser set count that divides this one
+  for (size_t i = 0; i < groups_.size(); ++i) {
+    Group& g = groups_[i];
+    g.histogram[0] += dropped;
+    if (i + 1 < groups_.size() && g.pairs_with(groups_[i + 1])) {
+      // Two set counts in one loop: their stacks are independent, so the updates of one overlap the
+      // other's, where one set count alone waits on its own stores whenever a set comes back soon.
+      Group& next = groups_[i + 1];
+      uint64_t dropped_here = 0;
+      const size_t left = g.run_with(next, pending_.data(), n, next.refined_by_rest, &dropped_here);
+      dropped += dropped_here;
+      next.histogram[0] += dropped;
+      dropped += n - dropped_here - left;
+      n = left;
+      ++i;
+      continue;
+    }
+    const size_t left = g.run(pending_.data(), n, g.refined_by_rest);
+    dropped += n - left;
+    n = left;
+  }
+  pending_count_ = 0;
+}
+
+std::vector<SweepResult> LruSweep::results() {
+  flush();
   std::vector<SweepResult> out;
   for (uint64_t size : spec_.sizes)
     for (uint32_t ways : spec_.ways) {

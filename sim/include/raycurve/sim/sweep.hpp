@@ -4,9 +4,14 @@
 // set were used since its line's last use: its stack distance within the set. One pass per distinct set
 // count S therefore gives the hits of every associativity at once; keeping each set's stack only as deep
 // as the largest associativity asked for at that S makes the pass cheap. Repeats of the previous line are
-// hits at distance 0 in every configuration and skip the stacks, and so does a line found most recent in
-// its set at some set count for every finer set count that it divides (its set there holds a subset of
-// the lines, the line still first). The result equals simulating each
+// hits at distance 0 in every configuration and skip the stacks.
+//
+// Lines are gathered in batches and each batch runs through one set count at a time, coarsest first, so
+// that only that set count's stacks are in the host's caches while it runs. A line found most recent in
+// its set (distance 0) at one set count is also most recent at every finer set count that the coarser one
+// divides (its set there holds a subset of the lines, the line still first), where the access changes
+// nothing: such lines are counted and dropped from the batch before the finer set counts see it, which
+// keeps the order of the rest and therefore every stack exact. The result equals simulating each
 // configuration alone (tests/sweep_test.cpp), for any set count, power of two or not.
 #pragma once
 
@@ -50,14 +55,9 @@ class LruSweep final : public AccessSink {
       ++accesses_;
       if (line != previous_) [[unlikely]] {
         previous_ = line;
-        // Set counts ascend. A line at distance 0 (most recent in its set) stays so in every finer set
-        // count that the coarser one divides, where the access then changes nothing: count it, skip it.
-        for (size_t i = 0; i < groups_.size(); ++i) {
-          if (groups_[i].access(groups_[i].stack_of(line), line) == 0 && groups_[i].refined_by_rest) {
-            for (size_t j = i + 1; j < groups_.size(); ++j) ++groups_[j].histogram[0];
-            break;
-          }
-        }
+        pending_[pending_count_++] = line;
+        if (pending_count_ == kBatch) [[unlikely]]
+          flush();
       } else {
         ++repeats_;
       }
@@ -65,10 +65,13 @@ class LruSweep final : public AccessSink {
     }
   }
 
+  // Runs the lines gathered so far through the stacks (results() does it too).
+  void flush();
   // In the order of the spec: sizes outer, ways inner.
-  std::vector<SweepResult> results() const;
+  std::vector<SweepResult> results();
 
  private:
+  static constexpr size_t kBatch = 4096;
   struct Group {
     uint64_t sets;
     bool pow2;
@@ -76,13 +79,26 @@ class LruSweep final : public AccessSink {
     std::vector<uint64_t> stacks;     // sets * depth, most recent first
     std::vector<uint64_t> histogram;  // hits by stack distance 0..depth-1, then misses beyond
     bool refined_by_rest = false;     // every later group's set count is a multiple of this one's
-    uint64_t* stack_of(uint64_t line) { return &stacks[(pow2 ? (line & (sets - 1)) : line % sets) * depth]; }
-    // Returns the stack distance (depth for a miss beyond the stack).
-    uint32_t access(uint64_t* stack, uint64_t line);
+    // Runs lines[0, n) through the stacks. With `drop`, the lines found at distance 0 are removed from
+    // the array (the others keep their order); returns how many remain.
+    size_t run(uint64_t* lines, size_t n, bool drop);
+    // Whether this group and the next can run in one loop (both powers of two, depths 1, 2 or 4, and
+    // this one refined by the rest, so that its distance-0 lines skip the next one).
+    bool pairs_with(const Group& next) const;
+    // This group and the next in one loop; `drop` applies to the next group's distance-0 lines and
+    // *dropped_here counts this group's.
+    size_t run_with(Group& next, uint64_t* lines, size_t n, bool drop, uint64_t* dropped_here);
+    uint64_t* stack_of(uint64_t line);
+    template <uint32_t D, bool Pow2>
+    size_t run_fixed(uint64_t* lines, size_t n, bool drop);
+    template <uint32_t D1, uint32_t D2>
+    size_t run_pair(Group& next, uint64_t* lines, size_t n, bool drop, uint64_t* dropped_here);
   };
   SweepSpec spec_;
   unsigned shift_;
   std::vector<Group> groups_;
+  std::vector<uint64_t> pending_;
+  size_t pending_count_ = 0;
   uint64_t accesses_ = 0, repeats_ = 0;
   uint64_t previous_ = ~uint64_t{0};
 };
