@@ -97,15 +97,19 @@ LruSweep::LruSweep(const SweepSpec& spec) : spec_(spec), shift_(unsigned(std::co
 
 namespace {
 
-// One access to a stack of a fixed depth D <= 4 (most recent first): moves the line to the front and
-// counts it in below[i] for every slot i at or after the one it was found in, so that below[i] ends as
-// the number of accesses at a distance under i + 1 and the histogram is written once per batch. Returns
-// whether the line was already the most recent, when nothing moves. Slot i takes its predecessor's line
-// unless the line was found above it.
+// Counts of one batch by distance, packed: 16-bit field i counts the accesses at a distance under i + 1
+// (a batch has fewer than 2^16 lines), so that an access costs one addition whatever its distance.
 template <uint32_t D>
-inline bool stack_access(uint64_t* s, uint64_t line, uint64_t (&below)[D]) {
+constexpr uint64_t kEveryField = D == 1 ? 0x1 : D == 2 ? 0x10001 : 0x0001000100010001;
+
+// One access to a stack of a fixed depth D <= 4 (most recent first): moves the line to the front and
+// counts it in `below`. Returns whether the line was already the most recent, when nothing moves. Slot i
+// takes its predecessor's line unless the line was found above it.
+template <uint32_t D>
+inline bool stack_access(uint64_t* s, uint64_t line, uint64_t& below) {
+  static_assert(D == 1 || D == 2 || D == 4);
   if (s[0] == line) {
-    for (uint32_t i = 0; i < D; ++i) ++below[i];
+    below += kEveryField<D>;
     return true;
   }
   uint64_t t[D];
@@ -117,19 +121,22 @@ inline bool stack_access(uint64_t* s, uint64_t line, uint64_t (&below)[D]) {
     s[i] = above ? t[i] : t[i - 1];
   }
   s[0] = line;
-  bool within = false;
-  for (uint32_t i = 0; i < D; ++i) {
-    within = within || at[i];
-    below[i] += within ? 1 : 0;
-  }
+  uint32_t d = D;
+  for (uint32_t i = D; i-- > 1;)
+    if (at[i]) d = i;
+  below += d < D ? kEveryField<D> << (16 * d) : 0;
   return false;
 }
 
-// below[i] - below[i-1] accesses at distance exactly i; the rest of the n missed.
+// The histogram from one batch's packed counts of n accesses: field i - field i-1 at distance exactly
+// i; the rest missed.
 template <uint32_t D>
-void add_histogram(std::vector<uint64_t>& hist, const uint64_t (&below)[D], uint64_t n) {
+void add_histogram(std::vector<uint64_t>& hist, uint64_t below, uint64_t n) {
   uint64_t prev = 0;
-  for (uint32_t i = 0; i < D; ++i) hist[i] += below[i] - prev, prev = below[i];
+  for (uint32_t i = 0; i < D; ++i) {
+    const uint64_t field = (below >> (16 * i)) & 0xffff;
+    hist[i] += field - prev, prev = field;
+  }
   hist[D] += n - prev;
 }
 
@@ -141,7 +148,8 @@ uint64_t* LruSweep::Group::stack_of(uint64_t line) {
 
 template <uint32_t D, bool Pow2>
 size_t LruSweep::Group::run_fixed(uint64_t* lines, size_t n, bool drop) {
-  uint64_t below[D] = {};
+  static_assert(kBatch < (1u << 16));
+  uint64_t below = 0;
   uint64_t* const st = stacks.data();
   const uint64_t mask = sets - 1, count = sets;
   size_t out = 0;
@@ -157,7 +165,8 @@ size_t LruSweep::Group::run_fixed(uint64_t* lines, size_t n, bool drop) {
 
 template <uint32_t D1, uint32_t D2>
 size_t LruSweep::Group::run_pair(Group& next, uint64_t* lines, size_t n, bool drop, uint64_t* dropped_here) {
-  uint64_t below1[D1] = {}, below2[D2] = {};
+  static_assert(kBatch < (1u << 16));
+  uint64_t below1 = 0, below2 = 0;
   uint64_t* const st1 = stacks.data();
   uint64_t* const st2 = next.stacks.data();
   const uint64_t mask1 = sets - 1, mask2 = next.sets - 1;
