@@ -8,6 +8,8 @@
 //                               linear search, array shift; the baseline of the 5x target
 //   reference/lru               the plain reference simulator of the tests (same design, every feature)
 //   hierarchy/<policy>[/scattered]  raycurve::sim, L1=48K:12:64 + L2=1M:8:64, no miss classification
+//   hierarchy/lru/batches       the same fed through AccessSink::reads in batches of 256, as the renderer's
+//                               traced loads feed it
 //   hierarchy/lru_classified    the same with the compulsory/capacity/conflict breakdown
 //   sweep/thesis                the thesis sweep (sizes 1K..512K x ways 1,2,4, 16-byte lines), one pass
 //   sweep/one_config            one of its configurations (32K, 4 ways) simulated alone by the hierarchy:
@@ -18,6 +20,7 @@
 //                               relative errors of the miss estimates against the full run
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -77,6 +80,13 @@ const std::vector<uint64_t>& trace_of(bool scatter) {
 template <class Sim>
 void feed(Sim& sim, const std::vector<uint64_t>& trace) {
   for (uint64_t a : trace) sim.access(a, 4, false);
+  benchmark::DoNotOptimize(&sim);
+}
+
+// The same through the batch interface, in batches of 256 as the renderer's traced loads send them.
+template <class Sim>
+void feed_batches(Sim& sim, const std::vector<uint64_t>& trace) {
+  for (size_t i = 0; i < trace.size(); i += 256) sim.reads(&trace[i], std::min<size_t>(256, trace.size() - i), 4);
   benchmark::DoNotOptimize(&sim);
 }
 
@@ -153,6 +163,16 @@ void hierarchy(benchmark::State& state, const char* policy, bool classify, bool 
   items(state, trace_of(scatter));
 }
 
+void hierarchy_batches(benchmark::State& state, const char* policy, bool scatter) {
+  HierarchyOptions o;
+  o.classify_misses = false;
+  for (auto _ : state) {
+    Hierarchy sim(l1_l2(policy), o);
+    feed_batches(sim, trace_of(scatter));
+  }
+  items(state, trace_of(scatter));
+}
+
 void sweep_thesis(benchmark::State& state) {
   const SweepSpec spec = parse_sweep("sizes=1K..512K,ways=1,2,4,line=16");
   for (auto _ : state) {
@@ -208,6 +228,9 @@ void sample(benchmark::State& state) {
 BENCHMARK_CAPTURE(plain_lru, image, false)->Name("plain_c/lru")->Unit(benchmark::kMillisecond);
 BENCHMARK(reference_lru)->Name("reference/lru")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(hierarchy, lru, "lru", false, false)->Name("hierarchy/lru")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy_batches, lru, "lru", false)
+    ->Name("hierarchy/lru/batches")
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(hierarchy, plru, "plru", false, false)
     ->Name("hierarchy/plru")
     ->Unit(benchmark::kMillisecond);

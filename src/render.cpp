@@ -97,10 +97,10 @@ struct Native {
 };
 
 struct Traced {
-  sim::AccessSink* sink;
+  sim::ReadBatch* batch;  // of sizeof(V) reads
   template <class V>
   const V& load(const V* base, uint64_t offset) const {
-    sink->access(reinterpret_cast<uint64_t>(base + offset), uint32_t(sizeof(V)), false);
+    batch->read(reinterpret_cast<uint64_t>(base + offset));
     return base[offset];
   }
 };
@@ -381,7 +381,12 @@ Vec3 refract_direction(Vec3 dir, Vec3 normal, float n1, float n2, bool& total_in
 template <class V, class L>
 RenderResult render_volume(const Volume<V, L>& volume, const RenderOptions& options,
                            const TransferFunction& tf, sim::AccessSink* sink) {
-  if (sink) return render_impl(volume, options, tf, Traced{sink}, 1);
+  if (sink) {
+    sim::ReadBatch batch(sink, uint32_t(sizeof(V)));
+    RenderResult r = render_impl(volume, options, tf, Traced{&batch}, 1);
+    batch.flush();
+    return r;
+  }
   return render_impl(volume, options, tf, Native{}, options.threads);
 }
 

@@ -65,13 +65,20 @@ class CountingHierarchy final : public sim::AccessSink {
       : hierarchy_(std::move(levels), options()), base_(base), seen_((bytes + 63) / 64 + 1, false) {}
   void access(uint64_t address, uint32_t size, bool write) override {
     hierarchy_.access(address, size, write);
-    for (uint64_t l = (address - base_) / 64; l <= (address + size - 1 - base_) / 64 && l < seen_.size(); ++l)
-      if (!seen_[l]) seen_[l] = true, ++distinct_;
+    count(address, size);
+  }
+  void reads(const uint64_t* addresses, size_t n, uint32_t size) override {
+    hierarchy_.reads(addresses, n, size);
+    for (size_t i = 0; i < n; ++i) count(addresses[i], size);
   }
   const sim::Hierarchy& hierarchy() const { return hierarchy_; }
   uint64_t distinct_lines() const { return distinct_; }
 
  private:
+  void count(uint64_t address, uint32_t size) {
+    for (uint64_t l = (address - base_) / 64; l <= (address + size - 1 - base_) / 64 && l < seen_.size(); ++l)
+      if (!seen_[l]) seen_[l] = true, ++distinct_;
+  }
   static sim::HierarchyOptions options() {
     sim::HierarchyOptions o;
     o.classify_misses = false;

@@ -78,3 +78,47 @@ TEST_CASE("FIFO ignores hits; LRU does not", "[cache]") {
     CHECK(c.fill(2, false).line == (p == Policy::lru ? 1u : 0u));
   }
 }
+
+TEST_CASE("Ordered sets carry dirty bits through hits, removals and fills", "[cache]") {
+  // One set of 4 ways, hand-followed. Fills 0 (dirty) 1 2 3 (dirty); a write hit on 1; 3 removed (dirty);
+  // then fills 4..8 and their victims. LRU: [1 3 2 0] after the hit, [1 2 0 -] after the removal, so 4
+  // takes the empty entry and 5, 6, 7, 8 evict 0 (dirty), 2, 1 (dirty), 4. FIFO: the hit moves nothing,
+  // [2 1 0 -] after the removal, and 5, 6, 7, 8 evict 0 (dirty), 1 (dirty), 2, 4.
+  struct Expect {
+    uint64_t line;
+    bool dirty;
+  };
+  for (Policy p : {Policy::lru, Policy::fifo}) {
+    LevelSpec s = parse_level_spec("c=256:4:64");
+    s.policy = p;
+    CacheLevel c(s);
+    INFO(policy_name(p));
+    CHECK_FALSE(c.fill(0, true).valid);
+    CHECK_FALSE(c.fill(1, false).valid);
+    CHECK_FALSE(c.fill(2, false).valid);
+    CHECK_FALSE(c.fill(3, true).valid);
+    CHECK(c.lookup(1, true));
+    bool dirty = false;
+    CHECK(c.remove(3, &dirty));
+    CHECK(dirty);
+    CHECK_FALSE(c.fill(4, false).valid);
+    const std::vector<Expect> lru = {{0, true}, {2, false}, {1, true}, {4, false}};
+    const std::vector<Expect> fifo = {{0, true}, {1, true}, {2, false}, {4, false}};
+    const std::vector<Expect>& want = p == Policy::lru ? lru : fifo;
+    for (uint64_t l = 5; l <= 8; ++l) {
+      const auto v = c.fill(l, false);
+      REQUIRE(v.valid);
+      CHECK(v.line == want[l - 5].line);
+      CHECK(v.dirty == want[l - 5].dirty);
+    }
+    CHECK(c.mark_dirty(6));
+    CHECK(c.lookup(8, false));  // lru: 8 first; fifo: unchanged
+    // Filling 9..12 evicts 5, 6 (dirty), 7, 8 in both: 6 was never touched again after it was marked.
+    const std::vector<Expect> last = {{5, false}, {6, true}, {7, false}, {8, false}};
+    for (uint64_t l = 9; l <= 12; ++l) {
+      const auto v = c.fill(l, false);
+      CHECK(v.line == last[l - 9].line);
+      CHECK(v.dirty == last[l - 9].dirty);
+    }
+  }
+}

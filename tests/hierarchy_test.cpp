@@ -55,8 +55,10 @@ const std::vector<std::pair<std::string, std::vector<Access>>>& traces() {
 }  // namespace
 
 TEST_CASE("The fast hierarchy equals the reference for every policy, associativity and set count", "[sim]") {
-  const char* l1s[] = {"L1=1K:1:64",    "L1=3K:1:64", "L1=2K:2:32",   "L1=48K:12:64",
-                       "L1=4K:full:64", "L1=6K:3:64", "L1=1280:5:64", "L1=4K:8:16"};
+  // Up to 16 ways lru and fifo keep sets in order, wider ones stamp ways: both sides of 16 are here.
+  const char* l1s[] = {"L1=1K:1:64",   "L1=3K:1:64",    "L1=2K:2:32",   "L1=48K:12:64", "L1=4K:full:64",
+                       "L1=6K:3:64",   "L1=1280:5:64",  "L1=4K:8:16",   "L1=2K:16:64",  "L1=3264:17:64",
+                       "L1=4K:16:128", "L1=2176:17:128"};
   for (const char* l1 : l1s)
     for (const char* policy : {"lru", "plru", "fifo", "random"}) {
       const std::string spec = std::string(l1) + ":" + policy;
@@ -87,6 +89,105 @@ TEST_CASE("Two- and three-level hierarchies equal the reference in every inclusi
       o.inclusion = inc;
       check_equal(mixed, o, trace, name + " mixed lines");
     }
+}
+
+namespace {
+
+// Reads in batches (AccessSink::reads), with the writes of the trace between them one at a time.
+void replay_batched(Hierarchy& h, const std::vector<Access>& trace, size_t batch) {
+  std::vector<uint64_t> pending;
+  uint32_t pending_size = 0;
+  auto flush = [&] {
+    h.reads(pending.data(), pending.size(), pending_size);
+    pending.clear();
+  };
+  for (const Access& a : trace) {
+    if (a.kind == AccessKind::instruction) continue;
+    if (a.kind == AccessKind::write || a.size != pending_size || pending.size() == batch) flush();
+    if (a.kind == AccessKind::write) {
+      h.access(a.address, a.size, true);
+    } else {
+      pending_size = a.size;
+      pending.push_back(a.address);
+    }
+  }
+  flush();
+}
+
+}  // namespace
+
+TEST_CASE("Batched reads equal one access at a time in every configuration", "[sim]") {
+  std::vector<std::pair<std::string, std::vector<Access>>> all = traces();
+  // Reads straddling lines, reads larger than a line, and the top of the address space.
+  std::vector<Access> edges;
+  for (uint64_t i = 0; i < 3000; ++i)
+    edges.push_back({(i * 2654435761u) % (1 << 16), uint32_t(1 + i % 130), AccessKind::read});
+  for (uint64_t i = 0; i < 40; ++i) edges.push_back({~uint64_t{0} - i * 7, uint32_t(1 + i % 9), AccessKind::read});
+  all.push_back({"edges", edges});
+  const std::vector<std::vector<LevelSpec>> hierarchies = {
+      specs({"L1=48K:12:64", "L2=1M:8:64"}),         specs({"L1=2K:4:64:fifo", "L2=16K:8:64"}),
+      specs({"L1=1K:1:64", "L2=8K:4:64"}),           specs({"L1=2K:2:64:plru", "L2=12K:6:64:random"}),
+      specs({"L1=3264:17:64", "L2=64K:8:64"}),       specs({"L1=1K:2:32", "L2=8K:4:128"}),
+      specs({"L1=3K:3:64", "L2=12K:4:64", "L3=48K:12:64"}),
+  };
+  for (const auto& h : hierarchies)
+    for (Inclusion inc : {Inclusion::non_inclusive, Inclusion::inclusive, Inclusion::exclusive}) {
+      if (inc == Inclusion::exclusive && h[0].line != h[1].line) continue;
+      for (bool classify : {false, true})
+        for (uint32_t every : {1u, 4u})
+          for (const auto& [name, trace] : all) {
+            HierarchyOptions o;
+            o.inclusion = inc;
+            o.classify_misses = classify;
+            o.sample_every = every;
+            Hierarchy one(h, o), batched(h, o);
+            replay(one, trace);
+            replay_batched(batched, trace, 97);
+            for (size_t i = 0; i < h.size(); ++i) {
+              INFO(name << " " << to_string(h[0]) << " " << inclusion_name(inc) << " classify " << classify
+                        << " 1/" << every << " level " << i);
+              CHECK(batched.stats(i) == one.stats(i));
+            }
+          }
+    }
+}
+
+TEST_CASE("A read batch hands every read over in order, at flush and at the end", "[sim]") {
+  struct Log final : AccessSink {
+    std::vector<uint64_t> seen;
+    std::vector<size_t> batches;
+    uint32_t size = 0;
+    void access(uint64_t address, uint32_t s, bool) override { seen.push_back(address), size = s; }
+    void reads(const uint64_t* a, size_t n, uint32_t s) override {
+      batches.push_back(n);
+      size = s;
+      seen.insert(seen.end(), a, a + n);
+    }
+  } log;
+  std::vector<uint64_t> sent;
+  {
+    ReadBatch batch(&log, 8);
+    for (uint64_t i = 0; i < 600; ++i) batch.read(i * 13), sent.push_back(i * 13);
+    CHECK(log.seen.size() == 512);  // two full batches so far
+    batch.flush();
+    CHECK(log.seen == sent);
+    batch.flush();  // nothing left: no call
+    for (uint64_t i = 0; i < 5; ++i) batch.read(i), sent.push_back(i);
+  }
+  CHECK(log.seen == sent);
+  CHECK(log.batches == std::vector<size_t>{256, 256, 88, 5});
+  CHECK(log.size == 8);
+  // Without an override, a sink's reads are its accesses one by one.
+  struct Plain final : AccessSink {
+    std::vector<uint64_t> seen;
+    void access(uint64_t address, uint32_t, bool write) override {
+      CHECK_FALSE(write);
+      seen.push_back(address);
+    }
+  } plain;
+  const uint64_t a[3] = {5, 1, 9};
+  plain.reads(a, 3, 4);
+  CHECK(plain.seen == std::vector<uint64_t>{5, 1, 9});
 }
 
 TEST_CASE("Sampled runs equal the reference's sampled runs", "[sim]") {

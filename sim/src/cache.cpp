@@ -40,18 +40,14 @@ CacheLevel::CacheLevel(const LevelSpec& spec, uint64_t seed)
     }
   }
   tags_.assign(sets_ * ways_ + 16, kInvalid);
-  dirty_.assign(sets_ * ways_, 0);
-  mru_.assign(sets_, 0);
-  mru2_.assign(sets_, 0);
-  if (spec_.policy == Policy::lru || spec_.policy == Policy::fifo) {
-    if (ways_ <= 16) {
-      uint64_t identity = 0;
-      for (uint32_t w = 0; w < ways_; ++w) identity |= uint64_t{w} << (4 * w);
-      order_.assign(sets_, identity);
-      valid_.assign(sets_, 0);
-    } else {
-      stamp_.assign(sets_ * ways_, 0);
-    }
+  ordered_ = (spec_.policy == Policy::lru || spec_.policy == Policy::fifo) && ways_ <= 16;
+  if (ordered_) {
+    dirty_bits_.assign(sets_, 0);
+  } else {
+    dirty_.assign(sets_ * ways_, 0);
+    mru_.assign(sets_, 0);
+    mru2_.assign(sets_, 0);
+    if (spec_.policy == Policy::lru || spec_.policy == Policy::fifo) stamp_.assign(sets_ * ways_, 0);
   }
 }
 
@@ -61,7 +57,7 @@ void CacheLevel::clear() {
   std::fill(mru_.begin(), mru_.end(), 0);
   std::fill(mru2_.begin(), mru2_.end(), 0);
   std::fill(stamp_.begin(), stamp_.end(), 0);
-  std::fill(valid_.begin(), valid_.end(), 0);
+  std::fill(dirty_bits_.begin(), dirty_bits_.end(), 0);
   std::fill(plru_.begin(), plru_.end(), 0);
   std::fill(plru_words_.begin(), plru_words_.end(), 0);
   clock_ = 0;
@@ -105,16 +101,6 @@ uint32_t CacheLevel::plru_victim(uint64_t set) const {
 
 uint32_t CacheLevel::victim_way(uint64_t set) {
   const uint64_t base = set * ways_;
-  if (!order_.empty()) {
-    // The lowest empty way while there is one, else the last digit of the order: the least recent (lru)
-    // or the oldest fill (fifo).
-    if (valid_[set] < ways_) {
-      uint32_t w = 0;
-      while (tags_[base + w] != kInvalid) ++w;
-      return w;
-    }
-    return uint32_t(order_[set] >> (4 * (ways_ - 1))) & 15;
-  }
   if (spec_.policy == Policy::lru || spec_.policy == Policy::fifo) {
     // Empty ways have stamp 0 and every filled way a later one, so the first way with the smallest stamp
     // is the lowest empty way when there is one, else the oldest. Both loops vectorise.
@@ -127,76 +113,92 @@ uint32_t CacheLevel::victim_way(uint64_t set) {
   }
   for (uint32_t w = 0; w < ways_; ++w)
     if (tags_[base + w] == kInvalid) return w;
-  switch (spec_.policy) {
-    case Policy::lru:
-    case Policy::fifo:
-      return 0;  // handled above
-    case Policy::plru:
-      return plru_victim(set);
-    case Policy::random:
-      return uint32_t((static_cast<Uint128>(next_random()) * ways_) >> 64);
+  if (spec_.policy == Policy::plru) return plru_victim(set);
+  return uint32_t((static_cast<Uint128>(next_random()) * ways_) >> 64);
+}
+
+bool CacheLevel::lookup_deeper(uint64_t set, uint64_t line, bool write) {
+  const int found = find_way(set, line);
+  if (found < 0) return false;
+  const uint32_t p = uint32_t(found);
+  uint64_t* t = &tags_[set * ways_];
+  uint32_t bits = dirty_bits_[set];
+  if (spec_.policy == Policy::lru) {
+    for (uint32_t i = p; i > 0; --i) t[i] = t[i - 1];
+    t[0] = line;
+    if (bits) bits = move_bit_to_front(bits, p);
+    if (write) bits |= 1;
+  } else if (write) {
+    bits |= uint32_t{1} << p;
   }
-  return 0;
+  dirty_bits_[set] = bits;
+  return true;
 }
 
 CacheLevel::Victim CacheLevel::fill(uint64_t line, bool dirty) {
   const uint64_t set = set_of(line);
+  Victim v;
+  if (ordered_) {
+    // The last entry goes (an empty one while the set is not full); the rest move down by one.
+    uint64_t* t = &tags_[set * ways_];
+    const uint32_t last = ways_ - 1;
+    uint32_t bits = dirty_bits_[set];
+    if (t[last] != kInvalid) v = {true, t[last], ((bits >> last) & 1) != 0};
+    for (uint32_t i = last; i > 0; --i) t[i] = t[i - 1];
+    t[0] = line;
+    bits = (bits << 1) & ((uint32_t{2} << last) - 1);
+    dirty_bits_[set] = bits | (dirty ? 1 : 0);
+    return v;
+  }
   const uint32_t w = victim_way(set);
   const uint64_t i = set * ways_ + w;
-  Victim v;
   if (tags_[i] != kInvalid) v = {true, tags_[i], dirty_[i] != 0};
   tags_[i] = line;
   dirty_[i] = dirty ? 1 : 0;
-  switch (spec_.policy) {
-    case Policy::lru:
-    case Policy::fifo:
-      if (!order_.empty()) {
-        order_[set] = move_to_front(order_[set], w);
-        valid_[set] += v.valid ? 0 : 1;
-      } else {
-        stamp_[i] = ++clock_;
-      }
-      if (mru_[set] != w) mru2_[set] = mru_[set], mru_[set] = w;
-      break;
-    case Policy::plru:
-    case Policy::random:
-      touch(set, w);
-      break;
+  if (!stamp_.empty()) {
+    stamp_[i] = ++clock_;
+    if (mru_[set] != w) mru2_[set] = mru_[set], mru_[set] = w;
+  } else {
+    touch(set, w);
   }
   return v;
 }
 
 bool CacheLevel::remove(uint64_t line, bool* dirty) {
   const uint64_t set = set_of(line);
-  for (uint32_t w = 0; w < ways_; ++w) {
-    const uint64_t i = set * ways_ + w;
-    if (tags_[i] == line) {
-      if (dirty) *dirty = dirty_[i] != 0;
-      tags_[i] = kInvalid;
-      dirty_[i] = 0;
-      if (!stamp_.empty()) stamp_[i] = 0;
-      if (!valid_.empty()) --valid_[set];
-      return true;
-    }
+  const int found = find_way(set, line);
+  if (found < 0) return false;
+  const uint32_t w = uint32_t(found);
+  const uint64_t i = set * ways_ + w;
+  if (ordered_) {
+    // The entries after it move up; the empty entry goes last.
+    uint64_t* t = &tags_[set * ways_];
+    const uint32_t bits = dirty_bits_[set];
+    if (dirty) *dirty = ((bits >> w) & 1) != 0;
+    for (uint32_t k = w; k + 1 < ways_; ++k) t[k] = t[k + 1];
+    t[ways_ - 1] = kInvalid;
+    const uint32_t before = (uint32_t{1} << w) - 1;
+    dirty_bits_[set] = (bits & before) | ((bits >> 1) & ~before);
+    return true;
   }
-  return false;
+  if (dirty) *dirty = dirty_[i] != 0;
+  tags_[i] = kInvalid;
+  dirty_[i] = 0;
+  if (!stamp_.empty()) stamp_[i] = 0;
+  return true;
 }
 
 bool CacheLevel::mark_dirty(uint64_t line) {
   const uint64_t set = set_of(line);
-  for (uint32_t w = 0; w < ways_; ++w)
-    if (tags_[set * ways_ + w] == line) {
-      dirty_[set * ways_ + w] = 1;
-      return true;
-    }
-  return false;
+  const int found = find_way(set, line);
+  if (found < 0) return false;
+  if (ordered_)
+    dirty_bits_[set] |= uint32_t{1} << found;
+  else
+    dirty_[set * ways_ + uint32_t(found)] = 1;
+  return true;
 }
 
-bool CacheLevel::contains(uint64_t line) const {
-  const uint64_t set = set_of(line);
-  for (uint32_t w = 0; w < ways_; ++w)
-    if (tags_[set * ways_ + w] == line) return true;
-  return false;
-}
+bool CacheLevel::contains(uint64_t line) const { return find_way(set_of(line), line) >= 0; }
 
 }  // namespace raycurve::sim

@@ -259,6 +259,60 @@ void Hierarchy::classify(size_t level, uint64_t line, bool hit) {
     ++s.conflict;
 }
 
+void Hierarchy::reads(const uint64_t* addresses, size_t n, uint32_t size) {
+  CacheLevel& top = levels_[0];
+  const unsigned shift = top_shift_;
+  if (size == 0 || !top.ordered_ || !classifiers_.empty() || options_.sample_every != 1 ||
+      size > (uint64_t{1} << shift)) {
+    for (size_t i = 0; i < n; ++i) access(addresses[i], size, false);
+    return;
+  }
+  uint64_t* const tags = top.tags_.data();
+  uint32_t* const dirty_bits = top.dirty_bits_.data();
+  const uint64_t sets = top.sets_, mask = top.set_mask_;
+  const uint32_t ways = top.ways_;
+  const bool pow2 = top.sets_pow2_, lru = top.spec_.policy == Policy::lru;
+  uint64_t last = last_line_, count = 0;
+  bool any_new = false;
+  for (size_t i = 0; i < n; ++i) {
+    const uint64_t address = addresses[i];
+    const uint64_t line = address >> shift;
+    if (((address + (size - 1)) >> shift) != line || address + (size - 1) < address) [[unlikely]] {
+      // Two lines (an access never spans more, being no larger than one), or the top of the address space.
+      top_accesses_ += count, count = 0;
+      last_line_ = last;
+      access(address, size, false);
+      last = last_line_;
+      any_new = true;
+      continue;
+    }
+    ++count;
+    if (line == last) continue;
+    last = line;
+    any_new = true;
+    const uint64_t set = pow2 ? (line & mask) : line % sets;
+    uint64_t* t = tags + set * ways;
+    if (t[0] == line) continue;
+    if (ways > 1 && t[1] == line) {
+      if (lru) {
+        t[1] = t[0];
+        t[0] = line;
+        const uint32_t b = dirty_bits[set];
+        if (((b ^ (b >> 1)) & 1) != 0) dirty_bits[set] = b ^ 3;  // the two bits differ: swap them
+      }
+      continue;
+    }
+    if (top.lookup_deeper(set, line, false)) continue;
+    ++stats_[0].misses;
+    last_line_ = last;
+    top_missed(line, false);
+    last = last_line_;  // an inclusive level below may have invalidated it
+  }
+  top_accesses_ += count;
+  last_line_ = last;
+  if (any_new) last_dirty_ = false;
+}
+
 void Hierarchy::access_line_slow(uint64_t top_line, bool write) {
   const uint64_t address = top_line << top_shift_;
   if (options_.inclusion == Inclusion::exclusive)

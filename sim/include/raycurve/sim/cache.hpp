@@ -2,18 +2,28 @@
 //
 // Lines are addresses divided by the line size. The set of a line is line mod sets, so set counts that
 // are not powers of two work (a mask is used when they are). Policies:
-//   lru     least recently used (a per-way time stamp; the oldest goes)
+//   lru     least recently used: the least recent goes
 //   plru    tree pseudo-LRU: a binary tree over the ways (rounded up to a power of two) whose bits point
 //           away from the most recent access; a victim is found by following the bits, stepping into the
 //           other subtree where the pointed one holds no real way
-//   fifo    first in, first out (the stamp is set on fill only)
+//   fifo    first in, first out: the earliest filled goes, hits change nothing
 //   random  a seeded, reproducible uniform choice
-// Empty ways are always filled first, lowest way first.
+// Empty ways are always filled first.
+//
+// Up to 16 ways, lru and fifo keep each set's lines in order, most recent (lru) or latest filled (fifo)
+// first, with the empty entries last: a hit on the first entry (what rays do most) is one comparison, a
+// victim is the last entry, and a fill shifts the set by one, so neither needs a search. A per-set word
+// of dirty bits moves with the entries. Wider lru and fifo sets keep a time stamp per way (a hit writes
+// one stamp, a victim is the oldest); plru and random keep lines by way, lowest empty way filled first.
 #pragma once
 
 #include <bit>
 #include <cstdint>
 #include <vector>
+
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 
 #include "raycurve/sim/spec.hpp"
 
@@ -51,6 +61,27 @@ class CacheLevel {
   bool lookup(uint64_t line, bool write) {
     const uint64_t set = set_of(line);
     const uint64_t base = set * ways_;
+    if (ordered_) {
+      uint64_t* t = &tags_[base];
+      if (t[0] == line) {  // first already: nothing moves
+        if (write) dirty_bits_[set] |= 1;
+        return true;
+      }
+      uint32_t bits = dirty_bits_[set];
+      if (ways_ > 1 && t[1] == line) {  // second: rays alternate between two lines of a set
+        if (spec_.policy == Policy::lru) {
+          t[1] = t[0];
+          t[0] = line;
+          bits = (bits & ~3u) | ((bits & 1) << 1) | ((bits >> 1) & 1);
+          if (write) bits |= 1;
+        } else if (write) {
+          bits |= 2;
+        }
+        dirty_bits_[set] = bits;
+        return true;
+      }
+      return lookup_deeper(set, line, write);
+    }
     // The two most recently used ways first: rays revisit a few lines per set in turn.
     uint32_t w = mru_[set];
     if (tags_[base + w] == line) {  // already the most recent: no state changes
@@ -68,17 +99,6 @@ class CacheLevel {
     return true;
   }
 
-  // A hit on the most recently used way of the line's set: no replacement state changes in any policy
-  // (LRU: it is already the most recent; PLRU: the tree already points away from it; FIFO and random
-  // ignore hits), so only the dirty bit may. False means "not that way", not "a miss".
-  bool hit_most_recent(uint64_t line, bool write) {
-    const uint64_t set = set_of(line);
-    const uint64_t i = set * ways_ + mru_[set];
-    if (tags_[i] != line) return false;
-    if (write) dirty_[i] = 1;
-    return true;
-  }
-
   // Inserts a line that is not present, evicting if the set is full.
   Victim fill(uint64_t line, bool dirty);
   // Removes a line if present; returns whether it was, and its dirty bit.
@@ -89,6 +109,7 @@ class CacheLevel {
   void clear();
 
  private:
+  friend class Hierarchy;  // its batch loop reads the top level's ordered sets directly
   uint64_t set_of(uint64_t line) const { return sets_pow2_ ? (line & set_mask_) : line % sets_; }
   // The way holding `line` in `set`, or -1. Up to 16 ways the comparison runs without early exit, as a
   // bit mask the compiler vectorises; wider sets search linearly.
@@ -97,14 +118,23 @@ class CacheLevel {
     if (ways_ <= 16) {
       // Reads 16 tags whatever the ways: the ones past this set belong to other sets (or the padding at
       // the end) and never hold this line, since a line lives only in its own set.
+#if defined(__AVX512F__)
+      const __m512i key = _mm512_set1_epi64(int64_t(line));
+      const uint32_t mask = uint32_t(_mm512_cmpeq_epi64_mask(_mm512_loadu_si512(tags), key)) |
+                            uint32_t(_mm512_cmpeq_epi64_mask(_mm512_loadu_si512(tags + 8), key)) << 8;
+#else
       uint32_t mask = 0;
       for (uint32_t w = 0; w < 16; ++w) mask |= uint32_t(tags[w] == line) << w;
+#endif
       return mask ? std::countr_zero(mask) : -1;
     }
     for (uint32_t w = 0; w < ways_; ++w)
       if (tags[w] == line) return int(w);
     return -1;
   }
+  // An ordered set's search past its first two entries, and the move to the front (lru).
+  bool lookup_deeper(uint64_t set, uint64_t line, bool write);
+  // Way-indexed representations (stamped lru and fifo, plru, random) after a hit on `way`.
   void touch(uint64_t set, uint32_t way) {
     if (mru_[set] != way) {
       mru2_[set] = mru_[set];
@@ -112,10 +142,7 @@ class CacheLevel {
     }
     switch (spec_.policy) {
       case Policy::lru:
-        if (!order_.empty())
-          order_[set] = move_to_front(order_[set], way);
-        else
-          stamp_[set * ways_ + way] = ++clock_;
+        stamp_[set * ways_ + way] = ++clock_;
         break;
       case Policy::plru:
         if (!plru_words_.empty())
@@ -127,6 +154,11 @@ class CacheLevel {
       case Policy::random:
         break;
     }
+  }
+  // Dirty bits of an ordered set after the entry at p moved to the front.
+  static uint32_t move_bit_to_front(uint32_t bits, uint32_t p) {
+    const uint32_t before = (uint32_t{1} << p) - 1;
+    return (bits & ~(before | (uint32_t{1} << p))) | ((bits & before) << 1) | ((bits >> p) & 1);
   }
   void plru_touch(uint64_t set, uint32_t way);
   uint32_t plru_victim(uint64_t set) const;
@@ -141,21 +173,11 @@ class CacheLevel {
   uint64_t set_mask_;
   uint32_t plru_leaves_ = 1;    // ways rounded up to a power of two
   std::vector<uint64_t> tags_;  // sets * ways, then 16 invalid entries of padding for find_way
-  // Recency (lru) or fill order (fifo). Up to 16 ways: one word per set holding the way numbers as 4-bit
-  // digits, most recent first, updated with a few bit operations; wider sets: a time stamp per way.
-  std::vector<uint64_t> order_;
-  std::vector<uint32_t> valid_;  // per set, filled ways (with order_)
-  std::vector<uint64_t> stamp_;
-  static uint64_t move_to_front(uint64_t order, uint32_t way) {
-    constexpr uint64_t kOnes = 0x1111111111111111ULL, kHighs = 0x8888888888888888ULL;
-    const uint64_t x = order ^ (kOnes * way);
-    const unsigned p = unsigned(std::countr_zero((x - kOnes) & ~x & kHighs)) >> 2;  // the digit equal to way
-    const uint64_t before = (uint64_t{1} << (4 * p)) - 1;
-    const uint64_t after = p == 15 ? 0 : ~uint64_t{0} << (4 * (p + 1));
-    return (order & after) | ((order & before) << 4) | way;
-  }
-  std::vector<uint8_t> dirty_;
-  std::vector<uint32_t> mru_, mru2_;  // per set: the way used last, and the one before
+  bool ordered_ = false;       // lru or fifo, up to 16 ways: entries in order (see the top)
+  std::vector<uint32_t> dirty_bits_;  // ordered: per set, bit i for entry i
+  std::vector<uint64_t> stamp_;       // lru and fifo over 16 ways: per way, the time of the last use or fill
+  std::vector<uint8_t> dirty_;        // way-indexed: per way
+  std::vector<uint32_t> mru_, mru2_;  // way-indexed: per set, the way used last, and the one before
   // PLRU tree bits, heap order (node n: children 2n+1, 2n+2; bit 1 = the victim is to the right). Up to 64
   // leaves one word per set, where a touch is one masked update: path_mask_[w] covers the nodes on way w's
   // path and path_bits_[w] their new values; wider trees keep a byte per node.

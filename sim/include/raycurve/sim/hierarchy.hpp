@@ -68,6 +68,38 @@ class AccessSink {
  public:
   virtual ~AccessSink() = default;
   virtual void access(uint64_t address, uint32_t size, bool write) = 0;
+  // Reads of `size` bytes at each of addresses[0, n), in order: the same as n calls of access(), which
+  // is what it does unless a sink has a faster way (one call per batch rather than per access).
+  virtual void reads(const uint64_t* addresses, size_t n, uint32_t size) {
+    for (size_t i = 0; i < n; ++i) access(addresses[i], size, false);
+  }
+};
+
+// Gathers reads of one size for a sink and hands them over in batches through AccessSink::reads, in
+// order; whatever is left goes at flush() or destruction. Producers that issue one access at a time
+// (the renderer's traced loads) use it to spare a virtual call per access.
+class ReadBatch {
+ public:
+  ReadBatch(AccessSink* sink, uint32_t size) : sink_(sink), size_(size) {}
+  ReadBatch(const ReadBatch&) = delete;
+  ReadBatch& operator=(const ReadBatch&) = delete;
+  ~ReadBatch() { flush(); }
+  void read(uint64_t address) {
+    addresses_[count_++] = address;
+    if (count_ == kSize) [[unlikely]]
+      flush();
+  }
+  void flush() {
+    if (count_) sink_->reads(addresses_, count_, size_);
+    count_ = 0;
+  }
+
+ private:
+  static constexpr size_t kSize = 256;
+  AccessSink* sink_;
+  uint32_t size_;
+  size_t count_ = 0;
+  uint64_t addresses_[kSize];
 };
 
 class Hierarchy final : public AccessSink {
@@ -89,6 +121,9 @@ class Hierarchy final : public AccessSink {
       if (line == last) break;
     }
   }
+  // The top level's hits stay in one loop with its state in registers; anything else (misses, lines past
+  // the first of an access, classification, sampling, way-indexed policies) takes the path of access().
+  void reads(const uint64_t* addresses, size_t n, uint32_t size) override;
   void read(uint64_t address, uint32_t size = 1) { access(address, size, false); }
   void write(uint64_t address, uint32_t size = 1) { access(address, size, true); }
 

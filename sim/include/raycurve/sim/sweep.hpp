@@ -65,6 +65,10 @@ class LruSweep final : public AccessSink {
     }
   }
 
+  void reads(const uint64_t* addresses, size_t n, uint32_t size) override {
+    for (size_t i = 0; i < n; ++i) access(addresses[i], size, false);
+  }
+
   // Runs the lines gathered so far through the stacks (results() does it too).
   void flush();
   // In the order of the spec: sizes outer, ways inner.
