@@ -124,8 +124,7 @@ bool CacheLevel::lookup_deeper(uint64_t set, uint64_t line, bool write) {
   uint64_t* t = &tags_[set * ways_];
   uint32_t bits = dirty_bits_[set];
   if (spec_.policy == Policy::lru) {
-    for (uint32_t i = p; i > 0; --i) t[i] = t[i - 1];
-    t[0] = line;
+    insert_first(t, p, line);
     if (bits) bits = move_bit_to_front(bits, p);
     if (write) bits |= 1;
   } else if (write) {
@@ -144,8 +143,7 @@ CacheLevel::Victim CacheLevel::fill(uint64_t line, bool dirty) {
     const uint32_t last = ways_ - 1;
     uint32_t bits = dirty_bits_[set];
     if (t[last] != kInvalid) v = {true, t[last], ((bits >> last) & 1) != 0};
-    for (uint32_t i = last; i > 0; --i) t[i] = t[i - 1];
-    t[0] = line;
+    insert_first(t, last, line);
     bits = (bits << 1) & ((uint32_t{2} << last) - 1);
     dirty_bits_[set] = bits | (dirty ? 1 : 0);
     return v;

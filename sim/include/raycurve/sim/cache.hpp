@@ -155,6 +155,28 @@ class CacheLevel {
         break;
     }
   }
+  // An ordered set's entries 0..p-1 move down by one and `line` goes first (the entry at p, a hit moving
+  // to the front or a fill's victim, is overwritten). Past 8 ways two AVX-512 registers of the set's 16
+  // entries do it, where the compiler targets them: the entries past p (and past the set, or the
+  // padding) are stored back unchanged.
+  static void insert_first(uint64_t* t, uint32_t p, uint64_t line) {
+#if defined(__AVX512F__)
+    // Lane i of a two-register permute takes lane i-1; index 8 is the other register's lane 0.
+    const __m512i down = _mm512_set_epi64(14, 13, 12, 11, 10, 9, 8, 7);
+    const __m512i v0 = _mm512_loadu_si512(t);
+    const uint32_t take = (uint32_t{2} << p) - 1;  // entries 0..p take their predecessor
+    const __m512i first = _mm512_permutex2var_epi64(_mm512_set1_epi64(int64_t(line)), down, v0);
+    _mm512_storeu_si512(t, _mm512_mask_blend_epi64(__mmask8(take), v0, first));
+    if (p >= 8) {
+      const __m512i v1 = _mm512_loadu_si512(t + 8);
+      const __m512i second = _mm512_permutex2var_epi64(v0, down, v1);
+      _mm512_storeu_si512(t + 8, _mm512_mask_blend_epi64(__mmask8(take >> 8), v1, second));
+    }
+#else
+    for (uint32_t i = p; i > 0; --i) t[i] = t[i - 1];
+    t[0] = line;
+#endif
+  }
   // Dirty bits of an ordered set after the entry at p moved to the front.
   static uint32_t move_bit_to_front(uint32_t bits, uint32_t p) {
     const uint32_t before = (uint32_t{1} << p) - 1;
