@@ -14,6 +14,8 @@
 //   sweep/thesis                the thesis sweep (sizes 1K..512K x ways 1,2,4, 16-byte lines), one pass
 //   sweep/one_config            one of its configurations (32K, 4 ways) simulated alone by the hierarchy:
 //                               the baseline of the "sweep at most 2x one configuration" target
+//   sweep/.../batches           the same two fed through AccessSink::reads in batches of 256, as the
+//                               renderer feeds them
 //   sweep/one_set_count         the same configuration through the sweep's own stack pass (hits and
 //                               misses only): the cost of one of the sweep's 12 set counts
 //   sample/<N>                  L1+L2 LRU simulating 1/N of the sets; l1_error and l2_error are the
@@ -86,7 +88,8 @@ void feed(Sim& sim, const std::vector<uint64_t>& trace) {
 // The same through the batch interface, in batches of 256 as the renderer's traced loads send them.
 template <class Sim>
 void feed_batches(Sim& sim, const std::vector<uint64_t>& trace) {
-  for (size_t i = 0; i < trace.size(); i += 256) sim.reads(&trace[i], std::min<size_t>(256, trace.size() - i), 4);
+  for (size_t i = 0; i < trace.size(); i += 256)
+    sim.reads(&trace[i], std::min<size_t>(256, trace.size() - i), 4);
   benchmark::DoNotOptimize(&sim);
 }
 
@@ -193,6 +196,25 @@ void sweep_one_config(benchmark::State& state) {
   items(state, image_order());
 }
 
+void sweep_thesis_batches(benchmark::State& state) {
+  const SweepSpec spec = parse_sweep("sizes=1K..512K,ways=1,2,4,line=16");
+  for (auto _ : state) {
+    LruSweep sweep(spec);
+    feed_batches(sweep, image_order());
+  }
+  items(state, image_order());
+}
+
+void sweep_one_config_batches(benchmark::State& state) {
+  HierarchyOptions o;
+  o.classify_misses = false;
+  for (auto _ : state) {
+    Hierarchy sim({parse_level_spec("c=32K:4:16")}, o);
+    feed_batches(sim, image_order());
+  }
+  items(state, image_order());
+}
+
 void sweep_one_set_count(benchmark::State& state) {
   const SweepSpec spec = parse_sweep("sizes=32K,ways=4,line=16");
   for (auto _ : state) {
@@ -249,6 +271,8 @@ BENCHMARK_CAPTURE(hierarchy, scattered, "lru", false, true)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(sweep_thesis)->Name("sweep/thesis")->Unit(benchmark::kMillisecond);
 BENCHMARK(sweep_one_config)->Name("sweep/one_config")->Unit(benchmark::kMillisecond);
+BENCHMARK(sweep_thesis_batches)->Name("sweep/thesis/batches")->Unit(benchmark::kMillisecond);
+BENCHMARK(sweep_one_config_batches)->Name("sweep/one_config/batches")->Unit(benchmark::kMillisecond);
 BENCHMARK(sweep_one_set_count)->Name("sweep/one_set_count")->Unit(benchmark::kMillisecond);
 BENCHMARK(sample)->Name("sample")->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond);
 

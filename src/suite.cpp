@@ -204,8 +204,7 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
     }
     sim_json[sim::policy_name(p)] = levels;
     mpfa[sim::policy_name(p)] = per;
-    if (levels.contains("L1") && measured_median.count("l1d_fills") &&
-        measured_median["l1d_fills"] > 0) {
+    if (levels.contains("L1") && measured_median.count("l1d_fills") && measured_median["l1d_fills"] > 0) {
       const double sim_l1 = double(levels["L1"]["misses"].get<uint64_t>());
       err[sim::policy_name(p)] = {
           {"L1_vs_l1d_fills", (sim_l1 - measured_median["l1d_fills"]) / measured_median["l1d_fills"]}};
@@ -246,7 +245,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
                            {"suite",
                             {{"repetitions", o.repetitions},
                              {"warmup_renders", 1},
-                            {"empty_region_subtracted", true},
+                             {"empty_region_subtracted", true},
                              {"threads", 1},
                              {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)}}}};
   out.context_additions["counters"]["self_check"] = to_json(check);

@@ -56,9 +56,9 @@ const std::vector<std::pair<std::string, std::vector<Access>>>& traces() {
 
 TEST_CASE("The fast hierarchy equals the reference for every policy, associativity and set count", "[sim]") {
   // Up to 16 ways lru and fifo keep sets in order, wider ones stamp ways: both sides of 16 are here.
-  const char* l1s[] = {"L1=1K:1:64",   "L1=3K:1:64",    "L1=2K:2:32",   "L1=48K:12:64", "L1=4K:full:64",
-                       "L1=6K:3:64",   "L1=1280:5:64",  "L1=4K:8:16",   "L1=2K:16:64",  "L1=3264:17:64",
-                       "L1=4K:16:128", "L1=2176:17:128"};
+  const char* l1s[] = {"L1=1K:1:64",    "L1=3K:1:64",    "L1=2K:2:32",   "L1=48K:12:64",
+                       "L1=4K:full:64", "L1=6K:3:64",    "L1=1280:5:64", "L1=4K:8:16",
+                       "L1=2K:16:64",   "L1=3264:17:64", "L1=4K:16:128", "L1=2176:17:128"};
   for (const char* l1 : l1s)
     for (const char* policy : {"lru", "plru", "fifo", "random"}) {
       const std::string spec = std::string(l1) + ":" + policy;
@@ -122,12 +122,16 @@ TEST_CASE("Batched reads equal one access at a time in every configuration", "[s
   std::vector<Access> edges;
   for (uint64_t i = 0; i < 3000; ++i)
     edges.push_back({(i * 2654435761u) % (1 << 16), uint32_t(1 + i % 130), AccessKind::read});
-  for (uint64_t i = 0; i < 40; ++i) edges.push_back({~uint64_t{0} - i * 7, uint32_t(1 + i % 9), AccessKind::read});
+  for (uint64_t i = 0; i < 40; ++i)
+    edges.push_back({~uint64_t{0} - i * 7, uint32_t(1 + i % 9), AccessKind::read});
   all.push_back({"edges", edges});
   const std::vector<std::vector<LevelSpec>> hierarchies = {
-      specs({"L1=48K:12:64", "L2=1M:8:64"}),         specs({"L1=2K:4:64:fifo", "L2=16K:8:64"}),
-      specs({"L1=1K:1:64", "L2=8K:4:64"}),           specs({"L1=2K:2:64:plru", "L2=12K:6:64:random"}),
-      specs({"L1=3264:17:64", "L2=64K:8:64"}),       specs({"L1=1K:2:32", "L2=8K:4:128"}),
+      specs({"L1=48K:12:64", "L2=1M:8:64"}),
+      specs({"L1=2K:4:64:fifo", "L2=16K:8:64"}),
+      specs({"L1=1K:1:64", "L2=8K:4:64"}),
+      specs({"L1=2K:2:64:plru", "L2=12K:6:64:random"}),
+      specs({"L1=3264:17:64", "L2=64K:8:64"}),
+      specs({"L1=1K:2:32", "L2=8K:4:128"}),
       specs({"L1=3K:3:64", "L2=12K:4:64", "L3=48K:12:64"}),
   };
   for (const auto& h : hierarchies)

@@ -55,10 +55,9 @@ TEST_CASE("One sweep pass equals simulating every configuration alone", "[sweep]
   // The thesis sweep (set counts in a chain of doublings, run in pairs); non-powers of two and a depth
   // past the unrolled ones; depths 2 and 1 only; set counts that do not divide each other (16 and 24
   // sets, so no line may skip a finer set count); one set count alone.
-  for (const char* text :
-       {"sizes=1K..512K,ways=1,2,4,line=16", "sizes=3K,6K,48K,ways=1,3,12,line=64",
-        "sizes=2K..64K,ways=1,2,line=32", "sizes=1K,1536,ways=1,4,line=16", "sizes=48K,ways=12,line=64",
-        "sizes=4K..32K,ways=8,line=16"}) {
+  for (const char* text : {"sizes=1K..512K,ways=1,2,4,line=16", "sizes=3K,6K,48K,ways=1,3,12,line=64",
+                           "sizes=2K..64K,ways=1,2,line=32", "sizes=1K,1536,ways=1,4,line=16",
+                           "sizes=48K,ways=12,line=64", "sizes=4K..32K,ways=8,line=16"}) {
     const SweepSpec spec = parse_sweep(text);
     for (const auto& trace : traces) {
       LruSweep sweep(spec);
@@ -83,5 +82,36 @@ TEST_CASE("Sweep results may be read mid-stream and the pass goes on exactly", "
       prefix.push_back(a);
     }
     check_against_alone(sweep, prefix, "after " + std::to_string(cut) + " accesses");
+  }
+}
+
+TEST_CASE("Sweep reads in batches equal one access at a time", "[sweep]") {
+  std::vector<Access> edges;  // reads straddling lines, larger than a line, and at the top of the space
+  for (uint64_t i = 0; i < 3000; ++i)
+    edges.push_back({(i * 2654435761u) % (1 << 16), uint32_t(1 + i % 70), AccessKind::read});
+  for (uint64_t i = 0; i < 40; ++i)
+    edges.push_back({~uint64_t{0} - i * 7, uint32_t(1 + i % 9), AccessKind::read});
+  for (const auto& trace : {ray_trace(60, 5), edges}) {
+    const SweepSpec spec = parse_sweep("sizes=1K..64K,ways=1,2,4,line=16");
+    LruSweep one(spec), batched(spec);
+    replay(one, trace);
+    std::vector<uint64_t> pending;
+    uint32_t size = 0;
+    for (const Access& a : trace) {
+      if (a.size != size || pending.size() == 300) {
+        batched.reads(pending.data(), pending.size(), size);
+        pending.clear();
+      }
+      size = a.size;
+      pending.push_back(a.address);
+    }
+    batched.reads(pending.data(), pending.size(), size);
+    const auto a = one.results(), b = batched.results();
+    REQUIRE(a.size() == b.size());
+    for (size_t i = 0; i < a.size(); ++i) {
+      INFO(a[i].size << " bytes " << a[i].ways << " ways");
+      CHECK(a[i].accesses == b[i].accesses);
+      CHECK(a[i].misses == b[i].misses);
+    }
   }
 }

@@ -197,6 +197,8 @@ bool CacheLevel::mark_dirty(uint64_t line) {
   return true;
 }
 
-bool CacheLevel::contains(uint64_t line) const { return find_way(set_of(line), line) >= 0; }
+bool CacheLevel::contains(uint64_t line) const {
+  return find_way(set_of(line), line) >= 0;
+}
 
 }  // namespace raycurve::sim

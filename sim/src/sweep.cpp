@@ -100,7 +100,9 @@ namespace {
 // Counts of one batch by distance, packed: 16-bit field i counts the accesses at a distance under i + 1
 // (a batch has fewer than 2^16 lines), so that an access costs one addition whatever its distance.
 template <uint32_t D>
-constexpr uint64_t kEveryField = D == 1 ? 0x1 : D == 2 ? 0x10001 : 0x0001000100010001;
+constexpr uint64_t kEveryField = D == 1   ? 0x1
+                                 : D == 2 ? 0x10001
+                                          : 0x0001000100010001;
 
 // One access to a stack of a fixed depth D <= 4 (most recent first): moves the line to the front and
 // counts it in `below`. Returns whether the line was already the most recent, when nothing moves. Slot i
@@ -238,6 +240,38 @@ size_t LruSweep::Group::run_with(Group& next, uint64_t* lines, size_t n, bool dr
     default:
       return pick(std::integral_constant<uint32_t, 4>{});
   }
+}
+
+void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
+  if (size == 0) return;
+  const unsigned shift = shift_;
+  uint64_t previous = previous_, repeats = 0, count = 0;
+  uint64_t* const pending = pending_.data();
+  size_t pending_count = pending_count_;
+  for (size_t i = 0; i < n; ++i) {
+    const uint64_t address = addresses[i];
+    const uint64_t end = address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
+    const uint64_t last = end >> shift;
+    for (uint64_t line = address >> shift;; ++line) {
+      ++count;
+      if (line != previous) {
+        previous = line;
+        pending[pending_count++] = line;
+        if (pending_count == kBatch) [[unlikely]] {
+          pending_count_ = pending_count;
+          flush();
+          pending_count = 0;
+        }
+      } else {
+        ++repeats;
+      }
+      if (line == last) break;
+    }
+  }
+  pending_count_ = pending_count;
+  previous_ = previous;
+  repeats_ += repeats;
+  accesses_ += count;
 }
 
 void LruSweep::flush() {

@@ -193,9 +193,9 @@ class CacheLevel {
   unsigned line_shift_;
   bool sets_pow2_;
   uint64_t set_mask_;
-  uint32_t plru_leaves_ = 1;    // ways rounded up to a power of two
-  std::vector<uint64_t> tags_;  // sets * ways, then 16 invalid entries of padding for find_way
-  bool ordered_ = false;       // lru or fifo, up to 16 ways: entries in order (see the top)
+  uint32_t plru_leaves_ = 1;          // ways rounded up to a power of two
+  std::vector<uint64_t> tags_;        // sets * ways, then 16 invalid entries of padding for find_way
+  bool ordered_ = false;              // lru or fifo, up to 16 ways: entries in order (see the top)
   std::vector<uint32_t> dirty_bits_;  // ordered: per set, bit i for entry i
   std::vector<uint64_t> stamp_;       // lru and fifo over 16 ways: per way, the time of the last use or fill
   std::vector<uint8_t> dirty_;        // way-indexed: per way

@@ -65,9 +65,8 @@ class LruSweep final : public AccessSink {
     }
   }
 
-  void reads(const uint64_t* addresses, size_t n, uint32_t size) override {
-    for (size_t i = 0; i < n; ++i) access(addresses[i], size, false);
-  }
+  // As access() for each, with the repeat check and the gathering in one loop over the batch.
+  void reads(const uint64_t* addresses, size_t n, uint32_t size) override;
 
   // Runs the lines gathered so far through the stacks (results() does it too).
   void flush();
