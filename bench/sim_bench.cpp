@@ -2,9 +2,11 @@
 // scanline order, each sample reading a trilinear footprint:
 //   image order: 96x96 orthographic rays in image (scanline) order along a tilted direction, as a
 //                raycaster casts them (about 19 M accesses, much reuse between neighbouring rays);
-//   scattered:   1500 rays from random points in random directions (about 2.3 M accesses, little reuse).
+//   scattered:   1500 rays from random points in random directions (about 2.3 M accesses, little reuse);
+//   rendered:    a real traced render: the brain in Hilbert order, tricubic with gradients, 64x64 rays.
 // Benchmarks:
-//   plain_c/lru[/scattered]     the common design of a C simulator: per set a tag array in recency order,
+//   plain_c/lru[/scattered|/rendered]  the common design of a C simulator: per set a tag array in recency
+//   order,
 //                               linear search, array shift; the baseline of the 5x target
 //   reference/lru               the plain reference simulator of the tests (same design, every feature)
 //   hierarchy/<policy>[/scattered]  raycurve::sim, L1=48K:12:64 + L2=1M:8:64, no miss classification
@@ -27,9 +29,13 @@
 #include <string>
 #include <vector>
 
+#include "raycurve/error.hpp"
 #include "raycurve/random.hpp"
+#include "raycurve/render.hpp"
 #include "raycurve/sim/hierarchy.hpp"
 #include "raycurve/sim/sweep.hpp"
+#include "raycurve/transfer.hpp"
+#include "raycurve/volume_io.hpp"
 #include "reference_sim.hpp"
 
 namespace {
@@ -71,6 +77,37 @@ const std::vector<uint64_t>& scattered() {
         footprint(tr, px, py, pz);
     }
     return tr;
+  }();
+  return t;
+}
+
+// Keeps the addresses of a traced render.
+class Recorder final : public AccessSink {
+ public:
+  void access(uint64_t address, uint32_t, bool) override { addresses.push_back(address); }
+  std::vector<uint64_t> addresses;
+};
+
+// A real render's voxel fetches: the brain (or the engine where the brain file is not installed), Hilbert
+// layout, float voxels, tricubic filter with central-difference gradients, camera 0, 64x64 rays.
+const std::vector<uint64_t>& rendered() {
+  static const std::vector<uint64_t> t = [] {
+    raycurve::ScalarField field;
+    std::string scene = "brain";
+    try {
+      field = raycurve::load_scene(scene);
+    } catch (const raycurve::InputError&) {
+      scene = "engine";
+      field = raycurve::load_scene(scene);
+    }
+    raycurve::RenderOptions o;
+    o.filter = raycurve::Filter::tricubic;
+    o.gradient = raycurve::GradientMode::central;
+    o.width = o.height = 64;
+    Recorder r;
+    raycurve::render_field(field, raycurve::LayoutKind::hilbert, 8, raycurve::VoxelFormat::f32, o,
+                           raycurve::TransferFunction::for_scene(scene), &r);
+    return r.addresses;
   }();
   return t;
 }
@@ -136,6 +173,27 @@ struct PlainHierarchy {
 
 std::vector<LevelSpec> l1_l2(const std::string& policy) {
   return {parse_level_spec("L1=48K:12:64:" + policy), parse_level_spec("L2=1M:8:64:" + policy)};
+}
+
+void plain_lru_rendered(benchmark::State& state) {
+  for (auto _ : state) {
+    PlainHierarchy sim;
+    feed(sim, rendered());
+  }
+  items(state, rendered());
+}
+
+void hierarchy_rendered(benchmark::State& state, bool batches) {
+  HierarchyOptions o;
+  o.classify_misses = false;
+  for (auto _ : state) {
+    Hierarchy sim(l1_l2("lru"), o);
+    if (batches)
+      feed_batches(sim, rendered());
+    else
+      feed(sim, rendered());
+  }
+  items(state, rendered());
 }
 
 void plain_lru(benchmark::State& state, bool scatter) {
@@ -269,6 +327,13 @@ BENCHMARK_CAPTURE(plain_lru, scattered, true)->Name("plain_c/lru/scattered")->Un
 BENCHMARK_CAPTURE(hierarchy, scattered, "lru", false, true)
     ->Name("hierarchy/lru/scattered")
     ->Unit(benchmark::kMillisecond);
+BENCHMARK(plain_lru_rendered)->Name("plain_c/lru/rendered")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy_rendered, one, false)
+    ->Name("hierarchy/lru/rendered")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy_rendered, batches, true)
+    ->Name("hierarchy/lru/rendered/batches")
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(sweep_thesis)->Name("sweep/thesis")->Unit(benchmark::kMillisecond);
 BENCHMARK(sweep_one_config)->Name("sweep/one_config")->Unit(benchmark::kMillisecond);
 BENCHMARK(sweep_thesis_batches)->Name("sweep/thesis/batches")->Unit(benchmark::kMillisecond);
@@ -279,6 +344,7 @@ BENCHMARK(sample)->Name("sample")->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Unit(benchm
 int main(int argc, char** argv) {
   image_order();  // build the traces before any timing
   scattered();
+  rendered();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

@@ -106,7 +106,10 @@ constexpr uint64_t kEveryField = D == 1   ? 0x1
 
 // One access to a stack of a fixed depth D <= 4 (most recent first): moves the line to the front and
 // counts it in `below`. Returns whether the line was already the most recent, when nothing moves. Slot i
-// takes its predecessor's line unless the line was found above it.
+// takes its predecessor's line unless the line was found above it. The compiler turns these into
+// branches, which is what makes it fast: a predicted branch lets the next access to the same set go
+// ahead without waiting on this one's loads, where a branch-free update (tried) chained every access of
+// a set to the one before and ran 2.5x slower.
 template <uint32_t D>
 inline bool stack_access(uint64_t* s, uint64_t line, uint64_t& below) {
   static_assert(D == 1 || D == 2 || D == 4);
