@@ -3,7 +3,7 @@
 //   image order: 96x96 orthographic rays in image (scanline) order along a tilted direction, as a
 //                raycaster casts them (about 19 M accesses, much reuse between neighbouring rays);
 //   scattered:   1500 rays from random points in random directions (about 2.3 M accesses, little reuse);
-//   rendered:    a real traced render: the brain in Hilbert order, tricubic with gradients, 64x64 rays.
+//   rendered:    a real traced render: the brain in Hilbert order, tricubic with gradients, 32x32 rays.
 // Benchmarks:
 //   plain_c/lru[/scattered|/rendered]  the common design of a C simulator: per set a tag array in recency
 //   order,
@@ -89,7 +89,7 @@ class Recorder final : public AccessSink {
 };
 
 // A real render's voxel fetches: the brain (or the engine where the brain file is not installed), Hilbert
-// layout, float voxels, tricubic filter with central-difference gradients, camera 0, 64x64 rays.
+// layout, float voxels, tricubic filter with central-difference gradients, camera 0, 32x32 rays.
 const std::vector<uint64_t>& rendered() {
   static const std::vector<uint64_t> t = [] {
     raycurve::ScalarField field;
@@ -103,7 +103,7 @@ const std::vector<uint64_t>& rendered() {
     raycurve::RenderOptions o;
     o.filter = raycurve::Filter::tricubic;
     o.gradient = raycurve::GradientMode::central;
-    o.width = o.height = 64;
+    o.width = o.height = 32;
     Recorder r;
     raycurve::render_field(field, raycurve::LayoutKind::hilbert, 8, raycurve::VoxelFormat::f32, o,
                            raycurve::TransferFunction::for_scene(scene), &r);
