@@ -291,17 +291,7 @@ void Hierarchy::reads(const uint64_t* addresses, size_t n, uint32_t size) {
     last = line;
     any_new = true;
     const uint64_t set = pow2 ? (line & mask) : line % sets;
-    uint64_t* t = tags + set * ways;
-    if (t[0] == line) continue;
-    if (ways > 1 && t[1] == line) {
-      if (lru) {
-        t[1] = t[0];
-        t[0] = line;
-        const uint32_t b = dirty_bits[set];
-        if (((b ^ (b >> 1)) & 1) != 0) dirty_bits[set] = b ^ 3;  // the two bits differ: swap them
-      }
-      continue;
-    }
+    if (CacheLevel::hit_first_two(tags + set * ways, dirty_bits + set, line, ways, lru, false)) continue;
     if (top.lookup_deeper(set, line, false)) continue;
     ++stats_[0].misses;
     last_line_ = last;

@@ -61,27 +61,10 @@ class CacheLevel {
   bool lookup(uint64_t line, bool write) {
     const uint64_t set = set_of(line);
     const uint64_t base = set * ways_;
-    if (ordered_) {
-      uint64_t* t = &tags_[base];
-      if (t[0] == line) {  // first already: nothing moves
-        if (write) dirty_bits_[set] |= 1;
-        return true;
-      }
-      uint32_t bits = dirty_bits_[set];
-      if (ways_ > 1 && t[1] == line) {  // second: rays alternate between two lines of a set
-        if (spec_.policy == Policy::lru) {
-          t[1] = t[0];
-          t[0] = line;
-          bits = (bits & ~3u) | ((bits & 1) << 1) | ((bits >> 1) & 1);
-          if (write) bits |= 1;
-        } else if (write) {
-          bits |= 2;
-        }
-        dirty_bits_[set] = bits;
-        return true;
-      }
-      return lookup_deeper(set, line, write);
-    }
+    if (ordered_)
+      return hit_first_two(&tags_[base], &dirty_bits_[set], line, ways_, spec_.policy == Policy::lru,
+                           write) ||
+             lookup_deeper(set, line, write);
     // The two most recently used ways first: rays revisit a few lines per set in turn.
     uint32_t w = mru_[set];
     if (tags_[base + w] == line) {  // already the most recent: no state changes
@@ -131,6 +114,27 @@ class CacheLevel {
     for (uint32_t w = 0; w < ways_; ++w)
       if (tags[w] == line) return int(w);
     return -1;
+  }
+  // An ordered set's hit on its first two entries (rays mostly find their line first in its set, or
+  // alternate between two lines of a set): the second moves first under lru, its dirty bit with it.
+  // False when the line is in neither. `bits` is the set's word of dirty bits.
+  static bool hit_first_two(uint64_t* t, uint32_t* bits, uint64_t line, uint32_t ways, bool lru, bool write) {
+    if (t[0] == line) {
+      if (write) *bits |= 1;
+      return true;
+    }
+    if (ways < 2 || t[1] != line) return false;
+    if (lru) {
+      t[1] = t[0];
+      t[0] = line;
+      const uint32_t b = *bits;
+      uint32_t moved = ((b ^ (b >> 1)) & 1) != 0 ? b ^ 3 : b;  // bits 0 and 1 swapped
+      if (write) moved |= 1;
+      if (moved != b) *bits = moved;
+    } else if (write) {
+      *bits |= 2;
+    }
+    return true;
   }
   // An ordered set's search past its first two entries, and the move to the front (lru).
   bool lookup_deeper(uint64_t set, uint64_t line, bool write);

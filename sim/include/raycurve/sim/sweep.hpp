@@ -65,7 +65,8 @@ class LruSweep final : public AccessSink {
     }
   }
 
-  // As access() for each, with the repeat check and the gathering in one loop over the batch.
+  // As access() for each, with the repeat check and the gathering in one loop over the batch. (One body
+  // for both, access() calling it with one address, measured 1.7x slower one access at a time.)
   void reads(const uint64_t* addresses, size_t n, uint32_t size) override;
 
   // Runs the lines gathered so far through the stacks (results() does it too).
