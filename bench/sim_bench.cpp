@@ -112,8 +112,10 @@ const std::vector<uint64_t>& rendered() {
   return t;
 }
 
-const std::vector<uint64_t>& trace_of(bool scatter) {
-  return scatter ? scattered() : image_order();
+enum class Trace { image, scattered, rendered };
+
+const std::vector<uint64_t>& trace_of(Trace t) {
+  return t == Trace::scattered ? scattered() : t == Trace::rendered ? rendered() : image_order();
 }
 
 template <class Sim>
@@ -128,6 +130,15 @@ void feed_batches(Sim& sim, const std::vector<uint64_t>& trace) {
   for (size_t i = 0; i < trace.size(); i += 256)
     sim.reads(&trace[i], std::min<size_t>(256, trace.size() - i), 4);
   benchmark::DoNotOptimize(&sim);
+}
+
+// One access at a time, or in batches.
+template <class Sim>
+void feed(Sim& sim, const std::vector<uint64_t>& trace, bool batches) {
+  if (batches)
+    feed_batches(sim, trace);
+  else
+    feed(sim, trace);
 }
 
 void items(benchmark::State& state, const std::vector<uint64_t>& trace) {
@@ -175,33 +186,12 @@ std::vector<LevelSpec> l1_l2(const std::string& policy) {
   return {parse_level_spec("L1=48K:12:64:" + policy), parse_level_spec("L2=1M:8:64:" + policy)};
 }
 
-void plain_lru_rendered(benchmark::State& state) {
+void plain_lru(benchmark::State& state, Trace trace) {
   for (auto _ : state) {
     PlainHierarchy sim;
-    feed(sim, rendered());
+    feed(sim, trace_of(trace));
   }
-  items(state, rendered());
-}
-
-void hierarchy_rendered(benchmark::State& state, bool batches) {
-  HierarchyOptions o;
-  o.classify_misses = false;
-  for (auto _ : state) {
-    Hierarchy sim(l1_l2("lru"), o);
-    if (batches)
-      feed_batches(sim, rendered());
-    else
-      feed(sim, rendered());
-  }
-  items(state, rendered());
-}
-
-void plain_lru(benchmark::State& state, bool scatter) {
-  for (auto _ : state) {
-    PlainHierarchy sim;
-    feed(sim, trace_of(scatter));
-  }
-  items(state, trace_of(scatter));
+  items(state, trace_of(trace));
 }
 
 void reference_lru(benchmark::State& state) {
@@ -214,61 +204,32 @@ void reference_lru(benchmark::State& state) {
   items(state, image_order());
 }
 
-void hierarchy(benchmark::State& state, const char* policy, bool classify, bool scatter) {
+void hierarchy(benchmark::State& state, const char* policy, bool classify, Trace trace, bool batches) {
   HierarchyOptions o;
   o.classify_misses = classify;
   for (auto _ : state) {
     Hierarchy sim(l1_l2(policy), o);
-    feed(sim, trace_of(scatter));
+    feed(sim, trace_of(trace), batches);
   }
-  items(state, trace_of(scatter));
+  items(state, trace_of(trace));
 }
 
-void hierarchy_batches(benchmark::State& state, const char* policy, bool scatter) {
-  HierarchyOptions o;
-  o.classify_misses = false;
-  for (auto _ : state) {
-    Hierarchy sim(l1_l2(policy), o);
-    feed_batches(sim, trace_of(scatter));
-  }
-  items(state, trace_of(scatter));
-}
-
-void sweep_thesis(benchmark::State& state) {
+void sweep_thesis(benchmark::State& state, bool batches) {
   const SweepSpec spec = parse_sweep("sizes=1K..512K,ways=1,2,4,line=16");
   for (auto _ : state) {
     LruSweep sweep(spec);
-    feed(sweep, image_order());
+    feed(sweep, image_order(), batches);
   }
   items(state, image_order());
   state.counters["configurations"] = double(spec.sizes.size() * spec.ways.size());
 }
 
-void sweep_one_config(benchmark::State& state) {
+void sweep_one_config(benchmark::State& state, bool batches) {
   HierarchyOptions o;
   o.classify_misses = false;
   for (auto _ : state) {
     Hierarchy sim({parse_level_spec("c=32K:4:16")}, o);
-    feed(sim, image_order());
-  }
-  items(state, image_order());
-}
-
-void sweep_thesis_batches(benchmark::State& state) {
-  const SweepSpec spec = parse_sweep("sizes=1K..512K,ways=1,2,4,line=16");
-  for (auto _ : state) {
-    LruSweep sweep(spec);
-    feed_batches(sweep, image_order());
-  }
-  items(state, image_order());
-}
-
-void sweep_one_config_batches(benchmark::State& state) {
-  HierarchyOptions o;
-  o.classify_misses = false;
-  for (auto _ : state) {
-    Hierarchy sim({parse_level_spec("c=32K:4:16")}, o);
-    feed_batches(sim, image_order());
+    feed(sim, image_order(), batches);
   }
   items(state, image_order());
 }
@@ -305,39 +266,47 @@ void sample(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK_CAPTURE(plain_lru, image, false)->Name("plain_c/lru")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(plain_lru, image, Trace::image)->Name("plain_c/lru")->Unit(benchmark::kMillisecond);
 BENCHMARK(reference_lru)->Name("reference/lru")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy, lru, "lru", false, false)->Name("hierarchy/lru")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy_batches, lru, "lru", false)
+BENCHMARK_CAPTURE(hierarchy, lru, "lru", false, Trace::image, false)
+    ->Name("hierarchy/lru")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, lru_batches, "lru", false, Trace::image, true)
     ->Name("hierarchy/lru/batches")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy, plru, "plru", false, false)
+BENCHMARK_CAPTURE(hierarchy, plru, "plru", false, Trace::image, false)
     ->Name("hierarchy/plru")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy, fifo, "fifo", false, false)
+BENCHMARK_CAPTURE(hierarchy, fifo, "fifo", false, Trace::image, false)
     ->Name("hierarchy/fifo")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy, random, "random", false, false)
+BENCHMARK_CAPTURE(hierarchy, random, "random", false, Trace::image, false)
     ->Name("hierarchy/random")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy, classified, "lru", true, false)
+BENCHMARK_CAPTURE(hierarchy, classified, "lru", true, Trace::image, false)
     ->Name("hierarchy/lru_classified")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(plain_lru, scattered, true)->Name("plain_c/lru/scattered")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy, scattered, "lru", false, true)
+BENCHMARK_CAPTURE(plain_lru, scattered, Trace::scattered)
+    ->Name("plain_c/lru/scattered")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, scattered, "lru", false, Trace::scattered, false)
     ->Name("hierarchy/lru/scattered")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK(plain_lru_rendered)->Name("plain_c/lru/rendered")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy_rendered, one, false)
+BENCHMARK_CAPTURE(plain_lru, rendered, Trace::rendered)
+    ->Name("plain_c/lru/rendered")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, rendered, "lru", false, Trace::rendered, false)
     ->Name("hierarchy/lru/rendered")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(hierarchy_rendered, batches, true)
+BENCHMARK_CAPTURE(hierarchy, rendered_batches, "lru", false, Trace::rendered, true)
     ->Name("hierarchy/lru/rendered/batches")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK(sweep_thesis)->Name("sweep/thesis")->Unit(benchmark::kMillisecond);
-BENCHMARK(sweep_one_config)->Name("sweep/one_config")->Unit(benchmark::kMillisecond);
-BENCHMARK(sweep_thesis_batches)->Name("sweep/thesis/batches")->Unit(benchmark::kMillisecond);
-BENCHMARK(sweep_one_config_batches)->Name("sweep/one_config/batches")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_thesis, one, false)->Name("sweep/thesis")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_one_config, one, false)->Name("sweep/one_config")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_thesis, batches, true)->Name("sweep/thesis/batches")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_one_config, batches, true)
+    ->Name("sweep/one_config/batches")
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(sweep_one_set_count)->Name("sweep/one_set_count")->Unit(benchmark::kMillisecond);
 BENCHMARK(sample)->Name("sample")->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond);
 
