@@ -3,11 +3,14 @@
 #include <catch2/catch.hpp>
 
 #include <unistd.h>
+
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "raycurve/sim/error.hpp"
+#include "raycurve/sim/sweep.hpp"
 #include "sim_traces.hpp"
 
 using namespace raycurve::sim;
@@ -128,4 +131,163 @@ TEST_CASE("din writer output reads back; files are read and formats detected", "
   CHECK_THROWS_WITH(read_trace((dir / "missing.din").string(), TraceFormat::din),
                     Catch::Contains("missing.din: cannot open"));
   std::filesystem::remove_all(dir);
+}
+
+namespace {
+
+// A scratch directory removed at the end of the test.
+struct TempDir {
+  std::filesystem::path path =
+      std::filesystem::temp_directory_path() / ("raycurve-trace-stream-" + std::to_string(getpid()));
+  TempDir() { std::filesystem::create_directories(path); }
+  ~TempDir() { std::filesystem::remove_all(path); }
+  std::string write(const std::string& name, const std::string& bytes) const {
+    std::ofstream(path / name, std::ios::binary) << bytes;
+    return (path / name).string();
+  }
+};
+
+// A din text of every form the readers take (extended and traditional, comments, blank lines, 0x
+// prefixes, tabs, CRLF, leading zeros, upper case), one access per line but for the blank and comment
+// lines, so that lines of every form straddle the reader's 1 MiB blocks.
+std::string mixed_din(const std::vector<Access>& accesses) {
+  std::string text;
+  char buf[96];
+  for (size_t i = 0; i < accesses.size(); ++i) {
+    const Access& a = accesses[i];
+    const char label = "rwi"[int(a.kind)];
+    const auto address = static_cast<unsigned long long>(a.address);
+    switch (i % 9) {
+      case 0:
+        std::snprintf(buf, sizeof buf, "# line %zu\n%c %llx %x\n", i, label, address, a.size);
+        break;
+      case 1:
+        std::snprintf(buf, sizeof buf, "%c 0x%llX %X\r\n", label, address, a.size);
+        break;
+      case 2:
+        std::snprintf(buf, sizeof buf, "%c\t%llx   %x  # comment\n\n", label, address, a.size);
+        break;
+      case 3:
+        std::snprintf(buf, sizeof buf, "%c 000000000000000000%llx 000%x\n", label, address, a.size);
+        break;
+      default:
+        std::snprintf(buf, sizeof buf, "%c %llx %x\n", label, address, a.size);
+        break;
+    }
+    text += buf;
+  }
+  return text;
+}
+
+}  // namespace
+
+TEST_CASE("The streaming reader equals parsing the whole file, across block boundaries", "[trace]") {
+  using raycurve::sim::testing::random_trace;
+  using raycurve::sim::testing::ray_trace;
+  std::vector<Access> accesses = ray_trace(400, 11);
+  const std::vector<Access> random = random_trace(60000, ~uint64_t{0} - 5000, 12);
+  accesses.insert(accesses.end(), random.begin(), random.end());
+  const TempDir dir;
+
+  const std::string text = mixed_din(accesses);
+  REQUIRE(text.size() > 3 * (size_t{1} << 20));
+  const std::string din = dir.write("t.din", text);
+  CHECK(parse_din(text, "t.din") == accesses);
+  CHECK(read_trace(din, TraceFormat::din) == accesses);
+  // Traditional lines and a last line without its newline.
+  std::string traditional;
+  std::vector<Access> expected;
+  for (uint64_t i = 0; i < 150000; ++i) {
+    char line[32];
+    std::snprintf(line, sizeof line, "%d %llx\n", int(i % 3), static_cast<unsigned long long>(i * 64));
+    traditional += line;
+    expected.push_back({i * 64, 1, AccessKind(i % 3)});
+  }
+  traditional += "1 ffff";
+  expected.push_back({0xffff, 1, AccessKind::write});
+  CHECK(read_trace(dir.write("t2.din", traditional), TraceFormat::din, true) == expected);
+
+  std::ostringstream out;
+  {
+    BinWriter w(out);
+    for (int pass = 0; pass < 4; ++pass)
+      for (const Access& a : accesses) w.put(a.address, a.size, a.kind);
+  }
+  const std::string bin = dir.write("t.bin", out.str());
+  REQUIRE(out.str().size() > 2 * (size_t{1} << 20));
+  TraceReader reader(bin, TraceFormat::din, true);
+  CHECK(reader.format() == TraceFormat::bin);
+  std::vector<Access> back;
+  size_t blocks = 0;
+  for (;;) {
+    const std::vector<Access>& block = reader.next();
+    if (block.empty()) break;
+    back.insert(back.end(), block.begin(), block.end());
+    ++blocks;
+  }
+  CHECK(blocks >= 3);
+  REQUIRE(back.size() == 4 * accesses.size());
+  CHECK(std::equal(accesses.begin(), accesses.end(), back.begin() + 3 * accesses.size()));
+  CHECK(reader.next().empty());  // and stays at the end
+  CHECK(reader.bytes_read() == out.str().size());
+}
+
+TEST_CASE("The streaming reader names the line or byte of an error past its first block", "[trace]") {
+  const TempDir dir;
+  std::string text;
+  for (int i = 0; i < 250000; ++i) text += "r " + std::to_string(1000 + i) + " 4\n";
+  REQUIRE(text.size() > 2 * (size_t{1} << 20));
+  CHECK_THROWS_WITH(read_trace(dir.write("bad.din", text + "r zz 4\n"), TraceFormat::din),
+                    Catch::Contains("bad.din:250001: address 'zz' is not hexadecimal"));
+  CHECK_THROWS_WITH(read_trace(dir.write("zero.din", text + "\n# x\nw 10 0"), TraceFormat::din),
+                    Catch::Contains("zero.din:250003: size 0"));
+  CHECK_THROWS_WITH(read_trace(dir.write("long.din", text + "#" + std::string(size_t{1} << 20, 'x') + "\n"),
+                               TraceFormat::din),
+                    Catch::Contains("long.din:250001: line longer than 1048576 bytes"));
+
+  std::ostringstream out;
+  {
+    BinWriter w(out);
+    for (uint64_t i = 0; i < 800000; ++i) w.put(i * 4096, 4, AccessKind::read);
+  }
+  const std::string good = out.str();
+  REQUIRE(good.size() > 2 * (size_t{1} << 20));
+  CHECK(read_trace(dir.write("good.bin", good), TraceFormat::bin).size() == 800000);
+  CHECK_THROWS_WITH(read_trace(dir.write("tag.bin", good + std::string("\x08\x00", 2)), TraceFormat::bin),
+                    Catch::Contains("tag.bin: byte " + std::to_string(good.size()) + ": bad record tag 8"));
+  CHECK_THROWS_WITH(read_trace(dir.write("cut.bin", good + std::string("\x04\x02", 2)), TraceFormat::bin),
+                    Catch::Contains("cut.bin: byte " + std::to_string(good.size()) + ": record truncated"));
+  CHECK_THROWS_WITH(read_trace(dir.write("nomagic.bin", good.substr(1)), TraceFormat::bin),
+                    Catch::Contains("not a raycurve binary trace"));
+  CHECK(read_trace(dir.write("empty.bin", std::string(kBinMagic)), TraceFormat::din, true).empty());
+  CHECK(read_trace(dir.write("empty.din", ""), TraceFormat::din, true).empty());
+}
+
+TEST_CASE("replay sends a trace's data accesses in batches, equal to one at a time", "[trace]") {
+  using namespace raycurve::sim::testing;
+  std::vector<Access> trace = ray_trace(50, 21);
+  for (size_t i = 0; i < trace.size(); i += 37) trace[i].kind = AccessKind::write;
+  for (size_t i = 5; i < trace.size(); i += 101) trace[i].kind = AccessKind::instruction;
+  const std::vector<Access> mixed = unaligned_trace(5000, 22);
+  trace.insert(trace.end(), mixed.begin(), mixed.end());
+  uint64_t data = 0;
+  for (const Access& a : trace) data += a.kind != AccessKind::instruction;
+
+  for (const Inclusion inclusion : {Inclusion::non_inclusive, Inclusion::inclusive, Inclusion::exclusive}) {
+    HierarchyOptions o;
+    o.inclusion = inclusion;
+    const std::vector<LevelSpec> levels = {parse_level_spec("L1=2K:4:32"), parse_level_spec("L2=16K:8:32")};
+    Hierarchy batched(levels, o), one(levels, o);
+    CHECK(raycurve::sim::replay(batched, trace) == data);
+    testing::replay(one, trace);
+    for (size_t l = 0; l < levels.size(); ++l) CHECK(batched.stats(l) == one.stats(l));
+  }
+  LruSweep batched(parse_sweep("sizes=1K..16K,ways=1,2,4,line=16")),
+      one(parse_sweep("sizes=1K..16K,ways=1,2,4,line=16"));
+  raycurve::sim::replay(batched, trace);
+  testing::replay(one, trace);
+  const auto a = batched.results(), b = one.results();
+  REQUIRE(a.size() == b.size());
+  for (size_t i = 0; i < a.size(); ++i) CHECK(a[i].misses == b[i].misses);
+  CHECK(raycurve::sim::replay(one, std::span<const Access>()) == 0);
 }

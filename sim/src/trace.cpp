@@ -1,11 +1,10 @@
 #include "raycurve/sim/trace.hpp"
 
+#include <array>
 #include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 
 #include "raycurve/sim/error.hpp"
 
@@ -45,70 +44,185 @@ bool parse_hex(std::string_view s, uint64_t& v, bool& overflow) {
   return true;
 }
 
+// Hex digit values; 0xff for anything else.
+constexpr auto kHexDigit = [] {
+  std::array<uint8_t, 256> t{};
+  t.fill(0xff);
+  for (int c = 0; c < 10; ++c) t['0' + c] = uint8_t(c);
+  for (int c = 0; c < 6; ++c) t['a' + c] = t['A' + c] = uint8_t(10 + c);
+  return t;
+}();
+
+// The common line, "r|w|i HEX HEX\n" or "0|1|2 HEX\n" with single spaces and no prefix or comment, when it
+// is also valid: parsed into `a`, and p moved past its newline. Anything else, wrong or unusual, is left
+// to the general parser, which says what is wrong.
+inline bool fast_line(const char*& p, const char* end, Access& a) {
+  const char* q = p;
+  if (end - q < 4 || q[1] != ' ') return false;
+  uint8_t kind;
+  bool extended = true;
+  switch (q[0]) {
+    case 'r':
+      kind = 0;
+      break;
+    case 'w':
+      kind = 1;
+      break;
+    case 'i':
+      kind = 2;
+      break;
+    case '0':
+    case '1':
+    case '2':
+      kind = uint8_t(q[0] - '0');
+      extended = false;
+      break;
+    default:
+      return false;
+  }
+  q += 2;
+  uint64_t address = 0;
+  const char* digits = q;
+  for (uint8_t d; q < end && (d = kHexDigit[uint8_t(*q)]) < 16; ++q) address = address << 4 | d;
+  if (q == digits || q - digits > 16 || q == end) return false;
+  uint64_t size = 1;
+  if (extended) {
+    if (*q++ != ' ') return false;
+    size = 0;
+    digits = q;
+    for (uint8_t d; q < end && (d = kHexDigit[uint8_t(*q)]) < 16 && q - digits < 4; ++q) size = size << 4 | d;
+    if (q == digits || q == end || size == 0 || size > kMaxAccessBytes) return false;
+  }
+  if (*q != '\n' || address + (size - 1) < address) return false;
+  a = {address, uint32_t(size), AccessKind(kind)};
+  p = q + 1;
+  return true;
+}
+
+// One din line of any form (without its newline): false for a blank or comment line.
+bool parse_line(std::string_view line, const std::string& name, size_t line_no, Access& a) {
+  if (const size_t hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
+  std::string_view fields[4];
+  size_t count = 0;
+  for (size_t i = 0; i < line.size();) {
+    while (i < line.size() && is_space(line[i])) ++i;
+    const size_t start = i;
+    while (i < line.size() && !is_space(line[i])) ++i;
+    if (i > start) {
+      if (count < 4) fields[count] = line.substr(start, i - start);
+      ++count;
+    }
+  }
+  if (count == 0) return false;
+  auto fail = [&](const std::string& why) {
+    return TraceError(name + ":" + std::to_string(line_no) + ": " + why);
+  };
+  const std::string_view label = fields[0];
+  a = Access{0, 1, AccessKind::read};
+  size_t expected;
+  if (label == "r" || label == "w" || label == "i") {
+    a.kind = label == "r" ? AccessKind::read : label == "w" ? AccessKind::write : AccessKind::instruction;
+    expected = 3;
+  } else if (label == "0" || label == "1" || label == "2") {
+    a.kind = AccessKind(label[0] - '0');
+    expected = 2;
+  } else if (label == "3" || label == "4") {
+    throw fail("traditional din label " + std::string(label) + " (" +
+               (label == "3" ? "escape" : "cache flush") +
+               ") is not supported; expected 0 (read), 1 (write) or 2 (instruction fetch)");
+  } else {
+    throw fail("unknown access type '" + std::string(label) +
+               "' (expected r, w or i followed by HEXADDR HEXSIZE, or 0, 1 or 2 followed by HEXADDR)");
+  }
+  if (count != expected)
+    throw fail("expected " + std::to_string(expected) + " fields (" +
+               (expected == 3 ? "r|w|i HEXADDR HEXSIZE" : "LABEL HEXADDR") + "), got " +
+               std::to_string(count));
+  bool overflow = false;
+  if (!parse_hex(fields[1], a.address, overflow))
+    throw fail(overflow ? "address " + std::string(fields[1]) + " overflows 64 bits"
+                        : "address '" + std::string(fields[1]) + "' is not hexadecimal");
+  if (expected == 3) {
+    uint64_t size = 0;
+    if (!parse_hex(fields[2], size, overflow))
+      throw fail(overflow ? "size " + std::string(fields[2]) + " overflows"
+                          : "size '" + std::string(fields[2]) + "' is not hexadecimal");
+    if (size == 0) throw fail("size 0: an access covers at least one byte");
+    if (size > kMaxAccessBytes)
+      throw fail("size " + std::string(fields[2]) +
+                 " exceeds 1000 (4096 bytes, the most one access may span)");
+    a.size = uint32_t(size);
+  }
+  if (a.address + (a.size - 1) < a.address)
+    throw fail("access at " + std::string(fields[1]) + " runs past the top of the address space");
+  return true;
+}
+
 }  // namespace
+
+namespace detail {
+
+const char* DinParser::run(const char* p, const char* end, bool final, std::vector<Access>& out) {
+  while (p < end) {
+    Access a;
+    if (fast_line(p, end, a)) {
+      ++line_no;
+      out.push_back(a);
+      continue;
+    }
+    const char* newline = static_cast<const char*>(std::memchr(p, '\n', size_t(end - p)));
+    if (!newline && !final) return p;
+    const char* line_end = newline ? newline : end;
+    ++line_no;
+    if (parse_line(std::string_view(p, size_t(line_end - p)), name, line_no, a)) out.push_back(a);
+    p = newline ? newline + 1 : end;
+  }
+  return p;
+}
+
+const char* BinParser::run(const char* p, const char* end, bool final, uint64_t offset,
+                           std::vector<Access>& out) {
+  // A record is at most a tag and two 10-byte numbers: with that much left none can run past `end`.
+  constexpr ptrdiff_t kMaxRecord = 21;
+  const char* const base = p;
+  auto at = [&](const char* x) { return offset + uint64_t(x - base); };
+  auto fail = [&](const char* x, const std::string& why) {
+    return TraceError(name + ": byte " + std::to_string(at(x)) + ": " + why);
+  };
+  while (p < end && (final || end - p >= kMaxRecord)) {
+    const char* const record = p;
+    auto varint = [&] {
+      uint64_t v = 0;
+      for (int shift = 0;; shift += 7) {
+        if (p >= end) throw fail(record, "record truncated");
+        const uint8_t b = uint8_t(*p++);
+        if (shift == 63 && (b & 0x7e) != 0) throw fail(p - 1, "number overflows 64 bits");
+        v |= uint64_t(b & 0x7f) << shift;
+        if (!(b & 0x80)) return v;
+        if (shift >= 63) throw fail(p - 1, "number longer than 10 bytes");
+      }
+    };
+    const uint8_t tag = uint8_t(*p++);
+    if ((tag & 0xf8) != 0 || (tag & 3) == 3) throw fail(record, "bad record tag " + std::to_string(tag));
+    const uint64_t zz = varint();
+    address += (zz >> 1) ^ (~(zz & 1) + 1);
+    if (tag & 4) {
+      const uint64_t s = varint();
+      if (s == 0 || s > kMaxAccessBytes) throw fail(record, "size " + std::to_string(s) + " not in 1..4096");
+      size = uint32_t(s);
+    }
+    if (address + (size - 1) < address) throw fail(record, "access runs past the top of the address space");
+    out.push_back({address, size, AccessKind(tag & 3)});
+  }
+  return p;
+}
+
+}  // namespace detail
 
 std::vector<Access> parse_din(std::string_view text, const std::string& name) {
   std::vector<Access> out;
-  size_t line_no = 0;
-  size_t pos = 0;
-  std::vector<std::string_view> fields;
-  while (pos < text.size()) {
-    size_t end = text.find('\n', pos);
-    if (end == std::string_view::npos) end = text.size();
-    std::string_view line = text.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_no;
-    if (const size_t hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
-    fields.clear();
-    for (size_t i = 0; i < line.size();) {
-      while (i < line.size() && is_space(line[i])) ++i;
-      const size_t start = i;
-      while (i < line.size() && !is_space(line[i])) ++i;
-      if (i > start) fields.push_back(line.substr(start, i - start));
-    }
-    if (fields.empty()) continue;
-    auto fail = [&](const std::string& why) {
-      return TraceError(name + ":" + std::to_string(line_no) + ": " + why);
-    };
-    const std::string_view label = fields[0];
-    Access a{0, 1, AccessKind::read};
-    size_t expected;
-    if (label == "r" || label == "w" || label == "i") {
-      a.kind = label == "r" ? AccessKind::read : label == "w" ? AccessKind::write : AccessKind::instruction;
-      expected = 3;
-    } else if (label == "0" || label == "1" || label == "2") {
-      a.kind = AccessKind(label[0] - '0');
-      expected = 2;
-    } else if (label == "3" || label == "4") {
-      throw fail("traditional din label " + std::string(label) + " (" +
-                 (label == "3" ? "escape" : "cache flush") +
-                 ") is not supported; expected 0 (read), 1 (write) or 2 (instruction fetch)");
-    } else {
-      throw fail("unknown access type '" + std::string(label) +
-                 "' (expected r, w or i followed by HEXADDR HEXSIZE, or 0, 1 or 2 followed by HEXADDR)");
-    }
-    if (fields.size() != expected)
-      throw fail("expected " + std::to_string(expected) + " fields (" +
-                 (expected == 3 ? "r|w|i HEXADDR HEXSIZE" : "LABEL HEXADDR") + "), got " +
-                 std::to_string(fields.size()));
-    bool overflow = false;
-    if (!parse_hex(fields[1], a.address, overflow))
-      throw fail(overflow ? "address " + std::string(fields[1]) + " overflows 64 bits"
-                          : "address '" + std::string(fields[1]) + "' is not hexadecimal");
-    if (expected == 3) {
-      uint64_t size = 0;
-      if (!parse_hex(fields[2], size, overflow))
-        throw fail(overflow ? "size " + std::string(fields[2]) + " overflows"
-                            : "size '" + std::string(fields[2]) + "' is not hexadecimal");
-      if (size == 0) throw fail("size 0: an access covers at least one byte");
-      if (size > kMaxAccessBytes)
-        throw fail("size " + std::string(fields[2]) + " exceeds 1000 (4096 bytes, the most one access may span)");
-      a.size = uint32_t(size);
-    }
-    if (a.address + (a.size - 1) < a.address)
-      throw fail("access at " + std::string(fields[1]) + " runs past the top of the address space");
-    out.push_back(a);
-  }
+  detail::DinParser parser{name};
+  parser.run(text.data(), text.data() + text.size(), true, out);
   return out;
 }
 
@@ -116,55 +230,102 @@ std::vector<Access> parse_bin(std::string_view bytes, const std::string& name) {
   if (bytes.size() < kBinMagic.size() || bytes.substr(0, kBinMagic.size()) != kBinMagic)
     throw TraceError(name + ": not a raycurve binary trace (the file must start with \"RCTRACE\\x01\")");
   std::vector<Access> out;
-  size_t pos = kBinMagic.size();
-  uint64_t address = 0;
-  uint32_t size = 1;
-  auto fail = [&](size_t at, const std::string& why) {
-    return TraceError(name + ": byte " + std::to_string(at) + ": " + why);
-  };
-  auto varint = [&](size_t record) {
-    uint64_t v = 0;
-    for (int shift = 0;; shift += 7) {
-      if (pos >= bytes.size()) throw fail(record, "record truncated");
-      const uint8_t b = uint8_t(bytes[pos++]);
-      if (shift == 63 && (b & 0x7e) != 0) throw fail(pos - 1, "number overflows 64 bits");
-      v |= uint64_t(b & 0x7f) << shift;
-      if (!(b & 0x80)) return v;
-      if (shift >= 63) throw fail(pos - 1, "number longer than 10 bytes");
-    }
-  };
-  // At least two bytes per record: reserve no more than the input can hold.
-  out.reserve((bytes.size() - pos) / 2);
-  while (pos < bytes.size()) {
-    const size_t record = pos;
-    const uint8_t tag = uint8_t(bytes[pos++]);
-    if ((tag & 0xf8) != 0 || (tag & 3) == 3) throw fail(record, "bad record tag " + std::to_string(tag));
-    const uint64_t zz = varint(record);
-    const uint64_t delta = (zz >> 1) ^ (~(zz & 1) + 1);
-    address += delta;
-    if (tag & 4) {
-      const uint64_t s = varint(record);
-      if (s == 0 || s > kMaxAccessBytes)
-        throw fail(record, "size " + std::to_string(s) + " not in 1..4096");
-      size = uint32_t(s);
-    }
-    if (address + (size - 1) < address) throw fail(record, "access runs past the top of the address space");
-    out.push_back({address, size, AccessKind(tag & 3)});
-  }
+  out.reserve((bytes.size() - kBinMagic.size()) / 2);  // at least two bytes per record
+  detail::BinParser parser{name};
+  parser.run(bytes.data() + kBinMagic.size(), bytes.data() + bytes.size(), true, kBinMagic.size(), out);
   return out;
 }
 
+void TraceReader::Close::operator()(std::FILE* f) const {
+  std::fclose(f);
+}
+
+TraceReader::TraceReader(const std::string& path, TraceFormat format, bool detect)
+    : path_(path), format_(format), buffer_(kBlock) {
+  din_.name = bin_.name = path;
+  file_.reset(std::fopen(path.c_str(), "rb"));
+  if (!file_) throw TraceError(path + ": cannot open: " + std::strerror(errno));
+  fill();
+  const std::string_view head(buffer_.data(), std::min(end_, kBinMagic.size()));
+  if (detect) format_ = head == kBinMagic ? TraceFormat::bin : TraceFormat::din;
+  if (format_ == TraceFormat::bin) {
+    if (head != kBinMagic)
+      throw TraceError(path + ": not a raycurve binary trace (the file must start with \"RCTRACE\\x01\")");
+    begin_ = kBinMagic.size();
+  }
+}
+
+TraceReader::~TraceReader() = default;
+
+void TraceReader::fill() {
+  if (begin_ > 0) {
+    std::memmove(buffer_.data(), buffer_.data() + begin_, end_ - begin_);
+    offset_ += begin_;
+    end_ -= begin_;
+    begin_ = 0;
+  }
+  const size_t room = buffer_.size() - end_;
+  const size_t got = std::fread(buffer_.data() + end_, 1, room, file_.get());
+  end_ += got;
+  if (got < room) {
+    if (std::ferror(file_.get())) throw TraceError(path_ + ": read error: " + std::strerror(errno));
+    eof_ = true;
+  }
+}
+
+const std::vector<Access>& TraceReader::next() {
+  out_.clear();
+  for (;;) {
+    const char* const b = buffer_.data();
+    const char* const stop = format_ == TraceFormat::din
+                                 ? din_.run(b + begin_, b + end_, eof_, out_)
+                                 : bin_.run(b + begin_, b + end_, eof_, offset_ + begin_, out_);
+    begin_ = size_t(stop - b);
+    if (!out_.empty() || (eof_ && begin_ == end_)) return out_;
+    // Nothing whole in what is left: read on.
+    if (begin_ == 0 && end_ == buffer_.size())
+      throw TraceError(path_ + ":" + std::to_string(din_.line_no + 1) + ": line longer than " +
+                       std::to_string(kBlock) + " bytes");
+    fill();
+  }
+}
+
 std::vector<Access> read_trace(const std::string& path, TraceFormat format, bool detect) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw TraceError(path + ": cannot open: " + std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw TraceError(path + ": read error");
-  const std::string data = ss.str();
-  if (detect)
-    format =
-        std::string_view(data).substr(0, kBinMagic.size()) == kBinMagic ? TraceFormat::bin : TraceFormat::din;
-  return format == TraceFormat::bin ? parse_bin(data, path) : parse_din(data, path);
+  TraceReader reader(path, format, detect);
+  std::vector<Access> out;
+  for (;;) {
+    const std::vector<Access>& block = reader.next();
+    if (block.empty()) return out;
+    out.insert(out.end(), block.begin(), block.end());
+  }
+}
+
+uint64_t replay(AccessSink& sink, std::span<const Access> trace) {
+  constexpr size_t kBatch = 256;
+  uint64_t batch[kBatch];
+  size_t n = 0;
+  uint32_t size = 0;
+  uint64_t data = 0;
+  auto flush = [&] {
+    if (n) sink.reads(batch, n, size);
+    n = 0;
+  };
+  for (const Access& a : trace) {
+    if (a.kind == AccessKind::instruction) continue;
+    ++data;
+    if (a.kind == AccessKind::write) {
+      flush();
+      sink.access(a.address, a.size, true);
+      continue;
+    }
+    if (a.size != size || n == kBatch) {
+      flush();
+      size = a.size;
+    }
+    batch[n++] = a.address;
+  }
+  flush();
+  return data;
 }
 
 void DinWriter::access(uint64_t address, uint32_t size, bool write) {

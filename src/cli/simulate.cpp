@@ -1,6 +1,8 @@
 // raycurve simulate: the cache simulator on an address trace file (din or raycurve's binary format).
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
+#include <memory>
 #include <string>
 
 #include "cli.hpp"
@@ -26,13 +28,11 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Replays the data accesses; returns the seconds spent simulating.
-template <class Sink>
-double replay(Sink& sink, const std::vector<Access>& trace) {
+// Sends a block of the trace to a simulator; adds the seconds spent to `seconds`.
+void timed_replay(AccessSink& sink, const std::vector<Access>& block, double& seconds) {
   const auto t0 = std::chrono::steady_clock::now();
-  for (const Access& a : trace)
-    if (a.kind != AccessKind::instruction) sink.access(a.address, a.size, a.kind == AccessKind::write);
-  return seconds_since(t0);
+  replay(sink, block);
+  seconds += seconds_since(t0);
 }
 
 nlohmann::json level_json(const LevelSpec& s, const LevelStats& st, bool classified) {
@@ -92,22 +92,54 @@ int run_simulate(const SimulateArgs& a) {
   if (sample > 1 && !a.sweep.empty())
     throw UsageError("--sample-sets applies to --cache hierarchies, not to --sweep");
 
-  std::vector<Access> trace;
-  try {
-    trace = read_trace(a.trace, format, detect);
-  } catch (const TraceError& e) {
-    throw InputError(e.what());
+  // The trace streams through the simulators a block at a time: memory stays bounded for any length.
+  std::unique_ptr<LruSweep> sweep;
+  std::unique_ptr<Hierarchy> full, sampled;
+  if (!a.sweep.empty()) {
+    sweep = std::make_unique<LruSweep>(sweep_spec);
+  } else {
+    full = std::make_unique<Hierarchy>(levels, options);
+    if (sample > 1) {
+      HierarchyOptions so = options;
+      so.sample_every = sample;
+      sampled = std::make_unique<Hierarchy>(levels, so);
+    }
   }
   uint64_t data = 0, fetches = 0;
-  for (const Access& x : trace) (x.kind == AccessKind::instruction ? fetches : data)++;
+  double sweep_s = 0, full_s = 0, sampled_s = 0;
+  // Progress in MiB of the file, where its size is known (not for a pipe).
+  std::error_code size_error;
+  const uintmax_t file_bytes = std::filesystem::file_size(a.trace, size_error);
+  Progress progress("simulate, MiB of the trace");
+  uint64_t shown_mib = 0;
+  try {
+    TraceReader reader(a.trace, format, detect);
+    for (;;) {
+      const std::vector<Access>& block = reader.next();
+      if (block.empty()) break;
+      if (!size_error && reader.bytes_read() >> 24 != shown_mib >> 4) {
+        shown_mib = reader.bytes_read() >> 20;
+        progress.update(size_t(shown_mib), size_t(file_bytes >> 20));
+      }
+      for (const Access& x : block) (x.kind == AccessKind::instruction ? fetches : data)++;
+      if (sweep) timed_replay(*sweep, block, sweep_s);
+      if (full) timed_replay(*full, block, full_s);
+      if (sampled) timed_replay(*sampled, block, sampled_s);
+    }
+  } catch (const TraceError& e) {
+    progress.finish();
+    throw InputError(e.what());
+  }
+  progress.finish();
 
   nlohmann::json out = {
       {"trace", a.trace}, {"trace_accesses", data}, {"instruction_fetches_skipped", fetches}};
   if (!a.sweep.empty()) {
-    LruSweep sweep(sweep_spec);
-    const double s = replay(sweep, trace);
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::vector<SweepResult> results = sweep->results();  // runs the last gathered lines
+    const double s = sweep_s + seconds_since(t0);
     nlohmann::json rows = nlohmann::json::array();
-    for (const SweepResult& r : sweep.results())
+    for (const SweepResult& r : results)
       rows.push_back({{"size", r.size},
                       {"ways", r.ways},
                       {"line", r.line},
@@ -138,22 +170,16 @@ int run_simulate(const SimulateArgs& a) {
     return 0;
   }
 
-  Hierarchy full(levels, options);
-  const double full_s = replay(full, trace);
   nlohmann::json lv = nlohmann::json::array();
-  const Hierarchy* shown = &full;
-  std::unique_ptr<Hierarchy> sampled;
+  const Hierarchy* shown = full.get();
   double shown_s = full_s;
   nlohmann::json sampling;
   if (sample > 1) {
-    HierarchyOptions so = options;
-    so.sample_every = sample;
-    sampled = std::make_unique<Hierarchy>(levels, so);
-    shown_s = replay(*sampled, trace);
+    shown_s = sampled_s;
     shown = sampled.get();
     nlohmann::json err = nlohmann::json::array();
     for (size_t i = 0; i < levels.size(); ++i) {
-      const LevelStats e = sampled->stats(i), f = full.stats(i);
+      const LevelStats e = sampled->stats(i), f = full->stats(i);
       err.push_back(
           {{"name", levels[i].name},
            {"misses_estimate", e.misses},

@@ -6,7 +6,8 @@
 //   traditional din:                   LABEL HEXADDR             label 0 read, 1 write, 2 instruction fetch
 // Both dialects may be mixed; hex may carry a 0x prefix; a traditional access is one byte. Addresses are
 // at most 64 bits, sizes 1..1000 (hex: 4096 bytes, a page; no single access spans more, and the bound keeps
-// the simulator's memory proportional to the trace), and an access may not run past the top of the address space.
+// the simulator's memory proportional to the trace), and an access may not run past the top of the address
+// space.
 //
 // Binary (bin), raycurve's compact format: the 8 bytes "RCTRACE\x01", then one record per access:
 //   one tag byte: bits 0-1 kind (0 read, 1 write, 2 instruction fetch), bit 2 set when a size follows,
@@ -16,11 +17,18 @@
 //   when bit 2 is set, the size in LEB128 (1..4096); otherwise the previous record's size (first: 1).
 // A ray's accesses are near each other, so a record is typically 2-3 bytes (16 as plain fields).
 //
-// Malformed content throws TraceError naming the file and line (din) or byte offset (bin).
+// Malformed content throws TraceError naming the file and line (din) or byte offset (bin). A din line
+// may be at most 1 MiB long (TraceReader reads blocks of that size); parse_din has no such bound.
+//
+// TraceReader streams a file a block at a time, so a trace of any length is simulated in bounded memory
+// (what raycurve simulate does); read_trace loads a whole file.
 #pragma once
 
 #include <cstdint>
+#include <cstdio>
+#include <memory>
 #include <ostream>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -48,6 +56,61 @@ std::vector<Access> parse_bin(std::string_view bytes, const std::string& name);
 
 // Reads a file; the format is given, or detected from the magic when `detect` is true.
 std::vector<Access> read_trace(const std::string& path, TraceFormat format, bool detect = false);
+
+namespace detail {
+// Incremental parsers: each consumes what it can of [p, end) and returns where it stopped (the start of
+// a line or record that runs past `end`, unless `final`, when all of it is consumed or refused).
+struct DinParser {
+  std::string name;
+  size_t line_no = 0;  // lines consumed so far
+  const char* run(const char* p, const char* end, bool final, std::vector<Access>& out);
+};
+struct BinParser {
+  std::string name;
+  uint64_t address = 0;
+  uint32_t size = 1;
+  // `offset` is the file offset of p, for the messages.
+  const char* run(const char* p, const char* end, bool final, uint64_t offset, std::vector<Access>& out);
+};
+}  // namespace detail
+
+// A trace file read in blocks of 1 MiB: next() gives the accesses of the following block.
+class TraceReader {
+ public:
+  // Opens the file (TraceError when it cannot); the format is given, or detected from the first bytes.
+  TraceReader(const std::string& path, TraceFormat format, bool detect = false);
+  ~TraceReader();
+  TraceReader(const TraceReader&) = delete;
+  TraceReader& operator=(const TraceReader&) = delete;
+
+  TraceFormat format() const { return format_; }
+  // The next accesses in file order, empty once the file is read. Throws TraceError for malformed
+  // content (file and line, or byte offset) and read errors.
+  const std::vector<Access>& next();
+  // Bytes read so far.
+  uint64_t bytes_read() const { return offset_ + end_; }
+
+ private:
+  static constexpr size_t kBlock = size_t{1} << 20;
+  struct Close {
+    void operator()(std::FILE* f) const;
+  };
+  void fill();  // moves the unparsed bytes to the front and reads on
+  std::string path_;
+  std::unique_ptr<std::FILE, Close> file_;
+  TraceFormat format_;
+  std::vector<char> buffer_;
+  size_t begin_ = 0, end_ = 0;  // unparsed bytes
+  uint64_t offset_ = 0;         // file offset of buffer_[0]
+  bool eof_ = false;
+  detail::DinParser din_;
+  detail::BinParser bin_;
+  std::vector<Access> out_;
+};
+
+// Sends the data accesses of a trace to a sink in order, instruction fetches skipped; runs of reads of
+// one size go in batches through AccessSink::reads. Returns how many data accesses it sent.
+uint64_t replay(AccessSink& sink, std::span<const Access> trace);
 
 // Streams data accesses (no instruction fetches) to another tool, as extended din.
 class DinWriter final : public AccessSink {
