@@ -55,18 +55,21 @@ class LineSet {
   bool has_special_ = false;
 };
 
-// A fully associative LRU cache of `capacity` lines: hash (line -> node) plus a doubly linked recency list.
+// A fully associative LRU cache of `capacity` lines: hash (line -> node; the slot keeps the line too, so a
+// probe is one load) plus a doubly linked recency list.
 class FullyAssociativeLru {
  public:
-  explicit FullyAssociativeLru(uint64_t capacity) : capacity_(capacity), table_(1024, kNone) {}
+  explicit FullyAssociativeLru(uint64_t capacity) : capacity_(capacity), table_(1024) {}
 
   // True on a hit; either way the line ends most recently used.
   bool access(uint64_t line) {
     const size_t slot = find(line);
-    if (table_[slot] != kNone) {
-      const uint32_t n = table_[slot];
-      unlink(n);
-      push_front(n);
+    if (table_[slot].node != kNone) {
+      const uint32_t n = table_[slot].node;
+      if (n != head_) {  // the most recent stays where it is
+        unlink(n);
+        push_front(n);
+      }
       return true;
     }
     uint32_t n;
@@ -83,7 +86,7 @@ class FullyAssociativeLru {
     push_front(n);
     ++size_;
     if ((size_ + 1) * 2 > table_.size()) rehash(table_.size() * 2);
-    table_[find(line)] = n;
+    table_[find(line)] = {line, n};
     return false;
   }
 
@@ -93,30 +96,35 @@ class FullyAssociativeLru {
     uint64_t line = 0;
     uint32_t prev = kNone, next = kNone;
   };
+  struct Slot {
+    uint64_t line = 0;
+    uint32_t node = kNone;
+  };
   size_t home(uint64_t line) const { return mix(line) & (table_.size() - 1); }
   size_t find(uint64_t line) const {
     size_t i = home(line);
-    while (table_[i] != kNone && nodes_[table_[i]].line != line) i = (i + 1) & (table_.size() - 1);
+    while (table_[i].node != kNone && table_[i].line != line) i = (i + 1) & (table_.size() - 1);
     return i;
   }
   // Linear probing deletion by backward shift: no tombstones.
   void erase(uint64_t line) {
     size_t i = find(line);
     const size_t mask = table_.size() - 1;
-    table_[i] = kNone;
-    for (size_t j = (i + 1) & mask; table_[j] != kNone; j = (j + 1) & mask) {
-      const size_t h = home(nodes_[table_[j]].line);
+    table_[i].node = kNone;
+    for (size_t j = (i + 1) & mask; table_[j].node != kNone; j = (j + 1) & mask) {
+      const size_t h = home(table_[j].line);
       // Move j's entry into the hole at i if its home does not lie cyclically in (i, j].
       if ((j > i && (h <= i || h > j)) || (j < i && (h <= i && h > j))) {
         table_[i] = table_[j];
-        table_[j] = kNone;
+        table_[j].node = kNone;
         i = j;
       }
     }
   }
   void rehash(size_t n) {
-    table_.assign(n, kNone);
-    for (uint32_t k = head_; k != kNone; k = nodes_[k].next) table_[find(nodes_[k].line)] = k;
+    table_.assign(n, Slot{});
+    for (uint32_t k = head_; k != kNone; k = nodes_[k].next)
+      table_[find(nodes_[k].line)] = {nodes_[k].line, k};
   }
   void unlink(uint32_t n) {
     Node& x = nodes_[n];
@@ -140,7 +148,7 @@ class FullyAssociativeLru {
 
   uint64_t capacity_;
   uint64_t size_ = 0;
-  std::vector<uint32_t> table_;
+  std::vector<Slot> table_;
   std::vector<Node> nodes_;
   uint32_t head_ = kNone, tail_ = kNone;
 };
@@ -247,8 +255,12 @@ LevelStats Hierarchy::stats(size_t level) const {
 
 void Hierarchy::classify(size_t level, uint64_t line, bool hit) {
   Classifier& c = *classifiers_[level];
-  const bool fresh = c.seen.insert(line);
   const bool shadow_hit = c.shadow.access(line);
+  // Only the top level's lines all arrive by a demand miss (a level below may be given a line by a
+  // write-back or, exclusive, a victim, and then first see it demanded as a hit): there a line is first
+  // seen at a miss that the shadow misses too, and `seen` need only learn lines then. This keeps the
+  // large set of every line seen out of the top level's hit path.
+  const bool fresh = level == 0 ? (!hit && !shadow_hit && c.seen.insert(line)) : c.seen.insert(line);
   if (hit) return;
   LevelStats& s = stats_[level];
   if (fresh)
