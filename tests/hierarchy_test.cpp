@@ -81,14 +81,18 @@ TEST_CASE("Two- and three-level hierarchies equal the reference in every inclusi
         o.inclusion = inc;
         check_equal(h, o, trace, name);
       }
-  // Different line sizes per level (non-inclusive and inclusive only).
-  const auto mixed = specs({"L1=1K:2:32", "L2=8K:4:128"});
-  for (Inclusion inc : {Inclusion::non_inclusive, Inclusion::inclusive})
-    for (const auto& [name, trace] : traces()) {
-      HierarchyOptions o;
-      o.inclusion = inc;
-      check_equal(mixed, o, trace, name + " mixed lines");
-    }
+  // Different line sizes per level (non-inclusive and inclusive only). In the second, a write-back from
+  // L2 gives L3 the line of its victim's first byte, which L3 may never have been asked for (the L1 miss
+  // that filled the 128-byte line asked L3 for its other half): such a line is first demanded as a hit, and
+  // the miss classification must still know it as seen.
+  for (const auto& mixed :
+       {specs({"L1=1K:2:32", "L2=8K:4:128"}), specs({"L1=1K:2:64", "L2=4K:2:128", "L3=16K:4:64"})})
+    for (Inclusion inc : {Inclusion::non_inclusive, Inclusion::inclusive})
+      for (const auto& [name, trace] : traces()) {
+        HierarchyOptions o;
+        o.inclusion = inc;
+        check_equal(mixed, o, trace, name + " mixed lines");
+      }
 }
 
 namespace {
