@@ -22,10 +22,15 @@
 //                               misses only): the cost of one of the sweep's 12 set counts
 //   sample/<N>                  L1+L2 LRU simulating 1/N of the sets; l1_error and l2_error are the
 //                               relative errors of the miss estimates against the full run
+//   trace/din, trace/bin        parsing the first 2 M accesses of the image-order trace from extended din
+//                               text ("r 1c2a0 4") and from raycurve's binary format, in memory, as the
+//                               streaming reader does: lines (records) per second, and bytes_per_access
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -34,6 +39,7 @@
 #include "raycurve/render.hpp"
 #include "raycurve/sim/hierarchy.hpp"
 #include "raycurve/sim/sweep.hpp"
+#include "raycurve/sim/trace.hpp"
 #include "raycurve/transfer.hpp"
 #include "raycurve/volume_io.hpp"
 #include "reference_sim.hpp"
@@ -264,6 +270,43 @@ void sample(benchmark::State& state) {
   items(state, image_order());
 }
 
+// The first 2 M accesses of the image-order trace as a din text or a binary trace.
+std::string trace_text(TraceFormat format) {
+  const std::vector<uint64_t>& t = image_order();
+  const size_t n = std::min<size_t>(t.size(), 2'000'000);
+  std::ostringstream out;
+  if (format == TraceFormat::bin) {
+    BinWriter w(out);
+    for (size_t i = 0; i < n; ++i) w.access(t[i], 4, false);
+  } else {
+    DinWriter w(out);
+    for (size_t i = 0; i < n; ++i) w.access(t[i], 4, false);
+  }
+  return out.str();
+}
+
+// The parsers as TraceReader runs them, into a vector that keeps its capacity (a fresh one each time
+// would measure the kernel's page faults).
+void parse(benchmark::State& state, TraceFormat format) {
+  const std::string text = trace_text(format);
+  const char* const begin = text.data();
+  const char* const end = begin + text.size();
+  std::vector<Access> out;
+  for (auto _ : state) {
+    out.clear();
+    if (format == TraceFormat::bin) {
+      detail::BinParser p{"t.bin"};
+      p.run(begin + kBinMagic.size(), end, true, kBinMagic.size(), out);
+    } else {
+      detail::DinParser p{"t.din"};
+      p.run(begin, end, true, out);
+    }
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(out.size()));
+  state.counters["bytes_per_access"] = double(text.size()) / double(out.size());
+}
+
 }  // namespace
 
 BENCHMARK_CAPTURE(plain_lru, image, Trace::image)->Name("plain_c/lru")->Unit(benchmark::kMillisecond);
@@ -309,6 +352,8 @@ BENCHMARK_CAPTURE(sweep_one_config, batches, true)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(sweep_one_set_count)->Name("sweep/one_set_count")->Unit(benchmark::kMillisecond);
 BENCHMARK(sample)->Name("sample")->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(parse, din, TraceFormat::din)->Name("trace/din")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(parse, bin, TraceFormat::bin)->Name("trace/bin")->Unit(benchmark::kMillisecond);
 
 int main(int argc, char** argv) {
   image_order();  // build the traces before any timing
