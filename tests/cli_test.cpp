@@ -39,11 +39,11 @@ fs::path scratch() {
   return dir;
 }
 
-// env: NAME=VALUE assignments for the command, or empty.
-Result run(const std::string& args, const std::string& env = "") {
+// env: NAME=VALUE assignments for the command, or empty; input: the file on its standard input.
+Result run(const std::string& args, const std::string& env = "", const std::string& input = "/dev/null") {
   const fs::path out = scratch() / "stdout", err = scratch() / "stderr";
   const std::string cmd = env + " " + std::string(RAYCURVE_BINARY) + " " + args + " >" + out.string() +
-                          " 2>" + err.string() + " </dev/null";
+                          " 2>" + err.string() + " <" + input;
   const int raw = std::system(cmd.c_str());
   return {WIFEXITED(raw) ? WEXITSTATUS(raw) : 128, slurp(out), slurp(err)};
 }
@@ -248,8 +248,9 @@ TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json
   CHECK(q.at("speed_vs_error").at("simulator").at("rows").size() == 4);
   CHECK(q.at("cost_model").at("fits").size() == 2);
   CHECK(q.at("context").at("counters").at("self_check").contains("ran"));
-  const std::string tiny = " --scene engine --layout scanline,morton,hilbert --filter nearest --rays straight,scatter "
-                           "--cameras 0 --image 6,6";
+  const std::string tiny =
+      " --scene engine --layout scanline,morton,hilbert --filter nearest --rays straight,scatter "
+      "--cameras 0 --image 6,6";
   const auto t = run("run --sweep thesis" + tiny + " --out " + thesis.string());
   REQUIRE(t.status == 0);
   CHECK(t.out.find("scanline_2_3x") != std::string::npos);
@@ -427,6 +428,37 @@ TEST_CASE("simulate refuses bad traces with the file and line, exit 1", "[cli][s
   r = run("simulate --trace " + bin.string() + " --cache L1=1K:2:64");
   CHECK(r.status == 1);
   CHECK(r.err.find("truncated") != std::string::npos);
+}
+
+TEST_CASE("simulate reads standard input and compressed traces as it reads files", "[cli][simulate]") {
+  std::string text;
+  for (int i = 0; i < 30000; ++i)
+    text += (i % 7 ? "r " : "w ") + std::to_string(4096 + (i * 53) % 9000 * 8) + " 8\n";
+  const fs::path trace = write_file("plain.din", text);
+  const std::string cache = " --cache L1=4K:4:64 --cache L2=32K:8:64 --json";
+  const auto file = run("simulate --trace " + trace.string() + cache);
+  REQUIRE(file.status == 0);
+  const auto expected = nlohmann::json::parse(file.out).at("levels");
+  const auto piped = run("simulate --trace -" + cache, "", trace.string());
+  REQUIRE(piped.status == 0);
+  CHECK(nlohmann::json::parse(piped.out).at("levels") == expected);
+  CHECK(nlohmann::json::parse(piped.out).at("trace") == "-");
+  // gzip through the gzip tool when it is there (Debian's is essential), and its output on stdin too.
+  if (std::system(("gzip -c " + trace.string() + " >" + (scratch() / "plain.din.gz").string()).c_str()) ==
+      0) {
+    const auto gz = run("simulate --trace " + (scratch() / "plain.din.gz").string() + cache);
+    REQUIRE(gz.status == 0);
+    CHECK(nlohmann::json::parse(gz.out).at("levels") == expected);
+    const auto gz_piped = run("simulate --trace -" + cache, "", (scratch() / "plain.din.gz").string());
+    REQUIRE(gz_piped.status == 0);
+    CHECK(nlohmann::json::parse(gz_piped.out).at("levels") == expected);
+  }
+  const fs::path bad = write_file("bad-stdin.din", "r 0 4\nq 1 2\n");
+  const auto r = run("simulate --trace - --cache L1=1K:2:64", "", bad.string());
+  CHECK(r.status == 1);
+  CHECK(r.err ==
+        "raycurve: standard input:2: unknown access type 'q' (expected r, w or i followed by HEXADDR "
+        "HEXSIZE, or 0, 1 or 2 followed by HEXADDR)\n");
 }
 
 TEST_CASE("probe reports caches, counters with their reason, software counters and protocol facts",

@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <unistd.h>
+#include <zlib.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -290,4 +291,41 @@ TEST_CASE("replay sends a trace's data accesses in batches, equal to one at a ti
   REQUIRE(a.size() == b.size());
   for (size_t i = 0; i < a.size(); ++i) CHECK(a[i].misses == b[i].misses);
   CHECK(raycurve::sim::replay(one, std::span<const Access>()) == 0);
+}
+
+namespace {
+
+std::string gzip(const std::string& bytes, const std::filesystem::path& path) {
+  gzFile f = gzopen(path.c_str(), "wb");
+  REQUIRE(f != nullptr);
+  REQUIRE(gzwrite(f, bytes.data(), unsigned(bytes.size())) == int(bytes.size()));
+  gzclose(f);
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+}  // namespace
+
+TEST_CASE("Compressed traces read as they are; damaged ones are refused", "[trace]") {
+  const TempDir dir;
+  const std::vector<Access> accesses = raycurve::sim::testing::ray_trace(300, 31);
+  const std::string text = mixed_din(accesses);
+  const std::string packed = gzip(text, dir.path / "t.din.gz");
+  CHECK(packed.size() < text.size() / 4);
+  CHECK(read_trace((dir.path / "t.din.gz").string(), TraceFormat::din) == accesses);
+  std::ostringstream out;
+  {
+    BinWriter w(out);
+    for (const Access& a : accesses) w.put(a.address, a.size, a.kind);
+  }
+  gzip(out.str(), dir.path / "t.bin.gz");
+  CHECK(read_trace((dir.path / "t.bin.gz").string(), TraceFormat::din, true) == accesses);
+
+  // Cut short, and a flipped byte in the compressed data: a read error naming the file, not a short trace.
+  CHECK_THROWS_WITH(
+      read_trace(dir.write("cut.din.gz", packed.substr(0, packed.size() / 2)), TraceFormat::din),
+      Catch::Contains("cut.din.gz: read error"));
+  std::string damaged = packed;
+  for (size_t i = damaged.size() / 3; i < damaged.size() / 3 + 64; ++i) damaged[i] = char(damaged[i] ^ 0x5a);
+  CHECK_THROWS_AS(read_trace(dir.write("bad.din.gz", damaged), TraceFormat::din), TraceError);
 }

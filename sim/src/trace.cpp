@@ -6,6 +6,9 @@
 #include <cstdio>
 #include <cstring>
 
+#include <unistd.h>
+#include <zlib.h>
+
 #include "raycurve/sim/error.hpp"
 
 namespace raycurve::sim {
@@ -236,26 +239,43 @@ std::vector<Access> parse_bin(std::string_view bytes, const std::string& name) {
   return out;
 }
 
-void TraceReader::Close::operator()(std::FILE* f) const {
-  std::fclose(f);
+void TraceReader::Close::operator()(gzFile_s* f) const {
+  gzclose(f);
 }
 
 TraceReader::TraceReader(const std::string& path, TraceFormat format, bool detect)
-    : path_(path), format_(format), buffer_(kBlock) {
-  din_.name = bin_.name = path;
-  file_.reset(std::fopen(path.c_str(), "rb"));
-  if (!file_) throw TraceError(path + ": cannot open: " + std::strerror(errno));
+    : path_(path == "-" ? "standard input" : path), format_(format), buffer_(kBlock) {
+  din_.name = bin_.name = path_;
+  errno = 0;
+  if (path == "-") {
+    const int fd = dup(STDIN_FILENO);
+    file_name_ = "<fd:" + std::to_string(fd) + ">";
+    if (fd >= 0) {
+      file_.reset(gzdopen(fd, "rb"));
+      if (!file_) close(fd);
+    }
+  } else {
+    file_name_ = path;
+    file_.reset(gzopen(path.c_str(), "rb"));
+  }
+  if (!file_) throw TraceError(path_ + ": cannot open: " + (errno ? std::strerror(errno) : "out of memory"));
+  gzbuffer(file_.get(), 1 << 17);
   fill();
   const std::string_view head(buffer_.data(), std::min(end_, kBinMagic.size()));
   if (detect) format_ = head == kBinMagic ? TraceFormat::bin : TraceFormat::din;
   if (format_ == TraceFormat::bin) {
     if (head != kBinMagic)
-      throw TraceError(path + ": not a raycurve binary trace (the file must start with \"RCTRACE\\x01\")");
+      throw TraceError(path_ + ": not a raycurve binary trace (the file must start with \"RCTRACE\\x01\")");
     begin_ = kBinMagic.size();
   }
 }
 
 TraceReader::~TraceReader() = default;
+
+uint64_t TraceReader::file_offset() const {
+  const auto at = gzoffset(file_.get());
+  return at < 0 ? bytes_read() : uint64_t(at);
+}
 
 void TraceReader::fill() {
   if (begin_ > 0) {
@@ -264,12 +284,21 @@ void TraceReader::fill() {
     end_ -= begin_;
     begin_ = 0;
   }
-  const size_t room = buffer_.size() - end_;
-  const size_t got = std::fread(buffer_.data() + end_, 1, room, file_.get());
-  end_ += got;
-  if (got < room) {
-    if (std::ferror(file_.get())) throw TraceError(path_ + ": read error: " + std::strerror(errno));
-    eof_ = true;
+  // zlib's messages start with the name it was opened with ("<fd:0>" for standard input).
+  auto failure = [&](int code, const char* why) {
+    std::string message = code == Z_ERRNO ? std::strerror(errno) : why;
+    const std::string own = file_name_ + ": ";
+    if (message.rfind(own, 0) == 0) message.erase(0, own.size());
+    return TraceError(path_ + ": read error: " + message);
+  };
+  while (end_ < buffer_.size() && !eof_) {
+    const int got = gzread(file_.get(), buffer_.data() + end_, unsigned(buffer_.size() - end_));
+    int code = Z_OK;
+    const char* why = gzerror(file_.get(), &code);
+    // At the end zlib may only now report damage (a truncated or corrupt stream).
+    if (got < 0 || (got == 0 && code != Z_OK)) throw failure(code, why);
+    if (got == 0) eof_ = true;
+    end_ += size_t(got);
   }
 }
 

@@ -107,9 +107,9 @@ int run_simulate(const SimulateArgs& a) {
   }
   uint64_t data = 0, fetches = 0;
   double sweep_s = 0, full_s = 0, sampled_s = 0;
-  // Progress in MiB of the file, where its size is known (not for a pipe).
+  // Progress in MiB of the file (compressed, where it is), where its size is known: not for a pipe.
   std::error_code size_error;
-  const uintmax_t file_bytes = std::filesystem::file_size(a.trace, size_error);
+  const uintmax_t file_bytes = a.trace == "-" ? 0 : std::filesystem::file_size(a.trace, size_error);
   Progress progress("simulate, MiB of the trace");
   uint64_t shown_mib = 0;
   try {
@@ -117,8 +117,8 @@ int run_simulate(const SimulateArgs& a) {
     for (;;) {
       const std::vector<Access>& block = reader.next();
       if (block.empty()) break;
-      if (!size_error && reader.bytes_read() >> 24 != shown_mib >> 4) {
-        shown_mib = reader.bytes_read() >> 20;
+      if (file_bytes > 0 && !size_error && reader.file_offset() >> 24 != shown_mib >> 4) {
+        shown_mib = reader.file_offset() >> 20;
         progress.update(size_t(shown_mib), size_t(file_bytes >> 20));
       }
       for (const Access& x : block) (x.kind == AccessKind::instruction ? fetches : data)++;
@@ -244,6 +244,7 @@ void add_simulate(CLI::App& app, Action& action) {
       "  raycurve simulate --trace t.din --cache L1=48K:12:64 --cache L2=1M:8:64:plru\n"
       "  raycurve simulate --trace t.din --sweep sizes=1K..512K,ways=1,2,4,line=16 --json\n"
       "  raycurve simulate --trace t.bin --cache L1=32K:8:64 --sample-sets 1/16\n"
+      "  zcat t.din.gz | raycurve simulate --trace - --cache L1=48K:12:64   (or --trace t.din.gz)\n"
       "Cache spec: NAME=SIZE:WAYS:LINE[:POLICY]; SIZE with K/M/G; WAYS a number or 'full'; POLICY lru "
       "(default),\n"
       "plru, fifo or random. Levels are listed from the top. Traces: extended din 'r|w|i HEXADDR HEXSIZE',\n"
@@ -252,7 +253,9 @@ void add_simulate(CLI::App& app, Action& action) {
       "skipped and counted. With --sample-sets 1/N only 1/N of the sets are simulated and scaled, and the\n"
       "estimate's error against a full run is reported with the speed-up. simulate_seconds excludes "
       "loading.");
-  sub->add_option("--trace", args->trace, "Trace file")->required();
+  sub->add_option("--trace", args->trace,
+                  "Trace file, - for standard input; gzip-compressed ones are read as they are")
+      ->required();
   sub->add_option("--format", args->format, "din or bin (default: detected from the file's first bytes)");
   sub->add_option("--cache", args->caches,
                   "A level, from the top: NAME=SIZE:WAYS:LINE[:POLICY] (repeat per level)");

@@ -21,11 +21,12 @@
 // may be at most 1 MiB long (TraceReader reads blocks of that size); parse_din has no such bound.
 //
 // TraceReader streams a file a block at a time, so a trace of any length is simulated in bounded memory
-// (what raycurve simulate does); read_trace loads a whole file.
+// (what raycurve simulate does); read_trace loads a whole file. Both read gzip-compressed files as they
+// are (through zlib, whatever the name), and "-" is standard input; a binary trace's byte offsets then
+// count the decompressed bytes.
 #pragma once
 
 #include <cstdint>
-#include <cstdio>
 #include <memory>
 #include <ostream>
 #include <span>
@@ -34,6 +35,8 @@
 #include <vector>
 
 #include "raycurve/sim/hierarchy.hpp"
+
+struct gzFile_s;  // zlib's
 
 namespace raycurve::sim {
 
@@ -77,7 +80,8 @@ struct BinParser {
 // A trace file read in blocks of 1 MiB: next() gives the accesses of the following block.
 class TraceReader {
  public:
-  // Opens the file (TraceError when it cannot); the format is given, or detected from the first bytes.
+  // Opens the file, or standard input for "-" (TraceError when it cannot); the format is given, or
+  // detected from the first bytes.
   TraceReader(const std::string& path, TraceFormat format, bool detect = false);
   ~TraceReader();
   TraceReader(const TraceReader&) = delete;
@@ -87,17 +91,20 @@ class TraceReader {
   // The next accesses in file order, empty once the file is read. Throws TraceError for malformed
   // content (file and line, or byte offset) and read errors.
   const std::vector<Access>& next();
-  // Bytes read so far.
+  // Bytes of the trace read so far (decompressed).
   uint64_t bytes_read() const { return offset_ + end_; }
+  // How far into the file itself (compressed, where it is) the reading has gone, for progress.
+  uint64_t file_offset() const;
 
  private:
   static constexpr size_t kBlock = size_t{1} << 20;
   struct Close {
-    void operator()(std::FILE* f) const;
+    void operator()(gzFile_s* f) const;
   };
-  void fill();  // moves the unparsed bytes to the front and reads on
-  std::string path_;
-  std::unique_ptr<std::FILE, Close> file_;
+  void fill();             // moves the unparsed bytes to the front and reads on
+  std::string path_;       // for messages: the path, or "standard input"
+  std::string file_name_;  // what zlib calls it
+  std::unique_ptr<gzFile_s, Close> file_;
   TraceFormat format_;
   std::vector<char> buffer_;
   size_t begin_ = 0, end_ = 0;  // unparsed bytes
