@@ -1,7 +1,10 @@
 // Fuzzes the trace readers (din text and raycurve's binary format) and feeds what they accept into a
 // hierarchy: malformed content must raise TraceError naming the line or offset, and any accepted trace,
-// addresses near 2^64 included, must simulate without a fault.
+// addresses near 2^64 included, must simulate without a fault. The same bytes are also parsed in pieces,
+// as the streaming reader meets them at its block boundaries (cut where bits 2-7 of the first input byte
+// say): the accesses, or the refusal, must be the same.
 #include <cstdint>
+#include <string>
 #include <string_view>
 
 #include "raycurve/sim/error.hpp"
@@ -9,26 +12,62 @@
 #include "raycurve/sim/sweep.hpp"
 #include "raycurve/sim/trace.hpp"
 
+namespace {
+
+using namespace raycurve::sim;
+
+// Parses `text` in two runs, the first ending at `cut`, the way TraceReader carries a line or record
+// that runs past its block into the next one. Returns false where the parser refuses it.
+bool parse_in_pieces(std::string_view text, size_t cut, bool binary, std::vector<Access>& out) {
+  const char* const begin = text.data();
+  const char* const end = begin + text.size();
+  const char* const middle = begin + std::min(cut, text.size());
+  try {
+    if (binary) {
+      detail::BinParser p{"fuzz.bin"};
+      const char* stop = p.run(begin, middle, false, 0, out);
+      p.run(stop, end, true, uint64_t(stop - begin), out);
+    } else {
+      detail::DinParser p{"fuzz.din"};
+      const char* stop = p.run(begin, middle, false, out);
+      p.run(stop, end, true, out);
+    }
+  } catch (const TraceError&) {
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  using namespace raycurve::sim;
   if (size < 1) return 0;
   const bool binary = data[0] & 1;
+  const size_t cut = data[0] >> 2;
   const std::string_view text(reinterpret_cast<const char*>(data + 1), size - 1);
   std::vector<Access> trace;
+  bool accepted = true;
   try {
     trace = binary ? parse_bin(text, "fuzz.bin") : parse_din(text, "fuzz.din");
   } catch (const TraceError&) {
-    return 0;
+    accepted = false;
   }
+  if (!binary || (text.size() >= kBinMagic.size() && text.substr(0, kBinMagic.size()) == kBinMagic)) {
+    const std::string_view body = binary ? text.substr(kBinMagic.size()) : text;
+    std::vector<Access> pieces;
+    if (parse_in_pieces(body, cut, binary, pieces) != accepted || (accepted && pieces != trace))
+      __builtin_trap();
+  }
+  if (!accepted) return 0;
   HierarchyOptions o;
   o.inclusion = Inclusion(data[0] >> 1 & 1 ? 1 : 0);
   Hierarchy h({parse_level_spec("L1=1K:2:16:plru"), parse_level_spec("L2=4K:4:32")}, o);
   LruSweep sweep(parse_sweep("sizes=256..1K,ways=1,2,line=16"));
+  const uint64_t data_accesses = replay(sweep, trace);
   for (const Access& a : trace) {
     if (a.kind == AccessKind::instruction) continue;
     h.access(a.address, a.size, a.kind == AccessKind::write);
-    sweep.access(a.address, a.size, false);
   }
-  if (h.stats(0).accesses < h.stats(0).misses) __builtin_trap();
+  if (h.stats(0).accesses < h.stats(0).misses || data_accesses > trace.size()) __builtin_trap();
   return 0;
 }
