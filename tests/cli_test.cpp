@@ -388,6 +388,7 @@ TEST_CASE("simulate reads din, prints a table or one JSON object", "[cli][simula
   CHECK(j.at("trace_accesses") == 5);
   CHECK(j.at("instruction_fetches_skipped") == 1);
   CHECK(j.at("simulate_seconds").get<double>() >= 0);
+  CHECK(j.at("read_seconds").get<double>() >= 0);
   REQUIRE(j.at("levels").size() == 2);
   const auto& l1 = j.at("levels")[0];
   CHECK(l1.at("name") == "L1");

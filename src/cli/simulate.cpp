@@ -1,4 +1,5 @@
 // raycurve simulate: the cache simulator on an address trace file (din or raycurve's binary format).
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -112,6 +113,7 @@ int run_simulate(const SimulateArgs& a) {
   const uintmax_t file_bytes = a.trace == "-" ? 0 : std::filesystem::file_size(a.trace, size_error);
   Progress progress("simulate, MiB of the trace");
   uint64_t shown_mib = 0;
+  const auto start = std::chrono::steady_clock::now();
   try {
     TraceReader reader(a.trace, format, detect);
     for (;;) {
@@ -131,9 +133,13 @@ int run_simulate(const SimulateArgs& a) {
     throw InputError(e.what());
   }
   progress.finish();
+  // Reading and parsing: the time of the loop less the simulators'.
+  const double read_s = std::max(0.0, seconds_since(start) - sweep_s - full_s - sampled_s);
 
-  nlohmann::json out = {
-      {"trace", a.trace}, {"trace_accesses", data}, {"instruction_fetches_skipped", fetches}};
+  nlohmann::json out = {{"trace", a.trace},
+                        {"trace_accesses", data},
+                        {"instruction_fetches_skipped", fetches},
+                        {"read_seconds", read_s}};
   if (!a.sweep.empty()) {
     const auto t0 = std::chrono::steady_clock::now();
     const std::vector<SweepResult> results = sweep->results();  // runs the last gathered lines
@@ -155,8 +161,10 @@ int run_simulate(const SimulateArgs& a) {
     if (a.json) {
       std::printf("%s\n", out.dump(2).c_str());
     } else {
-      std::printf("%llu data accesses (%llu instruction fetches skipped), LRU sweep in one pass: %.3f s\n\n",
-                  static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches), s);
+      std::printf(
+          "%llu data accesses (%llu instruction fetches skipped), read in %.3f s, LRU sweep in one pass: "
+          "%.3f s\n\n",
+          static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches), read_s, s);
       std::printf("%12s %6s %6s %8s %14s %14s %10s\n", "size", "ways", "line", "sets", "accesses", "misses",
                   "miss ratio");
       for (const auto& r : rows)
@@ -201,10 +209,11 @@ int run_simulate(const SimulateArgs& a) {
     std::printf("%s\n", out.dump(2).c_str());
     return 0;
   }
-  std::printf("%llu data accesses (%llu instruction fetches skipped), %s, simulated in %.3f s%s\n\n",
-              static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches),
-              inclusion_name(options.inclusion), shown_s,
-              sample > 1 ? (" (1/" + std::to_string(sample) + " of the sets, scaled)").c_str() : "");
+  std::printf(
+      "%llu data accesses (%llu instruction fetches skipped), read in %.3f s, %s, simulated in %.3f s%s\n\n",
+      static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches), read_s,
+      inclusion_name(options.inclusion), shown_s,
+      sample > 1 ? (" (1/" + std::to_string(sample) + " of the sets, scaled)").c_str() : "");
   std::printf("%-8s %-22s %14s %14s %10s %12s %12s", "level", "spec", "accesses", "misses", "miss ratio",
               "evictions", "writebacks");
   if (options.classify_misses) std::printf(" %12s %12s %12s", "compulsory", "capacity", "conflict");
@@ -252,7 +261,7 @@ void add_simulate(CLI::App& app, Action& action) {
       "are\n"
       "skipped and counted. With --sample-sets 1/N only 1/N of the sets are simulated and scaled, and the\n"
       "estimate's error against a full run is reported with the speed-up. simulate_seconds excludes "
-      "loading.");
+      "reading\nthe trace, which read_seconds gives.");
   sub->add_option("--trace", args->trace,
                   "Trace file, - for standard input; gzip-compressed ones are read as they are")
       ->required();
