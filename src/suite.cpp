@@ -58,26 +58,31 @@ std::vector<Experiment> build_experiments(const SuiteOptions& o) {
 
 namespace {
 
-// Forwards to a hierarchy and counts the distinct lines of the levels that hold the whole volume.
+// Forwards to a hierarchy and, where some level holds the whole volume (`count`), counts the distinct
+// lines: that level's misses.
 class CountingHierarchy final : public sim::AccessSink {
  public:
-  CountingHierarchy(std::vector<sim::LevelSpec> levels, uint64_t base, uint64_t bytes)
-      : hierarchy_(std::move(levels), options()), base_(base), seen_((bytes + 63) / 64 + 1, false) {}
+  CountingHierarchy(std::vector<sim::LevelSpec> levels, uint64_t base, uint64_t bytes, bool count)
+      : hierarchy_(std::move(levels), options()), base_(base), seen_(count ? (bytes + 63) / 64 + 1 : 0, 0) {}
   void access(uint64_t address, uint32_t size, bool write) override {
     hierarchy_.access(address, size, write);
-    count(address, size);
+    if (!seen_.empty()) count(address, size);
   }
   void reads(const uint64_t* addresses, size_t n, uint32_t size) override {
     hierarchy_.reads(addresses, n, size);
-    for (size_t i = 0; i < n; ++i) count(addresses[i], size);
+    if (!seen_.empty())
+      for (size_t i = 0; i < n; ++i) count(addresses[i], size);
   }
   const sim::Hierarchy& hierarchy() const { return hierarchy_; }
   uint64_t distinct_lines() const { return distinct_; }
 
  private:
   void count(uint64_t address, uint32_t size) {
-    for (uint64_t l = (address - base_) / 64; l <= (address + size - 1 - base_) / 64 && l < seen_.size(); ++l)
-      if (!seen_[l]) seen_[l] = true, ++distinct_;
+    const uint64_t first = (address - base_) / 64, last = (address + size - 1 - base_) / 64;
+    if (first == last_ && last == last_) return;  // the line just counted: most fetches of a ray
+    last_ = last;
+    for (uint64_t l = first; l <= last && l < seen_.size(); ++l)
+      if (!seen_[l]) seen_[l] = 1, ++distinct_;
   }
   static sim::HierarchyOptions options() {
     sim::HierarchyOptions o;
@@ -86,8 +91,9 @@ class CountingHierarchy final : public sim::AccessSink {
   }
   sim::Hierarchy hierarchy_;
   uint64_t base_;
-  std::vector<bool> seen_;
+  std::vector<uint8_t> seen_;
   uint64_t distinct_ = 0;
+  uint64_t last_ = ~uint64_t{0};
 };
 
 template <class L>
@@ -186,7 +192,8 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
       sim_json[sim::policy_name(p)] = nullptr;
       continue;
     }
-    CountingHierarchy sink(h.levels, reinterpret_cast<uint64_t>(vol.voxels()), vol.bytes());
+    CountingHierarchy sink(h.levels, reinterpret_cast<uint64_t>(vol.voxels()), vol.bytes(),
+                           !h.counted_only.empty());
     render_all(&sink);
     for (size_t i = 0; i < h.levels.size(); ++i) {
       const sim::LevelStats s = sink.hierarchy().stats(i);

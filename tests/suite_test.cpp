@@ -4,6 +4,8 @@
 
 #include <set>
 
+#include "raycurve/sim/spec.hpp"
+
 using namespace raycurve;
 
 TEST_CASE("The default experiments cover the thesis's matrix; shards partition them", "[suite]") {
@@ -70,4 +72,28 @@ TEST_CASE("Suite runs are deterministic: the same simulated counts on every run"
     INFO(key);
     CHECK(a.results[0].at(key) == b.results[0].at(key));
   }
+}
+
+TEST_CASE("A level that holds the whole volume gets its distinct lines counted", "[suite]") {
+  SuiteOptions o;
+  o.scenes = {"vessels"};
+  o.layouts = {LayoutKind::hilbert};
+  o.filters = {Filter::trilinear};
+  o.rays = {RayModel::straight};
+  o.cameras = {2};
+  o.width = o.height = 12;
+  o.repetitions = 1;
+  o.analysis = false;
+  o.cache_overrides = {sim::parse_level_spec("L1=16K:4:64"), sim::parse_level_spec("L2=1G:16:64")};
+  const SuiteOutcome out = run_suite(o);
+  REQUIRE(out.results.size() == 1);
+  const auto& sim = out.results[0].at("simulated");
+  const auto& l2 = sim.at("lru").at("L2");
+  CHECK(l2.at("counted") == true);
+  const uint64_t distinct = l2.at("misses").get<uint64_t>();
+  // Every distinct line misses L1 at least once; the policy changes nothing of the count.
+  CHECK(distinct > 0);
+  CHECK(distinct <= sim.at("lru").at("L1").at("misses").get<uint64_t>());
+  CHECK(distinct <= sim.at("plru").at("L1").at("misses").get<uint64_t>());
+  CHECK(sim.at("plru").at("L2").at("misses") == distinct);
 }
