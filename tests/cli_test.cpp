@@ -110,7 +110,9 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"coherence --samples nan", "--samples"},
       {"coherence --layout zorder", "--layout"},
       {"run --samples 0", "--samples"},
-      {"simulate --trace x.din", "--cache"},
+      {"simulate --trace x.din --cache L1=32K:8:64 --sweep sizes=1K,ways=1,line=16", "either"},
+      {"simulate --trace x.din --policy mru", "--policy: 'mru'"},
+      {"simulate --trace x.din --policy plru --cache L1=32K:8:64", "--policy applies"},
       {"simulate --trace x.din --cache L1=32K:0:64", "WAYS is zero"},
       {"simulate --trace x.din --cache L1=32K:8:48", "not a power of two"},
       {"simulate --trace x.din --cache L1=33K:64:64", "divide into sets"},
@@ -429,6 +431,33 @@ TEST_CASE("simulate refuses bad traces with the file and line, exit 1", "[cli][s
   r = run("simulate --trace " + bin.string() + " --cache L1=1K:2:64");
   CHECK(r.status == 1);
   CHECK(r.err.find("truncated") != std::string::npos);
+}
+
+TEST_CASE("simulate without --cache models this machine's caches, as with their specs given",
+          "[cli][simulate]") {
+  std::string text;
+  for (int i = 0; i < 20000; ++i) text += "r " + std::to_string(100000 + (i * 7919) % 40000 * 64) + " 4\n";
+  const fs::path trace = write_file("machine.din", text);
+  const auto r = run("simulate --trace " + trace.string() + " --policy plru --json");
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  CHECK(j.at("hierarchy") == "this machine (hwloc)");
+  CHECK(j.at("hierarchy_notes").is_array());
+  REQUIRE_FALSE(j.at("levels").empty());
+  std::string caches;
+  for (const auto& l : j.at("levels")) {
+    CHECK(l.at("policy") == "plru");
+    caches += " --cache " + l.at("spec").get<std::string>();
+  }
+  CHECK(j.at("levels")[0].at("name") == "L1");
+  const auto given = run("simulate --trace " + trace.string() + caches + " --json");
+  REQUIRE(given.status == 0);
+  const auto g = nlohmann::json::parse(given.out);
+  CHECK(g.at("hierarchy") == "--cache");
+  CHECK(g.at("levels") == j.at("levels"));
+  const auto table = run("simulate --trace " + trace.string());
+  REQUIRE(table.status == 0);
+  CHECK(table.out.find("this machine's caches as hwloc reports them") != std::string::npos);
 }
 
 TEST_CASE("simulate reads standard input and compressed traces as it reads files", "[cli][simulate]") {

@@ -12,6 +12,7 @@
 #include "raycurve/sim/hierarchy.hpp"
 #include "raycurve/sim/sweep.hpp"
 #include "raycurve/sim/trace.hpp"
+#include "raycurve/topology.hpp"
 
 namespace raycurve::cli {
 
@@ -20,7 +21,7 @@ namespace {
 using namespace raycurve::sim;
 
 struct SimulateArgs {
-  std::string trace, format, inclusion = "non-inclusive", sample, sweep, seed = "1";
+  std::string trace, format, inclusion = "non-inclusive", sample, sweep, seed = "1", policy;
   std::vector<std::string> caches;
   bool json = false, no_classify = false;
 };
@@ -66,9 +67,20 @@ uint32_t parse_fraction(const std::string& text) {
 }
 
 int run_simulate(const SimulateArgs& a) {
-  if (a.caches.empty() == a.sweep.empty())
+  if (!a.caches.empty() && !a.sweep.empty())
     throw UsageError(
-        "give the hierarchy with --cache NAME=SIZE:WAYS:LINE[:POLICY] (one per level), or --sweep");
+        "give either a hierarchy (--cache NAME=SIZE:WAYS:LINE[:POLICY], one per level) or --sweep");
+  if (!a.policy.empty() && (!a.caches.empty() || !a.sweep.empty()))
+    throw UsageError(
+        "--policy applies to this machine's hierarchy (no --cache); a --cache spec names its own");
+  const bool machine = a.caches.empty() && a.sweep.empty();
+  Policy machine_policy = Policy::lru;
+  if (!a.policy.empty()) {
+    bool known = false;
+    for (Policy p : {Policy::lru, Policy::plru, Policy::fifo, Policy::random})
+      if (a.policy == policy_name(p)) machine_policy = p, known = true;
+    if (!known) throw UsageError("--policy: '" + a.policy + "' (expected lru, plru, fifo or random)");
+  }
   TraceFormat format = TraceFormat::din;
   const bool detect = a.format.empty();
   if (a.format == "bin")
@@ -86,6 +98,16 @@ int run_simulate(const SimulateArgs& a) {
     if (!a.sweep.empty()) sweep_spec = parse_sweep(a.sweep);
   } catch (const SpecError& e) {
     throw UsageError(std::string(a.sweep.empty() ? "--cache: " : "--sweep: ") + e.what());
+  }
+  // Without --cache: the caches hwloc reports here, as raycurve run simulates them (implausible levels
+  // left out, assumptions noted).
+  std::vector<std::string> notes;
+  if (machine) {
+    const SimulatedHierarchy h = to_simulated(discover_topology(), machine_policy);
+    levels = h.levels;
+    notes = h.notes;
+    if (levels.empty())
+      throw InputError("hwloc reports no cache here that can be simulated; give the hierarchy with --cache");
   }
   options.classify_misses = !a.no_classify;
   options.seed = parse_uint(a.seed, "--seed", 0, UINT64_MAX);
@@ -202,6 +224,8 @@ int run_simulate(const SimulateArgs& a) {
   for (size_t i = 0; i < levels.size(); ++i)
     lv.push_back(level_json(levels[i], shown->stats(i), options.classify_misses));
   out["inclusion"] = inclusion_name(options.inclusion);
+  out["hierarchy"] = machine ? "this machine (hwloc)" : "--cache";
+  if (machine) out["hierarchy_notes"] = notes;
   out["levels"] = lv;
   out["simulate_seconds"] = shown_s;
   if (sample > 1) out["sampling"] = sampling;
@@ -214,6 +238,11 @@ int run_simulate(const SimulateArgs& a) {
       static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches), read_s,
       inclusion_name(options.inclusion), shown_s,
       sample > 1 ? (" (1/" + std::to_string(sample) + " of the sets, scaled)").c_str() : "");
+  if (machine) {
+    std::printf("hierarchy: this machine's caches as hwloc reports them (--cache gives others)\n");
+    for (const std::string& n : notes) std::printf("  %s\n", n.c_str());
+    std::printf("\n");
+  }
   std::printf("%-8s %-22s %14s %14s %10s %12s %12s", "level", "spec", "accesses", "misses", "miss ratio",
               "evictions", "writebacks");
   if (options.classify_misses) std::printf(" %12s %12s %12s", "compulsory", "capacity", "conflict");
@@ -250,6 +279,7 @@ void add_simulate(CLI::App& app, Action& action) {
       app.add_subcommand("simulate", "Run the cache simulator on an address trace (din or binary)");
   sub->footer(
       "Examples:\n"
+      "  raycurve simulate --trace t.din            (this machine's caches, as hwloc reports them)\n"
       "  raycurve simulate --trace t.din --cache L1=48K:12:64 --cache L2=1M:8:64:plru\n"
       "  raycurve simulate --trace t.din --sweep sizes=1K..512K,ways=1,2,4,line=16 --json\n"
       "  raycurve simulate --trace t.bin --cache L1=32K:8:64 --sample-sets 1/16\n"
@@ -266,6 +296,8 @@ void add_simulate(CLI::App& app, Action& action) {
                   "Trace file, - for standard input; gzip-compressed ones are read as they are")
       ->required();
   sub->add_option("--format", args->format, "din or bin (default: detected from the file's first bytes)");
+  sub->add_option("--policy", args->policy,
+                  "Without --cache: the replacement policy of this machine's levels (default lru)");
   sub->add_option("--cache", args->caches,
                   "A level, from the top: NAME=SIZE:WAYS:LINE[:POLICY] (repeat per level)");
   sub->add_option("--inclusion", args->inclusion, "non-inclusive (default), inclusive or exclusive");
