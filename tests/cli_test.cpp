@@ -560,6 +560,39 @@ TEST_CASE("render writes the same PNG for every layout and prints its counts", "
   const auto s = run("simulate --trace " + trace.string() + " --cache L1=32K:8:64 --json");
   REQUIRE(s.status == 0);
   CHECK(nlohmann::json::parse(s.out).at("trace_accesses").get<uint64_t>() > 0);
+  // The binary format, by name or by --trace-format: the same accesses, about a sixth of the bytes.
+  const fs::path bin = scratch() / "render.bin", named = scratch() / "render-bin.trace";
+  for (const std::string& args :
+       {"--trace " + bin.string(), "--trace-format bin --trace " + named.string()}) {
+    const auto b = run("render --scene engine --image 8,8 --filter nearest " + args + " --out " +
+                       (scratch() / "t.png").string());
+    REQUIRE(b.status == 0);
+  }
+  CHECK(slurp(bin).substr(0, 7) == "RCTRACE");
+  CHECK(slurp(named).substr(0, 7) == "RCTRACE");
+  CHECK(slurp(bin).size() * 4 < slurp(trace).size());
+  // The volume's address differs between runs, its 64-byte alignment does not: the same line accesses.
+  const auto sb = run("simulate --trace " + bin.string() + " --cache L1=32K:8:64 --json");
+  REQUIRE(sb.status == 0);
+  const auto jd = nlohmann::json::parse(s.out), jb = nlohmann::json::parse(sb.out);
+  CHECK(jb.at("trace_accesses") == jd.at("trace_accesses"));
+  CHECK(jb.at("levels")[0].at("accesses") == jd.at("levels")[0].at("accesses"));
+}
+
+TEST_CASE("render keeps an existing trace when it fails, and leaves no partial file", "[cli][render]") {
+  const fs::path dir = scratch() / "keep";
+  fs::create_directories(dir);
+  const fs::path trace = dir / "t.din";
+  std::ofstream(trace) << "r 0 4\n";
+  // The image cannot be written (its path is a directory): exit 1, after the trace was written.
+  const auto r =
+      run("render --scene engine --image 8,8 --trace " + trace.string() + " --out " + dir.string());
+  CHECK(r.status == 1);
+  CHECK(slurp(trace) == "r 0 4\n");
+  CHECK(std::distance(fs::directory_iterator(dir), fs::directory_iterator()) == 1);
+  CHECK(run("render --scene engine --trace-format elf --trace " + trace.string() + " --out " +
+            (scratch() / "x.png").string())
+            .status == 2);
 }
 
 TEST_CASE("render refuses bad volume files with exit 1", "[cli][render]") {

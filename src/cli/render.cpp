@@ -1,12 +1,16 @@
 // raycurve render: one image of a scene or volume file, in a chosen layout and voxel format, with a filter,
-// gradient mode and ray model; prints what it fetched; optionally writes the voxel trace as din.
+// gradient mode and ray model; prints what it fetched; optionally writes the voxel trace (din or binary).
+#include <cerrno>
 #include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <optional>
 #include <string>
+
+#include <unistd.h>
 
 #include "cli.hpp"
 #include "raycurve/error.hpp"
@@ -21,7 +25,7 @@ namespace {
 struct RenderArgs {
   std::string scene, volume, layout = "scanline", brick = "8", voxel = "f32", filter = "trilinear",
                              gradient = "none", rays = "straight", camera = "0", image = "256,256",
-                             step = "0.5", seed = "1", threads = "1", tf, trace, out,
+                             step = "0.5", seed = "1", threads = "1", tf, trace, trace_format, out,
                              projection = "orthographic", termination = "0.99", dims, type;
 };
 
@@ -101,17 +105,38 @@ int run_render(const RenderArgs& a) {
   }
   const TransferFunction tf =
       a.tf.empty() ? TransferFunction::for_scene(scene) : TransferFunction::load(a.tf);
+  // The trace streams into a file beside its target, which takes its name only once the image is written
+  // too: a failed render never leaves a half trace in place of a good one.
+  const bool binary = a.trace_format.empty() ? a.trace.ends_with(".bin") : a.trace_format == "bin";
+  if (!a.trace_format.empty() && a.trace_format != "din" && a.trace_format != "bin")
+    throw UsageError("--trace-format: '" + a.trace_format + "' (expected din or bin)");
+  const std::string partial = a.trace.empty() ? "" : a.trace + ".tmp." + std::to_string(getpid());
+  struct Remove {
+    const std::string& path;
+    ~Remove() {
+      if (!path.empty()) std::remove(path.c_str());
+    }
+  } remove_partial{partial};
   std::unique_ptr<std::ofstream> trace_file;
-  std::unique_ptr<sim::DinWriter> din;
+  std::unique_ptr<sim::AccessSink> writer;
   if (!a.trace.empty()) {
-    trace_file = std::make_unique<std::ofstream>(a.trace);
-    if (!*trace_file) throw InputError("cannot write " + a.trace);
-    din = std::make_unique<sim::DinWriter>(*trace_file);
+    trace_file = std::make_unique<std::ofstream>(partial, std::ios::binary);
+    if (!*trace_file) throw InputError("cannot write " + a.trace + ": " + std::strerror(errno));
+    if (binary)
+      writer = std::make_unique<sim::BinWriter>(*trace_file);
+    else
+      writer = std::make_unique<sim::DinWriter>(*trace_file);
   }
   const auto t0 = std::chrono::steady_clock::now();
-  const RenderResult r = render_field(field, *layout, brick, *format, o, tf, din.get());
+  const RenderResult r = render_field(field, *layout, brick, *format, o, tf, writer.get());
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   write_png(r.image, a.out);
+  if (trace_file) {
+    writer.reset();  // writes what it holds
+    trace_file->close();
+    if (!*trace_file || std::rename(partial.c_str(), a.trace.c_str()) != 0)
+      throw InputError("cannot write " + a.trace + ": " + std::strerror(errno));
+  }
   std::printf("%s %ux%ux%u, %s %s, %s filter, %s gradient, %s rays, camera %d, %dx%d, step %g\n",
               field.name.c_str(), field.dims.x, field.dims.y, field.dims.z, layout_name(*layout),
               voxel_format_name(*format), filter_name(o.filter), gradient_name(o.gradient),
@@ -135,8 +160,10 @@ void add_render(CLI::App& app, Action& action) {
   sub->footer(
       "The image is identical for every layout, voxel storage order being the only difference; the counts "
       "of\n"
-      "samples, filter applications and voxel fetches too. --trace writes every voxel fetch as extended din\n"
-      "(one thread), for raycurve simulate or other simulators.");
+      "samples, filter applications and voxel fetches too. --trace writes every voxel fetch (one thread), "
+      "as\n"
+      "extended din for raycurve simulate or other simulators, or in raycurve's binary format (t.bin, or\n"
+      "--trace-format bin): about 2.7 bytes an access instead of 17, and 4x faster to read.");
   sub->add_option("--scene", args->scene, "brain (the real UNC MR brain), engine or vessels");
   sub->add_option("--volume", args->volume, "A volume file: .den, .raw, .nrrd/.nhdr, .nii/.nii.gz");
   sub->add_option("--dims", args->dims,
@@ -156,7 +183,10 @@ void add_render(CLI::App& app, Action& action) {
   sub->add_option("--seed", args->seed, "Seed of scatter rays (default 1)");
   sub->add_option("--threads", args->threads, "Threads (default 1; the image is the same for any count)");
   sub->add_option("--tf", args->tf, "Transfer function JSON {\"points\": [[density, r, g, b, a], ...]}");
-  sub->add_option("--trace", args->trace, "Write the voxel fetches as extended din to this file");
+  sub->add_option("--trace", args->trace,
+                  "Write the voxel fetches to this file: extended din, or raycurve's binary format for a "
+                  "name ending in .bin");
+  sub->add_option("--trace-format", args->trace_format, "din or bin, whatever the --trace name");
   sub->add_option("--out", args->out, "The PNG image to write")->required();
   sub->callback([args, &action] { action = [args] { return run_render(*args); }; });
 }
