@@ -99,6 +99,11 @@ int run_simulate(const SimulateArgs& a) {
   } catch (const SpecError& e) {
     throw UsageError(std::string(a.sweep.empty() ? "--cache: " : "--sweep: ") + e.what());
   }
+  options.classify_misses = !a.no_classify;
+  options.seed = parse_uint(a.seed, "--seed", 0, UINT64_MAX);
+  const uint32_t sample = a.sample.empty() ? 1 : parse_fraction(a.sample);
+  if (sample > 1 && !a.sweep.empty())
+    throw UsageError("--sample-sets applies to hierarchies, not to --sweep");
   // Without --cache: the caches hwloc reports here, as raycurve run simulates them (implausible levels
   // left out, assumptions noted).
   std::vector<std::string> notes;
@@ -109,11 +114,6 @@ int run_simulate(const SimulateArgs& a) {
     if (levels.empty())
       throw InputError("hwloc reports no cache here that can be simulated; give the hierarchy with --cache");
   }
-  options.classify_misses = !a.no_classify;
-  options.seed = parse_uint(a.seed, "--seed", 0, UINT64_MAX);
-  const uint32_t sample = a.sample.empty() ? 1 : parse_fraction(a.sample);
-  if (sample > 1 && !a.sweep.empty())
-    throw UsageError("--sample-sets applies to --cache hierarchies, not to --sweep");
 
   // The trace streams through the simulators a block at a time: memory stays bounded for any length.
   std::unique_ptr<LruSweep> sweep;
