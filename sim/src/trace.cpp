@@ -284,7 +284,7 @@ void TraceReader::fill() {
     end_ -= begin_;
     begin_ = 0;
   }
-  // zlib's messages start with the name it was opened with ("<fd:0>" for standard input).
+  // zlib's messages start with the name it was opened with ("<fd:N>" for standard input).
   auto failure = [&](int code, const char* why) {
     std::string message = code == Z_ERRNO ? std::strerror(errno) : why;
     const std::string own = file_name_ + ": ";
