@@ -69,6 +69,12 @@ const char* policy_name(Policy p) noexcept {
   return "?";
 }
 
+std::optional<Policy> parse_policy(std::string_view name) noexcept {
+  for (Policy p : {Policy::lru, Policy::plru, Policy::fifo, Policy::random})
+    if (name == policy_name(p)) return p;
+  return std::nullopt;
+}
+
 uint64_t parse_size(std::string_view text) {
   return parse_size_in(text, text);
 }
@@ -115,17 +121,9 @@ LevelSpec parse_level_spec(std::string_view text) {
     s.fully_associative = ways == lines;
   }
   if (parts.size() == 4) {
-    const std::string_view p = parts[3];
-    if (p == "lru")
-      s.policy = Policy::lru;
-    else if (p == "plru")
-      s.policy = Policy::plru;
-    else if (p == "fifo")
-      s.policy = Policy::fifo;
-    else if (p == "random")
-      s.policy = Policy::random;
-    else
-      throw fail("unknown POLICY '" + std::string(p) + "' (lru, plru, fifo or random)");
+    const std::optional<Policy> p = parse_policy(parts[3]);
+    if (!p) throw fail("unknown POLICY '" + std::string(parts[3]) + "' (lru, plru, fifo or random)");
+    s.policy = *p;
   }
   return s;
 }

@@ -19,6 +19,15 @@ bool is_space(char c) {
   return c == ' ' || c == '\t' || c == '\r';
 }
 
+// Hex digit values; 0xff for anything else.
+constexpr auto kHexDigit = [] {
+  std::array<uint8_t, 256> t{};
+  t.fill(0xff);
+  for (int c = 0; c < 10; ++c) t['0' + c] = uint8_t(c);
+  for (int c = 0; c < 6; ++c) t['a' + c] = t['A' + c] = uint8_t(10 + c);
+  return t;
+}();
+
 // Parses hex (optional 0x prefix) of at most 16 digits; false on anything else.
 bool parse_hex(std::string_view s, uint64_t& v, bool& overflow) {
   overflow = false;
@@ -33,28 +42,12 @@ bool parse_hex(std::string_view s, uint64_t& v, bool& overflow) {
   }
   v = 0;
   for (char c : s) {
-    int d;
-    if (c >= '0' && c <= '9')
-      d = c - '0';
-    else if (c >= 'a' && c <= 'f')
-      d = c - 'a' + 10;
-    else if (c >= 'A' && c <= 'F')
-      d = c - 'A' + 10;
-    else
-      return false;
-    v = v << 4 | uint64_t(d);
+    const uint8_t d = kHexDigit[uint8_t(c)];
+    if (d > 15) return false;
+    v = v << 4 | d;
   }
   return true;
 }
-
-// Hex digit values; 0xff for anything else.
-constexpr auto kHexDigit = [] {
-  std::array<uint8_t, 256> t{};
-  t.fill(0xff);
-  for (int c = 0; c < 10; ++c) t['0' + c] = uint8_t(c);
-  for (int c = 0; c < 6; ++c) t['a' + c] = t['A' + c] = uint8_t(10 + c);
-  return t;
-}();
 
 // The common line, "r|w|i HEX HEX\n" or "0|1|2 HEX\n" with single spaces and no prefix or comment, when it
 // is also valid: parsed into `a`, and p moved past its newline. Anything else, wrong or unusual, is left

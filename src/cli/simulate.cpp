@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "cli.hpp"
@@ -74,13 +75,8 @@ int run_simulate(const SimulateArgs& a) {
     throw UsageError(
         "--policy applies to this machine's hierarchy (no --cache); a --cache spec names its own");
   const bool machine = a.caches.empty() && a.sweep.empty();
-  Policy machine_policy = Policy::lru;
-  if (!a.policy.empty()) {
-    bool known = false;
-    for (Policy p : {Policy::lru, Policy::plru, Policy::fifo, Policy::random})
-      if (a.policy == policy_name(p)) machine_policy = p, known = true;
-    if (!known) throw UsageError("--policy: '" + a.policy + "' (expected lru, plru, fifo or random)");
-  }
+  const std::optional<Policy> machine_policy = parse_policy(a.policy.empty() ? "lru" : a.policy);
+  if (!machine_policy) throw UsageError("--policy: '" + a.policy + "' (expected lru, plru, fifo or random)");
   TraceFormat format = TraceFormat::din;
   const bool detect = a.format.empty();
   if (a.format == "bin")
@@ -108,7 +104,7 @@ int run_simulate(const SimulateArgs& a) {
   // left out, assumptions noted).
   std::vector<std::string> notes;
   if (machine) {
-    const SimulatedHierarchy h = to_simulated(discover_topology(), machine_policy);
+    const SimulatedHierarchy h = to_simulated(discover_topology(), *machine_policy);
     levels = h.levels;
     notes = h.notes;
     if (levels.empty())

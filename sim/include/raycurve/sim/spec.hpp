@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -14,6 +15,8 @@ namespace raycurve::sim {
 enum class Policy { lru, plru, fifo, random };
 
 const char* policy_name(Policy p) noexcept;
+// "lru", "plru", "fifo" or "random"; nothing for any other name.
+std::optional<Policy> parse_policy(std::string_view name) noexcept;
 
 struct LevelSpec {
   std::string name;
