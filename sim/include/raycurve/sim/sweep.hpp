@@ -53,14 +53,12 @@ class LruSweep final : public AccessSink {
     const uint64_t first = address >> shift_, last = end >> shift_;
     for (uint64_t line = first;; ++line) {
       ++accesses_;
-      if (line != previous_) [[unlikely]] {
-        previous_ = line;
-        pending_[pending_count_++] = line;
-        if (pending_count_ == kBatch) [[unlikely]]
-          flush();
-      } else {
-        ++repeats_;
-      }
+      // Branch-free: the line is always written and kept only when it is new.
+      pending_[pending_count_] = line;
+      pending_count_ += line != previous_ ? 1 : 0;
+      previous_ = line;
+      if (pending_count_ == kBatch) [[unlikely]]
+        flush();
       if (line == last) break;
     }
   }
@@ -103,7 +101,7 @@ class LruSweep final : public AccessSink {
   std::vector<Group> groups_;
   std::vector<uint64_t> pending_;
   size_t pending_count_ = 0;
-  uint64_t accesses_ = 0, repeats_ = 0;
+  uint64_t accesses_ = 0, gathered_ = 0;  // accesses, and lines that were not repeats
   uint64_t previous_ = ~uint64_t{0};
 };
 
