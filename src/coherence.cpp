@@ -31,6 +31,46 @@ std::vector<BallOffset> ball(uint32_t radius) {
   return b;
 }
 
+// A set of line numbers for one neighbourhood at a time: open addressing over at least twice as many
+// slots as lines, emptied in O(1) by a new generation. Counting distinct lines by insertion in ball order
+// replaced two sorts per neighbourhood (the study of the three scenes at 400 samples: 2.4 s to 0.38 s,
+// same counts).
+class LineSet {
+ public:
+  explicit LineSet(size_t capacity) {
+    size_t n = 16;
+    while (n < 2 * capacity) n *= 2;
+    slots_.assign(n, Slot{0, 0});
+    mask_ = n - 1;
+  }
+  void clear() {
+    if (++generation_ == 0) {  // wrapped: every stale slot would look current
+      for (Slot& s : slots_) s.generation = 0;
+      generation_ = 1;
+    }
+  }
+  // Whether the line was new.
+  bool insert(uint64_t line) {
+    for (size_t h = size_t((line * 0x9e3779b97f4a7c15ull) >> 40) & mask_;; h = (h + 1) & mask_) {
+      Slot& s = slots_[h];
+      if (s.generation != generation_) {
+        s = {line, generation_};
+        return true;
+      }
+      if (s.line == line) return false;
+    }
+  }
+
+ private:
+  struct Slot {
+    uint64_t line;
+    uint32_t generation;
+  };
+  std::vector<Slot> slots_;
+  size_t mask_ = 0;
+  uint32_t generation_ = 0;
+};
+
 void check(const CoherenceOptions& o) {
   validate_dims(o.dims);
   if (o.radii.empty()) throw InputError("coherence: no radii given");
@@ -75,9 +115,7 @@ std::vector<CoherenceRow> coherence_study(const CoherenceOptions& o,
 
   std::vector<CoherenceRow> rows;
   std::vector<uint64_t> off(offsets.size());
-  std::vector<std::pair<uint64_t, uint32_t>> lines(offsets.size());
-  std::vector<uint32_t> first;
-  first.reserve(offsets.size());
+  LineSet seen(offsets.size());
   for (size_t li = 0; li < o.layouts.size(); ++li) {
     const Layout layout = Layout::make(o.layouts[li], o.dims, o.brick);
     std::vector<double> diff_sum(radii.size(), 0.0);
@@ -98,16 +136,12 @@ std::vector<CoherenceRow> coherence_study(const CoherenceOptions& o,
         }
         // Distinct lines of each prefix: a line counts from the first ball position that touches it.
         for (size_t vi = 0; vi < o.voxel_bytes.size(); ++vi) {
-          for (size_t i = 0; i < offsets.size(); ++i)
-            lines[i] = {off[i] * o.voxel_bytes[vi] / o.line_bytes, uint32_t(i)};
-          std::sort(lines.begin(), lines.end());
-          first.clear();
-          for (size_t i = 0; i < lines.size(); ++i)
-            if (i == 0 || lines[i].first != lines[i - 1].first) first.push_back(lines[i].second);
-          std::sort(first.begin(), first.end());
-          for (size_t ri = 0; ri < radii.size(); ++ri)
-            line_sum[ri][vi] +=
-                double(std::lower_bound(first.begin(), first.end(), uint32_t(prefix[ri])) - first.begin());
+          seen.clear();
+          size_t i = 0, distinct = 0;
+          for (size_t ri = 0; ri < radii.size(); ++ri) {
+            for (; i < prefix[ri]; ++i) distinct += seen.insert(off[i] * o.voxel_bytes[vi] / o.line_bytes);
+            line_sum[ri][vi] += double(distinct);
+          }
         }
       }
     });

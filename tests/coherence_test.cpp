@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <set>
 
 #include "raycurve/error.hpp"
 
@@ -133,4 +134,36 @@ TEST_CASE("Coherence rows serialise with their parameters", "[coherence]") {
   CHECK(j.at("radius") == 1);
   CHECK(j.at("dims") == nlohmann::json({16, 16, 16}));
   CHECK(j.at("mean_distinct_lines_by_voxel_bytes").size() == o.voxel_bytes.size());
+}
+
+TEST_CASE("Distinct-line counts equal a set of every neighbour's line, for every layout and voxel size",
+          "[coherence]") {
+  // With dims of 2R+1 on every axis the only centre the study can draw is the middle voxel, so the
+  // reference can rebuild each neighbourhood itself.
+  constexpr uint32_t R = 5;
+  CoherenceOptions o;
+  o.dims = {2 * R + 1, 2 * R + 1, 2 * R + 1};
+  o.radii = {1, 2, 3, 4, 5};
+  o.voxel_bytes = {1, 2, 4, 16, 64, 256};
+  o.line_bytes = 64;
+  o.samples = 3;
+  const auto rows = coherence_study(o);
+  for (LayoutKind kind : kAllLayouts) {
+    const Layout layout = Layout::make(kind, o.dims, o.brick);
+    for (uint32_t r : o.radii)
+      for (size_t vi = 0; vi < o.voxel_bytes.size(); ++vi) {
+        std::set<uint64_t> lines;
+        const int ir = int(r), c = int(R);
+        for (int dz = -ir; dz <= ir; ++dz)
+          for (int dy = -ir; dy <= ir; ++dy)
+            for (int dx = -ir; dx <= ir; ++dx)
+              if (dx * dx + dy * dy + dz * dz <= ir * ir)
+                layout.visit([&](const auto& l) {
+                  lines.insert(l.offset(uint32_t(c + dx), uint32_t(c + dy), uint32_t(c + dz)) *
+                               o.voxel_bytes[vi] / o.line_bytes);
+                });
+        INFO(layout_name(kind) << " radius " << r << " voxel bytes " << o.voxel_bytes[vi]);
+        CHECK(find(rows, kind, r).mean_lines[vi] == double(lines.size()));
+      }
+  }
 }
