@@ -51,16 +51,16 @@ nlohmann::json read_report(const std::string& path) {
     throw InputError(path + ": \"results\" is missing or not a list");
   for (size_t i = 0; i < j["results"].size(); ++i) {
     const auto& r = j["results"][i];
-    if (!r.is_object() || !r.contains("time") || !r["time"].is_object() ||
-        !r["time"].contains("median_s") || !r["time"]["median_s"].is_number() || !r.contains("simulated") ||
-        !r["simulated"].is_object())
+    if (!r.is_object() || !r.contains("time") || !r["time"].is_object() || !r["time"].contains("median_s") ||
+        !r["time"]["median_s"].is_number() || !r.contains("simulated") || !r["simulated"].is_object())
       throw InputError(path + ": results[" + std::to_string(i) + "] lacks time.median_s or simulated");
   }
   return j;
 }
 
 bool Comparison::worse() const {
-  return std::any_of(rows.begin(), rows.end(), [](const ComparisonRow& r) { return r.slower || r.misses_worse; });
+  return std::any_of(rows.begin(), rows.end(),
+                     [](const ComparisonRow& r) { return r.slower || r.misses_worse; });
 }
 
 Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, const CompareOptions& o) {
@@ -125,7 +125,8 @@ nlohmann::json to_json(const Comparison& c) {
   return {{"rows", rows}, {"only_a", c.only_a}, {"only_b", c.only_b}, {"worse", c.worse()}};
 }
 
-nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const std::vector<std::string>& names) {
+nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards,
+                             const std::vector<std::string>& names) {
   if (shards.empty()) throw InputError("merge: no reports given");
   auto name = [&](size_t i) { return i < names.size() ? names[i] : "report " + std::to_string(i); };
   auto shard_of = [&](size_t i, uint32_t& index, uint32_t& count) {
@@ -170,6 +171,23 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const st
     if (!any) break;
   }
   merged["results"] = results;
+  // The whole-run studies come from shard 0 (the lowest shard that has them, for reports of versions
+  // that ran them in every shard); with shard 0 missing they are absent, as the report is partial.
+  if (!thesis) {
+    merged["speed_vs_error"] = nullptr;
+    merged["coherence"] = nlohmann::json::array();
+    for (const auto& [index, i] : by_index)
+      if (shards[i].contains("speed_vs_error") && !shards[i]["speed_vs_error"].is_null()) {
+        merged["speed_vs_error"] = shards[i]["speed_vs_error"];
+        break;
+      }
+    for (const auto& [index, i] : by_index)
+      if (shards[i].contains("coherence") && shards[i]["coherence"].is_array() &&
+          !shards[i]["coherence"].empty()) {
+        merged["coherence"] = shards[i]["coherence"];
+        break;
+      }
+  }
   bool partial = by_index.size() != count0;
   for (const auto& s : shards) partial = partial || s.value("partial", false);
   merged["partial"] = partial;
@@ -177,7 +195,10 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const st
   for (uint32_t i = 0; i < count0; ++i)
     if (!by_index.count(i)) missing.push_back(std::to_string(i));
   merged["context"]["merged"] = {{"shards", count0}, {"present", by_index.size()}, {"missing", missing}};
-  if (merged["context"].contains("suite")) merged["context"]["suite"]["shard"] = "merged";
+  if (merged["context"].contains("suite")) {
+    merged["context"]["suite"]["shard"] = "merged";
+    merged["context"]["suite"]["whole_run_studies"] = !merged["speed_vs_error"].is_null();
+  }
   if (thesis) {
     nlohmann::json rows = nlohmann::json::array();
     for (const auto& [index, i] : by_index)

@@ -254,7 +254,10 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
                              {"warmup_renders", 1},
                              {"empty_region_subtracted", true},
                              {"threads", 1},
-                             {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)}}}};
+                             {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)},
+                             // speed_vs_error and the coherence study describe the whole run, not a
+                             // slice of it: shard 0 runs them, the other shards leave them out.
+                             {"whole_run_studies", o.shard == 0}}}};
   out.context_additions["counters"]["self_check"] = to_json(check);
   for (const auto& [k, r] : hw)
     out.context_additions["measured_events"].push_back({{"key", k}, {"request", r}});
@@ -296,7 +299,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
       se.steps = {0.5f, 1.0f, 2.0f};
       se.filters = {Filter::trilinear, Filter::tricubic};
     }
-    out.speed_vs_error = speed_vs_error(se);
+    if (o.shard == 0) out.speed_vs_error = speed_vs_error(se);
     out.cost_model = cost_model(out.results);
   }
   return out;

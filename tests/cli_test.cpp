@@ -341,9 +341,30 @@ TEST_CASE("run --volume runs a user's file as a scene; a bad file exits 1 naming
 TEST_CASE("run --shard splits the experiments; bad filters exit 2", "[cli]") {
   const fs::path a = scratch() / "shard0.json", b = scratch() / "shard1.json";
   REQUIRE(run("run --quick --shard 0/2 --out " + a.string()).status == 0);
-  REQUIRE(run("run --quick --shard 1/2 --out " + b.string()).status == 0);
-  CHECK(nlohmann::json::parse(slurp(a)).at("results").size() == 8);
-  CHECK(nlohmann::json::parse(slurp(b)).at("results").size() == 8);
+  const auto r1 = run("run --quick --shard 1/2 --out " + b.string());
+  REQUIRE(r1.status == 0);
+  const auto ja = nlohmann::json::parse(slurp(a)), jb = nlohmann::json::parse(slurp(b));
+  CHECK(ja.at("results").size() == 8);
+  CHECK(jb.at("results").size() == 8);
+  // The whole-run studies run in shard 0 only, and shard 1 says so; the merge takes shard 0's.
+  CHECK(ja["context"]["suite"]["whole_run_studies"] == true);
+  CHECK(ja["speed_vs_error"].is_object());
+  CHECK(!ja["coherence"].empty());
+  CHECK(jb["context"]["suite"]["whole_run_studies"] == false);
+  CHECK(jb["speed_vs_error"].is_null());
+  CHECK(jb["coherence"].empty());
+  CHECK(r1.out.find("left to shard 0/2") != std::string::npos);
+  const fs::path m = scratch() / "shards-merged.json", m1 = scratch() / "shard1-merged.json";
+  REQUIRE(run("merge --out " + m.string() + " " + b.string() + " " + a.string()).status == 0);
+  const auto jm = nlohmann::json::parse(slurp(m));
+  CHECK(jm["speed_vs_error"] == ja["speed_vs_error"]);
+  CHECK(jm["coherence"] == ja["coherence"]);
+  CHECK(jm["context"]["suite"]["whole_run_studies"] == true);
+  REQUIRE(run("merge --out " + m1.string() + " " + b.string()).status == 0);
+  const auto jm1 = nlohmann::json::parse(slurp(m1));
+  CHECK(jm1["partial"] == true);
+  CHECK(jm1["speed_vs_error"].is_null());
+  CHECK(jm1["context"]["suite"]["whole_run_studies"] == false);
   for (const char* bad :
        {"run --shard 2/2", "run --shard x", "run --scene teapot", "run --filter sharp", "run --rays zigzag",
         "run --cameras 17", "run --repetitions 0", "run --cache L2=3K:7:64"}) {

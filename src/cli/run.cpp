@@ -149,7 +149,9 @@ void print_claims(const nlohmann::json& claims) {
   std::printf("\n%-22s %-6s %s\n", "thesis claim", "holds", "");
   for (const auto& c : claims)
     std::printf("%-22s %-6s %s\n", c["id"].get<std::string>().c_str(),
-                c["holds"].is_null() ? "n/a" : c["holds"].get<bool>() ? "yes" : "NO",
+                c["holds"].is_null()     ? "n/a"
+                : c["holds"].get<bool>() ? "yes"
+                                         : "NO",
                 c["claim"].get<std::string>().c_str());
 }
 
@@ -195,9 +197,10 @@ void print_analysis(const nlohmann::json& cost, const nlohmann::json& sve) {
       for (const auto& [l, v] : f["layouts"].items())
         layouts += " " + l + " " + std::to_string(int(v["ns_per_sample"].get<double>())) + " ns";
       std::printf("  %-10s %d results, R^2 %.2f, L1 miss %.1f ns, L2 miss %.1f ns, per sample:%s%s\n",
-                  f["filter"].get<std::string>().c_str(), f["observations"].get<int>(), f["fit"]["r2"].get<double>(),
-                  f["fit"]["ns_per_L1_miss"].get<double>(), f["fit"]["ns_per_L2_miss"].get<double>(),
-                  layouts.c_str(), f["fit"]["flags"].empty() ? "" : " (flagged: negative coefficients)");
+                  f["filter"].get<std::string>().c_str(), f["observations"].get<int>(),
+                  f["fit"]["r2"].get<double>(), f["fit"]["ns_per_L1_miss"].get<double>(),
+                  f["fit"]["ns_per_L2_miss"].get<double>(), layouts.c_str(),
+                  f["fit"]["flags"].empty() ? "" : " (flagged: negative coefficients)");
     }
   }
   if (sve.is_object() && !sve["simulator"]["rows"].empty()) {
@@ -227,13 +230,13 @@ int run_run(const RunArgs& a) {
   std::signal(SIGINT, previous);
 
   nlohmann::json coherence = nlohmann::json::array();
-  if (!outcome.partial) {
+  if (!outcome.partial && so.shard == 0) {  // a whole-run study: shard 0's (see suite.cpp)
     CoherenceOptions co;
     co.samples = a.quick ? std::min<uint32_t>(samples, 100) : samples;
     for (const std::string& scene : so.scenes) {
-      co.dims = scene == "brain"     ? Dims{128, 128, 84}
-                : scene == "engine"  ? Dims{128, 128, 64}
-                : scene == "vessels" ? Dims{128, 128, 128}
+      co.dims = scene == "brain"                  ? Dims{128, 128, 84}
+                : scene == "engine"               ? Dims{128, 128, 64}
+                : scene == "vessels"              ? Dims{128, 128, 128}
                 : outcome.scene_dims.count(scene) ? outcome.scene_dims.at(scene)
                                                   : load_scene_or_volume(scene).dims;
       for (const auto& r : coherence_study(co)) coherence.push_back(to_json(r, co));
@@ -253,6 +256,9 @@ int run_run(const RunArgs& a) {
   print_analysis(outcome.cost_model, outcome.speed_vs_error);
   if (outcome.results.size() > 0 && outcome.results[0]["measured"].is_null())
     std::printf("\nmeasured: none (%s)\n", outcome.results[0]["measured_reason"].get<std::string>().c_str());
+  if (so.shard != 0)
+    std::printf("\nspeed_vs_error and coherence: left to shard 0/%u (they describe the whole run)\n",
+                so.shards);
   std::printf("\nreport: %s (%zu experiments%s)\n", path.c_str(), outcome.results.size(),
               outcome.partial ? ", partial: interrupted" : "");
   return outcome.partial ? 130 : 0;
@@ -278,15 +284,18 @@ void add_run(CLI::App& app, Action& action) {
       "filter\n"
       "against image error) and a cost model of this machine (ns per sample per layout, ns per L1 and L2 "
       "miss).\n"
+      "speed_vs_error and the coherence study describe the whole run: of the shards, only shard 0 runs "
+      "them.\n"
       "The report follows reports/schema.json; reports/plot.py draws its figures; raycurve compare A B "
       "compares two.");
   sub->add_option("--out", args->out, "Write the report here instead of reports/runs/");
   sub->add_flag("--quick", args->quick,
                 "Engine only, 3 cameras, 16x16 images, straight and bent rays, 1 repetition");
   sub->add_option("--scene", args->scenes, "Scenes, comma-separated: brain, engine, vessels");
-  sub->add_option("--volume", args->volumes,
-                  "A volume file (.den, .raw named name_XxYxZ_type.raw, .nrrd/.nhdr, .nii/.nii.gz) to run as a "
-                  "scene; repeatable; replaces the default scenes unless --scene is given too");
+  sub->add_option(
+      "--volume", args->volumes,
+      "A volume file (.den, .raw named name_XxYxZ_type.raw, .nrrd/.nhdr, .nii/.nii.gz) to run as a "
+      "scene; repeatable; replaces the default scenes unless --scene is given too");
   sub->add_option("--layout", args->layouts, "Layouts, comma-separated");
   sub->add_option("--filter", args->filters,
                   "Filters, comma-separated: nearest, trilinear, tricubic, catmull-rom");
