@@ -10,6 +10,8 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <streambuf>
+#include <vector>
 
 #include "raycurve/error.hpp"
 
@@ -95,45 +97,104 @@ std::string default_report_path(const std::string& dir) {
   return (std::filesystem::path(dir) / (host_name() + "-" + utc_now("%Y%m%dT%H%M%SZ") + ".json")).string();
 }
 
-void write_file_atomically(const std::string& path, const std::string& contents) {
+// Buffered writes to a file descriptor that keep the first error's errno (an ofstream loses it).
+class AtomicFile::Buffer final : public std::streambuf {
+ public:
+  explicit Buffer(int fd) : fd_(fd), data_(size_t{1} << 16) {
+    setp(data_.data(), data_.data() + data_.size());
+  }
+  int fd() const { return fd_; }
+  int error() const { return error_; }
+  void closed() { fd_ = -1; }
+
+ protected:
+  int_type overflow(int_type c) override {
+    if (!drain()) return traits_type::eof();
+    if (!traits_type::eq_int_type(c, traits_type::eof())) {
+      *pptr() = traits_type::to_char_type(c);
+      pbump(1);
+    }
+    return traits_type::not_eof(c);
+  }
+  std::streamsize xsputn(const char* s, std::streamsize n) override {
+    if (n < epptr() - pptr()) {
+      std::memcpy(pptr(), s, size_t(n));
+      pbump(int(n));
+      return n;
+    }
+    return drain() && put(s, size_t(n)) ? n : 0;
+  }
+  int sync() override { return drain() ? 0 : -1; }
+
+ private:
+  bool drain() {
+    const bool ok = put(pbase(), size_t(pptr() - pbase()));
+    setp(data_.data(), data_.data() + data_.size());
+    return ok;
+  }
+  bool put(const char* p, size_t left) {
+    while (left > 0 && error_ == 0) {
+      const ssize_t n = ::write(fd_, p, left);
+      if (n < 0) {
+        if (errno != EINTR) error_ = errno;
+        continue;
+      }
+      p += n;
+      left -= size_t(n);
+    }
+    return error_ == 0;
+  }
+  int fd_;
+  int error_ = 0;
+  std::vector<char> data_;
+};
+
+AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
   namespace fs = std::filesystem;
-  const fs::path target(path);
+  const fs::path target(path_);
   std::error_code ec;
   if (target.has_parent_path()) {
     fs::create_directories(target.parent_path(), ec);
-    if (ec) throw InputError("cannot write " + path + ": " + ec.message());
+    if (ec) throw InputError("cannot write " + path_ + ": " + ec.message());
   }
-  if (fs::is_directory(target, ec)) throw InputError("cannot write " + path + ": it is a directory");
-  const std::string tmp = path + ".tmp." + std::to_string(getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw InputError("cannot write " + path + ": " + std::strerror(errno));
-  auto fail = [&](int err) {
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    throw InputError("cannot write " + path + ": " + std::strerror(err));
-  };
-  const char* p = contents.data();
-  size_t left = contents.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, p, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      fail(errno);
-    }
-    p += n;
-    left -= size_t(n);
-  }
-  if (::fsync(fd) != 0) fail(errno);
-  if (::close(fd) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    throw InputError("cannot write " + path + ": " + std::strerror(err));
-  }
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    throw InputError("cannot write " + path + ": " + std::strerror(err));
-  }
+  if (fs::is_directory(target, ec)) throw InputError("cannot write " + path_ + ": it is a directory");
+  temporary_ = path_ + ".tmp." + std::to_string(getpid());
+  const int fd = ::open(temporary_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw InputError("cannot write " + path_ + ": " + std::strerror(errno));
+  buffer_ = std::make_unique<Buffer>(fd);
+  stream_ = std::make_unique<std::ostream>(buffer_.get());
+}
+
+AtomicFile::~AtomicFile() {
+  if (committed_ || !buffer_) return;
+  if (buffer_->fd() >= 0) ::close(buffer_->fd());
+  ::unlink(temporary_.c_str());
+}
+
+void AtomicFile::fail(int error) {
+  if (buffer_->fd() >= 0) ::close(buffer_->fd());
+  buffer_->closed();
+  ::unlink(temporary_.c_str());
+  committed_ = true;  // nothing left to clean up
+  throw InputError("cannot write " + path_ + ": " + std::strerror(error));
+}
+
+void AtomicFile::commit() {
+  stream_->flush();
+  if (buffer_->error() != 0) fail(buffer_->error());
+  if (!*stream_) fail(EIO);
+  if (::fsync(buffer_->fd()) != 0) fail(errno);
+  const int fd = buffer_->fd();
+  buffer_->closed();
+  if (::close(fd) != 0) fail(errno);
+  if (::rename(temporary_.c_str(), path_.c_str()) != 0) fail(errno);
+  committed_ = true;
+}
+
+void write_file_atomically(const std::string& path, const std::string& contents) {
+  AtomicFile file(path);
+  file.stream().write(contents.data(), std::streamsize(contents.size()));
+  file.commit();
 }
 
 }  // namespace raycurve

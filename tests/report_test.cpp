@@ -7,6 +7,7 @@
 
 #include <cctype>
 #include <csignal>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -117,4 +118,60 @@ TEST_CASE("Unwritable paths are refused with the path named", "[report]") {
   CHECK_THROWS_WITH(write_file_atomically((file / "report.json").string(), "y"),
                     Catch::Contains("plain-file"));
   CHECK(slurp(file) == "x");
+}
+
+TEST_CASE("An AtomicFile streams, takes its name at commit, and leaves the old file when not committed",
+          "[report]") {
+  TempDir t;
+  const fs::path target = t.path / "trace.din";
+  write_file_atomically(target.string(), "old trace");
+  std::string expected;
+  {
+    AtomicFile f(target.string());
+    for (int i = 0; i < 100000; ++i) {  // many small writes across the buffer's boundaries
+      f.stream() << "r " << std::hex << i * 64 << " 4\n";
+      expected += "r " + (std::ostringstream() << std::hex << i * 64).str() + " 4\n";
+    }
+    f.stream().write(std::string(200000, 'x').data(), 200000);  // and one larger than the buffer
+    expected += std::string(200000, 'x');
+    CHECK(slurp(target) == "old trace");  // nothing replaced before commit
+    CHECK(files_in(t.path) == 2);         // the old file and the temporary beside it
+    f.commit();
+  }
+  CHECK(slurp(target) == expected);
+  CHECK(files_in(t.path) == 1);
+  {
+    AtomicFile f(target.string());
+    f.stream() << "half a trace";
+  }  // dropped, as when a render fails after the trace began
+  CHECK(slurp(target) == expected);
+  CHECK(files_in(t.path) == 1);
+}
+
+TEST_CASE("An AtomicFile whose writes fail part-way refuses to commit, with the reason", "[report]") {
+  TempDir t;
+  const fs::path target = t.path / "trace.bin";
+  write_file_atomically(target.string(), "good");
+  rlimit old{};
+  REQUIRE(getrlimit(RLIMIT_FSIZE, &old) == 0);
+  auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit small = old;
+  small.rlim_cur = 100000;
+  REQUIRE(setrlimit(RLIMIT_FSIZE, &small) == 0);
+  std::string message;
+  {
+    AtomicFile f(target.string());
+    for (int i = 0; i < 100000; ++i) f.stream() << "0123456789";  // 1 MB: past the limit on the way
+    try {
+      f.commit();
+    } catch (const InputError& e) {
+      message = e.what();
+    }
+  }
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, old_handler);
+  CHECK(message.find(target.string()) != std::string::npos);
+  CHECK(message.find(std::strerror(EFBIG)) != std::string::npos);
+  CHECK(slurp(target) == "good");
+  CHECK(files_in(t.path) == 1);
 }

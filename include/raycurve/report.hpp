@@ -2,6 +2,8 @@
 // carries. Files are written atomically: a failed or interrupted write never replaces a good file.
 #pragma once
 
+#include <memory>
+#include <ostream>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -16,9 +18,32 @@ nlohmann::json report_context();
 // reports/runs/<host>-<UTC time>.json under `dir`.
 std::string default_report_path(const std::string& dir = "reports/runs");
 
-// Writes `contents` to a temporary file beside `path`, flushes it to disk and renames it over `path`.
-// Creates missing parent folders. Throws InputError naming the path and the system's reason on failure,
-// leaving any existing file at `path` untouched.
+// A file written whole or not at all: it streams into a temporary file beside `path`, which takes that
+// name only in commit(), after a flush to disk. Destroyed uncommitted (a failure, an exception on the way)
+// it removes the temporary and leaves any file at `path` as it was. Creates missing parent folders. The
+// constructor and commit() throw InputError naming the path and the system's reason (the first failed
+// write's, for a write that failed on the way).
+class AtomicFile {
+ public:
+  explicit AtomicFile(std::string path);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+
+  std::ostream& stream() { return *stream_; }
+  void commit();
+  const std::string& path() const { return path_; }
+
+ private:
+  class Buffer;
+  [[noreturn]] void fail(int error);
+  std::string path_, temporary_;
+  std::unique_ptr<Buffer> buffer_;
+  std::unique_ptr<std::ostream> stream_;
+  bool committed_ = false;
+};
+
+// `contents` through an AtomicFile.
 void write_file_atomically(const std::string& path, const std::string& contents);
 
 }  // namespace raycurve

@@ -1,20 +1,16 @@
 // raycurve render: one image of a scene or volume file, in a chosen layout and voxel format, with a filter,
 // gradient mode and ray model; prints what it fetched; optionally writes the voxel trace (din or binary).
-#include <cerrno>
 #include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
-#include <fstream>
 #include <optional>
 #include <string>
-
-#include <unistd.h>
 
 #include "cli.hpp"
 #include "raycurve/error.hpp"
 #include "raycurve/render.hpp"
+#include "raycurve/report.hpp"
 #include "raycurve/sim/trace.hpp"
 #include "raycurve/volume_io.hpp"
 
@@ -105,27 +101,19 @@ int run_render(const RenderArgs& a) {
   }
   const TransferFunction tf =
       a.tf.empty() ? TransferFunction::for_scene(scene) : TransferFunction::load(a.tf);
-  // The trace streams into a file beside its target, which takes its name only once the image is written
-  // too: a failed render never leaves a half trace in place of a good one.
+  // The trace streams into an AtomicFile, which takes its name only once the image is written too: a
+  // failed render never leaves a half trace in place of a good one.
   const bool binary = a.trace_format.empty() ? a.trace.ends_with(".bin") : a.trace_format == "bin";
   if (!a.trace_format.empty() && a.trace_format != "din" && a.trace_format != "bin")
     throw UsageError("--trace-format: '" + a.trace_format + "' (expected din or bin)");
-  const std::string partial = a.trace.empty() ? "" : a.trace + ".tmp." + std::to_string(getpid());
-  struct Remove {
-    const std::string& path;
-    ~Remove() {
-      if (!path.empty()) std::remove(path.c_str());
-    }
-  } remove_partial{partial};
-  std::unique_ptr<std::ofstream> trace_file;
+  std::optional<AtomicFile> trace_file;
   std::unique_ptr<sim::AccessSink> writer;
   if (!a.trace.empty()) {
-    trace_file = std::make_unique<std::ofstream>(partial, std::ios::binary);
-    if (!*trace_file) throw InputError("cannot write " + a.trace + ": " + std::strerror(errno));
+    trace_file.emplace(a.trace);
     if (binary)
-      writer = std::make_unique<sim::BinWriter>(*trace_file);
+      writer = std::make_unique<sim::BinWriter>(trace_file->stream());
     else
-      writer = std::make_unique<sim::DinWriter>(*trace_file);
+      writer = std::make_unique<sim::DinWriter>(trace_file->stream());
   }
   const auto t0 = std::chrono::steady_clock::now();
   const RenderResult r = render_field(field, *layout, brick, *format, o, tf, writer.get());
@@ -133,9 +121,7 @@ int run_render(const RenderArgs& a) {
   write_png(r.image, a.out);
   if (trace_file) {
     writer.reset();  // writes what it holds
-    trace_file->close();
-    if (!*trace_file || std::rename(partial.c_str(), a.trace.c_str()) != 0)
-      throw InputError("cannot write " + a.trace + ": " + std::strerror(errno));
+    trace_file->commit();
   }
   std::printf("%s %ux%ux%u, %s %s, %s filter, %s gradient, %s rays, camera %d, %dx%d, step %g\n",
               field.name.c_str(), field.dims.x, field.dims.y, field.dims.z, layout_name(*layout),
