@@ -50,6 +50,27 @@ size_t files_in(const fs::path& dir) {
   return size_t(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
 }
 
+// Runs `write` under a file size limit of `bytes`, with SIGXFSZ ignored so that a write past it reports
+// EFBIG instead of killing the process; returns the InputError's message ("" when none was thrown).
+template <class F>
+std::string under_file_size_limit(rlim_t bytes, F&& write) {
+  rlimit old{};
+  REQUIRE(getrlimit(RLIMIT_FSIZE, &old) == 0);
+  auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit small = old;
+  small.rlim_cur = bytes;
+  REQUIRE(setrlimit(RLIMIT_FSIZE, &small) == 0);
+  std::string message;
+  try {
+    write();
+  } catch (const InputError& e) {
+    message = e.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, old_handler);
+  return message;
+}
+
 }  // namespace
 
 TEST_CASE("The report context names the machine and the build", "[report]") {
@@ -85,25 +106,10 @@ TEST_CASE("A failed write leaves the previous file intact", "[report]") {
   TempDir t;
   const fs::path target = t.path / "report.json";
   write_file_atomically(target.string(), "good report");
-  // Make the write itself fail part-way: a 16-byte file size limit, with SIGXFSZ ignored so write()
-  // reports EFBIG instead of killing the process.
-  rlimit old{};
-  REQUIRE(getrlimit(RLIMIT_FSIZE, &old) == 0);
-  auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
-  rlimit small = old;
-  small.rlim_cur = 16;
-  REQUIRE(setrlimit(RLIMIT_FSIZE, &small) == 0);
-  bool threw = false;
-  std::string message;
-  try {
-    write_file_atomically(target.string(), std::string(4096, 'x'));
-  } catch (const InputError& e) {
-    threw = true;
-    message = e.what();
-  }
-  setrlimit(RLIMIT_FSIZE, &old);
-  std::signal(SIGXFSZ, old_handler);
-  CHECK(threw);
+  // Make the write itself fail part-way: a 16-byte file size limit.
+  const std::string message =
+      under_file_size_limit(16, [&] { write_file_atomically(target.string(), std::string(4096, 'x')); });
+  CHECK(!message.empty());
   CHECK(message.find(target.string()) != std::string::npos);
   CHECK(slurp(target) == "good report");
   CHECK(files_in(t.path) == 1);
@@ -152,24 +158,11 @@ TEST_CASE("An AtomicFile whose writes fail part-way refuses to commit, with the 
   TempDir t;
   const fs::path target = t.path / "trace.bin";
   write_file_atomically(target.string(), "good");
-  rlimit old{};
-  REQUIRE(getrlimit(RLIMIT_FSIZE, &old) == 0);
-  auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
-  rlimit small = old;
-  small.rlim_cur = 100000;
-  REQUIRE(setrlimit(RLIMIT_FSIZE, &small) == 0);
-  std::string message;
-  {
+  const std::string message = under_file_size_limit(100000, [&] {
     AtomicFile f(target.string());
     for (int i = 0; i < 100000; ++i) f.stream() << "0123456789";  // 1 MB: past the limit on the way
-    try {
-      f.commit();
-    } catch (const InputError& e) {
-      message = e.what();
-    }
-  }
-  setrlimit(RLIMIT_FSIZE, &old);
-  std::signal(SIGXFSZ, old_handler);
+    f.commit();
+  });
   CHECK(message.find(target.string()) != std::string::npos);
   CHECK(message.find(std::strerror(EFBIG)) != std::string::npos);
   CHECK(slurp(target) == "good");
