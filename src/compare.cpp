@@ -174,19 +174,15 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards,
   // The whole-run studies come from shard 0 (the lowest shard that has them, for reports of versions
   // that ran them in every shard); with shard 0 missing they are absent, as the report is partial.
   if (!thesis) {
-    merged["speed_vs_error"] = nullptr;
-    merged["coherence"] = nlohmann::json::array();
-    for (const auto& [index, i] : by_index)
-      if (shards[i].contains("speed_vs_error") && !shards[i]["speed_vs_error"].is_null()) {
-        merged["speed_vs_error"] = shards[i]["speed_vs_error"];
-        break;
+    const auto lowest_with = [&](const char* key, nlohmann::json none) {
+      for (const auto& [index, i] : by_index) {
+        const nlohmann::json v = shards[i].value(key, nlohmann::json());
+        if (!v.empty()) return v;  // neither null nor an empty list
       }
-    for (const auto& [index, i] : by_index)
-      if (shards[i].contains("coherence") && shards[i]["coherence"].is_array() &&
-          !shards[i]["coherence"].empty()) {
-        merged["coherence"] = shards[i]["coherence"];
-        break;
-      }
+      return none;
+    };
+    merged["speed_vs_error"] = lowest_with("speed_vs_error", nullptr);
+    merged["coherence"] = lowest_with("coherence", nlohmann::json::array());
   }
   bool partial = by_index.size() != count0;
   for (const auto& s : shards) partial = partial || s.value("partial", false);
@@ -197,7 +193,7 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards,
   merged["context"]["merged"] = {{"shards", count0}, {"present", by_index.size()}, {"missing", missing}};
   if (merged["context"].contains("suite")) {
     merged["context"]["suite"]["shard"] = "merged";
-    merged["context"]["suite"]["whole_run_studies"] = !merged["speed_vs_error"].is_null();
+    merged["context"]["suite"]["whole_run_studies"] = by_index.count(0) > 0;
   }
   if (thesis) {
     nlohmann::json rows = nlohmann::json::array();
