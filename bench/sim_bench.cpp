@@ -14,6 +14,8 @@
 //                               traced loads feed it
 //   hierarchy/lru_classified    the same with the compulsory/capacity/conflict breakdown
 //   sweep/thesis                the thesis sweep (sizes 1K..512K x ways 1,2,4, 16-byte lines), one pass
+//   sweep/thesis_8_sizes        the same for 1K..128K: the issue counts the thesis sweep as 8 sizes x 3
+//                               associativities, where 1K..512K is 10 sizes
 //   sweep/one_config            one of its configurations (32K, 4 ways) simulated alone by the hierarchy:
 //                               the baseline of the "sweep at most 2x one configuration" target
 //   sweep/.../batches           the same two fed through AccessSink::reads in batches of 256, as the
@@ -220,8 +222,8 @@ void hierarchy(benchmark::State& state, const char* policy, bool classify, Trace
   items(state, trace_of(trace));
 }
 
-void sweep_thesis(benchmark::State& state, bool batches) {
-  const SweepSpec spec = parse_sweep("sizes=1K..512K,ways=1,2,4,line=16");
+void sweep_thesis(benchmark::State& state, const char* sizes, bool batches) {
+  const SweepSpec spec = parse_sweep(std::string("sizes=") + sizes + ",ways=1,2,4,line=16");
   for (auto _ : state) {
     LruSweep sweep(spec);
     feed(sweep, image_order(), batches);
@@ -344,9 +346,17 @@ BENCHMARK_CAPTURE(hierarchy, rendered, "lru", false, Trace::rendered, false)
 BENCHMARK_CAPTURE(hierarchy, rendered_batches, "lru", false, Trace::rendered, true)
     ->Name("hierarchy/lru/rendered/batches")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(sweep_thesis, one, false)->Name("sweep/thesis")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_thesis, one, "1K..512K", false)->Name("sweep/thesis")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_thesis, eight, "1K..128K", false)
+    ->Name("sweep/thesis_8_sizes")
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(sweep_one_config, one, false)->Name("sweep/one_config")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(sweep_thesis, batches, true)->Name("sweep/thesis/batches")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_thesis, batches, "1K..512K", true)
+    ->Name("sweep/thesis/batches")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_thesis, eight_batches, "1K..128K", true)
+    ->Name("sweep/thesis_8_sizes/batches")
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(sweep_one_config, batches, true)
     ->Name("sweep/one_config/batches")
     ->Unit(benchmark::kMillisecond);
