@@ -182,19 +182,34 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
                                ? std::string("no hardware event of the PMU table could be encoded")
                                : hardware.reason();
   }
-  // Simulated: the same rays, traced into this machine's hierarchy, once per policy.
+  // Simulated: the same rays, traced once into this machine's hierarchy under every policy.
   nlohmann::json sim_json = nlohmann::json::object(), mpfa = nlohmann::json::object(),
                  err = nlohmann::json::object();
+  std::vector<SimulatedHierarchy> hierarchies;
+  std::vector<std::unique_ptr<CountingHierarchy>> sinks;
+  std::vector<sim::AccessSink*> feeds;
   for (sim::Policy p : so.policies) {
-    const SimulatedHierarchy h = to_simulated(topo, p, vol.bytes());
+    hierarchies.push_back(to_simulated(topo, p, vol.bytes()));
+    const SimulatedHierarchy& h = hierarchies.back();
+    sinks.push_back(h.levels.empty() ? nullptr
+                                     : std::make_unique<CountingHierarchy>(
+                                           h.levels, reinterpret_cast<uint64_t>(vol.voxels()), vol.bytes(),
+                                           !h.counted_only.empty()));
+    if (sinks.back()) feeds.push_back(sinks.back().get());
+  }
+  if (!feeds.empty()) {
+    sim::TeeSink tee(feeds);
+    render_all(&tee);
+  }
+  for (size_t k = 0; k < so.policies.size(); ++k) {
+    const sim::Policy p = so.policies[k];
+    const SimulatedHierarchy& h = hierarchies[k];
     nlohmann::json levels = nlohmann::json::object(), per = nlohmann::json::object();
-    if (h.levels.empty()) {
+    if (!sinks[k]) {
       sim_json[sim::policy_name(p)] = nullptr;
       continue;
     }
-    CountingHierarchy sink(h.levels, reinterpret_cast<uint64_t>(vol.voxels()), vol.bytes(),
-                           !h.counted_only.empty());
-    render_all(&sink);
+    const CountingHierarchy& sink = *sinks[k];
     for (size_t i = 0; i < h.levels.size(); ++i) {
       const sim::LevelStats s = sink.hierarchy().stats(i);
       levels[h.levels[i].name] = {{"spec", sim::to_string(h.levels[i])},

@@ -98,7 +98,7 @@ TEST_CASE("Two- and three-level hierarchies equal the reference in every inclusi
 namespace {
 
 // Reads in batches (AccessSink::reads), with the writes of the trace between them one at a time.
-void replay_batched(Hierarchy& h, const std::vector<Access>& trace, size_t batch) {
+void replay_batched(AccessSink& h, const std::vector<Access>& trace, size_t batch) {
   std::vector<uint64_t> pending;
   uint32_t pending_size = 0;
   auto flush = [&] {
@@ -196,6 +196,41 @@ TEST_CASE("A read batch hands every read over in order, at flush and at the end"
   const uint64_t a[3] = {5, 1, 9};
   plain.reads(a, 3, 4);
   CHECK(plain.seen == std::vector<uint64_t>{5, 1, 9});
+}
+
+TEST_CASE("A tee feeds several hierarchies as if each were fed alone", "[sim]") {
+  const auto lru = specs({"L1=2K:4:64", "L2=16K:8:64"}),
+             plru = specs({"L1=2K:4:64:plru", "L2=16K:8:64:plru"});
+  for (const auto& [name, trace] : traces()) {
+    Hierarchy a(lru), b(plru), alone_a(lru), alone_b(plru);
+    TeeSink tee({&a, &b});
+    replay_batched(tee, trace, 97);  // batches through reads(), the rest (writes, sizes) through access()
+    replay(alone_a, trace);
+    replay(alone_b, trace);
+    for (size_t i = 0; i < 2; ++i) {
+      INFO(name << " level " << i);
+      CHECK(a.stats(i) == alone_a.stats(i));
+      CHECK(b.stats(i) == alone_b.stats(i));
+    }
+  }
+  // A batch reaches every sink as one batch, in order.
+  struct Log final : AccessSink {
+    std::vector<size_t> batches;
+    std::vector<uint64_t> seen;
+    void access(uint64_t address, uint32_t, bool) override { seen.push_back(address); }
+    void reads(const uint64_t* a, size_t n, uint32_t) override {
+      batches.push_back(n);
+      seen.insert(seen.end(), a, a + n);
+    }
+  } x, y;
+  TeeSink tee({&x, &y});
+  const uint64_t batch[4] = {3, 1, 4, 1};
+  tee.reads(batch, 4, 8);
+  tee.access(5, 4, true);
+  CHECK(x.batches == std::vector<size_t>{4});
+  CHECK(x.seen == std::vector<uint64_t>{3, 1, 4, 1, 5});
+  CHECK(y.seen == x.seen);
+  CHECK(y.batches == x.batches);
 }
 
 TEST_CASE("Sampled runs equal the reference's sampled runs", "[sim]") {

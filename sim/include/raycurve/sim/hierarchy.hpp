@@ -75,6 +75,22 @@ class AccessSink {
   }
 };
 
+// Hands every access to each of several sinks in turn, batches as batches: one traced render feeding the
+// hierarchies of several policies, or a hierarchy and a trace writer.
+class TeeSink final : public AccessSink {
+ public:
+  explicit TeeSink(std::vector<AccessSink*> sinks) : sinks_(std::move(sinks)) {}
+  void access(uint64_t address, uint32_t size, bool write) override {
+    for (AccessSink* s : sinks_) s->access(address, size, write);
+  }
+  void reads(const uint64_t* addresses, size_t n, uint32_t size) override {
+    for (AccessSink* s : sinks_) s->reads(addresses, n, size);
+  }
+
+ private:
+  std::vector<AccessSink*> sinks_;
+};
+
 // Gathers reads of one size for a sink and hands them over in batches through AccessSink::reads, in
 // order; whatever is left goes at flush() or destruction. Producers that issue one access at a time
 // (the renderer's traced loads) use it to spare a virtual call per access.
