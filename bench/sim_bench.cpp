@@ -20,6 +20,7 @@
 //                               the baseline of the "sweep at most 2x one configuration" target
 //   sweep/.../batches           the same two fed through AccessSink::reads in batches of 256, as the
 //                               renderer feeds them
+//   sweep/{thesis,one_config}/rendered[/batches]  the same on the real render's trace (below)
 //   sweep/one_set_count         the same configuration through the sweep's own stack pass (hits and
 //                               misses only): the cost of one of the sweep's 12 set counts
 //   sample/<N>                  L1+L2 LRU simulating 1/N of the sets; l1_error and l2_error are the
@@ -222,24 +223,24 @@ void hierarchy(benchmark::State& state, const char* policy, bool classify, Trace
   items(state, trace_of(trace));
 }
 
-void sweep_thesis(benchmark::State& state, const char* sizes, bool batches) {
+void sweep_thesis(benchmark::State& state, const char* sizes, Trace trace, bool batches) {
   const SweepSpec spec = parse_sweep(std::string("sizes=") + sizes + ",ways=1,2,4,line=16");
   for (auto _ : state) {
     LruSweep sweep(spec);
-    feed(sweep, image_order(), batches);
+    feed(sweep, trace_of(trace), batches);
   }
-  items(state, image_order());
+  items(state, trace_of(trace));
   state.counters["configurations"] = double(spec.sizes.size() * spec.ways.size());
 }
 
-void sweep_one_config(benchmark::State& state, bool batches) {
+void sweep_one_config(benchmark::State& state, Trace trace, bool batches) {
   HierarchyOptions o;
   o.classify_misses = false;
   for (auto _ : state) {
     Hierarchy sim({parse_level_spec("c=32K:4:16")}, o);
-    feed(sim, image_order(), batches);
+    feed(sim, trace_of(trace), batches);
   }
-  items(state, image_order());
+  items(state, trace_of(trace));
 }
 
 void sweep_one_set_count(benchmark::State& state) {
@@ -346,19 +347,35 @@ BENCHMARK_CAPTURE(hierarchy, rendered, "lru", false, Trace::rendered, false)
 BENCHMARK_CAPTURE(hierarchy, rendered_batches, "lru", false, Trace::rendered, true)
     ->Name("hierarchy/lru/rendered/batches")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(sweep_thesis, one, "1K..512K", false)->Name("sweep/thesis")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(sweep_thesis, eight, "1K..128K", false)
+BENCHMARK_CAPTURE(sweep_thesis, one, "1K..512K", Trace::image, false)
+    ->Name("sweep/thesis")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_thesis, eight, "1K..128K", Trace::image, false)
     ->Name("sweep/thesis_8_sizes")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(sweep_one_config, one, false)->Name("sweep/one_config")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(sweep_thesis, batches, "1K..512K", true)
+BENCHMARK_CAPTURE(sweep_one_config, one, Trace::image, false)
+    ->Name("sweep/one_config")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_thesis, batches, "1K..512K", Trace::image, true)
     ->Name("sweep/thesis/batches")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(sweep_thesis, eight_batches, "1K..128K", true)
+BENCHMARK_CAPTURE(sweep_thesis, eight_batches, "1K..128K", Trace::image, true)
     ->Name("sweep/thesis_8_sizes/batches")
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(sweep_one_config, batches, true)
+BENCHMARK_CAPTURE(sweep_one_config, batches, Trace::image, true)
     ->Name("sweep/one_config/batches")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_thesis, rendered, "1K..512K", Trace::rendered, false)
+    ->Name("sweep/thesis/rendered")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_one_config, rendered, Trace::rendered, false)
+    ->Name("sweep/one_config/rendered")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_thesis, rendered_batches, "1K..512K", Trace::rendered, true)
+    ->Name("sweep/thesis/rendered/batches")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sweep_one_config, rendered_batches, Trace::rendered, true)
+    ->Name("sweep/one_config/rendered/batches")
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(sweep_one_set_count)->Name("sweep/one_set_count")->Unit(benchmark::kMillisecond);
 BENCHMARK(sample)->Name("sample")->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond);
