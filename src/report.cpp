@@ -154,27 +154,50 @@ AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
   const fs::path target(path_);
   std::error_code ec;
   if (target.has_parent_path()) {
+    for (fs::path p = target.parent_path(); !p.empty() && !fs::exists(p, ec); p = p.parent_path()) {
+      created_.push_back(p.string());
+      if (p == p.parent_path()) break;
+    }
     fs::create_directories(target.parent_path(), ec);
-    if (ec) throw InputError("cannot write " + path_ + ": " + ec.message());
+    if (ec) {
+      discard();
+      throw InputError("cannot write " + path_ + ": " + ec.message());
+    }
   }
-  if (fs::is_directory(target, ec)) throw InputError("cannot write " + path_ + ": it is a directory");
+  if (fs::is_directory(target, ec)) {
+    discard();
+    throw InputError("cannot write " + path_ + ": it is a directory");
+  }
   temporary_ = path_ + ".tmp." + std::to_string(getpid());
   const int fd = ::open(temporary_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw InputError("cannot write " + path_ + ": " + std::strerror(errno));
+  if (fd < 0) {
+    const int err = errno;
+    discard();
+    throw InputError("cannot write " + path_ + ": " + std::strerror(err));
+  }
   buffer_ = std::make_unique<Buffer>(fd);
   stream_ = std::make_unique<std::ostream>(buffer_.get());
 }
 
 AtomicFile::~AtomicFile() {
-  if (committed_ || !buffer_) return;
-  if (buffer_->fd() >= 0) ::close(buffer_->fd());
-  ::unlink(temporary_.c_str());
+  if (!committed_) discard();
+}
+
+void AtomicFile::discard() {
+  if (buffer_ && buffer_->fd() >= 0) {
+    ::close(buffer_->fd());
+    buffer_->closed();
+  }
+  if (!temporary_.empty()) ::unlink(temporary_.c_str());
+  for (const std::string& dir : created_) {  // deepest first; a folder something else filled stays
+    std::error_code ec;
+    std::filesystem::remove(dir, ec);
+  }
+  created_.clear();
 }
 
 void AtomicFile::fail(int error) {
-  if (buffer_->fd() >= 0) ::close(buffer_->fd());
-  buffer_->closed();
-  ::unlink(temporary_.c_str());
+  discard();
   committed_ = true;  // nothing left to clean up
   throw InputError("cannot write " + path_ + ": " + std::strerror(error));
 }

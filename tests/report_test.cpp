@@ -168,3 +168,32 @@ TEST_CASE("An AtomicFile whose writes fail part-way refuses to commit, with the 
   CHECK(slurp(target) == "good");
   CHECK(files_in(t.path) == 1);
 }
+
+TEST_CASE("An AtomicFile not committed removes the folders it created, and only those", "[report]") {
+  TempDir t;
+  const fs::path kept = t.path / "kept";
+  fs::create_directories(kept);
+  {
+    AtomicFile f((kept / "new" / "deeper" / "trace.din").string());
+    f.stream() << "r 0 4\n";
+    CHECK(fs::is_directory(kept / "new" / "deeper"));
+  }
+  CHECK(!fs::exists(kept / "new"));
+  CHECK(fs::is_directory(kept));  // it was there before
+  // A write failing part-way in new folders leaves none of them either.
+  const std::string message = under_file_size_limit(16, [&] {
+    write_file_atomically((kept / "a" / "b" / "report.json").string(), std::string(4096, 'x'));
+  });
+  CHECK(!message.empty());
+  CHECK(!fs::exists(kept / "a"));
+  // Committed, the folders stay.
+  write_file_atomically((kept / "c" / "d" / "report.json").string(), "ok");
+  CHECK(slurp(kept / "c" / "d" / "report.json") == "ok");
+  // A folder that something else filled meanwhile is left as it is.
+  {
+    AtomicFile f((kept / "e" / "trace.bin").string());
+    std::ofstream(kept / "e" / "other") << "someone else's";
+  }
+  CHECK(slurp(kept / "e" / "other") == "someone else's");
+  CHECK(files_in(kept / "e") == 1);
+}

@@ -5,6 +5,7 @@
 #include <memory>
 #include <ostream>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -20,7 +21,8 @@ std::string default_report_path(const std::string& dir = "reports/runs");
 
 // A file written whole or not at all: it streams into a temporary file beside `path`, which takes that
 // name only in commit(), after a flush to disk. Destroyed uncommitted (a failure, an exception on the way)
-// it removes the temporary and leaves any file at `path` as it was. Creates missing parent folders. The
+// it removes the temporary, and the folders it created, and leaves any file at `path` as it was. Creates
+// missing parent folders. The
 // constructor and commit() throw InputError naming the path and the system's reason (the first failed
 // write's, for a write that failed on the way).
 class AtomicFile {
@@ -37,7 +39,9 @@ class AtomicFile {
  private:
   class Buffer;
   [[noreturn]] void fail(int error);
+  void discard();  // closes and removes the temporary and the folders created for it
   std::string path_, temporary_;
+  std::vector<std::string> created_;  // folders created for the file, deepest first
   std::unique_ptr<Buffer> buffer_;
   std::unique_ptr<std::ostream> stream_;
   bool committed_ = false;
