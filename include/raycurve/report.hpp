@@ -22,9 +22,8 @@ std::string default_report_path(const std::string& dir = "reports/runs");
 // A file written whole or not at all: it streams into a temporary file beside `path`, which takes that
 // name only in commit(), after a flush to disk. Destroyed uncommitted (a failure, an exception on the way)
 // it removes the temporary, and the folders it created, and leaves any file at `path` as it was. Creates
-// missing parent folders. The
-// constructor and commit() throw InputError naming the path and the system's reason (the first failed
-// write's, for a write that failed on the way).
+// missing parent folders. The constructor and commit() throw InputError naming the path and the system's
+// reason (the first failed write's, for a write that failed on the way).
 class AtomicFile {
  public:
   explicit AtomicFile(std::string path);
@@ -34,7 +33,6 @@ class AtomicFile {
 
   std::ostream& stream() { return *stream_; }
   void commit();
-  const std::string& path() const { return path_; }
 
  private:
   class Buffer;
