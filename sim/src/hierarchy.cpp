@@ -18,41 +18,50 @@ uint64_t mix(uint64_t x) {
   return x;
 }
 
-// Lines seen at least once: open addressing, linear probing, insert only.
+// Lines seen at least once, as bits: open addressing (linear probing, insert only, at most half full)
+// from a line's group of 64 neighbours to a word with a bit for each. A trace's lines cluster: where they
+// are dense this takes half a byte per line (the brain's trace: 344 K lines in 256 KB, where a table of
+// single lines took 8 MB and a cache miss for most inserts), and 32 bytes for a line alone in its group.
 class LineSet {
  public:
-  LineSet() : keys_(1024, kEmpty) {}
+  LineSet() : slots_(256) {}
   // True when the line is new.
   bool insert(uint64_t line) {
-    if (line == kEmpty) return insert_special();
-    if ((count_ + 1) * 2 > keys_.size()) grow();
-    for (size_t i = mix(line) & (keys_.size() - 1);; i = (i + 1) & (keys_.size() - 1)) {
-      if (keys_[i] == line) return false;
-      if (keys_[i] == kEmpty) {
-        keys_[i] = line;
-        ++count_;
+    const uint64_t key = line >> 6, bit = uint64_t{1} << (line & 63);
+    const size_t mask = slots_.size() - 1;
+    for (size_t i = mix(key) & mask;; i = (i + 1) & mask) {
+      Slot& s = slots_[i];
+      if (s.key == key) {
+        const bool fresh = (s.bits & bit) == 0;
+        s.bits |= bit;
+        return fresh;
+      }
+      if (s.key == kEmpty) {
+        s = {key, bit};
+        if (++count_ * 2 > slots_.size()) grow();
         return true;
       }
     }
   }
 
  private:
-  static constexpr uint64_t kEmpty = ~uint64_t{0};
-  bool insert_special() {
-    const bool fresh = !has_special_;
-    has_special_ = true;
-    return fresh;
-  }
+  static constexpr uint64_t kEmpty = ~uint64_t{0};  // no key: keys are lines >> 6
+  struct Slot {
+    uint64_t key = kEmpty, bits = 0;
+  };
   void grow() {
-    std::vector<uint64_t> old(keys_.size() * 2, kEmpty);
-    old.swap(keys_);
-    count_ = 0;
-    for (uint64_t k : old)
-      if (k != kEmpty) insert(k);
+    std::vector<Slot> old(slots_.size() * 2);
+    old.swap(slots_);
+    const size_t mask = slots_.size() - 1;
+    for (const Slot& s : old)
+      if (s.key != kEmpty) {
+        size_t i = mix(s.key) & mask;
+        while (slots_[i].key != kEmpty) i = (i + 1) & mask;
+        slots_[i] = s;
+      }
   }
-  std::vector<uint64_t> keys_;
+  std::vector<Slot> slots_;
   size_t count_ = 0;
-  bool has_special_ = false;
 };
 
 // A fully associative LRU cache of `capacity` lines: hash (line -> node; the slot keeps the line too, so a
