@@ -10,6 +10,7 @@
 #include "raycurve/counters.hpp"
 #include "raycurve/selfcheck.hpp"
 #include "raycurve/sim/hierarchy.hpp"
+#include "raycurve/sim/spec.hpp"
 #include "raycurve/statistics.hpp"
 #include "raycurve/topology.hpp"
 #include "raycurve/volume_io.hpp"
@@ -249,12 +250,20 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
   const EventList hw = hardware_events(
       counters, {"l1d_fills", "l1d_demand_misses", "l2_demand_misses", "l2_fills", "instructions", "cycles"});
   nlohmann::json hierarchies = nlohmann::json::object();
+  uint64_t state_bytes = 0;  // every policy's hierarchy is fed at once, from one traced render
+  std::string simulated;
   for (sim::Policy p : o.policies) {
     const SimulatedHierarchy h = to_simulated(topo, p);
     nlohmann::json levels = nlohmann::json::array();
     for (const auto& l : h.levels) levels.push_back(sim::to_string(l));
     hierarchies[sim::policy_name(p)] = {{"levels", levels}, {"notes", h.notes}};
+    state_bytes += sim::Hierarchy::state_bytes(h.levels);
+    simulated += std::string(simulated.empty() ? "" : " and ") + sim::policy_name(p);
   }
+  std::string overrides;
+  for (const sim::LevelSpec& c : o.cache_overrides) overrides += " --cache " + sim::to_string(c);
+  sim::check_memory(state_bytes, "the " + simulated + " hierarchies of this machine's caches" +
+                                     (overrides.empty() ? "" : " with" + overrides));
   // The known-answer self-check, on the hierarchy's L1, before any hardware cache count is reported.
   const SimulatedHierarchy lru = to_simulated(topo, sim::Policy::lru);
   const SelfCheck check = run_self_check(lru.levels, counters);

@@ -2,6 +2,9 @@
 
 #include <catch2/catch.hpp>
 
+#include <malloc.h>
+
+#include <memory>
 #include <set>
 
 using namespace raycurve::sim;
@@ -120,5 +123,25 @@ TEST_CASE("Ordered sets carry dirty bits through hits, removals and fills", "[ca
       CHECK(v.line == last[l - 9].line);
       CHECK(v.dirty == last[l - 9].dirty);
     }
+  }
+}
+
+TEST_CASE("state_bytes says what a level allocates, for every policy and way layout", "[cache]") {
+  // glibc's count of bytes in use (a sanitizer's allocator leaves it at zero: nothing to compare then).
+  const auto in_use = [] { return uint64_t(mallinfo2().uordblks) + uint64_t(mallinfo2().hblkhd); };
+  for (const char* spec : {"c=4M:4:64:lru", "c=3M:12:64:plru", "c=4M:16:64:fifo", "c=4M:32:64:lru",
+                           "c=4M:32:64:fifo", "c=4M:8:64:random", "c=6M:96:64:plru", "c=3M:1:16:lru"}) {
+    const LevelSpec s = parse_level_spec(spec);
+    const uint64_t before = in_use();
+    const auto level = std::make_unique<CacheLevel>(s);
+    const uint64_t used = in_use() - before;
+    if (used == 0) {
+      WARN("no allocation statistics under this allocator: " << spec << " not compared");
+      continue;
+    }
+    INFO(spec << ": state_bytes " << CacheLevel::state_bytes(s) << ", allocated " << used);
+    // The state is at least 64 KB here: within 2% of what was allocated, allocator overhead included.
+    CHECK(double(CacheLevel::state_bytes(s)) >= 0.98 * double(used));
+    CHECK(double(CacheLevel::state_bytes(s)) <= 1.02 * double(used));
   }
 }

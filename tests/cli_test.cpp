@@ -147,6 +147,10 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"run --repetitions nan", "--repetitions"},
       {"run --repetitions 1e3", "--repetitions"},
       {"run --sweep thesis --cache L1=32K:8:64", "--cache"},
+      // More state than any machine's memory: refused before anything is allocated or rendered.
+      {"run --quick --cache L2=1024G:1:2 --out never.json", "L2=1024G:1:2:lru"},
+      {"simulate --trace never.din --cache L1=1024G:1:2", "GiB of state to simulate"},
+      {"simulate --trace never.din --sweep sizes=1K,1024G,ways=1,line=2", "sweep up to 1024G"},
       {"run --sweep thesis --layout peano", "--layout"},
       {"compare a.json b.json --threshold inf", "--threshold"},
       {"compare a.json b.json --threshold -0.1", "--threshold"},

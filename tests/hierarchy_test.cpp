@@ -326,6 +326,14 @@ TEST_CASE("Bad hierarchies are refused", "[sim]") {
   o = {};
   o.sample_every = 0;
   CHECK_THROWS_AS(Hierarchy(specs({"L1=1K:1:64"}), o), SpecError);
+  // More state than any machine has (2^39 sets) is refused before anything is allocated: an allocation
+  // would throw std::bad_alloc instead, or succeed and leave the filling to the out-of-memory killer.
+  CHECK_THROWS_WITH(Hierarchy(specs({"L1=48K:12:64", "L2=1024G:1:2"})),
+                    Catch::Contains("cache L1=48K:12:64:lru + L2=1024G:1:2:lru: ") &&
+                        Catch::Contains("GiB of state to simulate"));
+  CHECK(Hierarchy::state_bytes(specs({"L1=48K:12:64", "L2=1M:8:64"})) ==
+        CacheLevel::state_bytes(parse_level_spec("L1=48K:12:64")) +
+            CacheLevel::state_bytes(parse_level_spec("L2=1M:8:64")));
   CHECK(parse_inclusion("exclusive") == Inclusion::exclusive);
   CHECK_THROWS_AS(parse_inclusion("mostly"), SpecError);
 }

@@ -91,3 +91,27 @@ TEST_CASE("Sizes take K, M and G as powers of 1024", "[spec]") {
   CHECK_THROWS_AS(parse_size("1.5M"), SpecError);
   CHECK_THROWS_AS(parse_size(""), SpecError);
 }
+
+TEST_CASE("Sizes print back as SIZE is written", "[spec]") {
+  CHECK(size_text(48 * 1024) == "48K");
+  CHECK(size_text(uint64_t{3} << 20) == "3M");
+  CHECK(size_text(uint64_t{1} << 40) == "1024G");
+  CHECK(size_text(1536) == "1536");
+  CHECK(size_text(0) == "0");
+  for (uint64_t b : {uint64_t{17}, uint64_t{1280}, uint64_t{48} << 10, uint64_t{5} << 30})
+    CHECK(parse_size(size_text(b)) == b);
+}
+
+TEST_CASE("State larger than the machine's memory is refused, saying how much", "[spec]") {
+  CHECK_NOTHROW(check_memory(1000, "c", 1000));
+  CHECK_NOTHROW(check_memory(uint64_t{1} << 50, "c", 0));  // memory unknown: no limit
+  CHECK_THROWS_AS(check_memory(1001, "c", 1000), SpecError);
+  CHECK_THROWS_WITH(check_memory(uint64_t{3} << 30, "cache L1=64G:1:16:lru", uint64_t{2} << 30),
+                    Catch::Contains("cache L1=64G:1:16:lru: 3.0 GiB of state") &&
+                        Catch::Contains("this machine's 2.0 GiB of memory"));
+  // This machine's memory is known and is what the default compares with.
+  const uint64_t memory = physical_memory_bytes();
+  REQUIRE(memory > (uint64_t{64} << 20));
+  CHECK_NOTHROW(check_memory(memory, "c"));
+  CHECK_THROWS_AS(check_memory(memory + 1, "c"), SpecError);
+}

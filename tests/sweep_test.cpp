@@ -49,6 +49,14 @@ void check_against_alone(LruSweep& sweep, const std::vector<Access>& trace, cons
 
 }  // namespace
 
+TEST_CASE("A sweep with more state than the machine's memory is refused before allocating", "[sweep]") {
+  // 1024G direct mapped with 2-byte lines: 2^39 sets, 4 TiB of stacks.
+  CHECK_THROWS_WITH(LruSweep(parse_sweep("sizes=1K,1024G,ways=1,line=2")),
+                    Catch::Contains("sweep up to 1024G with 2-byte lines: ") &&
+                        Catch::Contains("GiB of state to simulate, more than this machine's"));
+  CHECK_NOTHROW(LruSweep(parse_sweep("sizes=1K..512K,ways=1,2,4,line=16")));
+}
+
 TEST_CASE("One sweep pass equals simulating every configuration alone", "[sweep]") {
   const std::vector<std::vector<Access>> traces = {ray_trace(30, 1), random_trace(20000, 1 << 18, 2),
                                                    strided_trace(40, 4096, 20), unaligned_trace(3000, 3)};

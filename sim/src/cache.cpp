@@ -51,6 +51,20 @@ CacheLevel::CacheLevel(const LevelSpec& spec, uint64_t seed)
   }
 }
 
+uint64_t CacheLevel::state_bytes(const LevelSpec& spec) {
+  const uint64_t sets = spec.sets(), slots = sets * spec.ways;
+  uint64_t bytes = (slots + 16) * sizeof(uint64_t);  // tags
+  if (spec.policy == Policy::plru) {
+    const uint64_t leaves = std::bit_ceil(uint64_t{spec.ways});
+    bytes += leaves <= 64 ? sets * sizeof(uint64_t) : sets * (leaves - 1);
+  }
+  const bool ordered = (spec.policy == Policy::lru || spec.policy == Policy::fifo) && spec.ways <= 16;
+  if (ordered) return bytes + sets * sizeof(uint32_t);
+  bytes += slots + 2 * sets * sizeof(uint32_t);  // dirty flags, the two most recent ways
+  if (spec.policy == Policy::lru || spec.policy == Policy::fifo) bytes += slots * sizeof(uint64_t);
+  return bytes;
+}
+
 void CacheLevel::clear() {
   std::fill(tags_.begin(), tags_.end(), kInvalid);
   std::fill(dirty_.begin(), dirty_.end(), 0);

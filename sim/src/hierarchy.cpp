@@ -225,6 +225,9 @@ Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
         throw SpecError("an exclusive hierarchy needs one line size at every level (" + l.name + " has " +
                         std::to_string(l.line) + ", " + levels.front().name + " " +
                         std::to_string(levels.front().line) + ")");
+  std::string given;
+  for (const LevelSpec& l : levels) given += (given.empty() ? "" : " + ") + to_string(l);
+  check_memory(state_bytes(levels), "cache " + given);
   for (size_t i = 0; i < levels.size(); ++i) {
     levels_.emplace_back(levels[i], options.seed + 0x1000 * i);
     if (options.classify_misses)
@@ -232,6 +235,12 @@ Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
   }
   stats_.resize(levels_.size());
   top_shift_ = levels_.front().line_shift();
+}
+
+uint64_t Hierarchy::state_bytes(const std::vector<LevelSpec>& levels) {
+  uint64_t bytes = 0;
+  for (const LevelSpec& l : levels) bytes += CacheLevel::state_bytes(l);
+  return bytes;
 }
 
 Hierarchy::~Hierarchy() = default;

@@ -1,7 +1,10 @@
 #include "raycurve/sim/spec.hpp"
 
+#include <unistd.h>
+
 #include <cctype>
 #include <charconv>
+#include <cstdio>
 #include <vector>
 
 #include "raycurve/sim/error.hpp"
@@ -128,16 +131,33 @@ LevelSpec parse_level_spec(std::string_view text) {
   return s;
 }
 
+std::string size_text(uint64_t b) {
+  if (b != 0 && b % (uint64_t{1} << 30) == 0) return std::to_string(b >> 30) + "G";
+  if (b != 0 && b % (uint64_t{1} << 20) == 0) return std::to_string(b >> 20) + "M";
+  if (b != 0 && b % (uint64_t{1} << 10) == 0) return std::to_string(b >> 10) + "K";
+  return std::to_string(b);
+}
+
 std::string to_string(const LevelSpec& s) {
-  auto size = [](uint64_t b) {
-    if (b % (uint64_t{1} << 30) == 0) return std::to_string(b >> 30) + "G";
-    if (b % (uint64_t{1} << 20) == 0) return std::to_string(b >> 20) + "M";
-    if (b % (uint64_t{1} << 10) == 0) return std::to_string(b >> 10) + "K";
-    return std::to_string(b);
-  };
-  return s.name + "=" + size(s.size) + ":" +
+  return s.name + "=" + size_text(s.size) + ":" +
          (s.fully_associative && s.sets() == 1 ? std::string("full") : std::to_string(s.ways)) + ":" +
          std::to_string(s.line) + ":" + policy_name(s.policy);
+}
+
+uint64_t physical_memory_bytes() noexcept {
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+  return pages > 0 && page > 0 ? uint64_t(pages) * uint64_t(page) : 0;
+}
+
+void check_memory(uint64_t bytes, const std::string& what, uint64_t limit) {
+  if (limit == 0 || bytes <= limit) return;
+  const auto gib = [](uint64_t b) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.1f GiB", double(b) / double(uint64_t{1} << 30));
+    return std::string(text);
+  };
+  throw SpecError(what + ": " + gib(bytes) + " of state to simulate, more than this machine's " + gib(limit) +
+                  " of memory");
 }
 
 }  // namespace raycurve::sim

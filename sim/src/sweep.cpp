@@ -81,6 +81,10 @@ LruSweep::LruSweep(const SweepSpec& spec) : spec_(spec), shift_(unsigned(std::co
       uint32_t& d = depth[size / per_set];
       d = std::max(d, ways);
     }
+  uint64_t bytes = 0;
+  for (const auto& [sets, d] : depth) bytes += sets * d * sizeof(uint64_t);
+  check_memory(bytes, "sweep up to " + size_text(*std::max_element(spec.sizes.begin(), spec.sizes.end())) +
+                          " with " + std::to_string(spec.line) + "-byte lines");
   for (const auto& [sets, d] : depth) {
     Group g{sets, std::has_single_bit(sets), d, {}, {}};
     g.stacks.assign(sets * d, ~uint64_t{0});

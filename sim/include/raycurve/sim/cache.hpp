@@ -42,6 +42,8 @@ struct LevelStats {
 class CacheLevel {
  public:
   static constexpr uint64_t kInvalid = ~uint64_t{0};
+  // The bytes of state the constructor allocates for `spec` (tags and the policy's bookkeeping).
+  static uint64_t state_bytes(const LevelSpec& spec);
 
   struct Victim {
     bool valid = false;

@@ -121,8 +121,11 @@ class ReadBatch {
 class Hierarchy final : public AccessSink {
  public:
   // Levels from the top; line sizes may differ between levels. Throws SpecError for an empty list,
-  // repeated names, or a sample_every of 0.
+  // repeated names, a sample_every of 0, or levels whose state_bytes() exceed this machine's memory.
   Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options = {});
+  // The bytes of state that the levels take, allocated at construction (miss classification grows its
+  // own with the lines it sees).
+  static uint64_t state_bytes(const std::vector<LevelSpec>& levels);
   ~Hierarchy() override;
   Hierarchy(Hierarchy&&) noexcept;
   Hierarchy& operator=(Hierarchy&&) noexcept;

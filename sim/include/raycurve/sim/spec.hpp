@@ -36,6 +36,16 @@ LevelSpec parse_level_spec(std::string_view text);
 // "48K", "1M", "4096" -> bytes. Throws SpecError.
 uint64_t parse_size(std::string_view text);
 
+// Bytes as SIZE is written: "48K", "1M", "4G", or the plain number where no suffix divides it.
+std::string size_text(uint64_t bytes);
+
+// This machine's physical memory in bytes (0 where it cannot be told).
+uint64_t physical_memory_bytes() noexcept;
+// Throws SpecError when simulating `what` would take `bytes` of state, more than this machine's physical
+// memory: such a cache is refused before anything is allocated, rather than left to swapping or the
+// kernel's out-of-memory killer. `limit` stands for the machine's memory (0: no limit).
+void check_memory(uint64_t bytes, const std::string& what, uint64_t limit = physical_memory_bytes());
+
 // Canonical spec string: parse_level_spec(to_string(s)) == s.
 std::string to_string(const LevelSpec& s);
 
