@@ -64,6 +64,39 @@ TEST_CASE("Malformed din lines are refused with file and line", "[trace]") {
   CHECK(parse_din("", "empty.din").empty());
 }
 
+TEST_CASE("A din error shows the offending field as one printable, bounded line", "[trace]") {
+  const auto message = [](const std::string& text) {
+    try {
+      parse_din(text, "t.din");
+    } catch (const TraceError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  // Control bytes and bytes past ASCII are written \xNN.
+  std::string m = message(std::string("r 12\x01\xffzz 4\n"));
+  CHECK(m == "t.din:1: address '12\\x01\\xffzz' is not hexadecimal");
+  // A field of a megabyte is cut to 40 bytes.
+  for (const std::string& text :
+       {"r " + std::string(size_t{1} << 20, 'f') + " 4\n", "r 10 " + std::string(size_t{1} << 20, 'g') + "\n",
+        std::string(size_t{1} << 20, 'q') + " 10 4\n"}) {
+    m = message(text);
+    INFO(m.substr(0, 200));
+    CHECK(m.size() < 200);
+    CHECK(m.find("...") != std::string::npos);
+  }
+  // A binary trace read as din says so.
+  std::ostringstream bin;
+  {
+    BinWriter w(bin);
+    w.access(0x1000, 4, false);
+  }
+  m = message(bin.str());
+  CHECK(m.find("this is a raycurve binary trace: --format bin") != std::string::npos);
+  CHECK(m.find("'RCTRACE\\x01") != std::string::npos);
+  for (const char c : m) CHECK((c >= 0x20 && c < 0x7f));
+}
+
 TEST_CASE("The binary format round trips any trace and is compact on ray-like traces", "[trace]") {
   const auto rays = raycurve::sim::testing::ray_trace(20, 5);
   std::vector<Access> mixed = raycurve::sim::testing::random_trace(2000, ~uint64_t{0} - 1000, 6);

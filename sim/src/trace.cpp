@@ -10,6 +10,7 @@
 #include <zlib.h>
 
 #include "raycurve/sim/error.hpp"
+#include "text.hpp"
 
 namespace raycurve::sim {
 
@@ -127,8 +128,11 @@ bool parse_line(std::string_view line, const std::string& name, size_t line_no, 
                (label == "3" ? "escape" : "cache flush") +
                ") is not supported; expected 0 (read), 1 (write) or 2 (instruction fetch)");
   } else {
-    throw fail("unknown access type '" + std::string(label) +
-               "' (expected r, w or i followed by HEXADDR HEXSIZE, or 0, 1 or 2 followed by HEXADDR)");
+    throw fail("unknown access type '" + detail::shown(label) +
+               "' (expected r, w or i followed by HEXADDR HEXSIZE, or 0, 1 or 2 followed by HEXADDR)" +
+               (line.substr(0, kBinMagic.size()) == kBinMagic
+                    ? "; this is a raycurve binary trace: --format bin"
+                    : ""));
   }
   if (count != expected)
     throw fail("expected " + std::to_string(expected) + " fields (" +
@@ -136,21 +140,21 @@ bool parse_line(std::string_view line, const std::string& name, size_t line_no, 
                std::to_string(count));
   bool overflow = false;
   if (!parse_hex(fields[1], a.address, overflow))
-    throw fail(overflow ? "address " + std::string(fields[1]) + " overflows 64 bits"
-                        : "address '" + std::string(fields[1]) + "' is not hexadecimal");
+    throw fail(overflow ? "address " + detail::shown(fields[1]) + " overflows 64 bits"
+                        : "address '" + detail::shown(fields[1]) + "' is not hexadecimal");
   if (expected == 3) {
     uint64_t size = 0;
     if (!parse_hex(fields[2], size, overflow))
-      throw fail(overflow ? "size " + std::string(fields[2]) + " overflows"
-                          : "size '" + std::string(fields[2]) + "' is not hexadecimal");
+      throw fail(overflow ? "size " + detail::shown(fields[2]) + " overflows"
+                          : "size '" + detail::shown(fields[2]) + "' is not hexadecimal");
     if (size == 0) throw fail("size 0: an access covers at least one byte");
     if (size > kMaxAccessBytes)
-      throw fail("size " + std::string(fields[2]) +
+      throw fail("size " + detail::shown(fields[2]) +
                  " exceeds 1000 (4096 bytes, the most one access may span)");
     a.size = uint32_t(size);
   }
   if (a.address + (a.size - 1) < a.address)
-    throw fail("access at " + std::string(fields[1]) + " runs past the top of the address space");
+    throw fail("access at " + detail::shown(fields[1]) + " runs past the top of the address space");
   return true;
 }
 
