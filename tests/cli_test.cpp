@@ -169,6 +169,21 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
   }
 }
 
+TEST_CASE("Every error is one printable line, whatever bytes it quotes", "[cli]") {
+  // An escape sequence in an unknown subcommand's name: written out, not sent to the terminal.
+  auto r = run("\"$(printf 'bo\\033[31mgus')\"");
+  CHECK(r.status == 2);
+  CHECK(lines(r.err) == 1);
+  CHECK(r.err.find("'bo\\x1b[31mgus'") != std::string::npos);
+  CHECK(r.err.find('\x1b') == std::string::npos);
+  // A line break in a file name, quoted back by the error: still one line.
+  r = run("simulate --cache L1=1K:1:64 --trace \"$(printf '/nonexistent/a\\nb')\"");
+  INFO(r.err);
+  CHECK(r.status == 1);
+  CHECK(lines(r.err) == 1);
+  CHECK(r.err.find("/nonexistent/a b: cannot open") != std::string::npos);
+}
+
 TEST_CASE("--help explains each subcommand and exits 0", "[cli]") {
   for (const char* args : {"--help", "run --help", "curve --help", "coherence --help", "simulate --help",
                            "render --help", "probe --help"}) {

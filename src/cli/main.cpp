@@ -12,6 +12,31 @@
 #include "raycurve/error.hpp"
 #include "raycurve/sim/error.hpp"
 
+namespace {
+
+// An error as one line on stderr: line breaks become spaces and other control bytes \xNN, so that no
+// message (a library's, or one quoting a damaged file) can break the line or drive the terminal.
+// Bytes from 0x80 up pass, being UTF-8 in file names.
+void say(const char* text, const char* tail = "") {
+  std::string line = "raycurve: ";
+  for (const char* p = text; *p; ++p) {
+    const unsigned char c = static_cast<unsigned char>(*p);
+    if (c == '\n' || c == '\r' || c == '\t') {
+      line += ' ';
+    } else if (c < 0x20 || c == 0x7f) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", c);
+      line += hex;
+    } else {
+      line += char(c);
+    }
+  }
+  while (line.back() == ' ') line.pop_back();
+  std::fprintf(stderr, "%s%s\n", line.c_str(), tail);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace raycurve;
   CLI::App app{
@@ -30,7 +55,7 @@ int main(int argc, char** argv) {
     is_known |= argc > 1 && sub->get_name() == argv[1];
   }
   if (argc > 1 && argv[1][0] != '-' && !is_known) {
-    std::fprintf(stderr, "raycurve: unknown subcommand '%s' (expected one of: %s)\n", argv[1], known.c_str());
+    say(("unknown subcommand '" + std::string(argv[1]) + "' (expected one of: " + known + ")").c_str());
     return 2;
   }
   try {
@@ -42,31 +67,31 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "raycurve: %s (see raycurve --help)\n", e.what());
+    say(e.what(), " (see raycurve --help)");
     return 2;
   } catch (const UsageError& e) {
-    std::fprintf(stderr, "raycurve: %s\n", e.what());
+    say(e.what());
     return 2;
   }
   try {
     return action ? action() : 0;
   } catch (const UsageError& e) {
-    std::fprintf(stderr, "raycurve: %s\n", e.what());
+    say(e.what());
     return 2;
   } catch (const sim::SpecError& e) {
-    std::fprintf(stderr, "raycurve: %s\n", e.what());
+    say(e.what());
     return 2;
   } catch (const InputError& e) {
-    std::fprintf(stderr, "raycurve: %s\n", e.what());
+    say(e.what());
     return 1;
   } catch (const sim::TraceError& e) {
-    std::fprintf(stderr, "raycurve: %s\n", e.what());
+    say(e.what());
     return 1;
   } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "raycurve: out of memory\n");
+    say("out of memory");
     return 1;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "raycurve: %s\n", e.what());
+    say(e.what());
     return 1;
   }
 }
