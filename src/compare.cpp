@@ -35,6 +35,41 @@ double spread(const nlohmann::json& time) {
   return med > 0 ? (time.value("max_s", med) - time.value("min_s", med)) / med : 0.0;
 }
 
+// Every field that comparing and merging read, of the type they read it as: a report edited by hand or
+// cut by another tool is refused naming the field, where reading it would have failed without a name
+// or compared a negative count as a huge one.
+void check_result(const nlohmann::json& r, const std::string& at) {
+  const auto bad = [&](const std::string& field, const char* expected) {
+    return InputError(at + field + " is not " + expected);
+  };
+  for (const char* k : {"scene", "layout", "voxel", "filter", "gradient", "rays"})
+    if (r.contains(k) && !r[k].is_string()) throw bad(k, "a string");
+  for (const char* k : {"median_s", "min_s", "max_s"}) {
+    if (!r["time"].contains(k)) continue;
+    const auto& t = r["time"][k];
+    if (!t.is_number() || !std::isfinite(t.get<double>()) || t.get<double>() < 0)
+      throw bad(std::string("time.") + k, "a time in seconds (a number >= 0)");
+  }
+  if (r.contains("image") && !(r["image"].is_array() && r["image"].size() == 2 &&
+                               r["image"][0].is_number_unsigned() && r["image"][1].is_number_unsigned()))
+    throw bad("image", "[width, height]");
+  if (r.contains("step") && !r["step"].is_number()) throw bad("step", "a number");
+  if (r.contains("cameras")) {
+    if (!r["cameras"].is_array()) throw bad("cameras", "a list of camera numbers");
+    for (const auto& c : r["cameras"])
+      if (!c.is_number_unsigned()) throw bad("cameras", "a list of camera numbers");
+  }
+  for (const auto& [policy, levels] : r["simulated"].items()) {
+    if (levels.is_null()) continue;  // a policy that could not be simulated
+    if (!levels.is_object()) throw bad("simulated." + policy, "an object of cache levels (or null)");
+    for (const auto& [level, counts] : levels.items()) {
+      if (!counts.is_object()) continue;  // per-level notes and the like: not counts
+      if (counts.contains("misses") && !counts["misses"].is_number_unsigned())
+        throw bad("simulated." + policy + "." + level + ".misses", "a count (a whole number >= 0)");
+    }
+  }
+}
+
 }  // namespace
 
 nlohmann::json read_report(const std::string& path) {
@@ -54,6 +89,7 @@ nlohmann::json read_report(const std::string& path) {
     if (!r.is_object() || !r.contains("time") || !r["time"].is_object() || !r["time"].contains("median_s") ||
         !r["time"]["median_s"].is_number() || !r.contains("simulated") || !r["simulated"].is_object())
       throw InputError(path + ": results[" + std::to_string(i) + "] lacks time.median_s or simulated");
+    check_result(r, path + ": results[" + std::to_string(i) + "].");
   }
   return j;
 }

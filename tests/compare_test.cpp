@@ -14,8 +14,14 @@ using namespace raycurve;
 namespace {
 
 nlohmann::json result(const char* layout, double median, double min, double max, uint64_t l1) {
-  return {{"scene", "engine"},  {"layout", layout},   {"voxel", "f32"},   {"filter", "trilinear"},
-          {"gradient", "central"}, {"rays", "straight"}, {"cameras", {0, 6}}, {"image", {16, 16}},
+  return {{"scene", "engine"},
+          {"layout", layout},
+          {"voxel", "f32"},
+          {"filter", "trilinear"},
+          {"gradient", "central"},
+          {"rays", "straight"},
+          {"cameras", {0, 6}},
+          {"image", {16, 16}},
           {"step", 1.0},
           {"time", {{"median_s", median}, {"min_s", min}, {"max_s", max}, {"repetitions", 3}}},
           {"simulated", {{"lru", {{"L1", {{"misses", l1}}}}}}}};
@@ -62,7 +68,8 @@ TEST_CASE("Compare flags time changes beyond noise and threshold, and any miss c
   CHECK_FALSE(same.worse());
   for (const auto& r : same.rows) CHECK(r.ratio == 1.0);
   // More misses alone is worse.
-  const Comparison m = compare_reports(report({result("morton", 1, 1, 1, 100)}), report({result("morton", 1, 1, 1, 120)}));
+  const Comparison m =
+      compare_reports(report({result("morton", 1, 1, 1, 100)}), report({result("morton", 1, 1, 1, 120)}));
   CHECK(m.rows[0].misses_worse);
   CHECK(m.worse());
   CHECK(to_json(m).at("worse") == true);
@@ -78,6 +85,41 @@ TEST_CASE("Reports are checked when read: each problem named with the file", "[c
                     Catch::Contains("results[0]"));
   const std::string ok = write_temp("e.json", report({result("morton", 1, 1, 1, 1)}).dump());
   CHECK(read_report(ok).at("results").size() == 1);
+}
+
+TEST_CASE("Every field that compare and merge read is checked for its type, and named", "[compare]") {
+  const nlohmann::json good = result("morton", 1, 0.5, 2, 100);
+  const struct {
+    const char* pointer;  // JSON pointer into the result
+    nlohmann::json value;
+    const char* named;
+  } bad[] = {
+      {"/simulated/lru/L1/misses", -5, "results[1].simulated.lru.L1.misses is not a count"},
+      {"/simulated/lru/L1/misses", 1.5, "simulated.lru.L1.misses is not a count"},
+      {"/simulated/lru/L1/misses", "many", "simulated.lru.L1.misses is not a count"},
+      {"/simulated/lru", 3, "simulated.lru is not an object of cache levels"},
+      {"/time/min_s", "fast", "time.min_s is not a time"},
+      {"/time/max_s", -1.0, "time.max_s is not a time"},
+      {"/image", nlohmann::json::array({16, "x"}), "image is not [width, height]"},
+      {"/image", nlohmann::json::array({16}), "image is not [width, height]"},
+      {"/cameras", nlohmann::json::array({0, -1}), "cameras is not a list"},
+      {"/cameras", 4, "cameras is not a list"},
+      {"/step", "one", "step is not a number"},
+      {"/layout", 7, "layout is not a string"},
+  };
+  for (const auto& b : bad) {
+    nlohmann::json r = good;
+    r[nlohmann::json::json_pointer(b.pointer)] = b.value;
+    INFO(b.pointer << " = " << b.value.dump());
+    const std::string path = write_temp("typed.json", report({good, r}).dump());
+    CHECK_THROWS_AS(read_report(path), InputError);
+    CHECK_THROWS_WITH(read_report(path), Catch::Contains(path) && Catch::Contains(b.named));
+  }
+  // What a run writes where it could not simulate, and notes beside the counts, are not errors.
+  nlohmann::json r = good;
+  r["simulated"]["plru"] = nullptr;
+  r["simulated"]["lru"]["notes"] = "L3 not simulated";
+  CHECK(read_report(write_temp("typed.json", report({good, r}).dump())).at("results").size() == 2);
 }
 
 TEST_CASE("Merged shards equal the whole run, in its order", "[compare]") {
