@@ -84,6 +84,21 @@ nlohmann::json read_report(const std::string& path) {
                      "'");
   if (!j.contains("results") || !j["results"].is_array())
     throw InputError(path + ": \"results\" is missing or not a list");
+  if (!j.contains("context") || !j["context"].is_object())
+    throw InputError(path + ": \"context\" is missing or not an object");
+  if (j.contains("partial") && !j["partial"].is_boolean())
+    throw InputError(path + ": \"partial\" is not true or false");
+  const auto& ctx = j["context"];
+  if (ctx.contains("suite") && ctx["suite"].is_object() && ctx["suite"].contains("shard") &&
+      !ctx["suite"]["shard"].is_string())
+    throw InputError(path + ": context.suite.shard is not a string");
+  if (j.contains("thesis") && j["thesis"].is_object()) {
+    const auto& t = j["thesis"];
+    if (t.contains("shard") && !t["shard"].is_string())
+      throw InputError(path + ": thesis.shard is not a string");
+    if (!t.contains("rows") || !t["rows"].is_array())
+      throw InputError(path + ": thesis.rows is missing or not a list");
+  }
   for (size_t i = 0; i < j["results"].size(); ++i) {
     const auto& r = j["results"][i];
     if (!r.is_object() || !r.contains("time") || !r["time"].is_object() || !r["time"].contains("median_s") ||

@@ -81,8 +81,30 @@ TEST_CASE("Reports are checked when read: each problem named with the file", "[c
   CHECK_THROWS_WITH(read_report(write_temp("b.json", "{}")), Catch::Contains("no \"schema\""));
   CHECK_THROWS_WITH(read_report(write_temp("c.json", R"({"schema":"other/2","results":[]})")),
                     Catch::Contains("expected 'raycurve-report/1'"));
-  CHECK_THROWS_WITH(read_report(write_temp("d.json", R"({"schema":"raycurve-report/1","results":[{}]})")),
-                    Catch::Contains("results[0]"));
+  CHECK_THROWS_WITH(
+      read_report(write_temp("d.json", R"({"schema":"raycurve-report/1","context":{},"results":[{}]})")),
+      Catch::Contains("results[0]"));
+  const struct {
+    const char* text;
+    const char* named;
+  } bad[] = {
+      {R"({"schema":"raycurve-report/1","results":[]})", "\"context\" is missing"},
+      {R"({"schema":"raycurve-report/1","context":[],"results":[]})",
+       "\"context\" is missing or not an object"},
+      {R"({"schema":"raycurve-report/1","context":{},"partial":"no","results":[]})",
+       "\"partial\" is not true"},
+      {R"({"schema":"raycurve-report/1","context":{"suite":{"shard":1}},"results":[]})",
+       "context.suite.shard is not a string"},
+      {R"({"schema":"raycurve-report/1","context":{},"thesis":{"shard":"0/2"},"results":[]})",
+       "thesis.rows is missing"},
+      {R"({"schema":"raycurve-report/1","context":{},"thesis":{"shard":0,"rows":[]},"results":[]})",
+       "thesis.shard is not a string"},
+  };
+  for (const auto& b : bad) {
+    INFO(b.text);
+    const std::string path = write_temp("top.json", b.text);
+    CHECK_THROWS_WITH(read_report(path), Catch::Contains(path) && Catch::Contains(b.named));
+  }
   const std::string ok = write_temp("e.json", report({result("morton", 1, 1, 1, 1)}).dump());
   CHECK(read_report(ok).at("results").size() == 1);
 }
