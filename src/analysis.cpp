@@ -7,6 +7,7 @@
 #include <map>
 
 #include "raycurve/error.hpp"
+#include "raycurve/report.hpp"
 #include "raycurve/sim/hierarchy.hpp"
 #include "raycurve/statistics.hpp"
 #include "raycurve/volume_io.hpp"
@@ -75,7 +76,8 @@ nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
       for (int r = 0; r < 3; ++r) {
         sim::Hierarchy h(o.levels, ho);
         const auto t0 = std::chrono::steady_clock::now();
-        for (size_t i = 0; i < trace.addresses.size(); ++i) h.access(trace.addresses[i], trace.sizes[i], false);
+        for (size_t i = 0; i < trace.addresses.size(); ++i)
+          h.access(trace.addresses[i], trace.sizes[i], false);
         times.push_back(seconds_since(t0));
         misses.clear();
         for (size_t l = 0; l < h.level_count(); ++l) misses.push_back(h.stats(l).misses);
@@ -123,7 +125,10 @@ nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
                           {"rmse", image_rmse(r.image, reference.image)}});
     }
   return {{"simulator",
-           {{"scene", o.scene}, {"layout", "scanline"}, {"filter", "trilinear"}, {"camera", o.camera},
+           {{"scene", o.scene},
+            {"layout", "scanline"},
+            {"filter", "trilinear"},
+            {"camera", o.camera},
             {"rows", simulator}}},
           {"renderer",
            {{"scene", o.scene},
@@ -175,19 +180,24 @@ nlohmann::json cost_model(const nlohmann::json& results) {
   std::map<std::string, std::vector<Obs>> by_filter;
   std::string source = "simulated lru";
   for (const auto& r : results) {
-    const auto& sim = r.at("simulated");
-    if (!sim.contains("lru") || sim["lru"].is_null() || !sim["lru"].contains("L1")) continue;
-    double l1 = sim["lru"]["L1"]["misses"].get<double>();
-    double l2 = sim["lru"].contains("L2") ? sim["lru"]["L2"]["misses"].get<double>() : 0.0;
-    const auto& m = r.at("measured");
-    if (!m.is_null() && m.contains("l1d_fills") && m.contains("l2_demand_misses")) {
-      l1 = m["l1d_fills"]["value"].get<double>();
-      l2 = m["l2_demand_misses"]["value"].get<double>();
+    // A result without what the model needs (it could not be simulated, or a report from elsewhere
+    // lacks a field) is left out.
+    const nlohmann::json* l1_sim = json_number(r, {"simulated", "lru", "L1", "misses"});
+    const nlohmann::json *filter = json_at(r, {"filter"}), *layout = json_at(r, {"layout"});
+    const nlohmann::json *time = json_number(r, {"time", "median_s"}), *samples = json_number(r, {"samples"});
+    if (!l1_sim || !filter || !filter->is_string() || !layout || !layout->is_string() || !time || !samples)
+      continue;
+    const nlohmann::json* l2_sim = json_number(r, {"simulated", "lru", "L2", "misses"});
+    double l1 = l1_sim->get<double>(), l2 = l2_sim ? l2_sim->get<double>() : 0.0;
+    const nlohmann::json *l1_hw = json_number(r, {"measured", "l1d_fills", "value"}),
+                         *l2_hw = json_number(r, {"measured", "l2_demand_misses", "value"});
+    if (l1_hw && l2_hw) {
+      l1 = l1_hw->get<double>();
+      l2 = l2_hw->get<double>();
       source = "measured";
     }
-    by_filter[r.at("filter").get<std::string>()].push_back(
-        {r.at("layout").get<std::string>(), r.at("time").at("median_s").get<double>(),
-         r.at("samples").get<double>(), l1, l2});
+    by_filter[filter->get<std::string>()].push_back(
+        {layout->get<std::string>(), time->get<double>(), samples->get<double>(), l1, l2});
   }
   nlohmann::json fits = nlohmann::json::array();
   for (const auto& [filter, obs] : by_filter) {
@@ -227,8 +237,8 @@ nlohmann::json cost_model(const nlohmann::json& results) {
     for (size_t j = 0; j < k; ++j)
       if (b[j] < 0)
         flags.push_back("negative " + (j < layouts.size() ? "ns_per_sample of " + layouts[j]
-                                       : j == k - 2     ? std::string("ns_per_L1_miss")
-                                                        : std::string("ns_per_L2_miss")));
+                                       : j == k - 2       ? std::string("ns_per_L1_miss")
+                                                          : std::string("ns_per_L2_miss")));
     std::map<std::string, std::array<double, 3>> share;  // layout -> addressing, memory, total
     for (const Obs& o : obs) {
       auto& s = share[o.layout];

@@ -50,21 +50,21 @@ void check_result(const nlohmann::json& r, const std::string& at) {
     if (!t.is_number() || !std::isfinite(t.get<double>()) || t.get<double>() < 0)
       throw bad(std::string("time.") + k, "a time in seconds (a number >= 0)");
   }
-  if (r.contains("image") && !(r["image"].is_array() && r["image"].size() == 2 &&
-                               r["image"][0].is_number_unsigned() && r["image"][1].is_number_unsigned()))
+  if (r.contains("image") && !(r["image"].is_array() && r["image"].size() == 2 && is_count(r["image"][0]) &&
+                               is_count(r["image"][1])))
     throw bad("image", "[width, height]");
   if (r.contains("step") && !r["step"].is_number()) throw bad("step", "a number");
   if (r.contains("cameras")) {
     if (!r["cameras"].is_array()) throw bad("cameras", "a list of camera numbers");
     for (const auto& c : r["cameras"])
-      if (!c.is_number_unsigned()) throw bad("cameras", "a list of camera numbers");
+      if (!is_count(c)) throw bad("cameras", "a list of camera numbers");
   }
   for (const auto& [policy, levels] : r["simulated"].items()) {
     if (levels.is_null()) continue;  // a policy that could not be simulated
     if (!levels.is_object()) throw bad("simulated." + policy, "an object of cache levels (or null)");
     for (const auto& [level, counts] : levels.items()) {
       if (!counts.is_object()) continue;  // per-level notes and the like: not counts
-      if (counts.contains("misses") && !counts["misses"].is_number_unsigned())
+      if (counts.contains("misses") && !is_count(counts["misses"]))
         throw bad("simulated." + policy + "." + level + ".misses", "a count (a whole number >= 0)");
     }
   }
@@ -138,12 +138,13 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
     row.slower = row.ratio - 1 > limit;
     row.faster = 1 - row.ratio > limit;
     for (const auto& [policy, levels] : ra["simulated"].items()) {
-      if (!levels.is_object() || !rb["simulated"].contains(policy) || !rb["simulated"][policy].is_object())
-        continue;
+      if (!levels.is_object()) continue;
       for (const auto& [level, s] : levels.items()) {
-        if (!rb["simulated"][policy].contains(level) || !s.contains("misses")) continue;
-        const uint64_t ma = s["misses"].get<uint64_t>(),
-                       mb = rb["simulated"][policy][level]["misses"].get<uint64_t>();
+        // Counts that read_report checked, where both reports have them.
+        const nlohmann::json *in_a = json_number(s, {"misses"}),
+                             *in_b = json_number(rb, {"simulated", policy.c_str(), level.c_str(), "misses"});
+        if (!in_a || !in_b) continue;
+        const uint64_t ma = in_a->get<uint64_t>(), mb = in_b->get<uint64_t>();
         row.misses.emplace_back(level + "@" + policy, ma, mb);
         const double rel = ma ? (double(mb) - double(ma)) / double(ma) : (mb ? 1.0 : 0.0);
         row.misses_worse |= rel > o.threshold;

@@ -78,6 +78,26 @@ std::string git_commit() {
 
 }  // namespace
 
+const nlohmann::json* json_at(const nlohmann::json& j, std::initializer_list<const char*> keys) {
+  const nlohmann::json* v = &j;
+  for (const char* k : keys) {
+    if (!v->is_object()) return nullptr;
+    const auto it = v->find(k);
+    if (it == v->end()) return nullptr;
+    v = &*it;
+  }
+  return v;
+}
+
+const nlohmann::json* json_number(const nlohmann::json& j, std::initializer_list<const char*> keys) {
+  const nlohmann::json* v = json_at(j, keys);
+  return v && v->is_number() ? v : nullptr;
+}
+
+bool is_count(const nlohmann::json& v) {
+  return v.is_number_unsigned() || (v.is_number_integer() && v.get<int64_t>() >= 0);
+}
+
 nlohmann::json report_context() {
   utsname u{};
   std::string kernel = "unknown";

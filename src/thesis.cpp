@@ -9,6 +9,7 @@
 
 #include "raycurve/curve.hpp"
 #include "raycurve/random.hpp"
+#include "raycurve/report.hpp"
 #include "raycurve/sim/sweep.hpp"
 #include "raycurve/statistics.hpp"
 #include "raycurve/suite.hpp"
@@ -60,7 +61,8 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
            jobs[last + 1].layout == jobs[first].layout)
       ++last;
     if (progress.interrupted && progress.interrupted->load()) break;
-    if (!fields.count(jobs[first].scene)) fields.emplace(jobs[first].scene, load_scene_or_volume(jobs[first].scene));
+    if (!fields.count(jobs[first].scene))
+      fields.emplace(jobs[first].scene, load_scene_or_volume(jobs[first].scene));
     const ScalarField& field = fields.at(jobs[first].scene);
     const TransferFunction tf = TransferFunction::for_scene(jobs[first].scene);
     Layout::make(jobs[first].layout, field.dims).visit([&](const auto& l) {
@@ -74,23 +76,23 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
           sim::LruSweep sweep(spec);
           RenderStats stats;
           const Experiment e{j.scene, j.layout, VoxelFormat::f32, j.filter, GradientMode::central,
-                             j.rays, cameras, o.width, o.height, o.step};
+                             j.rays,  cameras,  o.width,          o.height, o.step};
           for (int c : cameras) stats += render_volume(vol, render_options(e, c), tf, &sweep).stats;
           nlohmann::json r = nlohmann::json::array();
           for (const sim::SweepResult& s : sweep.results())
-            r.push_back({{"volume", j.scene},
-                         {"layout", layout_name(j.layout)},
-                         {"filter", filter_name(j.filter)},
-                         {"rays", ray_model_name(j.rays)},
-                         {"cache_bytes", s.size},
-                         {"ways", s.ways},
-                         {"line_bytes", s.line},
-                         {"accesses", s.accesses},
-                         {"misses", s.misses},
-                         {"filter_applications", stats.filter_applications},
-                         {"misses_per_filter_application",
-                          stats.filter_applications ? double(s.misses) / double(stats.filter_applications)
-                                                    : 0.0}});
+            r.push_back(
+                {{"volume", j.scene},
+                 {"layout", layout_name(j.layout)},
+                 {"filter", filter_name(j.filter)},
+                 {"rays", ray_model_name(j.rays)},
+                 {"cache_bytes", s.size},
+                 {"ways", s.ways},
+                 {"line_bytes", s.line},
+                 {"accesses", s.accesses},
+                 {"misses", s.misses},
+                 {"filter_applications", stats.filter_applications},
+                 {"misses_per_filter_application",
+                  stats.filter_applications ? double(s.misses) / double(stats.filter_applications) : 0.0}});
           job_rows[i] = std::move(r);
           std::lock_guard<std::mutex> lock(progress_mutex);
           job_done[i] = true;
@@ -131,8 +133,7 @@ nlohmann::json index_speed() {
   constexpr size_t kPoints = 1 << 16;
   std::vector<Coord3> points(kPoints);
   SplitMix64 rng(11);
-  for (Coord3& p : points)
-    p = {uint32_t(rng.below(128)), uint32_t(rng.below(128)), uint32_t(rng.below(128))};
+  for (Coord3& p : points) p = {uint32_t(rng.below(128)), uint32_t(rng.below(128)), uint32_t(rng.below(128))};
   auto time_ns = [&](auto&& encode) {
     std::vector<double> runs;
     uint64_t sink = 0;
@@ -172,10 +173,20 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
   std::map<Key, std::map<std::string, double>> cell;
   std::vector<uint64_t> sizes;
   for (const auto& r : rows) {
-    const Key k{r.at("volume").get<std::string>(), r.at("filter").get<std::string>(),
-                r.at("rays").get<std::string>(), r.at("cache_bytes").get<uint64_t>(),
-                r.at("ways").get<uint32_t>()};
-    cell[k][r.at("layout").get<std::string>()] = r.at("misses_per_filter_application").get<double>();
+    // A row of a report read from a file may lack a field or have another type: it is left out.
+    const auto text = [&](const char* key) {
+      const nlohmann::json* v = json_at(r, {key});
+      return v && v->is_string() ? v->get<std::string>() : std::string();
+    };
+    const nlohmann::json *bytes = json_at(r, {"cache_bytes"}), *ways = json_at(r, {"ways"}),
+                         *misses = json_number(r, {"misses_per_filter_application"});
+    const std::string volume = text("volume"), filter = text("filter"), rays = text("rays"),
+                      layout = text("layout");
+    if (volume.empty() || filter.empty() || rays.empty() || layout.empty() || !misses || !bytes ||
+        !is_count(*bytes) || !ways || !is_count(*ways) || ways->get<uint64_t>() > UINT32_MAX)
+      continue;
+    const Key k{volume, filter, rays, bytes->get<uint64_t>(), uint32_t(ways->get<uint64_t>())};
+    cell[k][layout] = misses->get<double>();
     sizes.push_back(std::get<3>(k));
   }
   std::sort(sizes.begin(), sizes.end());
@@ -209,7 +220,8 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
   for (const auto& [s, v] : ratio_by_size) by_size[std::to_string(s)] = median(v);
   const double ratio = median(ratios);
   add("scanline_2_3x", "Scanline has 2-3x the misses of the space-filling curves (straight rays)",
-      {{"median_ratio_scanline_to_curves", number_or_null(ratio)}, {"median_ratio_by_cache_bytes", by_size},
+      {{"median_ratio_scanline_to_curves", number_or_null(ratio)},
+       {"median_ratio_by_cache_bytes", by_size},
        {"configurations", ratios.size()}},
       ratios.empty() ? std::nullopt : std::optional<bool>(ratio >= 2.0 && ratio <= 3.0));
 
@@ -307,7 +319,8 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
     std::vector<double> g;
     for (const auto& [k, m] : by_rays) {
       if (std::get<3>(k) != smallest || !m.count(rays) || m.at(rays) <= 0) continue;
-      const auto big = by_rays.find({std::get<0>(k), std::get<1>(k), std::get<2>(k), largest, std::get<4>(k)});
+      const auto big =
+          by_rays.find({std::get<0>(k), std::get<1>(k), std::get<2>(k), largest, std::get<4>(k)});
       if (big != by_rays.end() && big->second.count(rays)) g.push_back(big->second.at(rays) / m.at(rays));
     }
     return median(g);
@@ -325,10 +338,11 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
           : std::nullopt);
 
   // Index computation.
-  if (speed.is_object() && speed.contains("thesis_code")) {
-    const double r = speed["thesis_code"]["ratio"].get<double>();
+  if (const nlohmann::json* thesis_code = json_number(speed, {"thesis_code", "ratio"})) {
+    const double r = thesis_code->get<double>();
+    const nlohmann::json* ours = json_number(speed, {"raycurve", "ratio"});
     add("hilbert_index_2_5x", "Hilbert index computation is about 2.5x slower than Z (2x-3x)",
-        {{"thesis_code_ratio", r}, {"raycurve_ratio", speed["raycurve"]["ratio"]}},
+        {{"thesis_code_ratio", r}, {"raycurve_ratio", ours ? *ours : nlohmann::json(nullptr)}},
         std::optional<bool>(r >= 2.0 && r <= 3.0));
   } else {
     add("hilbert_index_2_5x", "Hilbert index computation is about 2.5x slower than Z (2x-3x)", nullptr,

@@ -43,14 +43,17 @@ TEST_CASE("The cost model prices samples per layout and misses per level from re
   const double ns_sample[2] = {30, 45}, ns_l1 = 4, ns_l2 = 90;
   for (int i = 0; i < 10; ++i)
     for (int l = 0; l < 2; ++l) {
-      const double samples = 1e4 * (i + 1), l1 = 500.0 * ((i * 7 + l) % 6 + 1), l2 = 20.0 * ((i * 5 + 3 * l) % 7 + 1);
+      const double samples = 1e4 * (i + 1), l1 = 500.0 * ((i * 7 + l) % 6 + 1),
+                   l2 = 20.0 * ((i * 5 + 3 * l) % 7 + 1);
       const double t = 1e-9 * (ns_sample[l] * samples + ns_l1 * l1 + ns_l2 * l2);
-      results.push_back({{"filter", "trilinear"},
-                         {"layout", l ? "hilbert" : "scanline"},
-                         {"samples", samples},
-                         {"time", {{"median_s", t}}},
-                         {"measured", nullptr},
-                         {"simulated", {{"lru", {{"L1", {{"misses", uint64_t(l1)}}}, {"L2", {{"misses", uint64_t(l2)}}}}}}}});
+      results.push_back(
+          {{"filter", "trilinear"},
+           {"layout", l ? "hilbert" : "scanline"},
+           {"samples", samples},
+           {"time", {{"median_s", t}}},
+           {"measured", nullptr},
+           {"simulated",
+            {{"lru", {{"L1", {{"misses", uint64_t(l1)}}}, {"L2", {{"misses", uint64_t(l2)}}}}}}}});
     }
   const auto m = cost_model(results);
   REQUIRE(m.at("fits").size() == 1);
@@ -66,6 +69,23 @@ TEST_CASE("The cost model prices samples per layout and misses per level from re
                        f["layouts"]["hilbert"]["memory_share"].get<double>();
   CHECK(share == Approx(1.0));  // an exact model explains all the time
   CHECK(m.at("misses") == "simulated lru");
+  // Results without what the model needs (read from a file someone edited, or not simulated) are left
+  // out, and the fit is the same.
+  nlohmann::json more = results;
+  for (const char* drop : {"samples", "layout", "time", "simulated"}) {
+    nlohmann::json r = results[0];
+    r.erase(drop);
+    more.push_back(r);
+  }
+  nlohmann::json typed = results[0];
+  typed["layout"] = 3;
+  more.push_back(typed);
+  typed = results[0];
+  typed["simulated"]["lru"]["L1"] = "not counted";
+  more.push_back(typed);
+  const auto same = cost_model(more);
+  CHECK(same["fits"][0].at("observations") == 20);
+  CHECK(same["fits"][0]["fit"] == f["fit"]);
   // Too few results: no fit, and why.
   results.erase(results.begin() + 3, results.end());
   const auto few = cost_model(results);

@@ -73,6 +73,27 @@ std::string under_file_size_limit(rlim_t bytes, F&& write) {
 
 }  // namespace
 
+TEST_CASE("json_at follows object keys and stops at anything else; is_count takes both signs' storage",
+          "[report]") {
+  const nlohmann::json j = nlohmann::json::parse(R"({"a":{"b":{"c":3,"s":"x"},"n":null,"l":[1]}})");
+  REQUIRE(json_at(j, {"a", "b", "c"}));
+  CHECK(*json_at(j, {"a", "b", "c"}) == 3);
+  CHECK(json_at(j, {}) == &j);
+  CHECK(json_at(j, {"a", "missing"}) == nullptr);
+  CHECK(json_at(j, {"a", "n", "x"}) == nullptr);  // through null
+  CHECK(json_at(j, {"a", "l", "0"}) == nullptr);  // lists are not indexed by name
+  CHECK(json_at(j, {"a", "b", "c", "d"}) == nullptr);
+  CHECK(json_number(j, {"a", "b", "c"}) != nullptr);
+  CHECK(json_number(j, {"a", "b", "s"}) == nullptr);
+  CHECK(json_number(j, {"a", "n"}) == nullptr);
+  CHECK(is_count(nlohmann::json::parse("7")));  // parsed: unsigned
+  CHECK(is_count(nlohmann::json(int64_t{7})));  // built: signed
+  CHECK(is_count(nlohmann::json(0)));
+  CHECK_FALSE(is_count(nlohmann::json(-1)));
+  CHECK_FALSE(is_count(nlohmann::json(1.0)));
+  CHECK_FALSE(is_count(nlohmann::json("7")));
+}
+
 TEST_CASE("The report context names the machine and the build", "[report]") {
   const auto c = report_context();
   for (const char* key : {"date", "host", "cpu", "kernel", "compiler", "flags", "build_type", "git_commit"}) {

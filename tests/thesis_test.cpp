@@ -11,8 +11,13 @@ using namespace raycurve;
 namespace {
 
 nlohmann::json row(const char* volume, const char* layout, const char* rays, uint64_t size, double mpfa) {
-  return {{"volume", volume}, {"layout", layout}, {"filter", "trilinear"}, {"rays", rays},
-          {"cache_bytes", size}, {"ways", 1}, {"misses_per_filter_application", mpfa}};
+  return {{"volume", volume},
+          {"layout", layout},
+          {"filter", "trilinear"},
+          {"rays", rays},
+          {"cache_bytes", size},
+          {"ways", 1},
+          {"misses_per_filter_application", mpfa}};
 }
 
 const nlohmann::json& claim(const nlohmann::json& claims, const std::string& id) {
@@ -85,6 +90,23 @@ TEST_CASE("Thesis claims are judged from the rows, both ways", "[thesis]") {
   }
   const nlohmann::json speed = {{"thesis_code", {{"ratio", 2.4}}}, {"raycurve", {{"ratio", 3.5}}}};
   const auto claims = thesis_claims(rows, speed);
+  // Rows lacking a field or of another type (a report edited by hand) are left out: the same claims.
+  nlohmann::json with_bad = rows;
+  for (const char* drop : {"volume", "layout", "cache_bytes", "ways", "misses_per_filter_application"}) {
+    nlohmann::json r = row("engine", "scanline", "straight", 1024, 100.0);
+    r.erase(drop);
+    with_bad.push_back(r);
+  }
+  nlohmann::json r = row("engine", "scanline", "straight", 1024, 100.0);
+  r["ways"] = "one";
+  with_bad.push_back(r);
+  r = row("engine", "scanline", "straight", 1024, 100.0);
+  r["cache_bytes"] = -1024;
+  with_bad.push_back(r);
+  CHECK(thesis_claims(with_bad, speed) == claims);
+  // An index speed without its ratio is not measured, rather than read.
+  CHECK(claim(thesis_claims(rows, {{"thesis_code", {{"note", "failed"}}}}), "hilbert_index_2_5x")["holds"]
+            .is_null());
   CHECK(claim(claims, "scanline_2_3x")["holds"] == true);
   CHECK(claim(claims, "gap_narrows_large")["holds"] == true);
   CHECK(claim(claims, "z_beats_hilbert_small")["holds"] == true);
@@ -100,8 +122,10 @@ TEST_CASE("Thesis claims are judged from the rows, both ways", "[thesis]") {
   // The opposite world: Hilbert wins small, bent worst, index speed far off.
   nlohmann::json flipped = nlohmann::json::array();
   for (auto r : rows) {
-    if (r["layout"] == "morton") r["layout"] = "hilbert";
-    else if (r["layout"] == "hilbert") r["layout"] = "morton";
+    if (r["layout"] == "morton")
+      r["layout"] = "hilbert";
+    else if (r["layout"] == "hilbert")
+      r["layout"] = "morton";
     if (r["rays"] == "bent") r["misses_per_filter_application"] = 100.0;
     flipped.push_back(r);
   }
@@ -126,7 +150,8 @@ TEST_CASE("Index speed is measured for both pairs of encoders", "[thesis]") {
     INFO(pair);
     CHECK(s[pair]["hilbert_ns"].get<double>() > 0);
     CHECK(s[pair]["z_ns"].get<double>() > 0);
-    CHECK(s[pair]["ratio"].get<double>() == Approx(s[pair]["hilbert_ns"].get<double>() / s[pair]["z_ns"].get<double>()));
+    CHECK(s[pair]["ratio"].get<double>() ==
+          Approx(s[pair]["hilbert_ns"].get<double>() / s[pair]["z_ns"].get<double>()));
   }
 }
 

@@ -2,6 +2,7 @@
 // carries. Files are written atomically: a failed or interrupted write never replaces a good file.
 #pragma once
 
+#include <initializer_list>
 #include <memory>
 #include <ostream>
 #include <string>
@@ -15,6 +16,14 @@ inline constexpr const char* kReportSchema = "raycurve-report/1";
 
 // date (UTC, ISO 8601), host, cpu, kernel, compiler, flags, build type, git commit, raycurve version.
 nlohmann::json report_context();
+
+// The value at a path of object keys in a report read from a file, or nullptr where some key is missing or
+// some value on the way is not an object: what reads a report uses it instead of operator[], which is
+// undefined for a missing key in a const object. json_number: the same, only for a number.
+const nlohmann::json* json_at(const nlohmann::json& j, std::initializer_list<const char*> keys);
+const nlohmann::json* json_number(const nlohmann::json& j, std::initializer_list<const char*> keys);
+// A whole number >= 0, stored signed (built in memory) or unsigned (parsed).
+bool is_count(const nlohmann::json& v);
 
 // reports/runs/<host>-<UTC time>.json under `dir`.
 std::string default_report_path(const std::string& dir = "reports/runs");
