@@ -17,8 +17,9 @@
 
 namespace raycurve {
 
-// Reads and checks the basics of a report (JSON, schema "raycurve-report/1", results a list). Throws
-// InputError naming the file and what is wrong.
+// Reads and checks a report: JSON, schema "raycurve-report/1", results a list, and every field that
+// comparing and merging read of the type they read (times, counts, the experiment's definition, shard,
+// thesis rows a list). Throws InputError naming the file and the field.
 nlohmann::json read_report(const std::string& path);
 
 struct CompareOptions {
