@@ -99,7 +99,16 @@ TEST_CASE("Sweep reads in batches equal one access at a time", "[sweep]") {
     edges.push_back({(i * 2654435761u) % (1 << 16), uint32_t(1 + i % 70), AccessKind::read});
   for (uint64_t i = 0; i < 40; ++i)
     edges.push_back({~uint64_t{0} - i * 7, uint32_t(1 + i % 9), AccessKind::read});
-  for (const auto& trace : {ray_trace(60, 5), edges}) {
+  // One read size throughout, so that batches run eight at a time where they can: runs of repeated
+  // lines across groups of eight, a read spanning two lines now and then, and reads wrapping at the top.
+  std::vector<Access> eights;
+  for (uint64_t i = 0; i < 6000; ++i) {
+    const uint64_t voxel = (i / 3) % 700 * 5;  // each voxel read three times
+    uint64_t address = voxel * 4 + (i % 97 == 0 ? 14 : 0);
+    if (i % 1001 == 500) address = ~uint64_t{0} - i % 5;
+    eights.push_back({address, 4, AccessKind::read});
+  }
+  for (const auto& trace : {ray_trace(60, 5), edges, eights}) {
     const SweepSpec spec = parse_sweep("sizes=1K..64K,ways=1,2,4,line=16");
     LruSweep one(spec), batched(spec);
     replay(one, trace);

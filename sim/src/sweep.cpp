@@ -5,6 +5,10 @@
 #include <map>
 #include <type_traits>
 
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 #include "raycurve/sim/error.hpp"
 #include "raycurve/sim/spec.hpp"
 #include "text.hpp"
@@ -91,7 +95,7 @@ LruSweep::LruSweep(const SweepSpec& spec) : spec_(spec), shift_(unsigned(std::co
     g.histogram.assign(d + 1, 0);
     groups_.push_back(std::move(g));
   }
-  pending_.assign(kBatch, 0);
+  pending_.assign(kBatch + 8, 0);  // room for a last vector store past kBatch - 1
   for (size_t i = 0; i < groups_.size(); ++i) {
     groups_[i].refined_by_rest = true;
     for (size_t j = i + 1; j < groups_.size(); ++j)
@@ -157,7 +161,7 @@ uint64_t* LruSweep::Group::stack_of(uint64_t line) {
 
 template <uint32_t D, bool Pow2>
 size_t LruSweep::Group::run_fixed(uint64_t* lines, size_t n, bool drop) {
-  static_assert(kBatch < (1u << 16));
+  static_assert(kBatch + 8 < (1u << 16));
   uint64_t below = 0;
   uint64_t* const st = stacks.data();
   const uint64_t mask = sets - 1, count = sets;
@@ -174,7 +178,7 @@ size_t LruSweep::Group::run_fixed(uint64_t* lines, size_t n, bool drop) {
 
 template <uint32_t D1, uint32_t D2>
 size_t LruSweep::Group::run_pair(Group& next, uint64_t* lines, size_t n, bool drop, uint64_t* dropped_here) {
-  static_assert(kBatch < (1u << 16));
+  static_assert(kBatch + 8 < (1u << 16));
   uint64_t below1 = 0, below2 = 0;
   uint64_t* const st1 = stacks.data();
   uint64_t* const st2 = next.stacks.data();
@@ -262,24 +266,62 @@ void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
     pending[pending_count] = line;
     pending_count += line != previous ? 1 : 0;
     previous = line;
-    if (pending_count == kBatch) [[unlikely]] {
+    if (pending_count >= kBatch) [[unlikely]] {
       pending_count_ = pending_count;
       flush();
       pending_count = 0;
     }
   };
-  for (size_t i = 0; i < n; ++i) {
-    const uint64_t address = addresses[i];
+  const auto each_line = [&](uint64_t address) {
     const uint64_t end = address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
     const uint64_t first = address >> shift, last = end >> shift;
-    if (first == last) [[likely]] {
-      keep(first);
-      continue;
-    }
     for (uint64_t line = first;; ++line) {
       keep(line);
       if (line == last) break;
     }
+  };
+  size_t i = 0;
+#if defined(__AVX512F__)
+  // Eight reads at a time, where none of them spans two lines: their lines, those that differ from the
+  // line before, compressed into the batch with one store (the register form: a compressing store to
+  // memory is slow on some cores). Gathering runs 2.2-2.5x faster than one read at a time, which takes
+  // 7-9% off the thesis sweep in batches (medians of 9 paired runs on the image-order, rendered and
+  // brain traces).
+  const __m512i minus = _mm512_set1_epi64(int64_t{size - 1});
+  const __m512i by = _mm512_set1_epi64(int64_t{shift});
+  for (; i + 8 <= n; i += 8) {
+    const __m512i v = _mm512_loadu_si512(addresses + i);
+    const __m512i e = _mm512_add_epi64(v, minus);
+    const __m512i f = _mm512_maskz_srlv_epi64(0xff, v, by);
+    // A read that wraps at the top of the address space ends in another line too.
+    if (_mm512_cmpneq_epu64_mask(f, _mm512_maskz_srlv_epi64(0xff, e, by))) [[unlikely]] {
+      for (size_t j = i; j < i + 8; ++j) each_line(addresses[j]);
+      continue;
+    }
+    // Lane j's predecessor: lane j - 1, or the line before these eight for lane 0.
+    const __m512i before = _mm512_mask_blend_epi64(
+        1, _mm512_maskz_permutexvar_epi64(0xff, _mm512_set_epi64(6, 5, 4, 3, 2, 1, 0, 0), f),
+        _mm512_set1_epi64(int64_t(previous)));
+    const __mmask8 fresh = _mm512_cmpneq_epu64_mask(f, before);
+    _mm512_storeu_si512(pending + pending_count, _mm512_maskz_compress_epi64(fresh, f));
+    pending_count += size_t(std::popcount(unsigned{fresh}));
+    previous = addresses[i + 7] >> shift;
+    count += 8;
+    if (pending_count >= kBatch) [[unlikely]] {
+      pending_count_ = pending_count;
+      flush();
+      pending_count = 0;
+    }
+  }
+#endif
+  for (; i < n; ++i) {
+    const uint64_t address = addresses[i];
+    const uint64_t end = address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
+    const uint64_t first = address >> shift, last = end >> shift;
+    if (first == last) [[likely]]
+      keep(first);
+    else
+      each_line(address);
   }
   pending_count_ = pending_count;
   previous_ = previous;

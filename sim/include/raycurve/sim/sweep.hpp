@@ -73,6 +73,7 @@ class LruSweep final : public AccessSink {
   std::vector<SweepResult> results();
 
  private:
+  // Lines are run through the stacks once kBatch have gathered; reads() may gather up to 7 more.
   static constexpr size_t kBatch = 4096;
   struct Group {
     uint64_t sets;
