@@ -259,6 +259,13 @@ void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
   uint64_t previous = previous_, count = 0;
   uint64_t* const pending = pending_.data();
   size_t pending_count = pending_count_;
+  const auto flush_when_full = [&] {
+    if (pending_count >= kBatch) [[unlikely]] {
+      pending_count_ = pending_count;
+      flush();
+      pending_count = 0;
+    }
+  };
   // Branch-free: the line is always written and kept only when it is new. With the one-line case apart,
   // 2.5-5% faster in batches than a branch on the repeat, whose outcome the trace makes hard to predict.
   const auto keep = [&](uint64_t line) {
@@ -266,11 +273,7 @@ void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
     pending[pending_count] = line;
     pending_count += line != previous ? 1 : 0;
     previous = line;
-    if (pending_count >= kBatch) [[unlikely]] {
-      pending_count_ = pending_count;
-      flush();
-      pending_count = 0;
-    }
+    flush_when_full();
   };
   const auto each_line = [&](uint64_t address) {
     const uint64_t end = address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
@@ -307,11 +310,7 @@ void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
     pending_count += size_t(std::popcount(unsigned{fresh}));
     previous = addresses[i + 7] >> shift;
     count += 8;
-    if (pending_count >= kBatch) [[unlikely]] {
-      pending_count_ = pending_count;
-      flush();
-      pending_count = 0;
-    }
+    flush_when_full();
   }
 #endif
   for (; i < n; ++i) {
