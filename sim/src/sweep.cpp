@@ -315,9 +315,8 @@ void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
 #endif
   for (; i < n; ++i) {
     const uint64_t address = addresses[i];
-    const uint64_t end = address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
-    const uint64_t first = address >> shift, last = end >> shift;
-    if (first == last) [[likely]]
+    const uint64_t first = address >> shift;
+    if (first == (address + (size - 1)) >> shift) [[likely]]  // as above, a wrapping read is not one line
       keep(first);
     else
       each_line(address);
