@@ -25,12 +25,19 @@
 //                               misses only): the cost of one of the sweep's 12 set counts
 //   sample/<N>                  L1+L2 LRU simulating 1/N of the sets; l1_error and l2_error are the
 //                               relative errors of the miss estimates against the full run
+//   target/5x_plain/...         the 5x target as one number: the plain design's time over raycurve::sim
+//                               lru's (L1+L2), paired in each iteration; image, scattered, rendered, and
+//                               raycurve fed in batches
+//   target/sweep_2x/...         the 2x target: the thesis sweep's time (1K..512K, or the 8 sizes
+//                               1K..128K) over one configuration's, paired; one access at a time or in
+//                               batches, image order or the real render
 //   trace/din, trace/bin        parsing the first 2 M accesses of the image-order trace from extended din
 //                               text ("r 1c2a0 4") and from raycurve's binary format, in memory, as the
 //                               streaming reader does: lines (records) per second, and bytes_per_access
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -310,6 +317,85 @@ void parse(benchmark::State& state, TraceFormat format) {
   state.counters["bytes_per_access"] = double(text.size()) / double(out.size());
 }
 
+// The two speed targets of the simulator, each measured as the ratio a's time / b's time of two runs made
+// back to back in one iteration (which goes first alternates), so that the machine's drift, which reaches
+// 1.5x within minutes here, cancels: the counters are the median of the per-iteration ratios, the two
+// medians of time (ms), the target (the ratio at most, or at least, that), and met (1 or 0).
+template <class A, class B>
+void paired(benchmark::State& state, A&& a, B&& b, bool at_most, double target) {
+  using clock = std::chrono::steady_clock;
+  const auto timed = [](auto& f) {
+    const auto t0 = clock::now();
+    f();
+    return std::chrono::duration<double>(clock::now() - t0).count();
+  };
+  std::vector<double> ta, tb, ratios;
+  for (auto _ : state) {
+    double x, y;
+    if (ta.size() % 2 == 0) {
+      x = timed(a);
+      y = timed(b);
+    } else {
+      y = timed(b);
+      x = timed(a);
+    }
+    ta.push_back(x), tb.push_back(y), ratios.push_back(x / y);
+    state.SetIterationTime(x + y);
+  }
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0.0 : v[v.size() / 2];
+  };
+  const double ratio = median(ratios);
+  state.counters["ratio"] = ratio;
+  state.counters["a_ms"] = median(ta) * 1e3;
+  state.counters["b_ms"] = median(tb) * 1e3;
+  state.counters["target"] = target;
+  state.counters["met"] = (at_most ? ratio <= target : ratio >= target) ? 1 : 0;
+}
+
+// "At least 5x the accesses per second of a plain C simulator of the common design": a = the plain
+// design (one access at a time, as such simulators are fed), b = raycurve::sim lru, L1=48K:12:64 +
+// L2=1M:8:64; ratio = plain time / raycurve time, target 5 or more.
+void target_vs_plain(benchmark::State& state, Trace trace, bool batches) {
+  HierarchyOptions o;
+  o.classify_misses = false;
+  const std::vector<uint64_t>& t = trace_of(trace);
+  paired(
+      state,
+      [&] {
+        PlainHierarchy sim;
+        feed(sim, t);
+      },
+      [&] {
+        Hierarchy sim(l1_l2("lru"), o);
+        feed(sim, t, batches);
+      },
+      false, 5.0);
+}
+
+// "The thesis sweep (8 sizes x 3 associativities) must cost at most 2x one configuration": a = the sweep,
+// b = one of its configurations (32K, 4 ways, 16-byte lines) alone in the hierarchy, both fed the same
+// way; ratio = sweep time / one configuration's, target 2 or less.
+void target_sweep(benchmark::State& state, const char* sizes, Trace trace, bool batches) {
+  const SweepSpec spec = parse_sweep(std::string("sizes=") + sizes + ",ways=1,2,4,line=16");
+  HierarchyOptions o;
+  o.classify_misses = false;
+  const std::vector<uint64_t>& t = trace_of(trace);
+  paired(
+      state,
+      [&] {
+        LruSweep sweep(spec);
+        feed(sweep, t, batches);
+        benchmark::DoNotOptimize(sweep.results());
+      },
+      [&] {
+        Hierarchy sim({parse_level_spec("c=32K:4:16")}, o);
+        feed(sim, t, batches);
+      },
+      true, 2.0);
+}
+
 }  // namespace
 
 BENCHMARK_CAPTURE(plain_lru, image, Trace::image)->Name("plain_c/lru")->Unit(benchmark::kMillisecond);
@@ -377,6 +463,24 @@ BENCHMARK_CAPTURE(sweep_thesis, rendered_batches, "1K..512K", Trace::rendered, t
 BENCHMARK_CAPTURE(sweep_one_config, rendered_batches, Trace::rendered, true)
     ->Name("sweep/one_config/rendered/batches")
     ->Unit(benchmark::kMillisecond);
+// The targets: 9 paired iterations each.
+#define RAYCURVE_TARGET(fn, name, ...)  \
+  BENCHMARK_CAPTURE(fn, x, __VA_ARGS__) \
+      ->Name(name)                      \
+      ->Iterations(9)                   \
+      ->UseManualTime()                 \
+      ->Unit(benchmark::kMillisecond)
+RAYCURVE_TARGET(target_vs_plain, "target/5x_plain/image", Trace::image, false);
+RAYCURVE_TARGET(target_vs_plain, "target/5x_plain/image/batches", Trace::image, true);
+RAYCURVE_TARGET(target_vs_plain, "target/5x_plain/scattered", Trace::scattered, false);
+RAYCURVE_TARGET(target_vs_plain, "target/5x_plain/rendered", Trace::rendered, false);
+RAYCURVE_TARGET(target_vs_plain, "target/5x_plain/rendered/batches", Trace::rendered, true);
+RAYCURVE_TARGET(target_sweep, "target/sweep_2x/image", "1K..512K", Trace::image, false);
+RAYCURVE_TARGET(target_sweep, "target/sweep_2x/image/batches", "1K..512K", Trace::image, true);
+RAYCURVE_TARGET(target_sweep, "target/sweep_2x/image_8_sizes", "1K..128K", Trace::image, false);
+RAYCURVE_TARGET(target_sweep, "target/sweep_2x/image_8_sizes/batches", "1K..128K", Trace::image, true);
+RAYCURVE_TARGET(target_sweep, "target/sweep_2x/rendered", "1K..512K", Trace::rendered, false);
+RAYCURVE_TARGET(target_sweep, "target/sweep_2x/rendered/batches", "1K..512K", Trace::rendered, true);
 BENCHMARK(sweep_one_set_count)->Name("sweep/one_set_count")->Unit(benchmark::kMillisecond);
 BENCHMARK(sample)->Name("sample")->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(parse, din, TraceFormat::din)->Name("trace/din")->Unit(benchmark::kMillisecond);
