@@ -328,9 +328,18 @@ TEST_CASE("Bad hierarchies are refused", "[sim]") {
   CHECK_THROWS_AS(Hierarchy(specs({"L1=1K:1:64"}), o), SpecError);
   // More state than any machine has (2^39 sets) is refused before anything is allocated: an allocation
   // would throw std::bad_alloc instead, or succeed and leave the filling to the out-of-memory killer.
-  CHECK_THROWS_WITH(Hierarchy(specs({"L1=48K:12:64", "L2=1024G:1:2"})),
+  HierarchyOptions plain;
+  plain.classify_misses = false;
+  CHECK_THROWS_WITH(Hierarchy(specs({"L1=48K:12:64", "L2=1024G:1:2"}), plain),
                     Catch::Contains("cache L1=48K:12:64:lru + L2=1024G:1:2:lru: ") &&
                         Catch::Contains("GiB of state to simulate"));
+  // The classification's shadow numbers its lines in 32 bits: a level of 2^32 lines or more is refused
+  // with classification, before the memory check (which a large machine would pass); without it, only
+  // the memory check speaks.
+  CHECK_THROWS_WITH(Hierarchy(specs({"L1=48K:12:64", "L3=256G:16:64"})),
+                    Catch::Contains("miss classification follows at most 4294967294 lines a level") &&
+                        Catch::Contains("L3=256G:16:64:lru holds 4294967296"));
+  CHECK_THROWS_WITH(Hierarchy(specs({"L3=256G:16:64"}), plain), Catch::Contains("GiB of state to simulate"));
   CHECK(Hierarchy::state_bytes(specs({"L1=48K:12:64", "L2=1M:8:64"})) ==
         CacheLevel::state_bytes(parse_level_spec("L1=48K:12:64")) +
             CacheLevel::state_bytes(parse_level_spec("L2=1M:8:64")));

@@ -64,6 +64,10 @@ class LineSet {
   size_t count_ = 0;
 };
 
+// Its nodes are numbered in 32 bits, one per line held, so a shadow holds fewer than 2^32 - 1 lines:
+// Hierarchy refuses to classify the misses of larger levels.
+constexpr uint64_t kMaxClassifiedLines = 0xfffffffe;
+
 // A fully associative LRU cache of `capacity` lines: hash (line -> node; the slot keeps the line too, so a
 // probe is one load) plus a doubly linked recency list.
 class FullyAssociativeLru {
@@ -225,6 +229,12 @@ Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
         throw SpecError("an exclusive hierarchy needs one line size at every level (" + l.name + " has " +
                         std::to_string(l.line) + ", " + levels.front().name + " " +
                         std::to_string(levels.front().line) + ")");
+  if (options.classify_misses)
+    for (const LevelSpec& l : levels)
+      if (l.size / l.line > kMaxClassifiedLines)
+        throw SpecError("miss classification follows at most " + std::to_string(kMaxClassifiedLines) +
+                        " lines a level, and " + to_string(l) + " holds " + std::to_string(l.size / l.line) +
+                        " (turn the classification off: --no-classify on the command line)");
   std::string given;
   for (const LevelSpec& l : levels) given += (given.empty() ? "" : " + ") + to_string(l);
   check_memory(state_bytes(levels), "cache " + given);
