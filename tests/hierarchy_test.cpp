@@ -333,13 +333,18 @@ TEST_CASE("Bad hierarchies are refused", "[sim]") {
   CHECK_THROWS_WITH(Hierarchy(specs({"L1=48K:12:64", "L2=1024G:1:2"}), plain),
                     Catch::Contains("cache L1=48K:12:64:lru + L2=1024G:1:2:lru: ") &&
                         Catch::Contains("GiB of state to simulate"));
-  // The classification's shadow numbers its lines in 32 bits: a level of 2^32 lines or more is refused
-  // with classification, before the memory check (which a large machine would pass); without it, only
-  // the memory check speaks.
+  // The classification's shadow numbers its lines in 32 bits: with it, a level of 2^32 lines or more is
+  // refused once the memory check has passed (here only with a larger limit than this machine's: its tags
+  // alone take 32 GiB), and one line fewer than the limit is not.
   CHECK_THROWS_WITH(Hierarchy(specs({"L1=48K:12:64", "L3=256G:16:64"})),
+                    Catch::Contains("GiB of state to simulate"));
+  const uint64_t huge = uint64_t{1} << 50;
+  CHECK_THROWS_WITH(Hierarchy::check(specs({"L1=48K:12:64", "L3=256G:16:64"}), {}, huge),
                     Catch::Contains("miss classification follows at most 4294967294 lines a level") &&
                         Catch::Contains("L3=256G:16:64:lru holds 4294967296"));
-  CHECK_THROWS_WITH(Hierarchy(specs({"L3=256G:16:64"}), plain), Catch::Contains("GiB of state to simulate"));
+  CHECK_NOTHROW(Hierarchy::check(specs({"L1=48K:12:64", "L3=256G:16:64"}), plain, huge));
+  CHECK_NOTHROW(Hierarchy::check(specs({"L3=274877906816:1:64"}), {}, huge));  // 4294967294 lines
+  CHECK_THROWS_AS(Hierarchy::check(specs({"L3=274877906880:1:64"}), {}, huge), SpecError);  // one more
   CHECK(Hierarchy::state_bytes(specs({"L1=48K:12:64", "L2=1M:8:64"})) ==
         CacheLevel::state_bytes(parse_level_spec("L1=48K:12:64")) +
             CacheLevel::state_bytes(parse_level_spec("L2=1M:8:64")));

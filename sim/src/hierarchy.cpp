@@ -214,10 +214,8 @@ uint64_t SetSampler::scale(uint64_t count) const {
   return uint64_t((Uint128(count) * sets_ + chosen_ / 2) / chosen_);
 }
 
-Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
-    : options_(options),
-      sampler_(levels.empty() ? 1 : levels.front().sets(),
-               options.sample_every == 0 ? 1 : options.sample_every) {
+void Hierarchy::check(const std::vector<LevelSpec>& levels, const HierarchyOptions& options,
+                      uint64_t memory_limit) {
   if (levels.empty()) throw SpecError("a cache hierarchy needs at least one level");
   if (options.sample_every == 0) throw SpecError("set sampling 1/0: the fraction must be 1/N with N >= 1");
   std::set<std::string> names;
@@ -229,15 +227,22 @@ Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
         throw SpecError("an exclusive hierarchy needs one line size at every level (" + l.name + " has " +
                         std::to_string(l.line) + ", " + levels.front().name + " " +
                         std::to_string(levels.front().line) + ")");
+  std::string given;
+  for (const LevelSpec& l : levels) given += (given.empty() ? "" : " + ") + to_string(l);
+  check_memory(state_bytes(levels), "cache " + given, memory_limit);
   if (options.classify_misses)
     for (const LevelSpec& l : levels)
       if (l.size / l.line > kMaxClassifiedLines)
         throw SpecError("miss classification follows at most " + std::to_string(kMaxClassifiedLines) +
                         " lines a level, and " + to_string(l) + " holds " + std::to_string(l.size / l.line) +
                         " (turn the classification off: --no-classify on the command line)");
-  std::string given;
-  for (const LevelSpec& l : levels) given += (given.empty() ? "" : " + ") + to_string(l);
-  check_memory(state_bytes(levels), "cache " + given);
+}
+
+Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
+    : options_(options),
+      sampler_(levels.empty() ? 1 : levels.front().sets(),
+               options.sample_every == 0 ? 1 : options.sample_every) {
+  check(levels, options);
   for (size_t i = 0; i < levels.size(); ++i) {
     levels_.emplace_back(levels[i], options.seed + 0x1000 * i);
     if (options.classify_misses)
