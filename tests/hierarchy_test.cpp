@@ -333,9 +333,9 @@ TEST_CASE("Bad hierarchies are refused", "[sim]") {
   CHECK_THROWS_WITH(Hierarchy(specs({"L1=48K:12:64", "L2=1024G:1:2"}), plain),
                     Catch::Contains("cache L1=48K:12:64:lru + L2=1024G:1:2:lru: ") &&
                         Catch::Contains("GiB of state to simulate"));
-  // The classification's shadow numbers its lines in 32 bits: with it, a level of 2^32 lines or more is
-  // refused once the memory check has passed (here only with a larger limit than this machine's: its tags
-  // alone take 32 GiB), and one line fewer than the limit is not.
+  // The classification's shadow numbers its lines in 32 bits: with it, a level of more than 4294967294
+  // lines is refused once the memory check has passed (here only with a larger limit than this machine's:
+  // such a level's tags alone take 32 GiB), and one of exactly 4294967294 is not.
   CHECK_THROWS_WITH(Hierarchy(specs({"L1=48K:12:64", "L3=256G:16:64"})),
                     Catch::Contains("GiB of state to simulate"));
   const uint64_t huge = uint64_t{1} << 50;

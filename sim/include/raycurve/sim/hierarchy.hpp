@@ -120,8 +120,8 @@ class ReadBatch {
 
 class Hierarchy final : public AccessSink {
  public:
-  // Levels from the top; line sizes may differ between levels. Throws SpecError for an empty list,
-  // repeated names, a sample_every of 0, or levels whose state_bytes() exceed this machine's memory.
+  // Levels from the top; line sizes may differ between levels. Throws what check() throws, against this
+  // machine's memory.
   Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options = {});
   // What the constructor checks before it allocates, against `memory_limit` bytes for the state: throws
   // SpecError for an empty list, repeated names, a sample_every of 0, mixed line sizes in an exclusive
