@@ -202,6 +202,15 @@ std::vector<LevelSpec> l1_l2(const std::string& policy) {
   return {parse_level_spec("L1=48K:12:64:" + policy), parse_level_spec("L2=1M:8:64:" + policy)};
 }
 
+// raycurve::sim without the miss classification, fed one access at a time or in batches.
+void simulate_unclassified(const std::vector<LevelSpec>& levels, const std::vector<uint64_t>& t,
+                           bool batches) {
+  HierarchyOptions o;
+  o.classify_misses = false;
+  Hierarchy sim(levels, o);
+  feed(sim, t, batches);
+}
+
 void plain_lru(benchmark::State& state, Trace trace) {
   for (auto _ : state) {
     PlainHierarchy sim;
@@ -241,12 +250,8 @@ void sweep_thesis(benchmark::State& state, const char* sizes, Trace trace, bool 
 }
 
 void sweep_one_config(benchmark::State& state, Trace trace, bool batches) {
-  HierarchyOptions o;
-  o.classify_misses = false;
-  for (auto _ : state) {
-    Hierarchy sim({parse_level_spec("c=32K:4:16")}, o);
-    feed(sim, trace_of(trace), batches);
-  }
+  const std::vector<LevelSpec> one = {parse_level_spec("c=32K:4:16")};
+  for (auto _ : state) simulate_unclassified(one, trace_of(trace), batches);
   items(state, trace_of(trace));
 }
 
@@ -358,20 +363,15 @@ void paired(benchmark::State& state, A&& a, B&& b, bool at_most, double target) 
 // design (one access at a time, as such simulators are fed), b = raycurve::sim lru, L1=48K:12:64 +
 // L2=1M:8:64; ratio = plain time / raycurve time, target 5 or more.
 void target_vs_plain(benchmark::State& state, Trace trace, bool batches) {
-  HierarchyOptions o;
-  o.classify_misses = false;
   const std::vector<uint64_t>& t = trace_of(trace);
+  const std::vector<LevelSpec> levels = l1_l2("lru");
   paired(
       state,
       [&] {
         PlainHierarchy sim;
         feed(sim, t);
       },
-      [&] {
-        Hierarchy sim(l1_l2("lru"), o);
-        feed(sim, t, batches);
-      },
-      false, 5.0);
+      [&] { simulate_unclassified(levels, t, batches); }, false, 5.0);
 }
 
 // "The thesis sweep (8 sizes x 3 associativities) must cost at most 2x one configuration": a = the sweep,
@@ -379,9 +379,8 @@ void target_vs_plain(benchmark::State& state, Trace trace, bool batches) {
 // way; ratio = sweep time / one configuration's, target 2 or less.
 void target_sweep(benchmark::State& state, const char* sizes, Trace trace, bool batches) {
   const SweepSpec spec = parse_sweep(std::string("sizes=") + sizes + ",ways=1,2,4,line=16");
-  HierarchyOptions o;
-  o.classify_misses = false;
   const std::vector<uint64_t>& t = trace_of(trace);
+  const std::vector<LevelSpec> one = {parse_level_spec("c=32K:4:16")};
   paired(
       state,
       [&] {
@@ -389,11 +388,7 @@ void target_sweep(benchmark::State& state, const char* sizes, Trace trace, bool 
         feed(sweep, t, batches);
         benchmark::DoNotOptimize(sweep.results());
       },
-      [&] {
-        Hierarchy sim({parse_level_spec("c=32K:4:16")}, o);
-        feed(sim, t, batches);
-      },
-      true, 2.0);
+      [&] { simulate_unclassified(one, t, batches); }, true, 2.0);
 }
 
 }  // namespace
