@@ -31,6 +31,9 @@
 //   target/sweep_2x/...         the 2x target: the thesis sweep's time (1K..512K, or the 8 sizes
 //                               1K..128K) over one configuration's, paired; one access at a time or in
 //                               batches, image order or the real render
+//                               Both also give each side's rate (a_M_per_s, b_M_per_s), and the sweep
+//                               its time per line it runs through the stacks (sweep_ns_per_new_line):
+//                               the targets' other possible readings
 //   trace/din, trace/bin        parsing the first 2 M accesses of the image-order trace from extended din
 //                               text ("r 1c2a0 4") and from raycurve's binary format, in memory, as the
 //                               streaming reader does: lines (records) per second, and bytes_per_access
@@ -325,9 +328,10 @@ void parse(benchmark::State& state, TraceFormat format) {
 // The two speed targets of the simulator, each measured as the ratio a's time / b's time of two runs made
 // back to back in one iteration (which goes first alternates), so that the machine's drift, which reaches
 // 1.5x within minutes here, cancels: the counters are the median of the per-iteration ratios, the two
-// medians of time (ms), the target (the ratio at most, or at least, that), and met (1 or 0).
+// medians of time (ms), the target (the ratio at most, or at least, that), and met (1 or 0); with the
+// number of accesses, each side's rate in M accesses/s (from its median time) for targets stated as rates.
 template <class A, class B>
-void paired(benchmark::State& state, A&& a, B&& b, bool at_most, double target) {
+void paired(benchmark::State& state, A&& a, B&& b, bool at_most, double target, uint64_t accesses) {
   using clock = std::chrono::steady_clock;
   const auto timed = [](auto& f) {
     const auto t0 = clock::now();
@@ -357,6 +361,19 @@ void paired(benchmark::State& state, A&& a, B&& b, bool at_most, double target) 
   state.counters["b_ms"] = median(tb) * 1e3;
   state.counters["target"] = target;
   state.counters["met"] = (at_most ? ratio <= target : ratio >= target) ? 1 : 0;
+  state.counters["a_M_per_s"] = double(accesses) / median(ta) * 1e-6;
+  state.counters["b_M_per_s"] = double(accesses) / median(tb) * 1e-6;
+}
+
+// Lines of `line` bytes that differ from the line of the access before: what the sweep runs through its
+// stacks (repeats skip them).
+uint64_t new_lines(const std::vector<uint64_t>& t, uint32_t line) {
+  uint64_t n = 0, last = ~uint64_t{0};
+  for (uint64_t a : t) {
+    n += a / line != last ? 1 : 0;
+    last = a / line;
+  }
+  return n;
 }
 
 // "At least 5x the accesses per second of a plain C simulator of the common design": a = the plain
@@ -371,12 +388,13 @@ void target_vs_plain(benchmark::State& state, Trace trace, bool batches) {
         PlainHierarchy sim;
         feed(sim, t);
       },
-      [&] { simulate_unclassified(levels, t, batches); }, false, 5.0);
+      [&] { simulate_unclassified(levels, t, batches); }, false, 5.0, t.size());
 }
 
 // "The thesis sweep (8 sizes x 3 associativities) must cost at most 2x one configuration": a = the sweep,
 // b = one of its configurations (32K, 4 ways, 16-byte lines) alone in the hierarchy, both fed the same
-// way; ratio = sweep time / one configuration's, target 2 or less.
+// way; ratio = sweep time / one configuration's, target 2 or less. sweep_ns_per_new_line is the sweep's
+// time for each line it runs through its stacks (the accesses that are not repeats of the line before).
 void target_sweep(benchmark::State& state, const char* sizes, Trace trace, bool batches) {
   const SweepSpec spec = parse_sweep(std::string("sizes=") + sizes + ",ways=1,2,4,line=16");
   const std::vector<uint64_t>& t = trace_of(trace);
@@ -388,7 +406,9 @@ void target_sweep(benchmark::State& state, const char* sizes, Trace trace, bool 
         feed(sweep, t, batches);
         benchmark::DoNotOptimize(sweep.results());
       },
-      [&] { simulate_unclassified(one, t, batches); }, true, 2.0);
+      [&] { simulate_unclassified(one, t, batches); }, true, 2.0, t.size());
+  const double sweep_ms = state.counters["a_ms"];
+  state.counters["sweep_ns_per_new_line"] = sweep_ms * 1e6 / double(new_lines(t, 16));
 }
 
 }  // namespace
