@@ -13,8 +13,9 @@ From whatever sections the reports hold (a thesis sweep and a suite run can be g
   simulated_vs_measured.png  simulated L1 misses against measured L1 fills per experiment (or, without
                          counters, the reason they are missing)
   ns_per_sample.png      median ns/sample per layout, per filter and ray model
-DIR defaults to reports/figures/<first report's name>/. Prints the files written. Exit status 1 for a
-report that cannot be read, 2 for bad usage.
+DIR defaults to reports/figures/<first report's name>/. Prints the files written. Each report is first
+checked against reports/schema.json (as reports/validate.py does, where python3-jsonschema is installed).
+Exit status 1 for a report that cannot be read or is not valid, 2 for bad usage.
 """
 import json
 import pathlib
@@ -217,18 +218,48 @@ def save(fig, path, written):
     written.append(path)
 
 
-def main(argv):
-    args = argv[1:]
-    if not args or args[0] in ("-h", "--help"):
-        print(__doc__.strip(), file=sys.stdout if args else sys.stderr)
-        return 0 if args else 2
-    out = None
-    if args[0] == "--out":
-        if len(args) < 3:
-            print("plot.py: --out needs a folder and at least one report", file=sys.stderr)
+def parse_args(args):
+    """(out folder or None, report names), or an exit status after printing why."""
+    out, names, i = None, [], 0
+    while i < len(args):
+        a = args[i]
+        if a in ("-h", "--help"):
+            print(__doc__.strip())
+            return 0
+        if a == "--out" or a.startswith("--out="):
+            value = a[len("--out="):] if a.startswith("--out=") else (args[i + 1] if i + 1 < len(args) else "")
+            if not value:
+                print("plot.py: --out needs a folder", file=sys.stderr)
+                return 2
+            out = pathlib.Path(value)
+            i += 1 if a.startswith("--out=") else 2
+            continue
+        if a == "--":
+            names += args[i + 1:]
+            break
+        if a.startswith("-") and a != "-":
+            print(f"plot.py: unknown option '{a}' (see --help)", file=sys.stderr)
             return 2
-        out = pathlib.Path(args[1])
-        args = args[2:]
+        names.append(a)
+        i += 1
+    if not names:
+        print("plot.py: no report given (usage: reports/plot.py [--out DIR] REPORT.json ...)", file=sys.stderr)
+        return 2
+    return out, names
+
+
+def main(argv):
+    parsed = parse_args(argv[1:])
+    if isinstance(parsed, int):
+        return parsed
+    out, args = parsed
+    try:
+        sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+        import validate
+
+        checker = validate.validator()
+    except ImportError:  # without python3-jsonschema: the schema string only
+        validate = checker = None
     reports = []
     for name in args:
         try:
@@ -239,19 +270,28 @@ def main(argv):
         if not isinstance(reports[-1], dict) or reports[-1].get("schema") != "raycurve-report/1":
             print(f"plot.py: {name}: not a raycurve-report/1 report", file=sys.stderr)
             return 1
+        problem = validate.violations(checker, reports[-1]) if checker else None
+        if problem:
+            print(f"plot.py: {name}: not a valid report: {problem}", file=sys.stderr)
+            return 1
     if out is None:
         out = pathlib.Path("reports/figures") / pathlib.Path(args[0]).stem
     out.mkdir(parents=True, exist_ok=True)
     written = []
     results = [r for rep in reports for r in rep.get("results", [])]
-    for rep in reports:
-        if isinstance(rep.get("thesis"), dict):
-            thesis_figures(rep["thesis"], out, written)
-        if isinstance(rep.get("speed_vs_error"), dict):
-            speed_vs_error_figure(rep["speed_vs_error"], out, written)
-    if results:
-        simulated_vs_measured_figure(results, out, written)
-        ns_per_sample_figure(results, out, written)
+    try:
+        for rep in reports:
+            if isinstance(rep.get("thesis"), dict):
+                thesis_figures(rep["thesis"], out, written)
+            if isinstance(rep.get("speed_vs_error"), dict):
+                speed_vs_error_figure(rep["speed_vs_error"], out, written)
+        if results:
+            simulated_vs_measured_figure(results, out, written)
+            ns_per_sample_figure(results, out, written)
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as e:
+        # Only where the schema could not be checked: a report missing what the figures read.
+        print(f"plot.py: the reports lack what the figures need ({type(e).__name__}: {e})", file=sys.stderr)
+        return 1
     for p in written:
         print(p)
     if not written:

@@ -10,20 +10,35 @@ import json
 import pathlib
 import sys
 
-try:
+
+def validator():
+    """The schema's validator; raises ImportError without python3-jsonschema."""
     import jsonschema
-except ImportError:
-    print("validate.py: python3-jsonschema is not installed (run scripts/setup.sh)", file=sys.stderr)
-    sys.exit(1)
+
+    schema = json.loads((pathlib.Path(__file__).resolve().parent / "schema.json").read_text())
+    jsonschema.Draft202012Validator.check_schema(schema)
+    return jsonschema.Draft202012Validator(schema)
+
+
+def violations(v, report):
+    """None for a valid report, else "N violation(s); first at PATH: MESSAGE"."""
+    errors = sorted(v.iter_errors(report), key=lambda e: list(e.absolute_path))
+    if not errors:
+        return None
+    e = errors[0]
+    path = "/".join(str(p) for p in e.absolute_path) or "(top)"
+    return f"{len(errors)} violation(s); first at {path}: {e.message[:300]}"
 
 
 def main(argv):
     if len(argv) < 2 or argv[1] in ("-h", "--help"):
         print(__doc__.strip(), file=sys.stderr if len(argv) < 2 else sys.stdout)
         return 2 if len(argv) < 2 else 0
-    schema = json.loads((pathlib.Path(__file__).resolve().parent / "schema.json").read_text())
-    jsonschema.Draft202012Validator.check_schema(schema)
-    validator = jsonschema.Draft202012Validator(schema)
+    try:
+        v = validator()
+    except ImportError:
+        print("validate.py: python3-jsonschema is not installed (run scripts/setup.sh)", file=sys.stderr)
+        return 1
     bad = 0
     for name in argv[1:]:
         try:
@@ -32,11 +47,9 @@ def main(argv):
             print(f"{name}: cannot read: {e}")
             bad += 1
             continue
-        errors = sorted(validator.iter_errors(report), key=lambda e: list(e.absolute_path))
-        if errors:
-            e = errors[0]
-            path = "/".join(str(p) for p in e.absolute_path) or "(top)"
-            print(f"{name}: {len(errors)} violation(s); first at {path}: {e.message[:300]}")
+        problem = violations(v, report)
+        if problem:
+            print(f"{name}: {problem}")
             bad += 1
         else:
             print(f"{name}: ok")

@@ -305,6 +305,99 @@ TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json
   CHECK_THAT(schema_violation(scratch() / "broken3.json"), Catch::Contains("measured_reason"));
 }
 
+namespace {
+
+// reports/plot.py with `args`, as users run it.
+Result plot(const std::string& args) {
+  const fs::path out = scratch() / "plot.out", err = scratch() / "plot.err";
+  const std::string cmd = "/usr/bin/python3 " + std::string(RAYCURVE_TEST_DIR) + "/../reports/plot.py " +
+                          args + " >" + out.string() + " 2>" + err.string() + " </dev/null";
+  const int raw = std::system(cmd.c_str());
+  return {WIFEXITED(raw) ? WEXITSTATUS(raw) : 128, slurp(out), slurp(err)};
+}
+
+// Width and height of a PNG file from its IHDR chunk, or {0, 0} when it is not one.
+std::pair<uint32_t, uint32_t> png_size(const fs::path& p) {
+  const std::string b = slurp(p);
+  if (b.size() < 24 || b.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0 || b.compare(12, 4, "IHDR") != 0)
+    return {0, 0};
+  const auto be32 = [&](size_t at) {
+    return uint32_t(uint8_t(b[at])) << 24 | uint32_t(uint8_t(b[at + 1])) << 16 |
+           uint32_t(uint8_t(b[at + 2])) << 8 | uint32_t(uint8_t(b[at + 3]));
+  };
+  return {be32(16), be32(20)};
+}
+
+}  // namespace
+
+TEST_CASE("reports/plot.py draws the figures of a run and a thesis sweep; bad input 1, bad usage 2",
+          "[cli][plot]") {
+  const fs::path quick = scratch() / "plot-quick.json", thesis = scratch() / "plot-thesis.json",
+                 figures = scratch() / "figures";
+  REQUIRE(run("run --quick --out " + quick.string()).status == 0);
+  REQUIRE(run("run --sweep thesis --scene engine --layout scanline,hilbert --filter nearest --rays "
+              "straight,scatter --cameras 0 --image 6,6 --out " +
+              thesis.string())
+              .status == 0);
+  fs::remove_all(figures);
+  const auto r = plot("--out " + figures.string() + " " + thesis.string() + " " + quick.string());
+  REQUIRE(r.status == 0);
+  CHECK(r.err.empty());
+  // Every figure both reports make, each printed, each a PNG of a readable size; nothing else left behind.
+  std::set<std::string> printed, made;
+  std::istringstream lines_out(r.out);
+  for (std::string l; std::getline(lines_out, l);) printed.insert(fs::path(l).filename().string());
+  for (const auto& f : fs::directory_iterator(figures)) made.insert(f.path().filename().string());
+  const std::set<std::string> expected = {"thesis_fig3_1.png",         "thesis_fig3_3.png",
+                                          "thesis_fig3_4.png",         "speed_vs_error.png",
+                                          "simulated_vs_measured.png", "ns_per_sample.png"};
+  CHECK(printed == expected);
+  CHECK(made == expected);
+  for (const std::string& name : expected) {
+    const auto [w, h] = png_size(figures / name);
+    INFO(name);
+    CHECK(w >= 400);
+    CHECK(h >= 300);
+  }
+  // A run alone makes only its own figures.
+  fs::remove_all(figures);
+  const auto q = plot(quick.string() + " --out " + figures.string());
+  CHECK(q.status == 0);
+  CHECK(lines(q.out) == 3);
+
+  // Bad input: exit 1, one line naming the file and what is wrong.
+  const fs::path missing = scratch() / "no-such-report.json", array = scratch() / "array.json",
+                 incomplete = scratch() / "incomplete.json";
+  std::ofstream(array) << "[1, 2]";
+  auto j = nlohmann::json::parse(slurp(quick));
+  j["results"][0].erase("layout");
+  std::ofstream(incomplete) << j.dump();
+  for (const auto& [file, says] :
+       std::vector<std::pair<fs::path, std::string>>{{missing, "cannot read the report"},
+                                                     {array, "not a raycurve-report/1 report"},
+                                                     {incomplete, "not a valid report"}}) {
+    const auto b = plot("--out " + figures.string() + " " + file.string());
+    INFO(file);
+    CHECK(b.status == 1);
+    CHECK(lines(b.err) == 1);
+    CHECK_THAT(b.err, Catch::Contains(file.string()) && Catch::Contains(says));
+  }
+  CHECK_THAT(plot(incomplete.string()).err, Catch::Contains("results/0") && Catch::Contains("layout"));
+
+  // Bad usage: exit 2, one line; --help anywhere explains and exits 0.
+  for (const std::string& args :
+       {std::string(""), std::string("--out"), "--out " + figures.string(), "--bogus " + quick.string()}) {
+    const auto u = plot(args);
+    INFO(args);
+    CHECK(u.status == 2);
+    CHECK(lines(u.err) == 1);
+    CHECK(u.out.empty());
+  }
+  const auto h = plot(quick.string() + " --help");
+  CHECK(h.status == 0);
+  CHECK_THAT(h.out, Catch::Contains("usage: reports/plot.py") && Catch::Contains("thesis_fig3_1.png"));
+}
+
 TEST_CASE("compare matches experiments and says by its status whether anything got worse", "[cli][compare]") {
   const fs::path a = scratch() / "cmp-a.json", b = scratch() / "cmp-b.json";
   REQUIRE(run("run --quick --layout scanline,hilbert --out " + a.string()).status == 0);
