@@ -18,6 +18,7 @@ checked against reports/schema.json (as reports/validate.py does, where python3-
 Exit status 1 for a report that cannot be read or is not valid, 2 for bad usage.
 """
 import json
+import os
 import pathlib
 import sys
 from collections import defaultdict
@@ -301,4 +302,8 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv))
+    try:
+        sys.exit(main(sys.argv))
+    except BrokenPipeError:  # the reader of the file list went away (| head): the figures are written
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        sys.exit(1)
