@@ -290,7 +290,9 @@ def main(argv):
             simulated_vs_measured_figure(results, out, written)
             ns_per_sample_figure(results, out, written)
     except (KeyError, TypeError, ValueError, IndexError, AttributeError) as e:
-        # Only where the schema could not be checked: a report missing what the figures read.
+        if checker:  # the reports are valid: this is a defect of plot.py, to be seen whole
+            raise
+        # The schema could not be checked: a report missing what the figures read.
         print(f"plot.py: the reports lack what the figures need ({type(e).__name__}: {e})", file=sys.stderr)
         return 1
     for p in written:
