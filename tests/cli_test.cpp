@@ -307,13 +307,18 @@ TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json
 
 namespace {
 
-// reports/plot.py with `args`, as users run it.
-Result plot(const std::string& args) {
+// reports/plot.py with `args`, as users run it; env: NAME=VALUE assignments for it, or empty.
+Result plot_with(const std::string& env, const std::string& args) {
   const fs::path out = scratch() / "plot.out", err = scratch() / "plot.err";
-  const std::string cmd = "/usr/bin/python3 " + std::string(RAYCURVE_TEST_DIR) + "/../reports/plot.py " +
-                          args + " >" + out.string() + " 2>" + err.string() + " </dev/null";
+  const std::string cmd = env + " /usr/bin/python3 " + std::string(RAYCURVE_TEST_DIR) +
+                          "/../reports/plot.py " + args + " >" + out.string() + " 2>" + err.string() +
+                          " </dev/null";
   const int raw = std::system(cmd.c_str());
   return {WIFEXITED(raw) ? WEXITSTATUS(raw) : 128, slurp(out), slurp(err)};
+}
+
+Result plot(const std::string& args) {
+  return plot_with("", args);
 }
 
 // Width and height of a PNG file from its IHDR chunk, or {0, 0} when it is not one.
@@ -383,6 +388,16 @@ TEST_CASE("reports/plot.py draws the figures of a run and a thesis sweep; bad in
     CHECK_THAT(b.err, Catch::Contains(file.string()) && Catch::Contains(says));
   }
   CHECK_THAT(plot(incomplete.string()).err, Catch::Contains("results/0") && Catch::Contains("layout"));
+  // Without python3-jsonschema (an import that fails stands in for it) the same report still gets one
+  // line, from what the figures could not find.
+  const fs::path no_schema = scratch() / "no-jsonschema";
+  fs::create_directories(no_schema);
+  std::ofstream(no_schema / "jsonschema.py") << "raise ImportError('not installed')\n";
+  const auto ns =
+      plot_with("PYTHONPATH=" + no_schema.string(), "--out " + figures.string() + " " + incomplete.string());
+  CHECK(ns.status == 1);
+  CHECK(lines(ns.err) == 1);
+  CHECK_THAT(ns.err, Catch::Contains("lack what the figures need") && Catch::Contains("layout"));
 
   // Bad usage: exit 2, one line; --help anywhere explains and exits 0.
   for (const std::string& args :
