@@ -5,13 +5,15 @@ include(Catch)
 add_library(raycurve_test_main OBJECT test_main.cpp)
 target_link_libraries(raycurve_test_main PUBLIC Catch2::Catch2)
 
-# One test program per header; each TEST_CASE becomes a ctest test.
+# One test program per header; each TEST_CASE becomes a ctest test. A ctest test runs its test case by
+# name, and with --warn NoTests a name that matches nothing fails instead of passing with no test run (a
+# ';' in a name splits it in two for CMake, so names use none).
 function(raycurve_test name)
   add_executable(${name} ${name}.cpp $<TARGET_OBJECTS:raycurve_test_main>)
   target_link_libraries(${name} PRIVATE Catch2::Catch2 ${ARGN})
   target_compile_definitions(${name} PRIVATE RAYCURVE_BINARY="$<TARGET_FILE:raycurve>"
                                              RAYCURVE_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-  catch_discover_tests(${name} PROPERTIES TIMEOUT 600)
+  catch_discover_tests(${name} EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT 600)
 endfunction()
 
 raycurve_test(curve_test raycurve::core)

@@ -70,7 +70,7 @@ TEST_CASE("Random replacement is reproducible for a seed and differs across seed
   CHECK(run(7) != run(8));
 }
 
-TEST_CASE("FIFO ignores hits; LRU does not", "[cache]") {
+TEST_CASE("FIFO ignores hits, LRU does not", "[cache]") {
   for (Policy p : {Policy::lru, Policy::fifo}) {
     LevelSpec s = parse_level_spec("c=128:2:64");
     s.policy = p;

@@ -335,8 +335,9 @@ std::pair<uint32_t, uint32_t> png_size(const fs::path& p) {
 
 }  // namespace
 
-TEST_CASE("reports/plot.py draws the figures of a run and a thesis sweep; bad input 1, bad usage 2",
-          "[cli][plot]") {
+TEST_CASE(
+    "reports/plot.py draws the figures of a run and a thesis sweep, exits 1 for bad input, 2 for bad usage",
+    "[cli][plot]") {
   const fs::path quick = scratch() / "plot-quick.json", thesis = scratch() / "plot-thesis.json",
                  figures = scratch() / "figures";
   REQUIRE(run("run --quick --out " + quick.string()).status == 0);
@@ -448,7 +449,7 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
   CHECK(r.status == 2);
 }
 
-TEST_CASE("run --volume runs a user's file as a scene; a bad file exits 1 naming it", "[cli]") {
+TEST_CASE("run --volume runs a user's file as a scene, a bad file exits 1 naming it", "[cli]") {
   const fs::path out = scratch() / "volume-run.json";
   const std::string brain = "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den";
   auto r = run("run --quick --layout scanline,morton --volume " + brain + " --out " + out.string());
@@ -465,7 +466,7 @@ TEST_CASE("run --volume runs a user's file as a scene; a bad file exits 1 naming
   CHECK(nlohmann::json::parse(slurp(out)).at("results").size() == 8);  // the previous report is intact
 }
 
-TEST_CASE("run --shard splits the experiments; bad filters exit 2", "[cli]") {
+TEST_CASE("run --shard splits the experiments, bad filters exit 2", "[cli]") {
   const fs::path a = scratch() / "shard0.json", b = scratch() / "shard1.json";
   REQUIRE(run("run --quick --shard 0/2 --out " + a.string()).status == 0);
   const auto r1 = run("run --quick --shard 1/2 --out " + b.string());

@@ -108,7 +108,7 @@ TEST_CASE("Every event table names real events (checked by cli_test with each PM
   CHECK(event_tables().back().family == "generic");
 }
 
-TEST_CASE("Protocol facts are read from the system; pinning is recorded", "[counters]") {
+TEST_CASE("Protocol facts are read from the system, pinning is recorded", "[counters]") {
   cpu_set_t old;
   REQUIRE(sched_getaffinity(0, sizeof old, &old) == 0);
   const int cpu = pin_to_current_cpu();
@@ -165,7 +165,8 @@ TEST_CASE("An empty region's counts are measured and subtracted, never below zer
   CHECK(to_json(find(net, "task-clock")).at("empty_region") == empty_clock);
 
   // Hand-made counts: a value below the empty region's becomes 0 and is flagged; keys match by name.
-  const std::vector<CounterValue> m{CounterValue{"a", "ev-a", 3, 1, 1, 0, {}, false}, CounterValue{"b", "ev-b", 10, 1, 1, 0, {}, false}},
+  const std::vector<CounterValue> m{CounterValue{"a", "ev-a", 3, 1, 1, 0, {}, false},
+                                    CounterValue{"b", "ev-b", 10, 1, 1, 0, {}, false}},
       e{CounterValue{"a", "ev-a", 5, 1, 1, 0, {}, false}};
   const auto r = subtract_empty(m, e);
   CHECK(r[0].value == 0);
@@ -174,7 +175,8 @@ TEST_CASE("An empty region's counts are measured and subtracted, never below zer
   CHECK(r[1].empty_region == 0);
 }
 
-TEST_CASE("Repetitions summarise to medians; a group that stops counting gives no measurement", "[counters]") {
+TEST_CASE("Repetitions summarise to medians, a group that stops counting gives no measurement",
+          "[counters]") {
   CounterGroup g(software_events());
   REQUIRE(g.ok());
   std::vector<std::vector<CounterValue>> reps;

@@ -74,7 +74,7 @@ TEST_CASE("Images and counts are identical across layouts, memory policies and t
   }
 }
 
-TEST_CASE("Footprints are 1, 8, 64 and 64 voxels; central gradients add six filter applications",
+TEST_CASE("Footprints are 1, 8, 64 and 64 voxels, central gradients add six filter applications",
           "[render]") {
   const ScalarField f = load_scene("engine");
   const TransferFunction tf = TransferFunction::for_scene("engine");
@@ -226,7 +226,7 @@ TEST_CASE("Long accumulations: 10^5 steps stay in [0,1], grow with length, match
     const ScalarField slab = field({length, 5, 5}, [](float, float, float) { return 0.5f; });
     RenderOptions o;
     o.width = o.height = 3;
-    o.camera = 0;  // along an axis
+    o.camera = 0;     // along an axis
     o.step = 0.001f;  // 10^5 steps through the 100-voxel slab
     o.termination = 1.0f;
     o.filter = Filter::nearest;
@@ -302,9 +302,11 @@ TEST_CASE("Zero gradients: flat regions shade and refract without NaN", "[render
   }
 }
 
-TEST_CASE("Tricubic at the volume's corners reads clamped neighbours, finite everywhere", "[render][numerics]") {
+TEST_CASE("Tricubic at the volume's corners reads clamped neighbours, finite everywhere",
+          "[render][numerics]") {
   const Dims d{5, 6, 7};
-  const ScalarField ramp = field(d, [](float x, float y, float z) { return 0.1f * x + 0.05f * y + 0.02f * z; });
+  const ScalarField ramp =
+      field(d, [](float x, float y, float z) { return 0.1f * x + 0.05f * y + 0.02f * z; });
   const Volume<float, HilbertLayout> v(ramp, HilbertLayout(d));
   for (float x : {0.0f, 4.0f})
     for (float y : {0.0f, 5.0f})

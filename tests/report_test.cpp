@@ -73,7 +73,7 @@ std::string under_file_size_limit(rlim_t bytes, F&& write) {
 
 }  // namespace
 
-TEST_CASE("json_at follows object keys and stops at anything else; is_count takes both signs' storage",
+TEST_CASE("json_at follows object keys and stops at anything else, is_count takes both signs' storage",
           "[report]") {
   const nlohmann::json j = nlohmann::json::parse(R"({"a":{"b":{"c":3,"s":"x"},"n":null,"l":[1]}})");
   REQUIRE(json_at(j, {"a", "b", "c"}));

@@ -8,7 +8,7 @@
 
 using namespace raycurve;
 
-TEST_CASE("The default experiments cover the thesis's matrix; shards partition them", "[suite]") {
+TEST_CASE("The default experiments cover the thesis's matrix, shards partition them", "[suite]") {
   const SuiteOptions o;
   const auto all = build_experiments(o);
   CHECK(all.size() == 3 * 4 * 2 * 3);
@@ -67,8 +67,8 @@ TEST_CASE("Suite runs are deterministic: the same simulated counts on every run"
   o.analysis = false;
   const SuiteOutcome a = run_suite(o), b = run_suite(o);
   REQUIRE(a.results.size() == 1);
-  for (const char* key : {"samples", "filter_applications", "voxel_fetches", "simulated",
-                          "misses_per_filter_application"}) {
+  for (const char* key :
+       {"samples", "filter_applications", "voxel_fetches", "simulated", "misses_per_filter_application"}) {
     INFO(key);
     CHECK(a.results[0].at(key) == b.results[0].at(key));
   }

@@ -140,7 +140,7 @@ TEST_CASE("Malformed binary traces are refused with the byte offset", "[trace]")
                     Catch::Contains("not in 1..4096"));
 }
 
-TEST_CASE("din writer output reads back; files are read and formats detected", "[trace]") {
+TEST_CASE("din writer output reads back, files are read and formats detected", "[trace]") {
   const auto dir =
       std::filesystem::temp_directory_path() / ("raycurve-trace-test-" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
@@ -339,7 +339,7 @@ std::string gzip(const std::string& bytes, const std::filesystem::path& path) {
 
 }  // namespace
 
-TEST_CASE("Compressed traces read as they are; damaged ones are refused", "[trace]") {
+TEST_CASE("Compressed traces read as they are, damaged ones are refused", "[trace]") {
   const TempDir dir;
   const std::vector<Access> accesses = raycurve::sim::testing::ray_trace(300, 31);
   const std::string text = mixed_din(accesses);

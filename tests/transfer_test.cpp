@@ -35,10 +35,12 @@ TEST_CASE("Transfer-function JSON is read and bad files are refused", "[transfer
   CHECK_THROWS_WITH(TransferFunction::load("/nonexistent/tf.json"), Catch::Contains("/nonexistent/tf.json"));
 }
 
-TEST_CASE("Transfer values beyond float's range are refused; NaN densities read as zero", "[transfer]") {
+TEST_CASE("Transfer values beyond float's range are refused, NaN densities read as zero", "[transfer]") {
   // Found by fuzzing: 1e300 used to be converted to float unchecked.
-  CHECK_THROWS_AS(TransferFunction::from_json(R"({"points": [[0, 0, 0, 0, 1e300]]})", "big.json"), InputError);
-  CHECK_THROWS_AS(TransferFunction::from_json(R"({"points": [[-1e39, 0, 0, 0, 0]]})", "big.json"), InputError);
+  CHECK_THROWS_AS(TransferFunction::from_json(R"({"points": [[0, 0, 0, 0, 1e300]]})", "big.json"),
+                  InputError);
+  CHECK_THROWS_AS(TransferFunction::from_json(R"({"points": [[-1e39, 0, 0, 0, 0]]})", "big.json"),
+                  InputError);
   const TransferFunction tf({{0.0f, {0.1f, 0.2f, 0.3f, 0.4f}}, {1.0f, {1, 1, 1, 1}}});
   const Rgba nan = tf(std::nanf(""));
   const Rgba zero = tf(0.0f);
