@@ -39,13 +39,20 @@ fs::path scratch() {
   return dir;
 }
 
-// env: NAME=VALUE assignments for the command, or empty; input: the file on its standard input.
-Result run(const std::string& args, const std::string& env = "", const std::string& input = "/dev/null") {
+// `program` with `args` through the shell; env: NAME=VALUE assignments for it, or empty; input: the file
+// on its standard input.
+Result run_program(const std::string& program, const std::string& args, const std::string& env,
+                   const std::string& input) {
   const fs::path out = scratch() / "stdout", err = scratch() / "stderr";
-  const std::string cmd = env + " " + std::string(RAYCURVE_BINARY) + " " + args + " >" + out.string() +
-                          " 2>" + err.string() + " <" + input;
+  const std::string cmd =
+      env + " " + program + " " + args + " >" + out.string() + " 2>" + err.string() + " <" + input;
   const int raw = std::system(cmd.c_str());
   return {WIFEXITED(raw) ? WEXITSTATUS(raw) : 128, slurp(out), slurp(err)};
+}
+
+// The raycurve binary.
+Result run(const std::string& args, const std::string& env = "", const std::string& input = "/dev/null") {
+  return run_program(RAYCURVE_BINARY, args, env, input);
 }
 
 size_t lines(const std::string& s) {
@@ -307,18 +314,10 @@ TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json
 
 namespace {
 
-// reports/plot.py with `args`, as users run it; env: NAME=VALUE assignments for it, or empty.
-Result plot_with(const std::string& env, const std::string& args) {
-  const fs::path out = scratch() / "plot.out", err = scratch() / "plot.err";
-  const std::string cmd = env + " /usr/bin/python3 " + std::string(RAYCURVE_TEST_DIR) +
-                          "/../reports/plot.py " + args + " >" + out.string() + " 2>" + err.string() +
-                          " </dev/null";
-  const int raw = std::system(cmd.c_str());
-  return {WIFEXITED(raw) ? WEXITSTATUS(raw) : 128, slurp(out), slurp(err)};
-}
-
-Result plot(const std::string& args) {
-  return plot_with("", args);
+// reports/plot.py, as users run it.
+Result plot(const std::string& args, const std::string& env = "") {
+  return run_program("/usr/bin/python3 " + std::string(RAYCURVE_TEST_DIR) + "/../reports/plot.py", args, env,
+                     "/dev/null");
 }
 
 // Width and height of a PNG file from its IHDR chunk, or {0, 0} when it is not one.
@@ -395,7 +394,7 @@ TEST_CASE(
   fs::create_directories(no_schema);
   std::ofstream(no_schema / "jsonschema.py") << "raise ImportError('not installed')\n";
   const auto ns =
-      plot_with("PYTHONPATH=" + no_schema.string(), "--out " + figures.string() + " " + incomplete.string());
+      plot("--out " + figures.string() + " " + incomplete.string(), "PYTHONPATH=" + no_schema.string());
   CHECK(ns.status == 1);
   CHECK(lines(ns.err) == 1);
   CHECK_THAT(ns.err, Catch::Contains("lack what the figures need") && Catch::Contains("layout"));
