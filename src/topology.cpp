@@ -193,6 +193,11 @@ SimulatedHierarchy to_simulated(const Topology& t, sim::Policy policy, uint64_t 
       h.notes.push_back(name + ": " + std::to_string(c.size) + " bytes do not divide into " +
                         std::to_string(ways) + "-way sets of " + std::to_string(s.line) +
                         "-byte lines; modelled as " + std::to_string(s.size) + " bytes");
+    // Legal (an override may want it), but seldom meant: the level only sees what the one above misses.
+    if (!h.levels.empty() && s.size <= h.levels.back().size)
+      h.notes.push_back(name + ": " + sim::size_text(s.size) + ", no larger than " + h.levels.back().name +
+                        " above it (" + sim::size_text(h.levels.back().size) +
+                        "); simulated as given, seeing only what " + h.levels.back().name + " misses");
     h.levels.push_back(s);
   }
   return h;

@@ -251,6 +251,40 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
   // The same experiment gives the same counts in every layout; misses differ.
   CHECK(j.at("results")[0].at("samples") == j.at("results")[4].at("samples"));
   CHECK_FALSE(j.at("coherence").empty());
+  // The summary says what the simulated columns modelled, with every note of the report's context.
+  std::string levels;
+  for (const auto& l : c.at("simulated_hierarchy").at("lru").at("levels")) {
+    const std::string spec = l.get<std::string>();
+    REQUIRE(spec.size() > 4);
+    CHECK(spec.substr(spec.size() - 4) == ":lru");
+    levels += " " + spec.substr(0, spec.size() - 4);
+  }
+  CHECK(r.out.find("simulated hierarchy:" + levels + ", under lru and plru\n") != std::string::npos);
+  for (const auto& n : c.at("simulated_hierarchy").at("lru").at("notes"))
+    CHECK(r.out.find("  " + n.get<std::string>() + "\n") != std::string::npos);
+}
+
+TEST_CASE("run --cache overrides a level and says so of one no larger than the level above", "[cli]") {
+  const fs::path report = scratch() / "run-cache" / "report.json";
+  const auto r =
+      run("run --quick --layout scanline --filter trilinear --cache L2=256K:8:64 --cache L9=1K:1:64 --out " +
+          report.string());
+  REQUIRE(r.status == 0);
+  const std::string note =
+      "L9: 1K, no larger than L2 above it (256K); simulated as given, seeing only what L2 misses";
+  CHECK(r.out.find("  " + note + "\n") != std::string::npos);
+  const auto j = nlohmann::json::parse(slurp(report));
+  for (const char* policy : {"lru", "plru"}) {
+    INFO(policy);
+    const auto& h = j.at("context").at("simulated_hierarchy").at(policy);
+    const std::string p = policy;
+    const auto& levels = h.at("levels");  // L1 as this machine has it, then the two overrides
+    REQUIRE(levels.size() >= 2);
+    CHECK(levels[levels.size() - 2] == "L2=256K:8:64:" + p);
+    CHECK(levels.back() == "L9=1K:1:64:" + p);
+    const auto& notes = h.at("notes");
+    CHECK(std::find(notes.begin(), notes.end(), note) != notes.end());
+  }
 }
 
 namespace {

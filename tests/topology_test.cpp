@@ -124,5 +124,14 @@ TEST_CASE("Command-line overrides replace levels and are recorded as such", "[to
   CHECK(t.caches[2].flags.empty());
   CHECK(t.flags.empty());
   CHECK(to_simulated(t, sim::Policy::lru).levels.size() == 3);
+  CHECK(to_simulated(t, sim::Policy::lru).notes.empty());
+  // A level no larger than the one above is simulated as given, and said to be so.
+  apply_overrides(t, {sim::parse_level_spec("L9=1K:1:64")});
+  const SimulatedHierarchy small = to_simulated(t, sim::Policy::lru);
+  REQUIRE(small.levels.size() == 4);
+  CHECK(sim::to_string(small.levels[3]) == "L9=1K:1:64:lru");
+  REQUIRE(small.notes.size() == 1);
+  CHECK(small.notes[0] ==
+        "L9: 1K, no larger than L3 above it (8M); simulated as given, seeing only what L3 misses");
   CHECK_THROWS_AS(apply_overrides(t, {sim::parse_level_spec("LLC=8M:16:64")}), InputError);
 }

@@ -214,6 +214,28 @@ void print_analysis(const nlohmann::json& cost, const nlohmann::json& sve) {
   }
 }
 
+// What the simulated columns modelled: the levels (the same for every policy, the policy aside) and
+// every assumption or omission, as the report's context records them.
+void print_simulated(const nlohmann::json& hierarchies) {
+  if (!hierarchies.is_object() || hierarchies.empty()) return;
+  std::string levels, policies;
+  for (const auto& [policy, h] : hierarchies.items()) {
+    policies += (policies.empty() ? "" : " and ") + policy;
+    if (!levels.empty()) continue;
+    for (const auto& l : h["levels"]) {
+      std::string spec = l.get<std::string>();
+      const std::string suffix = ":" + policy;
+      if (spec.size() > suffix.size() &&
+          spec.compare(spec.size() - suffix.size(), suffix.size(), suffix) == 0)
+        spec.resize(spec.size() - suffix.size());
+      levels += " " + spec;
+    }
+  }
+  std::printf("\nsimulated hierarchy:%s, under %s\n", levels.c_str(), policies.c_str());
+  for (const auto& n : hierarchies.begin().value()["notes"])
+    std::printf("  %s\n", n.get<std::string>().c_str());
+}
+
 int run_run(const RunArgs& a) {
   const SuiteOptions so = suite_options(a);
   if (!a.sweep.empty() && a.sweep != "thesis")
@@ -254,6 +276,7 @@ int run_run(const RunArgs& a) {
   write_file_atomically(path, doc.dump(2) + "\n");
   print_summary(outcome.results);
   print_analysis(outcome.cost_model, outcome.speed_vs_error);
+  print_simulated(outcome.context_additions.value("simulated_hierarchy", nlohmann::json()));
   if (outcome.results.size() > 0 && outcome.results[0]["measured"].is_null())
     std::printf("\nmeasured: none (%s)\n", outcome.results[0]["measured_reason"].get<std::string>().c_str());
   if (so.shard != 0)
