@@ -224,10 +224,7 @@ void print_simulated(const nlohmann::json& hierarchies) {
     if (!levels.empty()) continue;
     for (const auto& l : h["levels"]) {
       std::string spec = l.get<std::string>();
-      const std::string suffix = ":" + policy;
-      if (spec.size() > suffix.size() &&
-          spec.compare(spec.size() - suffix.size(), suffix.size(), suffix) == 0)
-        spec.resize(spec.size() - suffix.size());
+      if (spec.ends_with(":" + policy)) spec.resize(spec.size() - policy.size() - 1);
       levels += " " + spec;
     }
   }
