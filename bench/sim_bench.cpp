@@ -33,7 +33,10 @@
 //                               batches, image order or the real render
 //                               Both also give each side's rate (a_M_per_s, b_M_per_s), and the sweep
 //                               its time per line it runs through the stacks (sweep_ns_per_new_line):
-//                               the targets' other possible readings
+//                               the targets' other possible readings. The 5x target also times a loop
+//                               that only compares each access with the first entry of its L1 set
+//                               (c_ms): a_over_c, the plain design's time over that loop's, bounds the
+//                               ratio that any simulator doing that check could reach on the trace
 //   trace/din, trace/bin        parsing the first 2 M accesses of the image-order trace from extended din
 //                               text ("r 1c2a0 4") and from raycurve's binary format, in memory, as the
 //                               streaming reader does: lines (records) per second, and bytes_per_access
@@ -45,6 +48,7 @@
 #include <cstdio>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "raycurve/error.hpp"
@@ -182,6 +186,9 @@ class PlainLru {
     return hit;
   }
   uint64_t misses = 0;
+  const uint64_t* tags() const { return tags_.data(); }
+  uint64_t sets() const { return sets_; }
+  uint32_t ways() const { return ways_; }
 
  private:
   uint32_t ways_;
@@ -330,15 +337,19 @@ void parse(benchmark::State& state, TraceFormat format) {
 // 1.5x within minutes here, cancels: the counters are the median of the per-iteration ratios, the two
 // medians of time (ms), the target (the ratio at most, or at least, that), and met (1 or 0); with the
 // number of accesses, each side's rate in M accesses/s (from its median time) for targets stated as rates.
-template <class A, class B>
-void paired(benchmark::State& state, A&& a, B&& b, bool at_most, double target, uint64_t accesses) {
+// A third run `c` (a bound, say), where given, follows the two in each iteration: its median time is
+// c_ms and the median of a's time over its, a_over_c.
+template <class A, class B, class C = std::nullptr_t>
+void paired(benchmark::State& state, A&& a, B&& b, bool at_most, double target, uint64_t accesses,
+            C&& c = nullptr) {
   using clock = std::chrono::steady_clock;
   const auto timed = [](auto& f) {
     const auto t0 = clock::now();
     f();
     return std::chrono::duration<double>(clock::now() - t0).count();
   };
-  std::vector<double> ta, tb, ratios;
+  constexpr bool with_c = !std::is_same_v<std::decay_t<C>, std::nullptr_t>;
+  std::vector<double> ta, tb, tc, ratios, over_c;
   for (auto _ : state) {
     double x, y;
     if (ta.size() % 2 == 0) {
@@ -349,12 +360,20 @@ void paired(benchmark::State& state, A&& a, B&& b, bool at_most, double target, 
       x = timed(a);
     }
     ta.push_back(x), tb.push_back(y), ratios.push_back(x / y);
+    if constexpr (with_c) {
+      const double z = timed(c);
+      tc.push_back(z), over_c.push_back(x / z);
+    }
     state.SetIterationTime(x + y);
   }
   const auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
     return v.empty() ? 0.0 : v[v.size() / 2];
   };
+  if constexpr (with_c) {
+    state.counters["c_ms"] = median(tc) * 1e3;
+    state.counters["a_over_c"] = median(over_c);
+  }
   const double ratio = median(ratios);
   state.counters["ratio"] = ratio;
   state.counters["a_ms"] = median(ta) * 1e3;
@@ -376,19 +395,41 @@ uint64_t new_lines(const std::vector<uint64_t>& t, uint32_t line) {
   return n;
 }
 
+// What a simulator that looks up every access does at the least: compare its line with the first entry
+// of its set. This loop does only that, over the L1 tags that the plain design leaves after the
+// trace (so the comparisons come out as in a run), with no update, no miss handling and no second
+// level, branch-free (skipping repeats with a branch measured slower), and a mask where the plain design
+// divides (its 64 sets are a power of two). Returns how many compared equal.
+__attribute__((noinline)) uint64_t check_only(const std::vector<uint64_t>& t, const uint64_t* tags,
+                                              uint64_t set_mask, uint32_t ways) {
+  uint64_t first = 0;
+  for (uint64_t a : t) {
+    const uint64_t line = a >> 6;
+    first += tags[(line & set_mask) * ways] == line ? 1 : 0;
+  }
+  return first;
+}
+
 // "At least 5x the accesses per second of a plain C simulator of the common design": a = the plain
 // design (one access at a time, as such simulators are fed), b = raycurve::sim lru, L1=48K:12:64 +
-// L2=1M:8:64; ratio = plain time / raycurve time, target 5 or more.
+// L2=1M:8:64; ratio = plain time / raycurve time, target 5 or more. c = check_only() above: a_over_c,
+// the plain design's time over that loop's, is the most that any simulator comparing each access with
+// its set could reach were every update, miss and level below free.
 void target_vs_plain(benchmark::State& state, Trace trace, bool batches) {
   const std::vector<uint64_t>& t = trace_of(trace);
   const std::vector<LevelSpec> levels = l1_l2("lru");
+  PlainHierarchy after;
+  feed(after, t);
+  uint64_t first = 0;
   paired(
       state,
       [&] {
         PlainHierarchy sim;
         feed(sim, t);
       },
-      [&] { simulate_unclassified(levels, t, batches); }, false, 5.0, t.size());
+      [&] { simulate_unclassified(levels, t, batches); }, false, 5.0, t.size(),
+      [&] { first += check_only(t, after.l1.tags(), after.l1.sets() - 1, after.l1.ways()); });
+  benchmark::DoNotOptimize(first);
 }
 
 // "The thesis sweep (8 sizes x 3 associativities) must cost at most 2x one configuration": a = the sweep,
