@@ -137,6 +137,9 @@ TEST_CASE("Batched reads equal one access at a time in every configuration", "[s
       specs({"L1=3264:17:64", "L2=64K:8:64"}),
       specs({"L1=1K:2:32", "L2=8K:4:128"}),
       specs({"L1=3K:3:64", "L2=12K:4:64", "L3=48K:12:64"}),
+      // Top levels of 12 sets, not a power of two, in each order the batch loop keeps.
+      specs({"L1=3K:4:64", "L2=24K:8:64"}),
+      specs({"L1=1536:2:64:fifo", "L2=12K:4:64"}),
   };
   for (const auto& h : hierarchies)
     for (Inclusion inc : {Inclusion::non_inclusive, Inclusion::inclusive, Inclusion::exclusive}) {

@@ -305,18 +305,27 @@ void Hierarchy::classify(size_t level, uint64_t line, bool hit) {
 }
 
 void Hierarchy::reads(const uint64_t* addresses, size_t n, uint32_t size) {
-  CacheLevel& top = levels_[0];
-  const unsigned shift = top_shift_;
+  const CacheLevel& top = levels_[0];
   if (size == 0 || !top.ordered_ || !classifiers_.empty() || options_.sample_every != 1 ||
-      size > (uint64_t{1} << shift)) {
+      size > (uint64_t{1} << top_shift_)) {
     for (size_t i = 0; i < n; ++i) access(addresses[i], size, false);
     return;
   }
+  const bool lru = top.spec_.policy == Policy::lru;
+  if (top.sets_pow2_)
+    lru ? reads_ordered<true, true>(addresses, n, size) : reads_ordered<true, false>(addresses, n, size);
+  else
+    lru ? reads_ordered<false, true>(addresses, n, size) : reads_ordered<false, false>(addresses, n, size);
+}
+
+template <bool Pow2, bool Lru>
+void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size) {
+  CacheLevel& top = levels_[0];
+  const unsigned shift = top_shift_;
   uint64_t* const tags = top.tags_.data();
   uint32_t* const dirty_bits = top.dirty_bits_.data();
   const uint64_t sets = top.sets_, mask = top.set_mask_;
   const uint32_t ways = top.ways_;
-  const bool pow2 = top.sets_pow2_, lru = top.spec_.policy == Policy::lru;
   uint64_t last = last_line_, count = 0;
   bool any_new = false;
   for (size_t i = 0; i < n; ++i) {
@@ -335,8 +344,8 @@ void Hierarchy::reads(const uint64_t* addresses, size_t n, uint32_t size) {
     if (line == last) continue;
     last = line;
     any_new = true;
-    const uint64_t set = pow2 ? (line & mask) : line % sets;
-    if (CacheLevel::hit_first_two(tags + set * ways, dirty_bits + set, line, ways, lru, false)) continue;
+    const uint64_t set = Pow2 ? (line & mask) : line % sets;
+    if (CacheLevel::hit_first_two(tags + set * ways, dirty_bits + set, line, ways, Lru, false)) continue;
     if (top.lookup_deeper(set, line, false)) continue;
     ++stats_[0].misses;
     last_line_ = last;

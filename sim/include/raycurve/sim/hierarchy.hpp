@@ -190,6 +190,9 @@ class Hierarchy final : public AccessSink {
     access_line_slow(line, write);
   }
   void access_line_slow(uint64_t top_line, bool write);
+  // reads() where the top level keeps its sets in order, for its kind of set count and policy.
+  template <bool Pow2, bool Lru>
+  void reads_ordered(const uint64_t* addresses, size_t n, uint32_t size);
   // After a miss in the top level (counted): the levels below, then the fill.
   void top_missed(uint64_t top_line, bool write);
   // Demand access of a line (in level `level`'s own line units) that missed everywhere above.
