@@ -1,18 +1,17 @@
 find_package(benchmark REQUIRED)
 
-add_executable(raycurve-bench-curves curves_bench.cpp)
-target_link_libraries(raycurve-bench-curves PRIVATE raycurve::core benchmark::benchmark)
+# A Google Benchmark program, recorded in the global property RAYCURVE_BENCHMARK_PROGRAMS, from which
+# tests/ gives each one its smoke test.
+function(raycurve_benchmark name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ${ARGN} benchmark::benchmark)
+  set_property(GLOBAL APPEND PROPERTY RAYCURVE_BENCHMARK_PROGRAMS ${name})
+endfunction()
 
-add_executable(raycurve-bench-layouts layouts_bench.cpp)
-target_link_libraries(raycurve-bench-layouts PRIVATE raycurve::core benchmark::benchmark)
-
+raycurve_benchmark(raycurve-bench-curves curves_bench.cpp raycurve::core)
+raycurve_benchmark(raycurve-bench-layouts layouts_bench.cpp raycurve::core)
 # The simulator against the plain reference simulator of the tests.
-add_executable(raycurve-bench-sim sim_bench.cpp)
+raycurve_benchmark(raycurve-bench-sim sim_bench.cpp raycurve::sim raycurve::core)
 target_include_directories(raycurve-bench-sim PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(raycurve-bench-sim PRIVATE raycurve::sim raycurve::core benchmark::benchmark)
-
-add_executable(raycurve-bench-counters counters_bench.cpp)
-target_link_libraries(raycurve-bench-counters PRIVATE raycurve::core benchmark::benchmark)
-
-add_executable(raycurve-bench-render render_bench.cpp)
-target_link_libraries(raycurve-bench-render PRIVATE raycurve::core benchmark::benchmark)
+raycurve_benchmark(raycurve-bench-counters counters_bench.cpp raycurve::core)
+raycurve_benchmark(raycurve-bench-render render_bench.cpp raycurve::core)

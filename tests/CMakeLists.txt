@@ -45,12 +45,13 @@ add_dependencies(cli_test raycurve)
 # Every benchmark program runs once, each benchmark for a minimal time (bench/smoke.py): not for its
 # numbers, which are taken by hand on a quiet machine, but so that a benchmark whose setup breaks fails
 # here rather than when someone next measures.
-if(RAYCURVE_BUILD_BENCHMARKS)
+get_property(benchmark_programs GLOBAL PROPERTY RAYCURVE_BENCHMARK_PROGRAMS)  # bench/CMakeLists.txt
+if(benchmark_programs)
   find_package(Python3 REQUIRED COMPONENTS Interpreter)
-  foreach(b curves layouts sim counters render)
-    set(test "Every benchmark of raycurve-bench-${b} runs")
+  foreach(program ${benchmark_programs})
+    set(test "Every benchmark of ${program} runs")
     add_test(NAME ${test} COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/bench/smoke.py
-                                  $<TARGET_FILE:raycurve-bench-${b}>)
+                                  $<TARGET_FILE:${program}>)
     set_tests_properties(${test} PROPERTIES TIMEOUT 600)
   endforeach()
 endif()
