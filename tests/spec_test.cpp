@@ -68,9 +68,12 @@ TEST_CASE("Bad cache specs are refused saying what is wrong", "[spec]") {
       {"L1=32K:8", "wrong number of fields"},
       {"L1=32K:8:64:lru:x", "wrong number of fields"},
       {"L1=abc:8:64", "not a whole number"},
+      {"L1=16E:8:64", "SIZE '16E' is not a whole number of bytes, with K, M or G if any"},
       {"L1=32K:eight:64", "not a whole number"},
       {"L1=32K:-8:64", "not a whole number"},
       {"L1=99999999999999G:8:64", "exceeds"},
+      {"L1=99999999999999999999K:8:64", "SIZE '99999999999999999999' is too large"},
+      {"L1=32K:8:99999999999999999999", "LINE '99999999999999999999' is too large"},
       {"L1=64:2:64", "exceeds"},
       {"L1=64:1:128", "LINE is larger than SIZE"},
   };

@@ -19,12 +19,17 @@ constexpr uint64_t kMaxCacheBytes = uint64_t{1} << 40;
 // Most ways per set: beyond this a set is searched too slowly to be useful; use "full" only for small caches.
 constexpr uint64_t kMaxWays = uint64_t{1} << 20;
 
-uint64_t parse_number(std::string_view s, std::string_view what, std::string_view spec) {
+uint64_t parse_number(std::string_view s, std::string_view what, std::string_view spec,
+                      std::string_view hint = {}) {
   uint64_t v = 0;
   const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  const bool digits_only = !s.empty() && ptr == s.data() + s.size();
+  if (ec == std::errc::result_out_of_range && digits_only)
+    throw SpecError("cache spec '" + std::string(spec) + "': " + std::string(what) + " '" + std::string(s) +
+                    "' is too large");
   if (s.empty() || ec != std::errc() || ptr != s.data() + s.size())
     throw SpecError("cache spec '" + std::string(spec) + "': " + std::string(what) + " '" + std::string(s) +
-                    "' is not a whole number");
+                    "' is not a whole number" + std::string(hint));
   return v;
 }
 
@@ -48,7 +53,7 @@ uint64_t parse_size_in(std::string_view text, std::string_view spec) {
       break;
   }
   const std::string_view digits = mult == 1 ? text : text.substr(0, text.size() - 1);
-  const uint64_t n = parse_number(digits, "SIZE", spec);
+  const uint64_t n = parse_number(digits, "SIZE", spec, " of bytes, with K, M or G if any");
   if (n == 0) throw SpecError("cache spec '" + std::string(spec) + "': SIZE is zero");
   if (n > kMaxCacheBytes / mult)
     throw SpecError("cache spec '" + std::string(spec) + "': SIZE " + std::string(text) +

@@ -80,8 +80,8 @@ LruSweep::LruSweep(const SweepSpec& spec) : spec_(spec), shift_(unsigned(std::co
     for (uint32_t ways : spec.ways) {
       const uint64_t per_set = uint64_t{ways} * spec.line;
       if (size % per_set != 0 || size < per_set)
-        throw SpecError("sweep: " + std::to_string(size) + " bytes do not divide into sets of " +
-                        std::to_string(ways) + " ways of " + std::to_string(spec.line) + "-byte lines");
+        throw SpecError(std::to_string(size) + " bytes do not divide into sets of " + std::to_string(ways) +
+                        " ways of " + std::to_string(spec.line) + "-byte lines");
       uint32_t& d = depth[size / per_set];
       d = std::max(d, ways);
     }

@@ -88,13 +88,18 @@ int run_simulate(const SimulateArgs& a) {
   std::vector<LevelSpec> levels;
   HierarchyOptions options;
   SweepSpec sweep_spec;
-  try {
-    for (const std::string& c : a.caches) levels.push_back(parse_level_spec(c));
-    options.inclusion = parse_inclusion(a.inclusion);
-    if (!a.sweep.empty()) sweep_spec = parse_sweep(a.sweep);
-  } catch (const SpecError& e) {
-    throw UsageError(std::string(a.sweep.empty() ? "--cache: " : "--sweep: ") + e.what());
-  }
+  // Each option's error names that option.
+  auto parsed = [](const char* option, auto&& parse) {
+    try {
+      return parse();
+    } catch (const SpecError& e) {
+      throw UsageError(std::string(option) + ": " + e.what());
+    }
+  };
+  for (const std::string& c : a.caches)
+    levels.push_back(parsed("--cache", [&] { return parse_level_spec(c); }));
+  options.inclusion = parsed("--inclusion", [&] { return parse_inclusion(a.inclusion); });
+  if (!a.sweep.empty()) sweep_spec = parsed("--sweep", [&] { return parse_sweep(a.sweep); });
   options.classify_misses = !a.no_classify;
   options.seed = parse_uint(a.seed, "--seed", 0, UINT64_MAX);
   const uint32_t sample = a.sample.empty() ? 1 : parse_fraction(a.sample);
@@ -115,7 +120,13 @@ int run_simulate(const SimulateArgs& a) {
   std::unique_ptr<LruSweep> sweep;
   std::unique_ptr<Hierarchy> full, sampled;
   if (!a.sweep.empty()) {
-    sweep = std::make_unique<LruSweep>(sweep_spec);
+    sweep = parsed("--sweep", [&] {
+      try {
+        return std::make_unique<LruSweep>(sweep_spec);
+      } catch (const SpecError& e) {  // the sizes and ways given do not make caches
+        throw SpecError("sweep '" + a.sweep + "': " + e.what());
+      }
+    });
   } else {
     full = std::make_unique<Hierarchy>(levels, options);
     if (sample > 1) {
