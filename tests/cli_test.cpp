@@ -602,6 +602,11 @@ TEST_CASE("simulate sweeps in one pass and samples with its error", "[cli][simul
   CHECK(s.at("sampling").at("fraction") == "1/4");
   CHECK(s.at("sampling").at("levels")[0].contains("relative_error"));
   CHECK(s.at("sampling").contains("speedup"));
+  // 4000 accesses take microseconds: the summary gives no speed-up for them, only the error.
+  r = run("simulate --trace " + trace.string() + " --cache L1=4K:4:16 --sample-sets 1/4");
+  REQUIRE(r.status == 0);
+  CHECK(r.out.find("too short to time a speed-up; error of the miss estimate: L1 ") != std::string::npos);
+  CHECK(r.out.find("faster than the full run") == std::string::npos);
 }
 
 TEST_CASE("simulate refuses bad traces with the file and line, exit 1", "[cli][simulate]") {

@@ -268,8 +268,15 @@ int run_simulate(const SimulateArgs& a) {
     std::printf("\n");
   }
   if (sample > 1) {
-    std::printf("\nsampling 1/%u: %.1fx faster than the full run (%.3f s); error of the miss estimate:",
-                sample, sampling["speedup"].get<double>(), full_s);
+    if (full_s >= 0.01) {
+      const double speedup = sampling["speedup"].get<double>();
+      std::printf("\nsampling 1/%u: %.1fx %s than the full run (%.3f s); error of the miss estimate:", sample,
+                  speedup >= 1 ? speedup : 1 / speedup, speedup >= 1 ? "faster" : "slower", full_s);
+    } else  // a speed-up of microseconds is noise
+      std::printf(
+          "\nsampling 1/%u: the full run took %.4f s, too short to time a speed-up; error of the miss "
+          "estimate:",
+          sample, full_s);
     for (const auto& e : sampling["levels"])
       std::printf(" %s %+.2f%%", e["name"].get<std::string>().c_str(),
                   100 * e["relative_error"].get<double>());
