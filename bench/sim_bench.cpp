@@ -25,6 +25,7 @@
 //                               misses only): the cost of one of the sweep's 12 set counts
 //   sample/<N>                  L1+L2 LRU simulating 1/N of the sets; l1_error and l2_error are the
 //                               relative errors of the miss estimates against the full run
+//   sample[/rendered]/batches/<N>  the same fed in batches of 256 (image order, or the real render's trace)
 //   target/5x_plain/...         the 5x target as one number: the plain design's time over raycurve::sim
 //                               lru's (L1+L2), paired in each iteration; image, scattered, rendered, and
 //                               raycurve fed in batches
@@ -274,16 +275,17 @@ void sweep_one_set_count(benchmark::State& state) {
   items(state, image_order());
 }
 
-void sample(benchmark::State& state) {
+void sample(benchmark::State& state, Trace trace, bool batches) {
+  const std::vector<uint64_t>& t = trace_of(trace);
   HierarchyOptions o;
   o.classify_misses = false;
   Hierarchy full(l1_l2("lru"), o);
-  feed(full, image_order());
+  feed(full, t);
   o.sample_every = uint32_t(state.range(0));
   LevelStats l1{}, l2{};
   for (auto _ : state) {
     Hierarchy sim(l1_l2("lru"), o);
-    feed(sim, image_order());
+    feed(sim, t, batches);
     l1 = sim.stats(0);
     l2 = sim.stats(1);
   }
@@ -292,7 +294,7 @@ void sample(benchmark::State& state) {
   };
   state.counters["l1_error"] = err(l1.misses, full.stats(0).misses);
   state.counters["l2_error"] = err(l2.misses, full.stats(1).misses);
-  items(state, image_order());
+  items(state, t);
 }
 
 // The first 2 M accesses of the image-order trace as a din text or a binary trace.
@@ -538,7 +540,27 @@ RAYCURVE_TARGET(target_sweep, "target/sweep_2x/image_8_sizes/batches", "1K..128K
 RAYCURVE_TARGET(target_sweep, "target/sweep_2x/rendered", "1K..512K", Trace::rendered, false);
 RAYCURVE_TARGET(target_sweep, "target/sweep_2x/rendered/batches", "1K..512K", Trace::rendered, true);
 BENCHMARK(sweep_one_set_count)->Name("sweep/one_set_count")->Unit(benchmark::kMillisecond);
-BENCHMARK(sample)->Name("sample")->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sample, image, Trace::image, false)
+    ->Name("sample")
+    ->Arg(1)
+    ->Arg(4)
+    ->Arg(16)
+    ->Arg(64)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sample, batches, Trace::image, true)
+    ->Name("sample/batches")
+    ->Arg(1)
+    ->Arg(4)
+    ->Arg(16)
+    ->Arg(64)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sample, rendered_batches, Trace::rendered, true)
+    ->Name("sample/rendered/batches")
+    ->Arg(1)
+    ->Arg(4)
+    ->Arg(16)
+    ->Arg(64)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(parse, din, TraceFormat::din)->Name("trace/din")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(parse, bin, TraceFormat::bin)->Name("trace/bin")->Unit(benchmark::kMillisecond);
 

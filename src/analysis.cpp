@@ -28,6 +28,16 @@ class Recorder final : public sim::AccessSink {
   std::vector<uint32_t> sizes;
 };
 
+// The recorded reads as the renderer hands them to a simulator (through sim::ReadBatch): in batches of
+// up to 256 of one size.
+void replay_batches(sim::AccessSink& sink, const Recorder& trace) {
+  const size_t n = trace.addresses.size();
+  for (size_t i = 0, j; i < n; i = j) {
+    for (j = i + 1; j < n && j - i < 256 && trace.sizes[j] == trace.sizes[i];) ++j;
+    sink.reads(&trace.addresses[i], j - i, trace.sizes[i]);
+  }
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -76,8 +86,7 @@ nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
       for (int r = 0; r < 3; ++r) {
         sim::Hierarchy h(o.levels, ho);
         const auto t0 = std::chrono::steady_clock::now();
-        for (size_t i = 0; i < trace.addresses.size(); ++i)
-          h.access(trace.addresses[i], trace.sizes[i], false);
+        replay_batches(h, trace);
         times.push_back(seconds_since(t0));
         misses.clear();
         for (size_t l = 0; l < h.level_count(); ++l) misses.push_back(h.stats(l).misses);

@@ -129,6 +129,12 @@ TEST_CASE("Batched reads equal one access at a time in every configuration", "[s
   for (uint64_t i = 0; i < 40; ++i)
     edges.push_back({~uint64_t{0} - i * 7, uint32_t(1 + i % 9), AccessKind::read});
   all.push_back({"edges", edges});
+  // Reads of one size, some of them over two lines, in batches: one in eight of the reads 12 bytes apart
+  // straddles a line, each time across a different pair of sets.
+  std::vector<Access> straddling;
+  for (uint64_t i = 0; i < 6000; ++i)
+    straddling.push_back({(i / 40) * 4160 + (i % 40) * 12 + 4, 8, AccessKind::read});
+  all.push_back({"straddling", straddling});
   const std::vector<std::vector<LevelSpec>> hierarchies = {
       specs({"L1=48K:12:64", "L2=1M:8:64"}),
       specs({"L1=2K:4:64:fifo", "L2=16K:8:64"}),
@@ -145,7 +151,7 @@ TEST_CASE("Batched reads equal one access at a time in every configuration", "[s
     for (Inclusion inc : {Inclusion::non_inclusive, Inclusion::inclusive, Inclusion::exclusive}) {
       if (inc == Inclusion::exclusive && h[0].line != h[1].line) continue;
       for (bool classify : {false, true})
-        for (uint32_t every : {1u, 4u})
+        for (uint32_t every : {1u, 4u, 3u})
           for (const auto& [name, trace] : all) {
             HierarchyOptions o;
             o.inclusion = inc;
@@ -153,13 +159,41 @@ TEST_CASE("Batched reads equal one access at a time in every configuration", "[s
             o.sample_every = every;
             Hierarchy one(h, o), batched(h, o);
             replay(one, trace);
-            replay_batched(batched, trace, 97);
+            // Batches longer than the sampled path's buffer of 256, where it samples.
+            replay_batched(batched, trace, every == 1 ? 97 : 700);
             for (size_t i = 0; i < h.size(); ++i) {
               INFO(name << " " << to_string(h[0]) << " " << inclusion_name(inc) << " classify " << classify
                         << " 1/" << every << " level " << i);
               CHECK(batched.stats(i) == one.stats(i));
             }
           }
+    }
+}
+
+TEST_CASE("Sampled batches over more sets than the sampler's table equal one access at a time", "[sim]") {
+  // 128K and 256K sets at the top: the batch path decides each line through the sampler, not the table.
+  std::vector<Access> trace;
+  raycurve::SplitMix64 r(5);  // reads of 4 bytes, in runs of one line (a ray's), a write now and then
+  for (int i = 0; i < 20000; ++i) {
+    const uint64_t base = r.below(uint64_t{1} << 27) & ~uint64_t{63};
+    for (int k = 0; k < 4; ++k) trace.push_back({base + r.below(60), 4, AccessKind::read});
+    if (i % 50 == 0) trace.push_back({base, 8, AccessKind::write});
+  }
+  for (uint64_t i = 0; i < 3000; ++i)
+    trace.push_back({(i * 2654435761u) % (uint64_t{1} << 24), uint32_t(1 + i % 70), AccessKind::read});
+  for (const auto& h : {specs({"L1=8M:1:64", "L2=32M:2:64"}), specs({"L1=16M:1:64:fifo"})})
+    for (uint32_t every : {2u, 3u, 16u}) {
+      HierarchyOptions o;
+      o.classify_misses = false;
+      o.sample_every = every;
+      Hierarchy one(h, o), batched(h, o);
+      replay(one, trace);
+      replay_batched(batched, trace, 700);
+      for (size_t i = 0; i < h.size(); ++i) {
+        INFO(to_string(h[0]) << " 1/" << every << " level " << i);
+        CHECK(batched.stats(i) == one.stats(i));
+        CHECK(one.stats(i).accesses > 0);
+      }
     }
 }
 
@@ -367,8 +401,15 @@ TEST_CASE("The set sampler keeps exactly ceil(S/N) sets, spread by a permutation
       // Lines of a kept set are all kept: sampling is by set.
       for (uint64_t set = 0; set < sets; ++set) CHECK(s.take(set) == s.take(set + 5 * sets));
       CHECK(s.scale(kept) == sets);
+      // The batch path's table says the same of every set, where there is one.
+      REQUIRE((s.table() != nullptr) == (kept < sets));
+      if (s.table())
+        for (uint64_t set = 0; set < sets; ++set) CHECK(bool(s.table()[set]) == s.take(set));
     }
   }
+  // No table past 64K sets: the batch path asks take() instead.
+  CHECK(SetSampler(65536, 4).table() != nullptr);
+  CHECK(SetSampler(65537, 4).table() == nullptr);
   // Not simply every N-th set: the kept sets of 64 at 1/4 are not {0, 4, 8, ...}.
   const SetSampler s(64, 4);
   bool every_fourth = true;

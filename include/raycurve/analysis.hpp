@@ -2,8 +2,9 @@
 // cost model of this machine.
 //
 // speed_vs_error:
-//   simulator: the set sampling of sim/hierarchy.hpp at 1, 1/4, 1/16, 1/64 on one traced view, each
-//     with its simulation time and the relative error of every level's misses against the full run;
+//   simulator: the set sampling of sim/hierarchy.hpp at 1, 1/4, 1/16, 1/64 on one traced view, fed in
+//     batches as the renderer feeds it, each with its simulation time (median of 3) and the relative
+//     error of every level's misses against the full run;
 //   renderer: step size (0.25 .. 2 voxels) and filter against image error (RMSE of RGBA in [0,1] against
 //     a tricubic, quarter-step reference of the same view) and render time (median of 3).
 // cost_model: per filter, a least-squares fit time_s = a[layout]*samples + b*L1_misses + c*L2_misses

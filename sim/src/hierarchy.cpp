@@ -203,6 +203,12 @@ SetSampler::SetSampler(uint64_t sets, uint32_t every)
       pow2_(std::has_single_bit(sets)) {
   // A multiplier coprime with the set count makes s -> s * m mod sets a permutation.
   while (std::gcd(multiplier_, sets_) != 1) multiplier_ += 2;
+  if (chosen_ < sets_ && sets_ <= (uint64_t{1} << 16)) {
+    table_.resize(sets_);
+    for (uint64_t s = 0; s < sets_; ++s) table_[s] = permute(s) < chosen_;
+    for (uint64_t s = 0; s < std::min<uint64_t>(sets_, 512); ++s)
+      bits_[s / 64] |= uint64_t{table_[s]} << (s % 64);
+  }
 }
 
 uint64_t SetSampler::permute(uint64_t set) const {
@@ -306,16 +312,93 @@ void Hierarchy::classify(size_t level, uint64_t line, bool hit) {
 
 void Hierarchy::reads(const uint64_t* addresses, size_t n, uint32_t size) {
   const CacheLevel& top = levels_[0];
-  if (size == 0 || !top.ordered_ || !classifiers_.empty() || options_.sample_every != 1 ||
-      size > (uint64_t{1} << top_shift_)) {
+  if (size == 0 || !top.ordered_ || !classifiers_.empty() || size > (uint64_t{1} << top_shift_)) {
     for (size_t i = 0; i < n; ++i) access(addresses[i], size, false);
     return;
   }
+  if (options_.sample_every != 1)
+    reads_sampled(addresses, n, size);
+  else
+    reads_ordered_any(addresses, n, size);
+}
+
+void Hierarchy::reads_ordered_any(const uint64_t* addresses, size_t n, uint32_t size) {
+  const CacheLevel& top = levels_[0];
   const bool lru = top.spec_.policy == Policy::lru;
   if (top.sets_pow2_)
     lru ? reads_ordered<true, true>(addresses, n, size) : reads_ordered<true, false>(addresses, n, size);
   else
     lru ? reads_ordered<false, true>(addresses, n, size) : reads_ordered<false, false>(addresses, n, size);
+}
+
+void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size) {
+  // The sampled accesses gather here and go on a buffer at a time; an access over two lines (whose two
+  // may differ in being sampled) goes through access() in its place in the order.
+  constexpr size_t kBuffer = 256;
+  uint64_t kept[kBuffer];
+  size_t k = 0;
+  const unsigned shift = top_shift_;
+  const uint8_t* const table = sampler_.table();
+  const CacheLevel& top = levels_[0];
+  uint64_t seen = CacheLevel::kInvalid;  // without a table: the last line decided, and whether it is sampled
+  bool take = false;
+  size_t i = 0;
+#if defined(__AVX512F__)
+  // Up to 512 sets, a power of two: eight reads at a time, each lane's set looked up in the 512 bits of one
+  // register, the sampled ones compressed into the buffer (the register form of the compressing store, as
+  // the sweep's gathering does).
+  if (const uint64_t* bits = sampler_.bits()) {
+    const __m512i words = _mm512_load_si512(bits);
+    const __m512i minus = _mm512_set1_epi64(int64_t{size - 1});
+    const __m512i by = _mm512_set1_epi64(int64_t{shift});
+    const __m512i set_mask = _mm512_set1_epi64(int64_t(top.set_mask_));
+    const __m512i low6 = _mm512_set1_epi64(63), one = _mm512_set1_epi64(1);
+    for (; i + 8 <= n; i += 8) {
+      const __m512i v = _mm512_loadu_si512(addresses + i);
+      const __m512i f = _mm512_maskz_srlv_epi64(0xff, v, by);
+      // A read over two lines (or wrapping at the top of the address space): these eight one by one.
+      if (_mm512_cmpneq_epu64_mask(f, _mm512_maskz_srlv_epi64(0xff, _mm512_add_epi64(v, minus), by)))
+          [[unlikely]]
+        break;
+      const __m512i set = _mm512_and_si512(f, set_mask);
+      const __m512i word = _mm512_maskz_permutexvar_epi64(0xff, _mm512_maskz_srli_epi64(0xff, set, 6), words);
+      const __mmask8 take8 =
+          _mm512_test_epi64_mask(_mm512_maskz_srlv_epi64(0xff, word, _mm512_and_si512(set, low6)), one);
+      _mm512_storeu_si512(kept + k, _mm512_maskz_compress_epi64(take8, v));
+      k += size_t(std::popcount(unsigned{take8}));
+      if (k > kBuffer - 8) {
+        reads_ordered_any(kept, k, size);
+        k = 0;
+      }
+    }
+  }
+#endif
+  for (; i < n; ++i) {
+    const uint64_t address = addresses[i];
+    const uint64_t line = address >> shift;
+    if (((address + (size - 1)) >> shift) != line || address + (size - 1) < address) [[unlikely]] {
+      reads_ordered_any(kept, k, size);
+      k = 0;
+      access(address, size, false);
+      continue;
+    }
+    if (table) {  // branch-free: whether a line is sampled follows no pattern a predictor learns
+      kept[k] = address;
+      k += table[top.set_of(line)];
+    } else {
+      if (line != seen) {
+        seen = line;
+        take = sampler_.take(line);
+      }
+      if (!take) continue;
+      kept[k++] = address;
+    }
+    if (k == kBuffer) {
+      reads_ordered_any(kept, k, size);
+      k = 0;
+    }
+  }
+  reads_ordered_any(kept, k, size);
 }
 
 template <bool Pow2, bool Lru>

@@ -44,6 +44,11 @@ class SetSampler {
   }
   uint64_t sets() const { return sets_; }
   uint64_t chosen() const { return chosen_; }
+  // Where the sets are few (up to 64K) and not all chosen: per set 1 if chosen, else 0, for loops that
+  // filter without a branch. Null otherwise.
+  const uint8_t* table() const { return table_.empty() ? nullptr : table_.data(); }
+  // The same as 512 bits (set s: bit s % 64 of word s / 64), where the sets are a power of two up to 512.
+  const uint64_t* bits() const { return pow2_ && sets_ <= 512 && !table_.empty() ? bits_ : nullptr; }
   // Scales a sampled count to the whole cache.
   uint64_t scale(uint64_t count) const;
 
@@ -51,6 +56,8 @@ class SetSampler {
   uint64_t permute(uint64_t set) const;
   uint64_t sets_, chosen_, multiplier_;
   bool pow2_;
+  std::vector<uint8_t> table_;
+  alignas(64) uint64_t bits_[8] = {};
 };
 const char* inclusion_name(Inclusion i) noexcept;
 // Throws SpecError for an unknown name.
@@ -193,6 +200,9 @@ class Hierarchy final : public AccessSink {
   // reads() where the top level keeps its sets in order, for its kind of set count and policy.
   template <bool Pow2, bool Lru>
   void reads_ordered(const uint64_t* addresses, size_t n, uint32_t size);
+  void reads_ordered_any(const uint64_t* addresses, size_t n, uint32_t size);
+  // reads() under set sampling: the accesses whose line is sampled go on to reads_ordered, in order.
+  void reads_sampled(const uint64_t* addresses, size_t n, uint32_t size);
   // After a miss in the top level (counted): the levels below, then the fill.
   void top_missed(uint64_t top_line, bool write);
   // Demand access of a line (in level `level`'s own line units) that missed everywhere above.
