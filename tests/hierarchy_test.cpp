@@ -184,7 +184,7 @@ TEST_CASE("Sampled batches over more sets than the sampler's table equal one acc
   for (const auto& h : {specs({"L1=8M:1:64", "L2=32M:2:64"}), specs({"L1=16M:1:64:fifo"})})
     for (uint32_t every : {2u, 3u, 16u}) {
       HierarchyOptions o;
-      o.classify_misses = false;
+      o.classify_misses = every == 3;  // the sampled reads then go on one at a time
       o.sample_every = every;
       Hierarchy one(h, o), batched(h, o);
       replay(one, trace);

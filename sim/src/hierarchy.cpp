@@ -312,14 +312,27 @@ void Hierarchy::classify(size_t level, uint64_t line, bool hit) {
 
 void Hierarchy::reads(const uint64_t* addresses, size_t n, uint32_t size) {
   const CacheLevel& top = levels_[0];
-  if (size == 0 || !top.ordered_ || !classifiers_.empty() || size > (uint64_t{1} << top_shift_)) {
+  if (size == 0 || size > (uint64_t{1} << top_shift_)) {
     for (size_t i = 0; i < n; ++i) access(addresses[i], size, false);
     return;
   }
-  if (options_.sample_every != 1)
+  if (options_.sample_every != 1) {
     reads_sampled(addresses, n, size);
-  else
+  } else if (!top.ordered_ || !classifiers_.empty()) {
+    for (size_t i = 0; i < n; ++i) access(addresses[i], size, false);
+  } else {
     reads_ordered_any(addresses, n, size);
+  }
+}
+
+void Hierarchy::reads_picked(const uint64_t* addresses, size_t n, uint32_t size) {
+  if (levels_[0].ordered_ && classifiers_.empty()) {
+    reads_ordered_any(addresses, n, size);
+    return;
+  }
+  // Miss classification, or a top level whose sets are not kept in order: one at a time, each read being
+  // one sampled line.
+  for (size_t i = 0; i < n; ++i) access_top_line(addresses[i] >> top_shift_, false);
 }
 
 void Hierarchy::reads_ordered_any(const uint64_t* addresses, size_t n, uint32_t size) {
@@ -367,7 +380,7 @@ void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size
       _mm512_storeu_si512(kept + k, _mm512_maskz_compress_epi64(take8, v));
       k += size_t(std::popcount(unsigned{take8}));
       if (k > kBuffer - 8) {
-        reads_ordered_any(kept, k, size);
+        reads_picked(kept, k, size);
         k = 0;
       }
     }
@@ -377,7 +390,7 @@ void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size
     const uint64_t address = addresses[i];
     const uint64_t line = address >> shift;
     if (((address + (size - 1)) >> shift) != line || address + (size - 1) < address) [[unlikely]] {
-      reads_ordered_any(kept, k, size);
+      reads_picked(kept, k, size);
       k = 0;
       access(address, size, false);
       continue;
@@ -394,11 +407,11 @@ void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size
       kept[k++] = address;
     }
     if (k == kBuffer) {
-      reads_ordered_any(kept, k, size);
+      reads_picked(kept, k, size);
       k = 0;
     }
   }
-  reads_ordered_any(kept, k, size);
+  reads_picked(kept, k, size);
 }
 
 template <bool Pow2, bool Lru>

@@ -154,7 +154,8 @@ class Hierarchy final : public AccessSink {
     }
   }
   // The top level's hits stay in one loop with its state in registers; anything else (misses, lines past
-  // the first of an access, classification, sampling, way-indexed policies) takes the path of access().
+  // the first of an access, classification, way-indexed policies) takes the path of access(). Under set
+  // sampling the sampled reads are picked first (eight at a time where the top level has up to 512 sets).
   void reads(const uint64_t* addresses, size_t n, uint32_t size) override;
   void read(uint64_t address, uint32_t size = 1) { access(address, size, false); }
   void write(uint64_t address, uint32_t size = 1) { access(address, size, true); }
@@ -201,8 +202,10 @@ class Hierarchy final : public AccessSink {
   template <bool Pow2, bool Lru>
   void reads_ordered(const uint64_t* addresses, size_t n, uint32_t size);
   void reads_ordered_any(const uint64_t* addresses, size_t n, uint32_t size);
-  // reads() under set sampling: the accesses whose line is sampled go on to reads_ordered, in order.
+  // reads() under set sampling: the reads whose line is sampled go on to reads_picked, in order.
   void reads_sampled(const uint64_t* addresses, size_t n, uint32_t size);
+  // Reads of one sampled line each: through the batch loop where it applies, else one at a time.
+  void reads_picked(const uint64_t* addresses, size_t n, uint32_t size);
   // After a miss in the top level (counted): the levels below, then the fill.
   void top_missed(uint64_t top_line, bool write);
   // Demand access of a line (in level `level`'s own line units) that missed everywhere above.
