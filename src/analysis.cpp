@@ -83,8 +83,9 @@ nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
       ho.sample_every = every;
       std::vector<double> times;
       std::vector<uint64_t> misses;
+      sim::Hierarchy h(o.levels, ho);  // built once: a large level costs more to build than to clear
       for (int r = 0; r < 3; ++r) {
-        sim::Hierarchy h(o.levels, ho);
+        if (r > 0) h.reset();
         const auto t0 = std::chrono::steady_clock::now();
         replay_batches(h, trace);
         times.push_back(seconds_since(t0));

@@ -197,6 +197,28 @@ TEST_CASE("Sampled batches over more sets than the sampler's table equal one acc
     }
 }
 
+TEST_CASE("A reset hierarchy counts as a new one in every policy", "[sim]") {
+  const auto& all = traces();
+  for (const char* policy : {"lru", "plru", "fifo", "random"})
+    for (bool classify : {false, true}) {
+      const std::vector<LevelSpec> levels = {parse_level_spec(std::string("L1=2K:4:64:") + policy),
+                                             parse_level_spec(std::string("L2=16K:8:64:") + policy)};
+      HierarchyOptions o;
+      o.classify_misses = classify;
+      o.sample_every = classify ? 1 : 2;
+      Hierarchy used(levels, o), fresh(levels, o);
+      replay(used, all[0].second);
+      used.reset();
+      replay(used, all[4].second);
+      replay(fresh, all[4].second);
+      for (size_t i = 0; i < levels.size(); ++i) {
+        INFO(policy << " classify " << classify << " level " << i);
+        CHECK(used.stats(i) == fresh.stats(i));
+        CHECK(fresh.stats(i).misses > 0);
+      }
+    }
+}
+
 TEST_CASE("A read batch hands every read over in order, at flush and at the end", "[sim]") {
   struct Log final : AccessSink {
     std::vector<uint64_t> seen;

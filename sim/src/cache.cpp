@@ -15,7 +15,8 @@ CacheLevel::CacheLevel(const LevelSpec& spec, uint64_t seed)
       line_shift_(unsigned(std::countr_zero(spec.line))),
       sets_pow2_(std::has_single_bit(spec.sets())),
       set_mask_(spec.sets() - 1),
-      rng_(seed ^ 0x9e3779b97f4a7c15ULL) {
+      rng_seed_(seed ^ 0x9e3779b97f4a7c15ULL),
+      rng_(rng_seed_) {
   if (spec_.policy == Policy::plru) {
     plru_leaves_ = std::bit_ceil(ways_);
     if (plru_leaves_ <= 64) {
@@ -75,6 +76,7 @@ void CacheLevel::clear() {
   std::fill(plru_.begin(), plru_.end(), 0);
   std::fill(plru_words_.begin(), plru_words_.end(), 0);
   clock_ = 0;
+  rng_ = rng_seed_;  // random replacement starts its sequence again, as a new level would
 }
 
 uint64_t CacheLevel::next_random() {

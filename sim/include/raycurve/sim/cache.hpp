@@ -213,7 +213,7 @@ class CacheLevel {
   std::vector<uint64_t> path_mask_, path_bits_;
   std::vector<uint8_t> plru_;
   uint64_t clock_ = 0;
-  uint64_t rng_;
+  uint64_t rng_seed_, rng_;
 };
 
 }  // namespace raycurve::sim

@@ -165,7 +165,8 @@ class Hierarchy final : public AccessSink {
   // Counts so far; with sampling, scaled by sample_every.
   LevelStats stats(size_t level) const;
   const HierarchyOptions& options() const { return options_; }
-  // Clears the contents and the counts.
+  // Clears the contents and the counts: it then counts as a new hierarchy would (random replacement
+  // starting its sequence again).
   void reset();
 
  private:
