@@ -1,11 +1,35 @@
 #include "raycurve/sim/cache.hpp"
 
 #include <bit>
+#include <cstdint>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 namespace raycurve::sim {
 
 namespace {
 __extension__ typedef unsigned __int128 Uint128;
+
+// v = n copies of value. A large array is first advised to use transparent huge pages (where the kernel
+// gives them on request), since filling it otherwise faults once per 4K page: a 256M level's tags
+// (32 MB) took 96 ms to build in a VM, almost all of it page faults.
+template <class T>
+void assign_large(std::vector<T>& v, size_t n, T value) {
+  v.clear();
+  v.reserve(n);
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  constexpr uintptr_t kHuge = uintptr_t{2} << 20;
+  const size_t bytes = n * sizeof(T);
+  if (bytes >= 2 * kHuge) {
+    const uintptr_t begin = reinterpret_cast<uintptr_t>(v.data());
+    const uintptr_t lo = (begin + kHuge - 1) & ~(kHuge - 1), hi = (begin + bytes) & ~(kHuge - 1);
+    if (hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);  // advice: may be ignored
+  }
+#endif
+  v.assign(n, value);
+}
 }  // namespace
 
 CacheLevel::CacheLevel(const LevelSpec& spec, uint64_t seed)
@@ -40,7 +64,7 @@ CacheLevel::CacheLevel(const LevelSpec& spec, uint64_t seed)
       plru_.assign(sets_ * (plru_leaves_ - 1), 0);
     }
   }
-  tags_.assign(sets_ * ways_ + 16, kInvalid);
+  assign_large(tags_, sets_ * ways_ + 16, kInvalid);
   ordered_ = (spec_.policy == Policy::lru || spec_.policy == Policy::fifo) && ways_ <= 16;
   if (ordered_) {
     dirty_bits_.assign(sets_, 0);
@@ -48,7 +72,8 @@ CacheLevel::CacheLevel(const LevelSpec& spec, uint64_t seed)
     dirty_.assign(sets_ * ways_, 0);
     mru_.assign(sets_, 0);
     mru2_.assign(sets_, 0);
-    if (spec_.policy == Policy::lru || spec_.policy == Policy::fifo) stamp_.assign(sets_ * ways_, 0);
+    if (spec_.policy == Policy::lru || spec_.policy == Policy::fifo)
+      assign_large(stamp_, sets_ * ways_, uint64_t{0});
   }
 }
 
