@@ -540,27 +540,16 @@ RAYCURVE_TARGET(target_sweep, "target/sweep_2x/image_8_sizes/batches", "1K..128K
 RAYCURVE_TARGET(target_sweep, "target/sweep_2x/rendered", "1K..512K", Trace::rendered, false);
 RAYCURVE_TARGET(target_sweep, "target/sweep_2x/rendered/batches", "1K..512K", Trace::rendered, true);
 BENCHMARK(sweep_one_set_count)->Name("sweep/one_set_count")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(sample, image, Trace::image, false)
-    ->Name("sample")
-    ->Arg(1)
-    ->Arg(4)
-    ->Arg(16)
-    ->Arg(64)
-    ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(sample, batches, Trace::image, true)
-    ->Name("sample/batches")
-    ->Arg(1)
-    ->Arg(4)
-    ->Arg(16)
-    ->Arg(64)
-    ->Unit(benchmark::kMillisecond);
+// The sampled fractions: 1 (the full run), 1/4, 1/16, 1/64.
+static void fractions(benchmark::internal::Benchmark* b) {
+  for (int n : {1, 4, 16, 64}) b->Arg(n);
+  b->Unit(benchmark::kMillisecond);
+}
+BENCHMARK_CAPTURE(sample, image, Trace::image, false)->Name("sample")->Apply(fractions);
+BENCHMARK_CAPTURE(sample, batches, Trace::image, true)->Name("sample/batches")->Apply(fractions);
 BENCHMARK_CAPTURE(sample, rendered_batches, Trace::rendered, true)
     ->Name("sample/rendered/batches")
-    ->Arg(1)
-    ->Arg(4)
-    ->Arg(16)
-    ->Arg(64)
-    ->Unit(benchmark::kMillisecond);
+    ->Apply(fractions);
 BENCHMARK_CAPTURE(parse, din, TraceFormat::din)->Name("trace/din")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(parse, bin, TraceFormat::bin)->Name("trace/bin")->Unit(benchmark::kMillisecond);
 
