@@ -361,7 +361,7 @@ void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size
   // register, the sampled ones compressed into the buffer (the register form of the compressing store, as
   // the sweep's gathering does).
   if (const uint64_t* bits = sampler_.bits()) {
-    const __m512i words = _mm512_load_si512(bits);
+    const __m512i words = _mm512_loadu_si512(bits);
     const __m512i minus = _mm512_set1_epi64(int64_t{size - 1});
     const __m512i by = _mm512_set1_epi64(int64_t{shift});
     const __m512i set_mask = _mm512_set1_epi64(int64_t(top.set_mask_));
@@ -369,7 +369,7 @@ void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size
     for (; i + 8 <= n; i += 8) {
       const __m512i v = _mm512_loadu_si512(addresses + i);
       const __m512i f = _mm512_maskz_srlv_epi64(0xff, v, by);
-      // A read over two lines (or wrapping at the top of the address space): these eight one by one.
+      // A read over two lines (or wrapping at the top of the address space): the rest one by one.
       if (_mm512_cmpneq_epu64_mask(f, _mm512_maskz_srlv_epi64(0xff, _mm512_add_epi64(v, minus), by)))
           [[unlikely]]
         break;
