@@ -57,7 +57,7 @@ class SetSampler {
   uint64_t sets_, chosen_, multiplier_;
   bool pow2_;
   std::vector<uint8_t> table_;
-  alignas(64) uint64_t bits_[8] = {};
+  uint64_t bits_[8] = {};
 };
 const char* inclusion_name(Inclusion i) noexcept;
 // Throws SpecError for an unknown name.
