@@ -32,6 +32,8 @@
 //   target/sweep_2x/...         the 2x target: the thesis sweep's time (1K..512K, or the 8 sizes
 //                               1K..128K) over one configuration's, paired; one access at a time or in
 //                               batches, image order or the real render
+//   target/sweep_2x/each/...    the same against every configuration of the sweep alone: the ratios to
+//                               the cheapest, the median and the dearest configuration, and to all 30
 //                               Both also give each side's rate (a_M_per_s, b_M_per_s), and the sweep
 //                               its time per line it runs through the stacks (sweep_ns_per_new_line):
 //                               the targets' other possible readings. The 5x target also times a loop
@@ -454,6 +456,81 @@ void target_sweep(benchmark::State& state, const char* sizes, Trace trace, bool 
   state.counters["sweep_ns_per_new_line"] = sweep_ms * 1e6 / double(new_lines(t, 16));
 }
 
+// The same target against each of the sweep's configurations in turn, since "one configuration" does not
+// say which and they differ in cost (the small ones miss and move often, the large ones seldom): each
+// iteration times the sweep and all 30 configurations alone (1K..512K x 1, 2, 4 ways, 16-byte lines),
+// fed the same way. Per configuration the median over iterations; then the sweep's time over the
+// cheapest configuration's (ratio_cheapest), the median configuration's (ratio_median) and the dearest
+// one's (ratio_dearest), with their sizes and ways, and over all 30 run one after another
+// (ratio_all_alone: what the one pass saves).
+void target_sweep_each(benchmark::State& state, Trace trace, bool batches) {
+  const SweepSpec spec = parse_sweep("sizes=1K..512K,ways=1,2,4,line=16");
+  const std::vector<uint64_t>& t = trace_of(trace);
+  struct Config {
+    uint64_t size;
+    uint32_t ways;
+    std::vector<LevelSpec> levels;
+    std::vector<double> seconds;
+  };
+  std::vector<Config> configs;
+  for (uint64_t size : spec.sizes)
+    for (uint32_t ways : spec.ways)
+      configs.push_back({size, ways,
+                         {parse_level_spec("c=" + std::to_string(size) + ":" + std::to_string(ways) + ":16")},
+                         {}});
+  using clock = std::chrono::steady_clock;
+  const auto timed = [](auto&& f) {
+    const auto t0 = clock::now();
+    f();
+    return std::chrono::duration<double>(clock::now() - t0).count();
+  };
+  std::vector<double> sweep_seconds;
+  for (auto _ : state) {
+    // The sweep first in even iterations and last in odd ones, the configurations in turn between.
+    const auto sweep = [&] {
+      sweep_seconds.push_back(timed([&] {
+        LruSweep sw(spec);
+        feed(sw, t, batches);
+        benchmark::DoNotOptimize(sw.results());
+      }));
+    };
+    const bool sweep_first = sweep_seconds.size() % 2 == 0;
+    if (sweep_first) sweep();
+    double total = 0;
+    for (Config& c : configs) {
+      c.seconds.push_back(timed([&] { simulate_unclassified(c.levels, t, batches); }));
+      total += c.seconds.back();
+    }
+    if (!sweep_first) sweep();
+    state.SetIterationTime(total + sweep_seconds.back());
+  }
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0.0 : v[v.size() / 2];
+  };
+  std::vector<std::pair<double, const Config*>> by_cost;
+  double all = 0;
+  for (const Config& c : configs) {
+    by_cost.push_back({median(c.seconds), &c});
+    all += by_cost.back().first;
+  }
+  std::sort(by_cost.begin(), by_cost.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  const double sweep_s = median(sweep_seconds);
+  const auto reading = [&](const char* name, const std::pair<double, const Config*>& c) {
+    state.counters[std::string("ratio_") + name] = sweep_s / c.first;
+    state.counters[std::string(name) + "_ms"] = c.first * 1e3;
+    state.counters[std::string(name) + "_size_K"] = double(c.second->size) / 1024;
+    state.counters[std::string(name) + "_ways"] = c.second->ways;
+  };
+  reading("cheapest", by_cost.front());
+  reading("median", by_cost[by_cost.size() / 2]);
+  reading("dearest", by_cost.back());
+  state.counters["ratio_all_alone"] = sweep_s / all;
+  state.counters["sweep_ms"] = sweep_s * 1e3;
+  state.counters["target"] = 2.0;
+}
+
 }  // namespace
 
 BENCHMARK_CAPTURE(plain_lru, image, Trace::image)->Name("plain_c/lru")->Unit(benchmark::kMillisecond);
@@ -539,6 +616,17 @@ RAYCURVE_TARGET(target_sweep, "target/sweep_2x/image_8_sizes", "1K..128K", Trace
 RAYCURVE_TARGET(target_sweep, "target/sweep_2x/image_8_sizes/batches", "1K..128K", Trace::image, true);
 RAYCURVE_TARGET(target_sweep, "target/sweep_2x/rendered", "1K..512K", Trace::rendered, false);
 RAYCURVE_TARGET(target_sweep, "target/sweep_2x/rendered/batches", "1K..512K", Trace::rendered, true);
+// Three iterations: each times 31 runs of the trace.
+#define RAYCURVE_TARGET_EACH(name, ...)                        \
+  BENCHMARK_CAPTURE(target_sweep_each, x, __VA_ARGS__)         \
+      ->Name(name)                                             \
+      ->Iterations(3)                                          \
+      ->UseManualTime()                                        \
+      ->Unit(benchmark::kMillisecond)
+RAYCURVE_TARGET_EACH("target/sweep_2x/each/image", Trace::image, false);
+RAYCURVE_TARGET_EACH("target/sweep_2x/each/image/batches", Trace::image, true);
+RAYCURVE_TARGET_EACH("target/sweep_2x/each/rendered", Trace::rendered, false);
+RAYCURVE_TARGET_EACH("target/sweep_2x/each/rendered/batches", Trace::rendered, true);
 BENCHMARK(sweep_one_set_count)->Name("sweep/one_set_count")->Unit(benchmark::kMillisecond);
 // The sampled fractions: 1 (the full run), 1/4, 1/16, 1/64.
 static void fractions(benchmark::internal::Benchmark* b) {
