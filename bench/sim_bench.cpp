@@ -475,7 +475,8 @@ void target_sweep_each(benchmark::State& state, Trace trace, bool batches) {
   std::vector<Config> configs;
   for (uint64_t size : spec.sizes)
     for (uint32_t ways : spec.ways)
-      configs.push_back({size, ways,
+      configs.push_back({size,
+                         ways,
                          {parse_level_spec("c=" + std::to_string(size) + ":" + std::to_string(ways) + ":16")},
                          {}});
   using clock = std::chrono::steady_clock;
@@ -514,8 +515,7 @@ void target_sweep_each(benchmark::State& state, Trace trace, bool batches) {
     by_cost.push_back({median(c.seconds), &c});
     all += by_cost.back().first;
   }
-  std::sort(by_cost.begin(), by_cost.end(),
-            [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::sort(by_cost.begin(), by_cost.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
   const double sweep_s = median(sweep_seconds);
   const auto reading = [&](const char* name, const std::pair<double, const Config*>& c) {
     state.counters[std::string("ratio_") + name] = sweep_s / c.first;
@@ -617,11 +617,11 @@ RAYCURVE_TARGET(target_sweep, "target/sweep_2x/image_8_sizes/batches", "1K..128K
 RAYCURVE_TARGET(target_sweep, "target/sweep_2x/rendered", "1K..512K", Trace::rendered, false);
 RAYCURVE_TARGET(target_sweep, "target/sweep_2x/rendered/batches", "1K..512K", Trace::rendered, true);
 // Three iterations: each times 31 runs of the trace.
-#define RAYCURVE_TARGET_EACH(name, ...)                        \
-  BENCHMARK_CAPTURE(target_sweep_each, x, __VA_ARGS__)         \
-      ->Name(name)                                             \
-      ->Iterations(3)                                          \
-      ->UseManualTime()                                        \
+#define RAYCURVE_TARGET_EACH(name, ...)                \
+  BENCHMARK_CAPTURE(target_sweep_each, x, __VA_ARGS__) \
+      ->Name(name)                                     \
+      ->Iterations(3)                                  \
+      ->UseManualTime()                                \
       ->Unit(benchmark::kMillisecond)
 RAYCURVE_TARGET_EACH("target/sweep_2x/each/image", Trace::image, false);
 RAYCURVE_TARGET_EACH("target/sweep_2x/each/image/batches", Trace::image, true);
