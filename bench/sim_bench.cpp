@@ -462,7 +462,7 @@ void target_sweep(benchmark::State& state, const char* sizes, Trace trace, bool 
 // fed the same way. Per configuration the median over iterations; then the sweep's time over the
 // cheapest configuration's (ratio_cheapest), the median configuration's (ratio_median) and the dearest
 // one's (ratio_dearest), with their sizes and ways, and over all 30 run one after another
-// (ratio_all_alone: what the one pass saves).
+// (ratio_all_alone: what the one pass saves), and the rank of target/sweep_2x's configuration.
 void target_sweep_each(benchmark::State& state, Trace trace, bool batches) {
   const SweepSpec spec = parse_sweep("sizes=1K..512K,ways=1,2,4,line=16");
   const std::vector<uint64_t>& t = trace_of(trace);
@@ -527,6 +527,10 @@ void target_sweep_each(benchmark::State& state, Trace trace, bool batches) {
   reading("median", by_cost[by_cost.size() / 2]);
   reading("dearest", by_cost.back());
   state.counters["ratio_all_alone"] = sweep_s / all;
+  // Where target/sweep_2x's configuration (32K, 4 ways) ranks, 1 the cheapest.
+  for (size_t i = 0; i < by_cost.size(); ++i)
+    if (by_cost[i].second->size == 32 * 1024 && by_cost[i].second->ways == 4)
+      state.counters["rank_of_32K_4"] = double(i + 1);
   state.counters["sweep_ms"] = sweep_s * 1e3;
   state.counters["target"] = 2.0;
 }

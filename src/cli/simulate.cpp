@@ -23,6 +23,7 @@ using namespace raycurve::sim;
 
 struct SimulateArgs {
   std::string trace, format, inclusion = "non-inclusive", sample, sweep, seed = "1", policy;
+  bool inclusion_given = false, seed_given = false;
   std::vector<std::string> caches;
   bool json = false, no_classify = false;
 };
@@ -71,9 +72,19 @@ int run_simulate(const SimulateArgs& a) {
   if (!a.caches.empty() && !a.sweep.empty())
     throw UsageError(
         "give either a hierarchy (--cache NAME=SIZE:WAYS:LINE[:POLICY], one per level) or --sweep");
-  if (!a.policy.empty() && (!a.caches.empty() || !a.sweep.empty()))
+  if (!a.policy.empty() && !a.caches.empty())
     throw UsageError(
         "--policy applies to this machine's hierarchy (no --cache); a --cache spec names its own");
+  // A sweep is a set of single LRU caches: what only a hierarchy has is refused, not ignored.
+  if (!a.sweep.empty()) {
+    const auto refuse = [](const char* option, const char* why) {
+      throw UsageError(std::string(option) + " applies to hierarchies, not to --sweep (" + why + ")");
+    };
+    if (!a.policy.empty()) refuse("--policy", "a sweep is LRU");
+    if (a.inclusion_given) refuse("--inclusion", "its caches are single levels");
+    if (a.seed_given) refuse("--seed", "a sweep is LRU, with no random replacement");
+    if (a.no_classify) refuse("--no-classify", "a sweep does not classify misses");
+  }
   const bool machine = a.caches.empty() && a.sweep.empty();
   const std::optional<Policy> machine_policy = parse_policy(a.policy.empty() ? "lru" : a.policy);
   if (!machine_policy) throw UsageError("--policy: '" + a.policy + "' (expected lru, plru, fifo or random)");
@@ -103,8 +114,8 @@ int run_simulate(const SimulateArgs& a) {
   options.classify_misses = !a.no_classify;
   options.seed = parse_uint(a.seed, "--seed", 0, UINT64_MAX);
   const uint32_t sample = a.sample.empty() ? 1 : parse_fraction(a.sample);
-  if (sample > 1 && !a.sweep.empty())
-    throw UsageError("--sample-sets applies to hierarchies, not to --sweep");
+  if (!a.sample.empty() && !a.sweep.empty())
+    throw UsageError("--sample-sets applies to hierarchies, not to --sweep (a sweep has no sampled form)");
   // Without --cache: the caches hwloc reports here, as raycurve run simulates them (implausible levels
   // left out, assumptions noted).
   std::vector<std::string> notes;
@@ -321,7 +332,11 @@ void add_simulate(CLI::App& app, Action& action) {
   sub->add_flag("--no-classify", args->no_classify,
                 "Skip the compulsory/capacity/conflict breakdown (faster)");
   sub->add_flag("--json", args->json, "Print one JSON object instead of the table");
-  sub->callback([args, &action] { action = [args] { return run_simulate(*args); }; });
+  sub->callback([args, sub, &action] {
+    args->inclusion_given = sub->count("--inclusion") > 0;
+    args->seed_given = sub->count("--seed") > 0;
+    action = [args] { return run_simulate(*args); };
+  });
 }
 
 }  // namespace raycurve::cli
