@@ -170,6 +170,9 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"run --repetitions nan", "--repetitions"},
       {"run --repetitions 1e3", "--repetitions"},
       {"run --sweep thesis --cache L1=32K:8:64", "--cache"},
+      {"run --sweep thesis --quick", "--quick: not with --sweep thesis"},
+      {"run --sweep thesis --repetitions 5", "--repetitions: not with --sweep thesis"},
+      {"run --sweep thesis --samples 400", "--samples: not with --sweep thesis"},
       // More state than any machine's memory: refused before anything is allocated or rendered.
       {"run --quick --cache L2=1024G:1:2 --out never.json", "L2=1024G:1:2:lru"},
       {"simulate --trace never.din --cache L1=1024G:1:2", "GiB of state to simulate"},

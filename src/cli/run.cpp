@@ -28,7 +28,7 @@ extern "C" void on_interrupt(int) {
 struct RunArgs {
   std::string out, scenes, layouts, filters, rays, image, repetitions, cameras, shard, samples = "400", sweep;
   std::vector<std::string> caches, volumes;
-  bool quick = false;
+  bool quick = false, samples_given = false;
 };
 
 template <class T>
@@ -140,6 +140,14 @@ ThesisOptions thesis_options(const RunArgs& a, const SuiteOptions& so) {
   if (!a.cameras.empty()) t.cameras = so.cameras;
   if (!a.image.empty()) t.width = so.width, t.height = so.height;
   if (!a.caches.empty()) throw UsageError("--cache: not with --sweep thesis, whose caches are its sweep");
+  // What only the main job has is refused, not ignored.
+  if (a.quick)
+    throw UsageError(
+        "--quick: not with --sweep thesis (narrow it with --scene, --layout, --filter, --rays, "
+        "--cameras or --image)");
+  if (!a.repetitions.empty())
+    throw UsageError("--repetitions: not with --sweep thesis, whose experiments are simulated, not timed");
+  if (a.samples_given) throw UsageError("--samples: not with --sweep thesis, which has no coherence study");
   t.shard = so.shard;
   t.shards = so.shards;
   return t;
@@ -331,7 +339,10 @@ void add_run(CLI::App& app, Action& action) {
                   "tricubic x straight/bent/scatter, LRU 1K..512K x 1/2/4 ways, 16-byte lines, 24x24 "
                   "images), simulated in one pass each, with the thesis's claims checked");
   sub->add_option("--samples", args->samples, "Sampled voxels of the coherence study (default 400)");
-  sub->callback([args, &action] { action = [args] { return run_run(*args); }; });
+  sub->callback([args, sub, &action] {
+    args->samples_given = sub->count("--samples") > 0;
+    action = [args] { return run_run(*args); };
+  });
 }
 
 }  // namespace raycurve::cli
