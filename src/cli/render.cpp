@@ -23,6 +23,7 @@ struct RenderArgs {
                              gradient = "none", rays = "straight", camera = "0", image = "256,256",
                              step = "0.5", seed = "1", threads = "1", tf, trace, trace_format, out,
                              projection = "orthographic", termination = "0.99", dims, type;
+  bool brick_given = false, seed_given = false;
 };
 
 // A finite decimal number in [lo, hi]; NaN, infinities and garbage exit 2 naming the option.
@@ -73,6 +74,14 @@ int run_render(const RenderArgs& a) {
   o.termination = parse_float(a.termination, "--termination", 0.0f, 1.0f);
   o.seed = parse_uint(a.seed, "--seed", 0, UINT64_MAX);
   o.threads = int(parse_uint(a.threads, "--threads", 1, 1024));
+  // An option that would change nothing here is refused, not ignored.
+  if (a.brick_given && *layout != LayoutKind::bricked)
+    throw UsageError("--brick applies to --layout bricked, not " + a.layout);
+  if (a.seed_given && o.rays != RayModel::scatter)
+    throw UsageError("--seed applies to --rays scatter, the only random rays, not " + a.rays);
+  if (!a.trace_format.empty() && a.trace.empty()) throw UsageError("--trace-format needs --trace FILE");
+  if ((!a.dims.empty() || !a.type.empty()) && !a.volume.ends_with(".raw"))
+    throw UsageError("--dims and --type apply to a raw --volume (a .raw file), which names no dims or type");
 
   ScalarField field;
   std::string scene = a.scene;
@@ -174,7 +183,11 @@ void add_render(CLI::App& app, Action& action) {
                   "name ending in .bin");
   sub->add_option("--trace-format", args->trace_format, "din or bin, whatever the --trace name");
   sub->add_option("--out", args->out, "The PNG image to write")->required();
-  sub->callback([args, &action] { action = [args] { return run_render(*args); }; });
+  sub->callback([args, sub, &action] {
+    args->brick_given = sub->count("--brick") > 0;
+    args->seed_given = sub->count("--seed") > 0;
+    action = [args] { return run_render(*args); };
+  });
 }
 
 }  // namespace raycurve::cli
