@@ -76,7 +76,8 @@ TEST_CASE("curve encodes and decodes the thesis's worked example", "[cli]") {
 
 TEST_CASE("curve --dims prints every voxel once, in increasing offset", "[cli]") {
   for (const char* curve : {"scanline", "morton", "hilbert", "bricked"}) {
-    const auto r = run(std::string("curve --curve ") + curve + " --dims 5,3,6 --brick 2");
+    const std::string brick = std::string(curve) == "bricked" ? " --brick 2" : "";
+    const auto r = run(std::string("curve --curve ") + curve + " --dims 5,3,6" + brick);
     INFO(curve);
     REQUIRE(r.status == 0);
     std::istringstream in(r.out);
@@ -112,6 +113,8 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"curve --curve hilbert --order 2", "--encode"},
       {"curve --curve bricked --dims 4,4,4 --brick 3", "--brick"},
       {"curve --dims 4,4,4", "--curve"},
+      {"curve --curve hilbert --dims 4,4,4 --brick 2", "--brick applies to --curve bricked, not hilbert"},
+      {"coherence --layout scanline,hilbert --brick 4", "--brick applies to the bricked layout"},
       {"coherence --radii 70", "--radii"},
       {"coherence --dims 8,8,8 --radii 4", "--radii"},
       {"coherence --samples nan", "--samples"},

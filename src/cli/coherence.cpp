@@ -12,7 +12,7 @@ namespace raycurve::cli {
 struct CoherenceArgs {
   std::string dims = "128,128,128", radii = "1,2,3,4,6,8", voxel_bytes = "1,2,4,16", layouts,
               samples = "1000", seed = "1", brick = "8", line = "64", out;
-  bool json = false;
+  bool json = false, brick_given = false;
 };
 
 CoherenceOptions coherence_options(const CoherenceArgs& a) {
@@ -25,6 +25,8 @@ CoherenceOptions coherence_options(const CoherenceArgs& a) {
   o.seed = parse_uint(a.seed, "--seed", 0, UINT64_MAX);
   o.brick = uint32_t(parse_uint(a.brick, "--brick", 1, 1u << kMaxOrder));
   if ((o.brick & (o.brick - 1)) != 0) throw UsageError("--brick: " + a.brick + " is not a power of two");
+  if (a.brick_given && std::find(o.layouts.begin(), o.layouts.end(), LayoutKind::bricked) == o.layouts.end())
+    throw UsageError("--brick applies to the bricked layout, which --layout " + a.layouts + " leaves out");
   o.line_bytes = uint32_t(parse_uint(a.line, "--line", 1, 4096));
   if ((o.line_bytes & (o.line_bytes - 1)) != 0)
     throw UsageError("--line: " + a.line + " is not a power of two");
@@ -83,7 +85,10 @@ void add_coherence(CLI::App& app, Action& action) {
   sub->add_option("--line", args->line, "Cache line size in bytes (default 64)");
   sub->add_option("--out", args->out, "Write the JSON report to this file (atomically)");
   sub->add_flag("--json", args->json, "Print the JSON report instead of the tables");
-  sub->callback([args, &action] { action = [args] { return run_coherence(*args); }; });
+  sub->callback([args, sub, &action] {
+    args->brick_given = sub->count("--brick") > 0;
+    action = [args] { return run_coherence(*args); };
+  });
 }
 
 }  // namespace raycurve::cli

@@ -13,6 +13,7 @@ namespace {
 
 struct CurveArgs {
   std::string curve, dims, order, encode, decode, brick = "8";
+  bool brick_given = false;
 };
 
 // Buffered CSV writer: the volume can have millions of rows.
@@ -71,6 +72,8 @@ int run_curve(const CurveArgs& a) {
                      "' (expected scanline, morton, hilbert or bricked)");
   const uint32_t brick = uint32_t(parse_uint(a.brick, "--brick", 1, uint64_t{1} << kMaxOrder));
   if ((brick & (brick - 1)) != 0) throw UsageError("--brick: " + a.brick + " is not a power of two");
+  if (a.brick_given && *kind != LayoutKind::bricked)
+    throw UsageError("--brick applies to --curve bricked, not " + a.curve);
   if (!a.dims.empty()) {
     if (!a.order.empty() || !a.encode.empty() || !a.decode.empty())
       throw UsageError(
@@ -143,7 +146,10 @@ void add_curve(CLI::App& app, Action& action) {
   sub->add_option("--order", args->order, "N: bits per axis of the cube (1..21) for --encode/--decode");
   sub->add_option("--encode", args->encode, "X,Y,Z: print the index of this point on the 2^N cube");
   sub->add_option("--decode", args->decode, "I: print X,Y,Z of this index on the 2^N cube");
-  sub->callback([args, &action] { action = [args] { return run_curve(*args); }; });
+  sub->callback([args, sub, &action] {
+    args->brick_given = sub->count("--brick") > 0;
+    action = [args] { return run_curve(*args); };
+  });
 }
 
 }  // namespace raycurve::cli
