@@ -260,6 +260,9 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
   CHECK(c.at("counters").contains("available"));
   CHECK(c.at("simulated_hierarchy").contains("lru"));
   CHECK(c.at("simulated_hierarchy").contains("plru"));
+  // The coherence study with --quick's own 100 sampled voxels.
+  REQUIRE(!j.at("coherence").empty());
+  for (const auto& row : j.at("coherence")) CHECK(row.at("samples") == 100);
   // --quick: engine x 4 layouts x 2 filters x 2 ray models.
   REQUIRE(j.at("results").size() == 16);
   for (const auto& e : j.at("results")) {
@@ -297,7 +300,8 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
 TEST_CASE("run --cache overrides a level and says so of one no larger than the level above", "[cli]") {
   const fs::path report = scratch() / "run-cache" / "report.json";
   const auto r =
-      run("run --quick --layout scanline --filter trilinear --cache L2=256K:8:64 --cache L9=1K:1:64 --out " +
+      run("run --quick --layout scanline --filter trilinear --cache L2=256K:8:64 --cache L9=1K:1:64 "
+          "--samples 150 --out " +
           report.string());
   REQUIRE(r.status == 0);
   const std::string note =
@@ -315,6 +319,9 @@ TEST_CASE("run --cache overrides a level and says so of one no larger than the l
     const auto& notes = h.at("notes");
     CHECK(std::find(notes.begin(), notes.end(), note) != notes.end());
   }
+  // --samples given with --quick is taken as given.
+  REQUIRE(!j.at("coherence").empty());
+  for (const auto& row : j.at("coherence")) CHECK(row.at("samples") == 150);
 }
 
 namespace {

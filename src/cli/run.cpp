@@ -259,7 +259,7 @@ int run_run(const RunArgs& a) {
   nlohmann::json coherence = nlohmann::json::array();
   if (!outcome.partial && so.shard == 0) {  // a whole-run study: shard 0's (see suite.cpp)
     CoherenceOptions co;
-    co.samples = a.quick ? std::min<uint32_t>(samples, 100) : samples;
+    co.samples = a.quick && !a.samples_given ? 100 : samples;  // --quick's own 100 unless --samples says
     for (const std::string& scene : so.scenes) {
       co.dims = scene == "brain"                  ? Dims{128, 128, 84}
                 : scene == "engine"               ? Dims{128, 128, 64}
@@ -338,7 +338,8 @@ void add_run(CLI::App& app, Action& action) {
                   "thesis: the thesis's experiments instead (3 volumes x 4 layouts x nearest/trilinear/"
                   "tricubic x straight/bent/scatter, LRU 1K..512K x 1/2/4 ways, 16-byte lines, 24x24 "
                   "images), simulated in one pass each, with the thesis's claims checked");
-  sub->add_option("--samples", args->samples, "Sampled voxels of the coherence study (default 400)");
+  sub->add_option("--samples", args->samples,
+                  "Sampled voxels of the coherence study (default 400; 100 with --quick)");
   sub->callback([args, sub, &action] {
     args->samples_given = sub->count("--samples") > 0;
     action = [args] { return run_run(*args); };
