@@ -145,6 +145,8 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"simulate --trace x.din --sweep sizes=1K,ways=1,line=16 --inclusion non-inclusive",
        "--inclusion applies to hierarchies, not to --sweep"},
       {"simulate --trace x.din --sweep sizes=1K,ways=1,line=16 --seed 3", "--seed applies to hierarchies"},
+      {"simulate --trace x.din --cache L1=32K:8:64 --cache L2=1M:8:64:plru --seed 3",
+       "--seed applies to random replacement, which no level here uses"},
       {"simulate --trace x.din --sweep sizes=1K,ways=1,line=16 --no-classify",
        "--no-classify applies to hierarchies"},
       {"simulate --trace x.din --cache L1=32K:8:64 --format elf", "--format"},
@@ -618,6 +620,30 @@ TEST_CASE("simulate reads din, prints a table or one JSON object", "[cli][simula
   CHECK(l1.at("hits") == 1);
   CHECK(l1.at("compulsory") == 4);
   CHECK(j.at("levels")[1].at("accesses") == 4);
+}
+
+TEST_CASE("simulate --seed picks random replacement's sequence, reproducibly", "[cli][simulate]") {
+  // Six lines cycling through one 4-way set (1K apart: 16 sets of 64 bytes): random replacement's victims
+  // decide every count.
+  std::ostringstream text;
+  for (int pass = 0; pass < 20; ++pass)
+    for (int line = 0; line < 6; ++line) text << "r " << std::hex << line * 1024 << " 4\n";
+  const fs::path trace = write_file("random.din", text.str());
+  const auto misses = [&](const std::string& seed) {
+    const auto r = run("simulate --trace " + trace.string() + " --cache L1=4K:4:64:random --json" + seed);
+    REQUIRE(r.status == 0);
+    return nlohmann::json::parse(r.out).at("levels")[0].at("misses").get<uint64_t>();
+  };
+  std::set<uint64_t> seen;
+  for (int seed = 1; seed <= 8; ++seed) {
+    const uint64_t m = misses(" --seed " + std::to_string(seed));
+    CHECK(m == misses(" --seed " + std::to_string(seed)));  // the same seed, the same counts
+    CHECK(m >= 6);
+    CHECK(m <= 120);
+    seen.insert(m);
+  }
+  CHECK(seen.size() > 1);                    // the seed changes the sequence
+  CHECK(misses("") == misses(" --seed 1"));  // the default seed is 1
 }
 
 TEST_CASE("simulate sweeps in one pass and samples with its error", "[cli][simulate]") {

@@ -126,6 +126,10 @@ int run_simulate(const SimulateArgs& a) {
     if (levels.empty())
       throw InputError("hwloc reports no cache here that can be simulated; give the hierarchy with --cache");
   }
+  if (a.seed_given && !levels.empty() && std::none_of(levels.begin(), levels.end(), [](const LevelSpec& l) {
+        return l.policy == Policy::random;
+      }))
+    throw UsageError("--seed applies to random replacement, which no level here uses");
 
   // The trace streams through the simulators a block at a time: memory stays bounded for any length.
   std::unique_ptr<LruSweep> sweep;
