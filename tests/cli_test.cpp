@@ -183,6 +183,7 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"run --repetitions nan", "--repetitions"},
       {"run --repetitions 1e3", "--repetitions"},
       {"run --sweep thesis --cache L1=32K:8:64", "--cache"},
+      {"run --quick --cache L2=512K:8:64:fifo", "--cache: L2=512K:8:64:fifo names a policy"},
       {"run --sweep thesis --quick", "--quick: not with --sweep thesis"},
       {"run --sweep thesis --repetitions 5", "--repetitions: not with --sweep thesis"},
       {"run --sweep thesis --samples 400", "--samples: not with --sweep thesis"},

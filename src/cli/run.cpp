@@ -3,6 +3,7 @@
 // plru; the coherence study of the layouts comes along. One JSON report (by default
 // reports/runs/<host>-<UTC time>.json, written atomically; on Ctrl-C the finished experiments are kept in
 // a report marked partial), a summary table, and the report's path.
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <map>
@@ -90,6 +91,11 @@ SuiteOptions suite_options(const RunArgs& a) {
     o.shards = uint32_t(parse_uint(a.shard.substr(slash + 1), "--shard", 1, 100000));
     o.shard = uint32_t(parse_uint(a.shard.substr(0, slash), "--shard", 0, o.shards - 1));
   }
+  for (const std::string& c : a.caches)
+    if (std::count(c.begin(), c.end(), ':') > 2)
+      throw UsageError("--cache: " + c +
+                       " names a policy, but run simulates every level under lru and plru both "
+                       "(give NAME=SIZE:WAYS:LINE)");
   try {
     for (const std::string& c : a.caches) o.cache_overrides.push_back(sim::parse_level_spec(c));
   } catch (const sim::SpecError& e) {
