@@ -92,7 +92,8 @@ SuiteOptions suite_options(const RunArgs& a) {
     o.shard = uint32_t(parse_uint(a.shard.substr(0, slash), "--shard", 0, o.shards - 1));
   }
   for (const std::string& c : a.caches)
-    if (std::count(c.begin(), c.end(), ':') > 2)
+    if (const size_t eq = c.find('=');
+        eq != std::string::npos && std::count(c.begin() + eq, c.end(), ':') > 2)
       throw UsageError("--cache: " + c +
                        " names a policy, but run simulates every level under lru and plru both "
                        "(give NAME=SIZE:WAYS:LINE)");
