@@ -170,6 +170,8 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"render --scene engine --seed 5 --out x.png", "--seed applies to --rays scatter"},
       {"render --scene engine --rays bent --seed 5 --out x.png", "not bent"},
       {"render --scene engine --trace-format bin --out x.png", "--trace-format needs --trace"},
+      {"render --scene engine --threads 2 --trace t.din --out x.png",
+       "--threads 2: a traced render runs on one"},
       {"render --scene engine --dims 4,4,4 --type uint8 --out x.png", "--dims and --type apply to a raw"},
       {"render --volume v.nrrd --type uint8 --out x.png", "--dims and --type apply to a raw"},
       {"run --image nan,4", "--image"},

@@ -80,6 +80,8 @@ int run_render(const RenderArgs& a) {
   if (a.seed_given && o.rays != RayModel::scatter)
     throw UsageError("--seed applies to --rays scatter, the only random rays, not " + a.rays);
   if (!a.trace_format.empty() && a.trace.empty()) throw UsageError("--trace-format needs --trace FILE");
+  if (o.threads > 1 && !a.trace.empty())
+    throw UsageError("--threads " + a.threads + ": a traced render runs on one thread, its fetches in order");
   if ((!a.dims.empty() || !a.type.empty()) && !a.volume.ends_with(".raw"))
     throw UsageError("--dims and --type apply to a raw --volume (a .raw file), which names no dims or type");
 
