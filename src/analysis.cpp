@@ -150,6 +150,10 @@ nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
 }
 
 std::vector<double> least_squares(const std::vector<std::vector<double>>& x, const std::vector<double>& y) {
+  return least_squares_fit(x, y).b;
+}
+
+LeastSquaresFit least_squares_fit(const std::vector<std::vector<double>>& x, const std::vector<double>& y) {
   const size_t n = x.size(), k = n ? x[0].size() : 0;
   if (n < k || k == 0) return {};
   // Normal equations on columns scaled to unit norm, solved with partial pivoting.
@@ -159,12 +163,14 @@ std::vector<double> least_squares(const std::vector<std::vector<double>>& x, con
   for (double& s : scale) s = s > 0 ? std::sqrt(s) : 0.0;
   for (double s : scale)
     if (s == 0) return {};
-  std::vector<std::vector<double>> a(k, std::vector<double>(k + 1, 0.0));
+  // Gauss-Jordan on [M | X^T y | I], M the scaled X^T X: the right-hand columns end as M^-1.
+  std::vector<std::vector<double>> a(k, std::vector<double>(2 * k + 1, 0.0));
   for (size_t r = 0; r < n; ++r)
     for (size_t i = 0; i < k; ++i) {
       for (size_t j = 0; j < k; ++j) a[i][j] += x[r][i] / scale[i] * x[r][j] / scale[j];
       a[i][k] += x[r][i] / scale[i] * y[r];
     }
+  for (size_t i = 0; i < k; ++i) a[i][k + 1 + i] = 1.0;
   for (size_t c = 0; c < k; ++c) {
     size_t p = c;
     for (size_t r = c + 1; r < k; ++r)
@@ -174,12 +180,18 @@ std::vector<double> least_squares(const std::vector<std::vector<double>>& x, con
     for (size_t r = 0; r < k; ++r) {
       if (r == c) continue;
       const double f = a[r][c] / a[c][c];
-      for (size_t j = c; j <= k; ++j) a[r][j] -= f * a[c][j];
+      for (size_t j = c; j <= 2 * k; ++j) a[r][j] -= f * a[c][j];
     }
   }
-  std::vector<double> b(k);
-  for (size_t i = 0; i < k; ++i) b[i] = a[i][k] / a[i][i] / scale[i];
-  return b;
+  LeastSquaresFit fit;
+  fit.b.resize(k);
+  fit.inverse_diagonal.resize(k);
+  for (size_t i = 0; i < k; ++i) {
+    fit.b[i] = a[i][k] / a[i][i] / scale[i];
+    // (X^T X)^-1 = S^-1 M^-1 S^-1 for the column scales S.
+    fit.inverse_diagonal[i] = a[i][k + 1 + i] / a[i][i] / (scale[i] * scale[i]);
+  }
+  return fit;
 }
 
 nlohmann::json cost_model(const nlohmann::json& results) {
@@ -227,7 +239,8 @@ nlohmann::json cost_model(const nlohmann::json& results) {
       x.push_back(row);
       y.push_back(o.time);
     }
-    const std::vector<double> b = obs.size() > k ? least_squares(x, y) : std::vector<double>{};
+    const LeastSquaresFit fit = obs.size() > k ? least_squares_fit(x, y) : LeastSquaresFit{};
+    const std::vector<double>& b = fit.b;
     if (b.empty()) {
       f["fit"] = nullptr;
       f["reason"] = obs.size() <= k ? "no more results than coefficients (" + std::to_string(k) + ")"
@@ -243,12 +256,21 @@ nlohmann::json cost_model(const nlohmann::json& results) {
       ss_res += (y[i] - pred) * (y[i] - pred);
       ss_tot += (y[i] - mean) * (y[i] - mean);
     }
-    nlohmann::json flags = nlohmann::json::array();
+    // Standard errors from the residual variance over the degrees of freedom (obs.size() > k here).
+    const size_t dof = obs.size() - k;
+    std::vector<double> se(k);
     for (size_t j = 0; j < k; ++j)
+      se[j] = std::sqrt(std::max(0.0, ss_res / double(dof) * fit.inverse_diagonal[j]));
+    nlohmann::json flags = nlohmann::json::array();
+    for (size_t j = 0; j < k; ++j) {
+      const std::string name = j < layouts.size() ? "ns_per_sample of " + layouts[j]
+                               : j == k - 2       ? std::string("ns_per_L1_miss")
+                                                  : std::string("ns_per_L2_miss");
       if (b[j] < 0)
-        flags.push_back("negative " + (j < layouts.size() ? "ns_per_sample of " + layouts[j]
-                                       : j == k - 2       ? std::string("ns_per_L1_miss")
-                                                          : std::string("ns_per_L2_miss")));
+        flags.push_back("negative " + name);
+      else if (se[j] > b[j])
+        flags.push_back("undetermined " + name + " (its standard error exceeds it)");
+    }
     std::map<std::string, std::array<double, 3>> share;  // layout -> addressing, memory, total
     for (const Obs& o : obs) {
       auto& s = share[o.layout];
@@ -260,12 +282,16 @@ nlohmann::json cost_model(const nlohmann::json& results) {
     for (size_t j = 0; j < layouts.size(); ++j) {
       const auto& s = share[layouts[j]];
       per_layout[layouts[j]] = {{"ns_per_sample", b[j] * 1e9},
+                                {"ns_per_sample_se", se[j] * 1e9},
                                 {"addressing_share", s[2] > 0 ? s[0] / s[2] : 0.0},
                                 {"memory_share", s[2] > 0 ? s[1] / s[2] : 0.0}};
     }
     f["fit"] = {{"ns_per_L1_miss", b[k - 2] * 1e9},
+                {"ns_per_L1_miss_se", se[k - 2] * 1e9},
                 {"ns_per_L2_miss", b[k - 1] * 1e9},
+                {"ns_per_L2_miss_se", se[k - 1] * 1e9},
                 {"r2", ss_tot > 0 ? 1.0 - ss_res / ss_tot : 1.0},
+                {"degrees_of_freedom", dof},
                 {"flags", flags}};
     f["layouts"] = per_layout;
     fits.push_back(f);

@@ -38,6 +38,24 @@ TEST_CASE("Least squares recovers exact coefficients and refuses singular system
   CHECK(least_squares({{1, 2}}, {1}).empty());  // fewer rows than unknowns
 }
 
+TEST_CASE("Least squares gives the diagonal of the inverse normal matrix", "[analysis]") {
+  // One column: b = sum(xy) / sum(x^2) = 17/14, and (X^T X)^-1 = 1/14.
+  auto fit = least_squares_fit({{1}, {2}, {3}}, {1, 2, 4});
+  REQUIRE(fit.b.size() == 1);
+  CHECK(fit.b[0] == Approx(17.0 / 14));
+  CHECK(fit.inverse_diagonal[0] == Approx(1.0 / 14));
+  // Two columns: X^T X = [[2, 1], [1, 5]], whose inverse is [[5, -1], [-1, 2]] / 9.
+  fit = least_squares_fit({{1, 0}, {0, 2}, {1, 1}}, {1, 1, 1});
+  REQUIRE(fit.inverse_diagonal.size() == 2);
+  CHECK(fit.inverse_diagonal[0] == Approx(5.0 / 9));
+  CHECK(fit.inverse_diagonal[1] == Approx(2.0 / 9));
+  // Columns of very different scales (samples against misses): the same inverse, scaled back.
+  fit = least_squares_fit({{1e6, 0}, {0, 2e-3}, {1e6, 1e-3}}, {1, 1, 1});
+  CHECK(fit.inverse_diagonal[0] == Approx(5.0 / 9 * 1e-12));
+  CHECK(fit.inverse_diagonal[1] == Approx(2.0 / 9 * 1e6));
+  CHECK(least_squares_fit({{1, 2}, {2, 4}, {3, 6}}, {1, 2, 3}).inverse_diagonal.empty());  // singular
+}
+
 TEST_CASE("The cost model prices samples per layout and misses per level from results", "[analysis]") {
   nlohmann::json results = nlohmann::json::array();
   const double ns_sample[2] = {30, 45}, ns_l1 = 4, ns_l2 = 90;
@@ -63,6 +81,11 @@ TEST_CASE("The cost model prices samples per layout and misses per level from re
   CHECK(f["fit"]["ns_per_L2_miss"].get<double>() == Approx(ns_l2).epsilon(1e-4));
   CHECK(f["fit"]["r2"].get<double>() == Approx(1.0));
   CHECK(f["fit"]["flags"].empty());
+  // An exact model: 20 results less 4 coefficients, and no error to speak of.
+  CHECK(f["fit"]["degrees_of_freedom"] == 16);
+  CHECK(f["fit"]["ns_per_L1_miss_se"].get<double>() < 1e-3);
+  CHECK(f["fit"]["ns_per_L2_miss_se"].get<double>() < 1e-3);
+  CHECK(f["layouts"]["scanline"]["ns_per_sample_se"].get<double>() < 1e-3);
   CHECK(f["layouts"]["scanline"]["ns_per_sample"].get<double>() == Approx(30).epsilon(1e-4));
   CHECK(f["layouts"]["hilbert"]["ns_per_sample"].get<double>() == Approx(45).epsilon(1e-4));
   const double share = f["layouts"]["hilbert"]["addressing_share"].get<double>() +
@@ -86,6 +109,42 @@ TEST_CASE("The cost model prices samples per layout and misses per level from re
   const auto same = cost_model(more);
   CHECK(same["fits"][0].at("observations") == 20);
   CHECK(same["fits"][0]["fit"] == f["fit"]);
+  // Noise on the times: the costs found within three standard errors, which are no longer zero. At
+  // 0.01% they are determined; at 2% (more than all the L1 misses' time) the L1 cost is not, and says so.
+  const auto with_noise = [&](double amplitude) {
+    nlohmann::json noisy = results;
+    for (size_t i = 0; i < noisy.size(); ++i) {
+      auto& t = noisy[i]["time"]["median_s"];
+      t = t.get<double>() * (1 + amplitude * (int(i * 7 % 5) - 2) / 2);
+    }
+    return noisy;
+  };
+  for (double amplitude : {1e-4, 0.02}) {
+    INFO("noise " << amplitude);
+    const nlohmann::json model = cost_model(with_noise(amplitude));
+    const auto& g = model["fits"][0]["fit"];
+    const double se1 = g["ns_per_L1_miss_se"].get<double>(), se2 = g["ns_per_L2_miss_se"].get<double>();
+    CHECK(se1 > 0);
+    CHECK(se2 > 0);
+    CHECK(std::abs(g["ns_per_L1_miss"].get<double>() - ns_l1) < 3 * se1);
+    CHECK(std::abs(g["ns_per_L2_miss"].get<double>() - ns_l2) < 3 * se2);
+    if (amplitude < 1e-3) {
+      CHECK(g["flags"].empty());
+      CHECK(se1 < 0.1 * ns_l1);
+    } else {
+      CHECK_THAT(g["flags"].dump(),
+                 Catch::Contains("undetermined ns_per_L1_miss (its standard error exceeds it)"));
+    }
+  }
+  // Times that fall as L2 misses rise: a negative cost, kept and flagged.
+  nlohmann::json falling = results;
+  for (auto& r : falling)
+    r["time"]["median_s"] = r["time"]["median_s"].get<double>() -
+                            1e-9 * 2 * ns_l2 * r["simulated"]["lru"]["L2"]["misses"].get<double>();
+  const nlohmann::json falling_model = cost_model(falling);
+  const auto& h = falling_model["fits"][0]["fit"];
+  CHECK(h["ns_per_L2_miss"].get<double>() == Approx(-ns_l2).epsilon(1e-4));
+  CHECK(h["flags"] == nlohmann::json::array({"negative ns_per_L2_miss"}));
   // Too few results: no fit, and why.
   results.erase(results.begin() + 3, results.end());
   const auto few = cost_model(results);

@@ -11,8 +11,10 @@
 //   across the results (simulated LRU misses, or measured ones where counters exist): each layout's cost
 //   of a sample (its addressing and arithmetic), this machine's cost of a miss at each level, the fit's
 //   R^2, and per layout the share of time spent on addressing (a term) and on memory (b and c terms).
-//   Negative coefficients are kept and flagged: they mean the misses explain too little of the time to
-//   be priced from these results.
+//   Each coefficient comes with its standard error (from the residuals, over the fit's degrees of
+//   freedom: results less coefficients). Negative coefficients are kept and flagged, and so are those
+//   whose standard error exceeds them: either means the misses explain too little of the time to be
+//   priced from these results.
 #pragma once
 
 #include <string>
@@ -41,6 +43,13 @@ double image_rmse(const Image& a, const Image& b);
 
 // Least squares y = X b for the columns of X (rows of equal length); empty when singular.
 std::vector<double> least_squares(const std::vector<std::vector<double>>& x, const std::vector<double>& y);
+
+// The same with the diagonal of (X^T X)^-1, which times the residual variance gives each coefficient's
+// variance; both empty when singular.
+struct LeastSquaresFit {
+  std::vector<double> b, inverse_diagonal;
+};
+LeastSquaresFit least_squares_fit(const std::vector<std::vector<double>>& x, const std::vector<double>& y);
 
 // The cost model over a report's results (see above).
 nlohmann::json cost_model(const nlohmann::json& results);

@@ -208,14 +208,21 @@ void print_analysis(const nlohmann::json& cost, const nlohmann::json& sve) {
                     f["reason"].get<std::string>().c_str());
         continue;
       }
-      std::string layouts;
+      std::string layouts, flags;
       for (const auto& [l, v] : f["layouts"].items())
         layouts += " " + l + " " + std::to_string(int(v["ns_per_sample"].get<double>())) + " ns";
-      std::printf("  %-10s %d results, R^2 %.2f, L1 miss %.1f ns, L2 miss %.1f ns, per sample:%s%s\n",
-                  f["filter"].get<std::string>().c_str(), f["observations"].get<int>(),
-                  f["fit"]["r2"].get<double>(), f["fit"]["ns_per_L1_miss"].get<double>(),
-                  f["fit"]["ns_per_L2_miss"].get<double>(), layouts.c_str(),
-                  f["fit"]["flags"].empty() ? "" : " (flagged: negative coefficients)");
+      for (const auto& flag : f["fit"]["flags"])
+        flags += (flags.empty() ? "" : "; ") + flag.get<std::string>();
+      const auto& fit = f["fit"];
+      std::printf(
+          "  %-10s %d results (%d degrees of freedom), R^2 %.2f, L1 miss %.1f +- %.1f ns, L2 miss %.1f +- "
+          "%.1f "
+          "ns, per sample:%s%s%s\n",
+          f["filter"].get<std::string>().c_str(), f["observations"].get<int>(),
+          fit["degrees_of_freedom"].get<int>(), fit["r2"].get<double>(), fit["ns_per_L1_miss"].get<double>(),
+          fit["ns_per_L1_miss_se"].get<double>(), fit["ns_per_L2_miss"].get<double>(),
+          fit["ns_per_L2_miss_se"].get<double>(), layouts.c_str(),
+          flags.empty() ? "" : "\n             flagged: ", flags.c_str());
     }
   }
   if (sve.is_object() && !sve["simulator"]["rows"].empty()) {
