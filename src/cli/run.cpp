@@ -214,15 +214,18 @@ void print_analysis(const nlohmann::json& cost, const nlohmann::json& sve) {
       for (const auto& flag : f["fit"]["flags"])
         flags += (flags.empty() ? "" : "; ") + flag.get<std::string>();
       const auto& fit = f["fit"];
+      const auto priced = [&](const char* key) {
+        char text[64];
+        std::snprintf(text, sizeof text, "%.1f +- %.1f ns", fit[key].get<double>(),
+                      fit[std::string(key) + "_se"].get<double>());
+        return std::string(text);
+      };
       std::printf(
-          "  %-10s %d results (%d degrees of freedom), R^2 %.2f, L1 miss %.1f +- %.1f ns, L2 miss %.1f +- "
-          "%.1f "
-          "ns, per sample:%s%s%s\n",
+          "  %-10s %d results (%d degrees of freedom), R^2 %.2f, L1 miss %s, L2 miss %s, per sample:%s\n",
           f["filter"].get<std::string>().c_str(), f["observations"].get<int>(),
-          fit["degrees_of_freedom"].get<int>(), fit["r2"].get<double>(), fit["ns_per_L1_miss"].get<double>(),
-          fit["ns_per_L1_miss_se"].get<double>(), fit["ns_per_L2_miss"].get<double>(),
-          fit["ns_per_L2_miss_se"].get<double>(), layouts.c_str(),
-          flags.empty() ? "" : "\n             flagged: ", flags.c_str());
+          fit["degrees_of_freedom"].get<int>(), fit["r2"].get<double>(), priced("ns_per_L1_miss").c_str(),
+          priced("ns_per_L2_miss").c_str(), layouts.c_str());
+      if (!flags.empty()) std::printf("             flagged: %s\n", flags.c_str());
     }
   }
   if (sve.is_object() && !sve["simulator"]["rows"].empty()) {
