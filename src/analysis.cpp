@@ -149,10 +149,6 @@ nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
             {"rows", renderer}}}};
 }
 
-std::vector<double> least_squares(const std::vector<std::vector<double>>& x, const std::vector<double>& y) {
-  return least_squares_fit(x, y).b;
-}
-
 LeastSquaresFit least_squares_fit(const std::vector<std::vector<double>>& x, const std::vector<double>& y) {
   const size_t n = x.size(), k = n ? x[0].size() : 0;
   if (n < k || k == 0) return {};

@@ -28,14 +28,14 @@ TEST_CASE("Least squares recovers exact coefficients and refuses singular system
     x.push_back({s, l1, l2});
     y.push_back(2e-8 * s + 5e-9 * l1 + 8e-8 * l2);  // 20 ns/sample, 5 ns/L1 miss, 80 ns/L2 miss
   }
-  const auto b = least_squares(x, y);
+  const auto b = least_squares_fit(x, y).b;
   REQUIRE(b.size() == 3);
   CHECK(b[0] == Approx(2e-8).epsilon(1e-6));
   CHECK(b[1] == Approx(5e-9).epsilon(1e-6));
   CHECK(b[2] == Approx(8e-8).epsilon(1e-6));
   for (auto& row : x) row[2] = 2 * row[1];  // collinear
-  CHECK(least_squares(x, y).empty());
-  CHECK(least_squares({{1, 2}}, {1}).empty());  // fewer rows than unknowns
+  CHECK(least_squares_fit(x, y).b.empty());
+  CHECK(least_squares_fit({{1, 2}}, {1}).b.empty());  // fewer rows than unknowns
 }
 
 TEST_CASE("Least squares gives the diagonal of the inverse normal matrix", "[analysis]") {

@@ -41,11 +41,8 @@ nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o);
 // RMSE of two RGBA images of equal size, channels scaled to [0, 1]. Throws InputError on a size mismatch.
 double image_rmse(const Image& a, const Image& b);
 
-// Least squares y = X b for the columns of X (rows of equal length); empty when singular.
-std::vector<double> least_squares(const std::vector<std::vector<double>>& x, const std::vector<double>& y);
-
-// The same with the diagonal of (X^T X)^-1, which times the residual variance gives each coefficient's
-// variance; both empty when singular.
+// Least squares y = X b for the columns of X (rows of equal length), with the diagonal of (X^T X)^-1,
+// which times the residual variance gives each coefficient's variance; both empty when singular.
 struct LeastSquaresFit {
   std::vector<double> b, inverse_diagonal;
 };
