@@ -21,22 +21,31 @@ std::vector<LevelSpec> specs(std::initializer_list<const char*> texts) {
   return out;
 }
 
+// The fast hierarchy against the reference, with the miss classification as `o` asks and, where it asks
+// for it, without it too: the two take different paths (without it the top level's hits and an ordered
+// hierarchy's misses stay off the classifying path), and both must count what the reference counts.
 void check_equal(const std::vector<LevelSpec>& levels, HierarchyOptions o, const std::vector<Access>& trace,
                  const std::string& what) {
-  Hierarchy fast(levels, o);
   reference::Hierarchy ref(levels, o);
-  replay(fast, trace);
   replay(ref, trace);
-  for (size_t i = 0; i < levels.size(); ++i) {
-    const LevelStats f = fast.stats(i), r = ref.result(i);
-    INFO(what << " level " << levels[i].name << " (" << to_string(levels[i]) << ") "
-              << inclusion_name(o.inclusion) << ": accesses " << f.accesses << "/" << r.accesses << " misses "
-              << f.misses << "/" << r.misses << " evictions " << f.evictions << "/" << r.evictions
-              << " writebacks " << f.writebacks << "/" << r.writebacks << " conflict " << f.conflict << "/"
-              << r.conflict);
-    CHECK(f == r);
-    CHECK(f.hits + f.misses == f.accesses);
-    if (o.classify_misses) CHECK(f.compulsory + f.capacity + f.conflict == f.misses);
+  for (bool classify : {o.classify_misses, false}) {
+    HierarchyOptions fo = o;
+    fo.classify_misses = classify;
+    Hierarchy fast(levels, fo);
+    replay(fast, trace);
+    for (size_t i = 0; i < levels.size(); ++i) {
+      LevelStats f = fast.stats(i), r = ref.result(i);
+      if (!classify) r.compulsory = r.capacity = r.conflict = 0;
+      INFO(what << " level " << levels[i].name << " (" << to_string(levels[i]) << ") "
+                << inclusion_name(o.inclusion) << (classify ? "" : ", unclassified") << ": accesses "
+                << f.accesses << "/" << r.accesses << " misses " << f.misses << "/" << r.misses
+                << " evictions " << f.evictions << "/" << r.evictions << " writebacks " << f.writebacks << "/"
+                << r.writebacks << " conflict " << f.conflict << "/" << r.conflict);
+      CHECK(f == r);
+      CHECK(f.hits + f.misses == f.accesses);
+      if (classify) CHECK(f.compulsory + f.capacity + f.conflict == f.misses);
+    }
+    if (!o.classify_misses) break;
   }
 }
 

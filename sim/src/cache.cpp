@@ -161,17 +161,8 @@ uint32_t CacheLevel::victim_way(uint64_t set) {
 bool CacheLevel::lookup_deeper(uint64_t set, uint64_t line, bool write) {
   const int found = find_way(set, line);
   if (found < 0) return false;
-  const uint32_t p = uint32_t(found);
-  uint64_t* t = &tags_[set * ways_];
-  uint32_t bits = dirty_bits_[set];
-  if (spec_.policy == Policy::lru) {
-    insert_first(t, p, line);
-    if (bits) bits = move_bit_to_front(bits, p);
-    if (write) bits |= 1;
-  } else if (write) {
-    bits |= uint32_t{1} << p;
-  }
-  dirty_bits_[set] = bits;
+  move_to_front(&tags_[set * ways_], &dirty_bits_[set], uint32_t(found), line, spec_.policy == Policy::lru,
+                write);
   return true;
 }
 

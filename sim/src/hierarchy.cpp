@@ -256,6 +256,8 @@ Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
   }
   stats_.resize(levels_.size());
   top_shift_ = levels_.front().line_shift();
+  fused_ = options_.inclusion == Inclusion::non_inclusive && classifiers_.empty() &&
+           std::all_of(levels_.begin(), levels_.end(), [](const CacheLevel& l) { return l.ordered_; });
 }
 
 uint64_t Hierarchy::state_bytes(const std::vector<LevelSpec>& levels) {
@@ -442,6 +444,10 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
     any_new = true;
     const uint64_t set = Pow2 ? (line & mask) : line % sets;
     if (CacheLevel::hit_first_two(tags + set * ways, dirty_bits + set, line, ways, Lru, false)) continue;
+    if (fused_) {
+      top_deeper(line, false);
+      continue;
+    }
     if (top.lookup_deeper(set, line, false)) continue;
     ++stats_[0].misses;
     last_line_ = last;
@@ -521,6 +527,28 @@ void Hierarchy::top_missed(uint64_t top_line, bool write) {
   if (levels_.size() > 1) demand(1, top_line << top_shift_, false);
   const CacheLevel::Victim v = levels_[0].fill(top_line, write);
   if (v.valid) evicted(0, v);
+}
+
+void Hierarchy::top_deeper(uint64_t top_line, bool write) {
+  CacheLevel::Victim v;
+  if (levels_[0].deeper_or_fill_ordered(top_line, write, &v)) return;
+  ++stats_[0].misses;
+  if (levels_.size() > 1) demand_fused(1, top_line << top_shift_);
+  if (v.valid) evicted_fused(0, v);
+}
+
+void Hierarchy::demand_fused(size_t level, uint64_t address) {
+  CacheLevel& cache = levels_[level];
+  LevelStats& s = stats_[level];
+  ++s.accesses;
+  CacheLevel::Victim v;
+  if (cache.lookup_or_fill_ordered(address >> cache.line_shift(), false, &v)) {
+    ++s.hits;
+    return;
+  }
+  ++s.misses;
+  if (level + 1 < levels_.size()) demand_fused(level + 1, address);
+  if (v.valid) evicted_fused(level, v);
 }
 
 void Hierarchy::evicted(size_t level, const CacheLevel::Victim& v) {

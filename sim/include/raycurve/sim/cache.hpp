@@ -84,6 +84,35 @@ class CacheLevel {
     return true;
   }
 
+  // lookup() of an ordered level (lru or fifo up to 16 ways), and where it misses fill() into the same
+  // set, the victim (valid or not) in *victim: one pass over the set where the two would take two. Only
+  // where nothing may happen between the miss and the fill (a non-inclusive level: the levels below never
+  // touch this one).
+  bool lookup_or_fill_ordered(uint64_t line, bool write, Victim* victim) {
+    return first_two_ordered(line, write) || deeper_or_fill_ordered(line, write, victim);
+  }
+  // The two halves of lookup_or_fill_ordered(): the hit on the set's first two entries, and the rest.
+  bool first_two_ordered(uint64_t line, bool write) {
+    const uint64_t set = set_of(line);
+    return hit_first_two(&tags_[set * ways_], &dirty_bits_[set], line, ways_, spec_.policy == Policy::lru,
+                         write);
+  }
+  bool deeper_or_fill_ordered(uint64_t line, bool write, Victim* victim) {
+    const uint64_t set = set_of(line);
+    uint64_t* t = &tags_[set * ways_];
+    uint32_t* bits = &dirty_bits_[set];
+    const int found = find_way(set, line);
+    if (found >= 0) {
+      move_to_front(t, bits, uint32_t(found), line, spec_.policy == Policy::lru, write);
+      return true;
+    }
+    const uint32_t last = ways_ - 1, b = *bits;
+    *victim = {t[last] != kInvalid, t[last], ((b >> last) & 1) != 0};
+    insert_first(t, last, line);
+    *bits = ((b << 1) & ((uint32_t{2} << last) - 1)) | (write ? 1 : 0);
+    return false;
+  }
+
   // Inserts a line that is not present, evicting if the set is full.
   Victim fill(uint64_t line, bool dirty);
   // Removes a line if present; returns whether it was, and its dirty bit.
@@ -140,6 +169,20 @@ class CacheLevel {
   }
   // An ordered set's search past its first two entries, and the move to the front (lru).
   bool lookup_deeper(uint64_t set, uint64_t line, bool write);
+  // An ordered set's hit on the entry at p: under lru it moves to the front with its dirty bit; a write
+  // sets that bit.
+  static void move_to_front(uint64_t* t, uint32_t* dirty_bits, uint32_t p, uint64_t line, bool lru,
+                            bool write) {
+    uint32_t bits = *dirty_bits;
+    if (lru) {
+      insert_first(t, p, line);
+      if (bits) bits = move_bit_to_front(bits, p);
+      if (write) bits |= 1;
+    } else if (write) {
+      bits |= uint32_t{1} << p;
+    }
+    *dirty_bits = bits;
+  }
   // Way-indexed representations (stamped lru and fifo, plru, random) after a hit on `way`.
   void touch(uint64_t set, uint32_t way) {
     if (mru_[set] != way) {

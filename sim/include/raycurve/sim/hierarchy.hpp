@@ -190,6 +190,10 @@ class Hierarchy final : public AccessSink {
       ++top_accesses_;
       last_line_ = line;
       last_dirty_ = write;
+      if (fused_) {
+        if (!levels_[0].first_two_ordered(line, write)) top_deeper(line, write);
+        return;
+      }
       if (levels_[0].lookup(line, write)) [[likely]]
         return;
       ++stats_[0].misses;
@@ -209,6 +213,18 @@ class Hierarchy final : public AccessSink {
   void reads_picked(const uint64_t* addresses, size_t n, uint32_t size);
   // After a miss in the top level (counted): the levels below, then the fill.
   void top_missed(uint64_t top_line, bool write);
+  // Where fused_: the top level's access past its set's first two entries, and on a miss the levels
+  // below and the fill. Each level's search and fill share one pass over its set (the fill first, which
+  // is exact when non-inclusive: the levels below never touch the ones above), and the victims go down
+  // after the levels below have been accessed, as in demand().
+  void top_deeper(uint64_t top_line, bool write);
+  void demand_fused(size_t level, uint64_t byte_address);
+  void evicted_fused(size_t level, const CacheLevel::Victim& v) {
+    if (v.dirty)
+      evicted(level, v);
+    else
+      ++stats_[level].evictions;  // all evicted() does with a clean victim, non-inclusive
+  }
   // Demand access of a line (in level `level`'s own line units) that missed everywhere above.
   bool demand(size_t level, uint64_t byte_address, bool write);
   void demand_exclusive(uint64_t byte_address, bool write);
@@ -227,6 +243,9 @@ class Hierarchy final : public AccessSink {
   uint64_t top_accesses_ = 0;  // top-level accesses counted on the inline paths
   uint64_t last_line_ = CacheLevel::kInvalid;
   bool last_dirty_ = false;
+  // Non-inclusive, every level ordered (lru or fifo up to 16 ways) and no classification: the misses
+  // take top_deeper().
+  bool fused_ = false;
 };
 
 }  // namespace raycurve::sim
