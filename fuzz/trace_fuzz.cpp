@@ -2,7 +2,8 @@
 // hierarchy: malformed content must raise TraceError naming the line or offset, and any accepted trace,
 // addresses near 2^64 included, must simulate without a fault. The same bytes are also parsed in pieces,
 // as the streaming reader meets them at its block boundaries (cut where bits 2-7 of the first input byte
-// say): the accesses, or the refusal, must be the same.
+// say): the accesses, or the refusal, must be the same. An lru hierarchy fed the accepted trace with miss
+// classification and without it (which takes other paths) must count the same.
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -62,12 +63,28 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   HierarchyOptions o;
   o.inclusion = Inclusion(data[0] >> 1 & 1 ? 1 : 0);
   Hierarchy h({parse_level_spec("L1=1K:2:16:plru"), parse_level_spec("L2=4K:4:32")}, o);
+  // The same lru hierarchy with and without miss classification: without it a non-inclusive one takes
+  // the inline paths (hits in a loop, each level's miss and fill in one pass), with it the general one.
+  // Both must count alike.
+  const std::vector<LevelSpec> lru = {parse_level_spec("L1=512:2:16"), parse_level_spec("L2=2K:4:32")};
+  Hierarchy classified(lru, o);
+  HierarchyOptions plain = o;
+  plain.classify_misses = false;
+  Hierarchy unclassified(lru, plain);
   LruSweep sweep(parse_sweep("sizes=256..1K,ways=1,2,line=16"));
   const uint64_t data_accesses = replay(sweep, trace);
   for (const Access& a : trace) {
     if (a.kind == AccessKind::instruction) continue;
-    h.access(a.address, a.size, a.kind == AccessKind::write);
+    const bool write = a.kind == AccessKind::write;
+    h.access(a.address, a.size, write);
+    classified.access(a.address, a.size, write);
+    unclassified.access(a.address, a.size, write);
   }
   if (h.stats(0).accesses < h.stats(0).misses || data_accesses > trace.size()) __builtin_trap();
+  for (size_t l = 0; l < lru.size(); ++l) {
+    LevelStats c = classified.stats(l);
+    c.compulsory = c.capacity = c.conflict = 0;
+    if (!(c == unclassified.stats(l))) __builtin_trap();
+  }
   return 0;
 }
