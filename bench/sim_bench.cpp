@@ -12,7 +12,8 @@
 //   hierarchy/<policy>[/scattered]  raycurve::sim, L1=48K:12:64 + L2=1M:8:64, no miss classification
 //   hierarchy/lru/batches       the same fed through AccessSink::reads in batches of 256, as the renderer's
 //                               traced loads feed it
-//   hierarchy/lru_classified    the same with the compulsory/capacity/conflict breakdown
+//   hierarchy/lru_classified[/batches|/rendered/batches]  the same with the compulsory/capacity/conflict
+//                               breakdown
 //   sweep/thesis                the thesis sweep (sizes 1K..512K x ways 1,2,4, 16-byte lines), one pass
 //   sweep/thesis_8_sizes        the same for 1K..128K: the issue counts the thesis sweep as 8 sizes x 3
 //                               associativities, where 1K..512K is 10 sizes
@@ -556,6 +557,12 @@ BENCHMARK_CAPTURE(hierarchy, random, "random", false, Trace::image, false)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(hierarchy, classified, "lru", true, Trace::image, false)
     ->Name("hierarchy/lru_classified")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, classified_batches, "lru", true, Trace::image, true)
+    ->Name("hierarchy/lru_classified/batches")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, classified_rendered_batches, "lru", true, Trace::rendered, true)
+    ->Name("hierarchy/lru_classified/rendered/batches")
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(plain_lru, scattered, Trace::scattered)
     ->Name("plain_c/lru/scattered")

@@ -4,6 +4,7 @@
 #include <bit>
 #include <numeric>
 #include <set>
+#include <type_traits>
 
 #include "raycurve/sim/error.hpp"
 
@@ -320,7 +321,7 @@ void Hierarchy::reads(const uint64_t* addresses, size_t n, uint32_t size) {
   }
   if (options_.sample_every != 1) {
     reads_sampled(addresses, n, size);
-  } else if (!top.ordered_ || !classifiers_.empty()) {
+  } else if (!top.ordered_) {
     for (size_t i = 0; i < n; ++i) access(addresses[i], size, false);
   } else {
     reads_ordered_any(addresses, n, size);
@@ -328,22 +329,30 @@ void Hierarchy::reads(const uint64_t* addresses, size_t n, uint32_t size) {
 }
 
 void Hierarchy::reads_picked(const uint64_t* addresses, size_t n, uint32_t size) {
-  if (levels_[0].ordered_ && classifiers_.empty()) {
+  if (levels_[0].ordered_) {
     reads_ordered_any(addresses, n, size);
     return;
   }
-  // Miss classification, or a top level whose sets are not kept in order: one at a time, each read being
-  // one sampled line.
+  // A top level whose sets are not kept in order: one at a time, each read being one sampled line.
   for (size_t i = 0; i < n; ++i) access_top_line(addresses[i] >> top_shift_, false);
 }
 
 void Hierarchy::reads_ordered_any(const uint64_t* addresses, size_t n, uint32_t size) {
   const CacheLevel& top = levels_[0];
   const bool lru = top.spec_.policy == Policy::lru;
-  if (top.sets_pow2_)
-    lru ? reads_ordered<true, true>(addresses, n, size) : reads_ordered<true, false>(addresses, n, size);
+  const auto run = [&](auto classify) {
+    constexpr bool C = decltype(classify)::value;
+    if (top.sets_pow2_)
+      lru ? reads_ordered<true, true, C>(addresses, n, size)
+          : reads_ordered<true, false, C>(addresses, n, size);
+    else
+      lru ? reads_ordered<false, true, C>(addresses, n, size)
+          : reads_ordered<false, false, C>(addresses, n, size);
+  };
+  if (classifiers_.empty())
+    run(std::false_type{});
   else
-    lru ? reads_ordered<false, true>(addresses, n, size) : reads_ordered<false, false>(addresses, n, size);
+    run(std::true_type{});
 }
 
 void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size) {
@@ -416,7 +425,7 @@ void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size
   reads_picked(kept, k, size);
 }
 
-template <bool Pow2, bool Lru>
+template <bool Pow2, bool Lru, bool Classify>
 void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size) {
   CacheLevel& top = levels_[0];
   const unsigned shift = top_shift_;
@@ -443,12 +452,19 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
     last = line;
     any_new = true;
     const uint64_t set = Pow2 ? (line & mask) : line % sets;
-    if (CacheLevel::hit_first_two(tags + set * ways, dirty_bits + set, line, ways, Lru, false)) continue;
-    if (fused_) {
+    // With classification the top level's classifier sees each line that is not a repeat, hit or miss,
+    // before the levels below (as demand() has it); it is independent of them and of the real caches.
+    if (CacheLevel::hit_first_two(tags + set * ways, dirty_bits + set, line, ways, Lru, false)) {
+      if (Classify) classify(0, line, true);
+      continue;
+    }
+    if (!Classify && fused_) {
       top_deeper(line, false);
       continue;
     }
-    if (top.lookup_deeper(set, line, false)) continue;
+    const bool hit = top.lookup_deeper(set, line, false);
+    if (Classify) classify(0, line, hit);
+    if (hit) continue;
     ++stats_[0].misses;
     last_line_ = last;
     top_missed(line, false);

@@ -153,8 +153,9 @@ class Hierarchy final : public AccessSink {
       if (line == last) break;
     }
   }
-  // The top level's hits stay in one loop with its state in registers; anything else (misses, lines past
-  // the first of an access, classification, way-indexed policies) takes the path of access(). Under set
+  // The top level's hits stay in one loop with its state in registers (its miss classification too, where
+  // asked for); anything else (misses, lines past the first of an access, way-indexed policies) takes the
+  // path of access(). Under set
   // sampling the sampled reads are picked first (eight at a time where the top level has up to 512 sets).
   void reads(const uint64_t* addresses, size_t n, uint32_t size) override;
   void read(uint64_t address, uint32_t size = 1) { access(address, size, false); }
@@ -203,8 +204,9 @@ class Hierarchy final : public AccessSink {
     access_line_slow(line, write);
   }
   void access_line_slow(uint64_t top_line, bool write);
-  // reads() where the top level keeps its sets in order, for its kind of set count and policy.
-  template <bool Pow2, bool Lru>
+  // reads() where the top level keeps its sets in order, for its kind of set count and policy, with or
+  // without miss classification.
+  template <bool Pow2, bool Lru, bool Classify>
   void reads_ordered(const uint64_t* addresses, size_t n, uint32_t size);
   void reads_ordered_any(const uint64_t* addresses, size_t n, uint32_t size);
   // reads() under set sampling: the reads whose line is sampled go on to reads_picked, in order.
