@@ -168,18 +168,8 @@ bool CacheLevel::lookup_deeper(uint64_t set, uint64_t line, bool write) {
 
 CacheLevel::Victim CacheLevel::fill(uint64_t line, bool dirty) {
   const uint64_t set = set_of(line);
+  if (ordered_) return fill_ordered(&tags_[set * ways_], &dirty_bits_[set], ways_, line, dirty);
   Victim v;
-  if (ordered_) {
-    // The last entry goes (an empty one while the set is not full); the rest move down by one.
-    uint64_t* t = &tags_[set * ways_];
-    const uint32_t last = ways_ - 1;
-    uint32_t bits = dirty_bits_[set];
-    if (t[last] != kInvalid) v = {true, t[last], ((bits >> last) & 1) != 0};
-    insert_first(t, last, line);
-    bits = (bits << 1) & ((uint32_t{2} << last) - 1);
-    dirty_bits_[set] = bits | (dirty ? 1 : 0);
-    return v;
-  }
   const uint32_t w = victim_way(set);
   const uint64_t i = set * ways_ + w;
   if (tags_[i] != kInvalid) v = {true, tags_[i], dirty_[i] != 0};

@@ -106,10 +106,7 @@ class CacheLevel {
       move_to_front(t, bits, uint32_t(found), line, spec_.policy == Policy::lru, write);
       return true;
     }
-    const uint32_t last = ways_ - 1, b = *bits;
-    *victim = {t[last] != kInvalid, t[last], ((b >> last) & 1) != 0};
-    insert_first(t, last, line);
-    *bits = ((b << 1) & ((uint32_t{2} << last) - 1)) | (write ? 1 : 0);
+    *victim = fill_ordered(t, bits, ways_, line, write);
     return false;
   }
 
@@ -225,6 +222,16 @@ class CacheLevel {
     for (uint32_t i = p; i > 0; --i) t[i] = t[i - 1];
     t[0] = line;
 #endif
+  }
+  // An ordered set's fill: the last entry goes (an empty one while the set is not full), the rest move
+  // down by one, and the line goes first with its dirty bit.
+  static Victim fill_ordered(uint64_t* t, uint32_t* dirty_bits, uint32_t ways, uint64_t line, bool dirty) {
+    const uint32_t last = ways - 1, bits = *dirty_bits;
+    Victim v;
+    if (t[last] != kInvalid) v = {true, t[last], ((bits >> last) & 1) != 0};
+    insert_first(t, last, line);
+    *dirty_bits = ((bits << 1) & ((uint32_t{2} << last) - 1)) | (dirty ? 1 : 0);
+    return v;
   }
   // Dirty bits of an ordered set after the entry at p moved to the front.
   static uint32_t move_bit_to_front(uint32_t bits, uint32_t p) {

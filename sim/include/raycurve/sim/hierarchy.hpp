@@ -155,8 +155,8 @@ class Hierarchy final : public AccessSink {
   }
   // The top level's hits stay in one loop with its state in registers (its miss classification too, where
   // asked for); anything else (misses, lines past the first of an access, way-indexed policies) takes the
-  // path of access(). Under set
-  // sampling the sampled reads are picked first (eight at a time where the top level has up to 512 sets).
+  // path of access(). Under set sampling the sampled reads are picked first (eight at a time where the top
+  // level has up to 512 sets).
   void reads(const uint64_t* addresses, size_t n, uint32_t size) override;
   void read(uint64_t address, uint32_t size = 1) { access(address, size, false); }
   void write(uint64_t address, uint32_t size = 1) { access(address, size, true); }
