@@ -104,6 +104,62 @@ TEST_CASE("Two- and three-level hierarchies equal the reference in every inclusi
       }
 }
 
+// Runs of thousands of hits over a working set that fits the caches, then a burst of new lines with
+// revisits of the working set: the classification of each revisit's miss depends on the fully
+// associative shadow's exact order after the hits, which the hierarchy gives it in arrears (each line's
+// last occurrence among the hits before the next miss, oldest first). The working set holds lines 1024
+// apart, which share a slot of the table that finds those last occurrences.
+TEST_CASE("Miss classification is exact after long runs of hits and lines that share a slot", "[sim]") {
+  raycurve::SplitMix64 r(7);
+  std::vector<uint64_t> working;
+  for (uint64_t j = 0; j < 6; ++j)
+    for (uint64_t i = 0; i < 64; ++i) working.push_back(i + 1024 * j);  // 6 lines in each of 64 sets
+  std::vector<Access> trace;
+  uint64_t fresh = 1 << 20;
+  for (int round = 0; round < 12; ++round) {
+    const uint64_t hits = 2000 + r.below(7000);  // past the 4096 held back before a pass, in some rounds
+    for (uint64_t k = 0; k < hits; ++k)
+      trace.push_back(
+          {working[r.below(working.size())] * 64, 4, r.below(9) == 0 ? AccessKind::write : AccessKind::read});
+    const uint64_t burst = 40 + r.below(220);
+    for (uint64_t k = 0; k < burst; ++k) {
+      trace.push_back({fresh++ * 64 + 8, 8, AccessKind::read});
+      if (r.below(2) == 0) trace.push_back({working[r.below(working.size())] * 64, 4, AccessKind::read});
+    }
+  }
+  for (const auto& h : {specs({"L1=32K:8:64"}), specs({"L1=32K:8:64", "L2=64K:16:64"}),
+                        specs({"L1=16K:4:64:fifo", "L2=48K:12:64"})})
+    for (Inclusion inc : {Inclusion::non_inclusive, Inclusion::inclusive, Inclusion::exclusive}) {
+      HierarchyOptions o;
+      o.inclusion = inc;
+      check_equal(h, o, trace, "hit runs");
+      // Fed in batches too, where the top level's hits come from the batch loop.
+      reference::Hierarchy ref(h, o);
+      replay(ref, trace);
+      Hierarchy fast(h, o);
+      std::vector<uint64_t> reads;
+      for (const Access& a : trace) {
+        if (a.kind == AccessKind::read && a.size == 4) {
+          reads.push_back(a.address);
+          continue;
+        }
+        fast.reads(reads.data(), reads.size(), 4);
+        reads.clear();
+        fast.access(a.address, a.size, a.kind == AccessKind::write);
+      }
+      fast.reads(reads.data(), reads.size(), 4);
+      for (size_t i = 0; i < h.size(); ++i) {
+        INFO(to_string(h[i]) << " " << inclusion_name(inc) << " in batches");
+        CHECK(fast.stats(i) == ref.result(i));
+      }
+    }
+  // The counts are not all one kind: the test would not see a wrong order otherwise.
+  Hierarchy one(specs({"L1=32K:8:64"}));
+  replay(one, trace);
+  CHECK(one.stats(0).capacity > 100);
+  CHECK(one.stats(0).conflict > 100);
+}
+
 namespace {
 
 // Reads in batches (AccessSink::reads), with the writes of the trace between them one at a time.

@@ -169,10 +169,57 @@ class FullyAssociativeLru {
 
 }  // namespace
 
+// A level's miss classification. The shadow's hit or miss matters only at the level's misses, so the
+// hits are not given to it one by one: their lines wait in `pending` until the next miss (or until it is
+// full), which then gives the shadow each line's last occurrence among them, oldest first. That leaves the
+// shadow as every hit would have: a fully associative LRU cache's contents and order after a run of
+// accesses depend only on the order of the lines' last accesses in it. In ray traces a run between two
+// misses repeats few lines (the real render's: 2.6% distinct among 1000 accesses), so most hits cost a
+// store here and one look into `latest`.
 struct Hierarchy::Classifier {
   explicit Classifier(uint64_t lines) : shadow(lines) {}
+  void defer(uint64_t line) {
+    pending[count++] = line;
+    if (count == kPending) [[unlikely]]
+      settle();
+  }
+  // The shadow's access for a miss, after the hits before it.
+  bool miss(uint64_t line) {
+    settle();
+    return shadow.access(line);
+  }
+  void settle() {
+    // From the newest back, each line's last occurrence is kept, packed towards the end of `pending`
+    // (the entry written is never below the one read). `latest` remembers the lines kept in this pass, one
+    // per slot: where two share a slot a line may be kept twice, which leaves the shadow as it would be with
+    // the last occurrence alone (it is applied after the earlier one).
+    if (count <= 4) {  // too few to look for repeats (a run of misses, as scattered rays make)
+      for (size_t i = 0; i < count; ++i) shadow.access(pending[i]);
+      count = 0;
+      return;
+    }
+    ++pass;
+    size_t kept = kPending;
+    for (size_t i = count; i-- > 0;) {
+      const uint64_t line = pending[i];
+      Latest& l = latest[line & (kLatest - 1)];
+      if (l.line == line && l.pass == pass) continue;
+      l = {line, pass};
+      pending[--kept] = line;
+    }
+    for (size_t i = kept; i < kPending; ++i) shadow.access(pending[i]);  // oldest first
+    count = 0;
+  }
+  static constexpr size_t kPending = 4096, kLatest = 1024;
+  struct Latest {
+    uint64_t line = CacheLevel::kInvalid, pass = 0;
+  };
   LineSet seen;
   FullyAssociativeLru shadow;
+  size_t count = 0;
+  uint64_t pass = 0;
+  uint64_t pending[kPending];
+  Latest latest[kLatest];
 };
 
 const char* inclusion_name(Inclusion i) noexcept {
@@ -297,13 +344,17 @@ LevelStats Hierarchy::stats(size_t level) const {
 
 void Hierarchy::classify(size_t level, uint64_t line, bool hit) {
   Classifier& c = *classifiers_[level];
-  const bool shadow_hit = c.shadow.access(line);
   // Only the top level's lines all arrive by a demand miss (a level below may be given a line by a
   // write-back or, exclusive, a victim, and then first see it demanded as a hit): there a line is first
   // seen at a miss that the shadow misses too, and `seen` need only learn lines then. This keeps the
   // large set of every line seen out of the top level's hit path.
-  const bool fresh = level == 0 ? (!hit && !shadow_hit && c.seen.insert(line)) : c.seen.insert(line);
-  if (hit) return;
+  if (hit) {
+    if (level != 0) c.seen.insert(line);
+    c.defer(line);
+    return;
+  }
+  const bool shadow_hit = c.miss(line);
+  const bool fresh = level == 0 ? !shadow_hit && c.seen.insert(line) : c.seen.insert(line);
   LevelStats& s = stats_[level];
   if (fresh)
     ++s.compulsory;
