@@ -484,6 +484,7 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
   uint32_t* const dirty_bits = top.dirty_bits_.data();
   const uint64_t sets = top.sets_, mask = top.set_mask_;
   const uint32_t ways = top.ways_;
+  Classifier* const classifier = Classify ? classifiers_[0].get() : nullptr;
   uint64_t last = last_line_, count = 0;
   bool any_new = false;
   for (size_t i = 0; i < n; ++i) {
@@ -506,7 +507,7 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
     // With classification the top level's classifier sees each line that is not a repeat, hit or miss,
     // before the levels below (as demand() has it); it is independent of them and of the real caches.
     if (CacheLevel::hit_first_two(tags + set * ways, dirty_bits + set, line, ways, Lru, false)) {
-      if (Classify) classify(0, line, true);
+      if constexpr (Classify) classifier->defer(line);  // all classify() does with a top-level hit
       continue;
     }
     if (!Classify && fused_) {
