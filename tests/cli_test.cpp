@@ -309,18 +309,24 @@ TEST_CASE("run --cache overrides a level and says so of one no larger than the l
           "--samples 150 --out " +
           report.string());
   REQUIRE(r.status == 0);
-  const std::string note =
-      "L9: 1K, no larger than L2 above it (256K); simulated as given, seeing only what L2 misses";
-  CHECK(r.out.find("  " + note + "\n") != std::string::npos);
   const auto j = nlohmann::json::parse(slurp(report));
   for (const char* policy : {"lru", "plru"}) {
     INFO(policy);
     const auto& h = j.at("context").at("simulated_hierarchy").at(policy);
     const std::string p = policy;
-    const auto& levels = h.at("levels");  // L1 as this machine has it, then the two overrides
-    REQUIRE(levels.size() >= 2);
-    CHECK(levels[levels.size() - 2] == "L2=256K:8:64:" + p);
+    // This machine's levels with L2 replaced (an L3 where it has one stays below it), then L9 appended.
+    std::vector<std::string> levels;
+    for (const auto& l : h.at("levels")) levels.push_back(l.get<std::string>());
+    REQUIRE(levels.size() >= 3);
+    CHECK(levels[1] == "L2=256K:8:64:" + p);
     CHECK(levels.back() == "L9=1K:1:64:" + p);
+    // The note names the level just above L9: L2 here where the machine has no L3 hwloc finds plausible.
+    const std::string above = levels[levels.size() - 2];
+    const std::string name = above.substr(0, above.find('=')),
+                      size = above.substr(above.find('=') + 1, above.find(':') - above.find('=') - 1);
+    const std::string note = "L9: 1K, no larger than " + name + " above it (" + size +
+                             "); simulated as given, seeing only what " + name + " misses";
+    CHECK(r.out.find("  " + note + "\n") != std::string::npos);
     const auto& notes = h.at("notes");
     CHECK(std::find(notes.begin(), notes.end(), note) != notes.end());
   }
