@@ -211,6 +211,8 @@ TEST_CASE("Batched reads equal one access at a time in every configuration", "[s
       // Top levels of 12 sets, not a power of two, in each order the batch loop keeps.
       specs({"L1=3K:4:64", "L2=24K:8:64"}),
       specs({"L1=1536:2:64:fifo", "L2=12K:4:64"}),
+      // 512 sets: the sampled sets' bits fill eight words, which a register of four does not hold.
+      specs({"L1=32K:1:64", "L2=256K:8:64"}),
   };
   for (const auto& h : hierarchies)
     for (Inclusion inc : {Inclusion::non_inclusive, Inclusion::inclusive, Inclusion::exclusive}) {
@@ -232,6 +234,30 @@ TEST_CASE("Batched reads equal one access at a time in every configuration", "[s
               CHECK(batched.stats(i) == one.stats(i));
             }
           }
+    }
+}
+
+TEST_CASE("Sampled batches of one-line reads equal one access at a time up to 512 sets", "[sim]") {
+  // Reads that never straddle a line, so that the batch path picks the sampled ones a register at a time
+  // throughout (the chosen sets' bits in one to eight words), over every set of each top level.
+  std::vector<Access> trace;
+  raycurve::SplitMix64 r(11);
+  for (int i = 0; i < 60000; ++i)
+    trace.push_back({(r.below(uint64_t{1} << 16) << 6) + 4 * r.below(16), 4, AccessKind::read});
+  for (const auto& h : {specs({"L1=32K:1:64", "L2=256K:8:64"}), specs({"L1=64K:4:64"}),
+                        specs({"L1=16K:2:64:fifo", "L2=128K:8:64"}), specs({"L1=48K:12:64"})})
+    for (uint32_t every : {2u, 3u, 4u, 16u}) {
+      HierarchyOptions o;
+      o.classify_misses = false;
+      o.sample_every = every;
+      Hierarchy one(h, o), batched(h, o);
+      replay(one, trace);
+      replay_batched(batched, trace, 256);
+      for (size_t i = 0; i < h.size(); ++i) {
+        INFO(to_string(h[0]) << " 1/" << every << " level " << i);
+        CHECK(batched.stats(i) == one.stats(i));
+        CHECK(one.stats(i).accesses > 0);
+      }
     }
 }
 

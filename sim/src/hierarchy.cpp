@@ -1,6 +1,7 @@
 #include "raycurve/sim/hierarchy.hpp"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <numeric>
 #include <set>
@@ -406,6 +407,28 @@ void Hierarchy::reads_ordered_any(const uint64_t* addresses, size_t n, uint32_t 
     run(std::true_type{});
 }
 
+#if defined(__AVX2__) && !defined(__AVX512F__)
+namespace {
+// For each mask of four 64-bit lanes, the 32-bit lanes that bring the set ones first, in order.
+struct Pack4 {
+  alignas(32) uint32_t lanes[8];
+};
+constexpr std::array<Pack4, 16> kPack4 = [] {
+  std::array<Pack4, 16> t{};
+  for (unsigned m = 0; m < 16; ++m) {
+    unsigned k = 0;
+    for (unsigned j = 0; j < 4; ++j)
+      if (m >> j & 1) {
+        t[m].lanes[2 * k] = 2 * j;
+        t[m].lanes[2 * k + 1] = 2 * j + 1;
+        ++k;
+      }
+  }
+  return t;
+}();
+}  // namespace
+#endif
+
 void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size) {
   // The sampled accesses gather here and go on a buffer at a time; an access over two lines (whose two
   // may differ in being sampled) goes through access() in its place in the order.
@@ -442,6 +465,44 @@ void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size
       _mm512_storeu_si512(kept + k, _mm512_maskz_compress_epi64(take8, v));
       k += size_t(std::popcount(unsigned{take8}));
       if (k > kBuffer - 8) {
+        reads_picked(kept, k, size);
+        k = 0;
+      }
+    }
+  }
+#elif defined(__AVX2__)
+  // The same four reads at a time: each lane's word of the 512 bits picked from two registers of four
+  // words, and the sampled reads packed by a permute from a table of the 16 masks.
+  if (const uint64_t* bits = sampler_.bits()) {
+    const __m256i low_words = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(bits));
+    const __m256i high_words = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(bits + 4));
+    const __m256i minus = _mm256_set1_epi64x(int64_t{size - 1});
+    const __m128i by = _mm_cvtsi32_si128(int(shift));
+    const __m256i set_mask = _mm256_set1_epi64x(int64_t(top.set_mask_));
+    const __m256i low6 = _mm256_set1_epi64x(63), one = _mm256_set1_epi64x(1), three = _mm256_set1_epi64x(3);
+    for (; i + 4 <= n; i += 4) {
+      const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(addresses + i));
+      const __m256i f = _mm256_srl_epi64(v, by);
+      // A read over two lines (or wrapping at the top of the address space): the rest one by one.
+      if (_mm256_movemask_pd(_mm256_castsi256_pd(
+              _mm256_cmpeq_epi64(f, _mm256_srl_epi64(_mm256_add_epi64(v, minus), by)))) != 0xf) [[unlikely]]
+        break;
+      const __m256i set = _mm256_and_si256(f, set_mask);
+      const __m256i word = _mm256_srli_epi64(set, 6);  // 0..7
+      // 32-bit lanes 2w and 2w + 1 of a register of four words hold word w (mod 4).
+      const __m256i twice = _mm256_slli_epi64(word, 1);
+      const __m256i pick = _mm256_or_si256(twice, _mm256_slli_epi64(_mm256_add_epi64(twice, one), 32));
+      const __m256i w =
+          _mm256_blendv_epi8(_mm256_permutevar8x32_epi32(low_words, pick),
+                             _mm256_permutevar8x32_epi32(high_words, pick), _mm256_cmpgt_epi64(word, three));
+      const __m256i taken = _mm256_and_si256(_mm256_srlv_epi64(w, _mm256_and_si256(set, low6)), one);
+      const unsigned take4 =
+          unsigned(_mm256_movemask_pd(_mm256_castsi256_pd(_mm256_cmpeq_epi64(taken, one))));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(kept + k),
+                          _mm256_permutevar8x32_epi32(
+                              v, _mm256_load_si256(reinterpret_cast<const __m256i*>(kPack4[take4].lanes))));
+      k += size_t(std::popcount(take4));
+      if (k > kBuffer - 4) {
         reads_picked(kept, k, size);
         k = 0;
       }
