@@ -237,6 +237,24 @@ TEST_CASE("Batched reads equal one access at a time in every configuration", "[s
     }
 }
 
+namespace {
+
+// A sampled hierarchy fed in batches of `batch` reads counts what it counts fed one access at a time, and
+// each level sees some of the trace.
+void check_sampled_batches(const std::vector<LevelSpec>& h, const HierarchyOptions& o,
+                           const std::vector<Access>& trace, size_t batch) {
+  Hierarchy one(h, o), batched(h, o);
+  replay(one, trace);
+  replay_batched(batched, trace, batch);
+  for (size_t i = 0; i < h.size(); ++i) {
+    INFO(to_string(h[0]) << " 1/" << o.sample_every << " level " << i);
+    CHECK(batched.stats(i) == one.stats(i));
+    CHECK(one.stats(i).accesses > 0);
+  }
+}
+
+}  // namespace
+
 TEST_CASE("Sampled batches of one-line reads equal one access at a time up to 512 sets", "[sim]") {
   // Reads that never straddle a line, so that the batch path picks the sampled ones a register at a time
   // throughout (the chosen sets' bits in one to eight words), over every set of each top level.
@@ -250,14 +268,7 @@ TEST_CASE("Sampled batches of one-line reads equal one access at a time up to 51
       HierarchyOptions o;
       o.classify_misses = false;
       o.sample_every = every;
-      Hierarchy one(h, o), batched(h, o);
-      replay(one, trace);
-      replay_batched(batched, trace, 256);
-      for (size_t i = 0; i < h.size(); ++i) {
-        INFO(to_string(h[0]) << " 1/" << every << " level " << i);
-        CHECK(batched.stats(i) == one.stats(i));
-        CHECK(one.stats(i).accesses > 0);
-      }
+      check_sampled_batches(h, o, trace, 256);
     }
 }
 
@@ -277,14 +288,7 @@ TEST_CASE("Sampled batches over more sets than the sampler's table equal one acc
       HierarchyOptions o;
       o.classify_misses = every == 3;  // the sampled reads then go on one at a time
       o.sample_every = every;
-      Hierarchy one(h, o), batched(h, o);
-      replay(one, trace);
-      replay_batched(batched, trace, 700);
-      for (size_t i = 0; i < h.size(); ++i) {
-        INFO(to_string(h[0]) << " 1/" << every << " level " << i);
-        CHECK(batched.stats(i) == one.stats(i));
-        CHECK(one.stats(i).accesses > 0);
-      }
+      check_sampled_batches(h, o, trace, 700);
     }
 }
 
