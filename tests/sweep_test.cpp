@@ -108,7 +108,12 @@ TEST_CASE("Sweep reads in batches equal one access at a time", "[sweep]") {
     if (i % 1001 == 500) address = ~uint64_t{0} - i % 5;
     eights.push_back({address, 4, AccessKind::read});
   }
-  for (const auto& trace : {ray_trace(60, 5), edges, eights}) {
+  // Two lines of one set at every set count read in turn, then three: a register's first line is new
+  // against its predecessor's last line only, never the one before that.
+  std::vector<Access> turns;
+  for (uint64_t i = 0; i < 4000; ++i)
+    turns.push_back({(i % (i < 2000 ? 2 : 3)) * 65536, 4, AccessKind::read});
+  for (const auto& trace : {ray_trace(60, 5), edges, eights, turns}) {
     const SweepSpec spec = parse_sweep("sizes=1K..64K,ways=1,2,4,line=16");
     LruSweep one(spec), batched(spec);
     replay(one, trace);

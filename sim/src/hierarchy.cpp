@@ -1,12 +1,12 @@
 #include "raycurve/sim/hierarchy.hpp"
 
 #include <algorithm>
-#include <array>
 #include <bit>
 #include <numeric>
 #include <set>
 #include <type_traits>
 
+#include "pack4.hpp"
 #include "raycurve/sim/error.hpp"
 
 namespace raycurve::sim {
@@ -407,28 +407,6 @@ void Hierarchy::reads_ordered_any(const uint64_t* addresses, size_t n, uint32_t 
     run(std::true_type{});
 }
 
-#if defined(__AVX2__) && !defined(__AVX512F__)
-namespace {
-// For each mask of four 64-bit lanes, the 32-bit lanes that bring the set ones first, in order.
-struct Pack4 {
-  alignas(32) uint32_t lanes[8];
-};
-constexpr std::array<Pack4, 16> kPack4 = [] {
-  std::array<Pack4, 16> t{};
-  for (unsigned m = 0; m < 16; ++m) {
-    unsigned k = 0;
-    for (unsigned j = 0; j < 4; ++j)
-      if (m >> j & 1) {
-        t[m].lanes[2 * k] = 2 * j;
-        t[m].lanes[2 * k + 1] = 2 * j + 1;
-        ++k;
-      }
-  }
-  return t;
-}();
-}  // namespace
-#endif
-
 void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size) {
   // The sampled accesses gather here and go on a buffer at a time; an access over two lines (whose two
   // may differ in being sampled) goes through access() in its place in the order.
@@ -498,9 +476,7 @@ void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size
       const __m256i taken = _mm256_and_si256(_mm256_srlv_epi64(w, _mm256_and_si256(set, low6)), one);
       const unsigned take4 =
           unsigned(_mm256_movemask_pd(_mm256_castsi256_pd(_mm256_cmpeq_epi64(taken, one))));
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(kept + k),
-                          _mm256_permutevar8x32_epi32(
-                              v, _mm256_load_si256(reinterpret_cast<const __m256i*>(kPack4[take4].lanes))));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(kept + k), detail::pack4(v, take4));
       k += size_t(std::popcount(take4));
       if (k > kBuffer - 4) {
         reads_picked(kept, k, size);

@@ -9,6 +9,7 @@
 #include <immintrin.h>
 #endif
 
+#include "pack4.hpp"
 #include "raycurve/sim/error.hpp"
 #include "raycurve/sim/spec.hpp"
 #include "text.hpp"
@@ -310,6 +311,29 @@ void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
     pending_count += size_t(std::popcount(unsigned{fresh}));
     previous = addresses[i + 7] >> shift;
     count += 8;
+    flush_when_full();
+  }
+#elif defined(__AVX2__)
+  // The same four reads at a time, the new lines packed by a permute (pack4.hpp).
+  const __m256i minus = _mm256_set1_epi64x(int64_t{size - 1});
+  const __m128i by = _mm_cvtsi32_si128(int(shift));
+  for (; i + 4 <= n; i += 4) {
+    const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(addresses + i));
+    const __m256i f = _mm256_srl_epi64(v, by);
+    if (_mm256_movemask_pd(_mm256_castsi256_pd(
+            _mm256_cmpeq_epi64(f, _mm256_srl_epi64(_mm256_add_epi64(v, minus), by)))) != 0xf) [[unlikely]] {
+      for (size_t j = i; j < i + 4; ++j) each_line(addresses[j]);
+      continue;
+    }
+    // Lane j's predecessor: lane j - 1 (lanes 0, 0, 1, 2), or the line before these four for lane 0.
+    const __m256i before =
+        _mm256_blend_epi32(_mm256_permute4x64_epi64(f, 0x90), _mm256_set1_epi64x(int64_t(previous)), 0x03);
+    const unsigned fresh =
+        ~unsigned(_mm256_movemask_pd(_mm256_castsi256_pd(_mm256_cmpeq_epi64(f, before)))) & 0xf;
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(pending + pending_count), detail::pack4(f, fresh));
+    pending_count += size_t(std::popcount(fresh));
+    previous = addresses[i + 3] >> shift;
+    count += 4;
     flush_when_full();
   }
 #endif
