@@ -107,8 +107,9 @@ TEST_CASE("Two- and three-level hierarchies equal the reference in every inclusi
 // Runs of thousands of hits over a working set that fits the caches, then a burst of new lines with
 // revisits of the working set: the classification of each revisit's miss depends on the fully
 // associative shadow's exact order after the hits, which the hierarchy gives it in arrears (each line's
-// last occurrence among the hits before the next miss, oldest first). The working set holds lines 1024
-// apart, which share a slot of the table that finds those last occurrences.
+// last occurrence among the hits before the next miss, oldest first). The working set holds 384 lines,
+// 1024 apart in six groups (a volume's slices), and so many that lines share slots of the 1024-slot
+// table that finds those last occurrences (81 of them under its hash).
 TEST_CASE("Miss classification is exact after long runs of hits and lines that share a slot", "[sim]") {
   raycurve::SplitMix64 r(7);
   std::vector<uint64_t> working;
