@@ -6,7 +6,7 @@
 #include <set>
 #include <type_traits>
 
-#include "pack4.hpp"
+#include "lanes.hpp"
 #include "raycurve/sim/error.hpp"
 
 namespace raycurve::sim {
@@ -437,11 +437,9 @@ void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size
     const __m512i low6 = _mm512_set1_epi64(63), one = _mm512_set1_epi64(1);
     for (; i + 8 <= n; i += 8) {
       const __m512i v = _mm512_loadu_si512(addresses + i);
-      const __m512i f = _mm512_maskz_srlv_epi64(0xff, v, by);
-      // A read over two lines (or wrapping at the top of the address space): the rest one by one.
-      if (_mm512_cmpneq_epu64_mask(f, _mm512_maskz_srlv_epi64(0xff, _mm512_add_epi64(v, minus), by)))
-          [[unlikely]]
-        break;
+      __m512i f;
+      if (!detail::lines8(v, minus, by, &f)) [[unlikely]]
+        break;  // a read over two lines: the rest one by one
       const __m512i set = _mm512_and_si512(f, set_mask);
       const __m512i word = _mm512_maskz_permutexvar_epi64(0xff, _mm512_maskz_srli_epi64(0xff, set, 6), words);
       const __mmask8 take8 =
@@ -466,11 +464,9 @@ void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size
     const __m256i low6 = _mm256_set1_epi64x(63), one = _mm256_set1_epi64x(1), three = _mm256_set1_epi64x(3);
     for (; i + 4 <= n; i += 4) {
       const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(addresses + i));
-      const __m256i f = _mm256_srl_epi64(v, by);
-      // A read over two lines (or wrapping at the top of the address space): the rest one by one.
-      if (_mm256_movemask_pd(_mm256_castsi256_pd(
-              _mm256_cmpeq_epi64(f, _mm256_srl_epi64(_mm256_add_epi64(v, minus), by)))) != 0xf) [[unlikely]]
-        break;
+      __m256i f;
+      if (!detail::lines4(v, minus, by, &f)) [[unlikely]]
+        break;  // a read over two lines: the rest one by one
       const __m256i set = _mm256_and_si256(f, set_mask);
       const __m256i word = _mm256_srli_epi64(set, 6);  // 0..7
       // 32-bit lanes 2w and 2w + 1 of a register of four words hold word w (mod 4).

@@ -9,7 +9,7 @@
 #include <immintrin.h>
 #endif
 
-#include "pack4.hpp"
+#include "lanes.hpp"
 #include "raycurve/sim/error.hpp"
 #include "raycurve/sim/spec.hpp"
 #include "text.hpp"
@@ -295,10 +295,8 @@ void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
   const __m512i by = _mm512_set1_epi64(int64_t{shift});
   for (; i + 8 <= n; i += 8) {
     const __m512i v = _mm512_loadu_si512(addresses + i);
-    const __m512i e = _mm512_add_epi64(v, minus);
-    const __m512i f = _mm512_maskz_srlv_epi64(0xff, v, by);
-    // A read that wraps at the top of the address space ends in another line too.
-    if (_mm512_cmpneq_epu64_mask(f, _mm512_maskz_srlv_epi64(0xff, e, by))) [[unlikely]] {
+    __m512i f;
+    if (!detail::lines8(v, minus, by, &f)) [[unlikely]] {
       for (size_t j = i; j < i + 8; ++j) each_line(addresses[j]);
       continue;
     }
@@ -314,14 +312,13 @@ void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
     flush_when_full();
   }
 #elif defined(__AVX2__)
-  // The same four reads at a time, the new lines packed by a permute (pack4.hpp).
+  // The same four reads at a time, the new lines packed by a permute (lanes.hpp).
   const __m256i minus = _mm256_set1_epi64x(int64_t{size - 1});
   const __m128i by = _mm_cvtsi32_si128(int(shift));
   for (; i + 4 <= n; i += 4) {
     const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(addresses + i));
-    const __m256i f = _mm256_srl_epi64(v, by);
-    if (_mm256_movemask_pd(_mm256_castsi256_pd(
-            _mm256_cmpeq_epi64(f, _mm256_srl_epi64(_mm256_add_epi64(v, minus), by)))) != 0xf) [[unlikely]] {
+    __m256i f;
+    if (!detail::lines4(v, minus, by, &f)) [[unlikely]] {
       for (size_t j = i; j < i + 4; ++j) each_line(addresses[j]);
       continue;
     }
