@@ -311,7 +311,7 @@ Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
   }
   stats_.resize(levels_.size());
   top_shift_ = levels_.front().line_shift();
-  fused_ = options_.inclusion == Inclusion::non_inclusive && classifiers_.empty() &&
+  fused_ = options_.inclusion == Inclusion::non_inclusive &&
            std::all_of(levels_.begin(), levels_.end(), [](const CacheLevel& l) { return l.ordered_; });
 }
 
@@ -549,7 +549,7 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
       if constexpr (Classify) classifier->defer(line);  // all classify() does with a top-level hit
       continue;
     }
-    if (!Classify && fused_) {
+    if (fused_) {
       top_deeper(line, false);
       continue;
     }
@@ -636,9 +636,15 @@ void Hierarchy::top_missed(uint64_t top_line, bool write) {
   if (v.valid) evicted(0, v);
 }
 
+void Hierarchy::defer_top_hit(uint64_t top_line) {
+  classifiers_[0]->defer(top_line);
+}
+
 void Hierarchy::top_deeper(uint64_t top_line, bool write) {
   CacheLevel::Victim v;
-  if (levels_[0].deeper_or_fill_ordered(top_line, write, &v)) return;
+  const bool hit = levels_[0].deeper_or_fill_ordered(top_line, write, &v);
+  if (!classifiers_.empty()) classify(0, top_line, hit);
+  if (hit) return;
   ++stats_[0].misses;
   if (levels_.size() > 1) demand_fused(1, top_line << top_shift_);
   if (v.valid) evicted_fused(0, v);
@@ -649,7 +655,10 @@ void Hierarchy::demand_fused(size_t level, uint64_t address) {
   LevelStats& s = stats_[level];
   ++s.accesses;
   CacheLevel::Victim v;
-  if (cache.lookup_or_fill_ordered(address >> cache.line_shift(), false, &v)) {
+  const uint64_t line = address >> cache.line_shift();
+  const bool hit = cache.lookup_or_fill_ordered(line, false, &v);
+  if (!classifiers_.empty()) classify(level, line, hit);
+  if (hit) {
     ++s.hits;
     return;
   }

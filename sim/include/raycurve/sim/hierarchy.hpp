@@ -185,16 +185,22 @@ class Hierarchy final : public AccessSink {
       }
       return;
     }
-    // Without classification (whose fully associative shadow must see every access) the top level's hit
-    // path stays inline and only misses leave it.
+    // Where the levels are fused (with or without classification) or nothing is classified, the top
+    // level's hit path stays inline and only misses leave it.
+    if (fused_) {
+      ++top_accesses_;
+      last_line_ = line;
+      last_dirty_ = write;
+      if (!levels_[0].first_two_ordered(line, write))
+        top_deeper(line, write);
+      else if (!classifiers_.empty())
+        defer_top_hit(line);  // all classify() does with a top-level hit
+      return;
+    }
     if (classifiers_.empty()) {
       ++top_accesses_;
       last_line_ = line;
       last_dirty_ = write;
-      if (fused_) {
-        if (!levels_[0].first_two_ordered(line, write)) top_deeper(line, write);
-        return;
-      }
       if (levels_[0].lookup(line, write)) [[likely]]
         return;
       ++stats_[0].misses;
@@ -204,6 +210,7 @@ class Hierarchy final : public AccessSink {
     access_line_slow(line, write);
   }
   void access_line_slow(uint64_t top_line, bool write);
+  void defer_top_hit(uint64_t top_line);
   // reads() where the top level keeps its sets in order, for its kind of set count and policy, with or
   // without miss classification.
   template <bool Pow2, bool Lru, bool Classify>
@@ -217,8 +224,9 @@ class Hierarchy final : public AccessSink {
   void top_missed(uint64_t top_line, bool write);
   // Where fused_: the top level's access past its set's first two entries, and on a miss the levels
   // below and the fill. Each level's search and fill share one pass over its set (the fill first, which
-  // is exact when non-inclusive: the levels below never touch the ones above), and the victims go down
-  // after the levels below have been accessed, as in demand().
+  // is exact when non-inclusive: the levels below never touch the ones above, nor their classifiers),
+  // and the victims go down after the levels below have been accessed, as in demand(). Each level's
+  // access is classified where asked for, in the same order as demand() has them.
   void top_deeper(uint64_t top_line, bool write);
   void demand_fused(size_t level, uint64_t byte_address);
   void evicted_fused(size_t level, const CacheLevel::Victim& v) {
@@ -245,8 +253,7 @@ class Hierarchy final : public AccessSink {
   uint64_t top_accesses_ = 0;  // top-level accesses counted on the inline paths
   uint64_t last_line_ = CacheLevel::kInvalid;
   bool last_dirty_ = false;
-  // Non-inclusive, every level ordered (lru or fifo up to 16 ways) and no classification: the misses
-  // take top_deeper().
+  // Non-inclusive and every level ordered (lru or fifo up to 16 ways): the misses take top_deeper().
   bool fused_ = false;
 };
 
