@@ -43,7 +43,8 @@
 //                               ratio that any simulator doing that check could reach on the trace
 //   trace/din, trace/bin        parsing the first 2 M accesses of the image-order trace from extended din
 //                               text ("r 1c2a0 4") and from raycurve's binary format, in memory, as the
-//                               streaming reader does: lines (records) per second, and bytes_per_access
+//                               streaming reader does (blocks of at most TraceReader::kMaxAccesses):
+//                               lines (records) per second, and bytes_per_access
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -322,19 +323,23 @@ void parse(benchmark::State& state, TraceFormat format) {
   const char* const begin = text.data();
   const char* const end = begin + text.size();
   std::vector<Access> out;
+  uint64_t accesses = 0;
   for (auto _ : state) {
-    out.clear();
-    if (format == TraceFormat::bin) {
-      detail::BinParser p{"t.bin"};
-      p.run(begin + kBinMagic.size(), end, true, kBinMagic.size(), out);
-    } else {
-      detail::DinParser p{"t.din"};
-      p.run(begin, end, true, out);
+    // In blocks of at most TraceReader::kMaxAccesses, each handed on before the next is parsed.
+    accesses = 0;
+    detail::BinParser bin{"t.bin"};
+    detail::DinParser din{"t.din"};
+    for (const char* p = format == TraceFormat::bin ? begin + kBinMagic.size() : begin; p != end;) {
+      out.clear();
+      p = format == TraceFormat::bin
+              ? bin.run(p, end, true, uint64_t(p - begin), out, TraceReader::kMaxAccesses)
+              : din.run(p, end, true, out, TraceReader::kMaxAccesses);
+      accesses += out.size();
+      benchmark::DoNotOptimize(out.data());
     }
-    benchmark::DoNotOptimize(out.data());
   }
-  state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(out.size()));
-  state.counters["bytes_per_access"] = double(text.size()) / double(out.size());
+  state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(accesses));
+  state.counters["bytes_per_access"] = double(text.size()) / double(accesses);
 }
 
 // The two speed targets of the simulator, each measured as the ratio a's time / b's time of two runs made

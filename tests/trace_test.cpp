@@ -240,6 +240,13 @@ TEST_CASE("The streaming reader equals parsing the whole file, across block boun
   traditional += "1 ffff";
   expected.push_back({0xffff, 1, AccessKind::write});
   CHECK(read_trace(dir.write("t2.din", traditional), TraceFormat::din, true) == expected);
+  {
+    TraceReader din_reader(din, TraceFormat::din);
+    size_t largest = 0;
+    for (const std::vector<Access>* block = &din_reader.next(); !block->empty(); block = &din_reader.next())
+      largest = std::max(largest, block->size());
+    CHECK(largest == TraceReader::kMaxAccesses);
+  }
 
   std::ostringstream out;
   {
@@ -252,16 +259,20 @@ TEST_CASE("The streaming reader equals parsing the whole file, across block boun
   TraceReader reader(bin, TraceFormat::din, true);
   CHECK(reader.format() == TraceFormat::bin);
   std::vector<Access> back;
-  size_t blocks = 0;
+  size_t blocks = 0, largest = 0;
   for (;;) {
     const std::vector<Access>& block = reader.next();
     if (block.empty()) break;
     back.insert(back.end(), block.begin(), block.end());
     ++blocks;
+    largest = std::max(largest, block.size());
   }
+  // Blocks of at most kMaxAccesses: a 1 MiB block of the file holds more records than that.
   CHECK(blocks >= 3);
+  CHECK(largest == TraceReader::kMaxAccesses);
   REQUIRE(back.size() == 4 * accesses.size());
-  CHECK(std::equal(accesses.begin(), accesses.end(), back.begin() + 3 * accesses.size()));
+  for (int pass = 0; pass < 4; ++pass)
+    CHECK(std::equal(accesses.begin(), accesses.end(), back.begin() + pass * ptrdiff_t(accesses.size())));
   CHECK(reader.next().empty());  // and stays at the end
   CHECK(reader.bytes_read() == out.str().size());
 }

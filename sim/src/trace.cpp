@@ -162,8 +162,9 @@ bool parse_line(std::string_view line, const std::string& name, size_t line_no, 
 
 namespace detail {
 
-const char* DinParser::run(const char* p, const char* end, bool final, std::vector<Access>& out) {
-  while (p < end) {
+const char* DinParser::run(const char* p, const char* end, bool final, std::vector<Access>& out,
+                           size_t limit) {
+  while (p < end && out.size() < limit) {
     Access a;
     if (fast_line(p, end, a)) {
       ++line_no;
@@ -181,7 +182,7 @@ const char* DinParser::run(const char* p, const char* end, bool final, std::vect
 }
 
 const char* BinParser::run(const char* p, const char* end, bool final, uint64_t offset,
-                           std::vector<Access>& out) {
+                           std::vector<Access>& out, size_t limit) {
   // A record is at most a tag and two 10-byte numbers: with that much left none can run past `end`.
   constexpr ptrdiff_t kMaxRecord = 21;
   const char* const base = p;
@@ -189,7 +190,7 @@ const char* BinParser::run(const char* p, const char* end, bool final, uint64_t 
   auto fail = [&](const char* x, const std::string& why) {
     return TraceError(name + ": byte " + std::to_string(at(x)) + ": " + why);
   };
-  while (p < end && (final || end - p >= kMaxRecord)) {
+  while (p < end && (final || end - p >= kMaxRecord) && out.size() < limit) {
     const char* const record = p;
     auto varint = [&] {
       uint64_t v = 0;
@@ -304,8 +305,8 @@ const std::vector<Access>& TraceReader::next() {
   for (;;) {
     const char* const b = buffer_.data();
     const char* const stop = format_ == TraceFormat::din
-                                 ? din_.run(b + begin_, b + end_, eof_, out_)
-                                 : bin_.run(b + begin_, b + end_, eof_, offset_ + begin_, out_);
+                                 ? din_.run(b + begin_, b + end_, eof_, out_, kMaxAccesses)
+                                 : bin_.run(b + begin_, b + end_, eof_, offset_ + begin_, out_, kMaxAccesses);
     begin_ = size_t(stop - b);
     if (!out_.empty() || (eof_ && begin_ == end_)) return out_;
     // Nothing whole in what is left: read on.
@@ -336,7 +337,23 @@ uint64_t replay(AccessSink& sink, std::span<const Access> trace) {
     if (n) sink.reads(batch, n, size);
     n = 0;
   };
-  for (const Access& a : trace) {
+  const Access* p = trace.data();
+  const Access* const end = p + trace.size();
+  while (p != end) {
+    // Four reads of the batch's size that fit it, tested together with one branch: most of a ray trace.
+    if (end - p >= 4 && n + 4 <= kBatch) {
+      const bool same = (p[0].kind == AccessKind::read) & (p[1].kind == AccessKind::read) &
+                        (p[2].kind == AccessKind::read) & (p[3].kind == AccessKind::read) &
+                        (p[0].size == size) & (p[1].size == size) & (p[2].size == size) & (p[3].size == size);
+      if (same) {
+        for (size_t k = 0; k < 4; ++k) batch[n + k] = p[k].address;
+        n += 4;
+        data += 4;
+        p += 4;
+        continue;
+      }
+    }
+    const Access& a = *p++;
     if (a.kind == AccessKind::instruction) continue;
     ++data;
     if (a.kind == AccessKind::write) {

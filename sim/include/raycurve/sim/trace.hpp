@@ -63,21 +63,26 @@ std::vector<Access> read_trace(const std::string& path, TraceFormat format, bool
 namespace detail {
 // Incremental parsers: each consumes what it can of [p, end) and returns where it stopped (the start of
 // a line or record that runs past `end`, unless `final`, when all of it is consumed or refused).
+// Each parser appends the accesses of the whole records in [p, end) to `out` (all of them when `final`),
+// stopping once `out` holds `limit`, and returns where it stopped.
 struct DinParser {
   std::string name;
   size_t line_no = 0;  // lines consumed so far
-  const char* run(const char* p, const char* end, bool final, std::vector<Access>& out);
+  const char* run(const char* p, const char* end, bool final, std::vector<Access>& out,
+                  size_t limit = SIZE_MAX);
 };
 struct BinParser {
   std::string name;
   uint64_t address = 0;
   uint32_t size = 1;
   // `offset` is the file offset of p, for the messages.
-  const char* run(const char* p, const char* end, bool final, uint64_t offset, std::vector<Access>& out);
+  const char* run(const char* p, const char* end, bool final, uint64_t offset, std::vector<Access>& out,
+                  size_t limit = SIZE_MAX);
 };
 }  // namespace detail
 
-// A trace file read in blocks of 1 MiB: next() gives the accesses of the following block.
+// A trace file read in blocks of 1 MiB: next() gives the following accesses, at most kMaxAccesses at a
+// time.
 class TraceReader {
  public:
   // Opens the file, or standard input for "-" (TraceError when it cannot); the format is given, or
@@ -87,6 +92,10 @@ class TraceReader {
   TraceReader(const TraceReader&) = delete;
   TraceReader& operator=(const TraceReader&) = delete;
 
+  // 512 KiB of Access records: each block the caller passes over (counting, replaying into each of
+  // several simulators) stays in the host's L2 where one from all of a 1 MiB block (about 400 K accesses
+  // of a ray trace, 6 MiB) did not.
+  static constexpr size_t kMaxAccesses = size_t{1} << 15;
   TraceFormat format() const { return format_; }
   // The next accesses in file order, empty once the file is read. Throws TraceError for malformed
   // content (file and line, or byte offset) and read errors.
