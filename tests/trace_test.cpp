@@ -335,6 +335,45 @@ TEST_CASE("replay sends a trace's data accesses in batches, equal to one at a ti
   REQUIRE(a.size() == b.size());
   for (size_t i = 0; i < a.size(); ++i) CHECK(a[i].misses == b[i].misses);
   CHECK(raycurve::sim::replay(one, std::span<const Access>()) == 0);
+
+  // What the sink is given, in order: every data access once, reads in batches of one size.
+  struct Recorder final : AccessSink {
+    std::vector<Access> got;
+    size_t batches = 0, largest = 0;
+    void access(uint64_t address, uint32_t size, bool write) override {
+      got.push_back({address, size, write ? AccessKind::write : AccessKind::read});
+    }
+    void reads(const uint64_t* addresses, size_t n, uint32_t size) override {
+      ++batches;
+      largest = std::max(largest, n);
+      for (size_t i = 0; i < n; ++i) got.push_back({addresses[i], size, AccessKind::read});
+    }
+  } recorder;
+  CHECK(raycurve::sim::replay(recorder, trace) == data);
+  std::vector<Access> expected;
+  for (const Access& x : trace)
+    if (x.kind != AccessKind::instruction) expected.push_back(x);
+  CHECK(recorder.got == expected);
+  CHECK(recorder.largest <= 256);
+  CHECK(recorder.batches < data / 4);
+  // Reads alone, of one size: full batches of 256.
+  std::vector<Access> reads = ray_trace(50, 23);
+  for (Access& x : reads) x = {x.address, 4, AccessKind::read};
+  Recorder plain;
+  CHECK(raycurve::sim::replay(plain, reads) == reads.size());
+  CHECK(plain.got == reads);
+  CHECK(plain.largest == 256);
+  CHECK(plain.batches == (reads.size() + 255) / 256);
+  // Reads alone whose size changes after runs of 1..9, at any place within four.
+  raycurve::SplitMix64 r(24);
+  std::vector<Access> sized;
+  while (sized.size() < 20000) {
+    const uint32_t size = uint32_t(1) << r.below(4);
+    for (uint64_t k = 1 + r.below(9); k > 0; --k) sized.push_back({r.below(1 << 20), size, AccessKind::read});
+  }
+  Recorder runs;
+  CHECK(raycurve::sim::replay(runs, sized) == sized.size());
+  CHECK(runs.got == sized);
 }
 
 namespace {
