@@ -356,7 +356,8 @@ void add_run(CLI::App& app, Action& action) {
                   "tricubic x straight/bent/scatter, LRU 1K..512K x 1/2/4 ways, 16-byte lines, 24x24 "
                   "images), simulated in one pass each, with the thesis's claims checked");
   sub->add_option("--samples", args->samples,
-                  "Sampled voxels of the coherence study (default 400; 100 with --quick)");
+                  "Sampled voxels of the coherence study (default 400; 100 with --quick); under --shard "
+                  "only shard 0 runs that study");
   sub->callback([args, sub, &action] {
     args->samples_given = sub->count("--samples") > 0;
     action = [args] { return run_run(*args); };
