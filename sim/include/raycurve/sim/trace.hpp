@@ -61,10 +61,9 @@ std::vector<Access> parse_bin(std::string_view bytes, const std::string& name);
 std::vector<Access> read_trace(const std::string& path, TraceFormat format, bool detect = false);
 
 namespace detail {
-// Incremental parsers: each consumes what it can of [p, end) and returns where it stopped (the start of
-// a line or record that runs past `end`, unless `final`, when all of it is consumed or refused).
-// Each parser appends the accesses of the whole records in [p, end) to `out` (all of them when `final`),
-// stopping once `out` holds `limit`, and returns where it stopped.
+// Incremental parsers: each appends to `out` the accesses of what it can consume of [p, end), up to
+// `out` holding `limit`, and returns where it stopped (the start of a line or record that runs past
+// `end`, unless `final`, when all of it is consumed or refused; or the first one past the limit).
 struct DinParser {
   std::string name;
   size_t line_no = 0;  // lines consumed so far
