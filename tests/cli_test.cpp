@@ -620,6 +620,12 @@ TEST_CASE("simulate reads din, prints a table or one JSON object", "[cli][simula
   CHECK(j.at("trace_accesses") == 5);
   CHECK(j.at("instruction_fetches_skipped") == 1);
   CHECK(j.at("simulate_seconds").get<double>() >= 0);
+  // The sweep's replay counts them as the hierarchy's does.
+  r = run("simulate --trace " + trace.string() + " --sweep sizes=1K..2K,ways=1,2,line=64 --json");
+  REQUIRE(r.status == 0);
+  const auto sj = nlohmann::json::parse(r.out);
+  CHECK(sj.at("trace_accesses") == 5);
+  CHECK(sj.at("instruction_fetches_skipped") == 1);
   CHECK(j.at("read_seconds").get<double>() >= 0);
   REQUIRE(j.at("levels").size() == 2);
   const auto& l1 = j.at("levels")[0];
