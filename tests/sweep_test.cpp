@@ -17,6 +17,13 @@ TEST_CASE("Sweep specs parse ranges and lists", "[sweep]") {
   CHECK(s.line == 16);
   const SweepSpec l = parse_sweep("line=64,sizes=48K,1M,ways=12");
   CHECK(l.sizes == std::vector<uint64_t>{48 * 1024, 1 << 20});
+  // A range doubles from its first size to its last; one that does not reach its last is refused, not
+  // cut short, and a range of one size is that size.
+  CHECK(parse_sweep("sizes=48K..768K,ways=1,line=64").sizes.size() == 5);
+  CHECK(parse_sweep("sizes=3K..3K,ways=1,line=16").sizes == std::vector<uint64_t>{3 * 1024});
+  for (const char* uneven : {"sizes=1K..3K,ways=1,line=16", "sizes=48K..1M,ways=1,line=64"})
+    CHECK_THROWS_WITH(parse_sweep(uneven),
+                      Catch::Contains("does not double from its first size to its last"));
   for (const char* bad :
        {"sizes=1K", "sizes=1K,ways=1", "sizes=4K..1K,ways=1,line=16", "sizes=1K,ways=0,line=16",
         "sizes=1K,ways=1,line=24", "sizes=1K,ways=1,line=16,color=red", "1K,ways=1,line=16",

@@ -52,6 +52,10 @@ SweepSpec parse_sweep(const std::string& text) {
     if (dots != std::string::npos) {
       const uint64_t lo = parse_size(v.substr(0, dots)), hi = parse_size(v.substr(dots + 2));
       if (lo > hi) throw SpecError("sweep '" + text + "': size range " + v + " runs backwards");
+      if (lo == 0 || hi % lo != 0 || !std::has_single_bit(hi / lo))
+        throw SpecError(
+            "sweep '" + text + "': size range " + v +
+            " does not double from its first size to its last (e.g. 1K..512K, or list the sizes)");
       for (uint64_t s = lo; s <= hi; s *= 2) spec.sizes.push_back(s);
     } else {
       spec.sizes.push_back(parse_size(v));

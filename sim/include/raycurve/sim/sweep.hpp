@@ -29,7 +29,8 @@ struct SweepSpec {
   uint32_t line = 64;
 };
 
-// "sizes=1K..512K,ways=1,2,4,line=16": sizes a doubling range A..B or a list; ways a list; line one value.
+// "sizes=1K..512K,ways=1,2,4,line=16": sizes a doubling range A..B (B = A * 2^k) or a list; ways a list;
+// line one value.
 // Throws SpecError saying what is wrong.
 SweepSpec parse_sweep(const std::string& text);
 
