@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 
 #include "raycurve/sim/error.hpp"
@@ -62,6 +63,146 @@ TEST_CASE("Malformed din lines are refused with file and line", "[trace]") {
     CHECK_THROWS_WITH(parse_din(b.text, "t.din"), Catch::Contains(b.why));
   }
   CHECK(parse_din("", "empty.din").empty());
+}
+
+namespace {
+
+// The din grammar read plainly, line by line, as the README states it: the oracle of the test below.
+// Returns the accesses, or the number of the first line that is refused.
+struct DinReading {
+  std::vector<Access> accesses;
+  size_t bad_line = 0;  // 0: none
+};
+
+// False for what is not hexadecimal of at most 16 significant digits.
+bool plain_hex(std::string f, uint64_t& v) {
+  if (f.size() > 2 && f[0] == '0' && (f[1] == 'x' || f[1] == 'X')) f = f.substr(2);
+  if (f.empty()) return false;
+  v = 0;
+  size_t significant = 0;
+  for (const char c : f) {
+    int d;
+    if (c >= '0' && c <= '9')
+      d = c - '0';
+    else if (c >= 'a' && c <= 'f')
+      d = c - 'a' + 10;
+    else if (c >= 'A' && c <= 'F')
+      d = c - 'A' + 10;
+    else
+      return false;
+    if (v != 0 || d != 0) ++significant;
+    if (significant > 16) return false;
+    v = v << 4 | uint64_t(d);
+  }
+  return true;
+}
+
+DinReading read_din_plainly(const std::string& text) {
+  DinReading r;
+  size_t number = 0;
+  for (size_t start = 0; start < text.size();) {
+    size_t stop = text.find('\n', start);
+    if (stop == std::string::npos) stop = text.size();
+    std::string line = text.substr(start, stop - start);
+    start = stop + 1;
+    ++number;
+    line = line.substr(0, line.find('#'));
+    std::vector<std::string> fields;
+    std::string field;
+    for (const char c : line + " ") {
+      if (c == ' ' || c == '\t' || c == '\r') {
+        if (!field.empty()) fields.push_back(field);
+        field.clear();
+      } else {
+        field += c;
+      }
+    }
+    if (fields.empty()) continue;
+    const std::string& label = fields[0];
+    const bool extended = label == "r" || label == "w" || label == "i";
+    const bool traditional = label == "0" || label == "1" || label == "2";
+    uint64_t address = 0, size = 1;
+    const bool fields_right = (extended || traditional) && fields.size() == (extended ? 3u : 2u);
+    if (!fields_right || !plain_hex(fields[1], address) || (extended && !plain_hex(fields[2], size)) ||
+        size == 0 || size > 4096 || address + (size - 1) < address) {
+      r.bad_line = number;
+      return r;
+    }
+    const AccessKind kind = label == "r" || label == "0"   ? AccessKind::read
+                            : label == "w" || label == "1" ? AccessKind::write
+                                                           : AccessKind::instruction;
+    r.accesses.push_back({address, uint32_t(size), kind});
+  }
+  return r;
+}
+
+// A din line of a random shape: mostly the common "K ADDR SIZE\n" of every address length (the parser's
+// vector path takes up to 15 digits with the rest of the line in 16 bytes), and some of everything else.
+std::string random_din_line(std::mt19937_64& rng) {
+  auto pick = [&](uint64_t n) { return uint64_t(rng() % n); };
+  auto hex = [&](uint64_t v, size_t min_digits, bool upper) {
+    std::string out;
+    do {
+      out.insert(out.begin(), (upper ? "0123456789ABCDEF" : "0123456789abcdef")[v & 15]);
+      v >>= 4;
+    } while (v);
+    while (out.size() < min_digits) out.insert(out.begin(), '0');
+    return out;
+  };
+  const uint64_t shape = pick(20);
+  if (shape == 0) return pick(2) ? "\n" : "# a comment r 10 4\n";
+  const bool extended = shape > 4;
+  const unsigned digits = 1 + unsigned(pick(16));
+  uint64_t address = rng() >> (64 - 4 * digits);
+  // Rarely an access that is refused (size 0, over 4096 bytes, or running past the top of the address
+  // space); then the rest of the text goes unread, so most lines must be good.
+  const uint64_t sizes[] = {4, 1, 8, 0x40, 0xfff, 0x1000};
+  uint64_t size = pick(3) ? 4 : sizes[pick(std::size(sizes))];
+  if (pick(16) == 0) {
+    address = ~uint64_t{0} - pick(4);
+    size = pick(32) ? 1 : 4;
+  }
+  if (pick(256) == 0) size = pick(2) ? 0 : 0x1001;
+  std::string line(1, extended ? "rwi"[pick(3)] : "012"[pick(3)]);
+  line += pick(10) ? " " : "\t ";
+  if (pick(12) == 0) line += "0x";
+  line += hex(address, pick(10) ? 0 : digits + pick(3), pick(6) == 0);
+  if (extended) line += (pick(12) ? " " : "  ") + hex(size, pick(10) ? 0 : 1 + pick(4), pick(6) == 0);
+  if (pick(15) == 0) line += pick(2) ? "\r" : " # note";
+  return line + "\n";
+}
+
+}  // namespace
+
+TEST_CASE("din of every shape parses as the grammar read plainly says, mutated or not", "[trace]") {
+  std::mt19937_64 rng(20261217);
+  const std::string alphabet = "0123456789abcdefABCDEFgxXrwi \t\r\n#\xff";
+  size_t refused = 0, mutated = 0;
+  for (int round = 0; round < 400; ++round) {
+    std::string text;
+    for (int i = 0; i < 60; ++i) text += random_din_line(rng);
+    // Most rounds change a few bytes, so that lines the fast paths nearly take must be refused or
+    // read as the grammar says.
+    if (round % 4 != 0) {
+      for (uint64_t k = 1 + rng() % 3; k-- > 0;)
+        text[rng() % text.size()] = alphabet[rng() % alphabet.size()];
+      ++mutated;
+    }
+    if (round % 7 == 0) text.pop_back();  // a last line without its newline
+    const DinReading expected = read_din_plainly(text);
+    INFO(text);
+    if (expected.bad_line) {
+      ++refused;
+      CHECK_THROWS_WITH(parse_din(text, "t.din"),
+                        Catch::StartsWith("t.din:" + std::to_string(expected.bad_line) + ":"));
+    } else {
+      CHECK(parse_din(text, "t.din") == expected.accesses);
+    }
+  }
+  // Both outcomes occur often enough to mean something.
+  CHECK(refused > 100);
+  CHECK(400 - refused > 40);
+  CHECK(mutated == 300);
 }
 
 TEST_CASE("A din error shows the offending field as one printable, bounded line", "[trace]") {

@@ -1,6 +1,7 @@
 #include "raycurve/sim/trace.hpp"
 
 #include <array>
+#include <bit>
 #include <cctype>
 #include <cerrno>
 #include <cstdio>
@@ -8,6 +9,10 @@
 
 #include <unistd.h>
 #include <zlib.h>
+
+#if defined(__SSE2__) && defined(__x86_64__)
+#include <emmintrin.h>
+#endif
 
 #include "raycurve/sim/error.hpp"
 #include "text.hpp"
@@ -50,10 +55,56 @@ bool parse_hex(std::string_view s, uint64_t& v, bool& overflow) {
   return true;
 }
 
+// Appends an access, its fields stored one by one into the vector: an Access built beside it and copied in
+// is read back as 16 bytes from the three smaller stores that made it, which stalls store forwarding.
+inline void put(std::vector<Access>& out, uint64_t address, uint32_t size, AccessKind kind) {
+  Access& x = out.emplace_back();
+  x.address = address;
+  x.size = size;
+  x.kind = kind;
+}
+
+#if defined(__SSE2__) && defined(__x86_64__)
+// The fields after a din line's "K " in 16 bytes at q: the address's hex digits (1..15), then for the
+// extended form a space and the size's (1..4), then the newline, all within the 16 bytes. Found and
+// converted without a loop over the digits; false for anything else (the scalar path then decides).
+inline bool din_fields16(const char* q, bool extended, uint64_t& address, uint64_t& size, unsigned& length) {
+  const __m128i c = _mm_loadu_si128(reinterpret_cast<const __m128i*>(q));
+  auto in = [](__m128i v, char lo, char hi) {
+    return _mm_and_si128(_mm_cmpgt_epi8(v, _mm_set1_epi8(char(lo - 1))),
+                         _mm_cmplt_epi8(v, _mm_set1_epi8(char(hi + 1))));
+  };
+  const __m128i lower = _mm_or_si128(c, _mm_set1_epi8(0x20));
+  const uint32_t hex = uint32_t(_mm_movemask_epi8(_mm_or_si128(in(c, '0', '9'), in(lower, 'a', 'f'))));
+  const unsigned n = unsigned(std::countr_zero(~hex));  // the address's digits
+  if (n == 0 || n >= 16 || q[n] != (extended ? ' ' : '\n')) return false;
+  // Each byte's digit value (c & 15, plus 9 for a letter), two digits to a byte, the 16 as one number.
+  const __m128i low4 = _mm_set1_epi8(0x0f);
+  const __m128i letter = _mm_and_si128(_mm_srli_epi16(c, 6), _mm_set1_epi8(0x01));
+  const __m128i nibble = _mm_and_si128(
+      _mm_add_epi8(_mm_and_si128(c, low4), _mm_add_epi8(letter, _mm_slli_epi16(letter, 3))), low4);
+  const __m128i pairs = _mm_and_si128(_mm_or_si128(_mm_slli_epi16(nibble, 4), _mm_srli_epi16(nibble, 8)),
+                                      _mm_set1_epi16(0x00ff));
+  const uint64_t digits = __builtin_bswap64(uint64_t(_mm_cvtsi128_si64(_mm_packus_epi16(pairs, pairs))));
+  address = digits >> (4 * (16 - n));
+  if (!extended) {
+    size = 1;
+    length = n + 1;
+    return true;
+  }
+  const unsigned m = unsigned(std::countr_zero(~(hex >> (n + 1))));  // the size's digits
+  const unsigned newline = n + 1 + m;
+  if (m == 0 || m > 4 || newline >= 16 || q[newline] != '\n') return false;
+  size = (digits >> (4 * (16 - newline))) & ((uint64_t{1} << (4 * m)) - 1);
+  length = newline + 1;
+  return true;
+}
+#endif
+
 // The common line, "r|w|i HEX HEX\n" or "0|1|2 HEX\n" with single spaces and no prefix or comment, when it
-// is also valid: parsed into `a`, and p moved past its newline. Anything else, wrong or unusual, is left
+// is also valid: appended to `out`, and p moved past its newline. Anything else, wrong or unusual, is left
 // to the general parser, which says what is wrong.
-inline bool fast_line(const char*& p, const char* end, Access& a) {
+inline bool fast_line(const char*& p, const char* end, std::vector<Access>& out) {
   const char* q = p;
   if (end - q < 4 || q[1] != ' ') return false;
   uint8_t kind;
@@ -78,6 +129,18 @@ inline bool fast_line(const char*& p, const char* end, Access& a) {
       return false;
   }
   q += 2;
+#if defined(__SSE2__) && defined(__x86_64__)
+  if (end - q >= 16) {
+    uint64_t address, size;
+    unsigned length;
+    if (din_fields16(q, extended, address, size, length) && size != 0 && size <= kMaxAccessBytes &&
+        address + (size - 1) >= address) {
+      put(out, address, uint32_t(size), AccessKind(kind));
+      p = q + length;
+      return true;
+    }
+  }
+#endif
   uint64_t address = 0;
   const char* digits = q;
   for (uint8_t d; q < end && (d = kHexDigit[uint8_t(*q)]) < 16; ++q) address = address << 4 | d;
@@ -91,7 +154,7 @@ inline bool fast_line(const char*& p, const char* end, Access& a) {
     if (q == digits || q == end || size == 0 || size > kMaxAccessBytes) return false;
   }
   if (*q != '\n' || address + (size - 1) < address) return false;
-  a = {address, uint32_t(size), AccessKind(kind)};
+  put(out, address, uint32_t(size), AccessKind(kind));
   p = q + 1;
   return true;
 }
@@ -165,17 +228,15 @@ namespace detail {
 const char* DinParser::run(const char* p, const char* end, bool final, std::vector<Access>& out,
                            size_t limit) {
   while (p < end && out.size() < limit) {
-    Access a;
-    if (fast_line(p, end, a)) {
+    if (fast_line(p, end, out)) {
       ++line_no;
-      out.push_back(a);
       continue;
     }
     const char* newline = static_cast<const char*>(std::memchr(p, '\n', size_t(end - p)));
     if (!newline && !final) return p;
     const char* line_end = newline ? newline : end;
     ++line_no;
-    if (parse_line(std::string_view(p, size_t(line_end - p)), name, line_no, a)) out.push_back(a);
+    if (Access a; parse_line(std::string_view(p, size_t(line_end - p)), name, line_no, a)) out.push_back(a);
     p = newline ? newline + 1 : end;
   }
   return p;
