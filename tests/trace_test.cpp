@@ -306,6 +306,25 @@ TEST_CASE("din writer output reads back, files are read and formats detected", "
   CHECK_THROWS_WITH(read_trace((dir / "missing.din").string(), TraceFormat::din),
                     Catch::Contains("missing.din: cannot open"));
   std::filesystem::remove_all(dir);
+  // The text itself: DineroIV's form, lower-case hex without prefix, the extremes included; and a
+  // writer's text reaches the stream by the time it is destroyed, across its 64 KiB flushes too.
+  std::ostringstream text;
+  {
+    DinWriter w(text);
+    w.access(0, 1, false);
+    w.access(~uint64_t{0}, 4096, true);
+    w.instruction(0xabc, 0x10);
+  }
+  CHECK(text.str() == "r 0 1\nw ffffffffffffffff 1000\ni abc 10\n");
+  std::ostringstream many;
+  {
+    DinWriter w(many);
+    for (uint64_t i = 0; i < 20000; ++i) w.access(0x7ffd00000000 + 4 * i, 4, i % 3 == 0);
+  }
+  const std::vector<Access> read = parse_din(many.str(), "many.din");
+  REQUIRE(read.size() == 20000);
+  CHECK(read.back() == Access{0x7ffd00000000 + 4 * 19999, 4, AccessKind::read});
+  CHECK(read[3].kind == AccessKind::write);
 }
 
 namespace {

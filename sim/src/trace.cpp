@@ -4,6 +4,7 @@
 #include <bit>
 #include <cctype>
 #include <cerrno>
+#include <charconv>
 #include <cstdio>
 #include <cstring>
 
@@ -432,17 +433,29 @@ uint64_t replay(AccessSink& sink, std::span<const Access> trace) {
   return data;
 }
 
-void DinWriter::access(uint64_t address, uint32_t size, bool write) {
-  char buf[48];
-  const int n = std::snprintf(buf, sizeof buf, "%c %llx %x\n", write ? 'w' : 'r',
-                              static_cast<unsigned long long>(address), size);
-  out_.write(buf, n);
+DinWriter::~DinWriter() {
+  flush();
 }
 
-void DinWriter::instruction(uint64_t address, uint32_t size) {
-  char buf[48];
-  const int n = std::snprintf(buf, sizeof buf, "i %llx %x\n", static_cast<unsigned long long>(address), size);
-  out_.write(buf, n);
+void DinWriter::flush() {
+  out_.write(buf_.data(), std::streamsize(buf_.size()));
+  buf_.clear();
+}
+
+void DinWriter::line(char kind, uint64_t address, uint32_t size) {
+  // "K ADDRESS SIZE\n": at most 2 + 16 + 1 + 8 + 1 characters, written in place with to_chars.
+  const size_t at = buf_.size();
+  buf_.resize(at + 28);
+  char* const begin = buf_.data() + at;
+  char* p = begin;
+  *p++ = kind;
+  *p++ = ' ';
+  p = std::to_chars(p, begin + 28, address, 16).ptr;
+  *p++ = ' ';
+  p = std::to_chars(p, begin + 28, size, 16).ptr;
+  *p++ = '\n';
+  buf_.resize(at + size_t(p - begin));
+  if (buf_.size() > (1 << 16)) flush();
 }
 
 BinWriter::BinWriter(std::ostream& out) : out_(out) {

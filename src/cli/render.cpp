@@ -160,7 +160,7 @@ void add_render(CLI::App& app, Action& action) {
       "samples, filter applications and voxel fetches too. --trace writes every voxel fetch (one thread), "
       "as\n"
       "extended din for raycurve simulate or other simulators, or in raycurve's binary format (t.bin, or\n"
-      "--trace-format bin): about 2.7 bytes an access instead of 17, and 4x faster to read.");
+      "--trace-format bin): about 2.7 bytes an access instead of 17, and 3x faster to read.");
   sub->add_option("--scene", args->scene, "brain (the real UNC MR brain), engine or vessels");
   sub->add_option("--volume", args->volume, "A volume file: .den, .raw, .nrrd/.nhdr, .nii/.nii.gz");
   sub->add_option("--dims", args->dims,

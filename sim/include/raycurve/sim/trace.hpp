@@ -128,14 +128,21 @@ class TraceReader {
 uint64_t replay(AccessSink& sink, std::span<const Access> trace);
 
 // Streams data accesses (no instruction fetches) to another tool, as extended din.
+// Both writers hold up to 64 KiB and write it to the stream as it fills and when destroyed.
 class DinWriter final : public AccessSink {
  public:
   explicit DinWriter(std::ostream& out) : out_(out) {}
-  void access(uint64_t address, uint32_t size, bool write) override;
-  void instruction(uint64_t address, uint32_t size);
+  void access(uint64_t address, uint32_t size, bool write) override {
+    line(write ? 'w' : 'r', address, size);
+  }
+  void instruction(uint64_t address, uint32_t size) { line('i', address, size); }
+  ~DinWriter() override;
 
  private:
+  void line(char kind, uint64_t address, uint32_t size);
+  void flush();
   std::ostream& out_;
+  std::string buf_;
 };
 
 class BinWriter final : public AccessSink {
