@@ -433,11 +433,7 @@ uint64_t replay(AccessSink& sink, std::span<const Access> trace) {
   return data;
 }
 
-DinWriter::~DinWriter() {
-  flush();
-}
-
-void DinWriter::flush() {
+void detail::BufferedWriter::flush() {
   out_.write(buf_.data(), std::streamsize(buf_.size()));
   buf_.clear();
 }
@@ -455,20 +451,11 @@ void DinWriter::line(char kind, uint64_t address, uint32_t size) {
   p = std::to_chars(p, begin + 28, size, 16).ptr;
   *p++ = '\n';
   buf_.resize(at + size_t(p - begin));
-  if (buf_.size() > (1 << 16)) flush();
+  flush_when_full();
 }
 
-BinWriter::BinWriter(std::ostream& out) : out_(out) {
+BinWriter::BinWriter(std::ostream& out) : BufferedWriter(out) {
   buf_.append(kBinMagic);
-}
-
-BinWriter::~BinWriter() {
-  flush();
-}
-
-void BinWriter::flush() {
-  out_.write(buf_.data(), std::streamsize(buf_.size()));
-  buf_.clear();
 }
 
 void BinWriter::put(uint64_t address, uint32_t size, AccessKind kind) {
@@ -486,7 +473,7 @@ void BinWriter::put(uint64_t address, uint32_t size, AccessKind kind) {
   if (with_size) varint(size);
   prev_address_ = address;
   prev_size_ = size;
-  if (buf_.size() > (1 << 16)) flush();
+  flush_when_full();
 }
 
 }  // namespace raycurve::sim

@@ -127,37 +127,47 @@ class TraceReader {
 // one size go in batches through AccessSink::reads. Returns how many data accesses it sent.
 uint64_t replay(AccessSink& sink, std::span<const Access> trace);
 
-// Streams data accesses (no instruction fetches) to another tool, as extended din.
-// Both writers hold up to 64 KiB and write it to the stream as it fills and when destroyed.
-class DinWriter final : public AccessSink {
+namespace detail {
+// What both writers share: up to 64 KiB held, written to the stream as it fills and when destroyed.
+class BufferedWriter : public AccessSink {
  public:
-  explicit DinWriter(std::ostream& out) : out_(out) {}
+  ~BufferedWriter() override { flush(); }
+
+ protected:
+  explicit BufferedWriter(std::ostream& out) : out_(out) {}
+  void flush();
+  void flush_when_full() {
+    if (buf_.size() > (1 << 16)) flush();
+  }
+  std::string buf_;
+
+ private:
+  std::ostream& out_;
+};
+}  // namespace detail
+
+// Streams data accesses (and instruction fetches, with instruction()) to another tool, as extended din.
+class DinWriter final : public detail::BufferedWriter {
+ public:
+  explicit DinWriter(std::ostream& out) : BufferedWriter(out) {}
   void access(uint64_t address, uint32_t size, bool write) override {
     line(write ? 'w' : 'r', address, size);
   }
   void instruction(uint64_t address, uint32_t size) { line('i', address, size); }
-  ~DinWriter() override;
 
  private:
   void line(char kind, uint64_t address, uint32_t size);
-  void flush();
-  std::ostream& out_;
-  std::string buf_;
 };
 
-class BinWriter final : public AccessSink {
+class BinWriter final : public detail::BufferedWriter {
  public:
   explicit BinWriter(std::ostream& out);
   void access(uint64_t address, uint32_t size, bool write) override {
     put(address, size, write ? AccessKind::write : AccessKind::read);
   }
   void put(uint64_t address, uint32_t size, AccessKind kind);
-  ~BinWriter() override;
 
  private:
-  void flush();
-  std::ostream& out_;
-  std::string buf_;
   uint64_t prev_address_ = 0;
   uint32_t prev_size_ = 1;
 };
