@@ -201,6 +201,20 @@ TEST_CASE("Batched reads equal one access at a time in every configuration", "[s
   for (uint64_t i = 0; i < 6000; ++i)
     straddling.push_back({(i / 40) * 4160 + (i % 40) * 12 + 4, 8, AccessKind::read});
   all.push_back({"straddling", straddling});
+  // A render's shape: reads that repeat or alternate between lines already first in their sets, which
+  // change nothing (the batch loop then checks them four at a time), moving on to new lines now and
+  // then; one read in 101 over two lines whose first is first in its set; and one in 53 of a line 4 KiB
+  // on, in the same set of a 64-set top level, so that the next read of the line it displaced moves it
+  // back (each such move falling at every place of a four in turn).
+  std::vector<Access> footprints;
+  for (uint64_t i = 0; i < 20000; ++i) {
+    const uint64_t base = (i / 200) * 192;
+    const uint64_t address = i % 101 == 100 ? base + 62
+                             : i % 53 == 52 ? base + 4096
+                                            : base + (i % 2) * 64 + (i % 8) / 2 * 4;
+    footprints.push_back({address, 4, AccessKind::read});
+  }
+  all.push_back({"footprints", footprints});
   const std::vector<std::vector<LevelSpec>> hierarchies = {
       specs({"L1=48K:12:64", "L2=1M:8:64"}),
       specs({"L1=2K:4:64:fifo", "L2=16K:8:64"}),

@@ -332,6 +332,7 @@ void Hierarchy::reset() {
     classifiers_[i] = std::make_unique<Classifier>(levels_[i].spec().size / levels_[i].spec().line);
   last_line_ = CacheLevel::kInvalid;
   last_dirty_ = false;
+  quads_ = false;
   top_accesses_ = 0;
 }
 
@@ -525,9 +526,9 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
   const uint32_t ways = top.ways_;
   Classifier* const classifier = Classify ? classifiers_[0].get() : nullptr;
   uint64_t last = last_line_, count = 0;
+  uint64_t moves = 0;  // without classification: the reads that are neither repeats nor first in their set
   bool any_new = false;
-  for (size_t i = 0; i < n; ++i) {
-    const uint64_t address = addresses[i];
+  const auto one = [&](uint64_t address) {
     const uint64_t line = address >> shift;
     if (((address + (size - 1)) >> shift) != line || address + (size - 1) < address) [[unlikely]] {
       // Two lines (an access never spans more, being no larger than one), or the top of the address space.
@@ -536,34 +537,73 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
       access(address, size, false);
       last = last_line_;
       any_new = true;
-      continue;
+      return;
     }
     ++count;
-    if (line == last) continue;
+    if (line == last) return;
     last = line;
     any_new = true;
     const uint64_t set = Pow2 ? (line & mask) : line % sets;
+    uint64_t* const t = tags + set * ways;
+    if constexpr (!Classify) {
+      if (t[0] == line) return;
+      ++moves;
+    }
     // With classification the top level's classifier sees each line that is not a repeat, hit or miss,
     // before the levels below (as demand() has it); it is independent of them and of the real caches.
-    if (CacheLevel::hit_first_two(tags + set * ways, dirty_bits + set, line, ways, Lru, false)) {
+    if (CacheLevel::hit_first_two(t, dirty_bits + set, line, ways, Lru, false)) {
       if constexpr (Classify) classifier->defer(line);  // all classify() does with a top-level hit
-      continue;
+      return;
     }
     if (fused_) {
       top_deeper(line, false);
-      continue;
+      return;
     }
     const bool hit = top.lookup_deeper(set, line, false);
     if (Classify) classify(0, line, hit);
-    if (hit) continue;
+    if (hit) return;
     ++stats_[0].misses;
     last_line_ = last;
     top_missed(line, false);
     last = last_line_;  // an inclusive level below may have invalidated it
+  };
+  size_t i = 0;
+  if constexpr (Pow2 && !Classify) {
+    // Where the last batch moved few lines (a real render's trace: 97% of its reads repeat the last line
+    // or are first in their set, and change nothing), four reads at a time are first checked together
+    // against their sets' first entries, without a branch between them: when all four are there (and
+    // each within one line), none changes anything and they only count. Otherwise the four go one by one.
+    // Reads of a power-of-two size at multiples of it stay in one line (and below the top of the
+    // address space): then four are checked with one test of their addresses' low bits.
+    if (quads_ && std::has_single_bit(size)) {
+      for (; i + 4 <= n; i += 4) {
+        const uint64_t a0 = addresses[i], a1 = addresses[i + 1], a2 = addresses[i + 2], a3 = addresses[i + 3];
+        const uint64_t l0 = a0 >> shift, l1 = a1 >> shift, l2 = a2 >> shift, l3 = a3 >> shift;
+        const uint64_t off = ((a0 | a1 | a2 | a3) & (size - 1)) | (tags[(l0 & mask) * ways] ^ l0) |
+                             (tags[(l1 & mask) * ways] ^ l1) | (tags[(l2 & mask) * ways] ^ l2) |
+                             (tags[(l3 & mask) * ways] ^ l3);
+        if (off == 0) [[likely]] {
+          // Whether a new line came makes no difference here: a read of one only clears the note that
+          // the last line is dirty, which at worst has a later write mark it again.
+          any_new = true;
+          last = l3;
+          count += 4;
+          continue;
+        }
+        one(a0);
+        one(a1);
+        one(a2);
+        one(a3);
+      }
+    }
   }
+  for (; i < n; ++i) one(addresses[i]);
   top_accesses_ += count;
   last_line_ = last;
   if (any_new) last_dirty_ = false;
+  // Four at a time pays where under one read in eight moves a line (then most fours change nothing).
+  if constexpr (Pow2 && !Classify)
+    if (n >= 64) quads_ = moves * 8 < n;
 }
 
 void Hierarchy::access_line_slow(uint64_t top_line, bool write) {

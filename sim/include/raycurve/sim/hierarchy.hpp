@@ -255,6 +255,8 @@ class Hierarchy final : public AccessSink {
   bool last_dirty_ = false;
   // Non-inclusive and every level ordered (lru or fifo up to 16 ways): the misses take top_deeper().
   bool fused_ = false;
+  // Whether reads_ordered() checks reads four at a time, from how many lines the last batch moved.
+  bool quads_ = false;
 };
 
 }  // namespace raycurve::sim
