@@ -215,6 +215,28 @@ TEST_CASE("Batched reads equal one access at a time in every configuration", "[s
     footprints.push_back({address, 4, AccessKind::read});
   }
   all.push_back({"footprints", footprints});
+  // A sweep over 400 lines in 32 sets, three times: each new line read, then a line never read again
+  // (in the other 32 sets), then the 31 lines before it, which are first in their sets (so that the
+  // four-at-a-time check takes them), the 31st among them in the middle. The top level (12 ways) misses
+  // each line on every pass after the first, and its fully associative shadow of 768 lines has just held
+  // it since its last read: a conflict, not a capacity miss, as the shadow only knows if it was given
+  // every one of those reads in order (one fewer lets it drop the line).
+  std::vector<Access> sweep;
+  for (uint64_t k = 0; k < 3 * 400; ++k) {
+    sweep.push_back({2 * (k % 400) * 64, 4, AccessKind::read});
+    sweep.push_back({(2 * (100000 + k) + 1) * 64, 4, AccessKind::read});
+    for (uint64_t i = 1; i < 32; ++i) {
+      const uint64_t back = i < 16 ? i : i == 16 ? 31 : i - 1;
+      if (back <= k) sweep.push_back({2 * ((k - back) % 400) * 64, 4, AccessKind::read});
+    }
+  }
+  all.push_back({"sweep", sweep});
+  {
+    Hierarchy alone(specs({"L1=48K:12:64", "L2=1M:8:64"}));
+    replay(alone, sweep);
+    CHECK(alone.stats(0).conflict > 400);
+    CHECK(alone.stats(0).capacity == 0);
+  }
   const std::vector<std::vector<LevelSpec>> hierarchies = {
       specs({"L1=48K:12:64", "L2=1M:8:64"}),
       specs({"L1=2K:4:64:fifo", "L2=16K:8:64"}),
@@ -250,6 +272,26 @@ TEST_CASE("Batched reads equal one access at a time in every configuration", "[s
             }
           }
     }
+}
+
+TEST_CASE("Hits waiting for the classifier fill its buffer from batches of any length", "[sim]") {
+  // 9000 reads alternating between two lines that stay first in their sets: after the first two misses
+  // every read is a hit that waits for the next miss, so the buffer of 4096 fills from the batch loop's
+  // four-at-a-time check and its single reads alike, at every phase of the batch length (a length of 82
+  // once left a four ending the buffer exactly full, and the next single read then wrote past it, which
+  // the sanitizer build reports).
+  std::vector<uint64_t> reads;
+  for (uint64_t i = 0; i < 9000; ++i) reads.push_back((i % 2) * 64 + 4 * (i % 5));
+  Hierarchy one(specs({"L1=48K:12:64", "L2=1M:8:64"}));
+  for (uint64_t a : reads) one.read(a, 4);
+  for (size_t length = 64; length <= 140; ++length) {
+    Hierarchy batched(specs({"L1=48K:12:64", "L2=1M:8:64"}));
+    for (size_t i = 0; i < reads.size(); i += length)
+      batched.reads(reads.data() + i, std::min(length, reads.size() - i), 4);
+    INFO("batches of " << length);
+    CHECK(batched.stats(0) == one.stats(0));
+    CHECK(batched.stats(1) == one.stats(1));
+  }
 }
 
 namespace {

@@ -526,7 +526,7 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
   const uint32_t ways = top.ways_;
   Classifier* const classifier = Classify ? classifiers_[0].get() : nullptr;
   uint64_t last = last_line_, count = 0;
-  uint64_t moves = 0;  // without classification: the reads that are neither repeats nor first in their set
+  uint64_t moves = 0;  // the reads that are neither repeats nor first in their set
   bool any_new = false;
   const auto one = [&](uint64_t address) {
     const uint64_t line = address >> shift;
@@ -545,10 +545,11 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
     any_new = true;
     const uint64_t set = Pow2 ? (line & mask) : line % sets;
     uint64_t* const t = tags + set * ways;
-    if constexpr (!Classify) {
-      if (t[0] == line) return;
-      ++moves;
+    if (t[0] == line) {
+      if constexpr (Classify) classifier->defer(line);
+      return;
     }
+    ++moves;
     // With classification the top level's classifier sees each line that is not a repeat, hit or miss,
     // before the levels below (as demand() has it); it is independent of them and of the real caches.
     if (CacheLevel::hit_first_two(t, dirty_bits + set, line, ways, Lru, false)) {
@@ -568,7 +569,7 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
     last = last_line_;  // an inclusive level below may have invalidated it
   };
   size_t i = 0;
-  if constexpr (Pow2 && !Classify) {
+  if constexpr (Pow2) {
     // Where the last batch moved few lines (a real render's trace: 97% of its reads repeat the last line
     // or are first in their set, and change nothing), four reads at a time are first checked together
     // against their sets' first entries, without a branch between them: when all four are there (and
@@ -583,6 +584,21 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
                              (tags[(l1 & mask) * ways] ^ l1) | (tags[(l2 & mask) * ways] ^ l2) |
                              (tags[(l3 & mask) * ways] ^ l3);
         if (off == 0) [[likely]] {
+          if constexpr (Classify) {
+            // The classifier defers each that is not a repeat, as one() would, settling early where four
+            // more could fill its buffer (which is exact: the shadow only needs them in order). A full
+            // buffer is settled as it fills, so this leaves room for the next single one too.
+            Classifier& c = *classifier;
+            if (c.count >= Classifier::kPending - 4) c.settle();
+            c.pending[c.count] = l0;
+            c.count += l0 != last;
+            c.pending[c.count] = l1;
+            c.count += l1 != l0;
+            c.pending[c.count] = l2;
+            c.count += l2 != l1;
+            c.pending[c.count] = l3;
+            c.count += l3 != l2;
+          }
           // Whether a new line came makes no difference here: a read of one only clears the note that
           // the last line is dirty, which at worst has a later write mark it again.
           any_new = true;
@@ -602,7 +618,7 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
   last_line_ = last;
   if (any_new) last_dirty_ = false;
   // Four at a time pays where under one read in eight moves a line (then most fours change nothing).
-  if constexpr (Pow2 && !Classify)
+  if constexpr (Pow2)
     if (n >= 64) quads_ = moves * 8 < n;
 }
 
