@@ -102,6 +102,27 @@ inline bool din_fields16(const char* q, bool extended, uint64_t& address, uint64
 }
 #endif
 
+// The same fields digit by digit, where the 16 bytes do not hold them (or are not there to read).
+inline bool din_fields(const char* q, const char* end, bool extended, uint64_t& address, uint64_t& size,
+                       unsigned& length) {
+  const char* const start = q;
+  address = 0;
+  const char* digits = q;
+  for (uint8_t d; q < end && (d = kHexDigit[uint8_t(*q)]) < 16; ++q) address = address << 4 | d;
+  if (q == digits || q - digits > 16 || q == end) return false;
+  size = 1;
+  if (extended) {
+    if (*q++ != ' ') return false;
+    size = 0;
+    digits = q;
+    for (uint8_t d; q < end && (d = kHexDigit[uint8_t(*q)]) < 16 && q - digits < 4; ++q) size = size << 4 | d;
+    if (q == digits || q == end) return false;
+  }
+  if (*q != '\n') return false;
+  length = unsigned(q + 1 - start);
+  return true;
+}
+
 // The common line, "r|w|i HEX HEX\n" or "0|1|2 HEX\n" with single spaces and no prefix or comment, when it
 // is also valid: appended to `out`, and p moved past its newline. Anything else, wrong or unusual, is left
 // to the general parser, which says what is wrong.
@@ -130,33 +151,17 @@ inline bool fast_line(const char*& p, const char* end, std::vector<Access>& out)
       return false;
   }
   q += 2;
+  uint64_t address, size;
+  unsigned length;
 #if defined(__SSE2__) && defined(__x86_64__)
-  if (end - q >= 16) {
-    uint64_t address, size;
-    unsigned length;
-    if (din_fields16(q, extended, address, size, length) && size != 0 && size <= kMaxAccessBytes &&
-        address + (size - 1) >= address) {
-      put(out, address, uint32_t(size), AccessKind(kind));
-      p = q + length;
-      return true;
-    }
-  }
+  const bool found = (end - q >= 16 && din_fields16(q, extended, address, size, length)) ||
+                     din_fields(q, end, extended, address, size, length);
+#else
+  const bool found = din_fields(q, end, extended, address, size, length);
 #endif
-  uint64_t address = 0;
-  const char* digits = q;
-  for (uint8_t d; q < end && (d = kHexDigit[uint8_t(*q)]) < 16; ++q) address = address << 4 | d;
-  if (q == digits || q - digits > 16 || q == end) return false;
-  uint64_t size = 1;
-  if (extended) {
-    if (*q++ != ' ') return false;
-    size = 0;
-    digits = q;
-    for (uint8_t d; q < end && (d = kHexDigit[uint8_t(*q)]) < 16 && q - digits < 4; ++q) size = size << 4 | d;
-    if (q == digits || q == end || size == 0 || size > kMaxAccessBytes) return false;
-  }
-  if (*q != '\n' || address + (size - 1) < address) return false;
+  if (!found || size == 0 || size > kMaxAccessBytes || address + (size - 1) < address) return false;
   put(out, address, uint32_t(size), AccessKind(kind));
-  p = q + 1;
+  p = q + length;
   return true;
 }
 
