@@ -453,6 +453,52 @@ TEST_CASE("Sampled runs equal the reference's sampled runs", "[sim]") {
   }
 }
 
+TEST_CASE("A sampled run counts the top level's accesses in full", "[sim]") {
+  // Reads of one line and over two, writes, fed one at a time and in batches: the top level's accesses
+  // are the full run's exactly, its hits the accesses less the estimated misses.
+  std::vector<Access> trace;
+  raycurve::SplitMix64 r(3);
+  for (int i = 0; i < 30000; ++i) {
+    const uint64_t a = r.below(uint64_t{1} << 20);
+    trace.push_back({a, i % 7 == 0 ? 60u : 4u, i % 11 == 0 ? AccessKind::write : AccessKind::read});
+  }
+  for (const auto& h : {specs({"L1=2K:4:64", "L2=16K:8:64"}), specs({"L1=32K:1:64"}), specs({"L1=8M:1:64"})})
+    for (uint32_t every : {2u, 4u, 64u}) {
+      HierarchyOptions full_options, o;
+      full_options.classify_misses = o.classify_misses = false;
+      o.sample_every = every;
+      Hierarchy full(h, full_options), one(h, o), batched(h, o);
+      replay(full, trace);
+      replay(one, trace);
+      replay_batched(batched, trace, 300);
+      INFO(to_string(h[0]) << " 1/" << every);
+      for (const Hierarchy* x : {&one, &batched}) {
+        const LevelStats s = x->stats(0);
+        CHECK(s.accesses == full.stats(0).accesses);
+        CHECK(s.hits + s.misses == s.accesses);
+        CHECK(s.misses > 0);
+      }
+    }
+}
+
+TEST_CASE("A sampled estimate of more misses than accesses is held to the accesses", "[sim]") {
+  // 4 sets sampled 1/4: one set is simulated, and every access goes to a new line of it, so that its
+  // misses scaled by 4 would be four times the accesses.
+  SetSampler sampler(4, 4);
+  uint64_t set = 0;
+  while (!sampler.take(set)) ++set;
+  HierarchyOptions o;
+  o.sample_every = 4;
+  Hierarchy h(specs({"L1=1K:4:64"}), o);  // 4 sets of 4 ways
+  for (uint64_t i = 0; i < 100; ++i) h.read((set + 4 * i) * 64, 4);
+  const LevelStats s = h.stats(0);
+  CHECK(s.accesses == 100);
+  CHECK(s.misses == 100);
+  CHECK(s.hits == 0);
+  CHECK(s.compulsory == 100);    // all of them, in proportion
+  CHECK(s.evictions == 4 * 96);  // the other counts stay scaled
+}
+
 TEST_CASE("Known answers: streams, thrashing, FIFO against LRU", "[sim]") {
   SECTION("a stream over N distinct lines misses N times") {
     Hierarchy h(specs({"L1=4K:4:64"}));

@@ -176,6 +176,7 @@ class Hierarchy {
     uint64_t end = address + (size - 1);
     if (end < address) end = ~uint64_t{0};
     for (uint64_t line = address / line_bytes; line <= end / line_bytes; ++line) {
+      ++top_lines;
       if (chosen(line)) {
         if (options.inclusion == Inclusion::exclusive)
           exclusive(line, write);
@@ -194,6 +195,16 @@ class Hierarchy {
     for (uint64_t* v : {&s.accesses, &s.hits, &s.misses, &s.evictions, &s.writebacks, &s.invalidations,
                         &s.compulsory, &s.capacity, &s.conflict})
       scale(*v);
+    if (i == 0 && options.sample_every > 1) {
+      // The top level's accesses are counted in full; the estimated misses held to them.
+      s.accesses = top_lines;
+      if (s.misses > s.accesses) {
+        for (uint64_t* v : {&s.compulsory, &s.capacity, &s.conflict})
+          *v = uint64_t(U128(*v) * s.accesses / s.misses);
+        s.misses = s.accesses;
+      }
+      s.hits = s.accesses - s.misses;
+    }
     return s;
   }
 
@@ -300,6 +311,7 @@ class Hierarchy {
   HierarchyOptions options;
   std::vector<Level> levels;
   std::vector<LevelStats> stats;
+  uint64_t top_lines = 0;  // every top-level access, sampled or not
   std::vector<std::list<uint64_t>> fa;
   std::vector<std::set<uint64_t>> seen;
 };

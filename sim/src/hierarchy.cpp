@@ -334,6 +334,15 @@ void Hierarchy::reset() {
   last_dirty_ = false;
   quads_ = false;
   top_accesses_ = 0;
+  top_lines_all_ = 0;
+}
+
+void Hierarchy::access_sampled(uint64_t first, uint64_t last, bool write) {
+  top_lines_all_ += last - first + 1;
+  for (uint64_t line = first;; ++line) {
+    if (sampler_.take(line)) access_top_line(line, write);
+    if (line == last) break;
+  }
 }
 
 LevelStats Hierarchy::stats(size_t level) const {
@@ -346,6 +355,15 @@ LevelStats Hierarchy::stats(size_t level) const {
     for (uint64_t* v : {&s.accesses, &s.hits, &s.misses, &s.evictions, &s.writebacks, &s.invalidations,
                         &s.compulsory, &s.capacity, &s.conflict})
       *v = sampler_.scale(*v);
+    if (level == 0) {
+      s.accesses = top_lines_all_;
+      if (s.misses > s.accesses) {
+        for (uint64_t* v : {&s.compulsory, &s.capacity, &s.conflict})
+          *v = uint64_t(Uint128(*v) * s.accesses / s.misses);
+        s.misses = s.accesses;
+      }
+      s.hits = s.accesses - s.misses;
+    }
   }
   return s;
 }
@@ -488,6 +506,7 @@ void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size
     }
   }
 #endif
+  uint64_t one_line = i;  // the reads of one line each so far (access() counts the others)
   for (; i < n; ++i) {
     const uint64_t address = addresses[i];
     const uint64_t line = address >> shift;
@@ -497,6 +516,7 @@ void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size
       access(address, size, false);
       continue;
     }
+    ++one_line;
     if (table) {  // branch-free: whether a line is sampled follows no pattern a predictor learns
       kept[k] = address;
       k += table[top.set_of(line)];
@@ -514,6 +534,7 @@ void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size
     }
   }
   reads_picked(kept, k, size);
+  top_lines_all_ += one_line;
 }
 
 template <bool Pow2, bool Lru, bool Classify>

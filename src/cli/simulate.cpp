@@ -263,7 +263,10 @@ int run_simulate(const SimulateArgs& a) {
       "%llu data accesses (%llu instruction fetches skipped), read in %.3f s, %s, simulated in %.3f s%s\n\n",
       static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches), read_s,
       inclusion_name(options.inclusion), shown_s,
-      sample > 1 ? (" (1/" + std::to_string(sample) + " of the sets, scaled)").c_str() : "");
+      sample > 1 ? (" (1/" + std::to_string(sample) +
+                    " of the sets; counts scaled, the top level's accesses in full)")
+                       .c_str()
+                 : "");
   if (machine) {
     std::printf("hierarchy: this machine's caches as hwloc reports them (--cache gives others)\n");
     for (const std::string& n : notes) std::printf("  %s\n", n.c_str());
@@ -322,9 +325,10 @@ void add_simulate(CLI::App& app, Action& action) {
       "plru, fifo or random. Levels are listed from the top. Traces: extended din 'r|w|i HEXADDR HEXSIZE',\n"
       "traditional din 'LABEL HEXADDR', or raycurve's binary format (see the README); instruction fetches "
       "are\n"
-      "skipped and counted. With --sample-sets 1/N only 1/N of the sets are simulated and scaled, and the\n"
-      "estimate's error against a full run is reported with the speed-up. simulate_seconds excludes "
-      "reading\nthe trace, which read_seconds gives.");
+      "skipped and counted. With --sample-sets 1/N only 1/N of the sets are simulated and the counts\n"
+      "scaled (the top level's accesses are counted in full), and the estimate's error against a full\n"
+      "run is reported with the speed-up. simulate_seconds excludes reading the trace, which read_seconds\n"
+      "gives.");
   sub->add_option("--trace", args->trace,
                   "Trace file, - for standard input; gzip-compressed ones are read as they are")
       ->required();

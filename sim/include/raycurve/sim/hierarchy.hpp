@@ -148,8 +148,12 @@ class Hierarchy final : public AccessSink {
     if (size == 0) return;
     const uint64_t end = address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
     const uint64_t first = address >> top_shift_, last = end >> top_shift_;
+    if (options_.sample_every != 1) [[unlikely]] {
+      access_sampled(first, last, write);
+      return;
+    }
     for (uint64_t line = first;; ++line) {
-      if (sampled(line)) access_top_line(line, write);
+      access_top_line(line, write);
       if (line == last) break;
     }
   }
@@ -163,7 +167,9 @@ class Hierarchy final : public AccessSink {
 
   size_t level_count() const { return levels_.size(); }
   const LevelSpec& spec(size_t level) const { return levels_[level].spec(); }
-  // Counts so far; with sampling, scaled by sample_every.
+  // Counts so far. With sampling, scaled by S / ceil(S/N) (an estimate), but for the top level's
+  // accesses, which are counted in full: its hits are those accesses less the estimated misses (the
+  // misses, and their breakdown in proportion, held to the accesses where the estimate exceeds them).
   LevelStats stats(size_t level) const;
   const HierarchyOptions& options() const { return options_; }
   // Clears the contents and the counts: it then counts as a new hierarchy would (random replacement
@@ -173,7 +179,8 @@ class Hierarchy final : public AccessSink {
  private:
   struct Classifier;
 
-  bool sampled(uint64_t line) const { return options_.sample_every == 1 || sampler_.take(line); }
+  // access() under set sampling: lines first..last counted, the sampled ones accessed.
+  void access_sampled(uint64_t first, uint64_t last, bool write);
   void access_top_line(uint64_t line, bool write) {
     // One counter for the top level's accesses on the inline paths (hits follow as accesses - misses):
     // a single scalar increment per access keeps the loop free of store-forwarding stalls.
@@ -250,7 +257,8 @@ class Hierarchy final : public AccessSink {
   HierarchyOptions options_;
   unsigned top_shift_;
   SetSampler sampler_;
-  uint64_t top_accesses_ = 0;  // top-level accesses counted on the inline paths
+  uint64_t top_accesses_ = 0;   // top-level accesses counted on the inline paths
+  uint64_t top_lines_all_ = 0;  // under set sampling: every top-level access, sampled or not
   uint64_t last_line_ = CacheLevel::kInvalid;
   bool last_dirty_ = false;
   // Non-inclusive and every level ordered (lru or fifo up to 16 ways): the misses take top_deeper().
