@@ -13,3 +13,6 @@ raycurve_fuzz(spec raycurve::sim)
 raycurve_fuzz(transfer raycurve::core)
 raycurve_fuzz(cli raycurve_cli)
 raycurve_fuzz(report raycurve::core)
+# The simulator against the plain reference simulator of the tests.
+raycurve_fuzz(sim raycurve::sim)
+target_include_directories(raycurve-fuzz-sim PRIVATE ${PROJECT_SOURCE_DIR}/tests)

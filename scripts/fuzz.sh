@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 seconds=${1:-20}
 shift || true
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(volume trace spec transfer cli report)
+[ ${#targets[@]} -eq 0 ] && targets=(volume trace spec transfer cli report sim)
 bin=build/fuzz/bin
 mkdir -p build/fuzz/findings
 status=0

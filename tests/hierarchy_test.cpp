@@ -274,6 +274,40 @@ TEST_CASE("Batched reads equal one access at a time in every configuration", "[s
     }
 }
 
+TEST_CASE("A four of reads that comes back to a line hands the classifier its last use", "[sim]") {
+  // L1 of 8 sets and 4 ways, whose fully associative shadow holds 32 lines. A batch of 64 reads
+  // alternating lines 0 and 1 turns the four-at-a-time check on; then the four lines 0, 1, 0, 0 pass it,
+  // so that the shadow must see line 1 before line 0. Lines 8..38 (four of them in line 1's set) then
+  // push line 1 out of the L1 and out of the shadow, but not line 0: line 1's next miss is a capacity
+  // miss. Had the four deferred 0, 1 (the third read compared with the first, not its predecessor), the
+  // shadow would still hold line 1 and call the miss a conflict. The same with the four 0, 1, 0, 1 and
+  // line 0 (the fourth read compared with the second: it would seem a repeat).
+  for (const auto& [four, back] : {std::pair{std::vector<uint64_t>{0, 64, 0, 0}, uint64_t{64}},
+                                   std::pair{std::vector<uint64_t>{0, 64, 0, 64}, uint64_t{0}}}) {
+    std::vector<std::vector<uint64_t>> batches(3);
+    for (uint64_t i = 0; i < 64; ++i) batches[0].push_back((i % 2) * 64);
+    batches[1] = four;
+    for (uint64_t line = 8; line <= 38; ++line) batches[2].push_back(line * 64);
+    batches[2].push_back(back);
+    const std::vector<LevelSpec> h = specs({"L1=2K:4:64", "L2=16K:8:64"});
+    reference::Hierarchy ref(h, {});
+    Hierarchy batched(h), one(h);
+    for (const auto& b : batches) {
+      for (uint64_t a : b) ref.access(a, 4, false), one.read(a, 4);
+      batched.reads(b.data(), b.size(), 4);
+    }
+    INFO("the four " << four[0] << " " << four[1] << " " << four[2] << " " << four[3]);
+    CHECK(ref.result(0).compulsory == 33);
+    CHECK(ref.result(0).capacity == 1);
+    CHECK(ref.result(0).conflict == 0);
+    for (size_t i = 0; i < h.size(); ++i) {
+      INFO("level " << i);
+      CHECK(batched.stats(i) == ref.result(i));
+      CHECK(one.stats(i) == ref.result(i));
+    }
+  }
+}
+
 TEST_CASE("Hits waiting for the classifier fill its buffer from batches of any length", "[sim]") {
   // 9000 reads alternating between two lines that stay first in their sets: after the first two misses
   // every read is a hit that waits for the next miss, so the buffer of 4096 fills from the batch loop's
