@@ -144,3 +144,31 @@ TEST_CASE("Sweep reads in batches equal one access at a time", "[sweep]") {
     }
   }
 }
+
+TEST_CASE("A sweep fed one access at a time drops only the repeats of the line before", "[sweep]") {
+  // Its lines are dropped from a batch where they repeat their predecessor, four at a time and then one
+  // by one: here the batch of 4096 ends with line 5000 and the last, of five lines, is 5000 again, which
+  // repeats the line before the batch but not its own predecessor (5064, of its set at 16 sets and below).
+  // Counted as a repeat, it would hit in the direct-mapped 256-byte cache where it misses. Mixed with
+  // reads in batches, whose lines come without repeats, the same.
+  std::vector<Access> trace;
+  for (uint64_t line = 0; line < 4095; ++line) trace.push_back({line * 16, 4, AccessKind::read});
+  for (uint64_t line : {5000, 5016, 5032, 5048, 5064, 5000})
+    trace.push_back({line * 16, 4, AccessKind::read});
+  const SweepSpec spec = parse_sweep("sizes=256..1K,ways=1,2,line=16");
+  LruSweep one(spec);
+  replay(one, trace);
+  check_against_alone(one, trace, "one at a time");
+  LruSweep mixed(spec);
+  for (size_t i = 0; i < trace.size(); ++i) {
+    if (i % 7 == 3 && i + 5 < trace.size()) {
+      std::vector<uint64_t> reads;
+      for (size_t j = i; j < i + 5; ++j) reads.push_back(trace[j].address);
+      mixed.reads(reads.data(), reads.size(), 4);
+      i += 4;
+    } else {
+      mixed.access(trace[i].address, 4, false);
+    }
+  }
+  check_against_alone(mixed, trace, "mixed");
+}

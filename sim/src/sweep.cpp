@@ -100,7 +100,10 @@ LruSweep::LruSweep(const SweepSpec& spec) : spec_(spec), shift_(unsigned(std::co
     g.histogram.assign(d + 1, 0);
     groups_.push_back(std::move(g));
   }
-  pending_.assign(kBatch + 8, 0);  // room for a last vector store past kBatch - 1
+  pending_.assign(1 + kBatch + 8, 0);  // room for a last vector store past kBatch - 1
+  pending_[0] = ~uint64_t{0};          // no line before the first (a line number is below 2^63)
+  cursor_ = pending_.data() + 1;
+  batch_end_ = cursor_ + kBatch;
   for (size_t i = 0; i < groups_.size(); ++i) {
     groups_[i].refined_by_rest = true;
     for (size_t j = i + 1; j < groups_.size(); ++j)
@@ -261,22 +264,28 @@ size_t LruSweep::Group::run_with(Group& next, uint64_t* lines, size_t n, bool dr
 void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
   if (size == 0) return;
   const unsigned shift = shift_;
-  uint64_t previous = previous_, count = 0;
-  uint64_t* const pending = pending_.data();
-  size_t pending_count = pending_count_;
+  // Here the repeats are dropped as the lines are gathered (flush() then has none to look for): each line
+  // compared with the one stored before it, pending_[0] where the batch is empty.
+  uint64_t* cursor = cursor_;
+  uint64_t* const end = batch_end_;
+  uint64_t previous = cursor[-1], count = 0;
+  uint64_t* kept_from = cursor;  // this call's lines since the last flush begin here
   const auto flush_when_full = [&] {
-    if (pending_count >= kBatch) [[unlikely]] {
-      pending_count_ = pending_count;
+    if (cursor >= end) [[unlikely]] {
+      cursor_ = cursor;
+      batched_entries_ += uint64_t(cursor - kept_from);
+      batched_accesses_ += count;
+      count = 0;
       flush();
-      pending_count = 0;
+      cursor = kept_from = cursor_;
     }
   };
   // Branch-free: the line is always written and kept only when it is new. With the one-line case apart,
   // 2.5-5% faster in batches than a branch on the repeat, whose outcome the trace makes hard to predict.
   const auto keep = [&](uint64_t line) {
     ++count;
-    pending[pending_count] = line;
-    pending_count += line != previous ? 1 : 0;
+    *cursor = line;
+    cursor += line != previous ? 1 : 0;
     previous = line;
     flush_when_full();
   };
@@ -309,8 +318,8 @@ void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
         1, _mm512_maskz_permutexvar_epi64(0xff, _mm512_set_epi64(6, 5, 4, 3, 2, 1, 0, 0), f),
         _mm512_set1_epi64(int64_t(previous)));
     const __mmask8 fresh = _mm512_cmpneq_epu64_mask(f, before);
-    _mm512_storeu_si512(pending + pending_count, _mm512_maskz_compress_epi64(fresh, f));
-    pending_count += size_t(std::popcount(unsigned{fresh}));
+    _mm512_storeu_si512(cursor, _mm512_maskz_compress_epi64(fresh, f));
+    cursor += std::popcount(unsigned{fresh});
     previous = addresses[i + 7] >> shift;
     count += 8;
     flush_when_full();
@@ -331,8 +340,8 @@ void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
         _mm256_blend_epi32(_mm256_permute4x64_epi64(f, 0x90), _mm256_set1_epi64x(int64_t(previous)), 0x03);
     const unsigned fresh =
         ~unsigned(_mm256_movemask_pd(_mm256_castsi256_pd(_mm256_cmpeq_epi64(f, before)))) & 0xf;
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(pending + pending_count), detail::pack4(f, fresh));
-    pending_count += size_t(std::popcount(fresh));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(cursor), detail::pack4(f, fresh));
+    cursor += std::popcount(fresh);
     previous = addresses[i + 3] >> shift;
     count += 4;
     flush_when_full();
@@ -346,13 +355,56 @@ void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
     else
       each_line(address);
   }
-  pending_count_ = pending_count;
-  previous_ = previous;
-  accesses_ += count;
+  cursor_ = cursor;
+  batched_entries_ += uint64_t(cursor - kept_from);
+  batched_accesses_ += count;
 }
 
+namespace {
+
+// Removes from lines[0, n) each line equal to the one before it (`previous` before the first), in place;
+// returns how many remain. Four at a time with AVX2: each lane compared with its predecessor, the new
+// ones packed by a permute (lanes.hpp); the predecessors come from the register, since the packed stores
+// may overwrite the line before the next four.
+size_t drop_repeats(uint64_t* lines, size_t n, uint64_t previous) {
+  size_t out = 0, i = 0;
+#if defined(__AVX2__)
+  __m256i before_first = _mm256_set1_epi64x(int64_t(previous));
+  for (; i + 4 <= n; i += 4) {
+    const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(lines + i));
+    // Lane j's predecessor: lane j - 1 (lanes 0, 0, 1, 2), or the line before these four for lane 0.
+    const __m256i before = _mm256_blend_epi32(_mm256_permute4x64_epi64(v, 0x90), before_first, 0x03);
+    const unsigned fresh =
+        ~unsigned(_mm256_movemask_pd(_mm256_castsi256_pd(_mm256_cmpeq_epi64(v, before)))) & 0xf;
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(lines + out), detail::pack4(v, fresh));
+    out += size_t(std::popcount(fresh));
+    before_first = _mm256_permute4x64_epi64(v, 0xff);
+  }
+  if (i > 0) previous = uint64_t(_mm256_extract_epi64(before_first, 0));
+#endif
+  for (; i < n; ++i) {
+    const uint64_t line = lines[i];
+    lines[out] = line;
+    out += line != previous ? 1 : 0;
+    previous = line;
+  }
+  return out;
+}
+
+}  // namespace
+
 void LruSweep::flush() {
-  size_t n = pending_count_;
+  uint64_t* const lines = pending_.data() + 1;
+  const size_t all = size_t(cursor_ - lines);
+  cursor_ = lines;
+  if (all == 0) return;
+  // Lines from access() come with their repeats (then the batch is searched for them, the lines from
+  // reads() among them, which have none, left as they are); those from reads() without, and counted.
+  accesses_ += all - batched_entries_ + batched_accesses_;
+  const uint64_t last = lines[all - 1];
+  size_t n = all == batched_entries_ ? all : drop_repeats(lines, all, pending_[0]);
+  batched_entries_ = batched_accesses_ = 0;
+  pending_[0] = last;
   gathered_ += n;
   uint64_t dropped = 0;  // lines at distance 0 in a coarser set count that divides this one
   for (size_t i = 0; i < groups_.size(); ++i) {
@@ -363,7 +415,7 @@ void LruSweep::flush() {
       // other's, where one set count alone waits on its own stores whenever a set comes back soon.
       Group& next = groups_[i + 1];
       uint64_t dropped_here = 0;
-      const size_t left = g.run_with(next, pending_.data(), n, next.refined_by_rest, &dropped_here);
+      const size_t left = g.run_with(next, lines, n, next.refined_by_rest, &dropped_here);
       dropped += dropped_here;
       next.histogram[0] += dropped;
       dropped += n - dropped_here - left;
@@ -371,11 +423,10 @@ void LruSweep::flush() {
       ++i;
       continue;
     }
-    const size_t left = g.run(pending_.data(), n, g.refined_by_rest);
+    const size_t left = g.run(lines, n, g.refined_by_rest);
     dropped += n - left;
     n = left;
   }
-  pending_count_ = 0;
 }
 
 std::vector<SweepResult> LruSweep::results() {

@@ -46,26 +46,28 @@ class LruSweep final : public AccessSink {
  public:
   // Throws SpecError for configurations that do not divide into sets.
   explicit LruSweep(const SweepSpec& spec);
+  LruSweep(const LruSweep&) = delete;  // it points into its own buffer
+  LruSweep& operator=(const LruSweep&) = delete;
 
   void access(uint64_t address, uint32_t size, bool write) override {
     (void)write;
     if (size == 0) return;
     const uint64_t end = address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
     const uint64_t first = address >> shift_, last = end >> shift_;
+    // Every line is stored, repeats too: flush() counts them and drops the repeats four at a time, so
+    // that one pointer is all an access changes. (Counting each access, comparing it with the line
+    // before and keeping that line chained every access to the previous one's stores: the gathering
+    // alone took 2-2.5x as long.)
     for (uint64_t line = first;; ++line) {
-      ++accesses_;
-      // Branch-free: the line is always written and kept only when it is new.
-      pending_[pending_count_] = line;
-      pending_count_ += line != previous_ ? 1 : 0;
-      previous_ = line;
-      if (pending_count_ == kBatch) [[unlikely]]
+      *cursor_++ = line;
+      if (cursor_ >= batch_end_) [[unlikely]]
         flush();
       if (line == last) break;
     }
   }
 
-  // As access() for each, with the repeat check and the gathering in one loop over the batch. (One body
-  // for both, access() calling it with one address, measured 1.7x slower one access at a time.)
+  // As access() for each, a register of reads at a time, the repeats dropped as they come. (One body for
+  // both, access() calling it with one address, measured 1.7x slower one access at a time.)
   void reads(const uint64_t* addresses, size_t n, uint32_t size) override;
 
   // Runs the lines gathered so far through the stacks (results() does it too).
@@ -74,7 +76,8 @@ class LruSweep final : public AccessSink {
   std::vector<SweepResult> results();
 
  private:
-  // Lines are run through the stacks once kBatch have gathered; reads() may gather up to 7 more.
+  // Lines are run through the stacks once kBatch have gathered (repeats included); reads() may gather
+  // up to 7 more.
   static constexpr size_t kBatch = 4096;
   struct Group {
     uint64_t sets;
@@ -101,10 +104,14 @@ class LruSweep final : public AccessSink {
   SweepSpec spec_;
   unsigned shift_;
   std::vector<Group> groups_;
+  // The gathered lines from pending_[1]; pending_[0] holds the last line of the batch before.
   std::vector<uint64_t> pending_;
-  size_t pending_count_ = 0;
-  uint64_t accesses_ = 0, gathered_ = 0;  // accesses, and lines that were not repeats
-  uint64_t previous_ = ~uint64_t{0};
+  uint64_t* cursor_;                      // where the next line goes
+  uint64_t* batch_end_;                   // pending_ + 1 + kBatch
+  uint64_t accesses_ = 0, gathered_ = 0;  // accesses run through flush(), and those not repeats
+  // Of the lines gathered since the last flush, how many reads() stored (its repeats dropped) and how
+  // many accesses they stand for.
+  uint64_t batched_entries_ = 0, batched_accesses_ = 0;
 };
 
 }  // namespace raycurve::sim
