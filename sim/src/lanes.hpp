@@ -3,7 +3,8 @@
 //   - the lines of four (AVX2) or eight (AVX-512) reads of one size, and whether each read stays in its
 //     line;
 //   - where AVX2 has no compressing store (AVX-512's), the chosen lanes of a four-lane register of 64-bit
-//     values packed first, in order, by a permute of its eight 32-bit lanes from a table of the 16 masks.
+//     values packed first, in order, by a permute of its eight 32-bit lanes from a table of the 16 masks;
+//   - which of four lines are new against their predecessors (the sweep's repeats dropped).
 #pragma once
 
 #if defined(__AVX2__)
@@ -53,6 +54,14 @@ inline constexpr std::array<Pack4, 16> kPack4 = [] {
 inline __m256i pack4(__m256i v, unsigned mask) {
   return _mm256_permutevar8x32_epi32(v,
                                      _mm256_load_si256(reinterpret_cast<const __m256i*>(kPack4[mask].lanes)));
+}
+
+// Which of four lines differ from their predecessors (bit j for lane j): lane j - 1's line, or for lane 0
+// the line in lane 0 of `before_first`.
+inline unsigned new_lines4(__m256i lines, __m256i before_first) {
+  // Lanes 0, 0, 1, 2, the first of them replaced.
+  const __m256i before = _mm256_blend_epi32(_mm256_permute4x64_epi64(lines, 0x90), before_first, 0x03);
+  return ~unsigned(_mm256_movemask_pd(_mm256_castsi256_pd(_mm256_cmpeq_epi64(lines, before)))) & 0xf;
 }
 
 }  // namespace raycurve::sim::detail

@@ -335,11 +335,7 @@ void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
       for (size_t j = i; j < i + 4; ++j) each_line(addresses[j]);
       continue;
     }
-    // Lane j's predecessor: lane j - 1 (lanes 0, 0, 1, 2), or the line before these four for lane 0.
-    const __m256i before =
-        _mm256_blend_epi32(_mm256_permute4x64_epi64(f, 0x90), _mm256_set1_epi64x(int64_t(previous)), 0x03);
-    const unsigned fresh =
-        ~unsigned(_mm256_movemask_pd(_mm256_castsi256_pd(_mm256_cmpeq_epi64(f, before)))) & 0xf;
+    const unsigned fresh = detail::new_lines4(f, _mm256_set1_epi64x(int64_t(previous)));
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(cursor), detail::pack4(f, fresh));
     cursor += std::popcount(fresh);
     previous = addresses[i + 3] >> shift;
@@ -372,10 +368,7 @@ size_t drop_repeats(uint64_t* lines, size_t n, uint64_t previous) {
   __m256i before_first = _mm256_set1_epi64x(int64_t(previous));
   for (; i + 4 <= n; i += 4) {
     const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(lines + i));
-    // Lane j's predecessor: lane j - 1 (lanes 0, 0, 1, 2), or the line before these four for lane 0.
-    const __m256i before = _mm256_blend_epi32(_mm256_permute4x64_epi64(v, 0x90), before_first, 0x03);
-    const unsigned fresh =
-        ~unsigned(_mm256_movemask_pd(_mm256_castsi256_pd(_mm256_cmpeq_epi64(v, before)))) & 0xf;
+    const unsigned fresh = detail::new_lines4(v, before_first);
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(lines + out), detail::pack4(v, fresh));
     out += size_t(std::popcount(fresh));
     before_first = _mm256_permute4x64_epi64(v, 0xff);
