@@ -15,4 +15,4 @@ raycurve_fuzz(cli raycurve_cli)
 raycurve_fuzz(report raycurve::core)
 # The simulator against the plain reference simulator of the tests.
 raycurve_fuzz(sim raycurve::sim)
-target_include_directories(raycurve-fuzz-sim PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_include_directories(raycurve-fuzz-sim PRIVATE ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/include)

@@ -22,10 +22,13 @@
 #include "raycurve/sim/sweep.hpp"
 #include "raycurve/sim/trace.hpp"
 #include "reference_sim.hpp"
+#include "sim_traces.hpp"
 
 namespace {
 
 using namespace raycurve::sim;
+using testing::replay;
+using testing::replay_batched;
 
 const std::array<std::vector<const char*>, 14> kHierarchies = {{
     {"L1=1K:2:16", "L2=4K:4:32"},
@@ -85,37 +88,6 @@ Input decode(const uint8_t* data, size_t size) {
   return in;
 }
 
-// Reads in batches of `batch` (a run of reads of one size), the other accesses one at a time between
-// them, in the trace's order.
-template <class Sink>
-void feed_batched(Sink& sink, const std::vector<Access>& trace, size_t batch) {
-  std::vector<uint64_t> reads;
-  uint32_t reads_size = 0;
-  const auto flush = [&] {
-    sink.reads(reads.data(), reads.size(), reads_size);
-    reads.clear();
-  };
-  for (const Access& a : trace) {
-    if (a.kind == AccessKind::instruction) continue;
-    if (a.kind == AccessKind::read) {
-      if (!reads.empty() && a.size != reads_size) flush();
-      reads_size = a.size;
-      reads.push_back(a.address);
-      if (reads.size() == batch) flush();
-      continue;
-    }
-    flush();
-    sink.access(a.address, a.size, true);
-  }
-  flush();
-}
-
-template <class Sink>
-void feed(Sink& sink, const std::vector<Access>& trace) {
-  for (const Access& a : trace)
-    if (a.kind != AccessKind::instruction) sink.access(a.address, a.size, a.kind == AccessKind::write);
-}
-
 void check_hierarchy(const Input& in, const std::vector<Access>& trace) {
   std::vector<LevelSpec> levels;
   for (const char* s : kHierarchies[in.hierarchy]) levels.push_back(parse_level_spec(s));
@@ -130,9 +102,9 @@ void check_hierarchy(const Input& in, const std::vector<Access>& trace) {
   }
   reference::Hierarchy ref(levels, o);
   Hierarchy one(levels, o), batched(levels, o);
-  feed(ref, trace);
-  feed(one, trace);
-  feed_batched(batched, trace, in.batch);
+  replay(ref, trace);
+  replay(one, trace);
+  replay_batched(batched, trace, in.batch);
   for (size_t i = 0; i < levels.size(); ++i) {
     LevelStats r = ref.result(i);
     if (!in.classify) r.compulsory = r.capacity = r.conflict = 0;
@@ -146,8 +118,8 @@ void check_sweep(const Input& in, const std::vector<Access>& trace) {
   const SweepSpec spec = parse_sweep(in.sweep_line == 16 ? "sizes=256..4K,384,ways=1,2,4,8,line=16"
                                                          : "sizes=1K..16K,1536,ways=1,2,4,line=64");
   LruSweep one(spec), batched(spec);
-  feed(one, trace);
-  feed_batched(batched, trace, in.batch);
+  replay(one, trace);
+  replay_batched(batched, trace, in.batch);
   const std::vector<SweepResult> a = one.results(), b = batched.results();
   for (size_t k = 0; k < a.size(); ++k) {
     const SweepResult& x = a[k];
@@ -156,7 +128,7 @@ void check_sweep(const Input& in, const std::vector<Access>& trace) {
     Hierarchy alone({parse_level_spec("C=" + std::to_string(x.size) + ":" + std::to_string(x.ways) + ":" +
                                       std::to_string(x.line))},
                     o);
-    feed(alone, trace);
+    replay(alone, trace);
     const LevelStats s = alone.stats(0);
     for (const SweepResult* y : {&a[k], &b[k]})
       if (y->accesses != s.accesses || y->hits != s.hits || y->misses != s.misses) __builtin_trap();

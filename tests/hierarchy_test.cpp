@@ -161,31 +161,6 @@ TEST_CASE("Miss classification is exact after long runs of hits and lines that s
   CHECK(one.stats(0).conflict > 100);
 }
 
-namespace {
-
-// Reads in batches (AccessSink::reads), with the writes of the trace between them one at a time.
-void replay_batched(AccessSink& h, const std::vector<Access>& trace, size_t batch) {
-  std::vector<uint64_t> pending;
-  uint32_t pending_size = 0;
-  auto flush = [&] {
-    h.reads(pending.data(), pending.size(), pending_size);
-    pending.clear();
-  };
-  for (const Access& a : trace) {
-    if (a.kind == AccessKind::instruction) continue;
-    if (a.kind == AccessKind::write || a.size != pending_size || pending.size() == batch) flush();
-    if (a.kind == AccessKind::write) {
-      h.access(a.address, a.size, true);
-    } else {
-      pending_size = a.size;
-      pending.push_back(a.address);
-    }
-  }
-  flush();
-}
-
-}  // namespace
-
 TEST_CASE("Batched reads equal one access at a time in every configuration", "[sim]") {
   std::vector<std::pair<std::string, std::vector<Access>>> all = traces();
   // Reads straddling lines, reads larger than a line, and the top of the address space.

@@ -71,4 +71,27 @@ void replay(Sim& sim, const std::vector<Access>& t) {
     if (a.kind != AccessKind::instruction) sim.access(a.address, a.size, a.kind == AccessKind::write);
 }
 
+// Reads in batches of up to `batch` (AccessSink::reads; a batch ends where the read size changes), with
+// the writes of the trace between them one at a time.
+template <class Sim>
+void replay_batched(Sim& sim, const std::vector<Access>& t, size_t batch) {
+  std::vector<uint64_t> pending;
+  uint32_t pending_size = 0;
+  auto flush = [&] {
+    sim.reads(pending.data(), pending.size(), pending_size);
+    pending.clear();
+  };
+  for (const Access& a : t) {
+    if (a.kind == AccessKind::instruction) continue;
+    if (a.kind == AccessKind::write || a.size != pending_size || pending.size() == batch) flush();
+    if (a.kind == AccessKind::write) {
+      sim.access(a.address, a.size, true);
+    } else {
+      pending_size = a.size;
+      pending.push_back(a.address);
+    }
+  }
+  flush();
+}
+
 }  // namespace raycurve::sim::testing
