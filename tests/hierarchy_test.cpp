@@ -581,11 +581,43 @@ TEST_CASE("Addresses at the top of the address space and empty traces", "[sim]")
   CHECK(h.stats(0).misses == 2);
   h.read(~uint64_t{0}, 0);  // empty access: nothing
   CHECK(h.stats(0).accesses == 3);
+  // With the smallest lines, of 2 bytes, the last byte's line is 2^63 - 1: a first touch like any other
+  // (a 1-byte line would be the all-ones number that marks an empty way, and is refused).
+  for (const bool classify : {true, false}) {
+    HierarchyOptions o;
+    o.classify_misses = classify;
+    Hierarchy small(specs({"L1=64:2:2", "L2=128:2:2"}), o);
+    small.read(~uint64_t{0});
+    small.read(~uint64_t{0} - 1);  // the same line
+    small.read(0);
+    CHECK(small.stats(0).accesses == 3);
+    CHECK(small.stats(0).misses == 2);
+    CHECK(small.stats(1).misses == 2);
+    if (classify) CHECK(small.stats(0).compulsory == 2);
+  }
 }
 
 TEST_CASE("Bad hierarchies are refused", "[sim]") {
   CHECK_THROWS_AS(Hierarchy({}), SpecError);
   CHECK_THROWS_WITH(Hierarchy(specs({"L1=1K:1:64", "L1=2K:1:64"})), Catch::Contains("used twice"));
+  // Specs built in code, not parsed: a line of 1 byte, or of a size that is not a power of two.
+  for (const uint32_t line : {1u, 0u, 48u}) {
+    LevelSpec l = parse_level_spec("L2=1K:1:64");
+    l.line = line;
+    CHECK_THROWS_WITH(Hierarchy({parse_level_spec("L1=1K:1:64"), l}),
+                      Catch::Contains("cache level L2: line size " + std::to_string(line)));
+  }
+  // At the top too (the set sampler is made from the top level before the check), and with no ways, no
+  // size or a size that does not divide into sets.
+  LevelSpec top = parse_level_spec("L1=1K:1:64");
+  top.line = 0;
+  CHECK_THROWS_WITH(Hierarchy({top}), Catch::Contains("cache level L1: line size 0"));
+  for (const auto& [size, ways] : {std::pair<uint64_t, uint32_t>{1024, 0}, {0, 1}, {1000, 1}, {1024, 3}}) {
+    top = parse_level_spec("L1=1K:1:64");
+    top.size = size;
+    top.ways = ways;
+    CHECK_THROWS_WITH(Hierarchy({top}), Catch::Contains("do not divide into sets"));
+  }
   HierarchyOptions o;
   o.inclusion = Inclusion::exclusive;
   CHECK_THROWS_WITH(Hierarchy(specs({"L1=1K:1:64", "L2=2K:1:128"}), o), Catch::Contains("one line size"));

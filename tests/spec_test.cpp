@@ -61,6 +61,7 @@ TEST_CASE("Bad cache specs are refused saying what is wrong", "[spec]") {
       {"L1=32K:0:64", "WAYS is zero"},
       {"L1=32K:8:48", "not a power of two"},
       {"L1=32K:8:0", "not a power of two"},
+      {"L1=64:2:1", "at least 2 bytes"},
       {"L1=0:8:64", "SIZE is zero"},
       {"L1=33K:64:64", "does not divide into sets"},
       {"L1=1000:1:64", "not a whole number of lines"},

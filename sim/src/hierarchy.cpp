@@ -280,8 +280,16 @@ void Hierarchy::check(const std::vector<LevelSpec>& levels, const HierarchyOptio
   if (levels.empty()) throw SpecError("a cache hierarchy needs at least one level");
   if (options.sample_every == 0) throw SpecError("set sampling 1/0: the fraction must be 1/N with N >= 1");
   std::set<std::string> names;
-  for (const LevelSpec& l : levels)
+  for (const LevelSpec& l : levels) {
     if (!names.insert(l.name).second) throw SpecError("cache level name '" + l.name + "' is used twice");
+    // Line numbers below 2^63 leave the all-ones line free to mark empty ways and "no line yet".
+    if (l.line < 2 || !std::has_single_bit(l.line))
+      throw SpecError("cache level " + l.name + ": line size " + std::to_string(l.line) +
+                      " is not a power of two of at least 2 bytes");
+    if (l.ways == 0 || l.size == 0 || l.size % (uint64_t{l.ways} * l.line) != 0)
+      throw SpecError("cache level " + l.name + ": " + std::to_string(l.size) + " bytes do not divide into " +
+                      "sets of " + std::to_string(l.ways) + " ways of " + std::to_string(l.line) + " bytes");
+  }
   if (options.inclusion == Inclusion::exclusive)
     for (const LevelSpec& l : levels)
       if (l.line != levels.front().line)
@@ -301,8 +309,12 @@ void Hierarchy::check(const std::vector<LevelSpec>& levels, const HierarchyOptio
 
 Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
     : options_(options),
-      sampler_(levels.empty() ? 1 : levels.front().sets(),
-               options.sample_every == 0 ? 1 : options.sample_every) {
+      // A spec that check() refuses may have no sets (or divide by zero): the sampler is then never used.
+      sampler_(
+          levels.empty() || levels.front().ways == 0 || levels.front().line == 0 || levels.front().sets() == 0
+              ? 1
+              : levels.front().sets(),
+          options.sample_every == 0 ? 1 : options.sample_every) {
   check(levels, options);
   for (size_t i = 0; i < levels.size(); ++i) {
     levels_.emplace_back(levels[i], options.seed + 0x1000 * i);

@@ -107,6 +107,8 @@ LevelSpec parse_level_spec(std::string_view text) {
   const uint64_t line = parse_number(parts[2], "LINE", spec);
   if (line == 0 || (line & (line - 1)) != 0)
     throw fail("LINE " + std::string(parts[2]) + " is not a power of two");
+  // A line number then stays below 2^63, clear of the all-ones mark of an empty way.
+  if (line < 2) throw fail("LINE 1: lines are at least 2 bytes");
   if (line > s.size) throw fail("LINE is larger than SIZE");
   s.line = uint32_t(line);
   if (s.size % line != 0) throw fail("SIZE is not a whole number of lines");

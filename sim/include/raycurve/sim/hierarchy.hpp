@@ -131,9 +131,10 @@ class Hierarchy final : public AccessSink {
   // machine's memory.
   Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options = {});
   // What the constructor checks before it allocates, against `memory_limit` bytes for the state: throws
-  // SpecError for an empty list, repeated names, a sample_every of 0, mixed line sizes in an exclusive
-  // hierarchy, more state than the limit, and (with classification, whose shadow caches number lines in
-  // 32 bits) a level of 2^32 - 1 lines or more.
+  // SpecError for an empty list, repeated names, a line size that is not a power of two of at least 2
+  // bytes, a size that does not divide into sets (no ways, no size), a sample_every of 0, mixed line sizes
+  // in an exclusive hierarchy, more state than the limit, and (with classification, whose shadow caches
+  // number lines in 32 bits) a level of 2^32 - 1 lines or more.
   static void check(const std::vector<LevelSpec>& levels, const HierarchyOptions& options,
                     uint64_t memory_limit = physical_memory_bytes());
   // The bytes of state that the levels take, allocated at construction (miss classification grows its
