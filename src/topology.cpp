@@ -168,7 +168,7 @@ SimulatedHierarchy to_simulated(const Topology& t, sim::Policy policy, uint64_t 
     s.name = name;
     s.policy = policy;
     s.line = c.line;
-    if (c.line == 0 || (c.line & (c.line - 1)) != 0) {
+    if (c.line < 2 || (c.line & (c.line - 1)) != 0) {  // the simulator's lines are at least 2 bytes
       s.line = 64;
       h.notes.push_back(name + ": line size " + (c.line ? std::to_string(c.line) : std::string("unknown")) +
                         ", assumed 64 bytes");

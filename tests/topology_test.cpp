@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "raycurve/error.hpp"
+#include "raycurve/sim/hierarchy.hpp"
 
 using namespace raycurve;
 
@@ -96,6 +97,17 @@ TEST_CASE("The simulated hierarchy leaves out implausible levels and says what i
   CHECK(o.levels[0].ways == 8);
   CHECK(o.levels[1].size % (7 * 64) == 0);
   CHECK(o.notes.size() == 3);
+
+  // A 1-byte line (no cache has one; the simulator refuses it) is taken as unknown too.
+  Topology one;
+  one.caches = {cache(1, CacheType::data, 32 << 10, 1, 8)};
+  check_plausibility(one);
+  const SimulatedHierarchy b = to_simulated(one, sim::Policy::lru);
+  REQUIRE(b.levels.size() == 1);
+  CHECK(b.levels[0].line == 64);
+  REQUIRE(b.notes.size() == 1);
+  CHECK(b.notes[0] == "L1: line size 1, assumed 64 bytes");
+  CHECK_NOTHROW(sim::Hierarchy(b.levels));
 }
 
 TEST_CASE("Levels that hold the whole footprint are counted, not simulated", "[topology]") {
