@@ -9,4 +9,4 @@ add_library(raycurve_sim
 )
 add_library(raycurve::sim ALIAS raycurve_sim)
 target_include_directories(raycurve_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(raycurve_sim PUBLIC raycurve_flags PRIVATE ZLIB::ZLIB)
+target_link_libraries(raycurve_sim PUBLIC raycurve_flags PRIVATE ZLIB::ZLIB Threads::Threads)

@@ -627,6 +627,9 @@ TEST_CASE("simulate reads din, prints a table or one JSON object", "[cli][simula
   CHECK(sj.at("trace_accesses") == 5);
   CHECK(sj.at("instruction_fetches_skipped") == 1);
   CHECK(j.at("read_seconds").get<double>() >= 0);
+  // The trace is read on a thread of its own; the whole takes at least the simulating.
+  CHECK(j.at("elapsed_seconds").get<double>() >= j.at("simulate_seconds").get<double>());
+  CHECK(sj.at("elapsed_seconds").get<double>() >= 0);
   REQUIRE(j.at("levels").size() == 2);
   const auto& l1 = j.at("levels")[0];
   CHECK(l1.at("name") == "L1");

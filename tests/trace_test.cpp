@@ -572,3 +572,88 @@ TEST_CASE("Compressed traces read as they are, damaged ones are refused", "[trac
   for (size_t i = damaged.size() / 3; i < damaged.size() / 3 + 64; ++i) damaged[i] = char(damaged[i] ^ 0x5a);
   CHECK_THROWS_AS(read_trace(dir.write("bad.din.gz", damaged), TraceFormat::din), TraceError);
 }
+
+namespace {
+
+// Every block of a reader, in order.
+template <typename Reader>
+std::vector<std::vector<Access>> blocks_of(Reader& reader) {
+  std::vector<std::vector<Access>> out;
+  for (const std::vector<Access>* b = &reader.next(); !b->empty(); b = &reader.next()) out.push_back(*b);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("Reading ahead on a thread gives the streaming reader's blocks, errors in their place", "[trace]") {
+  // On a thread of its own, and in the caller's thread (what it does where the process has one CPU).
+  const auto threading = GENERATE(ReadAhead::Threading::always, ReadAhead::Threading::never);
+  using raycurve::sim::testing::ray_trace;
+  const TempDir dir;
+  const std::vector<Access> accesses = ray_trace(300, 5);
+  std::ostringstream out;
+  {
+    BinWriter w(out);
+    for (int pass = 0; pass < 6; ++pass)
+      for (const Access& a : accesses) w.put(a.address, a.size, a.kind);
+  }
+  const std::string bin = dir.write("t.bin", out.str());
+  const std::string din = dir.write("t.din", mixed_din(accesses));
+  for (const std::string& path : {bin, din}) {
+    TraceReader plain(path, TraceFormat::din, true);
+    const auto expected = blocks_of(plain);
+    REQUIRE(expected.size() > 2 * ReadAhead::kSlots);  // the thread runs ahead and waits for the caller
+    ReadAhead ahead(path, TraceFormat::din, true, threading);
+    CHECK(ahead.threaded() == (threading == ReadAhead::Threading::always));
+    CHECK(ahead.format() == plain.format());
+    uint64_t offset = 0;
+    size_t i = 0;
+    for (const std::vector<Access>* b = &ahead.next(); !b->empty(); b = &ahead.next(), ++i) {
+      REQUIRE(i < expected.size());
+      CHECK(*b == expected[i]);
+      CHECK(ahead.file_offset() >= offset);  // progress never runs backwards
+      offset = ahead.file_offset();
+    }
+    CHECK(i == expected.size());
+    CHECK(offset == std::filesystem::file_size(path));
+    CHECK(ahead.next().empty());  // and stays at the end
+    CHECK(ahead.next().empty());
+    CHECK(ahead.busy_seconds() > 0);
+  }
+
+  // An error past the first blocks: every block before it is given, then the error, then the error again.
+  std::string text;
+  for (int i = 0; i < 250000; ++i) text += "r " + std::to_string(1000 + i) + " 4\n";
+  const std::string bad = dir.write("bad.din", text + "r zz 4\nr 10 4\n");
+  TraceReader plain(bad, TraceFormat::din);
+  size_t before = 0;
+  try {
+    for (const std::vector<Access>* b = &plain.next(); !b->empty(); b = &plain.next()) before += b->size();
+  } catch (const TraceError&) {
+  }
+  REQUIRE(before > 0);
+  ReadAhead ahead(bad, TraceFormat::din, false, threading);
+  size_t given = 0;
+  std::string message;
+  try {
+    for (const std::vector<Access>* b = &ahead.next(); !b->empty(); b = &ahead.next()) given += b->size();
+  } catch (const TraceError& e) {
+    message = e.what();
+  }
+  CHECK(given == before);
+  CHECK(message.find("bad.din:250001: address 'zz' is not hexadecimal") != std::string::npos);
+  CHECK_THROWS_WITH(ahead.next(), Catch::Contains("bad.din:250001"));
+
+  // Opening fails in the constructor, in the caller's thread.
+  CHECK_THROWS_WITH(ReadAhead((dir.path / "missing.din").string(), TraceFormat::din, false, threading),
+                    Catch::Contains("missing.din: cannot open"));
+  // Left early, or never asked, the reader stops its thread (the test would hang otherwise).
+  for (int taken = 0; taken < 3; ++taken) {
+    ReadAhead early(bin, TraceFormat::bin, false, threading);
+    for (int k = 0; k < taken; ++k) CHECK_FALSE(early.next().empty());
+  }
+  ReadAhead empty(dir.write("empty.bin", std::string(kBinMagic)), TraceFormat::bin, false, threading);
+  CHECK(empty.next().empty());
+  CHECK(empty.next().empty());
+  CHECK(empty.file_offset() == 0);
+}

@@ -5,9 +5,11 @@
 #include <cctype>
 #include <cerrno>
 #include <charconv>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 
+#include <sched.h>
 #include <unistd.h>
 #include <zlib.h>
 
@@ -382,6 +384,107 @@ const std::vector<Access>& TraceReader::next() {
                        std::to_string(kBlock) + " bytes");
     fill();
   }
+}
+
+namespace {
+
+bool one_cpu() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) == 0) return CPU_COUNT(&set) <= 1;
+  return std::thread::hardware_concurrency() == 1;
+}
+
+}  // namespace
+
+ReadAhead::ReadAhead(const std::string& path, TraceFormat format, bool detect, Threading threading)
+    : reader_(path, format, detect), format_(reader_.format()) {
+  if (threading == Threading::always || (threading == Threading::automatic && !one_cpu()))
+    thread_ = std::thread([this] { run(); });
+}
+
+ReadAhead::~ReadAhead() {
+  if (!thread_.joinable()) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  changed_.notify_all();
+  thread_.join();
+}
+
+bool ReadAhead::read_into(Slot& s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  bool last = false;
+  try {
+    reader_.next_into(s.accesses);
+    s.file_offset = reader_.file_offset();
+    last = s.accesses.empty();
+  } catch (...) {
+    s.error = std::current_exception();
+    last = true;
+  }
+  busy_ns_.fetch_add(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count(),
+      std::memory_order_relaxed);
+  return last;
+}
+
+void ReadAhead::run() {
+  for (size_t put = 0;; put = (put + 1) % kSlots) {
+    Slot& s = slots_[put];
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      changed_.wait(lock, [&] { return stop_ || !s.full; });
+      if (stop_) return;
+    }
+    const bool last = read_into(s);  // the slot is not full, so the caller leaves it alone
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      s.full = true;
+    }
+    changed_.notify_all();
+    if (last) return;
+  }
+}
+
+const std::vector<Access>& ReadAhead::next() {
+  static const std::vector<Access> none;
+  if (!thread_.joinable()) {  // one slot, read here
+    Slot& s = slots_[0];
+    if (s.error) std::rethrow_exception(s.error);
+    if (finished_) return none;
+    finished_ = read_into(s);
+    if (s.error) std::rethrow_exception(s.error);
+    if (!finished_) given_offset_ = s.file_offset;
+    return s.accesses;
+  }
+  if (holding_) {  // the block given last is done with: its slot may be read into again
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      slots_[(take_ + kSlots - 1) % kSlots].full = false;
+    }
+    changed_.notify_all();
+    holding_ = false;
+  }
+  Slot& s = slots_[take_];
+  if (finished_) {  // past the end, or the error: the reading thread has stopped, on this slot
+    if (s.error) std::rethrow_exception(s.error);
+    return none;
+  }
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return s.full; });
+  }
+  if (s.error || s.accesses.empty()) {
+    finished_ = true;
+    if (s.error) std::rethrow_exception(s.error);
+    return none;
+  }
+  given_offset_ = s.file_offset;
+  holding_ = true;
+  take_ = (take_ + 1) % kSlots;
+  return s.accesses;
 }
 
 std::vector<Access> read_trace(const std::string& path, TraceFormat format, bool detect) {

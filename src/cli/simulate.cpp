@@ -160,8 +160,10 @@ int run_simulate(const SimulateArgs& a) {
   Progress progress("simulate, MiB of the trace");
   uint64_t shown_mib = 0;
   const auto start = std::chrono::steady_clock::now();
+  double read_s = 0;
   try {
-    TraceReader reader(a.trace, format, detect);
+    // Read and parsed on a thread of its own, blocks ahead of the simulation.
+    ReadAhead reader(a.trace, format, detect);
     for (;;) {
       const std::vector<Access>& block = reader.next();
       if (block.empty()) break;
@@ -176,18 +178,19 @@ int run_simulate(const SimulateArgs& a) {
       fetches += block.size() - sent;
       if (sampled) timed_replay(*sampled, block, sampled_s);
     }
+    read_s = reader.busy_seconds();
   } catch (const TraceError& e) {
     progress.finish();
     throw InputError(e.what());
   }
   progress.finish();
-  // Reading and parsing: the time of the loop less the simulators'.
-  const double read_s = std::max(0.0, seconds_since(start) - sweep_s - full_s - sampled_s);
+  const double elapsed_s = seconds_since(start);
 
   nlohmann::json out = {{"trace", a.trace},
                         {"trace_accesses", data},
                         {"instruction_fetches_skipped", fetches},
-                        {"read_seconds", read_s}};
+                        {"read_seconds", read_s},
+                        {"elapsed_seconds", elapsed_s}};
   if (!a.sweep.empty()) {
     const auto t0 = std::chrono::steady_clock::now();
     const std::vector<SweepResult> results = sweep->results();  // runs the last gathered lines
@@ -210,9 +213,10 @@ int run_simulate(const SimulateArgs& a) {
       std::printf("%s\n", out.dump(2).c_str());
     } else {
       std::printf(
-          "%llu data accesses (%llu instruction fetches skipped), read in %.3f s, LRU sweep in one pass: "
-          "%.3f s\n\n",
-          static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches), read_s, s);
+          "%llu data accesses (%llu instruction fetches skipped), read in %.3f s alongside, LRU sweep in one "
+          "pass: %.3f s, %.3f s in all\n\n",
+          static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches), read_s, s,
+          elapsed_s);
       std::printf("%12s %6s %6s %8s %14s %14s %10s\n", "size", "ways", "line", "sets", "accesses", "misses",
                   "miss ratio");
       for (const auto& r : rows)
@@ -260,13 +264,15 @@ int run_simulate(const SimulateArgs& a) {
     return 0;
   }
   std::printf(
-      "%llu data accesses (%llu instruction fetches skipped), read in %.3f s, %s, simulated in %.3f s%s\n\n",
+      "%llu data accesses (%llu instruction fetches skipped), read in %.3f s alongside, %s, simulated in "
+      "%.3f s%s, %.3f s in all\n\n",
       static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches), read_s,
       inclusion_name(options.inclusion), shown_s,
       sample > 1 ? (" (1/" + std::to_string(sample) +
                     " of the sets; counts scaled, the top level's accesses in full)")
                        .c_str()
-                 : "");
+                 : "",
+      elapsed_s);
   if (machine) {
     std::printf("hierarchy: this machine's caches as hwloc reports them (--cache gives others)\n");
     for (const std::string& n : notes) std::printf("  %s\n", n.c_str());
@@ -327,8 +333,9 @@ void add_simulate(CLI::App& app, Action& action) {
       "are\n"
       "skipped and counted. With --sample-sets 1/N only 1/N of the sets are simulated and the counts\n"
       "scaled (the top level's accesses are counted in full), and the estimate's error against a full\n"
-      "run is reported with the speed-up. simulate_seconds excludes reading the trace, which read_seconds\n"
-      "gives.");
+      "run is reported with the speed-up. The trace is read and parsed on a thread of its own, alongside\n"
+      "the simulation: simulate_seconds excludes it, read_seconds gives its time, and elapsed_seconds the\n"
+      "whole.");
   sub->add_option("--trace", args->trace,
                   "Trace file, - for standard input; gzip-compressed ones are read as they are")
       ->required();

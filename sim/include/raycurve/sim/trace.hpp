@@ -26,12 +26,17 @@
 // count the decompressed bytes.
 #pragma once
 
+#include <atomic>
+#include <condition_variable>
 #include <cstdint>
+#include <exception>
 #include <memory>
+#include <mutex>
 #include <ostream>
 #include <span>
 #include <string>
 #include <string_view>
+#include <thread>
 #include <vector>
 
 #include "raycurve/sim/hierarchy.hpp"
@@ -99,6 +104,12 @@ class TraceReader {
   // The next accesses in file order, empty once the file is read. Throws TraceError for malformed
   // content (file and line, or byte offset) and read errors.
   const std::vector<Access>& next();
+  // The same, moved into `out` (whose storage then serves this reader's next blocks): for a caller that
+  // keeps the block while the reader goes on.
+  void next_into(std::vector<Access>& out) {
+    next();
+    out.swap(out_);
+  }
   // Bytes of the trace read so far (decompressed).
   uint64_t bytes_read() const { return offset_ + end_; }
   // How far into the file itself (compressed, where it is) the reading has gone, for progress.
@@ -121,6 +132,58 @@ class TraceReader {
   detail::DinParser din_;
   detail::BinParser bin_;
   std::vector<Access> out_;
+};
+
+// A TraceReader on a thread of its own, reading and parsing up to kSlots blocks ahead of its caller, so
+// that reading a trace overlaps simulating it: on the real render's binary trace the two took 0.20 s
+// and 0.25 s one after the other. next() gives the same blocks in the same order; an error in the file
+// (TraceError) is thrown by the next() that reaches its place, after every block before it, and again
+// by any later call. The file is opened in the constructor, in the caller's thread, with its errors.
+// Where the process may run on one CPU only (taskset, a container of one core), where the two threads
+// would take turns and run 5-10% slower than one, it reads in the caller's thread as TraceReader does.
+class ReadAhead {
+ public:
+  enum class Threading { automatic, always, never };
+  ReadAhead(const std::string& path, TraceFormat format, bool detect = false,
+            Threading threading = Threading::automatic);
+  ~ReadAhead();  // stops the reading thread and waits for it
+  ReadAhead(const ReadAhead&) = delete;
+  ReadAhead& operator=(const ReadAhead&) = delete;
+
+  TraceFormat format() const { return format_; }
+  // As TraceReader::next(); the block stays valid until the next call.
+  const std::vector<Access>& next();
+  // How far into the file (compressed, where it is) the block last given reaches: for progress.
+  uint64_t file_offset() const { return given_offset_; }
+  // The time spent reading and parsing so far (on the reading thread: its waits for the caller left out).
+  double busy_seconds() const { return double(busy_ns_.load(std::memory_order_relaxed)) * 1e-9; }
+  // Whether a thread of its own reads.
+  bool threaded() const { return thread_.joinable(); }
+
+  static constexpr size_t kSlots = 3;
+
+ private:
+  struct Slot {
+    std::vector<Access> accesses;
+    uint64_t file_offset = 0;
+    std::exception_ptr error;
+    bool full = false;  // written by the reading thread, not yet given back by the caller
+  };
+  void run();
+  // One block into `s`, timed; true at the end of the trace or at an error (then in s.error).
+  bool read_into(Slot& s);
+  TraceReader reader_;
+  TraceFormat format_;
+  Slot slots_[kSlots];
+  size_t take_ = 0;        // the caller's next slot
+  bool holding_ = false;   // the caller holds the slot before take_
+  bool finished_ = false;  // the caller has had the end (or the error)
+  uint64_t given_offset_ = 0;
+  std::atomic<int64_t> busy_ns_{0};
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  bool stop_ = false;
+  std::thread thread_;
 };
 
 // Sends the data accesses of a trace to a sink in order, instruction fetches skipped; runs of reads of
