@@ -5,7 +5,8 @@
 // the top of the address space. The fast hierarchy, fed one access at a time and in batches of reads (the
 // paths with the top level's hits in a loop, four reads at a time, the fused miss path and the deferred
 // classification), must count exactly what the plain reference simulator of the tests counts; and the
-// one-pass LRU sweep, fed both ways, must give every configuration the misses of that configuration
+// one-pass LRU sweep, fed both ways, must count the same both ways, and give each of a fifth of its
+// configurations (a different fifth as the batch length changes) the misses of that configuration
 // simulated alone.
 //
 // Input: byte 0 inclusion (bits 0-1), classification (bit 2), sampling (bits 3-5), sweep line (bit 6),
@@ -121,7 +122,13 @@ void check_sweep(const Input& in, const std::vector<Access>& trace) {
   replay(one, trace);
   replay_batched(batched, trace, in.batch);
   const std::vector<SweepResult> a = one.results(), b = batched.results();
-  for (size_t k = 0; k < a.size(); ++k) {
+  if (a.size() != b.size()) __builtin_trap();
+  for (size_t k = 0; k < a.size(); ++k)
+    if (a[k].accesses != b[k].accesses || a[k].hits != b[k].hits || a[k].misses != b[k].misses)
+      __builtin_trap();
+  // A fifth of the configurations simulated alone, which ones chosen by the batch length: checking all
+  // 15-24 took half of each input's time.
+  for (size_t k = in.batch % 5; k < a.size(); k += 5) {
     const SweepResult& x = a[k];
     HierarchyOptions o;
     o.classify_misses = false;
@@ -130,8 +137,7 @@ void check_sweep(const Input& in, const std::vector<Access>& trace) {
                     o);
     replay(alone, trace);
     const LevelStats s = alone.stats(0);
-    for (const SweepResult* y : {&a[k], &b[k]})
-      if (y->accesses != s.accesses || y->hits != s.hits || y->misses != s.misses) __builtin_trap();
+    if (x.accesses != s.accesses || x.hits != s.hits || x.misses != s.misses) __builtin_trap();
   }
 }
 
