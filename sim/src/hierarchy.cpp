@@ -309,13 +309,8 @@ void Hierarchy::check(const std::vector<LevelSpec>& levels, const HierarchyOptio
 
 Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
     : options_(options),
-      // A spec that check() refuses may have no sets (or divide by zero): the sampler is then never used.
-      sampler_(
-          levels.empty() || levels.front().ways == 0 || levels.front().line == 0 || levels.front().sets() == 0
-              ? 1
-              : levels.front().sets(),
-          options.sample_every == 0 ? 1 : options.sample_every) {
-  check(levels, options);
+      // Checked before the sampler is made from the top level's sets.
+      sampler_((check(levels, options), levels.front().sets()), options.sample_every) {
   for (size_t i = 0; i < levels.size(); ++i) {
     levels_.emplace_back(levels[i], options.seed + 0x1000 * i);
     if (options.classify_misses)
