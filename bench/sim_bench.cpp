@@ -348,7 +348,9 @@ void parse(benchmark::State& state, TraceFormat format) {
 // medians of time (ms), the target (the ratio at most, or at least, that), and met (1 or 0); with the
 // number of accesses, each side's rate in M accesses/s (from its median time) for targets stated as rates.
 // A third run `c` (a bound, say), where given, follows the two in each iteration: its median time is
-// c_ms and the median of a's time over its, a_over_c.
+// c_ms and the median of a's time over its, a_over_c. Before the first iteration each side runs once
+// untimed, so that no iteration pays for first touches (the trace's pages, the allocator's first
+// mappings of large blocks).
 template <class A, class B, class C = std::nullptr_t>
 void paired(benchmark::State& state, A&& a, B&& b, bool at_most, double target, uint64_t accesses,
             C&& c = nullptr) {
@@ -359,6 +361,9 @@ void paired(benchmark::State& state, A&& a, B&& b, bool at_most, double target, 
     return std::chrono::duration<double>(clock::now() - t0).count();
   };
   constexpr bool with_c = !std::is_same_v<std::decay_t<C>, std::nullptr_t>;
+  a();
+  b();
+  if constexpr (with_c) c();
   std::vector<double> ta, tb, tc, ratios, over_c;
   for (auto _ : state) {
     double x, y;
