@@ -1,9 +1,12 @@
 #include "raycurve/thesis.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <thread>
 
@@ -52,61 +55,97 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
   const unsigned threads = o.threads ? o.threads : std::max(1u, std::thread::hardware_concurrency());
   std::mutex progress_mutex;
   size_t done = 0;
+  // The scenes' fields, loaded here (where a load error is thrown) before any job starts.
   std::map<std::string, ScalarField> fields;
-  // Jobs come ordered by scene and layout: each run of one (scene, layout) shares one stored volume,
-  // and its jobs are spread over the threads.
-  for (size_t first = 0; first < jobs.size();) {
-    size_t last = first;
-    while (last + 1 < jobs.size() && jobs[last + 1].scene == jobs[first].scene &&
-           jobs[last + 1].layout == jobs[first].layout)
-      ++last;
-    if (progress.interrupted && progress.interrupted->load()) break;
-    if (!fields.count(jobs[first].scene))
-      fields.emplace(jobs[first].scene, load_scene_or_volume(jobs[first].scene));
-    const ScalarField& field = fields.at(jobs[first].scene);
-    const TransferFunction tf = TransferFunction::for_scene(jobs[first].scene);
-    Layout::make(jobs[first].layout, field.dims).visit([&](const auto& l) {
-      using L = std::decay_t<decltype(l)>;
-      const Volume<float, L> vol(field, l);
-      std::atomic<size_t> next{first};
-      auto work = [&] {
-        for (size_t i; (i = next.fetch_add(1)) <= last;) {
-          if (progress.interrupted && progress.interrupted->load()) return;
-          const Job& j = jobs[i];
-          sim::LruSweep sweep(spec);
-          RenderStats stats;
-          const Experiment e{j.scene, j.layout, VoxelFormat::f32, j.filter, GradientMode::central,
-                             j.rays,  cameras,  o.width,          o.height, o.step};
-          for (int c : cameras) stats += render_volume(vol, render_options(e, c), tf, &sweep).stats;
-          nlohmann::json r = nlohmann::json::array();
-          for (const sim::SweepResult& s : sweep.results())
-            r.push_back(
-                {{"volume", j.scene},
-                 {"layout", layout_name(j.layout)},
-                 {"filter", filter_name(j.filter)},
-                 {"rays", ray_model_name(j.rays)},
-                 {"cache_bytes", s.size},
-                 {"ways", s.ways},
-                 {"line_bytes", s.line},
-                 {"accesses", s.accesses},
-                 {"misses", s.misses},
-                 {"filter_applications", stats.filter_applications},
-                 {"misses_per_filter_application",
-                  stats.filter_applications ? double(s.misses) / double(stats.filter_applications) : 0.0}});
-          job_rows[i] = std::move(r);
-          std::lock_guard<std::mutex> lock(progress_mutex);
-          job_done[i] = true;
-          ++done;
-          if (progress.update) progress.update(done, jobs.size());
-        }
-      };
-      std::vector<std::thread> pool;
-      for (unsigned t = 1; t < std::min<size_t>(threads, last - first + 1); ++t) pool.emplace_back(work);
-      work();
-      for (std::thread& t : pool) t.join();
-    });
-    first = last + 1;
+  for (const Job& j : jobs)
+    if (!fields.count(j.scene)) fields.emplace(j.scene, load_scene_or_volume(j.scene));
+
+  // Jobs come ordered by scene and layout: each run of one (scene, layout) is a group sharing one stored
+  // volume, built by the first of its jobs to start and freed by the last to finish, so that the threads
+  // go from one group's jobs to the next's with no wait between groups (a wait for each group's last
+  // job had left a thread idle for about a tricubic job per group). Within a group the dearest filters
+  // go first, so that the cheap jobs fill in beside them at the end.
+  struct Group {
+    std::once_flag built;
+    std::shared_ptr<const void> volume;  // a Volume<float, L> of the group's layout
+    std::atomic<size_t> left{0};         // its jobs not finished
+  };
+  std::vector<size_t> group_of(jobs.size());
+  std::vector<std::unique_ptr<Group>> groups;
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    if (i == 0 || jobs[i].scene != jobs[i - 1].scene || jobs[i].layout != jobs[i - 1].layout)
+      groups.push_back(std::make_unique<Group>());
+    group_of[i] = groups.size() - 1;
+    ++groups.back()->left;
   }
+  const auto taps = [](Filter f) { return f == Filter::nearest ? 1 : f == Filter::trilinear ? 8 : 64; };
+  std::vector<size_t> order(jobs.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return group_of[a] != group_of[b] ? group_of[a] < group_of[b]
+                                      : taps(jobs[a].filter) > taps(jobs[b].filter);
+  });
+
+  const auto run_job = [&](size_t i) {
+    const Job& j = jobs[i];
+    Group& g = *groups[group_of[i]];
+    const ScalarField& field = fields.at(j.scene);
+    const TransferFunction tf = TransferFunction::for_scene(j.scene);
+    Layout::make(j.layout, field.dims).visit([&](const auto& l) {
+      using L = std::decay_t<decltype(l)>;
+      std::call_once(g.built, [&] { g.volume = std::make_shared<const Volume<float, L>>(field, l); });
+      const auto& vol = *static_cast<const Volume<float, L>*>(g.volume.get());
+      sim::LruSweep sweep(spec);
+      RenderStats stats;
+      const Experiment e{j.scene, j.layout, VoxelFormat::f32, j.filter, GradientMode::central,
+                         j.rays,  cameras,  o.width,          o.height, o.step};
+      for (int c : cameras) stats += render_volume(vol, render_options(e, c), tf, &sweep).stats;
+      nlohmann::json r = nlohmann::json::array();
+      for (const sim::SweepResult& s : sweep.results())
+        r.push_back(
+            {{"volume", j.scene},
+             {"layout", layout_name(j.layout)},
+             {"filter", filter_name(j.filter)},
+             {"rays", ray_model_name(j.rays)},
+             {"cache_bytes", s.size},
+             {"ways", s.ways},
+             {"line_bytes", s.line},
+             {"accesses", s.accesses},
+             {"misses", s.misses},
+             {"filter_applications", stats.filter_applications},
+             {"misses_per_filter_application",
+              stats.filter_applications ? double(s.misses) / double(stats.filter_applications) : 0.0}});
+      job_rows[i] = std::move(r);
+    });
+    if (--g.left == 0) g.volume.reset();  // every job of the group is done with it
+  };
+
+  std::atomic<size_t> next{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
+  auto work = [&] {
+    for (size_t k; (k = next.fetch_add(1)) < order.size();) {
+      if (failed.load() || (progress.interrupted && progress.interrupted->load())) return;
+      const size_t i = order[k];
+      try {
+        run_job(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(progress_mutex);
+        if (!error) error = std::current_exception();
+        failed = true;
+        return;
+      }
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      job_done[i] = true;
+      ++done;
+      if (progress.update) progress.update(done, jobs.size());
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned t = 1; t < std::min<size_t>(threads, jobs.size()); ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
   for (size_t i = 0; i < jobs.size(); ++i) {
     if (!job_done[i]) {
       out.partial = true;

@@ -1,5 +1,7 @@
 #include "raycurve/thesis.hpp"
 
+#include <atomic>
+
 #include <catch2/catch.hpp>
 
 #include "raycurve/sim/error.hpp"
@@ -170,7 +172,54 @@ TEST_CASE("The thesis sweep is deterministic: same rows for one thread, two thre
   o.threads = 2;
   const auto two = run_thesis(o).thesis.at("rows");
   const auto again = run_thesis(o).thesis.at("rows");
+  o.threads = 3;  // more threads than the jobs of one layout leave to the last
+  const auto three = run_thesis(o).thesis.at("rows");
   REQUIRE(one.size() == 2 * 2 * 2 * 8);
   CHECK(one == two);
   CHECK(two == again);
+  CHECK(two == three);
+  // The rows come in the order of the experiments (layout, filter, rays), whatever order the jobs ran in
+  // (the dearest filters of each layout first).
+  for (size_t k = 0; k < one.size(); ++k) {
+    const size_t job = k / 8;
+    INFO("row " << k);
+    CHECK(one[k]["layout"] == (job < 4 ? "morton" : "bricked"));
+    CHECK(one[k]["filter"] == ((job / 2) % 2 == 0 ? "nearest" : "trilinear"));
+    CHECK(one[k]["rays"] == (job % 2 == 0 ? "scatter" : "bent"));
+  }
+}
+
+TEST_CASE("An interrupted thesis sweep keeps the jobs it finished, in order, and says it is partial",
+          "[thesis]") {
+  ThesisOptions o;
+  o.scenes = {"vessels"};
+  o.layouts = {LayoutKind::scanline, LayoutKind::hilbert};
+  o.filters = {Filter::nearest, Filter::trilinear};
+  o.rays = {RayModel::straight};
+  o.cameras = {2};
+  o.width = o.height = 4;
+  o.sweep = "sizes=1K..4K,ways=1,2,line=16";
+  o.threads = 2;
+  const nlohmann::json whole = run_thesis(o).thesis.at("rows");
+  REQUIRE(whole.size() == 4 * 6);
+  std::atomic<bool> stop{false};
+  ThesisProgress p;
+  p.interrupted = &stop;
+  p.update = [&](size_t done, size_t) {
+    if (done >= 1) stop = true;
+  };
+  const ThesisOutcome cut = run_thesis(o, p);
+  CHECK(cut.partial);
+  const nlohmann::json& rows = cut.thesis.at("rows");
+  REQUIRE(rows.size() % 6 == 0);
+  CHECK(rows.size() >= 6);
+  CHECK(rows.size() < whole.size());  // at most the two jobs running when it stopped
+  // Each finished job's rows are the whole run's rows of that job, and they keep the jobs' order.
+  size_t from = 0;
+  for (size_t k = 0; k < rows.size(); k += 6) {
+    while (from < whole.size() && whole[from] != rows[k]) from += 6;
+    REQUIRE(from < whole.size());
+    for (size_t r = 0; r < 6; ++r) CHECK(rows[k + r] == whole[from + r]);
+    from += 6;
+  }
 }
