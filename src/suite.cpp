@@ -1,6 +1,7 @@
 #include "raycurve/suite.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -61,38 +62,38 @@ namespace {
 
 // Forwards to a hierarchy and, where some level holds the whole volume (`count`), counts the distinct
 // lines: that level's misses.
-class CountingHierarchy final : public sim::AccessSink {
+// The distinct lines of `line` bytes that the traced loads touch within a volume's storage: the misses of a
+// level that holds the whole volume, all compulsory whatever the policy, so one count serves every policy
+// simulated beside it. A bit per line; a load of the line just counted (most of a ray's) costs a compare.
+class DistinctLines final : public sim::AccessSink {
  public:
-  CountingHierarchy(std::vector<sim::LevelSpec> levels, uint64_t base, uint64_t bytes, bool count)
-      : hierarchy_(std::move(levels), options()), base_(base), seen_(count ? (bytes + 63) / 64 + 1 : 0, 0) {}
-  void access(uint64_t address, uint32_t size, bool write) override {
-    hierarchy_.access(address, size, write);
-    if (!seen_.empty()) count(address, size);
-  }
+  DistinctLines(uint64_t base, uint64_t bytes, uint32_t line)
+      : shift_(unsigned(std::countr_zero(line))),
+        first_(base >> shift_),
+        bits_((((base + std::max<uint64_t>(bytes, 1) - 1) >> shift_) - first_ + 1 + 63) / 64, 0) {}
+  void access(uint64_t address, uint32_t size, bool) override { count(address, size); }
   void reads(const uint64_t* addresses, size_t n, uint32_t size) override {
-    hierarchy_.reads(addresses, n, size);
-    if (!seen_.empty())
-      for (size_t i = 0; i < n; ++i) count(addresses[i], size);
+    for (size_t i = 0; i < n; ++i) count(addresses[i], size);
   }
-  const sim::Hierarchy& hierarchy() const { return hierarchy_; }
-  uint64_t distinct_lines() const { return distinct_; }
+  uint64_t distinct() const { return distinct_; }
 
  private:
   void count(uint64_t address, uint32_t size) {
-    const uint64_t first = (address - base_) / 64, last = (address + size - 1 - base_) / 64;
-    if (first == last_ && last == last_) return;  // the line just counted: most fetches of a ray
+    if (size == 0) return;
+    const uint64_t first = address >> shift_, last = (address + (size - 1)) >> shift_;
+    if (first == last_ && last == last_) return;
     last_ = last;
-    for (uint64_t l = first; l <= last && l < seen_.size(); ++l)
-      if (!seen_[l]) seen_[l] = 1, ++distinct_;
+    for (uint64_t l = first; l <= last; ++l) {
+      const uint64_t i = l - first_;
+      if (l < first_ || i / 64 >= bits_.size()) continue;  // outside the volume: no load of the renderer's
+      const uint64_t bit = uint64_t{1} << (i % 64);
+      distinct_ += (bits_[i / 64] & bit) == 0 ? 1 : 0;
+      bits_[i / 64] |= bit;
+    }
   }
-  static sim::HierarchyOptions options() {
-    sim::HierarchyOptions o;
-    o.classify_misses = false;
-    return o;
-  }
-  sim::Hierarchy hierarchy_;
-  uint64_t base_;
-  std::vector<uint8_t> seen_;
+  unsigned shift_;
+  uint64_t first_;  // the volume's first line
+  std::vector<uint64_t> bits_;
   uint64_t distinct_ = 0;
   uint64_t last_ = ~uint64_t{0};
 };
@@ -187,16 +188,23 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
   nlohmann::json sim_json = nlohmann::json::object(), mpfa = nlohmann::json::object(),
                  err = nlohmann::json::object();
   std::vector<SimulatedHierarchy> hierarchies;
-  std::vector<std::unique_ptr<CountingHierarchy>> sinks;
+  std::vector<std::unique_ptr<sim::Hierarchy>> sinks;
+  std::map<uint32_t, std::unique_ptr<DistinctLines>> distinct;  // by line size, for every policy's levels
   std::vector<sim::AccessSink*> feeds;
+  sim::HierarchyOptions unclassified;
+  unclassified.classify_misses = false;
   for (sim::Policy p : so.policies) {
     hierarchies.push_back(to_simulated(topo, p, vol.bytes()));
     const SimulatedHierarchy& h = hierarchies.back();
-    sinks.push_back(h.levels.empty() ? nullptr
-                                     : std::make_unique<CountingHierarchy>(
-                                           h.levels, reinterpret_cast<uint64_t>(vol.voxels()), vol.bytes(),
-                                           !h.counted_only.empty()));
-    if (sinks.back()) feeds.push_back(sinks.back().get());
+    sinks.push_back(h.levels.empty() ? nullptr : std::make_unique<sim::Hierarchy>(h.levels, unclassified));
+    if (!sinks.back()) continue;
+    feeds.push_back(sinks.back().get());
+    for (uint32_t line : h.counted_line)
+      if (!distinct.count(line)) {
+        distinct[line] =
+            std::make_unique<DistinctLines>(reinterpret_cast<uint64_t>(vol.voxels()), vol.bytes(), line);
+        feeds.push_back(distinct[line].get());
+      }
   }
   if (!feeds.empty()) {
     sim::TeeSink tee(feeds);
@@ -210,9 +218,9 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
       sim_json[sim::policy_name(p)] = nullptr;
       continue;
     }
-    const CountingHierarchy& sink = *sinks[k];
+    const sim::Hierarchy& sink = *sinks[k];
     for (size_t i = 0; i < h.levels.size(); ++i) {
-      const sim::LevelStats s = sink.hierarchy().stats(i);
+      const sim::LevelStats s = sink.stats(i);
       levels[h.levels[i].name] = {{"spec", sim::to_string(h.levels[i])},
                                   {"accesses", s.accesses},
                                   {"misses", s.misses},
@@ -220,10 +228,11 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
       per[h.levels[i].name] =
           stats.filter_applications ? double(s.misses) / double(stats.filter_applications) : 0.0;
     }
-    for (const std::string& name : h.counted_only) {
-      levels[name] = {{"counted", true}, {"misses", sink.distinct_lines()}};
-      per[name] =
-          stats.filter_applications ? double(sink.distinct_lines()) / double(stats.filter_applications) : 0.0;
+    for (size_t c = 0; c < h.counted_only.size(); ++c) {
+      const uint64_t lines = distinct.at(h.counted_line[c])->distinct();
+      levels[h.counted_only[c]] = {{"counted", true}, {"line_bytes", h.counted_line[c]}, {"misses", lines}};
+      per[h.counted_only[c]] =
+          stats.filter_applications ? double(lines) / double(stats.filter_applications) : 0.0;
     }
     sim_json[sim::policy_name(p)] = levels;
     mpfa[sim::policy_name(p)] = per;

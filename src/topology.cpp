@@ -157,9 +157,16 @@ SimulatedHierarchy to_simulated(const Topology& t, sim::Policy policy, uint64_t 
           "; not simulated");
       continue;
     }
+    uint32_t line = c.line;
+    if (c.line < 2 || (c.line & (c.line - 1)) != 0) {  // the simulator's lines are at least 2 bytes
+      line = 64;
+      h.notes.push_back(name + ": line size " + (c.line ? std::to_string(c.line) : std::string("unknown")) +
+                        ", assumed 64 bytes");
+    }
     if (holds_all || (footprint_bytes > 0 && c.size >= footprint_bytes)) {
       holds_all = true;
       h.counted_only.push_back(name);
+      h.counted_line.push_back(line);
       h.notes.push_back(name + ": holds the whole footprint (" + mb(footprint_bytes) +
                         "), so it misses only compulsorily; its distinct lines are counted, not simulated");
       continue;
@@ -167,12 +174,7 @@ SimulatedHierarchy to_simulated(const Topology& t, sim::Policy policy, uint64_t 
     sim::LevelSpec s;
     s.name = name;
     s.policy = policy;
-    s.line = c.line;
-    if (c.line < 2 || (c.line & (c.line - 1)) != 0) {  // the simulator's lines are at least 2 bytes
-      s.line = 64;
-      h.notes.push_back(name + ": line size " + (c.line ? std::to_string(c.line) : std::string("unknown")) +
-                        ", assumed 64 bytes");
-    }
+    s.line = line;
     uint64_t lines = c.size / s.line;
     uint64_t ways = uint64_t(c.ways);
     if (c.ways == 0) {

@@ -4,7 +4,9 @@
 
 #include <set>
 
+#include "raycurve/sim/hierarchy.hpp"
 #include "raycurve/sim/spec.hpp"
+#include "raycurve/volume_io.hpp"
 
 using namespace raycurve;
 
@@ -96,4 +98,42 @@ TEST_CASE("A level that holds the whole volume gets its distinct lines counted",
   CHECK(distinct <= sim.at("lru").at("L1").at("misses").get<uint64_t>());
   CHECK(distinct <= sim.at("plru").at("L1").at("misses").get<uint64_t>());
   CHECK(sim.at("plru").at("L2").at("misses") == distinct);
+}
+
+TEST_CASE("A counted level's misses are the distinct lines of its own line size", "[suite]") {
+  for (const uint32_t line : {64u, 128u}) {
+    INFO("line " << line);
+    SuiteOptions o;
+    o.scenes = {"vessels"};
+    o.layouts = {LayoutKind::morton};
+    o.filters = {Filter::tricubic};
+    o.rays = {RayModel::bent};
+    o.cameras = {4};
+    o.width = o.height = 10;
+    o.repetitions = 1;
+    o.analysis = false;
+    const std::string l = std::to_string(line);
+    o.cache_overrides = {sim::parse_level_spec("L1=8K:4:" + l), sim::parse_level_spec("L2=1G:16:" + l)};
+    const SuiteOutcome out = run_suite(o);
+    REQUIRE(out.results.size() == 1);
+    const auto& l2 = out.results[0].at("simulated").at("lru").at("L2");
+    CHECK(l2.at("line_bytes") == line);
+    // The same rays traced into one classified level of that line size: its compulsory misses are the
+    // distinct lines, counted here by the simulator's own means.
+    const std::vector<Experiment> experiments = build_experiments(o);
+    REQUIRE(experiments.size() == 1);
+    const Experiment& e = experiments.front();
+    const ScalarField field = load_scene_or_volume(e.scene);
+    const TransferFunction tf = TransferFunction::for_scene(e.scene);
+    uint64_t compulsory = 0;
+    Layout::make(e.layout, field.dims).visit([&](const auto& layout) {
+      using L = std::decay_t<decltype(layout)>;
+      const Volume<float, L> vol(field, layout);
+      sim::Hierarchy h({sim::parse_level_spec("L1=8K:4:" + l)});
+      for (int c : e.cameras) render_volume(vol, render_options(e, c), tf, &h);
+      compulsory = h.stats(0).compulsory;
+    });
+    CHECK(compulsory > 0);
+    CHECK(l2.at("misses").get<uint64_t>() == compulsory);
+  }
 }

@@ -121,6 +121,18 @@ TEST_CASE("Levels that hold the whole footprint are counted, not simulated", "[t
   const SimulatedHierarchy small = to_simulated(t, sim::Policy::lru, 500 << 10);
   CHECK(small.levels.size() == 1);
   CHECK(small.counted_only == std::vector<std::string>{"L2", "L3"});
+  CHECK(small.counted_line == std::vector<uint32_t>{64, 64});
+  // Each counted level keeps its own line size, 64 bytes where it is unknown (with a note).
+  Topology odd;
+  odd.caches = {cache(1, CacheType::data, 32 << 10, 64, 8), cache(2, CacheType::unified, 1 << 20, 128, 16),
+                cache(3, CacheType::unified, 32 << 20, 0, 16, 16)};
+  check_plausibility(odd);
+  const SimulatedHierarchy c = to_simulated(odd, sim::Policy::lru, 500 << 10);
+  CHECK(c.counted_only == std::vector<std::string>{"L2", "L3"});
+  CHECK(c.counted_line == std::vector<uint32_t>{128, 64});
+  CHECK(std::any_of(c.notes.begin(), c.notes.end(), [](const std::string& n) {
+    return n.rfind("L3: line size unknown, assumed 64", 0) == 0;
+  }));
 }
 
 TEST_CASE("Command-line overrides replace levels and are recorded as such", "[topology]") {

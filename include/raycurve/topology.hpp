@@ -59,6 +59,7 @@ void apply_overrides(Topology& t, const std::vector<sim::LevelSpec>& overrides);
 struct SimulatedHierarchy {
   std::vector<sim::LevelSpec> levels;     // what the simulator models, from the top
   std::vector<std::string> counted_only;  // levels holding the whole footprint: distinct lines counted
+  std::vector<uint32_t> counted_line;     // the line size each is counted in (64 bytes where unknown)
   std::vector<std::string> notes;         // every assumption and omission, one sentence each
 };
 
