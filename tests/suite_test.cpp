@@ -10,6 +10,25 @@
 
 using namespace raycurve;
 
+namespace {
+
+// One experiment, timed once, without the run's studies.
+SuiteOptions one_experiment(const std::string& scene, LayoutKind layout, Filter filter, RayModel rays,
+                            int camera, int side) {
+  SuiteOptions o;
+  o.scenes = {scene};
+  o.layouts = {layout};
+  o.filters = {filter};
+  o.rays = {rays};
+  o.cameras = {camera};
+  o.width = o.height = side;
+  o.repetitions = 1;
+  o.analysis = false;
+  return o;
+}
+
+}  // namespace
+
 TEST_CASE("The default experiments cover the thesis's matrix, shards partition them", "[suite]") {
   const SuiteOptions o;
   const auto all = build_experiments(o);
@@ -58,15 +77,8 @@ TEST_CASE("A suite run measures, simulates under both policies, and stops when i
 }
 
 TEST_CASE("Suite runs are deterministic: the same simulated counts on every run", "[suite][determinism]") {
-  SuiteOptions o;
-  o.scenes = {"brain"};
-  o.layouts = {LayoutKind::hilbert};
-  o.filters = {Filter::tricubic};
-  o.rays = {RayModel::scatter};
-  o.cameras = {5};
-  o.width = o.height = 6;
-  o.repetitions = 1;
-  o.analysis = false;
+  const SuiteOptions o =
+      one_experiment("brain", LayoutKind::hilbert, Filter::tricubic, RayModel::scatter, 5, 6);
   const SuiteOutcome a = run_suite(o), b = run_suite(o);
   REQUIRE(a.results.size() == 1);
   for (const char* key :
@@ -77,15 +89,8 @@ TEST_CASE("Suite runs are deterministic: the same simulated counts on every run"
 }
 
 TEST_CASE("A level that holds the whole volume gets its distinct lines counted", "[suite]") {
-  SuiteOptions o;
-  o.scenes = {"vessels"};
-  o.layouts = {LayoutKind::hilbert};
-  o.filters = {Filter::trilinear};
-  o.rays = {RayModel::straight};
-  o.cameras = {2};
-  o.width = o.height = 12;
-  o.repetitions = 1;
-  o.analysis = false;
+  SuiteOptions o =
+      one_experiment("vessels", LayoutKind::hilbert, Filter::trilinear, RayModel::straight, 2, 12);
   o.cache_overrides = {sim::parse_level_spec("L1=16K:4:64"), sim::parse_level_spec("L2=1G:16:64")};
   const SuiteOutcome out = run_suite(o);
   REQUIRE(out.results.size() == 1);
@@ -103,15 +108,7 @@ TEST_CASE("A level that holds the whole volume gets its distinct lines counted",
 TEST_CASE("A counted level's misses are the distinct lines of its own line size", "[suite]") {
   for (const uint32_t line : {64u, 128u}) {
     INFO("line " << line);
-    SuiteOptions o;
-    o.scenes = {"vessels"};
-    o.layouts = {LayoutKind::morton};
-    o.filters = {Filter::tricubic};
-    o.rays = {RayModel::bent};
-    o.cameras = {4};
-    o.width = o.height = 10;
-    o.repetitions = 1;
-    o.analysis = false;
+    SuiteOptions o = one_experiment("vessels", LayoutKind::morton, Filter::tricubic, RayModel::bent, 4, 10);
     const std::string l = std::to_string(line);
     o.cache_overrides = {sim::parse_level_spec("L1=8K:4:" + l), sim::parse_level_spec("L2=1G:16:" + l)};
     const SuiteOutcome out = run_suite(o);
