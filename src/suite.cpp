@@ -60,8 +60,6 @@ std::vector<Experiment> build_experiments(const SuiteOptions& o) {
 
 namespace {
 
-// Forwards to a hierarchy and, where some level holds the whole volume (`count`), counts the distinct
-// lines: that level's misses.
 // The distinct lines of `line` bytes that the traced loads touch within a volume's storage: the misses of a
 // level that holds the whole volume, all compulsory whatever the policy, so one count serves every policy
 // simulated beside it. A bit per line; a load of the line just counted (most of a ray's) costs a compare.
