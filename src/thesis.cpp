@@ -78,12 +78,11 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
     group_of[i] = groups.size() - 1;
     ++groups.back()->left;
   }
-  const auto taps = [](Filter f) { return f == Filter::nearest ? 1 : f == Filter::trilinear ? 8 : 64; };
   std::vector<size_t> order(jobs.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
     return group_of[a] != group_of[b] ? group_of[a] < group_of[b]
-                                      : taps(jobs[a].filter) > taps(jobs[b].filter);
+                                      : filter_taps(jobs[a].filter) > filter_taps(jobs[b].filter);
   });
 
   const auto run_job = [&](size_t i) {
