@@ -66,6 +66,8 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
   // job had left a thread idle for about a tricubic job per group). Within a group the dearest filters
   // go first, so that the cheap jobs fill in beside them at the end.
   struct Group {
+    explicit Group(Layout l) : layout(std::move(l)) {}
+    Layout layout;  // made once here, in this thread
     std::once_flag built;
     std::shared_ptr<const void> volume;  // a Volume<float, L> of the group's layout
     std::atomic<size_t> left{0};         // its jobs not finished
@@ -74,7 +76,7 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
   std::vector<std::unique_ptr<Group>> groups;
   for (size_t i = 0; i < jobs.size(); ++i) {
     if (i == 0 || jobs[i].scene != jobs[i - 1].scene || jobs[i].layout != jobs[i - 1].layout)
-      groups.push_back(std::make_unique<Group>());
+      groups.push_back(std::make_unique<Group>(Layout::make(jobs[i].layout, fields.at(jobs[i].scene).dims)));
     group_of[i] = groups.size() - 1;
     ++groups.back()->left;
   }
@@ -90,7 +92,7 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
     Group& g = *groups[group_of[i]];
     const ScalarField& field = fields.at(j.scene);
     const TransferFunction tf = TransferFunction::for_scene(j.scene);
-    Layout::make(j.layout, field.dims).visit([&](const auto& l) {
+    g.layout.visit([&](const auto& l) {
       using L = std::decay_t<decltype(l)>;
       std::call_once(g.built, [&] { g.volume = std::make_shared<const Volume<float, L>>(field, l); });
       const auto& vol = *static_cast<const Volume<float, L>*>(g.volume.get());
