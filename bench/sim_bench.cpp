@@ -12,6 +12,8 @@
 //   hierarchy/<policy>[/scattered]  raycurve::sim, L1=48K:12:64 + L2=1M:8:64, no miss classification
 //   hierarchy/lru/batches       the same fed through AccessSink::reads in batches of 256, as the renderer's
 //                               traced loads feed it
+//   hierarchy/{plru,random}[/rendered]/batches  the way-indexed policies fed the same way (the main job
+//                               simulates plru beside lru, from the renderer's batches)
 //   hierarchy/lru_classified[/batches|/rendered/batches]  the same with the compulsory/capacity/conflict
 //                               breakdown
 //   sweep/thesis                the thesis sweep (sizes 1K..512K x ways 1,2,4, 16-byte lines), one pass
@@ -558,6 +560,15 @@ BENCHMARK_CAPTURE(hierarchy, lru_batches, "lru", false, Trace::image, true)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(hierarchy, plru, "plru", false, Trace::image, false)
     ->Name("hierarchy/plru")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, plru_batches, "plru", false, Trace::image, true)
+    ->Name("hierarchy/plru/batches")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, plru_rendered_batches, "plru", false, Trace::rendered, true)
+    ->Name("hierarchy/plru/rendered/batches")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(hierarchy, random_rendered_batches, "random", false, Trace::rendered, true)
+    ->Name("hierarchy/random/rendered/batches")
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(hierarchy, fifo, "fifo", false, Trace::image, false)
     ->Name("hierarchy/fifo")

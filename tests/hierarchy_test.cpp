@@ -225,6 +225,13 @@ TEST_CASE("Batched reads equal one access at a time in every configuration", "[s
       specs({"L1=1536:2:64:fifo", "L2=12K:4:64"}),
       // 512 sets: the sampled sets' bits fill eight words, which a register of four does not hold.
       specs({"L1=32K:1:64", "L2=256K:8:64"}),
+      // Top levels that keep their lines by way, whose batch loop keeps the hits on each set's last way:
+      // plru as the main job simulates it, over 12 sets, random, and fifo over 16 ways (lru over 16, the
+      // stamped kind, is the 17-way level above).
+      specs({"L1=48K:12:64:plru", "L2=1M:8:64:plru"}),
+      specs({"L1=2304:3:64:plru", "L2=12K:4:64"}),
+      specs({"L1=3K:3:64:random", "L2=12K:4:64:random"}),
+      specs({"L1=4352:17:64:fifo", "L2=16K:8:64"}),
   };
   for (const auto& h : hierarchies)
     for (Inclusion inc : {Inclusion::non_inclusive, Inclusion::inclusive, Inclusion::exclusive}) {

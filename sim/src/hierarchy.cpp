@@ -406,7 +406,7 @@ void Hierarchy::reads(const uint64_t* addresses, size_t n, uint32_t size) {
   if (options_.sample_every != 1) {
     reads_sampled(addresses, n, size);
   } else if (!top.ordered_) {
-    for (size_t i = 0; i < n; ++i) access(addresses[i], size, false);
+    reads_indexed_any(addresses, n, size);
   } else {
     reads_ordered_any(addresses, n, size);
   }
@@ -417,8 +417,68 @@ void Hierarchy::reads_picked(const uint64_t* addresses, size_t n, uint32_t size)
     reads_ordered_any(addresses, n, size);
     return;
   }
-  // A top level whose sets are not kept in order: one at a time, each read being one sampled line.
-  for (size_t i = 0; i < n; ++i) access_top_line(addresses[i] >> top_shift_, false);
+  reads_indexed_any(addresses, n, size);
+}
+
+void Hierarchy::reads_indexed_any(const uint64_t* addresses, size_t n, uint32_t size) {
+  const bool pow2 = levels_[0].sets_pow2_;
+  if (classifiers_.empty())
+    pow2 ? reads_indexed<true, false>(addresses, n, size) : reads_indexed<false, false>(addresses, n, size);
+  else
+    pow2 ? reads_indexed<true, true>(addresses, n, size) : reads_indexed<false, true>(addresses, n, size);
+}
+
+template <bool Pow2, bool Classify>
+void Hierarchy::reads_indexed(const uint64_t* addresses, size_t n, uint32_t size) {
+  CacheLevel& top = levels_[0];
+  const unsigned shift = top_shift_;
+  const uint64_t* const tags = top.tags_.data();
+  const uint32_t* const mru = top.mru_.data();
+  const uint64_t sets = top.sets_, mask = top.set_mask_;
+  const uint32_t ways = top.ways_;
+  Classifier* const classifier = Classify ? classifiers_[0].get() : nullptr;
+  uint64_t last = last_line_, count = 0;
+  bool any_new = false;  // a read of a new line on the inline path: the last line is then clean
+  for (size_t i = 0; i < n; ++i) {
+    const uint64_t address = addresses[i];
+    const uint64_t line = address >> shift;
+    if (((address + (size - 1)) >> shift) != line || address + (size - 1) < address) [[unlikely]] {
+      top_accesses_ += count, count = 0;
+      last_line_ = last;
+      if (any_new) last_dirty_ = false, any_new = false;
+      access(address, size, false);
+      last = last_line_;
+      continue;
+    }
+    if (line == last) {
+      ++count;
+      continue;
+    }
+    const uint64_t set = Pow2 ? (line & mask) : line % sets;
+    if (tags[set * ways + mru[set]] == line) [[likely]] {
+      // The way used last in its set: a hit that changes nothing in any of these policies (plru's path
+      // bits already point away from it, a stamped lru's way already has its set's latest stamp).
+      ++count;
+      last = line;
+      any_new = true;
+      if constexpr (Classify) classifier->defer(line);  // all classify() does with a top-level hit
+      continue;
+    }
+    // The rest of access_top_line() and of demand() for a read past that way.
+    ++count;
+    last = line;
+    any_new = true;
+    const bool hit = top.lookup_past_mru(set, line, false);
+    if constexpr (Classify) classify(0, line, hit);
+    if (hit) continue;
+    ++stats_[0].misses;
+    last_line_ = last;
+    top_missed(line, false);
+    last = last_line_;  // an inclusive level below may have invalidated it
+  }
+  top_accesses_ += count;
+  last_line_ = last;
+  if (any_new) last_dirty_ = false;
 }
 
 void Hierarchy::reads_ordered_any(const uint64_t* addresses, size_t n, uint32_t size) {

@@ -68,12 +68,17 @@ class CacheLevel {
                            write) ||
              lookup_deeper(set, line, write);
     // The two most recently used ways first: rays revisit a few lines per set in turn.
-    uint32_t w = mru_[set];
+    const uint32_t w = mru_[set];
     if (tags_[base + w] == line) {  // already the most recent: no state changes
       if (write) dirty_[base + w] = 1;
       return true;
     }
-    w = mru2_[set];
+    return lookup_past_mru(set, line, write);
+  }
+  // lookup() of a way-indexed level once the way its set used last was found not to hold the line.
+  bool lookup_past_mru(uint64_t set, uint64_t line, bool write) {
+    const uint64_t base = set * ways_;
+    uint32_t w = mru2_[set];
     if (tags_[base + w] != line) {
       const int found = find_way(set, line);
       if (found < 0) return false;

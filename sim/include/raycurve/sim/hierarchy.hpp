@@ -159,9 +159,10 @@ class Hierarchy final : public AccessSink {
     }
   }
   // The top level's hits stay in one loop with its state in registers (its miss classification too, where
-  // asked for); anything else (misses, lines past the first of an access, way-indexed policies) takes the
-  // path of access(). Under set sampling the sampled reads are picked first (eight at a time where the top
-  // level has up to 512 sets).
+  // asked for): every hit where the sets are kept in order, and where they are kept by way the repeats and
+  // the hits on the way that a set used last; anything else (misses, lines past the first of an access)
+  // takes the path of access(). Under set sampling the sampled reads are picked first (eight at a time where
+  // the top level has up to 512 sets).
   void reads(const uint64_t* addresses, size_t n, uint32_t size) override;
   void read(uint64_t address, uint32_t size = 1) { access(address, size, false); }
   void write(uint64_t address, uint32_t size = 1) { access(address, size, true); }
@@ -224,6 +225,11 @@ class Hierarchy final : public AccessSink {
   template <bool Pow2, bool Lru, bool Classify>
   void reads_ordered(const uint64_t* addresses, size_t n, uint32_t size);
   void reads_ordered_any(const uint64_t* addresses, size_t n, uint32_t size);
+  // reads() where the top level keeps its lines by way (plru, random, lru and fifo over 16 ways): repeats
+  // and hits on the way its set used last stay in the loop; anything else takes the path of access().
+  template <bool Pow2, bool Classify>
+  void reads_indexed(const uint64_t* addresses, size_t n, uint32_t size);
+  void reads_indexed_any(const uint64_t* addresses, size_t n, uint32_t size);
   // reads() under set sampling: the reads whose line is sampled go on to reads_picked, in order.
   void reads_sampled(const uint64_t* addresses, size_t n, uint32_t size);
   // Reads of one sampled line each: through the batch loop where it applies, else one at a time.
