@@ -194,9 +194,9 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
   for (sim::Policy p : so.policies) {
     hierarchies.push_back(to_simulated(topo, p, vol.bytes()));
     const SimulatedHierarchy& h = hierarchies.back();
+    // Where every level holds the volume there is nothing to simulate, but the lines are still counted.
     sinks.push_back(h.levels.empty() ? nullptr : std::make_unique<sim::Hierarchy>(h.levels, unclassified));
-    if (!sinks.back()) continue;
-    feeds.push_back(sinks.back().get());
+    if (sinks.back()) feeds.push_back(sinks.back().get());
     for (uint32_t line : h.counted_line)
       if (!distinct.count(line)) {
         distinct[line] =
@@ -212,13 +212,12 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
     const sim::Policy p = so.policies[k];
     const SimulatedHierarchy& h = hierarchies[k];
     nlohmann::json levels = nlohmann::json::object(), per = nlohmann::json::object();
-    if (!sinks[k]) {
+    if (!sinks[k] && h.counted_only.empty()) {  // no level to simulate or count
       sim_json[sim::policy_name(p)] = nullptr;
       continue;
     }
-    const sim::Hierarchy& sink = *sinks[k];
     for (size_t i = 0; i < h.levels.size(); ++i) {
-      const sim::LevelStats s = sink.stats(i);
+      const sim::LevelStats s = sinks[k]->stats(i);
       levels[h.levels[i].name] = {{"spec", sim::to_string(h.levels[i])},
                                   {"accesses", s.accesses},
                                   {"misses", s.misses},

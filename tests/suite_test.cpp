@@ -105,6 +105,33 @@ TEST_CASE("A level that holds the whole volume gets its distinct lines counted",
   CHECK(sim.at("plru").at("L2").at("misses") == distinct);
 }
 
+TEST_CASE("Where every level holds the volume each policy still reports the counted lines", "[suite]") {
+  SuiteOptions o =
+      one_experiment("vessels", LayoutKind::hilbert, Filter::trilinear, RayModel::straight, 2, 12);
+  SuiteOptions below = o;
+  o.cache_overrides = {sim::parse_level_spec("L1=1G:16:64")};  // the levels below it hold the volume too
+  below.cache_overrides = {sim::parse_level_spec("L1=16K:4:64"), sim::parse_level_spec("L2=1G:16:64")};
+  const SuiteOutcome all = run_suite(o), one = run_suite(below);
+  REQUIRE(all.results.size() == 1);
+  REQUIRE(one.results.size() == 1);
+  const uint64_t distinct = one.results[0].at("simulated").at("lru").at("L2").at("misses").get<uint64_t>();
+  CHECK(distinct > 0);
+  for (const char* policy : {"lru", "plru"}) {
+    INFO(policy);
+    const auto& levels = all.results[0].at("simulated").at(policy);
+    REQUIRE(levels.is_object());
+    REQUIRE(levels.contains("L1"));
+    for (const auto& [name, level] : levels.items()) {
+      INFO(name);
+      CHECK(level.at("counted") == true);
+      CHECK(level.at("misses").get<uint64_t>() == distinct);
+    }
+    const auto& per = all.results[0].at("misses_per_filter_application").at(policy).at("L1");
+    CHECK(per.get<double>() ==
+          Approx(double(distinct) / all.results[0].at("filter_applications").get<double>()));
+  }
+}
+
 TEST_CASE("A counted level's misses are the distinct lines of its own line size", "[suite]") {
   for (const uint32_t line : {64u, 128u}) {
     INFO("line " << line);
