@@ -10,6 +10,7 @@
 #include "raycurve/analysis.hpp"
 #include "raycurve/counters.hpp"
 #include "raycurve/selfcheck.hpp"
+#include "raycurve/sim/distinct.hpp"
 #include "raycurve/sim/hierarchy.hpp"
 #include "raycurve/sim/spec.hpp"
 #include "raycurve/statistics.hpp"
@@ -59,42 +60,6 @@ std::vector<Experiment> build_experiments(const SuiteOptions& o) {
 }
 
 namespace {
-
-// The distinct lines of `line` bytes that the traced loads touch within a volume's storage: the misses of a
-// level that holds the whole volume, all compulsory whatever the policy, so one count serves every policy
-// simulated beside it. A bit per line; a load of the line just counted (most of a ray's) costs a compare.
-class DistinctLines final : public sim::AccessSink {
- public:
-  DistinctLines(uint64_t base, uint64_t bytes, uint32_t line)
-      : shift_(unsigned(std::countr_zero(line))),
-        first_(base >> shift_),
-        bits_((((base + std::max<uint64_t>(bytes, 1) - 1) >> shift_) - first_ + 1 + 63) / 64, 0) {}
-  void access(uint64_t address, uint32_t size, bool) override { count(address, size); }
-  void reads(const uint64_t* addresses, size_t n, uint32_t size) override {
-    for (size_t i = 0; i < n; ++i) count(addresses[i], size);
-  }
-  uint64_t distinct() const { return distinct_; }
-
- private:
-  void count(uint64_t address, uint32_t size) {
-    if (size == 0) return;
-    const uint64_t first = address >> shift_, last = (address + (size - 1)) >> shift_;
-    if (first == last_ && last == last_) return;
-    last_ = last;
-    for (uint64_t l = first; l <= last; ++l) {
-      const uint64_t i = l - first_;
-      if (l < first_ || i / 64 >= bits_.size()) continue;  // outside the volume: no load of the renderer's
-      const uint64_t bit = uint64_t{1} << (i % 64);
-      distinct_ += (bits_[i / 64] & bit) == 0 ? 1 : 0;
-      bits_[i / 64] |= bit;
-    }
-  }
-  unsigned shift_;
-  uint64_t first_;  // the volume's first line
-  std::vector<uint64_t> bits_;
-  uint64_t distinct_ = 0;
-  uint64_t last_ = ~uint64_t{0};
-};
 
 template <class L>
 nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const TransferFunction& tf,
@@ -187,7 +152,8 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
                  err = nlohmann::json::object();
   std::vector<SimulatedHierarchy> hierarchies;
   std::vector<std::unique_ptr<sim::Hierarchy>> sinks;
-  std::map<uint32_t, std::unique_ptr<DistinctLines>> distinct;  // by line size, for every policy's levels
+  std::map<uint32_t, std::unique_ptr<sim::DistinctLines>>
+      distinct;  // by line size, for every policy's levels
   std::vector<sim::AccessSink*> feeds;
   sim::HierarchyOptions unclassified;
   unclassified.classify_misses = false;
@@ -200,7 +166,7 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
     for (uint32_t line : h.counted_line)
       if (!distinct.count(line)) {
         distinct[line] =
-            std::make_unique<DistinctLines>(reinterpret_cast<uint64_t>(vol.voxels()), vol.bytes(), line);
+            std::make_unique<sim::DistinctLines>(reinterpret_cast<uint64_t>(vol.voxels()), vol.bytes(), line);
         feeds.push_back(distinct[line].get());
       }
   }

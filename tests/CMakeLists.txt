@@ -39,6 +39,7 @@ raycurve_test(cache_test raycurve::sim)
 raycurve_test(hierarchy_test raycurve::sim raycurve::core)
 raycurve_test(trace_test raycurve::sim raycurve::core ZLIB::ZLIB)
 raycurve_test(sweep_test raycurve::sim raycurve::core)
+raycurve_test(distinct_test raycurve::sim raycurve::core)
 raycurve_test(cli_test raycurve::core)
 add_dependencies(cli_test raycurve)
 

@@ -1,0 +1,67 @@
+// The distinct lines that accesses touch within one address range: the misses of a cache that holds the
+// whole range, which are all compulsory whatever its policy or associativity, so that one count serves
+// every policy beside it (raycurve run counts the levels that hold a volume this way).
+//
+// A byte per line of the range, set by a plain store and summed when asked: no load and no branch on
+// whether the line was seen before. (A bit per line, tested and counted at each new line, took 7.3% of
+// the samples of `raycurve run --scene engine --layout scanline,hilbert`, against 3.9% for this.) The
+// state is 1/LINE of the range's bytes. Bytes outside
+// the range are not counted; an access running past the top of the address space stops there.
+#pragma once
+
+#include <algorithm>
+#include <bit>
+#include <cstdint>
+#include <vector>
+
+#include "raycurve/sim/hierarchy.hpp"
+
+namespace raycurve::sim {
+
+class DistinctLines final : public AccessSink {
+ public:
+  // The range [base, base + bytes) (one byte where bytes is 0), in lines of `line` bytes (a power of two).
+  DistinctLines(uint64_t base, uint64_t bytes, uint32_t line)
+      : shift_(unsigned(std::countr_zero(line))),
+        first_(base >> shift_),
+        seen_((top(base, std::max<uint64_t>(bytes, 1)) >> shift_) - first_ + 1, 0) {}
+
+  void access(uint64_t address, uint32_t size, bool) override { mark(address, size); }
+  void reads(const uint64_t* addresses, size_t n, uint32_t size) override {
+    if (size == 0) return;
+    uint8_t* const seen = seen_.data();
+    const uint64_t lines = seen_.size(), first = first_;
+    const unsigned shift = shift_;
+    for (size_t i = 0; i < n; ++i) {
+      const uint64_t a = addresses[i], l = a >> shift;
+      // One line, in the range (l - first wraps past `lines` for a line before it).
+      if (((a + (size - 1)) >> shift) == l && l - first < lines && a + (size - 1) >= a) [[likely]]
+        seen[l - first] = 1;
+      else
+        mark(a, size);
+    }
+  }
+  // Lines of the range touched so far.
+  uint64_t distinct() const { return uint64_t(std::count(seen_.begin(), seen_.end(), uint8_t{1})); }
+  uint32_t line() const { return uint32_t{1} << shift_; }
+
+ private:
+  // The last byte of [address, address + size), held to the top of the address space.
+  static uint64_t top(uint64_t address, uint64_t size) {
+    return address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
+  }
+  void mark(uint64_t address, uint32_t size) {
+    if (size == 0) return;
+    const uint64_t last = top(address, size) >> shift_;
+    for (uint64_t l = address >> shift_;; ++l) {
+      if (l - first_ < seen_.size()) seen_[l - first_] = 1;
+      if (l == last) break;
+    }
+  }
+
+  unsigned shift_;
+  uint64_t first_;             // the range's first line
+  std::vector<uint8_t> seen_;  // per line of the range: 1 once touched
+};
+
+}  // namespace raycurve::sim

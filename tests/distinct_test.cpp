@@ -1,0 +1,78 @@
+#include "raycurve/sim/distinct.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <set>
+#include <vector>
+
+#include "raycurve/random.hpp"
+
+using raycurve::sim::DistinctLines;
+
+namespace {
+
+// The plain count: every line of every access, kept where it lies in the range's lines.
+uint64_t reference(uint64_t base, uint64_t bytes, uint32_t line,
+                   const std::vector<std::pair<uint64_t, uint32_t>>& t) {
+  std::set<uint64_t> lines;
+  const uint64_t first = base / line, last = (base + bytes - 1) / line;
+  for (const auto& [a, size] : t)
+    for (uint64_t b = a; b < a + size && b >= a; ++b)
+      if (b / line >= first && b / line <= last) lines.insert(b / line);
+  return lines.size();
+}
+
+}  // namespace
+
+TEST_CASE("Distinct lines equal a plain count for accesses of every size in and around the range", "[sim]") {
+  raycurve::SplitMix64 rng(7);
+  for (uint32_t line : {16u, 64u, 128u})
+    for (uint64_t base : {uint64_t{0}, uint64_t{4096}, uint64_t{100003}}) {
+      const uint64_t bytes = 50000;
+      for (uint32_t size : {1u, 4u, 12u, 200u}) {
+        INFO("line " << line << " base " << base << " size " << size);
+        std::vector<std::pair<uint64_t, uint32_t>> t;
+        std::vector<uint64_t> addresses;
+        // Runs of nearby reads (repeats, neighbours, reads across two or more lines), some starting
+        // before the range or ending after it.
+        uint64_t a = base;
+        for (int i = 0; i < 20000; ++i) {
+          if (i % 300 == 0) a = base - 2 * size - 256 + rng.below(bytes + 4 * size + 512);
+          a += rng.below(3) * size;
+          if (a > base + bytes + 4096) a = base;
+          t.push_back({a, size});
+          addresses.push_back(a);
+        }
+        DistinctLines one(base, bytes, line), batched(base, bytes, line);
+        for (const auto& [x, s] : t) one.access(x, s, false);
+        for (size_t i = 0; i < addresses.size(); i += 97)
+          batched.reads(addresses.data() + i, std::min<size_t>(97, addresses.size() - i), size);
+        const uint64_t expected = reference(base, bytes, line, t);
+        CHECK(expected > 0);
+        CHECK(one.distinct() == expected);
+        CHECK(batched.distinct() == expected);
+      }
+    }
+}
+
+TEST_CASE("Distinct lines known answers: a stream counts its lines once and nothing outside counts",
+          "[sim]") {
+  DistinctLines d(1 << 20, 64 * 100, 64);
+  CHECK(d.distinct() == 0);
+  CHECK(d.line() == 64);
+  for (int pass = 0; pass < 3; ++pass)
+    for (uint64_t a = (1 << 20) - 640; a < (1 << 20) + 64 * 200; a += 4) d.access(a, 4, false);
+  CHECK(d.distinct() == 100);
+  d.access(0, 0, false);                  // empty
+  d.access(~uint64_t{0} - 3, 16, false);  // stops at the top of the address space, outside
+  const uint64_t top = ~uint64_t{0} - 1;
+  d.reads(&top, 1, 8);
+  CHECK(d.distinct() == 100);
+  // A range at the top of the address space: its last line is counted, and reads running past it stop.
+  DistinctLines high(~uint64_t{0} - 255, 256, 64);
+  const uint64_t near_top[] = {~uint64_t{0} - 255, ~uint64_t{0} - 2, ~uint64_t{0}};
+  high.reads(near_top, 3, 8);
+  CHECK(high.distinct() == 2);  // the first line, and the last (the two reads that run past the top)
+  high.access(~uint64_t{0} - 130, 8, true);
+  CHECK(high.distinct() == 4);  // across the second and third lines
+}
