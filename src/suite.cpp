@@ -152,8 +152,8 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
                  err = nlohmann::json::object();
   std::vector<SimulatedHierarchy> hierarchies;
   std::vector<std::unique_ptr<sim::Hierarchy>> sinks;
-  std::map<uint32_t, std::unique_ptr<sim::DistinctLines>>
-      distinct;  // by line size, for every policy's levels
+  // The counted levels' distinct lines, by line size, for every policy's levels.
+  std::map<uint32_t, std::unique_ptr<sim::DistinctLines>> distinct;
   std::vector<sim::AccessSink*> feeds;
   sim::HierarchyOptions unclassified;
   unclassified.classify_misses = false;
