@@ -50,13 +50,12 @@ class DistinctLines final : public AccessSink {
   static uint64_t top(uint64_t address, uint64_t size) {
     return address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
   }
+  // The access's lines within the range only (a line number is below 2^63, so l + 1 never wraps).
   void mark(uint64_t address, uint32_t size) {
     if (size == 0) return;
-    const uint64_t last = top(address, size) >> shift_;
-    for (uint64_t l = address >> shift_;; ++l) {
-      if (l - first_ < seen_.size()) seen_[l - first_] = 1;
-      if (l == last) break;
-    }
+    const uint64_t lo = std::max(address >> shift_, first_);
+    const uint64_t hi = std::min(top(address, size) >> shift_, first_ + (seen_.size() - 1));
+    for (uint64_t l = lo; l <= hi; ++l) seen_[l - first_] = 1;
   }
 
   unsigned shift_;
