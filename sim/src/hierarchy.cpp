@@ -454,20 +454,17 @@ void Hierarchy::reads_indexed(const uint64_t* addresses, size_t n, uint32_t size
       ++count;
       continue;
     }
+    ++count;
+    last = line;
+    any_new = true;
     const uint64_t set = Pow2 ? (line & mask) : line % sets;
     if (tags[set * ways + mru[set]] == line) [[likely]] {
       // The way used last in its set: a hit that changes nothing in any of these policies (plru's path
       // bits already point away from it, a stamped lru's way already has its set's latest stamp).
-      ++count;
-      last = line;
-      any_new = true;
       if constexpr (Classify) classifier->defer(line);  // all classify() does with a top-level hit
       continue;
     }
     // The rest of access_top_line() and of demand() for a read past that way.
-    ++count;
-    last = line;
-    any_new = true;
     const bool hit = top.lookup_past_mru(set, line, false);
     if constexpr (Classify) classify(0, line, hit);
     if (hit) continue;
