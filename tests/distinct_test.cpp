@@ -75,4 +75,14 @@ TEST_CASE("Distinct lines known answers: a stream counts its lines once and noth
   CHECK(high.distinct() == 2);  // the first line, and the last (the two reads that run past the top)
   high.access(~uint64_t{0} - 130, 8, true);
   CHECK(high.distinct() == 4);  // across the second and third lines
+  // Lines of one byte: the last line of the address space is the last address itself.
+  DistinctLines bytes(~uint64_t{0} - 7, 8, 1);
+  bytes.access(~uint64_t{0} - 3, 16, false);  // its last four bytes, the rest past the top
+  CHECK(bytes.distinct() == 4);
+  const uint64_t last_two[] = {~uint64_t{0} - 1, ~uint64_t{0}};
+  bytes.reads(last_two, 2, 1);
+  bytes.reads(last_two, 1, 4);  // from the second-last byte, past the top
+  CHECK(bytes.distinct() == 4);
+  bytes.access(~uint64_t{0} - 9, 4, false);  // two bytes before the range, two in it
+  CHECK(bytes.distinct() == 6);
 }

@@ -20,7 +20,8 @@ namespace raycurve::sim {
 
 class DistinctLines final : public AccessSink {
  public:
-  // The range [base, base + bytes) (one byte where bytes is 0), in lines of `line` bytes (a power of two).
+  // The range [base, base + bytes) (one byte where bytes is 0), in lines of `line` bytes (a power of two,
+  // 1 included).
   DistinctLines(uint64_t base, uint64_t bytes, uint32_t line)
       : shift_(unsigned(std::countr_zero(line))),
         first_(base >> shift_),
@@ -50,12 +51,17 @@ class DistinctLines final : public AccessSink {
   static uint64_t top(uint64_t address, uint64_t size) {
     return address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
   }
-  // The access's lines within the range only (a line number is below 2^63, so l + 1 never wraps).
+  // The access's lines within the range only. The loop stops at the last one rather than past it: with
+  // 1-byte lines the last line of the address space is 2^64 - 1, where a bound past it would wrap.
   void mark(uint64_t address, uint32_t size) {
     if (size == 0) return;
     const uint64_t lo = std::max(address >> shift_, first_);
     const uint64_t hi = std::min(top(address, size) >> shift_, first_ + (seen_.size() - 1));
-    for (uint64_t l = lo; l <= hi; ++l) seen_[l - first_] = 1;
+    if (lo > hi) return;
+    for (uint64_t l = lo;; ++l) {
+      seen_[l - first_] = 1;
+      if (l == hi) break;
+    }
   }
 
   unsigned shift_;
