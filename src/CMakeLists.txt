@@ -13,6 +13,7 @@ add_library(raycurve_core
   render.cpp
   suite.cpp
   selfcheck.cpp
+  latency.cpp
   thesis.cpp
   analysis.cpp
   compare.cpp

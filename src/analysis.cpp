@@ -4,9 +4,11 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <map>
 
 #include "raycurve/error.hpp"
+#include "raycurve/latency.hpp"
 #include "raycurve/report.hpp"
 #include "raycurve/sim/hierarchy.hpp"
 #include "raycurve/statistics.hpp"
@@ -190,7 +192,121 @@ LeastSquaresFit least_squares_fit(const std::vector<std::vector<double>>& x, con
   return fit;
 }
 
-nlohmann::json cost_model(const nlohmann::json& results) {
+namespace {
+
+// How much L1 and L2 misses move together once each layout's samples are accounted for: the correlation
+// of their residuals after each layout's samples are fitted away (through the origin, as the model
+// has no intercept). Near +-1 the regression cannot split their costs.
+double partial_correlation(const std::vector<std::string>& layout, const std::vector<double>& samples,
+                           const std::vector<double>& l1, const std::vector<double>& l2) {
+  std::map<std::string, std::array<double, 3>> sums;  // sum S^2, sum S*L1, sum S*L2 per layout
+  for (size_t i = 0; i < layout.size(); ++i) {
+    auto& s = sums[layout[i]];
+    s[0] += samples[i] * samples[i];
+    s[1] += samples[i] * l1[i];
+    s[2] += samples[i] * l2[i];
+  }
+  double xy = 0, xx = 0, yy = 0;
+  for (size_t i = 0; i < layout.size(); ++i) {
+    const auto& s = sums[layout[i]];
+    if (s[0] <= 0) continue;
+    const double r1 = l1[i] - s[1] / s[0] * samples[i], r2 = l2[i] - s[2] / s[0] * samples[i];
+    xy += r1 * r2;
+    xx += r1 * r1;
+    yy += r2 * r2;
+  }
+  return xx > 0 && yy > 0 ? xy / std::sqrt(xx * yy) : 0.0;
+}
+
+// The calibrated model: each level's misses priced at their chased latency, each layout's cost of a
+// sample fitted to what remains of the time.
+nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::json& miss_costs) {
+  const std::vector<std::pair<std::string, double>> costs = miss_costs_ns(miss_costs);
+  nlohmann::json out = {
+      {"model",
+       "time_s = a[layout]*samples + sum over levels of ns_per_miss[level]*1e-9*misses[level] "
+       "(simulated lru), ns_per_miss from the pointer chases of context.miss_costs, per filter"},
+      {"memory_share_is",
+       "at most: the chases' latencies, as if no miss overlapped another (the renderer "
+       "overlaps independent misses)"}};
+  if (costs.empty()) {
+    out["reason"] =
+        miss_costs.is_object() && miss_costs.contains("reason") && miss_costs["reason"].is_string()
+            ? "no miss costs: " + miss_costs["reason"].get<std::string>()
+        : miss_costs.is_null() ? std::string("no miss costs in the report (made before they were measured)")
+                               : std::string("the measured miss costs are not all positive");
+    return out;
+  }
+  nlohmann::json ns = nlohmann::json::object();
+  for (const auto& [level, c] : costs) ns[level] = c;
+  out["ns_per_miss"] = ns;
+  struct Obs {
+    std::string layout;
+    double time, samples, memory;
+  };
+  std::map<std::string, std::vector<Obs>> by_filter;
+  for (const auto& r : results) {
+    const nlohmann::json *filter = json_at(r, {"filter"}), *layout = json_at(r, {"layout"});
+    const nlohmann::json *time = json_number(r, {"time", "median_s"}), *samples = json_number(r, {"samples"});
+    if (!filter || !filter->is_string() || !layout || !layout->is_string() || !time || !samples) continue;
+    double memory = 0;
+    bool complete = true;
+    for (const auto& [level, c] : costs) {
+      const nlohmann::json* m = json_number(r, {"simulated", "lru", level.c_str(), "misses"});
+      if (!m) {
+        complete = false;
+        break;
+      }
+      memory += c * 1e-9 * m->get<double>();
+    }
+    if (complete)
+      by_filter[filter->get<std::string>()].push_back(
+          {layout->get<std::string>(), time->get<double>(), samples->get<double>(), memory});
+  }
+  nlohmann::json fits = nlohmann::json::array();
+  for (const auto& [filter, obs] : by_filter) {
+    struct Sums {
+      double ss = 0, s = 0, st = 0, m = 0, t = 0, a = 0;  // S^2, S, S*(t - m), m, t; the fitted a
+    };
+    std::map<std::string, Sums> per;
+    for (const Obs& o : obs) {
+      Sums& p = per[o.layout];
+      p.ss += o.samples * o.samples;
+      p.s += o.samples;
+      p.st += o.samples * (o.time - o.memory);
+      p.m += o.memory;
+      p.t += o.time;
+    }
+    for (auto& [layout, p] : per) p.a = p.ss > 0 ? p.st / p.ss : 0.0;
+    double mean = 0, ss_tot = 0, ss_res = 0;
+    for (const Obs& o : obs) mean += o.time / double(obs.size());
+    for (const Obs& o : obs) {
+      const double pred = per[o.layout].a * o.samples + o.memory;
+      ss_res += (o.time - pred) * (o.time - pred);
+      ss_tot += (o.time - mean) * (o.time - mean);
+    }
+    nlohmann::json layouts = nlohmann::json::object(), flags = nlohmann::json::array();
+    for (const auto& [layout, p] : per) {
+      layouts[layout] = {{"ns_per_sample", p.a * 1e9},
+                         {"addressing_share", p.t > 0 ? p.a * p.s / p.t : 0.0},
+                         {"memory_share", p.t > 0 ? p.m / p.t : 0.0}};
+      if (p.a < 0)
+        flags.push_back("negative ns_per_sample of " + layout +
+                        ": its misses at the chased latencies take longer than it ran");
+    }
+    fits.push_back({{"filter", filter},
+                    {"observations", obs.size()},
+                    {"r2", ss_tot > 0 ? 1.0 - ss_res / ss_tot : 1.0},
+                    {"layouts", layouts},
+                    {"flags", flags}});
+  }
+  out["fits"] = fits;
+  return out;
+}
+
+}  // namespace
+
+nlohmann::json cost_model(const nlohmann::json& results, const nlohmann::json& miss_costs) {
   struct Obs {
     std::string layout;
     double time, samples, l1, l2;
@@ -267,6 +383,23 @@ nlohmann::json cost_model(const nlohmann::json& results) {
       else if (se[j] > b[j])
         flags.push_back("undetermined " + name + " (its standard error exceeds it)");
     }
+    std::vector<std::string> obs_layout;
+    std::vector<double> obs_samples, obs_l1, obs_l2;
+    for (const Obs& o : obs) {
+      obs_layout.push_back(o.layout);
+      obs_samples.push_back(o.samples);
+      obs_l1.push_back(o.l1);
+      obs_l2.push_back(o.l2);
+    }
+    const double together = partial_correlation(obs_layout, obs_samples, obs_l1, obs_l2);
+    if (std::abs(together) > 0.9) {
+      char text[160];
+      std::snprintf(text, sizeof text,
+                    "L1 and L2 misses move together beyond what the samples explain (r = %.2f): the fit "
+                    "cannot tell their costs apart",
+                    together);
+      flags.push_back(text);
+    }
     std::map<std::string, std::array<double, 3>> share;  // layout -> addressing, memory, total
     for (const Obs& o : obs) {
       auto& s = share[o.layout];
@@ -288,13 +421,15 @@ nlohmann::json cost_model(const nlohmann::json& results) {
                 {"ns_per_L2_miss_se", se[k - 1] * 1e9},
                 {"r2", ss_tot > 0 ? 1.0 - ss_res / ss_tot : 1.0},
                 {"degrees_of_freedom", dof},
+                {"l1_l2_partial_correlation", together},
                 {"flags", flags}};
     f["layouts"] = per_layout;
     fits.push_back(f);
   }
   return {{"model", "time_s = a[layout]*samples + b*L1_misses + c*L2_misses, per filter"},
           {"misses", source},
-          {"fits", fits}};
+          {"fits", fits},
+          {"calibrated", calibrated_model(results, miss_costs)}};
 }
 
 }  // namespace raycurve

@@ -255,7 +255,9 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards,
     merged["thesis"]["shard"] = "merged";
     merged["thesis"]["claims"] = thesis_claims(rows, merged["thesis"].value("index_speed", nlohmann::json()));
   } else if (!results.empty()) {
-    merged["cost_model"] = cost_model(results);
+    // The miss costs of the context kept (the first shard present): shards of one run share a machine.
+    const nlohmann::json* costs = json_at(merged["context"], {"miss_costs"});
+    merged["cost_model"] = cost_model(results, costs ? *costs : nlohmann::json());
   }
   return merged;
 }

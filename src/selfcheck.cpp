@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <memory>
 
+#include "raycurve/latency.hpp"
 #include "raycurve/random.hpp"
 #include "raycurve/sim/error.hpp"
 #include "raycurve/sim/hierarchy.hpp"
@@ -16,17 +17,11 @@ struct FreeDeleter {
   void operator()(void* p) const { std::free(p); }
 };
 
-// Follows the ring `rounds` times; each slot holds the address of the next.
-[[gnu::noinline]] void* chase(void* start, uint64_t steps) {
-  void* p = start;
-  for (uint64_t i = 0; i < steps; ++i) p = *static_cast<void**>(p);
-  return p;
-}
-
 }  // namespace
 
 std::vector<KnownAnswerKernel> known_answer_kernels(const sim::LevelSpec& l1) {
-  if (l1.ways < 2) throw sim::SpecError("the self-check needs an L1 of at least 2 ways, not " + sim::to_string(l1));
+  if (l1.ways < 2)
+    throw sim::SpecError("the self-check needs an L1 of at least 2 ways, not " + sim::to_string(l1));
   const uint64_t line = l1.line, lines = l1.size / line, ways = l1.ways, sets = lines / ways;
   std::vector<KnownAnswerKernel> out;
 
@@ -133,9 +128,9 @@ SelfCheck run_self_check(const sim::LevelSpec& l1, const EventList& events) {
     }
     const std::vector<CounterValue> empty = g.measure_empty();
     void* start = buf.get() + k.ring.front();
-    void* p = chase(start, k.ring.size());  // warm-up pass
+    void* p = follow_pointers(start, k.ring.size());  // warm-up pass
     g.start();
-    p = chase(p, k.loads());
+    p = follow_pointers(p, k.loads());
     g.stop();
     if (p != start) {  // whole rounds end where they began; also keeps the chase from being optimised out
       c.reason = "the chase did not return to its start";

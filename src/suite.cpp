@@ -9,6 +9,7 @@
 
 #include "raycurve/analysis.hpp"
 #include "raycurve/counters.hpp"
+#include "raycurve/latency.hpp"
 #include "raycurve/selfcheck.hpp"
 #include "raycurve/sim/distinct.hpp"
 #include "raycurve/sim/hierarchy.hpp"
@@ -285,6 +286,12 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
     });
     first = last + 1;
   }
+  // What a miss costs here, chased through the simulated levels and past them at the largest volume's
+  // size (where its misses go), after the experiments so that their timings came first.
+  uint64_t data_bytes = 0;
+  for (const auto& [scene, dims] : out.scene_dims)
+    data_bytes = std::max(data_bytes, dims.voxels() * sizeof(float));
+  if (!out.partial) out.context_additions["miss_costs"] = to_json(measure_miss_costs(lru.levels, data_bytes));
   if (o.analysis && !out.partial && !o.scenes.empty()) {
     SpeedVsErrorOptions se;
     se.scene = o.scenes.front();
@@ -296,7 +303,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
       se.filters = {Filter::trilinear, Filter::tricubic};
     }
     if (o.shard == 0) out.speed_vs_error = speed_vs_error(se);
-    out.cost_model = cost_model(out.results);
+    out.cost_model = cost_model(out.results, out.context_additions["miss_costs"]);
   }
   return out;
 }

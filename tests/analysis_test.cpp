@@ -152,6 +152,93 @@ TEST_CASE("The cost model prices samples per layout and misses per level from re
   CHECK_THAT(few["fits"][0]["reason"].get<std::string>(), Catch::Contains("coefficients"));
 }
 
+namespace {
+
+// Results of two layouts whose times are made of known costs: ns per sample per layout, ns per L1 and
+// per L2 miss; L2 misses are `l2_of_l1` times the L1 misses plus a varied part scaled by `spread`.
+nlohmann::json priced_results(double ns_l1, double ns_l2, double l2_of_l1, double spread) {
+  nlohmann::json results = nlohmann::json::array();
+  const double ns_sample[2] = {30, 45};
+  for (int i = 0; i < 10; ++i)
+    for (int l = 0; l < 2; ++l) {
+      const double samples = 1e4 * (i + 1), l1 = 500.0 * ((i * 7 + l) % 6 + 1),
+                   l2 = std::round(l2_of_l1 * l1 + spread * 20.0 * ((i * 5 + 3 * l) % 7 + 1));
+      const double t = 1e-9 * (ns_sample[l] * samples + ns_l1 * l1 + ns_l2 * l2);
+      results.push_back(
+          {{"filter", "trilinear"},
+           {"layout", l ? "hilbert" : "scanline"},
+           {"samples", samples},
+           {"time", {{"median_s", t}}},
+           {"measured", nullptr},
+           {"simulated",
+            {{"lru", {{"L1", {{"misses", uint64_t(l1)}}}, {"L2", {{"misses", uint64_t(l2)}}}}}}}});
+    }
+  return results;
+}
+
+nlohmann::json costs_of(double l1, double l2) {
+  return {{"levels", {{{"level", "L1"}, {"ns_per_miss", l1}}, {{"level", "L2"}, {"ns_per_miss", l2}}}}};
+}
+
+}  // namespace
+
+TEST_CASE("The calibrated cost model prices misses at given costs and fits each layout's samples",
+          "[analysis]") {
+  const nlohmann::json results = priced_results(4, 90, 0, 1);
+  const nlohmann::json m = cost_model(results, costs_of(4, 90));
+  const auto& c = m.at("calibrated");
+  CHECK(c.at("ns_per_miss").at("L1") == 4.0);
+  CHECK(c.at("ns_per_miss").at("L2") == 90.0);
+  REQUIRE(c.at("fits").size() == 1);
+  const auto& f = c["fits"][0];
+  CHECK(f.at("observations") == 20);
+  CHECK(f.at("r2").get<double>() == Approx(1.0));
+  CHECK(f.at("flags").empty());
+  CHECK(f["layouts"]["scanline"]["ns_per_sample"].get<double>() == Approx(30).epsilon(1e-9));
+  CHECK(f["layouts"]["hilbert"]["ns_per_sample"].get<double>() == Approx(45).epsilon(1e-9));
+  // The memory share is the misses' priced time over the layout's time, and with the sample cost it
+  // explains all of it.
+  double memory = 0, total = 0;
+  for (const auto& r : results)
+    if (r["layout"] == "hilbert") {
+      memory += 1e-9 * (4 * r["simulated"]["lru"]["L1"]["misses"].get<double>() +
+                        90 * r["simulated"]["lru"]["L2"]["misses"].get<double>());
+      total += r["time"]["median_s"].get<double>();
+    }
+  CHECK(f["layouts"]["hilbert"]["memory_share"].get<double>() == Approx(memory / total));
+  CHECK(f["layouts"]["hilbert"]["addressing_share"].get<double>() +
+            f["layouts"]["hilbert"]["memory_share"].get<double>() ==
+        Approx(1.0));
+  // Costs priced too high for the times: the sample cost comes out negative and is flagged.
+  const nlohmann::json high = cost_model(results, costs_of(4000, 90)).at("calibrated").at("fits")[0];
+  CHECK(high["layouts"]["scanline"]["ns_per_sample"].get<double>() < 0);
+  CHECK_THAT(high["flags"].dump(), Catch::Contains("negative ns_per_sample of scanline"));
+  // A level without its misses in a result leaves that result out.
+  nlohmann::json fewer = results;
+  fewer[0]["simulated"]["lru"].erase("L2");
+  CHECK(cost_model(fewer, costs_of(4, 90))["calibrated"]["fits"][0]["observations"] == 19);
+  // No costs, or costs that are not all positive: no calibrated fits, and why.
+  CHECK_THAT(cost_model(results)["calibrated"].at("reason").get<std::string>(),
+             Catch::Contains("no miss costs"));
+  CHECK_THAT(cost_model(results, costs_of(4, 0))["calibrated"].at("reason").get<std::string>(),
+             Catch::Contains("not all positive"));
+  const nlohmann::json refused = {{"levels", nlohmann::json::array()}, {"reason", "too large"}};
+  CHECK(cost_model(results, refused)["calibrated"].at("reason") == "no miss costs: too large");
+  CHECK(!cost_model(results)["calibrated"].contains("fits"));
+}
+
+TEST_CASE("The fitted cost model flags L1 and L2 misses that move together", "[analysis]") {
+  // L2 misses a fixed share of L1's, with little else: their costs cannot be told apart.
+  const nlohmann::json together = cost_model(priced_results(4, 90, 0.8, 0.05));
+  const auto& fit = together.at("fits")[0].at("fit");
+  CHECK(fit.at("l1_l2_partial_correlation").get<double>() > 0.9);
+  CHECK_THAT(fit.at("flags").dump(), Catch::Contains("L1 and L2 misses move together"));
+  // Varied independently (the data of the exact model above): no such flag.
+  const nlohmann::json apart = cost_model(priced_results(4, 90, 0, 1)).at("fits")[0].at("fit");
+  CHECK(std::abs(apart.at("l1_l2_partial_correlation").get<double>()) < 0.9);
+  CHECK(apart.at("flags").empty());
+}
+
 TEST_CASE("Speed against error: full sampling is exact, the reference has no error", "[analysis]") {
   SpeedVsErrorOptions o;
   o.scene = "engine";

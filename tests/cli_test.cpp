@@ -357,6 +357,14 @@ TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json
   const auto q = nlohmann::json::parse(slurp(quick));
   CHECK(q.at("speed_vs_error").at("simulator").at("rows").size() == 4);
   CHECK(q.at("cost_model").at("fits").size() == 2);
+  // The miss costs chased on this machine, and the model calibrated with them (or why not).
+  const auto& costs = q.at("context").at("miss_costs");
+  CHECK(costs.at("levels").size() == q.at("context").at("simulated_hierarchy").at("lru").at("levels").size());
+  const auto& calibrated = q.at("cost_model").at("calibrated");
+  if (costs.at("usable").get<bool>())
+    CHECK(calibrated.at("fits").size() == 2);
+  else
+    CHECK(calibrated.contains("reason"));
   CHECK(q.at("context").at("counters").at("self_check").contains("ran"));
   const std::string tiny =
       " --scene engine --layout scanline,morton,hilbert --filter nearest --rays straight,scatter "
@@ -779,7 +787,14 @@ TEST_CASE("probe reports caches, counters with their reason, software counters a
   CHECK(counters.at("software").at("events").at("task-clock").at("value").get<uint64_t>() > 0);
   CHECK(j.at("protocol").at("pinned_cpu").get<int>() >= 0);
   CHECK_FALSE(j.at("simulated").at("levels").empty());
-  CHECK(run("probe").out.find("hardware counters:") != std::string::npos);
+  // One chase inside each simulated level, one past the last, slower than the first.
+  const auto& costs = j.at("miss_costs");
+  REQUIRE(costs.at("levels").size() == j.at("simulated").at("levels").size());
+  CHECK(costs.at("beyond").at("ns_per_load").get<double>() >
+        costs.at("levels")[0].at("chase").at("ns_per_load").get<double>());
+  const std::string text = run("probe").out;
+  CHECK(text.find("hardware counters:") != std::string::npos);
+  CHECK(text.find("load latency (dependent pointer chases") != std::string::npos);
 }
 
 TEST_CASE("Every event of every PMU table encodes with Debian's libpfm4 (PMU forced)", "[cli][probe]") {

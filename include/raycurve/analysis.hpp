@@ -14,7 +14,12 @@
 //   Each coefficient comes with its standard error (from the residuals, over the fit's degrees of
 //   freedom: results less coefficients). Negative coefficients are kept and flagged, and so are those
 //   whose standard error exceeds them: either means the misses explain too little of the time to be
-//   priced from these results.
+//   priced from these results. So are L1 and L2 misses that move together once each layout's samples
+//   are fitted away (their partial correlation beyond +-0.9), where no fit can split their costs.
+//   calibrated: the misses priced instead at what pointer chases measured on this machine (latency.hpp:
+//   each level's miss at the next level's load latency less its own), and only each layout's cost of a
+//   sample fitted, to the time that remains (a closed form per layout). Its memory share is an upper
+//   bound, since the chases' loads wait on each other and the renderer's need not.
 #pragma once
 
 #include <string>
@@ -48,7 +53,8 @@ struct LeastSquaresFit {
 };
 LeastSquaresFit least_squares_fit(const std::vector<std::vector<double>>& x, const std::vector<double>& y);
 
-// The cost model over a report's results (see above).
-nlohmann::json cost_model(const nlohmann::json& results);
+// The cost model over a report's results (see above), with the calibrated model when `miss_costs` (a
+// report's context.miss_costs, latency.hpp) holds usable costs, and the reason where it does not.
+nlohmann::json cost_model(const nlohmann::json& results, const nlohmann::json& miss_costs = nullptr);
 
 }  // namespace raycurve

@@ -6,6 +6,7 @@
 
 #include "cli.hpp"
 #include "raycurve/counters.hpp"
+#include "raycurve/latency.hpp"
 #include "raycurve/selfcheck.hpp"
 #include "raycurve/topology.hpp"
 
@@ -47,6 +48,8 @@ int run_probe(const ProbeArgs& a) {
   const SelfCheck check = run_self_check(sim.levels, counters);
   j["counters"]["self_check"] = to_json(check);
   j["protocol"] = to_json(protocol_facts());
+  const MissCosts costs = measure_miss_costs(sim.levels, 0);
+  j["miss_costs"] = to_json(costs);
   if (a.json) {
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
@@ -85,12 +88,28 @@ int run_probe(const ProbeArgs& a) {
                   ? "working"
                   : ("failed: " + sw.value("reason", std::string("flagged values"))).c_str());
   std::printf("known-answer self-check (%s): %s\n", check.l1.c_str(),
-              !check.ran ? check.reason.c_str() : check.passed() ? "passed" : "FAILED");
+              !check.ran       ? check.reason.c_str()
+              : check.passed() ? "passed"
+                               : "FAILED");
   for (const SelfCheckCase& c : check.cases)
     std::printf("  %-10s %8llu loads  predicted %8llu  measured %s  %s\n", c.name.c_str(),
                 static_cast<unsigned long long>(c.loads), static_cast<unsigned long long>(c.predicted),
                 c.measured ? std::to_string(*c.measured).c_str() : ("- (" + c.reason + ")").c_str(),
                 c.pass ? "ok" : "off");
+  if (!costs.reason.empty()) {
+    std::printf("load latency: not measured (%s)\n", costs.reason.c_str());
+  } else {
+    std::printf(
+        "load latency (dependent pointer chases over %u-byte lines; a miss costs the next chase "
+        "less its own):\n",
+        costs.line);
+    for (const LevelMissCost& l : costs.levels)
+      std::printf("  %8s held by %-4s %7.1f ns  a miss there %6.1f ns%s\n",
+                  sim::size_text(l.resident.bytes).c_str(), l.level.c_str(), l.resident.ns_per_load,
+                  l.ns_per_miss, l.flags.empty() ? "" : ("  [" + l.flags[0] + "]").c_str());
+    std::printf("  %8s past %-6s %7.1f ns\n", sim::size_text(costs.beyond.bytes).c_str(),
+                costs.levels.back().level.c_str(), costs.beyond.ns_per_load);
+  }
   const auto p = j["protocol"];
   std::printf(
       "protocol: %s, pinned to CPU %d, perf_event_paranoid %s, NMI watchdog %s, THP %s, hypervisor %s\n",
@@ -116,10 +135,17 @@ void add_probe(CLI::App& app, Action& action) {
       "encoded with libpfm4 from one event table per PMU family and opened with perf_event_open; when that "
       "is\n"
       "impossible the reason is given (no PMU, not permitted, unknown event). Software counters are checked\n"
-      "through the same path. Before hardware cache counts are trusted, a known-answer self-check runs three\n"
-      "pointer chases (a stream over 4x the L1, 2 x ways lines in one set, ways/2 lines in one set) and holds\n"
-      "the L1 event against the simulator's prediction for the same addresses.");
-  sub->add_flag("--json", args->json, "Print one JSON object: caches, simulated, counters (with software and self_check), protocol");
+      "through the same path. Before hardware cache counts are trusted, a known-answer self-check runs "
+      "three\n"
+      "pointer chases (a stream over 4x the L1, 2 x ways lines in one set, ways/2 lines in one set) and "
+      "holds\n"
+      "the L1 event against the simulator's prediction for the same addresses. Load latency: a random\n"
+      "single-cycle pointer chase inside each simulated level and one past the last (4x its size) give\n"
+      "what a miss at each level costs here, as raycurve run's calibrated cost model uses it.");
+  sub->add_flag(
+      "--json", args->json,
+      "Print one JSON object: caches, simulated, counters (with software and self_check), protocol, "
+      "miss_costs");
   sub->callback([args, &action] { action = [args] { return run_probe(*args); }; });
 }
 

@@ -198,6 +198,39 @@ int run_thesis_sweep(const RunArgs& a, const SuiteOptions& so, const std::string
 }
 
 // The cost model's fits and the set sampling's error, a line each.
+// The cost model with the misses priced at this machine's chased latencies (analysis.hpp).
+void print_calibrated(const nlohmann::json& c) {
+  if (!c.is_object()) return;
+  if (c.contains("reason")) {
+    std::printf("calibrated cost model: none (%s)\n", c["reason"].get<std::string>().c_str());
+    return;
+  }
+  std::string costs;
+  for (const auto& [level, ns] : c["ns_per_miss"].items()) {
+    char text[64];
+    std::snprintf(text, sizeof text, "%s%s miss %.1f ns", costs.empty() ? "" : ", ", level.c_str(),
+                  ns.get<double>());
+    costs += text;
+  }
+  std::printf(
+      "calibrated: misses at the latencies chased here (%s), samples fitted to the rest;\n"
+      "  memory share (in brackets) at most that, as if no miss overlapped another\n",
+      costs.c_str());
+  for (const auto& f : c["fits"]) {
+    std::string layouts;
+    for (const auto& [l, v] : f["layouts"].items()) {
+      char text[96];
+      std::snprintf(text, sizeof text, " %s %d ns (%.0f%%)", l.c_str(), int(v["ns_per_sample"].get<double>()),
+                    100 * v["memory_share"].get<double>());
+      layouts += text;
+    }
+    std::printf("  %-10s %d results, R^2 %.2f, per sample:%s\n", f["filter"].get<std::string>().c_str(),
+                f["observations"].get<int>(), f["r2"].get<double>(), layouts.c_str());
+    for (const auto& flag : f["flags"])
+      std::printf("             flagged: %s\n", flag.get<std::string>().c_str());
+  }
+}
+
 void print_analysis(const nlohmann::json& cost, const nlohmann::json& sve) {
   if (cost.is_object()) {
     std::printf("\ncost model (%s misses): %s\n", cost["misses"].get<std::string>().c_str(),
@@ -227,6 +260,7 @@ void print_analysis(const nlohmann::json& cost, const nlohmann::json& sve) {
           priced("ns_per_L2_miss").c_str(), layouts.c_str());
       if (!flags.empty()) std::printf("             flagged: %s\n", flags.c_str());
     }
+    print_calibrated(cost.value("calibrated", nlohmann::json()));
   }
   if (sve.is_object() && !sve["simulator"]["rows"].empty()) {
     std::printf("set sampling (L1 miss error, speed-up):");

@@ -1,0 +1,85 @@
+// What a miss costs on this machine, measured: the load latency of each cache level and of what lies
+// beyond the last one, from dependent pointer chases.
+//
+// A chase is a ring of pointers, one at the start of each line of a buffer, that visits every line once
+// in a random order (a single cycle, Sattolo's shuffle): each load's address is the previous load's
+// value, so no two loads overlap and no prefetcher can guess the next line. Its time per load is the
+// latency of wherever a buffer of that size lives. For a simulated hierarchy, level i is chased at a
+// size it holds with room to spare (half of L1; for a lower level the geometric mean of its size and the
+// size of the level above, down to whole 4K pages: 220K between 48K and 1M), and what lies below the last
+// level at max(4 x its size, the data's size), capped at kMaxBeyondBytes: where the scene's misses go. A miss
+// at level i then costs the latency of the next chase less its own: an L1 miss is served by L2, an L2 miss by
+// whatever holds the volume.
+//
+// These are latencies of loads that wait on each other. A renderer overlaps independent misses, so the
+// time its misses take is at most (misses x cost); analysis.hpp's calibrated cost model uses them as such.
+// A cost that is not positive (a level no slower than the one above, which happens when the topology is
+// wrong or the machine was busy) is flagged and makes that model refuse to price the misses.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "raycurve/sim/spec.hpp"
+
+namespace raycurve {
+
+inline constexpr uint64_t kMaxBeyondBytes = uint64_t{256} << 20;
+
+// The ring order: next[i] is the line visited after line i. One cycle through all `lines` (for lines >= 2
+// never a line to itself), the same for a seed on every platform. Throws UsageError for 0 lines or more
+// than 2^32.
+std::vector<uint32_t> chase_cycle(uint64_t lines, uint64_t seed);
+
+// Follows a ring of pointers `steps` times from `start` (each slot holds the address of the next) and
+// returns where it stopped, so that the loads cannot be optimised away.
+void* follow_pointers(void* start, uint64_t steps);
+
+struct ChaseOptions {
+  uint32_t line = 64;            // bytes between the ring's pointers
+  uint64_t min_loads = 1 << 20;  // per timed pass; at least twice the ring's lines
+  int repetitions = 5;           // timed passes after one untimed one; the median is kept
+  uint64_t seed = 0x1a7e;
+};
+
+struct ChaseResult {
+  uint64_t bytes = 0, loads = 0;                   // the buffer, and the loads of one timed pass
+  double ns_per_load = 0, ns_min = 0, ns_max = 0;  // median, fastest and slowest pass
+};
+
+// One chase over `bytes` (rounded down to whole lines). Throws UsageError for a line size that is not a
+// power of two from 8 up, or fewer than two lines.
+ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o = {});
+
+struct LevelMissCost {
+  std::string level;       // the simulated level's name
+  ChaseResult resident;    // the chase the level holds
+  double ns_per_miss = 0;  // the next chase's latency less this one's
+  std::vector<std::string> flags;
+};
+
+struct MissCosts {
+  std::vector<LevelMissCost> levels;
+  ChaseResult beyond;  // the chase past the last level
+  uint32_t line = 64;
+  std::string reason;   // why nothing was chased (then levels is empty)
+  bool usable() const;  // levels present and every cost positive
+};
+
+// The chase sizes for these levels (top first) and `data_bytes` of data: one per level, then the one
+// beyond. Throws UsageError for no levels.
+std::vector<uint64_t> chase_sizes(const std::vector<sim::LevelSpec>& levels, uint64_t data_bytes);
+
+// Chases every size of chase_sizes() with the top level's line size.
+MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels, uint64_t data_bytes,
+                             ChaseOptions o = {});
+
+nlohmann::json to_json(const MissCosts& m);
+// The levels' names and costs in ns read back from to_json()'s form (a report's context.miss_costs):
+// empty when `j` is not an object of that form or any cost is not a positive number.
+std::vector<std::pair<std::string, double>> miss_costs_ns(const nlohmann::json& j);
+
+}  // namespace raycurve

@@ -1,0 +1,166 @@
+#include "raycurve/latency.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+
+#include "raycurve/error.hpp"
+#include "raycurve/random.hpp"
+#include "raycurve/statistics.hpp"
+
+namespace raycurve {
+
+std::vector<uint32_t> chase_cycle(uint64_t lines, uint64_t seed) {
+  if (lines == 0 || lines > (uint64_t{1} << 32))
+    throw UsageError("a pointer chase needs 1 to 2^32 lines, not " + std::to_string(lines));
+  // Sattolo's shuffle: every permutation it makes is one cycle through all the lines.
+  std::vector<uint32_t> order(lines);
+  for (uint64_t i = 0; i < lines; ++i) order[i] = uint32_t(i);
+  SplitMix64 rng(seed);
+  for (uint64_t i = lines - 1; i > 0; --i) std::swap(order[i], order[rng.below(i)]);
+  std::vector<uint32_t> next(lines);
+  for (uint64_t k = 0; k < lines; ++k) next[order[k]] = order[(k + 1) % lines];
+  return next;
+}
+
+[[gnu::noinline]] void* follow_pointers(void* start, uint64_t steps) {
+  void* p = start;
+  for (uint64_t i = 0; i < steps; ++i) p = *static_cast<void**>(p);
+  return p;
+}
+
+ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o) {
+  if (o.line < sizeof(void*) || !std::has_single_bit(o.line))
+    throw UsageError("a pointer chase needs a line size that is a power of two from 8, not " +
+                     std::to_string(o.line));
+  const uint64_t lines = bytes / o.line;
+  if (lines < 2)
+    throw UsageError("a pointer chase over " + std::to_string(bytes) + " bytes has fewer than two lines of " +
+                     std::to_string(o.line));
+  const std::vector<uint32_t> next = chase_cycle(lines, o.seed);
+  struct Free {
+    void operator()(void* p) const { std::free(p); }
+  };
+  const uint64_t size = lines * o.line;
+  std::unique_ptr<char, Free> buffer(static_cast<char*>(std::aligned_alloc(o.line, size)));
+  if (!buffer) throw InputError("cannot allocate " + std::to_string(size) + " bytes for a pointer chase");
+  char* base = buffer.get();
+  for (uint64_t i = 0; i < lines; ++i)
+    *reinterpret_cast<void**>(base + i * o.line) = base + uint64_t(next[i]) * o.line;
+  ChaseResult r;
+  r.bytes = size;
+  // Every line at least twice where that is cheap; a ring far past the caches needs no full lap.
+  r.loads = std::max(o.min_loads, std::min(2 * lines, 4 * o.min_loads));
+  void* p = follow_pointers(base, r.loads);  // untimed: brings the ring in and settles the TLB
+  std::vector<double> ns;
+  for (int k = 0; k < std::max(1, o.repetitions); ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    p = follow_pointers(p, r.loads);
+    ns.push_back(std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() /
+                 double(r.loads));
+  }
+  // Where the chase stopped is a line of the ring: keeps the passes from being dropped as unused.
+  if (p < base || p >= base + size) throw InputError("a pointer chase left its ring");
+  r.ns_per_load = median(ns);
+  r.ns_min = *std::min_element(ns.begin(), ns.end());
+  r.ns_max = *std::max_element(ns.begin(), ns.end());
+  return r;
+}
+
+std::vector<uint64_t> chase_sizes(const std::vector<sim::LevelSpec>& levels, uint64_t data_bytes) {
+  if (levels.empty()) throw UsageError("no cache level to chase");
+  std::vector<uint64_t> sizes;
+  sizes.push_back(levels[0].size / 2);
+  for (size_t i = 1; i < levels.size(); ++i) {
+    const uint64_t mean = uint64_t(std::sqrt(double(levels[i - 1].size) * double(levels[i].size)));
+    sizes.push_back(mean >= 8192 ? mean / 4096 * 4096 : mean);  // whole pages where that is possible
+  }
+  const uint64_t last = levels.back().size;
+  sizes.push_back(std::max(4 * last, std::min(data_bytes, kMaxBeyondBytes)));
+  return sizes;
+}
+
+bool MissCosts::usable() const {
+  if (levels.empty() || !reason.empty()) return false;
+  for (const LevelMissCost& l : levels)
+    if (!(l.ns_per_miss > 0)) return false;
+  return true;
+}
+
+MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels, uint64_t data_bytes, ChaseOptions o) {
+  MissCosts m;
+  if (levels.empty()) {
+    m.reason = "no simulated cache level";
+    return m;
+  }
+  o.line = std::max<uint32_t>(levels[0].line, sizeof(void*));
+  m.line = o.line;
+  const std::vector<uint64_t> sizes = chase_sizes(levels, data_bytes);
+  const uint64_t memory = sim::physical_memory_bytes();
+  const uint64_t largest = *std::max_element(sizes.begin(), sizes.end());
+  if (memory != 0 && largest > memory / 4) {
+    m.reason = "a chase through these levels would take " + sim::size_text(largest) +
+               ", more than a quarter of this machine's memory";
+    return m;
+  }
+  std::vector<ChaseResult> chases;
+  for (uint64_t s : sizes) chases.push_back(chase_latency(s, o));
+  for (size_t i = 0; i < levels.size(); ++i) {
+    LevelMissCost c{levels[i].name, chases[i], chases[i + 1].ns_per_load - chases[i].ns_per_load, {}};
+    if (!(c.ns_per_miss > 0))
+      c.flags.push_back("not_positive: the chase past " + levels[i].name +
+                        " was no slower than the one it holds");
+    m.levels.push_back(c);
+  }
+  m.beyond = chases.back();
+  return m;
+}
+
+namespace {
+
+nlohmann::json chase_json(const ChaseResult& c) {
+  return {{"bytes", c.bytes},
+          {"loads", c.loads},
+          {"ns_per_load", c.ns_per_load},
+          {"ns_min", c.ns_min},
+          {"ns_max", c.ns_max}};
+}
+
+}  // namespace
+
+nlohmann::json to_json(const MissCosts& m) {
+  nlohmann::json levels = nlohmann::json::array();
+  for (const LevelMissCost& l : m.levels)
+    levels.push_back({{"level", l.level},
+                      {"ns_per_miss", l.ns_per_miss},
+                      {"chase", chase_json(l.resident)},
+                      {"flags", l.flags}});
+  nlohmann::json j = {{"method",
+                       "dependent pointer chases, one load per line in a random single cycle; a level's miss "
+                       "costs the next chase's latency less its own"},
+                      {"line_bytes", m.line},
+                      {"levels", levels},
+                      {"usable", m.usable()}};
+  j["beyond"] = m.levels.empty() ? nlohmann::json(nullptr) : chase_json(m.beyond);
+  if (!m.reason.empty()) j["reason"] = m.reason;
+  return j;
+}
+
+std::vector<std::pair<std::string, double>> miss_costs_ns(const nlohmann::json& j) {
+  std::vector<std::pair<std::string, double>> out;
+  if (!j.is_object() || !j.contains("levels") || !j["levels"].is_array() || j["levels"].empty()) return {};
+  for (const nlohmann::json& l : j["levels"]) {
+    if (!l.is_object() || !l.contains("level") || !l["level"].is_string() || !l.contains("ns_per_miss") ||
+        !l["ns_per_miss"].is_number())
+      return {};
+    const double ns = l["ns_per_miss"].get<double>();
+    if (!(ns > 0) || !std::isfinite(ns)) return {};
+    out.emplace_back(l["level"].get<std::string>(), ns);
+  }
+  return out;
+}
+
+}  // namespace raycurve

@@ -1,0 +1,139 @@
+#include "raycurve/latency.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <vector>
+
+#include "raycurve/error.hpp"
+#include "raycurve/sim/spec.hpp"
+
+using namespace raycurve;
+
+namespace {
+
+ChaseOptions small_chase() {
+  ChaseOptions o;
+  o.min_loads = 1 << 16;
+  o.repetitions = 3;
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("A chase's ring is one cycle through every line", "[latency]") {
+  for (uint64_t n : {1u, 2u, 3u, 7u, 64u, 1000u, 4097u}) {
+    INFO("lines " << n);
+    const std::vector<uint32_t> next = chase_cycle(n, 42);
+    REQUIRE(next.size() == n);
+    std::vector<bool> seen(n, false);
+    uint64_t at = 0, steps = 0;
+    do {
+      REQUIRE(next[at] < n);
+      CHECK(!seen[at]);
+      seen[at] = true;
+      if (n >= 2) CHECK(next[at] != at);  // no line follows itself
+      at = next[at];
+      ++steps;
+    } while (at != 0 && steps <= n);
+    CHECK(steps == n);  // back at the start after exactly n loads: every line once
+  }
+  // The same for a seed everywhere, another order for another seed.
+  CHECK(chase_cycle(1000, 7) == chase_cycle(1000, 7));
+  CHECK(chase_cycle(1000, 7) != chase_cycle(1000, 8));
+  CHECK_THROWS_AS(chase_cycle(0, 1), UsageError);
+  CHECK_THROWS_AS(chase_cycle((uint64_t{1} << 32) + 1, 1), UsageError);
+}
+
+TEST_CASE("A chase times whole lines and refuses what it cannot chase", "[latency]") {
+  const ChaseResult r = chase_latency(64 * 1024 + 40, small_chase());
+  CHECK(r.bytes == 64 * 1024);  // rounded down to whole lines
+  CHECK(r.loads >= 2 * 1024);
+  CHECK(r.ns_per_load > 0);
+  CHECK(r.ns_min <= r.ns_per_load);
+  CHECK(r.ns_per_load <= r.ns_max);
+  ChaseOptions bad = small_chase();
+  for (uint32_t line : {0u, 4u, 48u}) {
+    bad.line = line;
+    CHECK_THROWS_AS(chase_latency(1 << 20, bad), UsageError);
+  }
+  CHECK_THROWS_AS(chase_latency(100, small_chase()), UsageError);  // one line of 64
+}
+
+TEST_CASE("Chase sizes: inside each level, then past the last at the data's size", "[latency]") {
+  const std::vector<sim::LevelSpec> two = {sim::parse_level_spec("L1=48K:12:64"),
+                                           sim::parse_level_spec("L2=1M:8:64")};
+  // Half of L1; the geometric mean of 48K and 1M (227023) in whole pages; the 8 MB of data, above 4x
+  // the L2.
+  CHECK(chase_sizes(two, 8 << 20) == std::vector<uint64_t>{24576, 220 * 1024, 8 << 20});
+  // Small data: still 4x the last level, so that the chase is past it.
+  CHECK(chase_sizes(two, 1000).back() == 4 << 20);
+  // Huge data: capped.
+  CHECK(chase_sizes(two, uint64_t{1} << 40).back() == kMaxBeyondBytes);
+  CHECK(chase_sizes({two[0]}, 0) == std::vector<uint64_t>{24576, 192 * 1024});
+  CHECK_THROWS_AS(chase_sizes({}, 0), UsageError);
+}
+
+TEST_CASE("Miss costs of a hierarchy, measured here, and read back from a report", "[latency]") {
+  const std::vector<sim::LevelSpec> levels = {sim::parse_level_spec("L1=32K:8:64"),
+                                              sim::parse_level_spec("L2=512K:8:64")};
+  const MissCosts m = measure_miss_costs(levels, 16 << 20, small_chase());
+  REQUIRE(m.levels.size() == 2);
+  CHECK(m.reason.empty());
+  CHECK(m.line == 64);
+  CHECK(m.levels[0].level == "L1");
+  CHECK(m.levels[0].resident.bytes == 16 * 1024);
+  CHECK(m.levels[1].resident.bytes == 131072);
+  CHECK(m.beyond.bytes == 16 << 20);
+  // Each cost is the next chase's latency less the level's own, flagged where not positive.
+  CHECK(m.levels[0].ns_per_miss ==
+        Approx(m.levels[1].resident.ns_per_load - m.levels[0].resident.ns_per_load));
+  CHECK(m.levels[1].ns_per_miss == Approx(m.beyond.ns_per_load - m.levels[1].resident.ns_per_load));
+  for (const LevelMissCost& l : m.levels) CHECK(l.flags.empty() == (l.ns_per_miss > 0));
+  CHECK(m.usable() == (m.levels[0].ns_per_miss > 0 && m.levels[1].ns_per_miss > 0));
+  // 16 MB of random lines is slower to chase than 16K on any machine: the costs add up to that.
+  CHECK(m.beyond.ns_per_load > m.levels[0].resident.ns_per_load);
+  const nlohmann::json j = to_json(m);
+  CHECK(j.at("usable") == m.usable());
+  CHECK(j.at("levels").size() == 2);
+  CHECK(j.at("beyond").at("bytes") == 16 << 20);
+  const auto back = miss_costs_ns(j);
+  if (m.usable()) {
+    REQUIRE(back.size() == 2);
+    CHECK(back[0].first == "L1");
+    CHECK(back[0].second == Approx(m.levels[0].ns_per_miss));
+    CHECK(back[1].second == Approx(m.levels[1].ns_per_miss));
+  } else {
+    CHECK(back.empty());
+  }
+}
+
+TEST_CASE("Miss costs: a hierarchy too large to chase says why, bad report fields read as none",
+          "[latency]") {
+  sim::LevelSpec huge = sim::parse_level_spec("L1=32K:8:64");
+  huge.size = uint64_t{1} << 50;  // 4x of it could never be allocated
+  const MissCosts m = measure_miss_costs({huge}, 0, small_chase());
+  CHECK(m.levels.empty());
+  CHECK(!m.usable());
+  CHECK_THAT(m.reason, Catch::Contains("quarter of this machine's memory"));
+  const nlohmann::json j = to_json(m);
+  CHECK(j.at("beyond").is_null());
+  CHECK(j.at("reason") == m.reason);
+  CHECK(miss_costs_ns(j).empty());
+  CHECK(measure_miss_costs({}, 0).reason == "no simulated cache level");
+
+  const nlohmann::json good = {
+      {"levels", {{{"level", "L1"}, {"ns_per_miss", 3.0}}, {{"level", "L2"}, {"ns_per_miss", 12.0}}}}};
+  CHECK(miss_costs_ns(good).size() == 2);
+  for (const nlohmann::json& bad :
+       {nlohmann::json(nullptr), nlohmann::json("L1"), nlohmann::json::object(),
+        nlohmann::json{{"levels", nlohmann::json::array()}}, nlohmann::json{{"levels", {{{"level", "L1"}}}}},
+        nlohmann::json{{"levels", {{{"level", "L1"}, {"ns_per_miss", "3"}}}}},
+        nlohmann::json{{"levels", {{{"level", 1}, {"ns_per_miss", 3.0}}}}},
+        nlohmann::json{{"levels", {{{"level", "L1"}, {"ns_per_miss", 0.0}}}}},
+        nlohmann::json{
+            {"levels",
+             {{{"level", "L1"}, {"ns_per_miss", -2.0}}, {{"level", "L2"}, {"ns_per_miss", 5.0}}}}}}) {
+    INFO(bad.dump());
+    CHECK(miss_costs_ns(bad).empty());
+  }
+}
