@@ -4,12 +4,11 @@
 #include <bit>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
-#include <memory>
 
 #include "raycurve/error.hpp"
 #include "raycurve/random.hpp"
 #include "raycurve/statistics.hpp"
+#include "raycurve/volume.hpp"
 
 namespace raycurve {
 
@@ -41,13 +40,11 @@ ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o) {
     throw UsageError("a pointer chase over " + std::to_string(bytes) + " bytes has fewer than two lines of " +
                      std::to_string(o.line));
   const std::vector<uint32_t> next = chase_cycle(lines, o.seed);
-  struct Free {
-    void operator()(void* p) const { std::free(p); }
-  };
   const uint64_t size = lines * o.line;
-  std::unique_ptr<char, Free> buffer(static_cast<char*>(std::aligned_alloc(o.line, size)));
-  if (!buffer) throw InputError("cannot allocate " + std::to_string(size) + " bytes for a pointer chase");
-  char* base = buffer.get();
+  // Allocated as volumes are (64-byte aligned, 2 MB pages advised from 2 MB up), so that the chase
+  // past the caches meets the TLB as the renderer's misses do.
+  VoxelBuffer<uint8_t> buffer(size);
+  char* base = reinterpret_cast<char*>(buffer.data());
   for (uint64_t i = 0; i < lines; ++i)
     *reinterpret_cast<void**>(base + i * o.line) = base + uint64_t(next[i]) * o.line;
   ChaseResult r;

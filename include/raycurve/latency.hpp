@@ -1,8 +1,9 @@
 // What a miss costs on this machine, measured: the load latency of each cache level and of what lies
 // beyond the last one, from dependent pointer chases.
 //
-// A chase is a ring of pointers, one at the start of each line of a buffer, that visits every line once
-// in a random order (a single cycle, Sattolo's shuffle): each load's address is the previous load's
+// A chase is a ring of pointers, one at the start of each line of a buffer (allocated as volumes are,
+// with 2 MB pages advised from 2 MB up, so that it meets the TLB as the renderer does), that visits every
+// line once in a random order (a single cycle, Sattolo's shuffle): each load's address is the previous load's
 // value, so no two loads overlap and no prefetcher can guess the next line. Its time per load is the
 // latency of wherever a buffer of that size lives. For a simulated hierarchy, level i is chased at a
 // size it holds with room to spare (half of L1; for a lower level the geometric mean of its size and the
