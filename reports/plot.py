@@ -13,6 +13,9 @@ From whatever sections the reports hold (a thesis sweep and a suite run can be g
   simulated_vs_measured.png  simulated L1 misses against measured L1 fills per experiment (or, without
                          counters, the reason they are missing)
   ns_per_sample.png      median ns/sample per layout, per filter and ray model
+  cost_model.png         the calibrated cost model: per filter and layout, the share of time that is
+                         addressing and arithmetic (the fitted ns per sample) and memory (the misses at
+                         the latencies chased on that machine: an upper bound)
 DIR defaults to reports/figures/<first report's name>/. Prints the files written. Each report is first
 checked against reports/schema.json (as reports/validate.py does, where python3-jsonschema is installed).
 Exit status 1 for a report that cannot be read or is not valid, 2 for bad usage.
@@ -199,6 +202,36 @@ def ns_per_sample_figure(results, out, written):
     save(fig, out / "ns_per_sample.png", written)
 
 
+def cost_model_figure(cost, out, written):
+    calibrated = cost.get("calibrated") if isinstance(cost, dict) else None
+    if not isinstance(calibrated, dict) or not calibrated.get("fits"):
+        return
+    fits = calibrated["fits"]
+    fig, axes = plt.subplots(1, len(fits), figsize=(4.2 * len(fits), 3.8), squeeze=False)
+    for ax, f in zip(axes[0], fits):
+        layouts = [l for l in LAYOUT_STYLE if l in f["layouts"]]
+        xs = range(len(layouts))
+        addressing = [max(0.0, f["layouts"][l]["addressing_share"]) for l in layouts]
+        memory = [f["layouts"][l]["memory_share"] for l in layouts]
+        ax.bar(xs, addressing, 0.6, color="tab:gray", label="addressing, arithmetic")
+        ax.bar(xs, memory, 0.6, bottom=addressing, color="tab:orange", label="memory (at most)")
+        for x, l in zip(xs, layouts):
+            ax.text(x, addressing[x] + memory[x] + 0.02, f"{f['layouts'][l]['ns_per_sample']:.0f} ns",
+                    ha="center", fontsize=7)
+        ax.set_xticks(list(xs))
+        ax.set_xticklabels(layouts, fontsize=8)
+        ax.set_ylim(0, 1.15)
+        ax.set_ylabel("share of time")
+        ax.set_title(f"{f['filter']}: {f['observations']} results, R$^2$ {f['r2']:.2f}", fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0][0].legend(fontsize=7, loc="lower left")
+    costs = ", ".join(f"{k} miss {v:.1f} ns" for k, v in calibrated["ns_per_miss"].items())
+    fig.suptitle(wrap(f"Calibrated cost model ({costs}, from pointer chases; labels: ns per sample "
+                      "besides the misses)", 90), fontsize=8)
+    fig.tight_layout()
+    save(fig, out / "cost_model.png", written)
+
+
 def wrap(text, width):
     words, lines, line = text.split(), [], ""
     for w in words:
@@ -286,6 +319,8 @@ def main(argv):
                 thesis_figures(rep["thesis"], out, written)
             if isinstance(rep.get("speed_vs_error"), dict):
                 speed_vs_error_figure(rep["speed_vs_error"], out, written)
+            if isinstance(rep.get("cost_model"), dict):
+                cost_model_figure(rep["cost_model"], out, written)
         if results:
             simulated_vs_measured_figure(results, out, written)
             ns_per_sample_figure(results, out, written)

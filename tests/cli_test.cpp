@@ -443,9 +443,11 @@ TEST_CASE(
   std::istringstream lines_out(r.out);
   for (std::string l; std::getline(lines_out, l);) printed.insert(fs::path(l).filename().string());
   for (const auto& f : fs::directory_iterator(figures)) made.insert(f.path().filename().string());
-  const std::set<std::string> expected = {"thesis_fig3_1.png",         "thesis_fig3_3.png",
-                                          "thesis_fig3_4.png",         "speed_vs_error.png",
-                                          "simulated_vs_measured.png", "ns_per_sample.png"};
+  std::set<std::string> expected = {"thesis_fig3_1.png",  "thesis_fig3_3.png",         "thesis_fig3_4.png",
+                                    "speed_vs_error.png", "simulated_vs_measured.png", "ns_per_sample.png"};
+  // The calibrated cost model's figure, where this machine's chases gave usable miss costs.
+  const bool calibrated = nlohmann::json::parse(slurp(quick))["cost_model"]["calibrated"].contains("fits");
+  if (calibrated) expected.insert("cost_model.png");
   CHECK(printed == expected);
   CHECK(made == expected);
   for (const std::string& name : expected) {
@@ -458,7 +460,7 @@ TEST_CASE(
   fs::remove_all(figures);
   const auto q = plot(quick.string() + " --out " + figures.string());
   CHECK(q.status == 0);
-  CHECK(lines(q.out) == 3);
+  CHECK(lines(q.out) == (calibrated ? 4 : 3));
 
   // Bad input: exit 1, one line naming the file and what is wrong.
   const fs::path missing = scratch() / "no-such-report.json", array = scratch() / "array.json",
