@@ -56,13 +56,17 @@ TEST_CASE("Least squares gives the diagonal of the inverse normal matrix", "[ana
   CHECK(least_squares_fit({{1, 2}, {2, 4}, {3, 6}}, {1, 2, 3}).inverse_diagonal.empty());  // singular
 }
 
-TEST_CASE("The cost model prices samples per layout and misses per level from results", "[analysis]") {
+namespace {
+
+// Results of two layouts whose times are made of known costs: ns per sample per layout, ns per L1 and
+// per L2 miss; L2 misses are `l2_of_l1` times the L1 misses plus a varied part scaled by `spread`.
+nlohmann::json priced_results(double ns_l1, double ns_l2, double l2_of_l1, double spread) {
   nlohmann::json results = nlohmann::json::array();
-  const double ns_sample[2] = {30, 45}, ns_l1 = 4, ns_l2 = 90;
+  const double ns_sample[2] = {30, 45};
   for (int i = 0; i < 10; ++i)
     for (int l = 0; l < 2; ++l) {
       const double samples = 1e4 * (i + 1), l1 = 500.0 * ((i * 7 + l) % 6 + 1),
-                   l2 = 20.0 * ((i * 5 + 3 * l) % 7 + 1);
+                   l2 = std::round(l2_of_l1 * l1 + spread * 20.0 * ((i * 5 + 3 * l) % 7 + 1));
       const double t = 1e-9 * (ns_sample[l] * samples + ns_l1 * l1 + ns_l2 * l2);
       results.push_back(
           {{"filter", "trilinear"},
@@ -73,6 +77,18 @@ TEST_CASE("The cost model prices samples per layout and misses per level from re
            {"simulated",
             {{"lru", {{"L1", {{"misses", uint64_t(l1)}}}, {"L2", {{"misses", uint64_t(l2)}}}}}}}});
     }
+  return results;
+}
+
+nlohmann::json costs_of(double l1, double l2) {
+  return {{"levels", {{{"level", "L1"}, {"ns_per_miss", l1}}, {{"level", "L2"}, {"ns_per_miss", l2}}}}};
+}
+
+}  // namespace
+
+TEST_CASE("The cost model prices samples per layout and misses per level from results", "[analysis]") {
+  const double ns_l1 = 4, ns_l2 = 90;
+  nlohmann::json results = priced_results(ns_l1, ns_l2, 0, 1);  // 30 and 45 ns per sample
   const auto m = cost_model(results);
   REQUIRE(m.at("fits").size() == 1);
   const auto& f = m["fits"][0];
@@ -151,36 +167,6 @@ TEST_CASE("The cost model prices samples per layout and misses per level from re
   CHECK(few["fits"][0]["fit"].is_null());
   CHECK_THAT(few["fits"][0]["reason"].get<std::string>(), Catch::Contains("coefficients"));
 }
-
-namespace {
-
-// Results of two layouts whose times are made of known costs: ns per sample per layout, ns per L1 and
-// per L2 miss; L2 misses are `l2_of_l1` times the L1 misses plus a varied part scaled by `spread`.
-nlohmann::json priced_results(double ns_l1, double ns_l2, double l2_of_l1, double spread) {
-  nlohmann::json results = nlohmann::json::array();
-  const double ns_sample[2] = {30, 45};
-  for (int i = 0; i < 10; ++i)
-    for (int l = 0; l < 2; ++l) {
-      const double samples = 1e4 * (i + 1), l1 = 500.0 * ((i * 7 + l) % 6 + 1),
-                   l2 = std::round(l2_of_l1 * l1 + spread * 20.0 * ((i * 5 + 3 * l) % 7 + 1));
-      const double t = 1e-9 * (ns_sample[l] * samples + ns_l1 * l1 + ns_l2 * l2);
-      results.push_back(
-          {{"filter", "trilinear"},
-           {"layout", l ? "hilbert" : "scanline"},
-           {"samples", samples},
-           {"time", {{"median_s", t}}},
-           {"measured", nullptr},
-           {"simulated",
-            {{"lru", {{"L1", {{"misses", uint64_t(l1)}}}, {"L2", {{"misses", uint64_t(l2)}}}}}}}});
-    }
-  return results;
-}
-
-nlohmann::json costs_of(double l1, double l2) {
-  return {{"levels", {{{"level", "L1"}, {"ns_per_miss", l1}}, {{"level", "L2"}, {"ns_per_miss", l2}}}}};
-}
-
-}  // namespace
 
 TEST_CASE("The calibrated cost model prices misses at given costs and fits each layout's samples",
           "[analysis]") {
