@@ -197,20 +197,24 @@ namespace {
 // How much L1 and L2 misses move together once each layout's samples are accounted for: the correlation
 // of their residuals after each layout's samples are fitted away (through the origin, as the model
 // has no intercept). Near +-1 the regression cannot split their costs.
-double partial_correlation(const std::vector<std::string>& layout, const std::vector<double>& samples,
-                           const std::vector<double>& l1, const std::vector<double>& l2) {
+struct FitObs {  // one result as the fitted model sees it
+  std::string layout;
+  double time, samples, l1, l2;
+};
+
+double partial_correlation(const std::vector<FitObs>& obs) {
   std::map<std::string, std::array<double, 3>> sums;  // sum S^2, sum S*L1, sum S*L2 per layout
-  for (size_t i = 0; i < layout.size(); ++i) {
-    auto& s = sums[layout[i]];
-    s[0] += samples[i] * samples[i];
-    s[1] += samples[i] * l1[i];
-    s[2] += samples[i] * l2[i];
+  for (const FitObs& o : obs) {
+    auto& s = sums[o.layout];
+    s[0] += o.samples * o.samples;
+    s[1] += o.samples * o.l1;
+    s[2] += o.samples * o.l2;
   }
   double xy = 0, xx = 0, yy = 0;
-  for (size_t i = 0; i < layout.size(); ++i) {
-    const auto& s = sums[layout[i]];
+  for (const FitObs& o : obs) {
+    const auto& s = sums[o.layout];
     if (s[0] <= 0) continue;
-    const double r1 = l1[i] - s[1] / s[0] * samples[i], r2 = l2[i] - s[2] / s[0] * samples[i];
+    const double r1 = o.l1 - s[1] / s[0] * o.samples, r2 = o.l2 - s[2] / s[0] * o.samples;
     xy += r1 * r2;
     xx += r1 * r1;
     yy += r2 * r2;
@@ -234,7 +238,7 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
         miss_costs.is_object() && miss_costs.contains("reason") && miss_costs["reason"].is_string()
             ? "no miss costs: " + miss_costs["reason"].get<std::string>()
         : miss_costs.is_null() ? std::string("no miss costs in the report (made before they were measured)")
-                               : std::string("the measured miss costs are not all positive");
+                               : std::string("the miss costs are not all positive numbers");
     return out;
   }
   nlohmann::json ns = nlohmann::json::object();
@@ -307,10 +311,7 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
 }  // namespace
 
 nlohmann::json cost_model(const nlohmann::json& results, const nlohmann::json& miss_costs) {
-  struct Obs {
-    std::string layout;
-    double time, samples, l1, l2;
-  };
+  using Obs = FitObs;
   std::map<std::string, std::vector<Obs>> by_filter;
   std::string source = "simulated lru";
   for (const auto& r : results) {
@@ -383,15 +384,7 @@ nlohmann::json cost_model(const nlohmann::json& results, const nlohmann::json& m
       else if (se[j] > b[j])
         flags.push_back("undetermined " + name + " (its standard error exceeds it)");
     }
-    std::vector<std::string> obs_layout;
-    std::vector<double> obs_samples, obs_l1, obs_l2;
-    for (const Obs& o : obs) {
-      obs_layout.push_back(o.layout);
-      obs_samples.push_back(o.samples);
-      obs_l1.push_back(o.l1);
-      obs_l2.push_back(o.l2);
-    }
-    const double together = partial_correlation(obs_layout, obs_samples, obs_l1, obs_l2);
+    const double together = partial_correlation(obs);
     if (std::abs(together) > 0.9) {
       char text[160];
       std::snprintf(text, sizeof text,
