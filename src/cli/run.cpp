@@ -197,7 +197,6 @@ int run_thesis_sweep(const RunArgs& a, const SuiteOptions& so, const std::string
   return outcome.partial ? 130 : 0;
 }
 
-// The cost model's fits and the set sampling's error, a line each.
 // The cost model with the misses priced at this machine's chased latencies (analysis.hpp).
 void print_calibrated(const nlohmann::json& c) {
   if (!c.is_object()) return;
@@ -231,6 +230,7 @@ void print_calibrated(const nlohmann::json& c) {
   }
 }
 
+// The cost model's fits and the set sampling's error, a line each.
 void print_analysis(const nlohmann::json& cost, const nlohmann::json& sve) {
   if (cost.is_object()) {
     std::printf("\ncost model (%s misses): %s\n", cost["misses"].get<std::string>().c_str(),
