@@ -98,6 +98,12 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels, uint64_t
   const std::vector<uint64_t> sizes = chase_sizes(levels, data_bytes);
   const uint64_t memory = sim::physical_memory_bytes();
   const uint64_t largest = *std::max_element(sizes.begin(), sizes.end());
+  if (largest > kMaxChaseBytes) {
+    m.reason = "a chase past " + levels.back().name + " (" + sim::size_text(levels.back().size) +
+               ") would take " + sim::size_text(largest) + ", more than the " +
+               sim::size_text(kMaxChaseBytes) + " a chase may take";
+    return m;
+  }
   if (memory != 0 && largest > memory / 4) {
     m.reason = "a chase through these levels would take " + sim::size_text(largest) +
                ", more than a quarter of this machine's memory";

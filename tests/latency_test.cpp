@@ -114,12 +114,20 @@ TEST_CASE("Miss costs: a hierarchy too large to chase says why, bad report field
   const MissCosts m = measure_miss_costs({huge}, 0, small_chase());
   CHECK(m.levels.empty());
   CHECK(!m.usable());
-  CHECK_THAT(m.reason, Catch::Contains("quarter of this machine's memory"));
+  CHECK_THAT(m.reason, Catch::Contains("a chase may take"));
   const nlohmann::json j = to_json(m);
   CHECK(j.at("beyond").is_null());
   CHECK(j.at("reason") == m.reason);
   CHECK(miss_costs_ns(j).empty());
   CHECK(measure_miss_costs({}, 0).reason == "no simulated cache level");
+  // A level of a gigabyte: past it would be 4G, over the limit of one chase, refused before any is built.
+  const MissCosts big = measure_miss_costs(
+      {sim::parse_level_spec("L1=16K:4:64"), sim::parse_level_spec("L2=1G:16:64")}, 0, small_chase());
+  CHECK(big.levels.empty());
+  CHECK(!big.usable());
+  CHECK_THAT(big.reason, Catch::Contains("a chase past L2 (1G) would take 4G"));
+  // Just under the limit (256M, chased past at 1G) it still measures.
+  CHECK(chase_sizes({sim::parse_level_spec("L1=256M:16:64")}, 0).back() == kMaxChaseBytes);
 
   const nlohmann::json good = {
       {"levels", {{{"level", "L1"}, {"ns_per_miss", 3.0}}, {{"level", "L2"}, {"ns_per_miss", 12.0}}}}};
