@@ -244,8 +244,22 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards,
     if (!by_index.count(i)) missing.push_back(std::to_string(i));
   merged["context"]["merged"] = {{"shards", count0}, {"present", by_index.size()}, {"missing", missing}};
   if (merged["context"].contains("suite")) {
-    merged["context"]["suite"]["shard"] = "merged";
-    merged["context"]["suite"]["whole_run_studies"] = by_index.count(0) > 0;
+    nlohmann::json& suite = merged["context"]["suite"];
+    suite["shard"] = "merged";
+    suite["whole_run_studies"] = by_index.count(0) > 0;
+    // Each shard ran its own round robins: all of them, each marked with its shard.
+    if (suite.contains("passes")) {
+      nlohmann::json passes = nlohmann::json::array();
+      for (const auto& [index, i] : by_index) {
+        const nlohmann::json* p = json_at(shards[i].at("context"), {"suite", "passes"});
+        if (!p || !p->is_array()) continue;
+        for (nlohmann::json unit : *p) {
+          if (unit.is_object()) unit["shard"] = std::to_string(index) + "/" + std::to_string(count0);
+          passes.push_back(std::move(unit));
+        }
+      }
+      suite["passes"] = passes;
+    }
   }
   if (thesis) {
     nlohmann::json rows = nlohmann::json::array();

@@ -60,50 +60,120 @@ std::vector<Experiment> build_experiments(const SuiteOptions& o) {
   return mine;
 }
 
+const char* repetition_order_name(RepetitionOrder o) {
+  return o == RepetitionOrder::round_robin ? "round_robin" : "back_to_back";
+}
+
+bool parse_repetition_order(const std::string& s, RepetitionOrder& out) {
+  if (s == "round-robin" || s == "round_robin") {
+    out = RepetitionOrder::round_robin;
+    return true;
+  }
+  if (s == "back-to-back" || s == "back_to_back") {
+    out = RepetitionOrder::back_to_back;
+    return true;
+  }
+  return false;
+}
+
 namespace {
 
+// One layout's volume of a scene, built once for every experiment that runs on it.
+class BoundVolume {
+ public:
+  virtual ~BoundVolume() = default;
+  // Every camera of the experiment, rendered one after another into the sink (none: native).
+  virtual RenderStats render(const Experiment& e, const TransferFunction& tf,
+                             sim::AccessSink* sink) const = 0;
+  // One sequential read of every line of the voxels, so that a timed pass starts with the volume as
+  // resident in the caches as they can hold it, whichever volume ran before.
+  virtual void touch() const = 0;
+  virtual uint64_t base() const = 0;
+  virtual size_t bytes() const = 0;
+};
+
 template <class L>
-nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const TransferFunction& tf,
-                       const Topology& topo, const SuiteOptions& so, const CounterSupport& counters,
-                       const EventList& hw_events, bool cache_events_trusted) {
-  RenderStats stats;
-  auto render_all = [&](sim::AccessSink* sink) {
+class TypedVolume final : public BoundVolume {
+ public:
+  TypedVolume(const ScalarField& f, const L& l) : vol_(f, l) {}
+  RenderStats render(const Experiment& e, const TransferFunction& tf, sim::AccessSink* sink) const override {
     RenderStats total;
-    for (int c : e.cameras) {
-      total += render_volume(vol, render_options(e, c), tf, sink).stats;
-    }
+    for (int c : e.cameras) total += render_volume(vol_, render_options(e, c), tf, sink).stats;
     return total;
-  };
-  // Native: one warm-up, then the timed repetitions, each inside the counter groups.
-  stats = render_all(nullptr);
-  CounterGroup software(software_events());
-  CounterGroup hardware(hw_events.empty() ? EventList{} : hw_events,
-                        size_t(counters.pmu ? counters.pmu->counters : 0));
-  const bool hw_ok = !hw_events.empty() && hardware.ok();
+  }
+  void touch() const override {
+    const auto* p = reinterpret_cast<const unsigned char*>(vol_.voxels());
+    uint64_t acc = 0;
+    for (size_t i = 0; i < vol_.bytes(); i += 64) acc += p[i];
+    asm volatile("" : : "r"(acc));  // the loads happen: their sum is used
+  }
+  uint64_t base() const override { return reinterpret_cast<uint64_t>(vol_.voxels()); }
+  size_t bytes() const override { return vol_.bytes(); }
+
+ private:
+  Volume<float, L> vol_;
+};
+
+std::unique_ptr<BoundVolume> bind_volume(LayoutKind kind, const ScalarField& f) {
+  return Layout::make(kind, f.dims).visit([&](const auto& l) -> std::unique_ptr<BoundVolume> {
+    using L = std::decay_t<decltype(l)>;
+    return std::make_unique<TypedVolume<L>>(f, l);
+  });
+}
+
+// The counter groups of a run, opened once: every timed repetition is counted inside them.
+struct Counting {
+  CounterGroup software, hardware;
+  bool hw_ok = false;
   // What starting and stopping the groups counts by itself, subtracted from every repetition.
-  const std::vector<CounterValue> sw_empty =
-      software.ok() ? software.measure_empty() : std::vector<CounterValue>{};
-  const std::vector<CounterValue> hw_empty = hw_ok ? hardware.measure_empty() : std::vector<CounterValue>{};
+  std::vector<CounterValue> sw_empty, hw_empty;
+
+  Counting(const CounterSupport& counters, const EventList& hw_events)
+      : software(software_events()),
+        hardware(hw_events.empty() ? EventList{} : hw_events,
+                 size_t(counters.pmu ? counters.pmu->counters : 0)) {
+    hw_ok = !hw_events.empty() && hardware.ok();
+    if (software.ok()) sw_empty = software.measure_empty();
+    if (hw_ok) hw_empty = hardware.measure_empty();
+  }
+};
+
+// One experiment on its way through the protocol: warmed up, then timed once per pass.
+struct Running {
+  const Experiment* e = nullptr;
+  const BoundVolume* vol = nullptr;
+  RenderStats stats;  // of the warm-up render
   std::vector<double> seconds;
   std::vector<std::vector<CounterValue>> hw_reps;
   std::vector<CounterValue> last_sw;
-  for (int r = 0; r < so.repetitions; ++r) {
-    if (software.ok()) software.start();
-    bool hw_started = hw_ok && hardware.start();
-    const auto t0 = std::chrono::steady_clock::now();
-    render_all(nullptr);
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (hw_ok) hw_started = hardware.stop() && hw_started;
-    if (software.ok()) software.stop();
-    seconds.push_back(s);
-    if (hw_ok) {
-      std::vector<CounterValue> v = subtract_empty(hardware.read(), hw_empty);
-      if (!hw_started)  // a start or stop the kernel refused: this repetition did not count
-        for (CounterValue& c : v) c.flags.push_back("not_counted");
-      hw_reps.push_back(std::move(v));
-    }
-    if (software.ok()) last_sw = subtract_empty(software.read(), sw_empty);
+};
+
+void timed_repetition(Running& run, const TransferFunction& tf, Counting& c) {
+  if (c.software.ok()) c.software.start();
+  bool hw_started = c.hw_ok && c.hardware.start();
+  const auto t0 = std::chrono::steady_clock::now();
+  run.vol->render(*run.e, tf, nullptr);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (c.hw_ok) hw_started = c.hardware.stop() && hw_started;
+  if (c.software.ok()) c.software.stop();
+  run.seconds.push_back(s);
+  if (c.hw_ok) {
+    std::vector<CounterValue> v = subtract_empty(c.hardware.read(), c.hw_empty);
+    if (!hw_started)  // a start or stop the kernel refused: this repetition did not count
+      for (CounterValue& x : v) x.flags.push_back("not_counted");
+    run.hw_reps.push_back(std::move(v));
   }
+  if (c.software.ok()) run.last_sw = subtract_empty(c.software.read(), c.sw_empty);
+}
+
+// The experiment's result: its native times and counts, then the same rays traced once into this
+// machine's hierarchy under every policy.
+nlohmann::json finish(const Running& run, const TransferFunction& tf, const Topology& topo,
+                      const SuiteOptions& so, const CounterSupport& counters, const Counting& c,
+                      const EventList& hw_events, bool cache_events_trusted) {
+  const Experiment& e = *run.e;
+  const RenderStats& stats = run.stats;
+  const bool hw_ok = c.hw_ok;
   nlohmann::json j = {{"scene", e.scene},
                       {"layout", layout_name(e.layout)},
                       {"voxel", voxel_format_name(e.voxel)},
@@ -116,17 +186,19 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
                       {"samples", stats.samples},
                       {"filter_applications", stats.filter_applications},
                       {"voxel_fetches", stats.voxel_fetches}};
+  const std::vector<double>& seconds = run.seconds;
   const double med = median(seconds);
   j["time"] = {{"median_s", med},
                {"min_s", *std::min_element(seconds.begin(), seconds.end())},
                {"max_s", *std::max_element(seconds.begin(), seconds.end())},
-               {"repetitions", so.repetitions}};
+               {"repetitions", so.repetitions},
+               {"seconds", seconds}};
   j["ns_per_sample"] = stats.samples ? med * 1e9 / double(stats.samples) : 0.0;
   nlohmann::json sw_json = nlohmann::json::object();
-  for (const CounterValue& v : last_sw) sw_json[v.key] = to_json(v);
+  for (const CounterValue& v : run.last_sw) sw_json[v.key] = to_json(v);
   j["software"] = sw_json;
   std::map<std::string, double> measured_median;
-  const MeasuredSummary summary = hw_ok ? summarize_repetitions(hw_reps) : MeasuredSummary{};
+  const MeasuredSummary summary = hw_ok ? summarize_repetitions(run.hw_reps) : MeasuredSummary{};
   if (hw_ok && !summary.measured.is_null()) {
     nlohmann::json m = summary.measured;
     for (auto it = m.begin(); it != m.end(); ++it) {
@@ -146,7 +218,7 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
     j["measured_reason"] = !counters.reason.empty() ? counters.reason
                            : hw_events.empty()
                                ? std::string("no hardware event of the PMU table could be encoded")
-                               : hardware.reason();
+                               : c.hardware.reason();
   }
   // Simulated: the same rays, traced once into this machine's hierarchy under every policy.
   nlohmann::json sim_json = nlohmann::json::object(), mpfa = nlohmann::json::object(),
@@ -159,21 +231,20 @@ nlohmann::json run_one(const Experiment& e, const Volume<float, L>& vol, const T
   sim::HierarchyOptions unclassified;
   unclassified.classify_misses = false;
   for (sim::Policy p : so.policies) {
-    hierarchies.push_back(to_simulated(topo, p, vol.bytes()));
+    hierarchies.push_back(to_simulated(topo, p, run.vol->bytes()));
     const SimulatedHierarchy& h = hierarchies.back();
     // Where every level holds the volume there is nothing to simulate, but the lines are still counted.
     sinks.push_back(h.levels.empty() ? nullptr : std::make_unique<sim::Hierarchy>(h.levels, unclassified));
     if (sinks.back()) feeds.push_back(sinks.back().get());
     for (uint32_t line : h.counted_line)
       if (!distinct.count(line)) {
-        distinct[line] =
-            std::make_unique<sim::DistinctLines>(reinterpret_cast<uint64_t>(vol.voxels()), vol.bytes(), line);
+        distinct[line] = std::make_unique<sim::DistinctLines>(run.vol->base(), run.vol->bytes(), line);
         feeds.push_back(distinct[line].get());
       }
   }
   if (!feeds.empty()) {
     sim::TeeSink tee(feeds);
-    render_all(&tee);
+    run.vol->render(e, tf, &tee);
   }
   for (size_t k = 0; k < so.policies.size(); ++k) {
     const sim::Policy p = so.policies[k];
@@ -260,31 +331,90 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
     out.context_additions["measured_events"].push_back({{"key", k}, {"request", r}});
 
   const std::vector<Experiment> experiments = build_experiments(o);
-  std::map<std::string, ScalarField> fields;
-  // Experiments come ordered by scene and layout: each run of one (scene, layout) shares one volume.
+  const bool round_robin = o.order == RepetitionOrder::round_robin;
+  nlohmann::json& suite = out.context_additions["suite"];
+  suite["repetition_order"] = repetition_order_name(o.order);
+  if (round_robin) {
+    suite["round_robin_bytes"] = o.round_robin_bytes;
+    suite["sequential_read_before_each_pass"] = true;
+  }
+  suite["passes"] = nlohmann::json::array();
+  Counting counting(counters, hw);
+  const size_t reps = size_t(std::max(1, o.repetitions));
+  const size_t total_steps = experiments.size() * (reps + 2);
+  size_t done = 0;
+  auto stepped = [&] {
+    ++done;
+    if (progress.update) progress.update(done, total_steps);
+  };
+  auto interrupted = [&] {
+    if (progress.interrupted && progress.interrupted->load()) out.partial = true;
+    return out.partial;
+  };
+  // Experiments come ordered by scene, then layout. A unit is the experiments timed in one round robin
+  // (a scene's, or one layout's of it when the scene's volumes together are too large), or one
+  // experiment back to back.
   for (size_t first = 0; first < experiments.size() && !out.partial;) {
-    const Experiment& head = experiments[first];
-    size_t last = first;
-    while (last + 1 < experiments.size() && experiments[last + 1].scene == head.scene &&
-           experiments[last + 1].layout == head.layout)
-      ++last;
-    if (!fields.count(head.scene)) fields.emplace(head.scene, load_scene_or_volume(head.scene));
-    const ScalarField& f = fields.at(head.scene);
-    out.scene_dims[head.scene] = f.dims;
-    const TransferFunction tf = TransferFunction::for_scene(head.scene);
-    Layout::make(head.layout, f.dims).visit([&](const auto& l) {
-      using L = std::decay_t<decltype(l)>;
-      const Volume<float, L> vol(f, l);
-      for (size_t i = first; i <= last; ++i) {
-        if (progress.interrupted && progress.interrupted->load()) {
-          out.partial = true;
-          return;
-        }
-        out.results.push_back(run_one(experiments[i], vol, tf, topo, o, counters, hw, check.passed()));
-        if (progress.update) progress.update(i + 1, experiments.size());
+    const std::string& scene = experiments[first].scene;
+    size_t end = first;
+    while (end < experiments.size() && experiments[end].scene == scene) ++end;
+    const ScalarField field = load_scene_or_volume(scene);
+    out.scene_dims[scene] = field.dims;
+    const TransferFunction tf = TransferFunction::for_scene(scene);
+    std::vector<LayoutKind> layouts;
+    for (size_t i = first; i < end; ++i)
+      if (std::find(layouts.begin(), layouts.end(), experiments[i].layout) == layouts.end())
+        layouts.push_back(experiments[i].layout);
+    const uint64_t one_volume = field.dims.voxels() * sizeof(float);
+    const bool whole_scene = round_robin && one_volume * layouts.size() <= o.round_robin_bytes;
+    for (size_t u = first; u < end && !out.partial;) {
+      size_t v = u + 1;  // this unit: experiments [u, v)
+      if (round_robin)
+        while (v < end && (whole_scene || experiments[v].layout == experiments[u].layout)) ++v;
+      std::map<LayoutKind, std::unique_ptr<BoundVolume>> volumes;
+      std::vector<Running> runs;
+      for (size_t i = u; i < v; ++i) {
+        auto& vol = volumes[experiments[i].layout];
+        if (!vol) vol = bind_volume(experiments[i].layout, field);
+        runs.push_back({&experiments[i], vol.get(), {}, {}, {}, {}});
       }
-    });
-    first = last + 1;
+      for (Running& r : runs) {  // the warm-ups, which also count the samples
+        if (interrupted()) break;
+        r.stats = r.vol->render(*r.e, tf, nullptr);
+        stepped();
+        if (!round_robin)  // back to back: the repetitions right after the warm-up
+          for (size_t k = 0; k < reps && !interrupted(); ++k) {
+            timed_repetition(r, tf, counting);
+            stepped();
+          }
+      }
+      if (round_robin)
+        for (size_t k = 0; k < reps && !out.partial; ++k)
+          for (Running& r : runs) {
+            if (interrupted()) break;
+            r.vol->touch();
+            timed_repetition(r, tf, counting);
+            stepped();
+          }
+      if (out.partial) break;  // the unit's experiments are unfinished: none is reported
+      std::vector<std::vector<double>> seconds;
+      for (const Running& r : runs) {
+        if (interrupted()) break;
+        out.results.push_back(finish(r, tf, topo, o, counters, counting, hw, check.passed()));
+        seconds.push_back(r.seconds);
+        stepped();
+      }
+      if (round_robin && runs.size() > 1 && reps > 1 && !out.partial) {
+        nlohmann::json names = nlohmann::json::array();
+        for (const auto& [kind, vol] : volumes) names.push_back(layout_name(kind));
+        suite["passes"].push_back({{"scene", scene},
+                                   {"layouts", names},
+                                   {"experiments", runs.size()},
+                                   {"factors", pass_factors(seconds)}});
+      }
+      u = v;
+    }
+    first = end;
   }
   // What a miss costs here, chased through the simulated levels and past them at the largest volume's
   // size (where its misses go), after the experiments so that their timings came first.

@@ -189,6 +189,8 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"run --sweep thesis --quick", "--quick: not with --sweep thesis"},
       {"run --sweep thesis --repetitions 5", "--repetitions: not with --sweep thesis"},
       {"run --sweep thesis --samples 400", "--samples: not with --sweep thesis"},
+      {"run --sweep thesis --order back-to-back", "--order: not with --sweep thesis"},
+      {"run --order shuffled", "--order: unknown value 'shuffled' (expected round-robin or back-to-back)"},
       // More state than any machine's memory: refused before anything is allocated or rendered.
       {"run --quick --cache L2=1024G:1:2 --out never.json", "L2=1024G:1:2:lru"},
       {"simulate --trace never.din --cache L1=1024G:1:2", "GiB of state to simulate"},

@@ -152,10 +152,11 @@ TEST_CASE("Merged shards equal the whole run, in its order", "[compare]") {
   o.rays = {RayModel::straight};
   o.cameras = {0};
   o.width = o.height = 4;
-  o.repetitions = 1;
+  o.repetitions = 2;
   o.analysis = false;
   auto as_report = [](const SuiteOutcome& out, const std::string& shard) {
     nlohmann::json r = report(out.results, shard);
+    r["context"]["suite"]["passes"] = out.context_additions.at("suite").at("passes");
     return r;
   };
   const SuiteOutcome whole = run_suite(o);
@@ -174,6 +175,13 @@ TEST_CASE("Merged shards equal the whole run, in its order", "[compare]") {
   }
   CHECK(merged["partial"] == false);
   CHECK(merged["context"]["merged"]["present"] == 2);
+  // Each shard's round robin (shard 0: scanline and hilbert, shard 1: morton alone, which has none),
+  // marked with its shard.
+  const auto& passes = merged["context"]["suite"]["passes"];
+  REQUIRE(passes.size() == 1);
+  CHECK(passes[0]["shard"] == "0/2");
+  CHECK(passes[0]["layouts"] == nlohmann::json({"scanline", "hilbert"}));
+  CHECK(passes[0]["factors"].size() == 2);
   // A missing shard: partial, and named.
   const auto half = merge_reports({shards[0]}, {"s0"});
   CHECK(half["partial"] == true);

@@ -2,10 +2,12 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <set>
 
 #include "raycurve/sim/hierarchy.hpp"
 #include "raycurve/sim/spec.hpp"
+#include "raycurve/statistics.hpp"
 #include "raycurve/volume_io.hpp"
 
 using namespace raycurve;
@@ -76,6 +78,99 @@ TEST_CASE("A suite run measures, simulates under both policies, and stops when i
   CHECK(cut.results.empty());
 }
 
+TEST_CASE("Round robin and back to back time the same experiments with the same counts", "[suite]") {
+  SuiteOptions o;
+  o.scenes = {"engine"};
+  o.layouts = {LayoutKind::scanline, LayoutKind::hilbert};
+  o.filters = {Filter::trilinear};
+  o.rays = {RayModel::straight, RayModel::bent};
+  o.cameras = {1};
+  o.width = o.height = 6;
+  o.repetitions = 3;
+  o.analysis = false;
+  SuiteOptions sequential = o;
+  sequential.order = RepetitionOrder::back_to_back;
+  size_t last_done = 0, last_total = 0, calls = 0;
+  bool increasing = true;
+  const SuiteOutcome rr = run_suite(o, {[&](size_t d, size_t n) {
+                                          increasing = increasing && d == last_done + 1;
+                                          last_done = d;
+                                          last_total = n;
+                                          ++calls;
+                                        },
+                                        nullptr});
+  const SuiteOutcome bb = run_suite(sequential);
+  // Every experiment's warm-up, three repetitions and traced render, one step each.
+  CHECK(increasing);
+  CHECK(calls == 4 * 5);
+  CHECK(last_done == last_total);
+  REQUIRE(rr.results.size() == 4);
+  REQUIRE(bb.results.size() == 4);
+  for (size_t i = 0; i < 4; ++i) {
+    INFO(i);
+    for (const char* key : {"layout", "rays", "samples", "voxel_fetches", "simulated"})
+      CHECK(rr.results[i].at(key) == bb.results[i].at(key));
+    for (const auto* r : {&rr.results[i], &bb.results[i]}) {
+      const auto& t = r->at("time");
+      REQUIRE(t.at("seconds").size() == 3);
+      std::vector<double> s = t.at("seconds").get<std::vector<double>>();
+      CHECK(*std::min_element(s.begin(), s.end()) == t.at("min_s").get<double>());
+      CHECK(median(s) == t.at("median_s").get<double>());
+    }
+  }
+  const auto& suite = rr.context_additions.at("suite");
+  CHECK(suite.at("repetition_order") == "round_robin");
+  CHECK(suite.at("sequential_read_before_each_pass") == true);
+  // Both layouts' volumes fit the default limit: one round robin over the scene's four experiments.
+  REQUIRE(suite.at("passes").size() == 1);
+  const auto& p = suite.at("passes")[0];
+  CHECK(p.at("scene") == "engine");
+  CHECK(p.at("layouts") == nlohmann::json({"scanline", "hilbert"}));
+  CHECK(p.at("experiments") == 4);
+  REQUIRE(p.at("factors").size() == 3);
+  for (const auto& f : p.at("factors")) CHECK(f.get<double>() > 0);
+  const auto& seq = bb.context_additions.at("suite");
+  CHECK(seq.at("repetition_order") == "back_to_back");
+  CHECK(seq.at("passes").empty());
+  CHECK_FALSE(seq.contains("sequential_read_before_each_pass"));
+
+  // Volumes that do not fit together: a round robin per layout.
+  o.round_robin_bytes = 1;
+  const SuiteOutcome split = run_suite(o);
+  REQUIRE(split.results.size() == 4);
+  const auto& passes = split.context_additions.at("suite").at("passes");
+  REQUIRE(passes.size() == 2);
+  CHECK(passes[0].at("layouts") == nlohmann::json({"scanline"}));
+  CHECK(passes[1].at("layouts") == nlohmann::json({"hilbert"}));
+  CHECK(passes[0].at("experiments") == 2);
+  for (size_t i = 0; i < 4; ++i) CHECK(split.results[i].at("simulated") == rr.results[i].at("simulated"));
+}
+
+TEST_CASE("An interrupted run keeps only the experiments it finished", "[suite]") {
+  SuiteOptions o;
+  o.scenes = {"engine"};
+  o.layouts = {LayoutKind::morton};
+  o.filters = {Filter::trilinear};
+  o.rays = {RayModel::straight, RayModel::bent};
+  o.cameras = {2};
+  o.width = o.height = 6;
+  o.repetitions = 2;
+  o.analysis = false;
+  for (const RepetitionOrder order : {RepetitionOrder::back_to_back, RepetitionOrder::round_robin}) {
+    INFO(repetition_order_name(order));
+    o.order = order;
+    std::atomic<bool> stop{false};
+    // Stopped once the first experiment's four steps are done (warm-up, two repetitions, traced render):
+    // back to back it is finished, in a round robin it is not (its render comes after every pass).
+    const SuiteOutcome out = run_suite(o, {[&](size_t d, size_t) {
+                                             if (d == 4) stop = true;
+                                           },
+                                           &stop});
+    CHECK(out.partial);
+    CHECK(out.results.size() == (order == RepetitionOrder::back_to_back ? 1u : 0u));
+  }
+}
+
 TEST_CASE("Suite runs are deterministic: the same simulated counts on every run", "[suite][determinism]") {
   const SuiteOptions o =
       one_experiment("brain", LayoutKind::hilbert, Filter::tricubic, RayModel::scatter, 5, 6);
@@ -109,7 +204,7 @@ TEST_CASE("Where every level holds the volume each policy still reports the coun
   SuiteOptions o =
       one_experiment("vessels", LayoutKind::hilbert, Filter::trilinear, RayModel::straight, 2, 12);
   SuiteOptions below = o;
-  o.cache_overrides = {sim::parse_level_spec("L1=1G:16:64")};  // the levels below it hold the volume too
+  o.cache_overrides = {sim::parse_level_spec("L1=16M:16:64")};  // the levels below it hold the volume too
   below.cache_overrides = {sim::parse_level_spec("L1=16K:4:64"), sim::parse_level_spec("L2=1G:16:64")};
   const SuiteOutcome all = run_suite(o), one = run_suite(below);
   REQUIRE(all.results.size() == 1);

@@ -28,6 +28,10 @@ struct Experiment {
   float step = 1.0f;
 };
 
+enum class RepetitionOrder { round_robin, back_to_back };
+const char* repetition_order_name(RepetitionOrder o);
+bool parse_repetition_order(const std::string& s, RepetitionOrder& out);
+
 struct SuiteOptions {
   std::vector<std::string> scenes{"brain", "engine", "vessels"};
   std::vector<LayoutKind> layouts{std::begin(kAllLayouts), std::end(kAllLayouts)};
@@ -37,6 +41,13 @@ struct SuiteOptions {
   int width = 24, height = 24;
   float step = 1.0f;
   int repetitions = 3;
+  // round_robin: a scene's experiments are timed in turn, one repetition each per pass, so that a machine
+  // drifting over seconds slows every experiment's same pass alike instead of a few experiments' all;
+  // each timed pass follows one sequential read of its volume. Every layout's volume of the scene is
+  // held at once where together they take at most round_robin_bytes, else each layout's experiments are
+  // a round robin of their own. back_to_back: each experiment's warm-up and repetitions in a row.
+  RepetitionOrder order = RepetitionOrder::round_robin;
+  uint64_t round_robin_bytes = uint64_t(1) << 30;
   bool analysis = true;  // speed_vs_error and cost_model after the experiments
   std::vector<sim::Policy> policies{sim::Policy::lru, sim::Policy::plru};
   std::vector<sim::LevelSpec> cache_overrides;
@@ -50,16 +61,18 @@ RenderOptions render_options(const Experiment& e, int camera);
 // The experiments in a stable order (scene, layout, filter, rays), this shard's only.
 std::vector<Experiment> build_experiments(const SuiteOptions& o);
 
+// Progress in steps: each experiment's warm-up, each of its timed repetitions and its traced render.
 struct SuiteProgress {
   std::function<void(size_t done, size_t total)> update;
-  const std::atomic<bool>* interrupted = nullptr;  // stop between experiments when set
+  const std::atomic<bool>* interrupted = nullptr;  // stop between steps when set; unfinished experiments
+                                                   // are left out of the results
 };
 
 struct SuiteOutcome {
   nlohmann::json context_additions;  // simulated hierarchy, its notes, counters status
   nlohmann::json results = nlohmann::json::array();
   nlohmann::json speed_vs_error, cost_model;  // analysis.hpp; null when interrupted
-  std::map<std::string, Dims> scene_dims;      // of every scene loaded
+  std::map<std::string, Dims> scene_dims;     // of every scene loaded
   bool partial = false;
 };
 

@@ -27,7 +27,8 @@ extern "C" void on_interrupt(int) {
 }
 
 struct RunArgs {
-  std::string out, scenes, layouts, filters, rays, image, repetitions, cameras, shard, samples = "400", sweep;
+  std::string out, scenes, layouts, filters, rays, image, repetitions, order, cameras, shard, samples = "400",
+                                                                                              sweep;
   std::vector<std::string> caches, volumes;
   bool quick = false, samples_given = false;
 };
@@ -80,6 +81,8 @@ SuiteOptions suite_options(const RunArgs& a) {
     o.height = int(wh[1]);
   }
   if (!a.repetitions.empty()) o.repetitions = int(parse_uint(a.repetitions, "--repetitions", 1, 1000));
+  if (!a.order.empty() && !parse_repetition_order(a.order, o.order))
+    throw UsageError("--order: unknown value '" + a.order + "' (expected round-robin or back-to-back)");
   if (!a.cameras.empty()) {
     o.cameras.clear();
     for (uint32_t c : parse_uint_list(a.cameras, "--cameras", 0, kCameraCount - 1))
@@ -154,6 +157,8 @@ ThesisOptions thesis_options(const RunArgs& a, const SuiteOptions& so) {
         "--cameras or --image)");
   if (!a.repetitions.empty())
     throw UsageError("--repetitions: not with --sweep thesis, whose experiments are simulated, not timed");
+  if (!a.order.empty())
+    throw UsageError("--order: not with --sweep thesis, whose experiments are simulated, not timed");
   if (a.samples_given) throw UsageError("--samples: not with --sweep thesis, which has no coherence study");
   t.shard = so.shard;
   t.shards = so.shards;
@@ -273,6 +278,42 @@ void print_analysis(const nlohmann::json& cost, const nlohmann::json& sve) {
   }
 }
 
+// How the repetitions were ordered and, for each round robin, how fast each pass ran against each
+// experiment's own median: the machine's drift, which a round robin shares out among the experiments.
+void print_passes(const nlohmann::json& suite) {
+  const std::string order = suite.value("repetition_order", "");
+  if (order == "back_to_back") {
+    std::printf("\nrepetitions: back to back, each experiment's in a row after its warm-up\n");
+    return;
+  }
+  if (order != "round_robin") return;
+  std::printf(
+      "\nrepetitions: round robin, a scene's experiments in turn, each pass after a read of its volume\n");
+  const nlohmann::json passes = suite.value("passes", nlohmann::json::array());
+  if (passes.empty()) return;
+  std::printf(
+      "each pass's time against each experiment's median (a machine that drifted moves a whole pass):\n");
+  for (const auto& p : passes) {
+    std::string layouts;
+    for (const auto& l : p["layouts"]) layouts += (layouts.empty() ? "" : ", ") + l.get<std::string>();
+    std::printf("  %s (%s; %zu experiments):", p["scene"].get<std::string>().c_str(), layouts.c_str(),
+                size_t(p["experiments"]));
+    double lo = 0, hi = 0;
+    for (const auto& f : p["factors"]) {
+      if (!f.is_number()) {
+        std::printf(" -");
+        continue;
+      }
+      const double x = f.get<double>();
+      std::printf(" %.3f", x);
+      lo = lo == 0 ? x : std::min(lo, x);
+      hi = std::max(hi, x);
+    }
+    if (lo > 0 && hi / lo > 1.1) std::printf("  drifted %.0f%%", (hi / lo - 1) * 100);
+    std::printf("\n");
+  }
+}
+
 // What the simulated columns modelled: the levels (the same for every policy, the policy aside) and
 // every assumption or omission, as the report's context records them.
 void print_simulated(const nlohmann::json& hierarchies) {
@@ -331,6 +372,7 @@ int run_run(const RunArgs& a) {
                               {"coherence", coherence}};
   write_file_atomically(path, doc.dump(2) + "\n");
   print_summary(outcome.results);
+  print_passes(outcome.context_additions.value("suite", nlohmann::json::object()));
   print_analysis(outcome.cost_model, outcome.speed_vs_error);
   print_simulated(outcome.context_additions.value("simulated_hierarchy", nlohmann::json()));
   if (outcome.results.size() > 0 && outcome.results[0]["measured"].is_null())
@@ -353,9 +395,9 @@ void add_run(CLI::App& app, Action& action) {
       "trilinear,\n"
       "tricubic (central-difference gradients) x rays straight, bent, scatter, over the 17 cameras (24x24 "
       "images,\n"
-      "step 1): native time (1 warm-up, 3 repetitions, median/min/max) with counters around it, and the same "
-      "rays\n"
-      "traced into this machine's cache hierarchy (from hwloc) under lru and plru. The report goes to\n"
+      "step 1): native time (1 warm-up, 3 repetitions, median/min/max) with counters around it, the\n"
+      "repetitions of a scene's experiments taken in turn (--order), and the same rays traced into this\n"
+      "machine's cache hierarchy (from hwloc) under lru and plru. The report goes to\n"
       "reports/runs/<host>-<UTC time>.json unless --out says otherwise; Ctrl-C keeps the finished "
       "experiments in\n"
       "a report marked partial. --shard I/N runs every N-th experiment from the I-th, for job arrays;\n"
@@ -382,6 +424,10 @@ void add_run(CLI::App& app, Action& action) {
   sub->add_option("--cameras", args->cameras, "Cameras, comma-separated 0..16 (default all 17)");
   sub->add_option("--image", args->image, "W,H of each image (default 24,24)");
   sub->add_option("--repetitions", args->repetitions, "Timed repetitions per experiment (default 3)");
+  sub->add_option("--order", args->order,
+                  "round-robin (default): a scene's experiments timed in turn, one repetition each per "
+                  "pass, each pass after one sequential read of its volume, so that drift slows every "
+                  "experiment alike; back-to-back: each experiment's repetitions in a row");
   sub->add_option("--cache", args->caches,
                   "Override a level of the discovered hierarchy: L2=512K:8:64 (repeatable)");
   sub->add_option("--shard", args->shard, "I/N: run this slice of the experiments");
