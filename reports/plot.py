@@ -13,6 +13,8 @@ From whatever sections the reports hold (a thesis sweep and a suite run can be g
   simulated_vs_measured.png  simulated L1 misses against measured L1 fills per experiment (or, without
                          counters, the reason they are missing)
   ns_per_sample.png      median ns/sample per layout, per filter and ray model
+  repetitions.png        each experiment's repetitions over its own median, per scene, in the order
+                         taken, with each round robin's pass factors: how far the machine drifted
   cost_model.png         the calibrated cost model: per filter and layout, the share of time that is
                          addressing and arithmetic (the fitted ns per sample) and memory (the misses at
                          the latencies chased on that machine: an upper bound)
@@ -30,6 +32,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 
 LAYOUT_STYLE = {
     "scanline": ("tab:red", "o"),
@@ -202,6 +205,46 @@ def ns_per_sample_figure(results, out, written):
     save(fig, out / "ns_per_sample.png", written)
 
 
+def repetitions_figure(reports, out, written):
+    scenes = defaultdict(list)  # scene -> [(layout, [time / its median])]
+    passes = defaultdict(list)  # scene -> [factors of one round robin]
+    orders = set()
+    for rep in reports:
+        suite = rep.get("context", {}).get("suite", {})
+        orders.add(suite.get("repetition_order", "back_to_back"))
+        for p in suite.get("passes", []):
+            passes[p["scene"]].append(p["factors"])
+        for r in rep.get("results", []):
+            seconds = r["time"].get("seconds", [])
+            m = sorted(seconds)[len(seconds) // 2] if seconds else 0
+            if len(seconds) > 1 and m > 0:
+                scenes[r["scene"]].append((r["layout"], [x / m for x in seconds]))
+    if not scenes:
+        return
+    names = sorted(scenes)
+    fig, axes = plt.subplots(1, len(names), figsize=(max(4.8, 3.6 * len(names)), 3.4), squeeze=False, sharey=True)
+    for ax, scene in zip(axes[0], names):
+        for layout, ratios in scenes[scene]:
+            ax.plot(range(1, len(ratios) + 1), ratios, color=LAYOUT_STYLE.get(layout, ("gray", ""))[0],
+                    alpha=0.35, lw=0.8)
+        for i, factors in enumerate(passes.get(scene, [])):
+            xs = [k + 1 for k, f in enumerate(factors) if f is not None]
+            ax.plot(xs, [f for f in factors if f is not None], color="black", lw=2, marker="o",
+                    label="pass factor" if i == 0 else None)
+        ax.axhline(1.0, color="gray", lw=0.5)
+        ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+        ax.set_xlabel("repetition (round robin: pass)", fontsize=8)
+        ax.set_title(scene if len(scene) < 30 else "..." + scene[-27:], fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("time / the experiment's median")
+    for layout, (color, _) in LAYOUT_STYLE.items():
+        axes[0][-1].plot([], [], color=color, label=layout)
+    axes[0][-1].legend(fontsize=7)
+    fig.suptitle(f"Repetitions in the order taken ({', '.join(sorted(orders))})", fontsize=9)
+    fig.tight_layout()
+    save(fig, out / "repetitions.png", written)
+
+
 def cost_model_figure(cost, out, written):
     calibrated = cost.get("calibrated") if isinstance(cost, dict) else None
     if not isinstance(calibrated, dict) or not calibrated.get("fits"):
@@ -324,6 +367,7 @@ def main(argv):
         if results:
             simulated_vs_measured_figure(results, out, written)
             ns_per_sample_figure(results, out, written)
+            repetitions_figure(reports, out, written)
     except (KeyError, TypeError, ValueError, IndexError, AttributeError) as e:
         if checker:  # the reports are valid: this is a defect of plot.py, to be seen whole
             raise

@@ -463,6 +463,19 @@ TEST_CASE(
   const auto q = plot(quick.string() + " --out " + figures.string());
   CHECK(q.status == 0);
   CHECK(lines(q.out) == (calibrated ? 4 : 3));
+  // With repetitions to compare: their figure too, with the round robin's pass factors.
+  const fs::path repeated = scratch() / "plot-repeated.json";
+  REQUIRE(run("run --scene engine --layout scanline,hilbert --filter trilinear --rays straight --cameras 0 "
+              "--image 6,6 --repetitions 3 --out " +
+              repeated.string())
+              .status == 0);
+  fs::remove_all(figures);
+  const auto rr = plot(repeated.string() + " --out " + figures.string());
+  CHECK(rr.status == 0);
+  CHECK_THAT(rr.out, Catch::Contains("repetitions.png"));
+  const auto [rw, rh] = png_size(figures / "repetitions.png");
+  CHECK(rw >= 400);
+  CHECK(rh >= 300);
 
   // Bad input: exit 1, one line naming the file and what is wrong.
   const fs::path missing = scratch() / "no-such-report.json", array = scratch() / "array.json",
