@@ -27,6 +27,7 @@ SuiteOptions SuiteOptions::quick() {
   o.cameras = {0, 6, 14};
   o.width = o.height = 16;
   o.repetitions = 1;
+  o.quick_analysis = true;
   return o;
 }
 
@@ -428,7 +429,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
     se.width = o.width;
     se.height = o.height;
     se.levels = lru.levels;
-    if (o.repetitions <= 1) {  // quick: fewer variants
+    if (o.quick_analysis) {
       se.steps = {0.5f, 1.0f, 2.0f};
       se.filters = {Filter::trilinear, Filter::tricubic};
     }

@@ -358,6 +358,8 @@ TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json
   CHECK(schema_violation(quick) == "");
   const auto q = nlohmann::json::parse(slurp(quick));
   CHECK(q.at("speed_vs_error").at("simulator").at("rows").size() == 4);
+  // --quick's renderer study: steps 0.5, 1 and 2 under trilinear and tricubic.
+  CHECK(q.at("speed_vs_error").at("renderer").at("rows").size() == 3 * 2);
   CHECK(q.at("cost_model").at("fits").size() == 2);
   // The miss costs chased on this machine, and the model calibrated with them (or why not).
   const auto& costs = q.at("context").at("miss_costs");

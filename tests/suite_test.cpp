@@ -50,6 +50,9 @@ TEST_CASE("The default experiments cover the thesis's matrix, shards partition t
   CHECK(total == all.size());
   CHECK(seen.size() == all.size());
   CHECK(build_experiments(SuiteOptions::quick()).size() == 16);
+  // --quick's shorter studies follow --quick, not the number of repetitions.
+  CHECK(SuiteOptions::quick().quick_analysis);
+  CHECK_FALSE(o.quick_analysis);
 }
 
 TEST_CASE("A suite run measures, simulates under both policies, and stops when interrupted", "[suite]") {

@@ -48,7 +48,8 @@ struct SuiteOptions {
   // a round robin of their own. back_to_back: each experiment's warm-up and repetitions in a row.
   RepetitionOrder order = RepetitionOrder::round_robin;
   uint64_t round_robin_bytes = uint64_t(1) << 30;
-  bool analysis = true;  // speed_vs_error and cost_model after the experiments
+  bool analysis = true;         // speed_vs_error and cost_model after the experiments
+  bool quick_analysis = false;  // speed_vs_error over fewer steps and filters (quick())
   std::vector<sim::Policy> policies{sim::Policy::lru, sim::Policy::plru};
   std::vector<sim::LevelSpec> cache_overrides;
   uint32_t shard = 0, shards = 1;  // run experiments i with i % shards == shard
