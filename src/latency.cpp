@@ -64,6 +64,7 @@ ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o) {
   r.ns_per_load = median(ns);
   r.ns_min = *std::min_element(ns.begin(), ns.end());
   r.ns_max = *std::max_element(ns.begin(), ns.end());
+  r.huge_page_bytes = buffer.huge_page_bytes();
   return r;
 }
 
@@ -129,7 +130,8 @@ nlohmann::json chase_json(const ChaseResult& c) {
           {"loads", c.loads},
           {"ns_per_load", c.ns_per_load},
           {"ns_min", c.ns_min},
-          {"ns_max", c.ns_max}};
+          {"ns_max", c.ns_max},
+          {"huge_page_bytes", c.huge_page_bytes >= 0 ? nlohmann::json(c.huge_page_bytes) : nlohmann::json()}};
 }
 
 }  // namespace

@@ -91,6 +91,7 @@ class BoundVolume {
   virtual void touch() const = 0;
   virtual uint64_t base() const = 0;
   virtual size_t bytes() const = 0;
+  virtual int64_t huge_page_bytes() const = 0;
 };
 
 template <class L>
@@ -110,6 +111,7 @@ class TypedVolume final : public BoundVolume {
   }
   uint64_t base() const override { return reinterpret_cast<uint64_t>(vol_.voxels()); }
   size_t bytes() const override { return vol_.bytes(); }
+  int64_t huge_page_bytes() const override { return vol_.huge_page_bytes(); }
 
  private:
   Volume<float, L> vol_;
@@ -187,6 +189,10 @@ nlohmann::json finish(const Running& run, const TransferFunction& tf, const Topo
                       {"samples", stats.samples},
                       {"filter_applications", stats.filter_applications},
                       {"voxel_fetches", stats.voxel_fetches}};
+  // What backed the volume once it had been timed: the TLB reach of its pages is part of its misses' cost.
+  const int64_t huge = run.vol->huge_page_bytes();
+  j["volume_memory"] = {{"bytes", run.vol->bytes()},
+                        {"huge_page_bytes", huge >= 0 ? nlohmann::json(huge) : nlohmann::json()}};
   const std::vector<double>& seconds = run.seconds;
   const double med = median(seconds);
   j["time"] = {{"median_s", med},

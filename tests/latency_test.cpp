@@ -2,6 +2,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <fstream>
 #include <vector>
 
 #include "raycurve/error.hpp"
@@ -51,6 +52,11 @@ TEST_CASE("A chase times whole lines and refuses what it cannot chase", "[latenc
   CHECK(r.ns_per_load > 0);
   CHECK(r.ns_min <= r.ns_per_load);
   CHECK(r.ns_per_load <= r.ns_max);
+  CHECK(r.huge_page_bytes == 0);  // under 2 MB: small pages
+  // From 2 MB up the buffer is allocated as a volume is, and says how much of it is on 2 MB pages.
+  const ChaseResult large = chase_latency(uint64_t{4} << 20, small_chase());
+  CHECK(large.huge_page_bytes <= int64_t{4} << 20);
+  CHECK(large.huge_page_bytes >= (std::ifstream("/proc/self/smaps") ? 0 : -1));
   ChaseOptions bad = small_chase();
   for (uint32_t line : {0u, 4u, 48u}) {
     bad.line = line;

@@ -72,6 +72,11 @@ TEST_CASE("A suite run measures, simulates under both policies, and stops when i
     CHECK(r.at("time").at("min_s").get<double>() <= r.at("time").at("median_s").get<double>());
     CHECK(r.at("simulated").contains("lru"));
     CHECK(r.at("simulated").contains("plru"));
+    // vessels, 128^3 f32: 8 MB, of which the kernel put some or all on 2 MB pages (or cannot say).
+    const auto& mem = r.at("volume_memory");
+    CHECK(mem.at("bytes") == uint64_t(128) * 128 * 128 * 4);
+    if (!mem.at("huge_page_bytes").is_null())
+      CHECK(mem.at("huge_page_bytes").get<int64_t>() <= mem.at("bytes").get<int64_t>());
   }
   CHECK(out.results[0].at("voxel_fetches") == out.results[1].at("voxel_fetches"));
   CHECK(out.context_additions.at("simulated_hierarchy").at("lru").at("levels").size() >= 1);

@@ -2,7 +2,10 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cstdint>
+#include <fstream>
+#include <string>
 
 using namespace raycurve;
 
@@ -34,4 +37,51 @@ TEST_CASE("Volumes store every voxel at its layout offset in each format", "[vol
       }
   CHECK(parse_voxel_format("rgba32f") == VoxelFormat::rgba32f);
   CHECK_FALSE(parse_voxel_format("f64").has_value());
+}
+
+namespace {
+
+size_t mapping_count() {
+  std::ifstream maps("/proc/self/maps");
+  size_t n = 0;
+  for (std::string line; std::getline(maps, line);) ++n;
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("Voxel buffers are zeroed and aligned and large ones say what backs them", "[volume]") {
+  const VoxelBuffer<float> small(1000);
+  CHECK(reinterpret_cast<uintptr_t>(small.data()) % 64 == 0);
+  CHECK(small.huge_page_bytes() == 0);
+  CHECK(std::all_of(small.data(), small.data() + small.size(), [](float x) { return x == 0.0f; }));
+  // 5.25 MB (the brain's volume in f32): its own mapping, on a 2 MB boundary, every byte usable.
+  const size_t n = size_t(128) * 128 * 84;
+  VoxelBuffer<float> big(n);
+  CHECK(reinterpret_cast<uintptr_t>(big.data()) % (size_t{2} << 20) == 0);
+  CHECK(std::all_of(big.data(), big.data() + n, [](float x) { return x == 0.0f; }));
+  big[0] = 1.0f;
+  big[n - 1] = 2.0f;
+  const int64_t huge = big.huge_page_bytes();
+  if (std::ifstream("/proc/self/smaps")) {
+    // The kernel may grant none of the 2 MB pages, never more than the buffer.
+    CHECK(huge >= 0);
+    CHECK(huge <= int64_t(n * sizeof(float)));
+    CHECK((huge % (int64_t{2} << 20) == 0 || huge == int64_t(n * sizeof(float))));
+  } else {
+    CHECK(huge == -1);
+  }
+  // Moved, the buffer is the same memory; freed, its mapping and guard pages go.
+  const float* at = big.data();
+  VoxelBuffer<float> moved(std::move(big));
+  CHECK(moved.data() == at);
+  CHECK(moved[n - 1] == 2.0f);
+  if (std::ifstream("/proc/self/maps")) {
+    const size_t before = mapping_count();
+    for (int k = 0; k < 8; ++k) {
+      VoxelBuffer<uint8_t> b(size_t(3) << 20);
+      b[b.size() - 1] = 1;
+    }
+    CHECK(mapping_count() == before);
+  }
 }

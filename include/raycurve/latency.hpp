@@ -52,6 +52,7 @@ struct ChaseOptions {
 struct ChaseResult {
   uint64_t bytes = 0, loads = 0;                   // the buffer, and the loads of one timed pass
   double ns_per_load = 0, ns_min = 0, ns_max = 0;  // median, fastest and slowest pass
+  int64_t huge_page_bytes = -1;                    // of the buffer on 2 MB pages; -1 unknown
 };
 
 // One chase over `bytes` (rounded down to whole lines). Throws UsageError for a line size that is not a

@@ -5,7 +5,10 @@
 // bytes, four voxels per 64-byte line as in the thesis). Every format reads back as a density in [0, 1]
 // (integer formats scaled by their maximum) so that images do not depend on the format beyond rounding.
 // Voxel storage is 64-byte aligned and asks the kernel for 2 MB pages (madvise), so that cache set
-// indexing matches what the simulator assumes for a contiguous buffer.
+// indexing matches what the simulator assumes for a contiguous buffer. A buffer of 2 MB or more is its
+// own mapping, 2 MB aligned between two inaccessible guard pages (so that it never merges with a
+// neighbour and what the kernel says of it is its own), advised before its first touch; whether the
+// kernel granted the 2 MB pages depends on its free memory, so the buffer can say how much it got.
 #pragma once
 
 #include <cstdint>
@@ -76,9 +79,13 @@ class VoxelBuffer {
   size_t size() const { return size_; }
   T& operator[](size_t i) { return data_[i]; }
   const T& operator[](size_t i) const { return data_[i]; }
+  // Bytes of the buffer on 2 MB pages now, from /proc/self/smaps (AnonHugePages of its own mapping);
+  // 0 for a buffer under 2 MB, -1 where the kernel does not say.
+  int64_t huge_page_bytes() const;
 
  private:
   struct Free {
+    size_t mapped = 0;  // 0: from aligned_alloc; else the length mapped, a guard page before data
     void operator()(T* p) const noexcept;
   };
   std::unique_ptr<T[], Free> data_;
@@ -102,6 +109,7 @@ class Volume {
   const L& layout() const { return layout_; }
   const V* voxels() const { return buffer_.data(); }
   size_t bytes() const { return buffer_.size() * sizeof(V); }
+  int64_t huge_page_bytes() const { return buffer_.huge_page_bytes(); }  // VoxelBuffer's
   const std::string& name() const { return name_; }
 
  private:

@@ -107,8 +107,14 @@ int run_probe(const ProbeArgs& a) {
       std::printf("  %8s held by %-4s %7.1f ns  a miss there %6.1f ns%s\n",
                   sim::size_text(l.resident.bytes).c_str(), l.level.c_str(), l.resident.ns_per_load,
                   l.ns_per_miss, l.flags.empty() ? "" : ("  [" + l.flags[0] + "]").c_str());
-    std::printf("  %8s past %-6s %7.1f ns\n", sim::size_text(costs.beyond.bytes).c_str(),
-                costs.levels.back().level.c_str(), costs.beyond.ns_per_load);
+    const ChaseResult& b = costs.beyond;
+    const std::string pages =
+        b.bytes >= (uint64_t{2} << 20) && b.huge_page_bytes >= 0
+            ? "  (" + std::to_string(int(100.0 * double(b.huge_page_bytes) / double(b.bytes) + 0.5)) +
+                  "% on 2 MB pages)"
+            : "";
+    std::printf("  %8s past %-6s %7.1f ns%s\n", sim::size_text(b.bytes).c_str(),
+                costs.levels.back().level.c_str(), b.ns_per_load, pages.c_str());
   }
   const auto p = j["protocol"];
   std::printf(

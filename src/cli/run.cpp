@@ -280,6 +280,25 @@ void print_analysis(const nlohmann::json& cost, const nlohmann::json& sve) {
 
 // How the repetitions were ordered and, for each round robin, how fast each pass ran against each
 // experiment's own median: the machine's drift, which a round robin shares out among the experiments.
+// How much of the volumes the kernel put on 2 MB pages (their TLB reach is part of what a miss costs).
+void print_volume_memory(const nlohmann::json& results) {
+  uint64_t bytes = 0, huge = 0;
+  size_t known = 0, whole = 0;
+  for (const auto& r : results) {
+    const nlohmann::json* m = json_at(r, {"volume_memory"});
+    if (!m || !m->contains("huge_page_bytes") || !(*m)["huge_page_bytes"].is_number()) continue;
+    const uint64_t b = (*m)["bytes"].get<uint64_t>(), h = (*m)["huge_page_bytes"].get<uint64_t>();
+    ++known;
+    bytes += b;
+    huge += h;
+    if (h == b || b < (uint64_t{2} << 20)) ++whole;
+  }
+  if (known == 0) return;
+  std::printf("\nvolumes on 2 MB pages: %.0f%% of their bytes over the %zu experiments (%zu wholly)%s\n",
+              bytes ? 100.0 * double(huge) / double(bytes) : 100.0, known, whole,
+              whole == known ? "" : "; the rest on 4K pages, which adds TLB misses to their times");
+}
+
 void print_passes(const nlohmann::json& suite) {
   const std::string order = suite.value("repetition_order", "");
   if (order == "back_to_back") {
@@ -373,6 +392,7 @@ int run_run(const RunArgs& a) {
   write_file_atomically(path, doc.dump(2) + "\n");
   print_summary(outcome.results);
   print_passes(outcome.context_additions.value("suite", nlohmann::json::object()));
+  print_volume_memory(outcome.results);
   print_analysis(outcome.cost_model, outcome.speed_vs_error);
   print_simulated(outcome.context_additions.value("simulated_hierarchy", nlohmann::json()));
   if (outcome.results.size() > 0 && outcome.results[0]["measured"].is_null())
