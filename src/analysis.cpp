@@ -229,7 +229,8 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
   nlohmann::json out = {
       {"model",
        "time_s = a[layout]*samples + sum over levels of ns_per_miss[level]*1e-9*misses[level] "
-       "(simulated lru), ns_per_miss from the pointer chases of context.miss_costs, per filter"},
+       "(simulated lru), ns_per_miss from the pointer chases of context.miss_costs (the last level's at "
+       "the result's volume size where it was chased there), per filter"},
       {"memory_share_is",
        "at most: the chases' latencies, as if no miss overlapped another (the renderer "
        "overlaps independent misses)"}};
@@ -244,6 +245,12 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
   nlohmann::json ns = nlohmann::json::object();
   for (const auto& [level, c] : costs) ns[level] = c;
   out["ns_per_miss"] = ns;
+  // The last level's misses priced by the size of the result's volume where that was chased.
+  const std::map<uint64_t, double> by_data = last_level_costs_by_data(miss_costs);
+  nlohmann::json last_by_data = nlohmann::json::object();
+  for (const auto& [bytes, c] : by_data) last_by_data[std::to_string(bytes)] = c;
+  out["last_level_ns_per_miss_by_data_bytes"] = last_by_data;
+  size_t priced_by_data = 0;
   struct Obs {
     std::string layout;
     double time, samples, memory;
@@ -255,14 +262,20 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
     if (!filter || !filter->is_string() || !layout || !layout->is_string() || !time || !samples) continue;
     double memory = 0;
     bool complete = true;
-    for (const auto& [level, c] : costs) {
+    const nlohmann::json* volume = json_number(r, {"volume_memory", "bytes"});
+    const auto own =
+        volume && volume->is_number_unsigned() ? by_data.find(volume->get<uint64_t>()) : by_data.end();
+    for (size_t k = 0; k < costs.size(); ++k) {
+      const auto& [level, c] = costs[k];
       const nlohmann::json* m = json_number(r, {"simulated", "lru", level.c_str(), "misses"});
       if (!m) {
         complete = false;
         break;
       }
-      memory += c * 1e-9 * m->get<double>();
+      const bool last = k + 1 == costs.size() && own != by_data.end();
+      memory += (last ? own->second : c) * 1e-9 * m->get<double>();
     }
+    if (complete && own != by_data.end()) ++priced_by_data;
     if (complete)
       by_filter[filter->get<std::string>()].push_back(
           {layout->get<std::string>(), time->get<double>(), samples->get<double>(), memory});
@@ -305,6 +318,7 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
                     {"flags", flags}});
   }
   out["fits"] = fits;
+  out["last_level_priced_by_data"] = priced_by_data;
   return out;
 }
 

@@ -89,6 +89,15 @@ bool MissCosts::usable() const {
 }
 
 MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels, uint64_t data_bytes, ChaseOptions o) {
+  return measure_miss_costs(levels, std::vector<uint64_t>{data_bytes}, o);
+}
+
+MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
+                             const std::vector<uint64_t>& data_sizes, ChaseOptions o) {
+  std::vector<uint64_t> data = data_sizes;
+  std::sort(data.begin(), data.end());
+  data.erase(std::unique(data.begin(), data.end()), data.end());
+  const uint64_t data_bytes = data.empty() ? 0 : data.back();
   MissCosts m;
   if (levels.empty()) {
     m.reason = "no simulated cache level";
@@ -120,6 +129,12 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels, uint64_t
     m.levels.push_back(c);
   }
   m.beyond = chases.back();
+  const double last = chases[levels.size() - 1].ns_per_load;
+  for (uint64_t d : data) {
+    const uint64_t size = chase_sizes(levels, d).back();
+    const ChaseResult past = size == m.beyond.bytes ? m.beyond : chase_latency(size, o);
+    m.by_data.push_back({d, past, past.ns_per_load - last});
+  }
   return m;
 }
 
@@ -150,6 +165,11 @@ nlohmann::json to_json(const MissCosts& m) {
                       {"levels", levels},
                       {"usable", m.usable()}};
   j["beyond"] = m.levels.empty() ? nlohmann::json(nullptr) : chase_json(m.beyond);
+  nlohmann::json by_data = nlohmann::json::array();
+  for (const DataMissCost& d : m.by_data)
+    by_data.push_back(
+        {{"data_bytes", d.data_bytes}, {"ns_per_miss", d.ns_per_miss}, {"chase", chase_json(d.past)}});
+  if (!m.levels.empty()) j["last_level_by_data"] = by_data;
   if (!m.reason.empty()) j["reason"] = m.reason;
   return j;
 }
@@ -164,6 +184,20 @@ std::vector<std::pair<std::string, double>> miss_costs_ns(const nlohmann::json& 
     const double ns = l["ns_per_miss"].get<double>();
     if (!(ns > 0) || !std::isfinite(ns)) return {};
     out.emplace_back(l["level"].get<std::string>(), ns);
+  }
+  return out;
+}
+
+std::map<uint64_t, double> last_level_costs_by_data(const nlohmann::json& j) {
+  std::map<uint64_t, double> out;
+  if (!j.is_object() || !j.contains("last_level_by_data") || !j["last_level_by_data"].is_array()) return {};
+  for (const nlohmann::json& d : j["last_level_by_data"]) {
+    if (!d.is_object() || !d.contains("data_bytes") || !d["data_bytes"].is_number_unsigned() ||
+        !d.contains("ns_per_miss") || !d["ns_per_miss"].is_number())
+      return {};
+    const double ns = d["ns_per_miss"].get<double>();
+    if (!(ns > 0) || !std::isfinite(ns)) return {};
+    out[d["data_bytes"].get<uint64_t>()] = ns;
   }
   return out;
 }

@@ -423,12 +423,11 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
     }
     first = end;
   }
-  // What a miss costs here, chased through the simulated levels and past them at the largest volume's
-  // size (where its misses go), after the experiments so that their timings came first.
-  uint64_t data_bytes = 0;
-  for (const auto& [scene, dims] : out.scene_dims)
-    data_bytes = std::max(data_bytes, dims.voxels() * sizeof(float));
-  if (!out.partial) out.context_additions["miss_costs"] = to_json(measure_miss_costs(lru.levels, data_bytes));
+  // What a miss costs here, chased through the simulated levels and past them at each volume's size
+  // (where its misses go), after the experiments so that their timings came first.
+  std::vector<uint64_t> data_sizes;
+  for (const auto& [scene, dims] : out.scene_dims) data_sizes.push_back(dims.voxels() * sizeof(float));
+  if (!out.partial) out.context_additions["miss_costs"] = to_json(measure_miss_costs(lru.levels, data_sizes));
   if (o.analysis && !out.partial && !o.scenes.empty()) {
     SpeedVsErrorOptions se;
     se.scene = o.scenes.front();

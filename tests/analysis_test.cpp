@@ -250,3 +250,41 @@ TEST_CASE("Speed against error: full sampling is exact, the reference has no err
   // Coarser steps take fewer samples.
   CHECK(ren[0]["samples"].get<uint64_t>() > ren[1]["samples"].get<uint64_t>());
 }
+
+TEST_CASE("The calibrated model prices the last level's misses at each volume's own chased cost",
+          "[analysis]") {
+  // Half the results on a 4 MB volume whose L2 misses cost 20 ns, half on an 8 MB one at 110 ns.
+  nlohmann::json results = priced_results(4, 20, 0.8, 1);
+  const uint64_t small = uint64_t{4} << 20, large = uint64_t{8} << 20;
+  for (size_t i = 0; i < results.size(); ++i) {
+    auto& r = results[i];
+    const bool big = i % 4 >= 2;
+    r["volume_memory"] = {{"bytes", big ? large : small}, {"huge_page_bytes", nullptr}};
+    if (big)
+      r["time"]["median_s"] = r["time"]["median_s"].get<double>() +
+                              1e-9 * 90 * r["simulated"]["lru"]["L2"]["misses"].get<double>();
+  }
+  nlohmann::json costs = costs_of(4, 110);  // the largest volume's cost, as the levels give it
+  costs["last_level_by_data"] = {{{"data_bytes", small}, {"ns_per_miss", 20.0}},
+                                 {{"data_bytes", large}, {"ns_per_miss", 110.0}}};
+  const auto c = cost_model(results, costs).at("calibrated");
+  CHECK(c.at("last_level_priced_by_data") == 20);
+  CHECK(c.at("last_level_ns_per_miss_by_data_bytes").at(std::to_string(small)) == 20.0);
+  const auto& f = c.at("fits")[0];
+  CHECK(f.at("r2").get<double>() == Approx(1.0));
+  CHECK(f["layouts"]["scanline"]["ns_per_sample"].get<double>() == Approx(30).epsilon(1e-9));
+  CHECK(f["layouts"]["hilbert"]["ns_per_sample"].get<double>() == Approx(45).epsilon(1e-9));
+  // Priced at the largest volume's cost alone, the same results fit worse.
+  nlohmann::json one = costs_of(4, 110);
+  const auto g = cost_model(results, one).at("calibrated");
+  CHECK(g.at("last_level_priced_by_data") == 0);
+  CHECK(g.at("fits")[0].at("r2").get<double>() < 0.999);
+  CHECK(std::abs(g.at("fits")[0]["layouts"]["scanline"]["ns_per_sample"].get<double>() - 30) > 0.5);
+  // A result whose volume size was not chased falls back to the levels' cost; malformed sizes are ignored.
+  nlohmann::json odd = results;
+  odd[0]["volume_memory"]["bytes"] = 12345;
+  CHECK(cost_model(odd, costs).at("calibrated").at("last_level_priced_by_data") == 19);
+  nlohmann::json bad = costs;
+  bad["last_level_by_data"][0]["ns_per_miss"] = -1.0;
+  CHECK(cost_model(results, bad).at("calibrated").at("last_level_priced_by_data") == 0);
+}

@@ -2,6 +2,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <fstream>
 #include <vector>
 
@@ -111,6 +112,31 @@ TEST_CASE("Miss costs of a hierarchy, measured here, and read back from a report
   } else {
     CHECK(back.empty());
   }
+  // Past the last level at each data size given: 1 MB and 3 MB chase at 2M (4x L2), 16 MB shares the
+  // largest chase.
+  const MissCosts d = measure_miss_costs(
+      levels, {uint64_t{16} << 20, uint64_t{1} << 20, uint64_t{3} << 20, uint64_t{1} << 20}, small_chase());
+  REQUIRE(d.by_data.size() == 3);
+  CHECK(d.by_data[0].data_bytes == uint64_t{1} << 20);
+  CHECK(d.by_data[0].past.bytes == uint64_t{2} << 20);
+  CHECK(d.by_data[1].past.bytes == uint64_t{3} << 20);
+  CHECK(d.by_data[2].past.bytes == d.beyond.bytes);
+  CHECK(d.by_data[2].ns_per_miss == Approx(d.levels[1].ns_per_miss));
+  for (const DataMissCost& x : d.by_data)
+    CHECK(x.ns_per_miss == Approx(x.past.ns_per_load - d.levels[1].resident.ns_per_load));
+  const nlohmann::json dj = to_json(d);
+  REQUIRE(dj.at("last_level_by_data").size() == 3);
+  const auto by = last_level_costs_by_data(dj);
+  if (std::all_of(d.by_data.begin(), d.by_data.end(),
+                  [](const DataMissCost& x) { return x.ns_per_miss > 0; })) {
+    REQUIRE(by.size() == 3);
+    CHECK(by.at(uint64_t{3} << 20) == Approx(d.by_data[1].ns_per_miss));
+  } else {
+    CHECK(by.empty());
+  }
+  CHECK(last_level_costs_by_data(nlohmann::json::object()).empty());
+  CHECK(last_level_costs_by_data({{"last_level_by_data", {{{"data_bytes", -4}, {"ns_per_miss", 3.0}}}}})
+            .empty());
 }
 
 TEST_CASE("Miss costs: a hierarchy too large to chase says why, bad report fields read as none",

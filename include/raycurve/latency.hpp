@@ -19,6 +19,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -66,9 +67,19 @@ struct LevelMissCost {
   std::vector<std::string> flags;
 };
 
+// The last level's miss cost for data of one size: a volume that fits what lies below the last level
+// (an L3 the hierarchy leaves out, or this VM's share of it) has its misses there served faster than a
+// larger one's.
+struct DataMissCost {
+  uint64_t data_bytes = 0;  // a volume's size
+  ChaseResult past;         // the chase past the last level at that size (at least 4x the level)
+  double ns_per_miss = 0;   // its latency less the last level's own
+};
+
 struct MissCosts {
   std::vector<LevelMissCost> levels;
-  ChaseResult beyond;  // the chase past the last level
+  ChaseResult beyond;                 // the chase past the last level, at the largest data size
+  std::vector<DataMissCost> by_data;  // for each data size given, smallest first
   uint32_t line = 64;
   std::string reason;   // why nothing was chased (then levels is empty)
   bool usable() const;  // levels present and every cost positive
@@ -81,10 +92,16 @@ std::vector<uint64_t> chase_sizes(const std::vector<sim::LevelSpec>& levels, uin
 // Chases every size of chase_sizes() with the top level's line size.
 MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels, uint64_t data_bytes,
                              ChaseOptions o = {});
+// The same for the largest of `data_sizes`, and past the last level at each of them (by_data; a size
+// whose chase is the largest one's shares it).
+MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
+                             const std::vector<uint64_t>& data_sizes, ChaseOptions o = {});
 
 nlohmann::json to_json(const MissCosts& m);
 // The levels' names and costs in ns read back from to_json()'s form (a report's context.miss_costs):
 // empty when `j` is not an object of that form or any cost is not a positive number.
 std::vector<std::pair<std::string, double>> miss_costs_ns(const nlohmann::json& j);
+// The last level's cost per data size from to_json()'s by_data: empty where absent or malformed.
+std::map<uint64_t, double> last_level_costs_by_data(const nlohmann::json& j);
 
 }  // namespace raycurve

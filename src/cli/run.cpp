@@ -220,6 +220,17 @@ void print_calibrated(const nlohmann::json& c) {
       "calibrated: misses at the latencies chased here (%s), samples fitted to the rest;\n"
       "  memory share (in brackets) at most that, as if no miss overlapped another\n",
       costs.c_str());
+  if (c.contains("last_level_ns_per_miss_by_data_bytes") &&
+      !c["last_level_ns_per_miss_by_data_bytes"].empty()) {
+    std::string sizes;
+    for (const auto& [bytes, ns] : c["last_level_ns_per_miss_by_data_bytes"].items()) {
+      char text[64];
+      std::snprintf(text, sizeof text, "%s%s %.1f ns", sizes.empty() ? "" : ", ",
+                    sim::size_text(std::stoull(bytes)).c_str(), ns.get<double>());
+      sizes += text;
+    }
+    std::printf("  the last level's miss at each volume's size (chased past it there): %s\n", sizes.c_str());
+  }
   for (const auto& f : c["fits"]) {
     std::string layouts;
     for (const auto& [l, v] : f["layouts"].items()) {
