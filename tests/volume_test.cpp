@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 using namespace raycurve;
@@ -41,11 +42,17 @@ TEST_CASE("Volumes store every voxel at its layout offset in each format", "[vol
 
 namespace {
 
-size_t mapping_count() {
+// The permissions of the mapping that holds address a in /proc/self/maps ("rw-p"), empty where none does.
+std::string mapping_at(uintptr_t a) {
   std::ifstream maps("/proc/self/maps");
-  size_t n = 0;
-  for (std::string line; std::getline(maps, line);) ++n;
-  return n;
+  for (std::string line; std::getline(maps, line);) {
+    unsigned long long lo = 0, hi = 0;
+    char dash = 0;
+    std::string perms;
+    std::istringstream in(line);
+    if (in >> std::hex >> lo >> dash >> hi >> perms && lo <= a && a < hi) return perms;
+  }
+  return "";
 }
 
 }  // namespace
@@ -77,11 +84,20 @@ TEST_CASE("Voxel buffers are zeroed and aligned and large ones say what backs th
   CHECK(moved.data() == at);
   CHECK(moved[n - 1] == 2.0f);
   if (std::ifstream("/proc/self/maps")) {
-    const size_t before = mapping_count();
-    for (int k = 0; k < 8; ++k) {
+    // A guard page on each side, inaccessible; freed, the buffer and its guards are unmapped.
+    uintptr_t at_data = 0;
+    size_t bytes = 0;
+    {
       VoxelBuffer<uint8_t> b(size_t(3) << 20);
       b[b.size() - 1] = 1;
+      at_data = reinterpret_cast<uintptr_t>(b.data());
+      bytes = size_t(4) << 20;  // rounded up to whole 2 MB pages
+      CHECK(mapping_at(at_data).substr(0, 2) == "rw");
+      CHECK(mapping_at(at_data - 1) == "---p");
+      CHECK(mapping_at(at_data + bytes) == "---p");
     }
-    CHECK(mapping_count() == before);
+    CHECK(mapping_at(at_data) == "");
+    CHECK(mapping_at(at_data - 1) == "");
+    CHECK(mapping_at(at_data + bytes) == "");
   }
 }
