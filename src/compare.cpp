@@ -114,6 +114,52 @@ bool Comparison::worse() const {
                      [](const ComparisonRow& r) { return r.slower || r.misses_worse; });
 }
 
+namespace {
+
+// The context fields that say where and how the numbers were taken. A report from before the round
+// robin has no repetition_order: its repetitions were back to back.
+std::vector<ContextDifference> context_differences(const nlohmann::json& a, const nlohmann::json& b) {
+  static const std::vector<std::vector<const char*>> fields = {{"host"},
+                                                               {"cpu"},
+                                                               {"kernel"},
+                                                               {"compiler"},
+                                                               {"flags"},
+                                                               {"build_type"},
+                                                               {"raycurve_version"},
+                                                               {"git_commit"},
+                                                               {"protocol", "transparent_hugepages"},
+                                                               {"protocol", "hypervisor"},
+                                                               {"suite", "repetitions"},
+                                                               {"suite", "repetition_order"},
+                                                               {"simulated_hierarchy", "lru", "levels"}};
+  const auto text = [](const nlohmann::json& ctx, const std::vector<const char*>& path) -> std::string {
+    const nlohmann::json* v = &ctx;
+    for (const char* k : path) {
+      if (!v->is_object() || !v->contains(k)) {
+        if (std::string(path.back()) == "repetition_order" && ctx.contains("suite"))
+          return "back_to_back (not recorded)";
+        return "-";
+      }
+      v = &(*v)[k];
+    }
+    return v->is_string() ? v->get<std::string>() : v->dump();
+  };
+  std::vector<ContextDifference> out;
+  const nlohmann::json &ca = a.at("context"), &cb = b.at("context");
+  for (const auto& path : fields) {
+    std::string name;
+    for (const char* k : path) {
+      if (!name.empty()) name += '.';
+      name += k;
+    }
+    const std::string va = text(ca, path), vb = text(cb, path);
+    if (va != vb) out.push_back({name, va, vb});
+  }
+  return out;
+}
+
+}  // namespace
+
 Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, const CompareOptions& o) {
   std::map<std::string, const nlohmann::json*> in_b;
   for (const auto& r : b.at("results")) in_b[experiment_key(r)] = &r;
@@ -155,6 +201,7 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
   }
   for (const auto& [key, r] : in_b)
     if (!matched.count(key)) c.only_b.push_back(key);
+  c.context = context_differences(a, b);
   return c;
 }
 
@@ -174,7 +221,14 @@ nlohmann::json to_json(const Comparison& c) {
                     {"misses_worse", r.misses_worse},
                     {"misses_better", r.misses_better}});
   }
-  return {{"rows", rows}, {"only_a", c.only_a}, {"only_b", c.only_b}, {"worse", c.worse()}};
+  nlohmann::json context = nlohmann::json::array();
+  for (const ContextDifference& d : c.context)
+    context.push_back({{"field", d.field}, {"a", d.a}, {"b", d.b}});
+  return {{"rows", rows},
+          {"only_a", c.only_a},
+          {"only_b", c.only_b},
+          {"context_differences", context},
+          {"worse", c.worse()}};
 }
 
 nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards,

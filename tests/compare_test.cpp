@@ -75,6 +75,30 @@ TEST_CASE("Compare flags time changes beyond noise and threshold, and any miss c
   CHECK(to_json(m).at("worse") == true);
 }
 
+TEST_CASE("Compare names the machine, build and protocol fields in which two reports differ", "[compare]") {
+  nlohmann::json a = report({result("morton", 1, 1, 1, 100)}), b = a;
+  CHECK(compare_reports(a, b).context.empty());
+  a["context"]["host"] = "box-a";
+  b["context"]["host"] = "box-b";
+  a["context"]["suite"]["repetition_order"] = "round_robin";  // b's predates the field: back to back
+  b["context"]["simulated_hierarchy"] = {{"lru", {{"levels", {"L1=32K:8:64:lru"}}}}};
+  const Comparison c = compare_reports(a, b);
+  REQUIRE(c.context.size() == 3);
+  CHECK(c.context[0].field == "host");
+  CHECK(c.context[0].a == "box-a");
+  CHECK(c.context[0].b == "box-b");
+  CHECK(c.context[1].field == "suite.repetition_order");
+  CHECK(c.context[1].b == "back_to_back (not recorded)");
+  CHECK(c.context[2].field == "simulated_hierarchy.lru.levels");
+  CHECK(c.context[2].a == "-");
+  CHECK(c.context[2].b == "[\"L1=32K:8:64:lru\"]");
+  const nlohmann::json j = to_json(c);
+  REQUIRE(j.at("context_differences").size() == 3);
+  CHECK(j["context_differences"][0] == nlohmann::json({{"field", "host"}, {"a", "box-a"}, {"b", "box-b"}}));
+  // Differences in context alone are not a regression.
+  CHECK_FALSE(c.worse());
+}
+
 TEST_CASE("Reports are checked when read: each problem named with the file", "[compare]") {
   CHECK_THROWS_WITH(read_report("/nonexistent/r.json"), Catch::Contains("cannot open"));
   CHECK_THROWS_WITH(read_report(write_temp("a.json", "{not json")), Catch::Contains("not JSON"));

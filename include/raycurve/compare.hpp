@@ -35,9 +35,16 @@ struct ComparisonRow {
   bool misses_worse = false, misses_better = false;
 };
 
+// A field of the reports' contexts that differs: what was measured where, how, with what.
+struct ContextDifference {
+  std::string field;  // "host", "suite.repetition_order", "simulated_hierarchy.lru.levels", ...
+  std::string a, b;   // the values as text; "-" where a report lacks the field
+};
+
 struct Comparison {
   std::vector<ComparisonRow> rows;
   std::vector<std::string> only_a, only_b;  // unmatched experiments
+  std::vector<ContextDifference> context;   // machine, build and protocol fields that differ
   bool worse() const;                       // anything slower or with more misses
 };
 
@@ -45,6 +52,7 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
 nlohmann::json to_json(const Comparison& c);
 
 // `names` label the reports in errors (file names). Throws InputError.
-nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const std::vector<std::string>& names);
+nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards,
+                             const std::vector<std::string>& names);
 
 }  // namespace raycurve

@@ -43,17 +43,29 @@ int run_compare(const CompareArgs& a) {
   }
   std::printf("A: %s\nB: %s\nthreshold %.1f%% beyond the noise (larger relative spread of the two)\n\n",
               a.a.c_str(), a.b.c_str(), 100 * o.threshold);
+  if (!c.context.empty()) {
+    std::printf("the reports differ in how or where they were measured:\n");
+    for (const ContextDifference& d : c.context)
+      std::printf("  %-38s A %s\n  %-38s B %s\n", d.field.c_str(), d.a.c_str(), "", d.b.c_str());
+    std::printf("\n");
+  }
   std::printf("%-60s %10s %10s %8s %7s  %s\n", "experiment", "A ms", "B ms", "B/A", "noise", "misses (B/A)");
   for (const ComparisonRow& r : c.rows) {
     std::string misses;
     for (const auto& [name, ma, mb] : r.misses)
       if (name.find("@lru") != std::string::npos)
-        misses += name.substr(0, name.find('@')) + " " +
-                  (ma ? std::to_string(double(mb) / double(ma)).substr(0, 5) : std::string(mb ? "new" : "=")) +
-                  "  ";
+        misses +=
+            name.substr(0, name.find('@')) + " " +
+            (ma ? std::to_string(double(mb) / double(ma)).substr(0, 5) : std::string(mb ? "new" : "=")) +
+            "  ";
     std::printf("%-60s %10.3f %10.3f %8.3f %6.1f%%  %s%s%s\n", r.key.c_str(), 1e3 * r.time_a, 1e3 * r.time_b,
-                r.ratio, 100 * r.noise, misses.c_str(), r.slower ? " SLOWER" : r.faster ? " faster" : "",
-                r.misses_worse ? " MORE MISSES" : r.misses_better ? " fewer misses" : "");
+                r.ratio, 100 * r.noise, misses.c_str(),
+                r.slower   ? " SLOWER"
+                : r.faster ? " faster"
+                           : "",
+                r.misses_worse    ? " MORE MISSES"
+                : r.misses_better ? " fewer misses"
+                                  : "");
   }
   for (const std::string& k : c.only_a) std::printf("only in A: %s\n", k.c_str());
   for (const std::string& k : c.only_b) std::printf("only in B: %s\n", k.c_str());
@@ -85,7 +97,8 @@ int run_merge(const MergeArgs& a) {
 
 void add_compare(CLI::App& app, Action& action) {
   auto args = std::make_shared<CompareArgs>();
-  CLI::App* sub = app.add_subcommand("compare", "Compare two reports: time and miss changes beyond the noise");
+  CLI::App* sub =
+      app.add_subcommand("compare", "Compare two reports: time and miss changes beyond the noise");
   sub->footer(
       "Experiments are matched by scene, layout, voxel, filter, gradient, rays, image, step and cameras.\n"
       "A time change counts when |B/A - 1| exceeds both the threshold and the noise (the larger (max-min)/\n"
