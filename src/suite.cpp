@@ -4,6 +4,7 @@
 #include <bit>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <memory>
 
@@ -116,6 +117,32 @@ class TypedVolume final : public BoundVolume {
  private:
   Volume<float, L> vol_;
 };
+
+// Each last_level_by_data entry gains the chase taken at its size before that scene's experiments, and
+// the costs a flag for each whose latency moved by more than a quarter since.
+void mark_memory_drift(nlohmann::json& costs, const std::map<uint64_t, ChaseResult>& before) {
+  costs["flags"] = nlohmann::json::array();
+  if (!costs.contains("last_level_by_data")) return;
+  for (nlohmann::json& d : costs["last_level_by_data"]) {
+    const auto it = before.find(d["data_bytes"].get<uint64_t>());
+    if (it == before.end()) continue;
+    const ChaseResult& b = it->second;
+    d["before"] = {{"bytes", b.bytes},
+                   {"loads", b.loads},
+                   {"ns_per_load", b.ns_per_load},
+                   {"ns_min", b.ns_min},
+                   {"ns_max", b.ns_max}};
+    const double after = d["chase"]["ns_per_load"].get<double>();
+    if (b.ns_per_load > 0 && std::abs(after / b.ns_per_load - 1) > 0.25) {
+      char text[256];
+      std::snprintf(text, sizeof text,
+                    "memory_changed: past the last level at %s the chase took %.1f ns a load before that "
+                    "volume's experiments and %.1f ns after the run's",
+                    sim::size_text(b.bytes).c_str(), b.ns_per_load, after);
+      costs["flags"].push_back(text);
+    }
+  }
+}
 
 std::unique_ptr<BoundVolume> bind_volume(LayoutKind kind, const ScalarField& f) {
   return Layout::make(kind, f.dims).visit([&](const auto& l) -> std::unique_ptr<BoundVolume> {
@@ -339,6 +366,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
 
   const std::vector<Experiment> experiments = build_experiments(o);
   const bool round_robin = o.order == RepetitionOrder::round_robin;
+  std::map<uint64_t, ChaseResult> before;  // by volume size
   nlohmann::json& suite = out.context_additions["suite"];
   suite["repetition_order"] = repetition_order_name(o.order);
   if (round_robin) {
@@ -367,6 +395,14 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
     while (end < experiments.size() && experiments[end].scene == scene) ++end;
     const ScalarField field = load_scene_or_volume(scene);
     out.scene_dims[scene] = field.dims;
+    // The chase past the last level at this volume's size, before its experiments: held against the one
+    // after all of them, it tells whether the memory system changed while they ran.
+    const uint64_t data = field.dims.voxels() * sizeof(float);
+    if (!before.count(data) && !lru.levels.empty()) {
+      const uint64_t size = chase_sizes(lru.levels, data).back();
+      const uint64_t memory = sim::physical_memory_bytes();
+      if (size <= kMaxChaseBytes && (memory == 0 || size <= memory / 4)) before[data] = chase_latency(size);
+    }
     const TransferFunction tf = TransferFunction::for_scene(scene);
     std::vector<LayoutKind> layouts;
     for (size_t i = first; i < end; ++i)
@@ -427,7 +463,11 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
   // (where its misses go), after the experiments so that their timings came first.
   std::vector<uint64_t> data_sizes;
   for (const auto& [scene, dims] : out.scene_dims) data_sizes.push_back(dims.voxels() * sizeof(float));
-  if (!out.partial) out.context_additions["miss_costs"] = to_json(measure_miss_costs(lru.levels, data_sizes));
+  if (!out.partial) {
+    nlohmann::json costs = to_json(measure_miss_costs(lru.levels, data_sizes));
+    mark_memory_drift(costs, before);
+    out.context_additions["miss_costs"] = costs;
+  }
   if (o.analysis && !out.partial && !o.scenes.empty()) {
     SpeedVsErrorOptions se;
     se.scene = o.scenes.front();

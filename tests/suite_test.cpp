@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 #include "raycurve/sim/hierarchy.hpp"
@@ -80,6 +81,19 @@ TEST_CASE("A suite run measures, simulates under both policies, and stops when i
   }
   CHECK(out.results[0].at("voxel_fetches") == out.results[1].at("voxel_fetches"));
   CHECK(out.context_additions.at("simulated_hierarchy").at("lru").at("levels").size() >= 1);
+  // The chase past the last level at the volume's size, before its experiments and after the run's:
+  // flagged where the two differ by more than a quarter.
+  const auto& costs = out.context_additions.at("miss_costs");
+  REQUIRE(costs.at("flags").is_array());
+  if (costs.contains("last_level_by_data")) {
+    REQUIRE(costs["last_level_by_data"].size() == 1);
+    const auto& d = costs["last_level_by_data"][0];
+    CHECK(d.at("data_bytes") == uint64_t(128) * 128 * 128 * 4);
+    CHECK(d.at("before").at("bytes") == d.at("chase").at("bytes"));
+    const double b = d["before"]["ns_per_load"].get<double>(), a = d["chase"]["ns_per_load"].get<double>();
+    CHECK(b > 0);
+    CHECK(costs["flags"].size() == (std::abs(a / b - 1) > 0.25 ? 1u : 0u));
+  }
   std::atomic<bool> stop{true};
   const SuiteOutcome cut = run_suite(o, {{}, &stop});
   CHECK(cut.partial);

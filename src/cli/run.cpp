@@ -404,6 +404,11 @@ int run_run(const RunArgs& a) {
   print_summary(outcome.results);
   print_passes(outcome.context_additions.value("suite", nlohmann::json::object()));
   print_volume_memory(outcome.results);
+  if (const nlohmann::json* flags = json_at(outcome.context_additions, {"miss_costs", "flags"}))
+    for (const auto& f : *flags)
+      if (f.is_string())
+        std::printf("flagged: %s (times taken on either side of it differ for that reason too)\n",
+                    f.get<std::string>().c_str());
   print_analysis(outcome.cost_model, outcome.speed_vs_error);
   print_simulated(outcome.context_additions.value("simulated_hierarchy", nlohmann::json()));
   if (outcome.results.size() > 0 && outcome.results[0]["measured"].is_null())
