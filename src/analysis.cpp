@@ -229,8 +229,9 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
   nlohmann::json out = {
       {"model",
        "time_s = a[layout]*samples + sum over levels of ns_per_miss[level]*1e-9*misses[level] "
-       "(simulated lru), ns_per_miss from the pointer chases of context.miss_costs (the last level's at "
-       "the result's volume size where it was chased there), per filter"},
+       "(simulated lru), ns_per_miss from the pointer chases of context.miss_costs, per filter; "
+       "by_volume_size: the same with the last level's misses at the chase past it at each result's "
+       "volume size"},
       {"memory_share_is",
        "at most: the chases' latencies, as if no miss overlapped another (the renderer "
        "overlaps independent misses)"}};
@@ -245,80 +246,91 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
   nlohmann::json ns = nlohmann::json::object();
   for (const auto& [level, c] : costs) ns[level] = c;
   out["ns_per_miss"] = ns;
-  // The last level's misses priced by the size of the result's volume where that was chased.
+  // The last level's misses as chased past it at each result's volume size, an alternative pricing
+  // fitted beside the first where those chases were taken.
   const std::map<uint64_t, double> by_data = last_level_costs_by_data(miss_costs);
-  nlohmann::json last_by_data = nlohmann::json::object();
-  for (const auto& [bytes, c] : by_data) last_by_data[std::to_string(bytes)] = c;
-  out["last_level_ns_per_miss_by_data_bytes"] = last_by_data;
-  size_t priced_by_data = 0;
   struct Obs {
     std::string layout;
     double time, samples, memory;
   };
-  std::map<std::string, std::vector<Obs>> by_filter;
-  for (const auto& r : results) {
-    const nlohmann::json *filter = json_at(r, {"filter"}), *layout = json_at(r, {"layout"});
-    const nlohmann::json *time = json_number(r, {"time", "median_s"}), *samples = json_number(r, {"samples"});
-    if (!filter || !filter->is_string() || !layout || !layout->is_string() || !time || !samples) continue;
-    double memory = 0;
-    bool complete = true;
-    const nlohmann::json* volume = json_number(r, {"volume_memory", "bytes"});
-    const auto own =
-        volume && volume->is_number_unsigned() ? by_data.find(volume->get<uint64_t>()) : by_data.end();
-    for (size_t k = 0; k < costs.size(); ++k) {
-      const auto& [level, c] = costs[k];
-      const nlohmann::json* m = json_number(r, {"simulated", "lru", level.c_str(), "misses"});
-      if (!m) {
-        complete = false;
-        break;
+  // The fits with the last level priced at its one cost, or (by_size) at each result's volume's.
+  const auto fit = [&](bool by_size, size_t& priced_by_data) {
+    priced_by_data = 0;
+    std::map<std::string, std::vector<Obs>> by_filter;
+    for (const auto& r : results) {
+      const nlohmann::json *filter = json_at(r, {"filter"}), *layout = json_at(r, {"layout"});
+      const nlohmann::json *time = json_number(r, {"time", "median_s"}),
+                           *samples = json_number(r, {"samples"});
+      if (!filter || !filter->is_string() || !layout || !layout->is_string() || !time || !samples) continue;
+      double memory = 0;
+      bool complete = true;
+      const nlohmann::json* volume = json_number(r, {"volume_memory", "bytes"});
+      const auto own = by_size && volume && volume->is_number_unsigned()
+                           ? by_data.find(volume->get<uint64_t>())
+                           : by_data.end();
+      for (size_t k = 0; k < costs.size(); ++k) {
+        const auto& [level, c] = costs[k];
+        const nlohmann::json* m = json_number(r, {"simulated", "lru", level.c_str(), "misses"});
+        if (!m) {
+          complete = false;
+          break;
+        }
+        const bool last = k + 1 == costs.size() && own != by_data.end();
+        memory += (last ? own->second : c) * 1e-9 * m->get<double>();
       }
-      const bool last = k + 1 == costs.size() && own != by_data.end();
-      memory += (last ? own->second : c) * 1e-9 * m->get<double>();
+      if (complete && own != by_data.end()) ++priced_by_data;
+      if (complete)
+        by_filter[filter->get<std::string>()].push_back(
+            {layout->get<std::string>(), time->get<double>(), samples->get<double>(), memory});
     }
-    if (complete && own != by_data.end()) ++priced_by_data;
-    if (complete)
-      by_filter[filter->get<std::string>()].push_back(
-          {layout->get<std::string>(), time->get<double>(), samples->get<double>(), memory});
+    nlohmann::json fits = nlohmann::json::array();
+    for (const auto& [filter, obs] : by_filter) {
+      struct Sums {
+        double ss = 0, s = 0, st = 0, m = 0, t = 0, a = 0;  // S^2, S, S*(t - m), m, t; the fitted a
+      };
+      std::map<std::string, Sums> per;
+      for (const Obs& o : obs) {
+        Sums& p = per[o.layout];
+        p.ss += o.samples * o.samples;
+        p.s += o.samples;
+        p.st += o.samples * (o.time - o.memory);
+        p.m += o.memory;
+        p.t += o.time;
+      }
+      for (auto& [layout, p] : per) p.a = p.ss > 0 ? p.st / p.ss : 0.0;
+      double mean = 0, ss_tot = 0, ss_res = 0;
+      for (const Obs& o : obs) mean += o.time / double(obs.size());
+      for (const Obs& o : obs) {
+        const double pred = per[o.layout].a * o.samples + o.memory;
+        ss_res += (o.time - pred) * (o.time - pred);
+        ss_tot += (o.time - mean) * (o.time - mean);
+      }
+      nlohmann::json layouts = nlohmann::json::object(), flags = nlohmann::json::array();
+      for (const auto& [layout, p] : per) {
+        layouts[layout] = {{"ns_per_sample", p.a * 1e9},
+                           {"addressing_share", p.t > 0 ? p.a * p.s / p.t : 0.0},
+                           {"memory_share", p.t > 0 ? p.m / p.t : 0.0}};
+        if (p.a < 0)
+          flags.push_back("negative ns_per_sample of " + layout +
+                          ": its misses at the chased latencies take longer than it ran");
+      }
+      fits.push_back({{"filter", filter},
+                      {"observations", obs.size()},
+                      {"r2", ss_tot > 0 ? 1.0 - ss_res / ss_tot : 1.0},
+                      {"layouts", layouts},
+                      {"flags", flags}});
+    }
+    return fits;
+  };
+  size_t unused = 0, priced = 0;
+  out["fits"] = fit(false, unused);
+  if (!by_data.empty()) {
+    nlohmann::json last_by_data = nlohmann::json::object();
+    for (const auto& [bytes, c] : by_data) last_by_data[std::to_string(bytes)] = c;
+    out["by_volume_size"] = {{"last_level_ns_per_miss_by_data_bytes", last_by_data},
+                             {"fits", fit(true, priced)},
+                             {"priced_by_volume_size", priced}};
   }
-  nlohmann::json fits = nlohmann::json::array();
-  for (const auto& [filter, obs] : by_filter) {
-    struct Sums {
-      double ss = 0, s = 0, st = 0, m = 0, t = 0, a = 0;  // S^2, S, S*(t - m), m, t; the fitted a
-    };
-    std::map<std::string, Sums> per;
-    for (const Obs& o : obs) {
-      Sums& p = per[o.layout];
-      p.ss += o.samples * o.samples;
-      p.s += o.samples;
-      p.st += o.samples * (o.time - o.memory);
-      p.m += o.memory;
-      p.t += o.time;
-    }
-    for (auto& [layout, p] : per) p.a = p.ss > 0 ? p.st / p.ss : 0.0;
-    double mean = 0, ss_tot = 0, ss_res = 0;
-    for (const Obs& o : obs) mean += o.time / double(obs.size());
-    for (const Obs& o : obs) {
-      const double pred = per[o.layout].a * o.samples + o.memory;
-      ss_res += (o.time - pred) * (o.time - pred);
-      ss_tot += (o.time - mean) * (o.time - mean);
-    }
-    nlohmann::json layouts = nlohmann::json::object(), flags = nlohmann::json::array();
-    for (const auto& [layout, p] : per) {
-      layouts[layout] = {{"ns_per_sample", p.a * 1e9},
-                         {"addressing_share", p.t > 0 ? p.a * p.s / p.t : 0.0},
-                         {"memory_share", p.t > 0 ? p.m / p.t : 0.0}};
-      if (p.a < 0)
-        flags.push_back("negative ns_per_sample of " + layout +
-                        ": its misses at the chased latencies take longer than it ran");
-    }
-    fits.push_back({{"filter", filter},
-                    {"observations", obs.size()},
-                    {"r2", ss_tot > 0 ? 1.0 - ss_res / ss_tot : 1.0},
-                    {"layouts", layouts},
-                    {"flags", flags}});
-  }
-  out["fits"] = fits;
-  out["last_level_priced_by_data"] = priced_by_data;
   return out;
 }
 

@@ -251,7 +251,7 @@ TEST_CASE("Speed against error: full sampling is exact, the reference has no err
   CHECK(ren[0]["samples"].get<uint64_t>() > ren[1]["samples"].get<uint64_t>());
 }
 
-TEST_CASE("The calibrated model prices the last level's misses at each volume's own chased cost",
+TEST_CASE("The calibrated model also fits the last level's misses priced at each volume's own chased cost",
           "[analysis]") {
   // Half the results on a 4 MB volume whose L2 misses cost 20 ns, half on an 8 MB one at 110 ns.
   nlohmann::json results = priced_results(4, 20, 0.8, 1);
@@ -268,23 +268,24 @@ TEST_CASE("The calibrated model prices the last level's misses at each volume's 
   costs["last_level_by_data"] = {{{"data_bytes", small}, {"ns_per_miss", 20.0}},
                                  {{"data_bytes", large}, {"ns_per_miss", 110.0}}};
   const auto c = cost_model(results, costs).at("calibrated");
-  CHECK(c.at("last_level_priced_by_data") == 20);
-  CHECK(c.at("last_level_ns_per_miss_by_data_bytes").at(std::to_string(small)) == 20.0);
-  const auto& f = c.at("fits")[0];
+  const auto& b = c.at("by_volume_size");
+  CHECK(b.at("priced_by_volume_size") == 20);
+  CHECK(b.at("last_level_ns_per_miss_by_data_bytes").at(std::to_string(small)) == 20.0);
+  const auto& f = b.at("fits")[0];
   CHECK(f.at("r2").get<double>() == Approx(1.0));
   CHECK(f["layouts"]["scanline"]["ns_per_sample"].get<double>() == Approx(30).epsilon(1e-9));
   CHECK(f["layouts"]["hilbert"]["ns_per_sample"].get<double>() == Approx(45).epsilon(1e-9));
-  // Priced at the largest volume's cost alone, the same results fit worse.
-  nlohmann::json one = costs_of(4, 110);
-  const auto g = cost_model(results, one).at("calibrated");
-  CHECK(g.at("last_level_priced_by_data") == 0);
-  CHECK(g.at("fits")[0].at("r2").get<double>() < 0.999);
-  CHECK(std::abs(g.at("fits")[0]["layouts"]["scanline"]["ns_per_sample"].get<double>() - 30) > 0.5);
-  // A result whose volume size was not chased falls back to the levels' cost; malformed sizes are ignored.
+  // The main fits price every result's L2 misses at the one cost, 110 ns: these results fit them worse.
+  const auto& g = c.at("fits")[0];
+  CHECK(g.at("r2").get<double>() < 0.999);
+  CHECK(std::abs(g["layouts"]["scanline"]["ns_per_sample"].get<double>() - 30) > 0.5);
+  // Without chases by size there is no second fit; a result whose size was not chased takes the
+  // levels' cost there; malformed sizes leave the second fit out.
+  CHECK_FALSE(cost_model(results, costs_of(4, 110)).at("calibrated").contains("by_volume_size"));
   nlohmann::json odd = results;
   odd[0]["volume_memory"]["bytes"] = 12345;
-  CHECK(cost_model(odd, costs).at("calibrated").at("last_level_priced_by_data") == 19);
+  CHECK(cost_model(odd, costs).at("calibrated").at("by_volume_size").at("priced_by_volume_size") == 19);
   nlohmann::json bad = costs;
   bad["last_level_by_data"][0]["ns_per_miss"] = -1.0;
-  CHECK(cost_model(results, bad).at("calibrated").at("last_level_priced_by_data") == 0);
+  CHECK_FALSE(cost_model(results, bad).at("calibrated").contains("by_volume_size"));
 }

@@ -220,29 +220,33 @@ void print_calibrated(const nlohmann::json& c) {
       "calibrated: misses at the latencies chased here (%s), samples fitted to the rest;\n"
       "  memory share (in brackets) at most that, as if no miss overlapped another\n",
       costs.c_str());
-  if (c.contains("last_level_ns_per_miss_by_data_bytes") &&
-      !c["last_level_ns_per_miss_by_data_bytes"].empty()) {
+  const auto print_fits = [](const nlohmann::json& fits) {
+    for (const auto& f : fits) {
+      std::string layouts;
+      for (const auto& [l, v] : f["layouts"].items()) {
+        char text[96];
+        std::snprintf(text, sizeof text, " %s %d ns (%.0f%%)", l.c_str(),
+                      int(v["ns_per_sample"].get<double>()), 100 * v["memory_share"].get<double>());
+        layouts += text;
+      }
+      std::printf("  %-10s %d results, R^2 %.2f, per sample:%s\n", f["filter"].get<std::string>().c_str(),
+                  f["observations"].get<int>(), f["r2"].get<double>(), layouts.c_str());
+      for (const auto& flag : f["flags"])
+        std::printf("             flagged: %s\n", flag.get<std::string>().c_str());
+    }
+  };
+  print_fits(c["fits"]);
+  if (c.contains("by_volume_size")) {
+    const nlohmann::json& b = c["by_volume_size"];
     std::string sizes;
-    for (const auto& [bytes, ns] : c["last_level_ns_per_miss_by_data_bytes"].items()) {
+    for (const auto& [bytes, ns] : b["last_level_ns_per_miss_by_data_bytes"].items()) {
       char text[64];
       std::snprintf(text, sizeof text, "%s%s %.1f ns", sizes.empty() ? "" : ", ",
                     sim::size_text(std::stoull(bytes)).c_str(), ns.get<double>());
       sizes += text;
     }
-    std::printf("  the last level's miss at each volume's size (chased past it there): %s\n", sizes.c_str());
-  }
-  for (const auto& f : c["fits"]) {
-    std::string layouts;
-    for (const auto& [l, v] : f["layouts"].items()) {
-      char text[96];
-      std::snprintf(text, sizeof text, " %s %d ns (%.0f%%)", l.c_str(), int(v["ns_per_sample"].get<double>()),
-                    100 * v["memory_share"].get<double>());
-      layouts += text;
-    }
-    std::printf("  %-10s %d results, R^2 %.2f, per sample:%s\n", f["filter"].get<std::string>().c_str(),
-                f["observations"].get<int>(), f["r2"].get<double>(), layouts.c_str());
-    for (const auto& flag : f["flags"])
-      std::printf("             flagged: %s\n", flag.get<std::string>().c_str());
+    std::printf("  the same with the last level's misses at each volume's size (%s):\n", sizes.c_str());
+    print_fits(b["fits"]);
   }
 }
 
