@@ -411,7 +411,7 @@ int run_run(const RunArgs& a) {
   if (const nlohmann::json* flags = json_at(outcome.context_additions, {"miss_costs", "flags"}))
     for (const auto& f : *flags)
       if (f.is_string())
-        std::printf("flagged: %s (times taken on either side of it differ for that reason too)\n",
+        std::printf("flagged: %s; that volume's times may have moved with it\n",
                     f.get<std::string>().c_str());
   print_analysis(outcome.cost_model, outcome.speed_vs_error);
   print_simulated(outcome.context_additions.value("simulated_hierarchy", nlohmann::json()));
