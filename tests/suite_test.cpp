@@ -30,6 +30,16 @@ SuiteOptions one_experiment(const std::string& scene, LayoutKind layout, Filter 
   return o;
 }
 
+// The engine's straight and bent rays through one camera, trilinear, 6x6, in these layouts.
+SuiteOptions engine_straight_and_bent(std::vector<LayoutKind> layouts, int camera, int repetitions) {
+  SuiteOptions o =
+      one_experiment("engine", layouts.front(), Filter::trilinear, RayModel::straight, camera, 6);
+  o.layouts = std::move(layouts);
+  o.rays = {RayModel::straight, RayModel::bent};
+  o.repetitions = repetitions;
+  return o;
+}
+
 }  // namespace
 
 TEST_CASE("The default experiments cover the thesis's matrix, shards partition them", "[suite]") {
@@ -101,15 +111,7 @@ TEST_CASE("A suite run measures, simulates under both policies, and stops when i
 }
 
 TEST_CASE("Round robin and back to back time the same experiments with the same counts", "[suite]") {
-  SuiteOptions o;
-  o.scenes = {"engine"};
-  o.layouts = {LayoutKind::scanline, LayoutKind::hilbert};
-  o.filters = {Filter::trilinear};
-  o.rays = {RayModel::straight, RayModel::bent};
-  o.cameras = {1};
-  o.width = o.height = 6;
-  o.repetitions = 3;
-  o.analysis = false;
+  SuiteOptions o = engine_straight_and_bent({LayoutKind::scanline, LayoutKind::hilbert}, 1, 3);
   SuiteOptions sequential = o;
   sequential.order = RepetitionOrder::back_to_back;
   size_t last_done = 0, last_total = 0, calls = 0;
@@ -169,15 +171,7 @@ TEST_CASE("Round robin and back to back time the same experiments with the same 
 }
 
 TEST_CASE("An interrupted run keeps only the experiments it finished", "[suite]") {
-  SuiteOptions o;
-  o.scenes = {"engine"};
-  o.layouts = {LayoutKind::morton};
-  o.filters = {Filter::trilinear};
-  o.rays = {RayModel::straight, RayModel::bent};
-  o.cameras = {2};
-  o.width = o.height = 6;
-  o.repetitions = 2;
-  o.analysis = false;
+  SuiteOptions o = engine_straight_and_bent({LayoutKind::morton}, 2, 2);
   for (const RepetitionOrder order : {RepetitionOrder::back_to_back, RepetitionOrder::round_robin}) {
     INFO(repetition_order_name(order));
     o.order = order;
