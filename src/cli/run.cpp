@@ -466,7 +466,7 @@ void add_run(CLI::App& app, Action& action) {
   sub->add_option("--repetitions", args->repetitions, "Timed repetitions per experiment (default 3)");
   sub->add_option("--order", args->order,
                   "round-robin (default): a scene's experiments timed in turn, one repetition each per "
-                  "pass, each pass after one sequential read of its volume, so that drift slows every "
+                  "pass, each repetition after one sequential read of its volume, so that drift slows every "
                   "experiment alike; back-to-back: each experiment's repetitions in a row");
   sub->add_option("--cache", args->caches,
                   "Override a level of the discovered hierarchy: L2=512K:8:64 (repeatable)");
