@@ -138,9 +138,7 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
   return m;
 }
 
-namespace {
-
-nlohmann::json chase_json(const ChaseResult& c) {
+nlohmann::json to_json(const ChaseResult& c) {
   return {{"bytes", c.bytes},
           {"loads", c.loads},
           {"ns_per_load", c.ns_per_load},
@@ -149,14 +147,12 @@ nlohmann::json chase_json(const ChaseResult& c) {
           {"huge_page_bytes", c.huge_page_bytes >= 0 ? nlohmann::json(c.huge_page_bytes) : nlohmann::json()}};
 }
 
-}  // namespace
-
 nlohmann::json to_json(const MissCosts& m) {
   nlohmann::json levels = nlohmann::json::array();
   for (const LevelMissCost& l : m.levels)
     levels.push_back({{"level", l.level},
                       {"ns_per_miss", l.ns_per_miss},
-                      {"chase", chase_json(l.resident)},
+                      {"chase", to_json(l.resident)},
                       {"flags", l.flags}});
   nlohmann::json j = {{"method",
                        "dependent pointer chases, one load per line in a random single cycle; a level's miss "
@@ -164,11 +160,11 @@ nlohmann::json to_json(const MissCosts& m) {
                       {"line_bytes", m.line},
                       {"levels", levels},
                       {"usable", m.usable()}};
-  j["beyond"] = m.levels.empty() ? nlohmann::json(nullptr) : chase_json(m.beyond);
+  j["beyond"] = m.levels.empty() ? nlohmann::json(nullptr) : to_json(m.beyond);
   nlohmann::json by_data = nlohmann::json::array();
   for (const DataMissCost& d : m.by_data)
     by_data.push_back(
-        {{"data_bytes", d.data_bytes}, {"ns_per_miss", d.ns_per_miss}, {"chase", chase_json(d.past)}});
+        {{"data_bytes", d.data_bytes}, {"ns_per_miss", d.ns_per_miss}, {"chase", to_json(d.past)}});
   if (!m.levels.empty()) j["last_level_by_data"] = by_data;
   if (!m.reason.empty()) j["reason"] = m.reason;
   return j;

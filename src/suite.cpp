@@ -127,11 +127,7 @@ void mark_memory_drift(nlohmann::json& costs, const std::map<uint64_t, ChaseResu
     const auto it = before.find(d["data_bytes"].get<uint64_t>());
     if (it == before.end()) continue;
     const ChaseResult& b = it->second;
-    d["before"] = {{"bytes", b.bytes},
-                   {"loads", b.loads},
-                   {"ns_per_load", b.ns_per_load},
-                   {"ns_min", b.ns_min},
-                   {"ns_max", b.ns_max}};
+    d["before"] = to_json(b);
     const double after = d["chase"]["ns_per_load"].get<double>();
     if (b.ns_per_load > 0 && std::abs(after / b.ns_per_load - 1) > 0.25) {
       char text[256];

@@ -97,6 +97,7 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels, uint64_t
 MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
                              const std::vector<uint64_t>& data_sizes, ChaseOptions o = {});
 
+nlohmann::json to_json(const ChaseResult& c);  // {bytes, loads, ns_per_load, ns_min, ns_max, huge_page_bytes}
 nlohmann::json to_json(const MissCosts& m);
 // The levels' names and costs in ns read back from to_json()'s form (a report's context.miss_costs):
 // empty when `j` is not an object of that form or any cost is not a positive number.
