@@ -88,6 +88,16 @@ bool MissCosts::usable() const {
   return true;
 }
 
+bool chase_allowed(uint64_t bytes) {
+  const uint64_t memory = sim::physical_memory_bytes();
+  return bytes <= kMaxChaseBytes && (memory == 0 || bytes <= memory / 4);
+}
+
+ChaseOptions chase_options_for(const std::vector<sim::LevelSpec>& levels, ChaseOptions o) {
+  if (!levels.empty()) o.line = std::max<uint32_t>(levels[0].line, sizeof(void*));
+  return o;
+}
+
 MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels, uint64_t data_bytes, ChaseOptions o) {
   return measure_miss_costs(levels, std::vector<uint64_t>{data_bytes}, o);
 }
@@ -103,10 +113,9 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
     m.reason = "no simulated cache level";
     return m;
   }
-  o.line = std::max<uint32_t>(levels[0].line, sizeof(void*));
+  o = chase_options_for(levels, o);
   m.line = o.line;
   const std::vector<uint64_t> sizes = chase_sizes(levels, data_bytes);
-  const uint64_t memory = sim::physical_memory_bytes();
   const uint64_t largest = *std::max_element(sizes.begin(), sizes.end());
   if (largest > kMaxChaseBytes) {
     m.reason = "a chase past " + levels.back().name + " (" + sim::size_text(levels.back().size) +
@@ -114,7 +123,7 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
                sim::size_text(kMaxChaseBytes) + " a chase may take";
     return m;
   }
-  if (memory != 0 && largest > memory / 4) {
+  if (!chase_allowed(largest)) {
     m.reason = "a chase through these levels would take " + sim::size_text(largest) +
                ", more than a quarter of this machine's memory";
     return m;

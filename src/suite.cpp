@@ -396,16 +396,14 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
     const uint64_t data = field.dims.voxels() * sizeof(float);
     if (!before.count(data) && !lru.levels.empty()) {
       const uint64_t size = chase_sizes(lru.levels, data).back();
-      const uint64_t memory = sim::physical_memory_bytes();
-      if (size <= kMaxChaseBytes && (memory == 0 || size <= memory / 4)) before[data] = chase_latency(size);
+      if (chase_allowed(size)) before[data] = chase_latency(size, chase_options_for(lru.levels));
     }
     const TransferFunction tf = TransferFunction::for_scene(scene);
     std::vector<LayoutKind> layouts;
     for (size_t i = first; i < end; ++i)
       if (std::find(layouts.begin(), layouts.end(), experiments[i].layout) == layouts.end())
         layouts.push_back(experiments[i].layout);
-    const uint64_t one_volume = field.dims.voxels() * sizeof(float);
-    const bool whole_scene = round_robin && one_volume * layouts.size() <= o.round_robin_bytes;
+    const bool whole_scene = round_robin && data * layouts.size() <= o.round_robin_bytes;
     for (size_t u = first; u < end && !out.partial;) {
       size_t v = u + 1;  // this unit: experiments [u, v)
       if (round_robin)

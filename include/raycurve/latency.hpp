@@ -89,6 +89,11 @@ struct MissCosts {
 // beyond. Throws UsageError for no levels.
 std::vector<uint64_t> chase_sizes(const std::vector<sim::LevelSpec>& levels, uint64_t data_bytes);
 
+// Whether a chase of `bytes` may be taken: at most kMaxChaseBytes and a quarter of the machine's memory.
+bool chase_allowed(uint64_t bytes);
+// `o` with the line size the chases through these levels use: the top level's (at least a pointer).
+ChaseOptions chase_options_for(const std::vector<sim::LevelSpec>& levels, ChaseOptions o = {});
+
 // Chases every size of chase_sizes() with the top level's line size.
 MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels, uint64_t data_bytes,
                              ChaseOptions o = {});
