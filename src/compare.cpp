@@ -9,6 +9,7 @@
 
 #include "raycurve/analysis.hpp"
 #include "raycurve/error.hpp"
+#include "raycurve/latency.hpp"
 #include "raycurve/report.hpp"
 #include "raycurve/thesis.hpp"
 
@@ -54,6 +55,10 @@ void check_result(const nlohmann::json& r, const std::string& at) {
                                is_count(r["image"][1])))
     throw bad("image", "[width, height]");
   if (r.contains("step") && !r["step"].is_number()) throw bad("step", "a number");
+  if (r.contains("volume_memory") &&
+      !(r["volume_memory"].is_object() && r["volume_memory"].contains("bytes") &&
+        is_count(r["volume_memory"]["bytes"])))
+    throw bad("volume_memory.bytes", "a count of bytes");
   if (r.contains("cameras")) {
     if (!r["cameras"].is_array()) throw bad("cameras", "a list of camera numbers");
     for (const auto& c : r["cameras"])
@@ -68,6 +73,70 @@ void check_result(const nlohmann::json& r, const std::string& at) {
         throw bad("simulated." + policy + "." + level + ".misses", "a count (a whole number >= 0)");
     }
   }
+}
+
+// The pointer chases of a report's context.miss_costs: each size's latencies, and the size of the chase
+// past the last level taken for each volume size. Malformed entries are refused naming the field (`at`
+// names the report); a report without miss costs has none.
+struct Chases {
+  std::map<uint64_t, std::vector<double>> ns;    // chase bytes -> ns per load of each chase of that size
+  std::map<uint64_t, uint64_t> past_for_volume;  // volume bytes -> bytes of its chase past the last level
+};
+
+Chases read_chases(const nlohmann::json& context, const std::string& at) {
+  Chases c;
+  if (!context.is_object() || !context.contains("miss_costs") || context["miss_costs"].is_null()) return c;
+  const nlohmann::json& m = context["miss_costs"];
+  const std::string where = at + "context.miss_costs";
+  if (!m.is_object()) throw InputError(where + " is not an object");
+  // One chase: {bytes, ns_per_load, ...}; returns its bytes.
+  const auto chase = [&](const nlohmann::json& j, const std::string& field) -> uint64_t {
+    if (!j.is_object() || !j.contains("bytes") || !is_count(j["bytes"]) || !j.contains("ns_per_load") ||
+        !j["ns_per_load"].is_number() || !std::isfinite(j["ns_per_load"].get<double>()) ||
+        !(j["ns_per_load"].get<double>() > 0))
+      throw InputError(where + "." + field + " is not a chase ({bytes, ns_per_load > 0, ...})");
+    const uint64_t bytes = j["bytes"].get<uint64_t>();
+    c.ns[bytes].push_back(j["ns_per_load"].get<double>());
+    return bytes;
+  };
+  const auto list = [&](const char* key) -> const nlohmann::json* {
+    if (!m.contains(key)) return nullptr;
+    if (!m[key].is_array()) throw InputError(where + "." + key + " is not a list");
+    return &m[key];
+  };
+  if (const nlohmann::json* levels = list("levels"))
+    for (size_t i = 0; i < levels->size(); ++i) {
+      const nlohmann::json& l = (*levels)[i];
+      if (!l.is_object() || !l.contains("chase"))
+        throw InputError(where + ".levels[" + std::to_string(i) + "] has no chase");
+      chase(l["chase"], "levels[" + std::to_string(i) + "].chase");
+    }
+  if (m.contains("beyond") && !m["beyond"].is_null()) chase(m["beyond"], "beyond");
+  if (const nlohmann::json* by_data = list("last_level_by_data"))
+    for (size_t i = 0; i < by_data->size(); ++i) {
+      const nlohmann::json& d = (*by_data)[i];
+      const std::string field = "last_level_by_data[" + std::to_string(i) + "]";
+      if (!d.is_object() || !d.contains("data_bytes") || !is_count(d["data_bytes"]) || !d.contains("chase"))
+        throw InputError(where + "." + field + " lacks data_bytes or chase");
+      const uint64_t past = chase(d["chase"], field + ".chase");
+      if (d.contains("before")) {
+        if (chase(d["before"], field + ".before") != past)
+          throw InputError(where + "." + field + ".before is not of the chase's size");
+      }
+      c.past_for_volume[d["data_bytes"].get<uint64_t>()] = past;
+    }
+  // The chase past the last level at the largest volume is both `beyond` and that volume's: one reading.
+  for (auto& [bytes, ns] : c.ns) {
+    std::sort(ns.begin(), ns.end());
+    ns.erase(std::unique(ns.begin(), ns.end()), ns.end());
+  }
+  return c;
+}
+
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n == 0 ? 0.0 : n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
 }
 
 }  // namespace
@@ -92,6 +161,7 @@ nlohmann::json read_report(const std::string& path) {
   if (ctx.contains("suite") && ctx["suite"].is_object() && ctx["suite"].contains("shard") &&
       !ctx["suite"]["shard"].is_string())
     throw InputError(path + ": context.suite.shard is not a string");
+  read_chases(ctx, path + ": ");
   if (j.contains("thesis") && j["thesis"].is_object()) {
     const auto& t = j["thesis"];
     if (t.contains("shard") && !t["shard"].is_string())
@@ -107,6 +177,10 @@ nlohmann::json read_report(const std::string& path) {
     check_result(r, path + ": results[" + std::to_string(i) + "].");
   }
   return j;
+}
+
+bool Comparison::memory_differs() const {
+  return std::any_of(memory.begin(), memory.end(), [](const MemoryReading& m) { return m.differs; });
 }
 
 bool Comparison::worse() const {
@@ -164,6 +238,25 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
   std::map<std::string, const nlohmann::json*> in_b;
   for (const auto& r : b.at("results")) in_b[experiment_key(r)] = &r;
   Comparison c;
+  const Chases chases_a = read_chases(a.at("context"), "A: "), chases_b = read_chases(b.at("context"), "B: ");
+  std::map<uint64_t, size_t> memory_at;  // chase bytes -> index in c.memory
+  for (const auto& [bytes, ns_a] : chases_a.ns) {
+    const auto in = chases_b.ns.find(bytes);
+    if (in == chases_b.ns.end() || ns_a.empty() || in->second.empty()) continue;
+    const std::vector<double>& ns_b = in->second;
+    MemoryReading m{bytes, ns_a.front(), ns_a.back(), ns_b.front(), ns_b.back(), 1, false};
+    m.ratio = median_of(ns_b) / median_of(ns_a);
+    m.differs = m.b_min > m.a_max * (1 + kMemoryChange) || m.a_min > m.b_max * (1 + kMemoryChange);
+    memory_at[bytes] = c.memory.size();
+    c.memory.push_back(m);
+  }
+  // The chase past the last level at a result's volume size, in each report.
+  const auto volume_chase = [](const nlohmann::json& r, const Chases& ch) -> uint64_t {
+    const nlohmann::json* v = json_number(r, {"volume_memory", "bytes"});
+    if (!v) return 0;
+    const auto it = ch.past_for_volume.find(v->get<uint64_t>());
+    return it == ch.past_for_volume.end() ? 0 : it->second;
+  };
   std::set<std::string> matched;
   for (const auto& ra : a.at("results")) {
     const std::string key = experiment_key(ra);
@@ -183,6 +276,12 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
     const double limit = std::max(row.noise, o.threshold);
     row.slower = row.ratio - 1 > limit;
     row.faster = 1 - row.ratio > limit;
+    const uint64_t past = volume_chase(ra, chases_a);
+    if (past != 0 && past == volume_chase(rb, chases_b) && memory_at.count(past)) {
+      const MemoryReading& m = c.memory[memory_at[past]];
+      row.memory_ratio = m.ratio;
+      row.memory_differs = m.differs;
+    }
     for (const auto& [policy, levels] : ra["simulated"].items()) {
       if (!levels.is_object()) continue;
       for (const auto& [level, s] : levels.items()) {
@@ -219,15 +318,25 @@ nlohmann::json to_json(const Comparison& c) {
                     {"faster", r.faster},
                     {"misses", m},
                     {"misses_worse", r.misses_worse},
-                    {"misses_better", r.misses_better}});
+                    {"misses_better", r.misses_better},
+                    {"memory_ratio", r.memory_ratio > 0 ? nlohmann::json(r.memory_ratio) : nlohmann::json()},
+                    {"memory_differs", r.memory_differs}});
   }
+  nlohmann::json memory = nlohmann::json::array();
+  for (const MemoryReading& m : c.memory)
+    memory.push_back({{"bytes", m.bytes},
+                      {"a_ns_min", m.a_min},
+                      {"a_ns_max", m.a_max},
+                      {"b_ns_min", m.b_min},
+                      {"b_ns_max", m.b_max},
+                      {"ratio", m.ratio},
+                      {"differs", m.differs}});
   nlohmann::json context = nlohmann::json::array();
   for (const ContextDifference& d : c.context)
     context.push_back({{"field", d.field}, {"a", d.a}, {"b", d.b}});
-  return {{"rows", rows},
-          {"only_a", c.only_a},
-          {"only_b", c.only_b},
-          {"context_differences", context},
+  return {{"rows", rows},       {"only_a", c.only_a},
+          {"only_b", c.only_b}, {"context_differences", context},
+          {"memory", memory},   {"memory_differs", c.memory_differs()},
           {"worse", c.worse()}};
 }
 

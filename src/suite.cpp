@@ -119,7 +119,7 @@ class TypedVolume final : public BoundVolume {
 };
 
 // Each last_level_by_data entry gains the chase taken at its size before that scene's experiments, and
-// the costs a flag for each whose latency moved by more than a quarter since.
+// the costs a flag for each whose latency moved by more than kMemoryChange since.
 void mark_memory_drift(nlohmann::json& costs, const std::map<uint64_t, ChaseResult>& before) {
   costs["flags"] = nlohmann::json::array();
   if (!costs.contains("last_level_by_data")) return;
@@ -129,7 +129,7 @@ void mark_memory_drift(nlohmann::json& costs, const std::map<uint64_t, ChaseResu
     const ChaseResult& b = it->second;
     d["before"] = to_json(b);
     const double after = d["chase"]["ns_per_load"].get<double>();
-    if (b.ns_per_load > 0 && std::abs(after / b.ns_per_load - 1) > 0.25) {
+    if (b.ns_per_load > 0 && std::abs(after / b.ns_per_load - 1) > kMemoryChange) {
       char text[256];
       std::snprintf(text, sizeof text,
                     "memory_changed: past the last level at %s the chase took %.1f ns a load before that "

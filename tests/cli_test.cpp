@@ -539,9 +539,26 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
   CHECK(r.status == 3);
   CHECK(r.out.find("8 slower") != std::string::npos);
   CHECK(r.out.find("MORE MISSES") != std::string::npos);
+  CHECK(r.out.find("DIFFERS") == std::string::npos);  // the same chases in both
   r = run("compare --json " + a.string() + " " + b.string());
   CHECK(r.status == 3);
   CHECK(nlohmann::json::parse(r.out).at("worse") == true);
+  CHECK(nlohmann::json::parse(r.out).at("memory_differs") == false);
+  // B's memory four times as slow past the last level at its volume's size: the rows on that volume
+  // are marked, and the summary says how many of the slower ones it covers.
+  for (auto& d : j["context"]["miss_costs"]["last_level_by_data"])
+    for (const char* k : {"chase", "before"}) d[k]["ns_per_load"] = 4 * d[k]["ns_per_load"].get<double>();
+  j["context"]["miss_costs"]["beyond"] = j["context"]["miss_costs"]["last_level_by_data"].back()["chase"];
+  std::ofstream(b) << j.dump();
+  r = run("compare " + a.string() + " " + b.string());
+  CHECK(r.status == 3);
+  CHECK(r.out.find("DIFFERS") != std::string::npos);
+  CHECK(r.out.find("MEMORY 4.00x") != std::string::npos);
+  CHECK(r.out.find("8 of the 8 slower or faster are on volumes whose memory latency differed") !=
+        std::string::npos);
+  const auto jm = nlohmann::json::parse(run("compare --json " + a.string() + " " + b.string()).out);
+  CHECK(jm.at("memory_differs") == true);
+  CHECK(jm.at("rows").at(0).at("memory_ratio").get<double>() == Approx(4.0));
   // Bad input and usage.
   r = run("compare " + a.string() + " /nonexistent.json");
   CHECK(r.status == 1);

@@ -99,6 +99,101 @@ TEST_CASE("Compare names the machine, build and protocol fields in which two rep
   CHECK_FALSE(c.worse());
 }
 
+namespace {
+
+nlohmann::json chase(uint64_t bytes, double ns) {
+  return {{"bytes", bytes}, {"loads", 1 << 20}, {"ns_per_load", ns}, {"ns_min", ns}, {"ns_max", ns}};
+}
+
+// A context's miss costs as run writes them: two levels' chases, and past the last level at two volume
+// sizes, each before and after; the larger is also `beyond`.
+nlohmann::json miss_costs(double l1, double l2, double past_4m_before, double past_4m, double past_8m_before,
+                          double past_8m) {
+  return {{"levels",
+           {{{"level", "L1"}, {"chase", chase(24 << 10, l1)}},
+            {{"level", "L2"}, {"chase", chase(220 << 10, l2)}}}},
+          {"beyond", chase(8 << 20, past_8m)},
+          {"last_level_by_data",
+           {{{"data_bytes", 4 << 20},
+             {"chase", chase(4 << 20, past_4m)},
+             {"before", chase(4 << 20, past_4m_before)}},
+            {{"data_bytes", 8 << 20},
+             {"chase", chase(8 << 20, past_8m)},
+             {"before", chase(8 << 20, past_8m_before)}}}}};
+}
+
+nlohmann::json on_volume(nlohmann::json r, uint64_t bytes) {
+  r["volume_memory"] = {{"bytes", bytes}, {"huge_page_bytes", bytes}};
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("Compare matches the two reports' memory latencies by chase size and marks the rows they moved",
+          "[compare]") {
+  nlohmann::json a = report({on_volume(result("scanline", 1.0, 1.0, 1.0, 100), 4 << 20),
+                             on_volume(result("hilbert", 1.0, 1.0, 1.0, 100), 8 << 20),
+                             result("morton", 1.0, 1.0, 1.0, 100)});  // from before volume sizes were kept
+  nlohmann::json b = report({on_volume(result("scanline", 1.0, 1.0, 1.0, 100), 4 << 20),
+                             on_volume(result("hilbert", 1.8, 1.8, 1.8, 100), 8 << 20),
+                             result("morton", 1.0, 1.0, 1.0, 100)});
+  // A in an hour when the host's L3 held 8 MB (28 ns before, 20 after: that run moved too); B when not.
+  a["context"]["miss_costs"] = miss_costs(1.3, 4.2, 16.5, 17.4, 28.3, 20.0);
+  b["context"]["miss_costs"] = miss_costs(1.3, 4.4, 17.0, 18.0, 110.0, 130.0);
+  const Comparison c = compare_reports(a, b);
+  REQUIRE(c.memory.size() == 4);  // 24K, 220K, 4M, 8M: each size once, smallest first
+  CHECK(c.memory[0].bytes == 24 << 10);
+  CHECK(c.memory[0].ratio == Approx(1.0));
+  CHECK_FALSE(c.memory[0].differs);
+  CHECK(c.memory[1].ratio == Approx(4.4 / 4.2));
+  CHECK_FALSE(c.memory[1].differs);
+  // 4M: 16.5-17.4 against 17.0-18.0, the same memory.
+  CHECK(c.memory[2].a_min == 16.5);
+  CHECK(c.memory[2].a_max == 17.4);
+  CHECK_FALSE(c.memory[2].differs);
+  // 8M: beyond is the same reading as the volume's chase, so A has two readings, not three.
+  CHECK(c.memory[3].a_min == 20.0);
+  CHECK(c.memory[3].a_max == 28.3);
+  CHECK(c.memory[3].b_min == 110.0);
+  CHECK(c.memory[3].b_max == 130.0);
+  CHECK(c.memory[3].ratio == Approx(120.0 / 24.15));
+  CHECK(c.memory[3].differs);
+  CHECK(c.memory_differs());
+  REQUIRE(c.rows.size() == 3);
+  CHECK(c.rows[0].memory_ratio == Approx(c.memory[2].ratio));
+  CHECK_FALSE(c.rows[0].memory_differs);
+  CHECK(c.rows[1].slower);
+  CHECK(c.rows[1].memory_differs);
+  CHECK(c.rows[1].memory_ratio == Approx(c.memory[3].ratio));
+  CHECK(c.rows[2].memory_ratio == 0);  // no volume size: nothing to match
+  CHECK_FALSE(c.rows[2].memory_differs);
+  // A slower row stays slower: the memory explains it, it does not hide it.
+  CHECK(c.worse());
+  const nlohmann::json j = to_json(c);
+  CHECK(j.at("memory_differs") == true);
+  REQUIRE(j.at("memory").size() == 4);
+  CHECK(j["memory"][3].at("bytes") == 8 << 20);
+  CHECK(j["memory"][3].at("differs") == true);
+  CHECK(j["rows"][1].at("memory_differs") == true);
+  CHECK(j["rows"][2].at("memory_ratio").is_null());
+
+  // Ranges that overlap or lie within a quarter of each other do not differ; past that they do.
+  b["context"]["miss_costs"] = miss_costs(1.3, 4.2, 16.5, 17.4, 24.0, 34.0);  // 34 / 28.3 = 1.2
+  CHECK_FALSE(compare_reports(a, b).memory_differs());
+  b["context"]["miss_costs"] = miss_costs(1.3, 4.2, 16.5, 17.4, 36.0, 37.0);  // 36 / 28.3 = 1.27
+  CHECK(compare_reports(a, b).memory_differs());
+  b["context"]["miss_costs"] = miss_costs(1.0, 4.2, 16.5, 17.4, 20.0, 28.3);  // 1.3 / 1.0: faster differs too
+  CHECK(compare_reports(a, b).memory[0].differs);
+  // A size only one report chased is not compared; a report without miss costs has none.
+  b["context"]["miss_costs"]["levels"][1]["chase"]["bytes"] = 100 << 10;
+  CHECK(compare_reports(a, b).memory.size() == 3);
+  b["context"].erase("miss_costs");
+  const Comparison none = compare_reports(a, b);
+  CHECK(none.memory.empty());
+  CHECK_FALSE(none.memory_differs());
+  CHECK(none.rows[1].memory_ratio == 0);
+}
+
 TEST_CASE("Reports are checked when read: each problem named with the file", "[compare]") {
   CHECK_THROWS_WITH(read_report("/nonexistent/r.json"), Catch::Contains("cannot open"));
   CHECK_THROWS_WITH(read_report(write_temp("a.json", "{not json")), Catch::Contains("not JSON"));
@@ -123,6 +218,22 @@ TEST_CASE("Reports are checked when read: each problem named with the file", "[c
        "thesis.rows is missing"},
       {R"({"schema":"raycurve-report/1","context":{},"thesis":{"shard":0,"rows":[]},"results":[]})",
        "thesis.shard is not a string"},
+      {R"({"schema":"raycurve-report/1","context":{"miss_costs":[]},"results":[]})",
+       "context.miss_costs is not an object"},
+      {R"({"schema":"raycurve-report/1","context":{"miss_costs":{"levels":{}}},"results":[]})",
+       "context.miss_costs.levels is not a list"},
+      {R"({"schema":"raycurve-report/1","context":{"miss_costs":{"levels":[{"level":"L1"}]}},"results":[]})",
+       "context.miss_costs.levels[0] has no chase"},
+      {R"({"schema":"raycurve-report/1","context":{"miss_costs":{"levels":[{"chase":{"bytes":-1,"ns_per_load":1}}]}},"results":[]})",
+       "context.miss_costs.levels[0].chase is not a chase"},
+      {R"({"schema":"raycurve-report/1","context":{"miss_costs":{"beyond":{"bytes":64,"ns_per_load":0}}},"results":[]})",
+       "context.miss_costs.beyond is not a chase"},
+      {R"({"schema":"raycurve-report/1","context":{"miss_costs":{"last_level_by_data":[{"chase":{"bytes":64,"ns_per_load":2}}]}},"results":[]})",
+       "context.miss_costs.last_level_by_data[0] lacks data_bytes"},
+      {R"({"schema":"raycurve-report/1","context":{"miss_costs":{"last_level_by_data":[{"data_bytes":8,"chase":{"bytes":64,"ns_per_load":2},"before":{"bytes":128,"ns_per_load":2}}]}},"results":[]})",
+       "context.miss_costs.last_level_by_data[0].before is not of the chase's size"},
+      {R"({"schema":"raycurve-report/1","context":{"miss_costs":{"last_level_by_data":[{"data_bytes":8,"chase":{"bytes":64,"ns_per_load":"slow"}}]}},"results":[]})",
+       "context.miss_costs.last_level_by_data[0].chase is not a chase"},
   };
   for (const auto& b : bad) {
     INFO(b.text);
@@ -152,6 +263,8 @@ TEST_CASE("Every field that compare and merge read is checked for its type, and 
       {"/cameras", 4, "cameras is not a list"},
       {"/step", "one", "step is not a number"},
       {"/layout", 7, "layout is not a string"},
+      {"/volume_memory", 5, "volume_memory.bytes is not a count"},
+      {"/volume_memory", {{"bytes", -5}}, "volume_memory.bytes is not a count"},
   };
   for (const auto& b : bad) {
     nlohmann::json r = good;

@@ -4,7 +4,12 @@
 //   cameras, image, step). For each match: the median time's ratio B/A with its noise (the larger relative
 //   spread (max - min) / median of the two), flagged beyond the noise when |ratio - 1| exceeds both the
 //   noise and the threshold; simulated misses (deterministic, so any change is real) per level and policy.
-//   Like Google Benchmark's compare tool, but with the spread each report carries.
+//   Like Google Benchmark's compare tool, but with the spread each report carries. Also what a load cost
+//   in each report's memory: every pointer chase of context.miss_costs (the levels', the one past the
+//   last level, and past it at each volume's size before and after that volume's experiments), matched by
+//   size. A host whose share of a cache or whose memory moved between the runs (this development VM's L3
+//   share moves a chase of 8 MB from 20 to 130 ns from one hour to the next) moves the times with it:
+//   each row says whether its volume's chase differed, so a slower row is not read as a slower layout.
 // merge: the reports of the shards of one run (--shard I/N) joined into one: results (and thesis rows)
 //   concatenated in experiment order, claims and the cost model recomputed, partial when any shard was or
 //   one is missing. Shards from different schemas, sweeps or shard counts are refused.
@@ -33,6 +38,19 @@ struct ComparisonRow {
   // level@policy -> misses in A and B
   std::vector<std::tuple<std::string, uint64_t, uint64_t>> misses;
   bool misses_worse = false, misses_better = false;
+  // The chase past the last level at this experiment's volume size, B's latency over A's; 0 where either
+  // report lacks it (reports from before volume sizes were chased, or without miss costs).
+  double memory_ratio = 0;
+  bool memory_differs = false;  // that chase differed beyond kMemoryChange (latency.hpp)
+};
+
+// The chases of one size that both reports took: their latencies (ns per load, each the median of its
+// passes) over the readings of that size in each report.
+struct MemoryReading {
+  uint64_t bytes = 0;
+  double a_min = 0, a_max = 0, b_min = 0, b_max = 0;
+  double ratio = 1;      // the median of B's readings over the median of A's
+  bool differs = false;  // the two ranges lie more than kMemoryChange apart
 };
 
 // A field of the reports' contexts that differs: what was measured where, how, with what.
@@ -45,7 +63,9 @@ struct Comparison {
   std::vector<ComparisonRow> rows;
   std::vector<std::string> only_a, only_b;  // unmatched experiments
   std::vector<ContextDifference> context;   // machine, build and protocol fields that differ
+  std::vector<MemoryReading> memory;        // every chase size both took, smallest first
   bool worse() const;                       // anything slower or with more misses
+  bool memory_differs() const;              // any chase size differs
 };
 
 Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, const CompareOptions& o = {});

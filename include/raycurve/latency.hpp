@@ -33,6 +33,9 @@ inline constexpr uint64_t kMaxBeyondBytes = uint64_t{256} << 20;
 // No chase is larger: a level of a gigabyte or more (`--cache L2=1G:...`) is not chased past, since
 // building and timing a ring of 4 GB takes tens of seconds; the miss costs then say why they are missing.
 inline constexpr uint64_t kMaxChaseBytes = uint64_t{1} << 30;
+// Two chases of one size whose latencies differ by more than this fraction say that the memory behind
+// them changed: within a run (the suite's memory_changed flag) or between two reports (compare).
+inline constexpr double kMemoryChange = 0.25;
 
 // The ring order: next[i] is the line visited after line i. One cycle through all `lines` (for lines >= 2
 // never a line to itself), the same for a seed on every platform. Throws UsageError for 0 lines or more

@@ -8,7 +8,9 @@
 #include "cli.hpp"
 #include "raycurve/compare.hpp"
 #include "raycurve/error.hpp"
+#include "raycurve/latency.hpp"
 #include "raycurve/report.hpp"
+#include "raycurve/sim/spec.hpp"
 
 namespace raycurve::cli {
 
@@ -49,6 +51,31 @@ int run_compare(const CompareArgs& a) {
       std::printf("  %-38s A %s\n  %-38s B %s\n", d.field.c_str(), d.a.c_str(), "", d.b.c_str());
     std::printf("\n");
   }
+  if (!c.memory.empty()) {
+    std::printf(
+        "what one dependent load took (the pointer chases of each report's miss costs, by size;\n"
+        "a range where a report chased a size more than once):\n");
+    std::printf("  %-10s %17s %17s %7s\n", "chase", "A ns", "B ns", "B/A");
+    const auto range = [](double lo, double hi) {
+      char t[64];
+      if (hi > lo * 1.005)
+        std::snprintf(t, sizeof t, "%.1f-%.1f", lo, hi);
+      else
+        std::snprintf(t, sizeof t, "%.1f", lo);
+      return std::string(t);
+    };
+    for (const MemoryReading& m : c.memory)
+      std::printf("  %-10s %17s %17s %7.2f%s\n", sim::size_text(m.bytes).c_str(),
+                  range(m.a_min, m.a_max).c_str(), range(m.b_min, m.b_max).c_str(), m.ratio,
+                  m.differs ? "  DIFFERS" : "");
+    if (c.memory_differs())
+      std::printf(
+          "the memory behind a chase marked DIFFERS was not the same in the two runs (by more than %.0f%%):\n"
+          "the times of experiments on volumes of that size (marked MEMORY) moved with it, whatever\n"
+          "else changed.\n",
+          100 * kMemoryChange);
+    std::printf("\n");
+  }
   std::printf("%-60s %10s %10s %8s %7s  %s\n", "experiment", "A ms", "B ms", "B/A", "noise", "misses (B/A)");
   for (const ComparisonRow& r : c.rows) {
     std::string misses;
@@ -58,21 +85,30 @@ int run_compare(const CompareArgs& a) {
             name.substr(0, name.find('@')) + " " +
             (ma ? std::to_string(double(mb) / double(ma)).substr(0, 5) : std::string(mb ? "new" : "=")) +
             "  ";
-    std::printf("%-60s %10.3f %10.3f %8.3f %6.1f%%  %s%s%s\n", r.key.c_str(), 1e3 * r.time_a, 1e3 * r.time_b,
-                r.ratio, 100 * r.noise, misses.c_str(),
+    char memory[48] = "";
+    if (r.memory_differs) std::snprintf(memory, sizeof memory, " MEMORY %.2fx", r.memory_ratio);
+    std::printf("%-60s %10.3f %10.3f %8.3f %6.1f%%  %s%s%s%s\n", r.key.c_str(), 1e3 * r.time_a,
+                1e3 * r.time_b, r.ratio, 100 * r.noise, misses.c_str(),
                 r.slower   ? " SLOWER"
                 : r.faster ? " faster"
                            : "",
                 r.misses_worse    ? " MORE MISSES"
                 : r.misses_better ? " fewer misses"
-                                  : "");
+                                  : "",
+                memory);
   }
   for (const std::string& k : c.only_a) std::printf("only in A: %s\n", k.c_str());
   for (const std::string& k : c.only_b) std::printf("only in B: %s\n", k.c_str());
-  size_t slower = 0, faster = 0, worse_m = 0;
-  for (const ComparisonRow& r : c.rows) slower += r.slower, faster += r.faster, worse_m += r.misses_worse;
+  size_t slower = 0, faster = 0, worse_m = 0, moved_by_memory = 0;
+  for (const ComparisonRow& r : c.rows) {
+    slower += r.slower, faster += r.faster, worse_m += r.misses_worse;
+    moved_by_memory += (r.slower || r.faster) && r.memory_differs;
+  }
   std::printf("\n%zu matched: %zu slower, %zu faster beyond the noise, %zu with more misses\n", c.rows.size(),
               slower, faster, worse_m);
+  if (moved_by_memory)
+    std::printf("%zu of the %zu slower or faster are on volumes whose memory latency differed (MEMORY)\n",
+                moved_by_memory, slower + faster);
   return c.worse() ? 3 : 0;
 }
 
@@ -103,6 +139,10 @@ void add_compare(CLI::App& app, Action& action) {
       "Experiments are matched by scene, layout, voxel, filter, gradient, rays, image, step and cameras.\n"
       "A time change counts when |B/A - 1| exceeds both the threshold and the noise (the larger (max-min)/\n"
       "median of the two reports); simulated misses are deterministic, so they count beyond the threshold.\n"
+      "The reports' pointer chases (context.miss_costs) are matched by size: a size whose latencies lie\n"
+      "more than 25% apart DIFFERS, and the experiments on volumes of that size are marked MEMORY, since\n"
+      "their times moved with the machine's memory (a row stays slower: the mark explains, it does not\n"
+      "excuse).\n"
       "Exit status: 0 nothing worse, 3 something slower or with more misses, 1 bad report, 2 bad usage.");
   sub->add_option("A", args->a, "The baseline report")->required();
   sub->add_option("B", args->b, "The report compared with it")->required();
