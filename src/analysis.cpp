@@ -253,8 +253,10 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
     std::string layout;
     double time, samples, memory;
   };
-  // The fits with the last level priced at its one cost, or (by_size) at each result's volume's.
-  const auto fit = [&](bool by_size, size_t& priced_by_data) {
+  // The fits with the levels priced at `costs` and the last level at its one cost, or (by_size) at each
+  // result's volume's from `by_data`.
+  const auto fit = [&](const std::vector<std::pair<std::string, double>>& costs,
+                       const std::map<uint64_t, double>& by_data, bool by_size, size_t& priced_by_data) {
     priced_by_data = 0;
     std::map<std::string, std::vector<Obs>> by_filter;
     for (const auto& r : results) {
@@ -323,14 +325,36 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
     return fits;
   };
   size_t unused = 0, priced = 0;
-  out["fits"] = fit(false, unused);
+  out["fits"] = fit(costs, by_data, false, unused);
   if (!by_data.empty()) {
     nlohmann::json last_by_data = nlohmann::json::object();
     for (const auto& [bytes, c] : by_data) last_by_data[std::to_string(bytes)] = c;
     out["by_volume_size"] = {{"last_level_ns_per_miss_by_data_bytes", last_by_data},
-                             {"fits", fit(true, priced)},
+                             {"fits", fit(costs, by_data, true, priced)},
                              {"priced_by_volume_size", priced}};
   }
+  // The same misses priced at the floor of overlapped chases: the memory share as small as overlap
+  // alone can make it, so that the two fits bracket the time the misses take.
+  const std::vector<std::pair<std::string, double>> floor =
+      miss_costs_ns(miss_costs, "overlapped_ns_per_miss");
+  nlohmann::json overlapped = {
+      {"memory_share_is",
+       "at least, but for prefetching: each miss at the floor of independent chases, as many in flight as "
+       "helped"}};
+  if (floor.empty()) {
+    overlapped["reason"] = miss_costs.is_object() && miss_costs.contains("levels") &&
+                                   miss_costs["levels"].is_array() && !miss_costs["levels"].empty() &&
+                                   miss_costs["levels"][0].is_object() &&
+                                   !miss_costs["levels"][0].contains("overlapped_ns_per_miss")
+                               ? "no overlapped chases in the report (made before they were taken)"
+                               : "the overlapped miss costs are not all positive numbers";
+  } else {
+    nlohmann::json fns = nlohmann::json::object();
+    for (const auto& [level, c] : floor) fns[level] = c;
+    overlapped["ns_per_miss"] = fns;
+    overlapped["fits"] = fit(floor, {}, false, unused);
+  }
+  out["overlapped"] = overlapped;
   return out;
 }
 

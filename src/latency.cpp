@@ -12,14 +12,24 @@
 
 namespace raycurve {
 
-std::vector<uint32_t> chase_cycle(uint64_t lines, uint64_t seed) {
+namespace {
+
+// The lines in the order the cycle visits them (Sattolo's shuffle: every permutation it makes is one
+// cycle through all the lines).
+std::vector<uint32_t> cycle_order(uint64_t lines, uint64_t seed) {
   if (lines == 0 || lines > (uint64_t{1} << 32))
     throw UsageError("a pointer chase needs 1 to 2^32 lines, not " + std::to_string(lines));
-  // Sattolo's shuffle: every permutation it makes is one cycle through all the lines.
   std::vector<uint32_t> order(lines);
   for (uint64_t i = 0; i < lines; ++i) order[i] = uint32_t(i);
   SplitMix64 rng(seed);
   for (uint64_t i = lines - 1; i > 0; --i) std::swap(order[i], order[rng.below(i)]);
+  return order;
+}
+
+}  // namespace
+
+std::vector<uint32_t> chase_cycle(uint64_t lines, uint64_t seed) {
+  const std::vector<uint32_t> order = cycle_order(lines, seed);
   std::vector<uint32_t> next(lines);
   for (uint64_t k = 0; k < lines; ++k) next[order[k]] = order[(k + 1) % lines];
   return next;
@@ -31,6 +41,39 @@ std::vector<uint32_t> chase_cycle(uint64_t lines, uint64_t seed) {
   return p;
 }
 
+namespace {
+
+template <int K>
+[[gnu::noinline]] void follow_chains(void** chains, uint64_t steps) {
+  void* p[K];
+  std::copy(chains, chains + K, p);
+  for (uint64_t i = 0; i < steps; ++i)
+    for (int c = 0; c < K; ++c) p[c] = *static_cast<void**>(p[c]);
+  std::copy(p, p + K, chains);
+}
+
+}  // namespace
+
+void follow_pointers_overlapped(void** chains, int k, uint64_t steps) {
+  static_assert(kMaxChains == 64);
+  switch (k) {
+    case 2:
+      return follow_chains<2>(chains, steps);
+    case 4:
+      return follow_chains<4>(chains, steps);
+    case 8:
+      return follow_chains<8>(chains, steps);
+    case 16:
+      return follow_chains<16>(chains, steps);
+    case 32:
+      return follow_chains<32>(chains, steps);
+    case 64:
+      return follow_chains<64>(chains, steps);
+    default:
+      throw UsageError("an overlapped chase takes 2, 4, ... 64 chains, not " + std::to_string(k));
+  }
+}
+
 ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o) {
   if (o.line < sizeof(void*) || !std::has_single_bit(o.line))
     throw UsageError("a pointer chase needs a line size that is a power of two from 8, not " +
@@ -39,14 +82,15 @@ ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o) {
   if (lines < 2)
     throw UsageError("a pointer chase over " + std::to_string(bytes) + " bytes has fewer than two lines of " +
                      std::to_string(o.line));
-  const std::vector<uint32_t> next = chase_cycle(lines, o.seed);
+  const std::vector<uint32_t> order = cycle_order(lines, o.seed);
   const uint64_t size = lines * o.line;
   // Allocated as volumes are (64-byte aligned, 2 MB pages advised from 2 MB up), so that the chase
   // past the caches meets the TLB as the renderer's misses do.
   VoxelBuffer<uint8_t> buffer(size);
   char* base = reinterpret_cast<char*>(buffer.data());
-  for (uint64_t i = 0; i < lines; ++i)
-    *reinterpret_cast<void**>(base + i * o.line) = base + uint64_t(next[i]) * o.line;
+  for (uint64_t k = 0; k < lines; ++k)
+    *reinterpret_cast<void**>(base + uint64_t(order[k]) * o.line) =
+        base + uint64_t(order[(k + 1) % lines]) * o.line;
   ChaseResult r;
   r.bytes = size;
   // Every line at least twice where that is cheap; a ring far past the caches needs no full lap.
@@ -64,6 +108,30 @@ ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o) {
   r.ns_per_load = median(ns);
   r.ns_min = *std::min_element(ns.begin(), ns.end());
   r.ns_max = *std::max_element(ns.begin(), ns.end());
+  // The overlapped readings: k chains starting spread evenly along the cycle, so that each has lines / k
+  // lines of its own before it reaches where the next began; as many loads in all as one dependent pass.
+  for (int k = 2; k <= kMaxChains && uint64_t(k) * 4 <= lines; k *= 2) {
+    void* chains[kMaxChains];
+    for (int c = 0; c < k; ++c)
+      chains[c] = base + uint64_t(order[uint64_t(c) * lines / uint64_t(k)]) * o.line;
+    const uint64_t steps = std::max<uint64_t>(1, r.loads / uint64_t(k));
+    std::vector<double> passes;
+    for (int rep = 0; rep < 3; ++rep) {
+      const auto t0 = std::chrono::steady_clock::now();
+      follow_pointers_overlapped(chains, k, steps);
+      passes.push_back(
+          std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() /
+          double(steps * uint64_t(k)));
+    }
+    for (int c = 0; c < k; ++c)
+      if (chains[c] < base || chains[c] >= base + size) throw InputError("a pointer chase left its ring");
+    const double ns_k = median(passes);
+    const double before = r.overlap.empty() ? r.ns_per_load : r.overlap.back().second;
+    r.overlap.emplace_back(k, ns_k);
+    if (r.overlapped_chains == 0 || ns_k < r.overlapped_ns_per_load)
+      r.overlapped_ns_per_load = ns_k, r.overlapped_chains = k;
+    if (ns_k > 0.9 * before) break;  // doubling the chains gained under a tenth: the floor
+  }
   r.huge_page_bytes = buffer.huge_page_bytes();
   return r;
 }
@@ -131,29 +199,42 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
   std::vector<ChaseResult> chases;
   for (uint64_t s : sizes) chases.push_back(chase_latency(s, o));
   for (size_t i = 0; i < levels.size(); ++i) {
-    LevelMissCost c{levels[i].name, chases[i], chases[i + 1].ns_per_load - chases[i].ns_per_load, {}};
+    LevelMissCost c{levels[i].name,
+                    chases[i],
+                    chases[i + 1].ns_per_load - chases[i].ns_per_load,
+                    chases[i + 1].overlapped_ns_per_load - chases[i].overlapped_ns_per_load,
+                    {}};
     if (!(c.ns_per_miss > 0))
       c.flags.push_back("not_positive: the chase past " + levels[i].name +
                         " was no slower than the one it holds");
     m.levels.push_back(c);
   }
   m.beyond = chases.back();
-  const double last = chases[levels.size() - 1].ns_per_load;
+  const ChaseResult& last = chases[levels.size() - 1];
   for (uint64_t d : data) {
     const uint64_t size = chase_sizes(levels, d).back();
     const ChaseResult past = size == m.beyond.bytes ? m.beyond : chase_latency(size, o);
-    m.by_data.push_back({d, past, past.ns_per_load - last});
+    m.by_data.push_back({d, past, past.ns_per_load - last.ns_per_load,
+                         past.overlapped_ns_per_load - last.overlapped_ns_per_load});
   }
   return m;
 }
 
 nlohmann::json to_json(const ChaseResult& c) {
+  nlohmann::json overlapped;  // null: not taken
+  if (c.overlapped_chains > 0) {
+    nlohmann::json by = nlohmann::json::array();
+    for (const auto& [k, ns] : c.overlap) by.push_back({{"chains", k}, {"ns_per_load", ns}});
+    overlapped = {
+        {"ns_per_load", c.overlapped_ns_per_load}, {"chains", c.overlapped_chains}, {"by_chains", by}};
+  }
   return {{"bytes", c.bytes},
           {"loads", c.loads},
           {"ns_per_load", c.ns_per_load},
           {"ns_min", c.ns_min},
           {"ns_max", c.ns_max},
-          {"huge_page_bytes", c.huge_page_bytes >= 0 ? nlohmann::json(c.huge_page_bytes) : nlohmann::json()}};
+          {"huge_page_bytes", c.huge_page_bytes >= 0 ? nlohmann::json(c.huge_page_bytes) : nlohmann::json()},
+          {"overlapped", overlapped}};
 }
 
 nlohmann::json to_json(const MissCosts& m) {
@@ -161,46 +242,52 @@ nlohmann::json to_json(const MissCosts& m) {
   for (const LevelMissCost& l : m.levels)
     levels.push_back({{"level", l.level},
                       {"ns_per_miss", l.ns_per_miss},
+                      {"overlapped_ns_per_miss", l.overlapped_ns_per_miss},
                       {"chase", to_json(l.resident)},
                       {"flags", l.flags}});
-  nlohmann::json j = {{"method",
-                       "dependent pointer chases, one load per line in a random single cycle; a level's miss "
-                       "costs the next chase's latency less its own"},
-                      {"line_bytes", m.line},
-                      {"levels", levels},
-                      {"usable", m.usable()}};
+  nlohmann::json j = {
+      {"method",
+       "dependent pointer chases, one load per line in a random single cycle; a level's miss "
+       "costs the next chase's latency less its own; overlapped: the same cycle chased as 2, 4, ... "
+       "independent chains at once until doubling them gains under a tenth: the lowest time "
+       "per load (the floor that overlapping misses reach), and a miss's cost from those"},
+      {"line_bytes", m.line},
+      {"levels", levels},
+      {"usable", m.usable()}};
   j["beyond"] = m.levels.empty() ? nlohmann::json(nullptr) : to_json(m.beyond);
   nlohmann::json by_data = nlohmann::json::array();
   for (const DataMissCost& d : m.by_data)
-    by_data.push_back(
-        {{"data_bytes", d.data_bytes}, {"ns_per_miss", d.ns_per_miss}, {"chase", to_json(d.past)}});
+    by_data.push_back({{"data_bytes", d.data_bytes},
+                       {"ns_per_miss", d.ns_per_miss},
+                       {"overlapped_ns_per_miss", d.overlapped_ns_per_miss},
+                       {"chase", to_json(d.past)}});
   if (!m.levels.empty()) j["last_level_by_data"] = by_data;
   if (!m.reason.empty()) j["reason"] = m.reason;
   return j;
 }
 
-std::vector<std::pair<std::string, double>> miss_costs_ns(const nlohmann::json& j) {
+std::vector<std::pair<std::string, double>> miss_costs_ns(const nlohmann::json& j, const char* field) {
   std::vector<std::pair<std::string, double>> out;
   if (!j.is_object() || !j.contains("levels") || !j["levels"].is_array() || j["levels"].empty()) return {};
   for (const nlohmann::json& l : j["levels"]) {
-    if (!l.is_object() || !l.contains("level") || !l["level"].is_string() || !l.contains("ns_per_miss") ||
-        !l["ns_per_miss"].is_number())
+    if (!l.is_object() || !l.contains("level") || !l["level"].is_string() || !l.contains(field) ||
+        !l[field].is_number())
       return {};
-    const double ns = l["ns_per_miss"].get<double>();
+    const double ns = l[field].get<double>();
     if (!(ns > 0) || !std::isfinite(ns)) return {};
     out.emplace_back(l["level"].get<std::string>(), ns);
   }
   return out;
 }
 
-std::map<uint64_t, double> last_level_costs_by_data(const nlohmann::json& j) {
+std::map<uint64_t, double> last_level_costs_by_data(const nlohmann::json& j, const char* field) {
   std::map<uint64_t, double> out;
   if (!j.is_object() || !j.contains("last_level_by_data") || !j["last_level_by_data"].is_array()) return {};
   for (const nlohmann::json& d : j["last_level_by_data"]) {
     if (!d.is_object() || !d.contains("data_bytes") || !d["data_bytes"].is_number_unsigned() ||
-        !d.contains("ns_per_miss") || !d["ns_per_miss"].is_number())
+        !d.contains(field) || !d[field].is_number())
       return {};
-    const double ns = d["ns_per_miss"].get<double>();
+    const double ns = d[field].get<double>();
     if (!(ns > 0) || !std::isfinite(ns)) return {};
     out[d["data_bytes"].get<uint64_t>()] = ns;
   }

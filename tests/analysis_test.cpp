@@ -289,3 +289,30 @@ TEST_CASE("The calibrated model also fits the last level's misses priced at each
   bad["last_level_by_data"][0]["ns_per_miss"] = -1.0;
   CHECK_FALSE(cost_model(results, bad).at("calibrated").contains("by_volume_size"));
 }
+
+TEST_CASE("The calibrated model also prices the misses at the overlapped chases' floors", "[analysis]") {
+  // The times made with 4 and 90 ns a miss; the floors a tenth of that.
+  const nlohmann::json results = priced_results(4, 90, 0, 1);
+  nlohmann::json costs = costs_of(4, 90);
+  costs["levels"][0]["overlapped_ns_per_miss"] = 0.4;
+  costs["levels"][1]["overlapped_ns_per_miss"] = 9.0;
+  const auto c = cost_model(results, costs).at("calibrated");
+  const auto& o = c.at("overlapped");
+  CHECK(o.at("ns_per_miss").at("L1") == 0.4);
+  CHECK(o.at("ns_per_miss").at("L2") == 9.0);
+  CHECK_THAT(o.at("memory_share_is").get<std::string>(), Catch::Contains("at least"));
+  REQUIRE(o.at("fits").size() == 1);
+  const auto &lo = o["fits"][0]["layouts"]["hilbert"], &hi = c["fits"][0]["layouts"]["hilbert"];
+  // The same misses at a tenth of the price: a tenth of the memory share, and the samples take the rest.
+  CHECK(lo["memory_share"].get<double>() == Approx(hi["memory_share"].get<double>() / 10));
+  CHECK(lo["ns_per_sample"].get<double>() > hi["ns_per_sample"].get<double>());
+  // Times made at the dependent costs fit worse at the floors.
+  CHECK(o["fits"][0]["r2"].get<double>() < c["fits"][0]["r2"].get<double>());
+  // A report from before the overlapped chases, or a floor that is not positive: no such fits, and why.
+  CHECK_THAT(cost_model(results, costs_of(4, 90))["calibrated"]["overlapped"].at("reason").get<std::string>(),
+             Catch::Contains("before they were taken"));
+  costs["levels"][1]["overlapped_ns_per_miss"] = -0.1;
+  const auto bad = cost_model(results, costs)["calibrated"]["overlapped"];
+  CHECK_THAT(bad.at("reason").get<std::string>(), Catch::Contains("not all positive"));
+  CHECK_FALSE(bad.contains("fits"));
+}

@@ -830,7 +830,12 @@ TEST_CASE("probe reports caches, counters with their reason, software counters a
         costs.at("levels")[0].at("chase").at("ns_per_load").get<double>());
   const std::string text = run("probe").out;
   CHECK(text.find("hardware counters:") != std::string::npos);
-  CHECK(text.find("load latency (dependent pointer chases") != std::string::npos);
+  CHECK(text.find("load latency (pointer chases over") != std::string::npos);
+  // Past the last level, the overlapped floor with its chains, in the JSON and in the text.
+  const auto& floor = costs.at("beyond").at("overlapped");
+  CHECK(floor.at("chains").get<int>() >= 2);
+  CHECK(floor.at("ns_per_load").get<double>() < costs.at("beyond").at("ns_per_load").get<double>());
+  CHECK(text.find(" chains)") != std::string::npos);
 }
 
 TEST_CASE("Every event of every PMU table encodes with Debian's libpfm4 (PMU forced)", "[cli][probe]") {

@@ -66,6 +66,54 @@ TEST_CASE("A chase times whole lines and refuses what it cannot chase", "[latenc
   CHECK_THROWS_AS(chase_latency(100, small_chase()), UsageError);  // one line of 64
 }
 
+TEST_CASE("A chase is also taken as independent chains at once until more stop helping", "[latency]") {
+  const ChaseResult r = chase_latency(uint64_t{4} << 20, small_chase());
+  REQUIRE(!r.overlap.empty());
+  // 2, 4, 8 ... chains; each reading but the last gained more than a tenth on the one before (the first
+  // on the dependent chase), the last did not or reached the most chains.
+  double before = r.ns_per_load;
+  for (size_t i = 0; i < r.overlap.size(); ++i) {
+    INFO("reading " << i);
+    CHECK(r.overlap[i].first == 2 << i);
+    CHECK(r.overlap[i].second > 0);
+    if (i + 1 < r.overlap.size()) CHECK(r.overlap[i].second <= 0.9 * before);
+    before = r.overlap[i].second;
+  }
+  CHECK((r.overlap.back().first == kMaxChains || r.overlap.back().second > 0.9 * r.overlap.end()[-2].second));
+  // The floor is the lowest reading, with its chains.
+  const auto lowest = std::min_element(r.overlap.begin(), r.overlap.end(),
+                                       [](const auto& a, const auto& b) { return a.second < b.second; });
+  CHECK(r.overlapped_ns_per_load == lowest->second);
+  CHECK(r.overlapped_chains == lowest->first);
+  // Loads that do not wait on each other go faster than loads that do, past the caches of any core
+  // that runs ahead of a miss.
+  CHECK(r.overlapped_ns_per_load < r.ns_per_load);
+  const nlohmann::json j = to_json(r);
+  CHECK(j.at("overlapped").at("chains") == r.overlapped_chains);
+  CHECK(j["overlapped"].at("by_chains").size() == r.overlap.size());
+  // A ring too small for two chains of four lines each: no overlapped reading.
+  const ChaseResult tiny = chase_latency(7 * 64, small_chase());
+  CHECK(tiny.overlap.empty());
+  CHECK(tiny.overlapped_chains == 0);
+  CHECK(to_json(tiny).at("overlapped").is_null());
+}
+
+TEST_CASE("Overlapped chains each follow their own part of one ring", "[latency]") {
+  // A ring of 64 slots, each pointing at the next: k chains started k * 8 apart end `steps` further on.
+  std::vector<void*> ring(64);
+  for (size_t i = 0; i < ring.size(); ++i) ring[i] = &ring[(i + 1) % ring.size()];
+  for (int k : {2, 4, 8}) {
+    INFO(k << " chains");
+    std::vector<void*> chains(static_cast<size_t>(k));
+    for (int c = 0; c < k; ++c) chains[size_t(c)] = &ring[size_t(c * 8)];
+    follow_pointers_overlapped(chains.data(), k, 5);
+    for (int c = 0; c < k; ++c) CHECK(chains[size_t(c)] == &ring[size_t(c * 8 + 5)]);
+  }
+  void* one[1] = {&ring[0]};
+  CHECK_THROWS_AS(follow_pointers_overlapped(one, 3, 1), UsageError);
+  CHECK_THROWS_AS(follow_pointers_overlapped(one, 128, 1), UsageError);
+}
+
 TEST_CASE("Chase sizes: inside each level, then past the last at the data's size", "[latency]") {
   const std::vector<sim::LevelSpec> two = {sim::parse_level_spec("L1=48K:12:64"),
                                            sim::parse_level_spec("L2=1M:8:64")};
@@ -95,6 +143,11 @@ TEST_CASE("Miss costs of a hierarchy, measured here, and read back from a report
   CHECK(m.levels[0].ns_per_miss ==
         Approx(m.levels[1].resident.ns_per_load - m.levels[0].resident.ns_per_load));
   CHECK(m.levels[1].ns_per_miss == Approx(m.beyond.ns_per_load - m.levels[1].resident.ns_per_load));
+  // The same from the overlapped floors.
+  CHECK(m.levels[0].overlapped_ns_per_miss ==
+        Approx(m.levels[1].resident.overlapped_ns_per_load - m.levels[0].resident.overlapped_ns_per_load));
+  CHECK(m.levels[1].overlapped_ns_per_miss ==
+        Approx(m.beyond.overlapped_ns_per_load - m.levels[1].resident.overlapped_ns_per_load));
   for (const LevelMissCost& l : m.levels) CHECK(l.flags.empty() == (l.ns_per_miss > 0));
   CHECK(m.usable() == (m.levels[0].ns_per_miss > 0 && m.levels[1].ns_per_miss > 0));
   // 16 MB of random lines is slower to chase than 16K on any machine: the costs add up to that.
@@ -112,6 +165,13 @@ TEST_CASE("Miss costs of a hierarchy, measured here, and read back from a report
   } else {
     CHECK(back.empty());
   }
+  const auto floors = miss_costs_ns(j, "overlapped_ns_per_miss");
+  if (m.levels[0].overlapped_ns_per_miss > 0 && m.levels[1].overlapped_ns_per_miss > 0) {
+    REQUIRE(floors.size() == 2);
+    CHECK(floors[1].second == Approx(m.levels[1].overlapped_ns_per_miss));
+  } else {
+    CHECK(floors.empty());
+  }
   // Past the last level at each data size given: 1 MB and 3 MB chase at 2M (4x L2), 16 MB shares the
   // largest chase.
   const MissCosts d = measure_miss_costs(
@@ -122,8 +182,11 @@ TEST_CASE("Miss costs of a hierarchy, measured here, and read back from a report
   CHECK(d.by_data[1].past.bytes == uint64_t{3} << 20);
   CHECK(d.by_data[2].past.bytes == d.beyond.bytes);
   CHECK(d.by_data[2].ns_per_miss == Approx(d.levels[1].ns_per_miss));
-  for (const DataMissCost& x : d.by_data)
+  for (const DataMissCost& x : d.by_data) {
     CHECK(x.ns_per_miss == Approx(x.past.ns_per_load - d.levels[1].resident.ns_per_load));
+    CHECK(x.overlapped_ns_per_miss ==
+          Approx(x.past.overlapped_ns_per_load - d.levels[1].resident.overlapped_ns_per_load));
+  }
   const nlohmann::json dj = to_json(d);
   REQUIRE(dj.at("last_level_by_data").size() == 3);
   const auto by = last_level_costs_by_data(dj);

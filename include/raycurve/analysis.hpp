@@ -19,7 +19,9 @@
 //   calibrated: the misses priced instead at what pointer chases measured on this machine (latency.hpp:
 //   each level's miss at the next level's load latency less its own), and only each layout's cost of a
 //   sample fitted, to the time that remains (a closed form per layout). Its memory share is an upper
-//   bound, since the chases' loads wait on each other and the renderer's need not.
+//   bound, since the chases' loads wait on each other and the renderer's need not; `overlapped` fits
+//   the same with each miss at the floor of the overlapped chases (latency.hpp), the share as small as
+//   overlap alone makes it, so that the two bracket the misses' part of the time.
 #pragma once
 
 #include <string>

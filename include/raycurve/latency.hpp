@@ -14,8 +14,14 @@
 //
 // These are latencies of loads that wait on each other. A renderer overlaps independent misses, so the
 // time its misses take is at most (misses x cost); analysis.hpp's calibrated cost model uses them as such.
-// A cost that is not positive (a level no slower than the one above, which happens when the topology is
-// wrong or the machine was busy) is flagged and makes that model refuse to price the misses.
+// Each chase is therefore also taken as independent chains at once, 2, 4, 8 ... up to kMaxChains
+// (starting at points spread evenly along the same cycle, so that no two meet within a pass), until
+// doubling them gains under a tenth: the time per load with that many misses in flight, whose lowest is
+// the floor that overlap reaches on this machine (`overlapped`; on the development VM of
+// reports/published/ 8 chains gave 1/8 of the dependent latency and the floor came at 32-64, 5.6 ns a
+// load from DRAM against 170 dependent). A miss costs a renderer at least about that floor (less only
+// where the prefetchers bring lines faster than random misses arrive) and at most the dependent
+// latency; the two readings bracket it.
 #pragma once
 
 #include <cstdint>
@@ -45,6 +51,11 @@ std::vector<uint32_t> chase_cycle(uint64_t lines, uint64_t seed);
 // Follows a ring of pointers `steps` times from `start` (each slot holds the address of the next) and
 // returns where it stopped, so that the loads cannot be optimised away.
 void* follow_pointers(void* start, uint64_t steps);
+// The most independent chains an overlapped reading chases at once.
+inline constexpr int kMaxChains = 64;
+// Follows `k` chains at once (a power of two from 2 to kMaxChains), `steps` loads each, from chains[i];
+// leaves where each stopped in chains[i]. Throws UsageError for another k.
+void follow_pointers_overlapped(void** chains, int k, uint64_t steps);
 
 struct ChaseOptions {
   uint32_t line = 64;            // bytes between the ring's pointers
@@ -57,6 +68,12 @@ struct ChaseResult {
   uint64_t bytes = 0, loads = 0;                   // the buffer, and the loads of one timed pass
   double ns_per_load = 0, ns_min = 0, ns_max = 0;  // median, fastest and slowest pass
   int64_t huge_page_bytes = -1;                    // of the buffer on 2 MB pages; -1 unknown
+  // Per load with k chains in flight (median of 3 passes each), for k = 2, 4, ... until doubling gains
+  // under a tenth, and the lowest of them with its k: the floor. 0 where the ring is too small (under 8
+  // lines).
+  std::vector<std::pair<int, double>> overlap;
+  double overlapped_ns_per_load = 0;
+  int overlapped_chains = 0;
 };
 
 // One chase over `bytes` (rounded down to whole lines). Throws UsageError for a line size that is not a
@@ -64,9 +81,10 @@ struct ChaseResult {
 ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o = {});
 
 struct LevelMissCost {
-  std::string level;       // the simulated level's name
-  ChaseResult resident;    // the chase the level holds
-  double ns_per_miss = 0;  // the next chase's latency less this one's
+  std::string level;                  // the simulated level's name
+  ChaseResult resident;               // the chase the level holds
+  double ns_per_miss = 0;             // the next chase's latency less this one's
+  double overlapped_ns_per_miss = 0;  // the same from the overlapped chases
   std::vector<std::string> flags;
 };
 
@@ -74,9 +92,10 @@ struct LevelMissCost {
 // (an L3 the hierarchy leaves out, or this VM's share of it) has its misses there served faster than a
 // larger one's.
 struct DataMissCost {
-  uint64_t data_bytes = 0;  // a volume's size
-  ChaseResult past;         // the chase past the last level at that size (at least 4x the level)
-  double ns_per_miss = 0;   // its latency less the last level's own
+  uint64_t data_bytes = 0;            // a volume's size
+  ChaseResult past;                   // the chase past the last level at that size (at least 4x the level)
+  double ns_per_miss = 0;             // its latency less the last level's own
+  double overlapped_ns_per_miss = 0;  // the same from the overlapped chases
 };
 
 struct MissCosts {
@@ -105,12 +124,18 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels, uint64_t
 MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
                              const std::vector<uint64_t>& data_sizes, ChaseOptions o = {});
 
-nlohmann::json to_json(const ChaseResult& c);  // {bytes, loads, ns_per_load, ns_min, ns_max, huge_page_bytes}
+// {bytes, loads, ns_per_load, ns_min, ns_max, huge_page_bytes,
+//  overlapped: {ns_per_load, chains, by_chains: [{chains, ns_per_load}]} or null}
+nlohmann::json to_json(const ChaseResult& c);
+// Each level and data size with ns_per_miss and overlapped_ns_per_miss.
 nlohmann::json to_json(const MissCosts& m);
 // The levels' names and costs in ns read back from to_json()'s form (a report's context.miss_costs):
-// empty when `j` is not an object of that form or any cost is not a positive number.
-std::vector<std::pair<std::string, double>> miss_costs_ns(const nlohmann::json& j);
+// empty when `j` is not an object of that form or any cost is not a positive number. `field` picks the
+// dependent costs (ns_per_miss) or the overlapped ones (overlapped_ns_per_miss).
+std::vector<std::pair<std::string, double>> miss_costs_ns(const nlohmann::json& j,
+                                                          const char* field = "ns_per_miss");
 // The last level's cost per data size from to_json()'s by_data: empty where absent or malformed.
-std::map<uint64_t, double> last_level_costs_by_data(const nlohmann::json& j);
+std::map<uint64_t, double> last_level_costs_by_data(const nlohmann::json& j,
+                                                    const char* field = "ns_per_miss");
 
 }  // namespace raycurve

@@ -100,21 +100,23 @@ int run_probe(const ProbeArgs& a) {
     std::printf("load latency: not measured (%s)\n", costs.reason.c_str());
   } else {
     std::printf(
-        "load latency (dependent pointer chases over %u-byte lines; a miss costs the next chase "
-        "less its own):\n",
+        "load latency (pointer chases over %u-byte lines, dependent and, in brackets, the floor of\n"
+        "independent chains at once; a miss costs the next chase less its own):\n",
         costs.line);
     for (const LevelMissCost& l : costs.levels)
-      std::printf("  %8s held by %-4s %7.1f ns  a miss there %6.1f ns%s\n",
+      std::printf("  %8s held by %-4s %7.1f ns (%5.2f)  a miss there %6.1f ns (%5.2f)%s\n",
                   sim::size_text(l.resident.bytes).c_str(), l.level.c_str(), l.resident.ns_per_load,
-                  l.ns_per_miss, l.flags.empty() ? "" : ("  [" + l.flags[0] + "]").c_str());
+                  l.resident.overlapped_ns_per_load, l.ns_per_miss, l.overlapped_ns_per_miss,
+                  l.flags.empty() ? "" : ("  [" + l.flags[0] + "]").c_str());
     const ChaseResult& b = costs.beyond;
     const std::string pages =
         b.bytes >= (uint64_t{2} << 20) && b.huge_page_bytes >= 0
             ? "  (" + std::to_string(int(100.0 * double(b.huge_page_bytes) / double(b.bytes) + 0.5)) +
                   "% on 2 MB pages)"
             : "";
-    std::printf("  %8s past %-6s %7.1f ns%s\n", sim::size_text(b.bytes).c_str(),
-                costs.levels.back().level.c_str(), b.ns_per_load, pages.c_str());
+    std::printf("  %8s past %-6s %7.1f ns (%5.2f at %d chains)%s\n", sim::size_text(b.bytes).c_str(),
+                costs.levels.back().level.c_str(), b.ns_per_load, b.overlapped_ns_per_load,
+                b.overlapped_chains, pages.c_str());
   }
   const auto p = j["protocol"];
   std::printf(

@@ -248,6 +248,20 @@ void print_calibrated(const nlohmann::json& c) {
     std::printf("  the same with the last level's misses at each volume's size (%s):\n", sizes.c_str());
     print_fits(b["fits"]);
   }
+  if (c.contains("overlapped") && c["overlapped"].contains("fits")) {
+    std::string floor;
+    for (const auto& [level, ns] : c["overlapped"]["ns_per_miss"].items()) {
+      char text[64];
+      std::snprintf(text, sizeof text, "%s%s miss %.2f ns", floor.empty() ? "" : ", ", level.c_str(),
+                    ns.get<double>());
+      floor += text;
+    }
+    std::printf(
+        "  the same with the misses at the floor of independent chases (%s):\n"
+        "  memory share at least that, but for lines the prefetchers bring early\n",
+        floor.c_str());
+    print_fits(c["overlapped"]["fits"]);
+  }
 }
 
 // The cost model's fits and the set sampling's error, a line each.
