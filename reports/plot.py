@@ -17,7 +17,8 @@ From whatever sections the reports hold (a thesis sweep and a suite run can be g
                          taken, with each round robin's pass factors: how far the machine drifted
   cost_model.png         the calibrated cost model: per filter and layout, the share of time that is
                          addressing and arithmetic (the fitted ns per sample) and memory (the misses at
-                         the latencies chased on that machine: an upper bound)
+                         the latencies chased on that machine: an upper bound; darker, at the floor of
+                         the overlapped chases: a lower one)
 DIR defaults to reports/figures/<first report's name>/. Prints the files written. Each report is first
 checked against reports/schema.json (as reports/validate.py does, where python3-jsonschema is installed).
 Exit status 1 for a report that cannot be read or is not valid, 2 for bad usage.
@@ -250,6 +251,9 @@ def cost_model_figure(cost, out, written):
     if not isinstance(calibrated, dict) or not calibrated.get("fits"):
         return
     fits = calibrated["fits"]
+    overlapped = calibrated.get("overlapped")
+    floor_fits = {f["filter"]: f["layouts"] for f in overlapped.get("fits", [])} \
+        if isinstance(overlapped, dict) else {}
     fig, axes = plt.subplots(1, len(fits), figsize=(4.2 * len(fits), 3.8), squeeze=False)
     for ax, f in zip(axes[0], fits):
         layouts = [l for l in LAYOUT_STYLE if l in f["layouts"]]
@@ -258,6 +262,15 @@ def cost_model_figure(cost, out, written):
         memory = [f["layouts"][l]["memory_share"] for l in layouts]
         ax.bar(xs, addressing, 0.6, color="tab:gray", label="addressing, arithmetic")
         ax.bar(xs, memory, 0.6, bottom=addressing, color="tab:orange", label="memory (at most)")
+        # The other side of the bracket: the share with every miss at the overlapped chases' floor,
+        # drawn darker from the bottom of the memory bar.
+        floor = floor_fits.get(f["filter"], {})
+        lower = [min(memory[x], floor[l]["memory_share"]) if l in floor else None
+                 for x, l in enumerate(layouts)]
+        if any(v is not None for v in lower):
+            ax.bar([x for x in xs if lower[x] is not None], [v for v in lower if v is not None], 0.6,
+                   bottom=[addressing[x] for x in xs if lower[x] is not None], color="tab:red",
+                   label="memory (at least, but for prefetching)")
         for x, l in zip(xs, layouts):
             ax.text(x, addressing[x] + memory[x] + 0.02, f"{f['layouts'][l]['ns_per_sample']:.0f} ns",
                     ha="center", fontsize=7)
@@ -269,8 +282,11 @@ def cost_model_figure(cost, out, written):
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].legend(fontsize=7, loc="lower left")
     costs = ", ".join(f"{k} miss {v:.1f} ns" for k, v in calibrated["ns_per_miss"].items())
+    if floor_fits:
+        costs += "; at the overlapped floor " + ", ".join(
+            f"{k} {v:.2f} ns" for k, v in overlapped["ns_per_miss"].items())
     fig.suptitle(wrap(f"Calibrated cost model ({costs}, from pointer chases; labels: ns per sample "
-                      "besides the misses)", 90), fontsize=8)
+                      "besides the misses at the dependent latencies)", 90), fontsize=8)
     fig.tight_layout()
     save(fig, out / "cost_model.png", written)
 
