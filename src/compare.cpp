@@ -79,8 +79,9 @@ void check_result(const nlohmann::json& r, const std::string& at) {
 // past the last level taken for each volume size. Malformed entries are refused naming the field (`at`
 // names the report); a report without miss costs has none.
 struct Chases {
-  std::map<uint64_t, std::vector<double>> ns;    // chase bytes -> ns per load of each chase of that size
-  std::map<uint64_t, uint64_t> past_for_volume;  // volume bytes -> bytes of its chase past the last level
+  std::map<uint64_t, std::vector<double>> ns;     // chase bytes -> ns per load of each chase of that size
+  std::map<uint64_t, std::vector<double>> floor;  // the same for the overlapped floors, where taken
+  std::map<uint64_t, uint64_t> past_for_volume;   // volume bytes -> bytes of its chase past the last level
 };
 
 Chases read_chases(const nlohmann::json& context, const std::string& at) {
@@ -97,6 +98,13 @@ Chases read_chases(const nlohmann::json& context, const std::string& at) {
       throw InputError(where + "." + field + " is not a chase ({bytes, ns_per_load > 0, ...})");
     const uint64_t bytes = j["bytes"].get<uint64_t>();
     c.ns[bytes].push_back(j["ns_per_load"].get<double>());
+    if (j.contains("overlapped") && !j["overlapped"].is_null()) {
+      const nlohmann::json& f = j["overlapped"];
+      if (!f.is_object() || !f.contains("ns_per_load") || !f["ns_per_load"].is_number() ||
+          !std::isfinite(f["ns_per_load"].get<double>()) || !(f["ns_per_load"].get<double>() > 0))
+        throw InputError(where + "." + field + ".overlapped is not a floor ({ns_per_load > 0, ...} or null)");
+      c.floor[bytes].push_back(f["ns_per_load"].get<double>());
+    }
     return bytes;
   };
   const auto list = [&](const char* key) -> const nlohmann::json* {
@@ -126,10 +134,11 @@ Chases read_chases(const nlohmann::json& context, const std::string& at) {
       c.past_for_volume[d["data_bytes"].get<uint64_t>()] = past;
     }
   // The chase past the last level at the largest volume is both `beyond` and that volume's: one reading.
-  for (auto& [bytes, ns] : c.ns) {
-    std::sort(ns.begin(), ns.end());
-    ns.erase(std::unique(ns.begin(), ns.end()), ns.end());
-  }
+  for (auto* readings : {&c.ns, &c.floor})
+    for (auto& [bytes, ns] : *readings) {
+      std::sort(ns.begin(), ns.end());
+      ns.erase(std::unique(ns.begin(), ns.end()), ns.end());
+    }
   return c;
 }
 
@@ -180,7 +189,7 @@ nlohmann::json read_report(const std::string& path) {
 }
 
 bool Comparison::memory_differs() const {
-  return std::any_of(memory.begin(), memory.end(), [](const MemoryReading& m) { return m.differs; });
+  return std::any_of(memory.begin(), memory.end(), [](const MemoryReading& m) { return m.differs(); });
 }
 
 bool Comparison::worse() const {
@@ -239,14 +248,23 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
   for (const auto& r : b.at("results")) in_b[experiment_key(r)] = &r;
   Comparison c;
   const Chases chases_a = read_chases(a.at("context"), "A: "), chases_b = read_chases(b.at("context"), "B: ");
+  // The readings of one size in both reports, as ranges (sorted, so front and back are the ends).
+  const auto range = [](const std::map<uint64_t, std::vector<double>>& in_a,
+                        const std::map<uint64_t, std::vector<double>>& in_b, uint64_t bytes) {
+    LatencyRange r;
+    const auto ia = in_a.find(bytes), ib = in_b.find(bytes);
+    if (ia == in_a.end() || ib == in_b.end() || ia->second.empty() || ib->second.empty()) return r;
+    const std::vector<double>&ns_a = ia->second, &ns_b = ib->second;
+    r = {true, ns_a.front(), ns_a.back(), ns_b.front(), ns_b.back(), median_of(ns_b) / median_of(ns_a),
+         false};
+    r.differs = r.b_min > r.a_max * (1 + kMemoryChange) || r.a_min > r.b_max * (1 + kMemoryChange);
+    return r;
+  };
   std::map<uint64_t, size_t> memory_at;  // chase bytes -> index in c.memory
   for (const auto& [bytes, ns_a] : chases_a.ns) {
-    const auto in = chases_b.ns.find(bytes);
-    if (in == chases_b.ns.end() || ns_a.empty() || in->second.empty()) continue;
-    const std::vector<double>& ns_b = in->second;
-    MemoryReading m{bytes, ns_a.front(), ns_a.back(), ns_b.front(), ns_b.back(), 1, false};
-    m.ratio = median_of(ns_b) / median_of(ns_a);
-    m.differs = m.b_min > m.a_max * (1 + kMemoryChange) || m.a_min > m.b_max * (1 + kMemoryChange);
+    MemoryReading m{bytes, range(chases_a.ns, chases_b.ns, bytes),
+                    range(chases_a.floor, chases_b.floor, bytes)};
+    if (!m.dependent.present) continue;
     memory_at[bytes] = c.memory.size();
     c.memory.push_back(m);
   }
@@ -279,8 +297,9 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
     const uint64_t past = volume_chase(ra, chases_a);
     if (past != 0 && past == volume_chase(rb, chases_b) && memory_at.count(past)) {
       const MemoryReading& m = c.memory[memory_at[past]];
-      row.memory_ratio = m.ratio;
-      row.memory_differs = m.differs;
+      row.memory_ratio = m.dependent.ratio;
+      row.memory_floor_ratio = m.floor.present ? m.floor.ratio : 0;
+      row.memory_differs = m.differs();
     }
     for (const auto& [policy, levels] : ra["simulated"].items()) {
       if (!levels.is_object()) continue;
@@ -320,17 +339,21 @@ nlohmann::json to_json(const Comparison& c) {
                     {"misses_worse", r.misses_worse},
                     {"misses_better", r.misses_better},
                     {"memory_ratio", r.memory_ratio > 0 ? nlohmann::json(r.memory_ratio) : nlohmann::json()},
+                    {"memory_floor_ratio",
+                     r.memory_floor_ratio > 0 ? nlohmann::json(r.memory_floor_ratio) : nlohmann::json()},
                     {"memory_differs", r.memory_differs}});
   }
   nlohmann::json memory = nlohmann::json::array();
+  const auto range = [](const LatencyRange& r) -> nlohmann::json {
+    if (!r.present) return nullptr;
+    return {{"a_ns_min", r.a_min}, {"a_ns_max", r.a_max}, {"b_ns_min", r.b_min},
+            {"b_ns_max", r.b_max}, {"ratio", r.ratio},    {"differs", r.differs}};
+  };
   for (const MemoryReading& m : c.memory)
     memory.push_back({{"bytes", m.bytes},
-                      {"a_ns_min", m.a_min},
-                      {"a_ns_max", m.a_max},
-                      {"b_ns_min", m.b_min},
-                      {"b_ns_max", m.b_max},
-                      {"ratio", m.ratio},
-                      {"differs", m.differs}});
+                      {"dependent", range(m.dependent)},
+                      {"floor", range(m.floor)},
+                      {"differs", m.differs()}});
   nlohmann::json context = nlohmann::json::array();
   for (const ContextDifference& d : c.context)
     context.push_back({{"field", d.field}, {"a", d.a}, {"b", d.b}});

@@ -143,28 +143,28 @@ TEST_CASE("Compare matches the two reports' memory latencies by chase size and m
   const Comparison c = compare_reports(a, b);
   REQUIRE(c.memory.size() == 4);  // 24K, 220K, 4M, 8M: each size once, smallest first
   CHECK(c.memory[0].bytes == 24 << 10);
-  CHECK(c.memory[0].ratio == Approx(1.0));
-  CHECK_FALSE(c.memory[0].differs);
-  CHECK(c.memory[1].ratio == Approx(4.4 / 4.2));
-  CHECK_FALSE(c.memory[1].differs);
+  CHECK(c.memory[0].dependent.ratio == Approx(1.0));
+  CHECK_FALSE(c.memory[0].differs());
+  CHECK(c.memory[1].dependent.ratio == Approx(4.4 / 4.2));
+  CHECK_FALSE(c.memory[1].differs());
   // 4M: 16.5-17.4 against 17.0-18.0, the same memory.
-  CHECK(c.memory[2].a_min == 16.5);
-  CHECK(c.memory[2].a_max == 17.4);
-  CHECK_FALSE(c.memory[2].differs);
+  CHECK(c.memory[2].dependent.a_min == 16.5);
+  CHECK(c.memory[2].dependent.a_max == 17.4);
+  CHECK_FALSE(c.memory[2].differs());
   // 8M: beyond is the same reading as the volume's chase, so A has two readings, not three.
-  CHECK(c.memory[3].a_min == 20.0);
-  CHECK(c.memory[3].a_max == 28.3);
-  CHECK(c.memory[3].b_min == 110.0);
-  CHECK(c.memory[3].b_max == 130.0);
-  CHECK(c.memory[3].ratio == Approx(120.0 / 24.15));
-  CHECK(c.memory[3].differs);
+  CHECK(c.memory[3].dependent.a_min == 20.0);
+  CHECK(c.memory[3].dependent.a_max == 28.3);
+  CHECK(c.memory[3].dependent.b_min == 110.0);
+  CHECK(c.memory[3].dependent.b_max == 130.0);
+  CHECK(c.memory[3].dependent.ratio == Approx(120.0 / 24.15));
+  CHECK(c.memory[3].differs());
   CHECK(c.memory_differs());
   REQUIRE(c.rows.size() == 3);
-  CHECK(c.rows[0].memory_ratio == Approx(c.memory[2].ratio));
+  CHECK(c.rows[0].memory_ratio == Approx(c.memory[2].dependent.ratio));
   CHECK_FALSE(c.rows[0].memory_differs);
   CHECK(c.rows[1].slower);
   CHECK(c.rows[1].memory_differs);
-  CHECK(c.rows[1].memory_ratio == Approx(c.memory[3].ratio));
+  CHECK(c.rows[1].memory_ratio == Approx(c.memory[3].dependent.ratio));
   CHECK(c.rows[2].memory_ratio == 0);  // no volume size: nothing to match
   CHECK_FALSE(c.rows[2].memory_differs);
   // A slower row stays slower: the memory explains it, it does not hide it.
@@ -174,6 +174,10 @@ TEST_CASE("Compare matches the two reports' memory latencies by chase size and m
   REQUIRE(j.at("memory").size() == 4);
   CHECK(j["memory"][3].at("bytes") == 8 << 20);
   CHECK(j["memory"][3].at("differs") == true);
+  CHECK(j["memory"][3].at("dependent").at("b_ns_max") == 130.0);
+  CHECK(j["memory"][3].at("floor").is_null());  // neither report has overlapped chases
+  CHECK_FALSE(c.memory[3].floor.present);
+  CHECK(c.rows[1].memory_floor_ratio == 0);
   CHECK(j["rows"][1].at("memory_differs") == true);
   CHECK(j["rows"][2].at("memory_ratio").is_null());
 
@@ -183,7 +187,7 @@ TEST_CASE("Compare matches the two reports' memory latencies by chase size and m
   b["context"]["miss_costs"] = miss_costs(1.3, 4.2, 16.5, 17.4, 36.0, 37.0);  // 36 / 28.3 = 1.27
   CHECK(compare_reports(a, b).memory_differs());
   b["context"]["miss_costs"] = miss_costs(1.0, 4.2, 16.5, 17.4, 20.0, 28.3);  // 1.3 / 1.0: faster differs too
-  CHECK(compare_reports(a, b).memory[0].differs);
+  CHECK(compare_reports(a, b).memory[0].differs());
   // A size only one report chased is not compared; a report without miss costs has none.
   b["context"]["miss_costs"]["levels"][1]["chase"]["bytes"] = 100 << 10;
   CHECK(compare_reports(a, b).memory.size() == 3);
@@ -192,6 +196,41 @@ TEST_CASE("Compare matches the two reports' memory latencies by chase size and m
   CHECK(none.memory.empty());
   CHECK_FALSE(none.memory_differs());
   CHECK(none.rows[1].memory_ratio == 0);
+
+  // With the overlapped floors: B's one chain five times as slow at 8 MB, its floor the same (the data
+  // in the same cache, only a single chain slowed): the size differs, the row says both ratios.
+  b["context"]["miss_costs"] = miss_costs(1.3, 4.2, 16.5, 17.4, 110.0, 130.0);
+  const auto with_floor = [](nlohmann::json costs, double at_8m) {
+    for (auto& l : costs["levels"]) l["chase"]["overlapped"] = {{"ns_per_load", 0.3}, {"chains", 8}};
+    costs["beyond"]["overlapped"] = {{"ns_per_load", at_8m}, {"chains", 64}};
+    for (auto& d : costs["last_level_by_data"])
+      for (const char* k : {"chase", "before"})
+        d[k]["overlapped"] = {{"ns_per_load", d["data_bytes"] == 8 << 20 ? at_8m : 0.9}, {"chains", 64}};
+    return costs;
+  };
+  a["context"]["miss_costs"] = with_floor(a["context"]["miss_costs"], 1.0);
+  b["context"]["miss_costs"] = with_floor(b["context"]["miss_costs"], 1.1);
+  const Comparison f = compare_reports(a, b);
+  REQUIRE(f.memory.size() == 4);
+  CHECK(f.memory[3].floor.present);
+  CHECK(f.memory[3].floor.ratio == Approx(1.1));
+  CHECK_FALSE(f.memory[3].floor.differs);
+  CHECK(f.memory[3].dependent.differs);
+  CHECK(f.memory[3].differs());
+  CHECK(f.rows[1].memory_differs);
+  CHECK(f.rows[1].memory_floor_ratio == Approx(1.1));
+  CHECK(to_json(f)["memory"][3]["floor"].at("ratio") == Approx(1.1));
+  // The floor alone moving is a difference too.
+  b["context"]["miss_costs"] = with_floor(miss_costs(1.3, 4.2, 16.5, 17.4, 28.3, 20.0), 2.0);
+  const Comparison g = compare_reports(a, b);
+  CHECK_FALSE(g.memory[3].dependent.differs);
+  CHECK(g.memory[3].floor.differs);
+  CHECK(g.rows[1].memory_differs);
+  // A floor that is not a positive number is refused, naming the field.
+  b["context"]["miss_costs"]["beyond"]["overlapped"]["ns_per_load"] = "fast";
+  const std::string path = write_temp("floor.json", b.dump());
+  CHECK_THROWS_WITH(read_report(path),
+                    Catch::Contains("context.miss_costs.beyond.overlapped is not a floor"));
 }
 
 TEST_CASE("Reports are checked when read: each problem named with the file", "[compare]") {

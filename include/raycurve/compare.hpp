@@ -7,9 +7,11 @@
 //   Like Google Benchmark's compare tool, but with the spread each report carries. Also what a load cost
 //   in each report's memory: every pointer chase of context.miss_costs (the levels', the one past the
 //   last level, and past it at each volume's size before and after that volume's experiments), matched by
-//   size. A host whose share of a cache or whose memory moved between the runs (this development VM's L3
-//   share moves a chase of 8 MB from 20 to 130 ns from one hour to the next) moves the times with it:
-//   each row says whether its volume's chase differed, so a slower row is not read as a slower layout.
+//   size, dependent and at the overlapped floor. A host whose share of a cache or whose memory moved between
+//   the runs (this development VM's L3 share moves a chase of 8 MB from 20 to 130 ns from one hour to the
+//   next) moves the times with it: each row says whether its volume's chase differed, so a slower row is not
+//   read as a slower layout (the dependent chase alone can mislead: on that VM it once moved 5x at 8 MB with
+//   the floor the same and the renderer's times 1-22% apart, as on the volumes whose chases held).
 // merge: the reports of the shards of one run (--shard I/N) joined into one: results (and thesis rows)
 //   concatenated in experiment order, claims and the cost model recomputed, partial when any shard was or
 //   one is missing. Shards from different schemas, sweeps or shard counts are refused.
@@ -38,19 +40,26 @@ struct ComparisonRow {
   // level@policy -> misses in A and B
   std::vector<std::tuple<std::string, uint64_t, uint64_t>> misses;
   bool misses_worse = false, misses_better = false;
-  // The chase past the last level at this experiment's volume size, B's latency over A's; 0 where either
-  // report lacks it (reports from before volume sizes were chased, or without miss costs).
-  double memory_ratio = 0;
-  bool memory_differs = false;  // that chase differed beyond kMemoryChange (latency.hpp)
+  // The chase past the last level at this experiment's volume size, B's latency over A's, dependent and
+  // at the overlapped floor; 0 where either report lacks it (reports from before volume sizes or floors
+  // were chased, or without miss costs).
+  double memory_ratio = 0, memory_floor_ratio = 0;
+  bool memory_differs = false;  // either differed beyond kMemoryChange (latency.hpp)
 };
 
 // The chases of one size that both reports took: their latencies (ns per load, each the median of its
-// passes) over the readings of that size in each report.
-struct MemoryReading {
-  uint64_t bytes = 0;
+// passes) over the readings of that size in each report, the dependent ones and the overlapped floors
+// (latency.hpp).
+struct LatencyRange {
+  bool present = false;  // both reports have such readings at this size
   double a_min = 0, a_max = 0, b_min = 0, b_max = 0;
   double ratio = 1;      // the median of B's readings over the median of A's
   bool differs = false;  // the two ranges lie more than kMemoryChange apart
+};
+struct MemoryReading {
+  uint64_t bytes = 0;
+  LatencyRange dependent, floor;
+  bool differs() const { return dependent.differs || floor.differs; }
 };
 
 // A field of the reports' contexts that differs: what was measured where, how, with what.

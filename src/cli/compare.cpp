@@ -53,26 +53,37 @@ int run_compare(const CompareArgs& a) {
   }
   if (!c.memory.empty()) {
     std::printf(
-        "what one dependent load took (the pointer chases of each report's miss costs, by size;\n"
-        "a range where a report chased a size more than once):\n");
-    std::printf("  %-10s %17s %17s %7s\n", "chase", "A ns", "B ns", "B/A");
-    const auto range = [](double lo, double hi) {
-      char t[64];
-      if (hi > lo * 1.005)
-        std::snprintf(t, sizeof t, "%.1f-%.1f", lo, hi);
-      else
-        std::snprintf(t, sizeof t, "%.1f", lo);
+        "what a load took in each report's memory (its pointer chases, by size: one chain, and the\n"
+        "floor of independent chains at once where both have it; a range where a report chased a\n"
+        "size more than once):\n");
+    std::printf("  %-10s %17s %17s %7s   %13s %13s %7s\n", "chase", "A ns", "B ns", "B/A", "A floor",
+                "B floor", "B/A");
+    // A range, or one value where the ends agree to the digits shown.
+    const auto text = [](double lo, double hi, int digits) {
+      char l[32], h[32], t[64];
+      std::snprintf(l, sizeof l, "%.*f", digits, lo);
+      std::snprintf(h, sizeof h, "%.*f", digits, hi);
+      std::snprintf(t, sizeof t, "%s%s%s", l, std::string(l) == h ? "" : "-", std::string(l) == h ? "" : h);
       return std::string(t);
     };
-    for (const MemoryReading& m : c.memory)
-      std::printf("  %-10s %17s %17s %7.2f%s\n", sim::size_text(m.bytes).c_str(),
-                  range(m.a_min, m.a_max).c_str(), range(m.b_min, m.b_max).c_str(), m.ratio,
-                  m.differs ? "  DIFFERS" : "");
+    for (const MemoryReading& m : c.memory) {
+      const LatencyRange &d = m.dependent, &f = m.floor;
+      char floor[96] = "";
+      if (f.present)
+        std::snprintf(floor, sizeof floor, "   %13s %13s %7.2f", text(f.a_min, f.a_max, 2).c_str(),
+                      text(f.b_min, f.b_max, 2).c_str(), f.ratio);
+      std::printf("  %-10s %17s %17s %7.2f%s%s\n", sim::size_text(m.bytes).c_str(),
+                  text(d.a_min, d.a_max, 1).c_str(), text(d.b_min, d.b_max, 1).c_str(), d.ratio, floor,
+                  d.differs && f.differs ? "  BOTH DIFFER"
+                  : d.differs            ? "  DIFFERS"
+                  : f.differs            ? "  FLOOR DIFFERS"
+                                         : "");
+    }
     if (c.memory_differs())
       std::printf(
-          "the memory behind a chase marked DIFFERS was not the same in the two runs (by more than %.0f%%):\n"
-          "the times of experiments on volumes of that size (marked MEMORY) moved with it, whatever\n"
-          "else changed.\n",
+          "a chase marked DIFFERS moved by more than %.0f%% between the runs: experiments on volumes of\n"
+          "that size (MEMORY) ran on other memory, and their ratios need not be the change's alone. One\n"
+          "chain moving with the floor held says less: the renderer's misses overlap, as the floor's do.\n",
           100 * kMemoryChange);
     std::printf("\n");
   }
@@ -86,7 +97,11 @@ int run_compare(const CompareArgs& a) {
             (ma ? std::to_string(double(mb) / double(ma)).substr(0, 5) : std::string(mb ? "new" : "=")) +
             "  ";
     char memory[48] = "";
-    if (r.memory_differs) std::snprintf(memory, sizeof memory, " MEMORY %.2fx", r.memory_ratio);
+    if (r.memory_differs && r.memory_floor_ratio > 0)
+      std::snprintf(memory, sizeof memory, " MEMORY %.2fx, floor %.2fx", r.memory_ratio,
+                    r.memory_floor_ratio);
+    else if (r.memory_differs)
+      std::snprintf(memory, sizeof memory, " MEMORY %.2fx", r.memory_ratio);
     std::printf("%-60s %10.3f %10.3f %8.3f %6.1f%%  %s%s%s%s\n", r.key.c_str(), 1e3 * r.time_a,
                 1e3 * r.time_b, r.ratio, 100 * r.noise, misses.c_str(),
                 r.slower   ? " SLOWER"
@@ -139,10 +154,10 @@ void add_compare(CLI::App& app, Action& action) {
       "Experiments are matched by scene, layout, voxel, filter, gradient, rays, image, step and cameras.\n"
       "A time change counts when |B/A - 1| exceeds both the threshold and the noise (the larger (max-min)/\n"
       "median of the two reports); simulated misses are deterministic, so they count beyond the threshold.\n"
-      "The reports' pointer chases (context.miss_costs) are matched by size: a size whose latencies lie\n"
-      "more than 25% apart DIFFERS, and the experiments on volumes of that size are marked MEMORY, since\n"
-      "their times moved with the machine's memory (a row stays slower: the mark explains, it does not\n"
-      "excuse).\n"
+      "The reports' pointer chases (context.miss_costs) are matched by size, one chain and the floor of\n"
+      "independent chains: a size whose latencies lie more than 25% apart DIFFERS, and the experiments on\n"
+      "volumes of that size are marked MEMORY, with both ratios: they ran on other memory (a row stays\n"
+      "slower: the mark explains, it does not excuse).\n"
       "Exit status: 0 nothing worse, 3 something slower or with more misses, 1 bad report, 2 bad usage.");
   sub->add_option("A", args->a, "The baseline report")->required();
   sub->add_option("B", args->b, "The report compared with it")->required();
