@@ -10,8 +10,9 @@
 //   size, dependent and at the overlapped floor. A host whose share of a cache or whose memory moved between
 //   the runs (this development VM's L3 share moves a chase of 8 MB from 20 to 130 ns from one hour to the
 //   next) moves the times with it: each row says whether its volume's chase differed, so a slower row is not
-//   read as a slower layout (the dependent chase alone can mislead: on that VM it once moved 5x at 8 MB with
-//   the floor the same and the renderer's times 1-22% apart, as on the volumes whose chases held).
+//   read as a slower layout (the dependent chase alone can mislead: on that VM it once moved 6.6x at 8 MB
+//   with the floor the same and the renderer's times no further apart than on the volumes whose chases
+//   held).
 // merge: the reports of the shards of one run (--shard I/N) joined into one: results (and thesis rows)
 //   concatenated in experiment order, claims and the cost model recomputed, partial when any shard was or
 //   one is missing. Shards from different schemas, sweeps or shard counts are refused.
