@@ -8,9 +8,9 @@
 //   in each report's memory: every pointer chase of context.miss_costs (the levels', the one past the
 //   last level, and past it at each volume's size before and after that volume's experiments), matched by
 //   size, dependent and at the overlapped floor. A host whose share of a cache or whose memory moved between
-//   the runs (this development VM's L3 share moves a chase of 8 MB from 20 to 130 ns from one hour to the
-//   next) moves the times with it: each row says whether its volume's chase differed, so a slower row is not
-//   read as a slower layout (the dependent chase alone can mislead: on that VM it once moved 6.6x at 8 MB
+//   the runs (on this development VM one chain over 8 MB takes 20 ns a load in some hours and 130 in
+//   others) may move the times with it: each row says whether its volume's chase differed, so a slower row is
+//   not read as a slower layout (the dependent chase alone can mislead: on that VM it once moved 6.6x at 8 MB
 //   with the floor the same and the renderer's times no further apart than on the volumes whose chases
 //   held).
 // merge: the reports of the shards of one run (--shard I/N) joined into one: results (and thesis rows)
