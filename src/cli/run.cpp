@@ -209,13 +209,18 @@ void print_calibrated(const nlohmann::json& c) {
     std::printf("calibrated cost model: none (%s)\n", c["reason"].get<std::string>().c_str());
     return;
   }
-  std::string costs;
-  for (const auto& [level, ns] : c["ns_per_miss"].items()) {
-    char text[64];
-    std::snprintf(text, sizeof text, "%s%s miss %.1f ns", costs.empty() ? "" : ", ", level.c_str(),
-                  ns.get<double>());
-    costs += text;
-  }
+  // "L1 miss 2.9 ns, L2 miss 15.7 ns" from {level: ns}.
+  const auto per_level = [](const nlohmann::json& ns_per_miss, int digits) {
+    std::string out;
+    for (const auto& [level, ns] : ns_per_miss.items()) {
+      char text[64];
+      std::snprintf(text, sizeof text, "%s%s miss %.*f ns", out.empty() ? "" : ", ", level.c_str(), digits,
+                    ns.get<double>());
+      out += text;
+    }
+    return out;
+  };
+  const std::string costs = per_level(c["ns_per_miss"], 1);
   std::printf(
       "calibrated: misses at the latencies chased here (%s), samples fitted to the rest;\n"
       "  memory share (in brackets) at most that, as if no miss overlapped another\n",
@@ -249,13 +254,7 @@ void print_calibrated(const nlohmann::json& c) {
     print_fits(b["fits"]);
   }
   if (c.contains("overlapped") && c["overlapped"].contains("fits")) {
-    std::string floor;
-    for (const auto& [level, ns] : c["overlapped"]["ns_per_miss"].items()) {
-      char text[64];
-      std::snprintf(text, sizeof text, "%s%s miss %.2f ns", floor.empty() ? "" : ", ", level.c_str(),
-                    ns.get<double>());
-      floor += text;
-    }
+    const std::string floor = per_level(c["overlapped"]["ns_per_miss"], 2);
     std::printf(
         "  the same with the misses at the floor of independent chases (%s):\n"
         "  memory share at least that, but for lines the prefetchers bring early\n",
