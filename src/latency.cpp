@@ -4,6 +4,7 @@
 #include <bit>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 #include "raycurve/error.hpp"
 #include "raycurve/random.hpp"
@@ -264,6 +265,36 @@ nlohmann::json to_json(const MissCosts& m) {
   if (!m.levels.empty()) j["last_level_by_data"] = by_data;
   if (!m.reason.empty()) j["reason"] = m.reason;
   return j;
+}
+
+void mark_memory_drift(nlohmann::json& costs, const std::map<uint64_t, ChaseResult>& before) {
+  costs["flags"] = nlohmann::json::array();
+  if (!costs.contains("last_level_by_data")) return;
+  const auto moved = [](double from, double to) {
+    return from > 0 && to > 0 && std::abs(to / from - 1) > kMemoryChange;
+  };
+  for (nlohmann::json& d : costs["last_level_by_data"]) {
+    const auto it = before.find(d["data_bytes"].get<uint64_t>());
+    if (it == before.end()) continue;
+    const ChaseResult& b = it->second;
+    d["before"] = to_json(b);
+    const double after = d["chase"]["ns_per_load"].get<double>();
+    const nlohmann::json& floor = d["chase"]["overlapped"];
+    const double floor_after =
+        floor.is_object() && floor.contains("ns_per_load") ? floor["ns_per_load"].get<double>() : 0.0;
+    const bool chain = moved(b.ns_per_load, after), overlapped = moved(b.overlapped_ns_per_load, floor_after);
+    if (!chain && !overlapped) continue;
+    char text[384];
+    int n =
+        std::snprintf(text, sizeof text,
+                      "memory_changed: past the last level at %s one chain took %.1f ns a load before that "
+                      "volume's experiments and %.1f ns after the run's%s",
+                      sim::size_text(b.bytes).c_str(), b.ns_per_load, after, chain ? "" : " (held)");
+    if (b.overlapped_ns_per_load > 0 && floor_after > 0 && n > 0 && size_t(n) < sizeof text)
+      std::snprintf(text + n, sizeof text - size_t(n), "; the floor of independent chains %.2f and %.2f ns%s",
+                    b.overlapped_ns_per_load, floor_after, overlapped ? "" : " (held)");
+    costs["flags"].push_back(text);
+  }
 }
 
 std::vector<std::pair<std::string, double>> miss_costs_ns(const nlohmann::json& j, const char* field) {

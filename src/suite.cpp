@@ -118,28 +118,6 @@ class TypedVolume final : public BoundVolume {
   Volume<float, L> vol_;
 };
 
-// Each last_level_by_data entry gains the chase taken at its size before that scene's experiments, and
-// the costs a flag for each whose latency moved by more than kMemoryChange since.
-void mark_memory_drift(nlohmann::json& costs, const std::map<uint64_t, ChaseResult>& before) {
-  costs["flags"] = nlohmann::json::array();
-  if (!costs.contains("last_level_by_data")) return;
-  for (nlohmann::json& d : costs["last_level_by_data"]) {
-    const auto it = before.find(d["data_bytes"].get<uint64_t>());
-    if (it == before.end()) continue;
-    const ChaseResult& b = it->second;
-    d["before"] = to_json(b);
-    const double after = d["chase"]["ns_per_load"].get<double>();
-    if (b.ns_per_load > 0 && std::abs(after / b.ns_per_load - 1) > kMemoryChange) {
-      char text[256];
-      std::snprintf(text, sizeof text,
-                    "memory_changed: past the last level at %s the chase took %.1f ns a load before that "
-                    "volume's experiments and %.1f ns after the run's",
-                    sim::size_text(b.bytes).c_str(), b.ns_per_load, after);
-      costs["flags"].push_back(text);
-    }
-  }
-}
-
 std::unique_ptr<BoundVolume> bind_volume(LayoutKind kind, const ScalarField& f) {
   return Layout::make(kind, f.dims).visit([&](const auto& l) -> std::unique_ptr<BoundVolume> {
     using L = std::decay_t<decltype(l)>;

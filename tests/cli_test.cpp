@@ -545,18 +545,29 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
   CHECK(nlohmann::json::parse(r.out).at("worse") == true);
   CHECK(nlohmann::json::parse(r.out).at("memory_differs") == false);
   // B's memory four times as slow past the last level at its volume's size: the rows on that volume
-  // are marked, and the summary says how many of the slower ones it covers.
-  for (auto& d : j["context"]["miss_costs"]["last_level_by_data"])
-    for (const char* k : {"chase", "before"}) d[k]["ns_per_load"] = 4 * d[k]["ns_per_load"].get<double>();
-  j["context"]["miss_costs"]["beyond"] = j["context"]["miss_costs"]["last_level_by_data"].back()["chase"];
-  std::ofstream(b) << j.dump();
-  r = run("compare " + a.string() + " " + b.string());
+  // are marked, and the summary says how many of the slower ones it covers. A's own chases before and
+  // after its experiments can differ on a busy machine, so both reports get A's chase after the run
+  // alone (B's four times as slow), which leaves one reading of each size.
+  const fs::path a1 = scratch() / "cmp-a1.json";
+  auto one_reading = [](nlohmann::json report, double factor) {
+    auto& costs = report["context"]["miss_costs"];
+    for (auto& d : costs["last_level_by_data"]) {
+      d["chase"]["ns_per_load"] = factor * d["chase"]["ns_per_load"].get<double>();
+      d["before"] = d["chase"];
+    }
+    costs["beyond"] = costs["last_level_by_data"].back()["chase"];
+    return report;
+  };
+  std::ofstream(a1) << one_reading(nlohmann::json::parse(slurp(a)), 1).dump();
+  std::ofstream(b) << one_reading(j, 4).dump();
+  const std::string pair = a1.string() + " " + b.string();
+  r = run("compare " + pair);
   CHECK(r.status == 3);
   CHECK(r.out.find("DIFFERS") != std::string::npos);
   CHECK(r.out.find("MEMORY 4.00x") != std::string::npos);
   CHECK(r.out.find("8 of the 8 slower or faster are on volumes whose memory latency differed") !=
         std::string::npos);
-  const auto jm = nlohmann::json::parse(run("compare --json " + a.string() + " " + b.string()).out);
+  const auto jm = nlohmann::json::parse(run("compare --json " + pair).out);
   CHECK(jm.at("memory_differs") == true);
   CHECK(jm.at("rows").at(0).at("memory_ratio").get<double>() == Approx(4.0));
   // Bad input and usage.

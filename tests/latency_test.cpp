@@ -240,3 +240,46 @@ TEST_CASE("Miss costs: a hierarchy too large to chase says why, bad report field
     CHECK(miss_costs_ns(bad).empty());
   }
 }
+
+TEST_CASE("Memory drift is flagged when one chain or the floor moved between before and after", "[latency]") {
+  const auto chase = [](uint64_t bytes, double ns, double floor) {
+    ChaseResult c;
+    c.bytes = bytes, c.loads = 1 << 20, c.ns_per_load = c.ns_min = c.ns_max = ns;
+    if (floor > 0) c.overlap = {{64, floor}}, c.overlapped_ns_per_load = floor, c.overlapped_chains = 64;
+    return c;
+  };
+  const uint64_t m4 = 4 << 20, m5 = 5376 << 10, m8 = 8 << 20, m16 = 16 << 20, m32 = 32 << 20;
+  nlohmann::json costs = {{"last_level_by_data",
+                           {{{"data_bytes", m4}, {"chase", to_json(chase(m4, 17.2, 0.99))}},
+                            {{"data_bytes", m5}, {"chase", to_json(chase(m5, 18.8, 0.99))}},
+                            {{"data_bytes", m8}, {"chase", to_json(chase(m8, 20.0, 1.0))}},
+                            {{"data_bytes", m16}, {"chase", to_json(chase(m16, 20.0, 0))}},
+                            {{"data_bytes", m32}, {"chase", to_json(chase(m32, 90.0, 5.0))}}}}};
+  const std::map<uint64_t, ChaseResult> before = {
+      {m4, chase(m4, 16.8, 0.95)},  // both held
+      {m5, chase(m5, 74.0, 1.02)},  // one chain moved, the floor held
+      {m8, chase(m8, 20.5, 2.0)},   // the floor moved, one chain held
+      {m16, chase(m16, 40.0, 0)}};  // no floors (as from an older build): one chain only
+  mark_memory_drift(costs, before);
+  const auto& flags = costs.at("flags");
+  REQUIRE(flags.size() == 3);
+  CHECK_THAT(flags[0].get<std::string>(),
+             Catch::StartsWith("memory_changed: past the last level at 5376K one chain took 74.0 ns") &&
+                 Catch::Contains("18.8 ns after the run's;") &&
+                 Catch::Contains("the floor of independent chains 1.02 and 0.99 ns (held)"));
+  CHECK_THAT(flags[1].get<std::string>(),
+             Catch::Contains("at 8M one chain took 20.5 ns") && Catch::Contains("after the run's (held);") &&
+                 Catch::EndsWith("floor of independent chains 2.00 and 1.00 ns"));
+  CHECK_THAT(flags[2].get<std::string>(),
+             Catch::Contains("at 16M one chain took 40.0 ns") && !Catch::Contains("floor"));
+  // Each entry chased before gains that chase; one that was not (32M) is left as it was.
+  for (size_t i = 0; i < 4; ++i)
+    CHECK(costs["last_level_by_data"][i].at("before").at("bytes") ==
+          costs["last_level_by_data"][i]["chase"]["bytes"]);
+  CHECK_FALSE(costs["last_level_by_data"][4].contains("before"));
+  CHECK(costs["last_level_by_data"][0]["before"]["overlapped"]["ns_per_load"] == 0.95);
+  // Without volume sizes there is nothing to mark, and the flags are an empty list.
+  nlohmann::json none = nlohmann::json::object();
+  mark_memory_drift(none, before);
+  CHECK(none.at("flags").empty());
+}

@@ -102,7 +102,10 @@ TEST_CASE("A suite run measures, simulates under both policies, and stops when i
     CHECK(d.at("before").at("bytes") == d.at("chase").at("bytes"));
     const double b = d["before"]["ns_per_load"].get<double>(), a = d["chase"]["ns_per_load"].get<double>();
     CHECK(b > 0);
-    CHECK(costs["flags"].size() == (std::abs(a / b - 1) > 0.25 ? 1u : 0u));
+    // One chain or the floor of independent chains, whichever moved (latency_test has the cases).
+    const double fb = d["before"]["overlapped"]["ns_per_load"].get<double>(),
+                 fa = d["chase"]["overlapped"]["ns_per_load"].get<double>();
+    CHECK(costs["flags"].size() == (std::abs(a / b - 1) > 0.25 || std::abs(fa / fb - 1) > 0.25 ? 1u : 0u));
   }
   std::atomic<bool> stop{true};
   const SuiteOutcome cut = run_suite(o, {{}, &stop});

@@ -129,6 +129,12 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
 nlohmann::json to_json(const ChaseResult& c);
 // Each level and data size with ns_per_miss and overlapped_ns_per_miss.
 nlohmann::json to_json(const MissCosts& m);
+// Each of `miss_costs`' last_level_by_data entries (to_json()'s form) gains the chase taken at its size
+// before that volume's experiments (`before`), and `miss_costs.flags` a memory_changed flag for each
+// whose dependent latency or whose overlapped floor moved by more than kMemoryChange since, saying
+// both: one chain slowing while the floor holds is how a line lost to time shows (see above), both
+// moving is the data elsewhere.
+void mark_memory_drift(nlohmann::json& miss_costs, const std::map<uint64_t, ChaseResult>& before);
 // The levels' names and costs in ns read back from to_json()'s form (a report's context.miss_costs):
 // empty when `j` is not an object of that form or any cost is not a positive number. `field` picks the
 // dependent costs (ns_per_miss) or the overlapped ones (overlapped_ns_per_miss).
