@@ -79,7 +79,8 @@ TEST_CASE("A chase is also taken as independent chains at once until more stop h
     if (i + 1 < r.overlap.size()) CHECK(r.overlap[i].second <= 0.9 * before);
     before = r.overlap[i].second;
   }
-  CHECK((r.overlap.back().first == kMaxChains || r.overlap.back().second > 0.9 * r.overlap.end()[-2].second));
+  const double before_last = r.overlap.size() > 1 ? r.overlap.end()[-2].second : r.ns_per_load;
+  CHECK((r.overlap.back().first == kMaxChains || r.overlap.back().second > 0.9 * before_last));
   // The floor is the lowest reading, with its chains.
   const auto lowest = std::min_element(r.overlap.begin(), r.overlap.end(),
                                        [](const auto& a, const auto& b) { return a.second < b.second; });
