@@ -11,6 +11,7 @@
 #include "raycurve/error.hpp"
 #include "raycurve/latency.hpp"
 #include "raycurve/report.hpp"
+#include "raycurve/statistics.hpp"
 #include "raycurve/thesis.hpp"
 
 namespace raycurve {
@@ -142,12 +143,6 @@ Chases read_chases(const nlohmann::json& context, const std::string& at) {
   return c;
 }
 
-double median_of(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n == 0 ? 0.0 : n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
-}
-
 }  // namespace
 
 nlohmann::json read_report(const std::string& path) {
@@ -255,8 +250,7 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
     const auto ia = in_a.find(bytes), ib = in_b.find(bytes);
     if (ia == in_a.end() || ib == in_b.end() || ia->second.empty() || ib->second.empty()) return r;
     const std::vector<double>&ns_a = ia->second, &ns_b = ib->second;
-    r = {true, ns_a.front(), ns_a.back(), ns_b.front(), ns_b.back(), median_of(ns_b) / median_of(ns_a),
-         false};
+    r = {true, ns_a.front(), ns_a.back(), ns_b.front(), ns_b.back(), median(ns_b) / median(ns_a), false};
     r.differs = r.b_min > r.a_max * (1 + kMemoryChange) || r.a_min > r.b_max * (1 + kMemoryChange);
     return r;
   };

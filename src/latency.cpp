@@ -96,14 +96,17 @@ ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o) {
   r.bytes = size;
   // Every line at least twice where that is cheap; a ring far past the caches needs no full lap.
   r.loads = std::max(o.min_loads, std::min(2 * lines, 4 * o.min_loads));
+  // ns per load of `loads` loads taken by pass().
+  const auto timed = [](auto&& pass, uint64_t loads) {
+    const auto t0 = std::chrono::steady_clock::now();
+    pass();
+    return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() /
+           double(loads);
+  };
   void* p = follow_pointers(base, r.loads);  // untimed: brings the ring in and settles the TLB
   std::vector<double> ns;
-  for (int k = 0; k < std::max(1, o.repetitions); ++k) {
-    const auto t0 = std::chrono::steady_clock::now();
-    p = follow_pointers(p, r.loads);
-    ns.push_back(std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() /
-                 double(r.loads));
-  }
+  for (int k = 0; k < std::max(1, o.repetitions); ++k)
+    ns.push_back(timed([&] { p = follow_pointers(p, r.loads); }, r.loads));
   // Where the chase stopped is a line of the ring: keeps the passes from being dropped as unused.
   if (p < base || p >= base + size) throw InputError("a pointer chase left its ring");
   r.ns_per_load = median(ns);
@@ -117,13 +120,8 @@ ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o) {
       chains[c] = base + uint64_t(order[uint64_t(c) * lines / uint64_t(k)]) * o.line;
     const uint64_t steps = std::max<uint64_t>(1, r.loads / uint64_t(k));
     std::vector<double> passes;
-    for (int rep = 0; rep < 3; ++rep) {
-      const auto t0 = std::chrono::steady_clock::now();
-      follow_pointers_overlapped(chains, k, steps);
-      passes.push_back(
-          std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() /
-          double(steps * uint64_t(k)));
-    }
+    for (int rep = 0; rep < 3; ++rep)
+      passes.push_back(timed([&] { follow_pointers_overlapped(chains, k, steps); }, steps * uint64_t(k)));
     for (int c = 0; c < k; ++c)
       if (chains[c] < base || chains[c] >= base + size) throw InputError("a pointer chase left its ring");
     const double ns_k = median(passes);
