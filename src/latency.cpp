@@ -277,9 +277,12 @@ void mark_memory_drift(nlohmann::json& costs, const std::map<uint64_t, ChaseResu
     const ChaseResult& b = it->second;
     d["before"] = to_json(b);
     const double after = d["chase"]["ns_per_load"].get<double>();
-    const nlohmann::json& floor = d["chase"]["overlapped"];
-    const double floor_after =
-        floor.is_object() && floor.contains("ns_per_load") ? floor["ns_per_load"].get<double>() : 0.0;
+    // Read without operator[], which would add a null "overlapped" to a chase that has none.
+    const nlohmann::json& chase = d["chase"];
+    const auto floor = chase.find("overlapped");
+    const double floor_after = floor != chase.end() && floor->is_object() && floor->contains("ns_per_load")
+                                   ? (*floor)["ns_per_load"].get<double>()
+                                   : 0.0;
     const bool chain = moved(b.ns_per_load, after), overlapped = moved(b.overlapped_ns_per_load, floor_after);
     if (!chain && !overlapped) continue;
     char text[384];

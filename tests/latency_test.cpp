@@ -261,6 +261,7 @@ TEST_CASE("Memory drift is flagged when one chain or the floor moved between bef
       {m5, chase(m5, 74.0, 1.02)},  // one chain moved, the floor held
       {m8, chase(m8, 20.5, 2.0)},   // the floor moved, one chain held
       {m16, chase(m16, 40.0, 0)}};  // no floors (as from an older build): one chain only
+  costs["last_level_by_data"][3]["chase"].erase("overlapped");  // an older build wrote no such field
   mark_memory_drift(costs, before);
   const auto& flags = costs.at("flags");
   REQUIRE(flags.size() == 3);
@@ -278,6 +279,8 @@ TEST_CASE("Memory drift is flagged when one chain or the floor moved between bef
     CHECK(costs["last_level_by_data"][i].at("before").at("bytes") ==
           costs["last_level_by_data"][i]["chase"]["bytes"]);
   CHECK_FALSE(costs["last_level_by_data"][4].contains("before"));
+  // A chase without a floor is read, not given one.
+  CHECK_FALSE(costs["last_level_by_data"][3]["chase"].contains("overlapped"));
   CHECK(costs["last_level_by_data"][0]["before"]["overlapped"]["ns_per_load"] == 0.95);
   // Without volume sizes there is nothing to mark, and the flags are an empty list.
   nlohmann::json none = nlohmann::json::object();
