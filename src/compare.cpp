@@ -83,6 +83,7 @@ struct Chases {
   std::map<uint64_t, std::vector<double>> ns;     // chase bytes -> ns per load of each chase of that size
   std::map<uint64_t, std::vector<double>> floor;  // the same for the overlapped floors, where taken
   std::map<uint64_t, uint64_t> past_for_volume;   // volume bytes -> bytes of its chase past the last level
+  std::map<uint64_t, PauseVerdict> paused;        // chase bytes -> its pause test, where taken
 };
 
 Chases read_chases(const nlohmann::json& context, const std::string& at) {
@@ -133,6 +134,17 @@ Chases read_chases(const nlohmann::json& context, const std::string& at) {
           throw InputError(where + "." + field + ".before is not of the chase's size");
       }
       c.past_for_volume[d["data_bytes"].get<uint64_t>()] = past;
+      if (d.contains("paused")) {
+        const nlohmann::json& t = d["paused"];
+        if (!t.is_object() || !t.contains("bytes") || !is_count(t["bytes"]) || !t.contains("lost_in_time") ||
+            !t["lost_in_time"].is_boolean() || !t.contains("ratio") || !t["ratio"].is_number() ||
+            !(t["ratio"].get<double>() >= 0) || !std::isfinite(t["ratio"].get<double>()))
+          throw InputError(where + "." + field +
+                           ".paused is not a pause test ({bytes, lost_in_time, ratio >= 0, ...})");
+        if (t["bytes"].get<uint64_t>() != past)
+          throw InputError(where + "." + field + ".paused is not of the chase's size");
+        c.paused[past] = {true, t["lost_in_time"].get<bool>(), t["ratio"].get<double>()};
+      }
     }
   // The chase past the last level at the largest volume is both `beyond` and that volume's: one reading.
   for (auto* readings : {&c.ns, &c.floor})
@@ -256,9 +268,11 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
   };
   std::map<uint64_t, size_t> memory_at;  // chase bytes -> index in c.memory
   for (const auto& [bytes, ns_a] : chases_a.ns) {
-    MemoryReading m{bytes, range(chases_a.ns, chases_b.ns, bytes),
-                    range(chases_a.floor, chases_b.floor, bytes)};
+    MemoryReading m{
+        bytes, range(chases_a.ns, chases_b.ns, bytes), range(chases_a.floor, chases_b.floor, bytes), {}, {}};
     if (!m.dependent.present) continue;
+    if (const auto pa = chases_a.paused.find(bytes); pa != chases_a.paused.end()) m.paused_a = pa->second;
+    if (const auto pb = chases_b.paused.find(bytes); pb != chases_b.paused.end()) m.paused_b = pb->second;
     memory_at[bytes] = c.memory.size();
     c.memory.push_back(m);
   }
@@ -343,10 +357,15 @@ nlohmann::json to_json(const Comparison& c) {
     return {{"a_ns_min", r.a_min}, {"a_ns_max", r.a_max}, {"b_ns_min", r.b_min},
             {"b_ns_max", r.b_max}, {"ratio", r.ratio},    {"differs", r.differs}};
   };
+  const auto paused = [](const PauseVerdict& p) -> nlohmann::json {
+    if (!p.present) return nullptr;
+    return {{"lost_in_time", p.lost_in_time}, {"ratio", p.ratio}};
+  };
   for (const MemoryReading& m : c.memory)
     memory.push_back({{"bytes", m.bytes},
                       {"dependent", range(m.dependent)},
                       {"floor", range(m.floor)},
+                      {"paused", {{"a", paused(m.paused_a)}, {"b", paused(m.paused_b)}}},
                       {"differs", m.differs()}});
   nlohmann::json context = nlohmann::json::array();
   for (const ContextDifference& d : c.context)

@@ -75,40 +75,66 @@ void follow_pointers_overlapped(void** chains, int k, uint64_t steps) {
   }
 }
 
+namespace {
+
+// A ring of pointers over `bytes` rounded down to whole lines of o.line, one at the start of each line
+// in the cycle's order. Allocated as volumes are (64-byte aligned, 2 MB pages advised from 2 MB up), so
+// that a chase past the caches meets the TLB as the renderer's misses do.
+struct Ring {
+  std::vector<uint32_t> order;  // the lines in the order the cycle visits them
+  VoxelBuffer<uint8_t> buffer;
+  char* base = nullptr;
+  uint64_t lines = 0, bytes = 0;
+
+  Ring(uint64_t size, const ChaseOptions& o) {
+    if (o.line < sizeof(void*) || !std::has_single_bit(o.line))
+      throw UsageError("a pointer chase needs a line size that is a power of two from 8, not " +
+                       std::to_string(o.line));
+    lines = size / o.line;
+    if (lines < 2)
+      throw UsageError("a pointer chase over " + std::to_string(size) +
+                       " bytes has fewer than two lines of " + std::to_string(o.line));
+    order = cycle_order(lines, o.seed);
+    bytes = lines * o.line;
+    buffer = VoxelBuffer<uint8_t>(bytes);
+    base = reinterpret_cast<char*>(buffer.data());
+    for (uint64_t k = 0; k < lines; ++k)
+      *reinterpret_cast<void**>(base + uint64_t(order[k]) * o.line) =
+          base + uint64_t(order[(k + 1) % lines]) * o.line;
+  }
+  // Where a chase stopped must be a line of the ring: checking it keeps the passes from being dropped as
+  // unused.
+  void check(const void* p) const {
+    const char* c = static_cast<const char*>(p);
+    if (c < base || c >= base + bytes) throw InputError("a pointer chase left its ring");
+  }
+};
+
+// ns per load of `loads` loads taken by pass().
+template <class Pass>
+double timed(Pass&& pass, uint64_t loads) {
+  const auto t0 = std::chrono::steady_clock::now();
+  pass();
+  return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() /
+         double(loads);
+}
+
+}  // namespace
+
 ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o) {
-  if (o.line < sizeof(void*) || !std::has_single_bit(o.line))
-    throw UsageError("a pointer chase needs a line size that is a power of two from 8, not " +
-                     std::to_string(o.line));
-  const uint64_t lines = bytes / o.line;
-  if (lines < 2)
-    throw UsageError("a pointer chase over " + std::to_string(bytes) + " bytes has fewer than two lines of " +
-                     std::to_string(o.line));
-  const std::vector<uint32_t> order = cycle_order(lines, o.seed);
-  const uint64_t size = lines * o.line;
-  // Allocated as volumes are (64-byte aligned, 2 MB pages advised from 2 MB up), so that the chase
-  // past the caches meets the TLB as the renderer's misses do.
-  VoxelBuffer<uint8_t> buffer(size);
-  char* base = reinterpret_cast<char*>(buffer.data());
-  for (uint64_t k = 0; k < lines; ++k)
-    *reinterpret_cast<void**>(base + uint64_t(order[k]) * o.line) =
-        base + uint64_t(order[(k + 1) % lines]) * o.line;
+  Ring ring(bytes, o);
+  const uint64_t lines = ring.lines, size = ring.bytes;
+  const std::vector<uint32_t>& order = ring.order;
+  char* base = ring.base;
   ChaseResult r;
   r.bytes = size;
   // Every line at least twice where that is cheap; a ring far past the caches needs no full lap.
   r.loads = std::max(o.min_loads, std::min(2 * lines, 4 * o.min_loads));
-  // ns per load of `loads` loads taken by pass().
-  const auto timed = [](auto&& pass, uint64_t loads) {
-    const auto t0 = std::chrono::steady_clock::now();
-    pass();
-    return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() /
-           double(loads);
-  };
   void* p = follow_pointers(base, r.loads);  // untimed: brings the ring in and settles the TLB
   std::vector<double> ns;
   for (int k = 0; k < std::max(1, o.repetitions); ++k)
     ns.push_back(timed([&] { p = follow_pointers(p, r.loads); }, r.loads));
-  // Where the chase stopped is a line of the ring: keeps the passes from being dropped as unused.
-  if (p < base || p >= base + size) throw InputError("a pointer chase left its ring");
+  ring.check(p);
   r.ns_per_load = median(ns);
   r.ns_min = *std::min_element(ns.begin(), ns.end());
   r.ns_max = *std::max_element(ns.begin(), ns.end());
@@ -122,8 +148,7 @@ ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o) {
     std::vector<double> passes;
     for (int rep = 0; rep < 3; ++rep)
       passes.push_back(timed([&] { follow_pointers_overlapped(chains, k, steps); }, steps * uint64_t(k)));
-    for (int c = 0; c < k; ++c)
-      if (chains[c] < base || chains[c] >= base + size) throw InputError("a pointer chase left its ring");
+    for (int c = 0; c < k; ++c) ring.check(chains[c]);
     const double ns_k = median(passes);
     const double before = r.overlap.empty() ? r.ns_per_load : r.overlap.back().second;
     r.overlap.emplace_back(k, ns_k);
@@ -131,8 +156,132 @@ ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o) {
       r.overlapped_ns_per_load = ns_k, r.overlapped_chains = k;
     if (ns_k > 0.9 * before) break;  // doubling the chains gained under a tenth: the floor
   }
-  r.huge_page_bytes = buffer.huge_page_bytes();
+  r.huge_page_bytes = ring.buffer.huge_page_bytes();
   return r;
+}
+
+namespace {
+
+// `steps` dependent steps on v, each two ALU operations the compiler cannot see through, leaving v as
+// it was: a pause that the next load's address waits on.
+[[gnu::always_inline]] inline uint64_t pause_on(uint64_t v, uint64_t steps) {
+  for (uint64_t j = 0; j < steps; ++j) {
+    asm volatile("" : "+r"(v));
+    v ^= 1;
+    asm volatile("" : "+r"(v));
+    v ^= 1;
+  }
+  return v;
+}
+
+}  // namespace
+
+[[gnu::noinline]] void* follow_pointers_paused(void* start, uint64_t loads, uint64_t steps) {
+  uint64_t p = reinterpret_cast<uint64_t>(start);
+  for (uint64_t i = 0; i < loads; ++i) p = pause_on(*reinterpret_cast<const uint64_t*>(p), steps);
+  return reinterpret_cast<void*>(p);
+}
+
+[[gnu::noinline]] uint64_t pause_only(uint64_t v, uint64_t loads, uint64_t steps) {
+  for (uint64_t i = 0; i < loads; ++i) v = pause_on(v, steps);
+  return v;
+}
+
+PauseTest pause_test(uint64_t bytes, const std::vector<double>& pauses_ns, const ChaseOptions& o) {
+  static_assert(sizeof(void*) == sizeof(uint64_t));
+  if (pauses_ns.size() < 2 || pauses_ns.front() != 0)
+    throw UsageError("a pause test needs at least two pauses, the first of 0 ns");
+  for (size_t i = 1; i < pauses_ns.size(); ++i)
+    if (!(pauses_ns[i] > pauses_ns[i - 1]) || !(pauses_ns[i] <= 10000))
+      throw UsageError("a pause test's pauses must ascend and stay within 10 us, not " +
+                       std::to_string(pauses_ns[i]) + " ns after " + std::to_string(pauses_ns[i - 1]));
+  const Ring ring(bytes, o);
+  const uint64_t lines = ring.lines;
+  PauseTest t;
+  t.bytes = ring.bytes;
+  t.lines = lines;
+  // Two laps where that is cheap; past a million loads a pass is long enough to time, and a ring that
+  // large lives past the caches whatever the pause.
+  t.loads = std::clamp<uint64_t>(2 * lines, 1 << 16, 1 << 20);
+  // The pause's speed: ns per step, from pauses of 64 steps timed alone (the fastest of 3 passes; each
+  // reading then times its own pause).
+  uint64_t sink = 0;
+  double step_ns = 0;
+  for (int rep = 0; rep < 3; ++rep) {
+    const double ns = timed([&] { sink = pause_only(sink, 1 << 14, 64); }, (1 << 14) * 64);
+    step_ns = rep == 0 ? ns : std::min(step_ns, ns);
+  }
+  if (!(step_ns > 0)) step_ns = 0.5;  // a clock too coarse to time it: about one cycle per operation
+  void* p = ring.base;
+  for (const double want : pauses_ns) {
+    PausedReading r;
+    r.requested_ns = want;
+    r.steps = want > 0 ? std::max<uint64_t>(1, uint64_t(want / step_ns + 0.5)) : 0;
+    // One untimed lap (or as much as a pass) with this pause first, so that the ring is as this pace
+    // leaves it.
+    p = follow_pointers_paused(p, std::min(lines, t.loads), r.steps);
+    std::vector<double> chased, alone;
+    for (int rep = 0; rep < 3; ++rep) {
+      chased.push_back(timed([&] { p = follow_pointers_paused(p, t.loads, r.steps); }, t.loads));
+      alone.push_back(r.steps == 0 ? 0.0
+                                   : timed([&] { sink = pause_only(sink, t.loads, r.steps); }, t.loads));
+    }
+    // The fastest pass of each: time the process spent descheduled only adds (the lines other tenants
+    // evict meanwhile are lost in every pass alike).
+    r.pause_ns = *std::min_element(alone.begin(), alone.end());
+    r.ns_per_load = *std::min_element(chased.begin(), chased.end()) - r.pause_ns;
+    r.lap_ms = double(lines) * (r.ns_per_load + r.pause_ns) * 1e-6;
+    t.readings.push_back(r);
+  }
+  ring.check(p);
+  if (sink != 0) throw InputError("a pause changed what it paused on");
+  judge(t);
+  return t;
+}
+
+void judge(PauseTest& t) {
+  t.ratio = 0, t.lost_in_time = false;
+  if (t.readings.size() < 2) {
+    t.verdict = "not judged: fewer than two readings";
+    return;
+  }
+  const PausedReading &first = t.readings.front(), &last = t.readings.back();
+  char text[512];
+  if (!(first.ns_per_load > 0) || !(last.ns_per_load > 0)) {
+    std::snprintf(text, sizeof text,
+                  "not judged: at %s a load took %.1f ns with no pause and %.1f ns after %.0f ns pauses, "
+                  "and a time that is not positive means the pause's own time, taken off, was not steady",
+                  sim::size_text(t.bytes).c_str(), first.ns_per_load, last.ns_per_load, last.pause_ns);
+    t.verdict = text;
+    return;
+  }
+  t.ratio = last.ns_per_load / first.ns_per_load;
+  t.lost_in_time = t.ratio > 1 + kMemoryChange;
+  std::snprintf(
+      text, sizeof text,
+      t.lost_in_time
+          ? "lost_in_time: at %s a load took %.1f ns with no pause and %.1f ns after %.0f ns pauses "
+            "(%.2fx): this machine loses lines at a rate in time as well as by capacity (as a cache "
+            "shared with other tenants does), so one chain's latency at this size depends on how fast "
+            "it laps its ring, and a slow reading is no proof that the data lives farther away"
+          : "held: at %s a load took %.1f ns with no pause and %.1f ns after %.0f ns pauses "
+            "(%.2fx): where the lines live depends on the size, not on how long a chain takes to "
+            "come back to them",
+      sim::size_text(t.bytes).c_str(), first.ns_per_load, last.ns_per_load, last.pause_ns, t.ratio);
+  t.verdict = text;
+}
+
+nlohmann::json to_json(const PauseTest& t) {
+  nlohmann::json readings = nlohmann::json::array();
+  for (const PausedReading& r : t.readings)
+    readings.push_back({{"requested_ns", r.requested_ns},
+                        {"steps", r.steps},
+                        {"pause_ns", r.pause_ns},
+                        {"ns_per_load", r.ns_per_load},
+                        {"lap_ms", r.lap_ms}});
+  return {{"bytes", t.bytes},     {"lines", t.lines}, {"loads", t.loads},
+          {"readings", readings}, {"ratio", t.ratio}, {"lost_in_time", t.lost_in_time},
+          {"verdict", t.verdict}};
 }
 
 std::vector<uint64_t> chase_sizes(const std::vector<sim::LevelSpec>& levels, uint64_t data_bytes) {
@@ -214,9 +363,19 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
     const uint64_t size = chase_sizes(levels, d).back();
     const ChaseResult past = size == m.beyond.bytes ? m.beyond : chase_latency(size, o);
     m.by_data.push_back({d, past, past.ns_per_load - last.ns_per_load,
-                         past.overlapped_ns_per_load - last.overlapped_ns_per_load});
+                         past.overlapped_ns_per_load - last.overlapped_ns_per_load, {}});
   }
   return m;
+}
+
+void take_pause_tests(MissCosts& m, const std::vector<double>& pauses_ns, ChaseOptions o) {
+  o.line = m.line;
+  std::map<uint64_t, PauseTest> taken;  // by chase size
+  for (DataMissCost& d : m.by_data) {
+    auto it = taken.find(d.past.bytes);
+    if (it == taken.end()) it = taken.emplace(d.past.bytes, pause_test(d.past.bytes, pauses_ns, o)).first;
+    d.paused = it->second;
+  }
 }
 
 nlohmann::json to_json(const ChaseResult& c) {
@@ -255,11 +414,13 @@ nlohmann::json to_json(const MissCosts& m) {
       {"usable", m.usable()}};
   j["beyond"] = m.levels.empty() ? nlohmann::json(nullptr) : to_json(m.beyond);
   nlohmann::json by_data = nlohmann::json::array();
-  for (const DataMissCost& d : m.by_data)
+  for (const DataMissCost& d : m.by_data) {
     by_data.push_back({{"data_bytes", d.data_bytes},
                        {"ns_per_miss", d.ns_per_miss},
                        {"overlapped_ns_per_miss", d.overlapped_ns_per_miss},
                        {"chase", to_json(d.past)}});
+    if (!d.paused.readings.empty()) by_data.back()["paused"] = to_json(d.paused);
+  }
   if (!m.levels.empty()) j["last_level_by_data"] = by_data;
   if (!m.reason.empty()) j["reason"] = m.reason;
   return j;

@@ -436,7 +436,11 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
   std::vector<uint64_t> data_sizes;
   for (const auto& [scene, dims] : out.scene_dims) data_sizes.push_back(dims.voxels() * sizeof(float));
   if (!out.partial) {
-    nlohmann::json costs = to_json(measure_miss_costs(lru.levels, data_sizes));
+    MissCosts measured = measure_miss_costs(lru.levels, data_sizes);
+    // Whether a slow chain at a volume's size is the data living farther away or lines lost in time:
+    // two pauses, none and 100 ns, keep this to a few seconds.
+    if (measured.reason.empty()) take_pause_tests(measured, {0, 100});
+    nlohmann::json costs = to_json(measured);
     mark_memory_drift(costs, before);
     out.context_additions["miss_costs"] = costs;
   }

@@ -354,9 +354,15 @@ TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json
   const fs::path quick = scratch() / "schema-quick.json", thesis = scratch() / "schema-thesis.json",
                  s0 = scratch() / "schema-s0.json", s1 = scratch() / "schema-s1.json",
                  merged = scratch() / "schema-merged.json";
-  REQUIRE(run("run --quick --out " + quick.string()).status == 0);
+  const auto quick_run = run("run --quick --out " + quick.string());
+  REQUIRE(quick_run.status == 0);
   CHECK(schema_violation(quick) == "");
   const auto q = nlohmann::json::parse(slurp(quick));
+  // Each volume size's pause test, in the report and on one line of the summary.
+  for (const auto& d : q.at("context").at("miss_costs").at("last_level_by_data"))
+    CHECK(d.at("paused").at("readings").size() == 2);
+  CHECK(quick_run.out.find("pause test past the last level (one chain, with no pause -> 100 ns pauses): ") !=
+        std::string::npos);
   CHECK(q.at("speed_vs_error").at("simulator").at("rows").size() == 4);
   // --quick's renderer study: steps 0.5, 1 and 2 under trilinear and tricubic.
   CHECK(q.at("speed_vs_error").at("renderer").at("rows").size() == 3 * 2);
@@ -567,6 +573,11 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
   CHECK(r.out.find("MEMORY 4.00x") != std::string::npos);
   CHECK(r.out.find("8 of the 8 slower or faster are on volumes whose memory latency differed") !=
         std::string::npos);
+  // Both runs took a pause test at the volume's size: each says what it found.
+  CHECK((r.out.find("  pause test: A held") != std::string::npos ||
+         r.out.find("  pause test: A LOST IN TIME") != std::string::npos ||
+         r.out.find("  pause test: A not judged") != std::string::npos));
+  CHECK(r.out.find(", B ") != std::string::npos);
   const auto jm = nlohmann::json::parse(run("compare --json " + pair).out);
   CHECK(jm.at("memory_differs") == true);
   CHECK(jm.at("rows").at(0).at("memory_ratio").get<double>() == Approx(4.0));
@@ -847,6 +858,20 @@ TEST_CASE("probe reports caches, counters with their reason, software counters a
   CHECK(floor.at("chains").get<int>() >= 2);
   CHECK(floor.at("ns_per_load").get<double>() < costs.at("beyond").at("ns_per_load").get<double>());
   CHECK(text.find(" chains)") != std::string::npos);
+  // The pause test at the size of the chase past the last level, its five pauses, judged.
+  const auto& paused = j.at("pause_test");
+  CHECK(paused.at("bytes") == costs["beyond"]["bytes"]);
+  REQUIRE(paused.at("readings").size() == 5);
+  for (size_t i = 1; i < 5; ++i)
+    CHECK(paused["readings"][i].at("steps") > paused["readings"][i - 1]["steps"]);
+  const std::string verdict = paused.at("verdict");
+  CHECK_THAT(verdict, Catch::StartsWith("held: ") || Catch::StartsWith("lost_in_time: ") ||
+                          Catch::StartsWith("not judged: "));
+  CHECK(text.find("pause test (the ") != std::string::npos);
+  // (the text comes from another probe, whose verdict may differ)
+  CHECK((text.find("\n  held: at ") != std::string::npos ||
+         text.find("\n  lost_in_time: at ") != std::string::npos ||
+         text.find("\n  not judged: ") != std::string::npos));
 }
 
 TEST_CASE("Every event of every PMU table encodes with Debian's libpfm4 (PMU forced)", "[cli][probe]") {

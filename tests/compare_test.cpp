@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "raycurve/error.hpp"
+#include "raycurve/latency.hpp"
 #include "raycurve/report.hpp"
 #include "raycurve/suite.hpp"
 
@@ -231,6 +232,54 @@ TEST_CASE("Compare matches the two reports' memory latencies by chase size and m
   const std::string path = write_temp("floor.json", b.dump());
   CHECK_THROWS_WITH(read_report(path),
                     Catch::Contains("context.miss_costs.beyond.overlapped is not a floor"));
+}
+
+TEST_CASE("Compare says each report's pause test beside its memory latencies", "[compare]") {
+  const auto paused = [](uint64_t bytes, double no_pause, double after) {
+    PauseTest t;
+    t.bytes = bytes, t.lines = bytes / 64, t.loads = 2 * t.lines;
+    PausedReading r0, r1;
+    r0.ns_per_load = no_pause;
+    r1.requested_ns = r1.pause_ns = 100, r1.steps = 200, r1.ns_per_load = after;
+    t.readings = {r0, r1};
+    judge(t);
+    return to_json(t);
+  };
+  nlohmann::json a = report({on_volume(result("hilbert", 1.0, 1.0, 1.0, 100), 8 << 20)});
+  nlohmann::json b = report({on_volume(result("hilbert", 1.0, 1.0, 1.0, 100), 8 << 20)});
+  a["context"]["miss_costs"] = miss_costs(1.3, 4.2, 16.5, 17.4, 20.0, 21.0);
+  b["context"]["miss_costs"] = miss_costs(1.3, 4.2, 16.5, 17.4, 110.0, 125.0);
+  a["context"]["miss_costs"]["last_level_by_data"][0]["paused"] = paused(4 << 20, 17.0, 17.5);   // A only
+  a["context"]["miss_costs"]["last_level_by_data"][1]["paused"] = paused(8 << 20, 20.0, 21.0);   // held
+  b["context"]["miss_costs"]["last_level_by_data"][1]["paused"] = paused(8 << 20, 30.0, 126.0);  // lost
+  const Comparison c = compare_reports(a, b);
+  REQUIRE(c.memory.size() == 4);
+  CHECK_FALSE(c.memory[1].paused_a.present);  // no pause test inside a level
+  CHECK(c.memory[2].paused_a.present);
+  CHECK_FALSE(c.memory[2].paused_a.lost_in_time);
+  CHECK_FALSE(c.memory[2].paused_b.present);
+  CHECK(c.memory[3].paused_a.present);
+  CHECK_FALSE(c.memory[3].paused_a.lost_in_time);
+  CHECK(c.memory[3].paused_a.ratio == Approx(1.05));
+  CHECK(c.memory[3].paused_b.lost_in_time);
+  CHECK(c.memory[3].paused_b.ratio == Approx(4.2));
+  const nlohmann::json j = to_json(c);
+  CHECK(j["memory"][3].at("paused").at("b").at("lost_in_time") == true);
+  CHECK(j["memory"][3]["paused"].at("a").at("ratio") == Approx(1.05));
+  CHECK(j["memory"][2]["paused"].at("b").is_null());
+  CHECK(j["memory"][0]["paused"].at("a").is_null());
+  // A pause test that is not one, or not of its chase's size, is refused naming the field.
+  nlohmann::json bad = b;
+  bad["context"]["miss_costs"]["last_level_by_data"][1]["paused"]["ratio"] = "slow";
+  CHECK_THROWS_WITH(read_report(write_temp("paused.json", bad.dump())),
+                    Catch::Contains("context.miss_costs.last_level_by_data[1].paused is not a pause test"));
+  bad = b;
+  bad["context"]["miss_costs"]["last_level_by_data"][1]["paused"]["bytes"] = 4 << 20;
+  CHECK_THROWS_WITH(read_report(write_temp("paused.json", bad.dump())),
+                    Catch::Contains("last_level_by_data[1].paused is not of the chase's size"));
+  bad["context"]["miss_costs"]["last_level_by_data"][1]["paused"] = 3;
+  CHECK_THROWS_WITH(read_report(write_temp("paused.json", bad.dump())),
+                    Catch::Contains("last_level_by_data[1].paused is not a pause test"));
 }
 
 TEST_CASE("Reports are checked when read: each problem named with the file", "[compare]") {

@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <vector>
 
@@ -113,6 +114,93 @@ TEST_CASE("Overlapped chains each follow their own part of one ring", "[latency]
   void* one[1] = {&ring[0]};
   CHECK_THROWS_AS(follow_pointers_overlapped(one, 3, 1), UsageError);
   CHECK_THROWS_AS(follow_pointers_overlapped(one, 128, 1), UsageError);
+}
+
+TEST_CASE("A paused chase follows the ring as a plain one does and the pause changes nothing", "[latency]") {
+  std::vector<void*> ring(64);
+  for (size_t i = 0; i < ring.size(); ++i) ring[i] = &ring[(i * 5 + 3) % ring.size()];
+  for (uint64_t steps : {0u, 1u, 7u, 100u}) {
+    INFO(steps << " pause steps");
+    for (uint64_t loads : {0u, 1u, 13u, 64u, 1000u})
+      CHECK(follow_pointers_paused(&ring[9], loads, steps) == follow_pointers(&ring[9], loads));
+    CHECK(pause_only(0x1234567, 50, steps) == 0x1234567);
+  }
+}
+
+TEST_CASE("A pause test chases one ring with growing pauses and says what it found", "[latency]") {
+  const PauseTest t = pause_test(64 * 1024 + 40, {0, 20, 80}, small_chase());
+  CHECK(t.bytes == 64 * 1024);  // rounded down to whole lines
+  CHECK(t.lines == 1024);
+  CHECK(t.loads >= 2 * t.lines);
+  REQUIRE(t.readings.size() == 3);
+  CHECK(t.readings[0].requested_ns == 0);
+  CHECK(t.readings[0].steps == 0);
+  CHECK(t.readings[0].pause_ns == 0);  // no pause is not timed
+  CHECK(t.readings[1].requested_ns == 20);
+  CHECK(t.readings[2].requested_ns == 80);
+  // Four times the pause is more steps and takes longer (each step waits on the one before).
+  CHECK(t.readings[1].steps >= 1);
+  CHECK(t.readings[2].steps > 2 * t.readings[1].steps);
+  CHECK(t.readings[1].pause_ns > 0);
+  CHECK(t.readings[2].pause_ns > t.readings[1].pause_ns);
+  CHECK(t.readings[0].ns_per_load > 0);
+  for (const PausedReading& r : t.readings)
+    CHECK(r.lap_ms == Approx(double(t.lines) * (r.ns_per_load + r.pause_ns) * 1e-6));
+  // Judged from its own readings, the same way judge() does it alone.
+  PauseTest again = t;
+  judge(again);
+  CHECK(again.verdict == t.verdict);
+  CHECK(again.lost_in_time == t.lost_in_time);
+  CHECK_FALSE(t.verdict.empty());
+  const nlohmann::json j = to_json(t);
+  CHECK(j.at("bytes") == t.bytes);
+  CHECK(j.at("readings").size() == 3);
+  CHECK(j["readings"][2].at("steps") == t.readings[2].steps);
+  CHECK(j.at("lost_in_time") == t.lost_in_time);
+  CHECK(j.at("verdict") == t.verdict);
+  // Pauses that do not start at 0 or do not ascend, or a pause of more than 10 us, are refused; so is a
+  // ring chase_latency() refuses.
+  for (const std::vector<double>& bad :
+       std::vector<std::vector<double>>{{}, {0}, {5, 10}, {0, 0}, {0, 50, 20}, {0, 20000}, {0, std::nan("")}})
+    CHECK_THROWS_AS(pause_test(64 * 1024, bad, small_chase()), UsageError);
+  CHECK_THROWS_AS(pause_test(100, {0, 10}, small_chase()), UsageError);
+  ChaseOptions odd = small_chase();
+  odd.line = 48;
+  CHECK_THROWS_AS(pause_test(1 << 20, {0, 10}, odd), UsageError);
+}
+
+TEST_CASE("A pause test's verdict on known readings", "[latency]") {
+  const auto test = [](std::vector<std::pair<double, double>> pause_and_load) {
+    PauseTest t;
+    t.bytes = 4 << 20, t.lines = t.bytes / 64, t.loads = 2 * t.lines;
+    for (const auto& [pause, load] : pause_and_load) {
+      PausedReading r;
+      r.requested_ns = r.pause_ns = pause, r.ns_per_load = load;
+      t.readings.push_back(r);
+    }
+    judge(t);
+    return t;
+  };
+  // The development VM's reading: 16.5 ns with no pause, 85 ns after 108 ns pauses.
+  const PauseTest lost = test({{0, 16.5}, {25, 30}, {108, 85}});
+  CHECK(lost.lost_in_time);
+  CHECK(lost.ratio == Approx(85 / 16.5));
+  CHECK_THAT(lost.verdict, Catch::StartsWith("lost_in_time: at 4M a load took 16.5 ns with no pause and "
+                                             "85.0 ns after 108 ns pauses (5.15x)"));
+  // Judged by the longest pause: a middle reading that moved does not decide it.
+  const PauseTest held = test({{0, 80}, {50, 120}, {200, 84}});
+  CHECK_FALSE(held.lost_in_time);
+  CHECK_THAT(held.verdict,
+             Catch::StartsWith("held: at 4M a load took 80.0 ns") && Catch::Contains("(1.05x)"));
+  // At the threshold, a quarter slower, still held; just past it, lost.
+  CHECK_FALSE(test({{0, 40}, {100, 50}}).lost_in_time);
+  CHECK(test({{0, 40}, {100, 50.5}}).lost_in_time);
+  // A reading that is not positive (the pause's own time not steady) is not judged.
+  const PauseTest noisy = test({{0, 20}, {200, -3}});
+  CHECK_FALSE(noisy.lost_in_time);
+  CHECK(noisy.ratio == 0);
+  CHECK_THAT(noisy.verdict, Catch::StartsWith("not judged: at 4M"));
+  CHECK_THAT(test({{0, 20}}).verdict, Catch::StartsWith("not judged: fewer than two readings"));
 }
 
 TEST_CASE("Chase sizes: inside each level, then past the last at the data's size", "[latency]") {

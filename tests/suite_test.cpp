@@ -106,6 +106,15 @@ TEST_CASE("A suite run measures, simulates under both policies, and stops when i
     const double fb = d["before"]["overlapped"]["ns_per_load"].get<double>(),
                  fa = d["chase"]["overlapped"]["ns_per_load"].get<double>();
     CHECK(costs["flags"].size() == (std::abs(a / b - 1) > 0.25 || std::abs(fa / fb - 1) > 0.25 ? 1u : 0u));
+    // The pause test at that size: no pause and 100 ns pauses, judged.
+    const auto& p = d.at("paused");
+    CHECK(p.at("bytes") == d["chase"]["bytes"]);
+    REQUIRE(p.at("readings").size() == 2);
+    CHECK(p["readings"][0].at("requested_ns") == 0);
+    CHECK(p["readings"][1].at("requested_ns") == 100);
+    CHECK(p["readings"][1].at("pause_ns").get<double>() > 0);
+    CHECK_FALSE(p.at("verdict").get<std::string>().empty());
+    CHECK(p.at("lost_in_time") == (p.at("ratio").get<double>() > 1.25));
   }
   std::atomic<bool> stop{true};
   const SuiteOutcome cut = run_suite(o, {{}, &stop});

@@ -57,9 +57,16 @@ struct LatencyRange {
   double ratio = 1;      // the median of B's readings over the median of A's
   bool differs = false;  // the two ranges lie more than kMemoryChange apart
 };
+// A report's pause test at a chase size (latency.hpp): whether one chain's loads slowed with a pause.
+struct PauseVerdict {
+  bool present = false;  // the report took one at this size
+  bool lost_in_time = false;
+  double ratio = 0;  // the longest pause's time per load over no pause's; 0 not judged
+};
 struct MemoryReading {
   uint64_t bytes = 0;
   LatencyRange dependent, floor;
+  PauseVerdict paused_a, paused_b;
   bool differs() const { return dependent.differs || floor.differs; }
 };
 

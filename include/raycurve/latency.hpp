@@ -80,6 +80,47 @@ struct ChaseResult {
 // power of two from 8 up, or fewer than two lines.
 ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o = {});
 
+// How long a chase takes to come back to a line can matter as much as its size. A cache shared with
+// other tenants (a VM's host) loses lines at a rate in time, not only by capacity: then one slow chain,
+// which laps its ring slowly, finds fewer of its lines than a fast one would, and its latency is no
+// longer that of where a buffer of its size lives. The pause test tells the two apart: the same ring
+// chased with a dependent pause after each load (a chain of ALU steps on the loaded pointer, timed alone
+// and taken off), at pauses of 0, 25, 50, 100 and 200 ns. Where lines live by size alone the time per
+// load stays the same; where they are lost in time it grows with the pause (on the development VM of
+// reports/published/ a 4-6 MB chase went from 16-17 ns to 61-109 ns a load after 108 ns pauses).
+struct PausedReading {
+  double requested_ns = 0;  // the pause asked for
+  uint64_t steps = 0;       // its dependent steps (two ALU operations each)
+  double pause_ns = 0;      // the pause timed alone, per load (the fastest of 3 passes)
+  double ns_per_load = 0;   // the chase with the pause (the fastest of 3 passes), less the pause
+  double lap_ms = 0;        // how long one lap of the ring took: lines x (load + pause)
+};
+
+struct PauseTest {
+  uint64_t bytes = 0, lines = 0, loads = 0;  // the ring, and the loads of one timed pass
+  std::vector<PausedReading> readings;       // one per pause, the first with none
+  double ratio = 0;                          // the longest pause's ns_per_load over the first's
+  bool lost_in_time = false;                 // ratio over 1 + kMemoryChange
+  std::string verdict;                       // what the readings say, in a sentence
+};
+
+inline const std::vector<double> kDefaultPausesNs = {0, 25, 50, 100, 200};
+
+// Follows a ring `loads` times with a pause of `steps` dependent steps after each load; returns where it
+// stopped.
+void* follow_pointers_paused(void* start, uint64_t loads, uint64_t steps);
+// The pause alone, `loads` times, on v; returns v, which the pause leaves as it was.
+uint64_t pause_only(uint64_t v, uint64_t loads, uint64_t steps);
+// The pause test over `bytes` (rounded down to whole lines of o.line). Throws UsageError for pauses that
+// do not start at 0 and ascend, a pause over 10 us, or a ring chase_latency() refuses.
+PauseTest pause_test(uint64_t bytes, const std::vector<double>& pauses_ns = kDefaultPausesNs,
+                     const ChaseOptions& o = {});
+// Sets ratio, lost_in_time and verdict from t.readings (at least two, the first with no pause).
+void judge(PauseTest& t);
+// {bytes, lines, loads, readings: [{requested_ns, steps, pause_ns, ns_per_load, lap_ms}], ratio,
+//  lost_in_time, verdict}
+nlohmann::json to_json(const PauseTest& t);
+
 struct LevelMissCost {
   std::string level;                  // the simulated level's name
   ChaseResult resident;               // the chase the level holds
@@ -96,6 +137,7 @@ struct DataMissCost {
   ChaseResult past;                   // the chase past the last level at that size (at least 4x the level)
   double ns_per_miss = 0;             // its latency less the last level's own
   double overlapped_ns_per_miss = 0;  // the same from the overlapped chases
+  PauseTest paused;                   // the pause test at that size; no readings where not taken
 };
 
 struct MissCosts {
@@ -124,10 +166,16 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels, uint64_t
 MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
                              const std::vector<uint64_t>& data_sizes, ChaseOptions o = {});
 
+// The pause test at each by_data entry's chase size (one test per size), with these pauses: how far
+// each volume size's one-chain latency depends on the pace of the chase.
+void take_pause_tests(MissCosts& m, const std::vector<double>& pauses_ns = kDefaultPausesNs,
+                      ChaseOptions o = {});
+
 // {bytes, loads, ns_per_load, ns_min, ns_max, huge_page_bytes,
 //  overlapped: {ns_per_load, chains, by_chains: [{chains, ns_per_load}]} or null}
 nlohmann::json to_json(const ChaseResult& c);
-// Each level and data size with ns_per_miss and overlapped_ns_per_miss.
+// Each level and data size with ns_per_miss and overlapped_ns_per_miss, and a data size's pause test
+// (`paused`) where one was taken.
 nlohmann::json to_json(const MissCosts& m);
 // Each of `miss_costs`' last_level_by_data entries (to_json()'s form) gains the chase taken at its size
 // before that volume's experiments (`before`), and `miss_costs.flags` a memory_changed flag for each

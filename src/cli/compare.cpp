@@ -66,19 +66,42 @@ int run_compare(const CompareArgs& a) {
       std::snprintf(t, sizeof t, "%s%s%s", l, std::string(l) == h ? "" : "-", std::string(l) == h ? "" : h);
       return std::string(t);
     };
+    bool lost = false;
     for (const MemoryReading& m : c.memory) {
       const LatencyRange &d = m.dependent, &f = m.floor;
       char floor[96] = "";
       if (f.present)
         std::snprintf(floor, sizeof floor, "   %13s %13s %7.2f", text(f.a_min, f.a_max, 2).c_str(),
                       text(f.b_min, f.b_max, 2).c_str(), f.ratio);
-      std::printf("  %-10s %17s %17s %7.2f%s%s\n", sim::size_text(m.bytes).c_str(),
+      // Each report's pause test at this size, where taken.
+      std::string paused;
+      for (const auto& [who, p] : {std::pair{"A", &m.paused_a}, std::pair{"B", &m.paused_b}}) {
+        if (!p->present) continue;
+        char t[48];
+        std::snprintf(t, sizeof t, "%s %s %s", paused.empty() ? "  pause test:" : ",", who,
+                      p->lost_in_time ? "LOST IN TIME"
+                      : p->ratio > 0  ? "held"
+                                      : "not judged");
+        paused += t;
+        if (p->ratio > 0) {
+          std::snprintf(t, sizeof t, " %.2fx", p->ratio);
+          paused += t;
+        }
+      }
+      std::printf("  %-10s %17s %17s %7.2f%s%s%s\n", sim::size_text(m.bytes).c_str(),
                   text(d.a_min, d.a_max, 1).c_str(), text(d.b_min, d.b_max, 1).c_str(), d.ratio, floor,
                   d.differs && f.differs ? "  BOTH DIFFER"
                   : d.differs            ? "  DIFFERS"
                   : f.differs            ? "  FLOOR DIFFERS"
-                                         : "");
+                                         : "",
+                  paused.c_str());
+      lost = lost || m.paused_a.lost_in_time || m.paused_b.lost_in_time;
     }
+    if (lost)
+      std::printf(
+          "a pause test LOST IN TIME: that report's machine lost cached lines at a rate in time (a cache\n"
+          "shared with other tenants), so one chain's latency at that size was the pace of the chase; the\n"
+          "floors are the steadier reading there.\n");
     if (c.memory_differs())
       std::printf(
           "a chase marked DIFFERS moved by more than %.0f%% between the runs: experiments on volumes of\n"
@@ -157,7 +180,9 @@ void add_compare(CLI::App& app, Action& action) {
       "The reports' pointer chases (context.miss_costs) are matched by size, one chain and the floor of\n"
       "independent chains: a size whose latencies lie more than 25% apart DIFFERS, and the experiments on\n"
       "volumes of that size are marked MEMORY, with both ratios: they ran on other memory (a row stays\n"
-      "slower: the mark explains, it does not excuse).\n"
+      "slower: the mark explains, it does not excuse). Where a report took pause tests (one chain again "
+      "with\n"
+      "a pause after each load), each size says whether its lines were held or LOST IN TIME.\n"
       "Exit status: 0 nothing worse, 3 something slower or with more misses, 1 bad report, 2 bad usage.");
   sub->add_option("A", args->a, "The baseline report")->required();
   sub->add_option("B", args->b, "The report compared with it")->required();

@@ -50,6 +50,15 @@ int run_probe(const ProbeArgs& a) {
   j["protocol"] = to_json(protocol_facts());
   const MissCosts costs = measure_miss_costs(sim.levels, 0);
   j["miss_costs"] = to_json(costs);
+  // The pause test at the size of the chase past the last level, where a shared cache's lines are the
+  // first to be lost in time.
+  PauseTest paused;
+  if (costs.reason.empty()) {
+    paused = pause_test(costs.beyond.bytes, kDefaultPausesNs, chase_options_for(sim.levels));
+    j["pause_test"] = to_json(paused);
+  } else {
+    j["pause_test"] = {{"reason", "not taken: " + costs.reason}};
+  }
   if (a.json) {
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
@@ -117,6 +126,11 @@ int run_probe(const ProbeArgs& a) {
     std::printf("  %8s past %-6s %7.1f ns (%5.2f at %d chains)%s\n", sim::size_text(b.bytes).c_str(),
                 costs.levels.back().level.c_str(), b.ns_per_load, b.overlapped_ns_per_load,
                 b.overlapped_chains, pages.c_str());
+    std::printf("pause test (the %s chase again, a dependent pause after each load, taken off):\n",
+                sim::size_text(paused.bytes).c_str());
+    for (const PausedReading& r : paused.readings)
+      std::printf("  pause %6.1f ns  a load %7.1f ns  a lap %7.2f ms\n", r.pause_ns, r.ns_per_load, r.lap_ms);
+    std::printf("  %s\n", paused.verdict.c_str());
   }
   const auto p = j["protocol"];
   std::printf(
@@ -149,11 +163,17 @@ void add_probe(CLI::App& app, Action& action) {
       "holds\n"
       "the L1 event against the simulator's prediction for the same addresses. Load latency: a random\n"
       "single-cycle pointer chase inside each simulated level and one past the last (4x its size) give\n"
-      "what a miss at each level costs here, as raycurve run's calibrated cost model uses it.");
+      "what a miss at each level costs here, as raycurve run's calibrated cost model uses it. The pause "
+      "test\n"
+      "chases the ring past the last level again with a dependent pause of 0 to 200 ns after each load: "
+      "where\n"
+      "the time per load grows with the pause, this machine loses cached lines at a rate in time (other\n"
+      "tenants of a shared cache), and one chain's latency there says how fast it laps, not where data "
+      "lives.");
   sub->add_flag(
       "--json", args->json,
       "Print one JSON object: caches, simulated, counters (with software and self_check), protocol, "
-      "miss_costs");
+      "miss_costs, pause_test");
   sub->callback([args, &action] { action = [args] { return run_probe(*args); }; });
 }
 

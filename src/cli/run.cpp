@@ -327,6 +327,40 @@ void print_volume_memory(const nlohmann::json& results) {
               whole == known ? "" : "; the rest on 4K pages, which adds TLB misses to their times");
 }
 
+// Each volume size's pause test (context.miss_costs.last_level_by_data[].paused), on one line.
+void print_pause_tests(const nlohmann::json& miss_costs) {
+  const nlohmann::json* by = json_at(miss_costs, {"last_level_by_data"});
+  if (!by || !by->is_array()) return;
+  std::string line;
+  bool lost = false;
+  std::map<uint64_t, bool> shown;  // volume sizes sharing one chase share its test
+  for (const auto& d : *by) {
+    const nlohmann::json* t = json_at(d, {"paused"});
+    if (!t || !t->contains("readings") || (*t)["readings"].size() < 2 || shown.count((*t)["bytes"])) continue;
+    shown[(*t)["bytes"].get<uint64_t>()] = true;
+    const auto& first = (*t)["readings"].front();
+    const auto& last = (*t)["readings"].back();
+    char text[160];
+    std::snprintf(text, sizeof text, "%s%s %.1f -> %.1f ns %s", line.empty() ? "" : "; ",
+                  sim::size_text((*t)["bytes"].get<uint64_t>()).c_str(), first["ns_per_load"].get<double>(),
+                  last["ns_per_load"].get<double>(),
+                  (*t)["lost_in_time"].get<bool>()  ? "LOST IN TIME"
+                  : (*t)["ratio"].get<double>() > 0 ? "held"
+                                                    : "not judged");
+    line += text;
+    lost = lost || (*t)["lost_in_time"].get<bool>();
+  }
+  if (line.empty()) return;
+  std::printf("\npause test past the last level (one chain, with no pause -> 100 ns pauses): %s\n",
+              line.c_str());
+  if (lost)
+    std::printf(
+        "  lost in time: this machine loses cached lines at a rate in time (a cache shared with other\n"
+        "  tenants), so one chain's latency at that size is the pace of the chase, not where the data "
+        "lives;\n"
+        "  the overlapped floors, and the cost model fitted at them, are the steadier reading there\n");
+}
+
 void print_passes(const nlohmann::json& suite) {
   const std::string order = suite.value("repetition_order", "");
   if (order == "back_to_back") {
@@ -426,6 +460,8 @@ int run_run(const RunArgs& a) {
       if (f.is_string())
         std::printf("flagged: %s; that volume's times may have moved with it\n",
                     f.get<std::string>().c_str());
+  if (const nlohmann::json* costs = json_at(outcome.context_additions, {"miss_costs"}))
+    print_pause_tests(*costs);
   print_analysis(outcome.cost_model, outcome.speed_vs_error);
   print_simulated(outcome.context_additions.value("simulated_hierarchy", nlohmann::json()));
   if (outcome.results.size() > 0 && outcome.results[0]["measured"].is_null())
