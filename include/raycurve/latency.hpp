@@ -87,7 +87,8 @@ ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o = {});
 // chased with a dependent pause after each load (a chain of ALU steps on the loaded pointer, timed alone
 // and taken off), at pauses of 0, 25, 50, 100 and 200 ns. Where lines live by size alone the time per
 // load stays the same; where they are lost in time it grows with the pause (on the development VM of
-// reports/published/ a 4-6 MB chase went from 16-17 ns to 61-109 ns a load after 108 ns pauses).
+// reports/published/, after 200 ns pauses: 4 MB 15.9 -> 31.5 ns, 8 MB 18.4 -> 138 ns, while a 16K ring
+// in L1 and a 64 MB one in DRAM held at 1.1-1.2 and 168-171 ns).
 struct PausedReading {
   double requested_ns = 0;  // the pause asked for
   uint64_t steps = 0;       // its dependent steps (two ALU operations each)
