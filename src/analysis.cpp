@@ -329,9 +329,19 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
   if (!by_data.empty()) {
     nlohmann::json last_by_data = nlohmann::json::object();
     for (const auto& [bytes, c] : by_data) last_by_data[std::to_string(bytes)] = c;
+    // The volume sizes whose pause test lost lines in time: their one-chain prices are the chase's pace.
+    nlohmann::json lost = nlohmann::json::array();
+    if (const nlohmann::json* list = json_at(miss_costs, {"last_level_by_data"}); list && list->is_array())
+      for (const auto& d : *list) {
+        const nlohmann::json* bytes = json_number(d, {"data_bytes"});
+        const nlohmann::json* flag = json_at(d, {"paused", "lost_in_time"});
+        if (bytes && bytes->is_number_unsigned() && flag && flag->is_boolean() && flag->get<bool>())
+          lost.push_back(bytes->get<uint64_t>());
+      }
     out["by_volume_size"] = {{"last_level_ns_per_miss_by_data_bytes", last_by_data},
                              {"fits", fit(costs, by_data, true, priced)},
-                             {"priced_by_volume_size", priced}};
+                             {"priced_by_volume_size", priced},
+                             {"lost_in_time_data_bytes", lost}};
   }
   // The same misses priced at the floor of overlapped chases: the memory share as small as overlap
   // alone can make it, so that the two fits bracket the time the misses take.

@@ -271,6 +271,7 @@ TEST_CASE("The calibrated model also fits the last level's misses priced at each
   const auto& b = c.at("by_volume_size");
   CHECK(b.at("priced_by_volume_size") == 20);
   CHECK(b.at("last_level_ns_per_miss_by_data_bytes").at(std::to_string(small)) == 20.0);
+  CHECK(b.at("lost_in_time_data_bytes").empty());  // no pause tests taken
   const auto& f = b.at("fits")[0];
   CHECK(f.at("r2").get<double>() == Approx(1.0));
   CHECK(f["layouts"]["scanline"]["ns_per_sample"].get<double>() == Approx(30).epsilon(1e-9));
@@ -285,6 +286,14 @@ TEST_CASE("The calibrated model also fits the last level's misses priced at each
   nlohmann::json odd = results;
   odd[0]["volume_memory"]["bytes"] = 12345;
   CHECK(cost_model(odd, costs).at("calibrated").at("by_volume_size").at("priced_by_volume_size") == 19);
+  // The sizes whose pause test lost lines in time are named; held ones and malformed ones are not.
+  nlohmann::json paused = costs;
+  paused["last_level_by_data"][0]["paused"] = {{"lost_in_time", false}, {"ratio", 1.1}};
+  paused["last_level_by_data"][1]["paused"] = {{"lost_in_time", true}, {"ratio", 3.2}};
+  CHECK(cost_model(results, paused).at("calibrated").at("by_volume_size").at("lost_in_time_data_bytes") ==
+        nlohmann::json::array({large}));
+  paused["last_level_by_data"][1]["paused"]["lost_in_time"] = "yes";
+  CHECK(cost_model(results, paused)["calibrated"]["by_volume_size"]["lost_in_time_data_bytes"].empty());
   nlohmann::json bad = costs;
   bad["last_level_by_data"][0]["ns_per_miss"] = -1.0;
   CHECK_FALSE(cost_model(results, bad).at("calibrated").contains("by_volume_size"));

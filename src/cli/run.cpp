@@ -251,6 +251,14 @@ void print_calibrated(const nlohmann::json& c) {
       sizes += text;
     }
     std::printf("  the same with the last level's misses at each volume's size (%s):\n", sizes.c_str());
+    std::string lost;
+    if (const nlohmann::json* l = json_at(b, {"lost_in_time_data_bytes"}); l && l->is_array())
+      for (const auto& bytes : *l)
+        if (bytes.is_number_unsigned())
+          lost += (lost.empty() ? "" : ", ") + sim::size_text(bytes.get<uint64_t>());
+    if (!lost.empty())
+      std::printf("  (at %s the pause test lost lines in time: those prices are the chase's pace)\n",
+                  lost.c_str());
     print_fits(b["fits"]);
   }
   if (c.contains("overlapped") && c["overlapped"].contains("fits")) {
