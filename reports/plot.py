@@ -18,7 +18,8 @@ From whatever sections the reports hold (a thesis sweep and a suite run can be g
   cost_model.png         the calibrated cost model: per filter and layout, the share of time that is
                          addressing and arithmetic (the fitted ns per sample) and memory (the misses at
                          the latencies chased on that machine: an upper bound; darker, at the floor of
-                         the overlapped chases: a lower one)
+                         the overlapped chases: a lower one; a black tick, with each level's cost
+                         fitted within that bracket)
 DIR defaults to reports/figures/<first report's name>/. Prints the files written. Each report is first
 checked against reports/schema.json (as reports/validate.py does, where python3-jsonschema is installed).
 Exit status 1 for a report that cannot be read or is not valid, 2 for bad usage.
@@ -254,6 +255,9 @@ def cost_model_figure(cost, out, written):
     overlapped = calibrated.get("overlapped")
     floor_fits = {f["filter"]: f["layouts"] for f in overlapped.get("fits", [])} \
         if isinstance(overlapped, dict) else {}
+    bounded = calibrated.get("bounded")
+    bounded_fits = {f["filter"]: f["layouts"] for f in bounded.get("fits", []) if "layouts" in f} \
+        if isinstance(bounded, dict) else {}
     fig, axes = plt.subplots(1, len(fits), figsize=(4.2 * len(fits), 3.8), squeeze=False)
     for ax, f in zip(axes[0], fits):
         layouts = [l for l in LAYOUT_STYLE if l in f["layouts"]]
@@ -271,6 +275,14 @@ def cost_model_figure(cost, out, written):
             ax.bar([x for x in xs if lower[x] is not None], [v for v in lower if v is not None], 0.6,
                    bottom=[addressing[x] for x in xs if lower[x] is not None], color="tab:red",
                    label="memory (at least, but for prefetching)")
+        # Between the two: the share with each level's cost fitted within the bracket, a black tick
+        # from the same base.
+        fitted = bounded_fits.get(f["filter"], {})
+        ticks = [(x, fitted[l]["memory_share"]) for x, l in enumerate(layouts) if l in fitted]
+        if ticks:
+            ax.hlines([addressing[x] + v for x, v in ticks], [x - 0.3 for x, _ in ticks],
+                      [x + 0.3 for x, _ in ticks], colors="black", linewidth=1.5,
+                      label="memory (costs fitted within the bracket)")
         for x, l in zip(xs, layouts):
             ax.text(x, addressing[x] + memory[x] + 0.02, f"{f['layouts'][l]['ns_per_sample']:.0f} ns",
                     ha="center", fontsize=7)

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 
 #include "raycurve/error.hpp"
@@ -222,6 +223,173 @@ double partial_correlation(const std::vector<FitObs>& obs) {
   return xx > 0 && yy > 0 ? xy / std::sqrt(xx * yy) : 0.0;
 }
 
+// Between the two pricings: per filter, each level's cost of a miss fitted together with each layout's
+// cost of a sample, every miss cost held within [floor, dependent] as the chases measured them (a
+// least-squares fit with bounds: the best of the fits with each level free, at its floor or at its
+// dependent cost, whose free costs land within their bounds; exact, as the problem is convex and has
+// few levels).
+nlohmann::json bounded_model(const nlohmann::json& results,
+                             const std::vector<std::pair<std::string, double>>& lo,
+                             const std::vector<std::pair<std::string, double>>& hi) {
+  nlohmann::json out = {
+      {"model",
+       "time_s = a[layout]*samples + sum over levels of c[level]*1e-9*misses[level] (simulated lru), a and "
+       "c fitted per filter with each c within [floor, dependent] of context.miss_costs"},
+      {"memory_share_is", "what the results call for within the chases' bracket"}};
+  const size_t m = lo.size();
+  if (m != hi.size() || m == 0 || m > 6) {
+    out["reason"] = "the floors and the dependent costs do not name the same levels";
+    out["fits"] = nlohmann::json::array();
+    return out;
+  }
+  for (size_t i = 0; i < m; ++i)
+    if (lo[i].first != hi[i].first) {
+      out["reason"] = "the floors and the dependent costs do not name the same levels";
+      out["fits"] = nlohmann::json::array();
+      return out;
+    }
+  struct Obs {
+    std::string layout;
+    double time, samples;
+    std::vector<double> misses;
+  };
+  std::map<std::string, std::vector<Obs>> by_filter;
+  for (const auto& r : results) {
+    const nlohmann::json *filter = json_at(r, {"filter"}), *layout = json_at(r, {"layout"});
+    const nlohmann::json *time = json_number(r, {"time", "median_s"}), *samples = json_number(r, {"samples"});
+    if (!filter || !filter->is_string() || !layout || !layout->is_string() || !time || !samples) continue;
+    Obs o{layout->get<std::string>(), time->get<double>(), samples->get<double>(), {}};
+    for (const auto& [level, c] : lo)
+      if (const nlohmann::json* n = json_number(r, {"simulated", "lru", level.c_str(), "misses"}))
+        o.misses.push_back(n->get<double>());
+    if (o.misses.size() == m) by_filter[filter->get<std::string>()].push_back(o);
+  }
+  nlohmann::json fits = nlohmann::json::array();
+  for (const auto& [filter, obs] : by_filter) {
+    std::vector<std::string> layouts;
+    for (const Obs& o : obs)
+      if (std::find(layouts.begin(), layouts.end(), o.layout) == layouts.end()) layouts.push_back(o.layout);
+    const auto layout_of = [&](const Obs& o) {
+      return size_t(std::find(layouts.begin(), layouts.end(), o.layout) - layouts.begin());
+    };
+    // state[i]: 0 free, 1 at the floor, 2 at the dependent cost.
+    double best_ss = std::numeric_limits<double>::infinity();
+    double ss_floors = std::numeric_limits<double>::quiet_NaN(), ss_dependent = ss_floors;
+    std::vector<double> best_a, best_c;
+    std::vector<int> best_state;
+    std::vector<int> state(m, 0);
+    for (;;) {
+      std::vector<size_t> free;
+      for (size_t i = 0; i < m; ++i)
+        if (state[i] == 0) free.push_back(i);
+      const size_t k = layouts.size() + free.size();
+      if (obs.size() > k) {
+        std::vector<std::vector<double>> x;
+        std::vector<double> y;
+        for (const Obs& o : obs) {
+          std::vector<double> row(k, 0.0);
+          row[layout_of(o)] = o.samples;
+          double fixed = 0;
+          for (size_t i = 0; i < m; ++i)
+            if (state[i] != 0) fixed += (state[i] == 1 ? lo[i].second : hi[i].second) * 1e-9 * o.misses[i];
+          for (size_t f = 0; f < free.size(); ++f) row[layouts.size() + f] = o.misses[free[f]];
+          x.push_back(row);
+          y.push_back(o.time - fixed);
+        }
+        const LeastSquaresFit fit = least_squares_fit(x, y);
+        if (!fit.b.empty()) {
+          std::vector<double> c(m);
+          bool inside = true;
+          for (size_t i = 0; i < m; ++i) {
+            const double a = std::min(lo[i].second, hi[i].second), b = std::max(lo[i].second, hi[i].second);
+            if (state[i] == 1) c[i] = lo[i].second;
+            if (state[i] == 2) c[i] = hi[i].second;
+            if (state[i] == 0) {
+              c[i] =
+                  fit.b[layouts.size() + size_t(std::find(free.begin(), free.end(), i) - free.begin())] * 1e9;
+              inside = inside && c[i] >= a * (1 - 1e-9) && c[i] <= b * (1 + 1e-9);
+            }
+          }
+          double ss = 0;
+          for (size_t r = 0; r < x.size(); ++r) {
+            double pred = 0;
+            for (size_t j = 0; j < k; ++j) pred += fit.b[j] * x[r][j];
+            ss += (y[r] - pred) * (y[r] - pred);
+          }
+          if (std::all_of(state.begin(), state.end(), [](int v) { return v == 1; })) ss_floors = ss;
+          if (std::all_of(state.begin(), state.end(), [](int v) { return v == 2; })) ss_dependent = ss;
+          if (inside && ss < best_ss) {
+            best_ss = ss;
+            best_a.assign(fit.b.begin(), fit.b.begin() + std::ptrdiff_t(layouts.size()));
+            best_c = c;
+            best_state = state;
+          }
+        }
+      }
+      size_t i = 0;  // the next assignment, counting in base 3
+      while (i < m && state[i] == 2) state[i++] = 0;
+      if (i == m) break;
+      ++state[i];
+    }
+    nlohmann::json f = {{"filter", filter}, {"observations", obs.size()}};
+    if (best_c.empty()) {
+      f["reason"] = "no fit: too few results for the coefficients, or the columns are collinear";
+      fits.push_back(f);
+      continue;
+    }
+    double mean = 0, ss_tot = 0;
+    for (const Obs& o : obs) mean += o.time / double(obs.size());
+    for (const Obs& o : obs) ss_tot += (o.time - mean) * (o.time - mean);
+    nlohmann::json ns = nlohmann::json::object(), at = nlohmann::json::object();
+    for (size_t i = 0; i < m; ++i) {
+      ns[lo[i].first] = best_c[i];
+      at[lo[i].first] = best_state[i] == 1 ? "floor" : best_state[i] == 2 ? "dependent" : "between";
+    }
+    std::map<std::string, std::array<double, 3>> share;  // layout -> addressing, memory, total
+    for (const Obs& o : obs) {
+      auto& sh = share[o.layout];
+      sh[0] += best_a[layout_of(o)] * o.samples;
+      for (size_t i = 0; i < m; ++i) sh[1] += best_c[i] * 1e-9 * o.misses[i];
+      sh[2] += o.time;
+    }
+    nlohmann::json per_layout = nlohmann::json::object(), flags = nlohmann::json::array();
+    for (size_t j = 0; j < layouts.size(); ++j) {
+      const auto& sh = share[layouts[j]];
+      per_layout[layouts[j]] = {{"ns_per_sample", best_a[j] * 1e9},
+                                {"addressing_share", sh[2] > 0 ? sh[0] / sh[2] : 0.0},
+                                {"memory_share", sh[2] > 0 ? sh[1] / sh[2] : 0.0}};
+      if (best_a[j] < 0) flags.push_back("negative ns_per_sample of " + layouts[j]);
+    }
+    const auto r2 = [&](double ss) { return ss_tot > 0 ? 1.0 - ss / ss_tot : 1.0; };
+    f["r2"] = r2(best_ss);
+    // How far the results tell the bracket's ends apart: where both ends fit within the noise of the
+    // best (their extra squared residual under 3.84 times the residual variance, a 95% chi-square bound
+    // for one coefficient), the costs found are hardly determined.
+    if (std::isfinite(ss_floors) && std::isfinite(ss_dependent)) {
+      f["r2_at_floors"] = r2(ss_floors);
+      f["r2_at_dependent"] = r2(ss_dependent);
+      const size_t coefficients = layouts.size() + m;
+      const double variance = obs.size() > coefficients ? best_ss / double(obs.size() - coefficients) : 0.0;
+      if (std::max(ss_floors, ss_dependent) - best_ss <= 3.84 * variance) {
+        char text[240];
+        std::snprintf(text, sizeof text,
+                      "weakly determined: R^2 %.3f here, %.3f with every miss at its floor and %.3f at its "
+                      "dependent cost, within the results' noise of each other: they hardly say where in "
+                      "the bracket the costs lie",
+                      r2(best_ss), r2(ss_floors), r2(ss_dependent));
+        flags.push_back(text);
+      }
+    }
+    f["ns_per_miss"] = ns;
+    f["at"] = at;
+    f["layouts"] = per_layout;
+    f["flags"] = flags;
+    fits.push_back(f);
+  }
+  out["fits"] = fits;
+  return out;
+}
+
 // The calibrated model: each level's misses priced at their chased latency, each layout's cost of a
 // sample fitted to what remains of the time.
 nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::json& miss_costs) {
@@ -365,6 +533,7 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
     overlapped["fits"] = fit(floor, {}, false, unused);
   }
   out["overlapped"] = overlapped;
+  if (!floor.empty()) out["bounded"] = bounded_model(results, floor, costs);
   return out;
 }
 

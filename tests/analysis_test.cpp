@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "raycurve/error.hpp"
+#include "raycurve/random.hpp"
 #include "raycurve/sim/spec.hpp"
 
 using namespace raycurve;
@@ -324,4 +325,88 @@ TEST_CASE("The calibrated model also prices the misses at the overlapped chases'
   const auto bad = cost_model(results, costs)["calibrated"]["overlapped"];
   CHECK_THAT(bad.at("reason").get<std::string>(), Catch::Contains("not all positive"));
   CHECK_FALSE(bad.contains("fits"));
+}
+
+TEST_CASE("The bounded model fits each level's miss cost within the chases' bracket", "[analysis]") {
+  // Times made with 2 ns an L1 miss and 40 ns an L2 miss, inside the bracket [0.4, 4] and [9, 90].
+  nlohmann::json results = priced_results(2, 40, 0, 1);
+  nlohmann::json costs = costs_of(4, 90);
+  costs["levels"][0]["overlapped_ns_per_miss"] = 0.4;
+  costs["levels"][1]["overlapped_ns_per_miss"] = 9.0;
+  const auto c = cost_model(results, costs).at("calibrated");
+  const auto& b = c.at("bounded");
+  REQUIRE(b.at("fits").size() == 1);
+  const auto& f = b["fits"][0];
+  CHECK(f.at("observations") == 20);
+  CHECK(f.at("ns_per_miss").at("L1").get<double>() == Approx(2).epsilon(1e-6));
+  CHECK(f["ns_per_miss"].at("L2").get<double>() == Approx(40).epsilon(1e-6));
+  CHECK(f.at("at").at("L1") == "between");
+  CHECK(f["at"].at("L2") == "between");
+  CHECK(f.at("r2").get<double>() == Approx(1.0));
+  // Both ends of the bracket fit these exact times worse, so the fit is determined.
+  CHECK(f.at("r2_at_floors").get<double>() < 1.0);
+  CHECK(f.at("r2_at_dependent").get<double>() < 1.0);
+  CHECK(f.at("flags").empty());
+  CHECK(f["layouts"]["scanline"]["ns_per_sample"].get<double>() == Approx(30).epsilon(1e-6));
+  CHECK(f["layouts"]["hilbert"]["ns_per_sample"].get<double>() == Approx(45).epsilon(1e-6));
+  // A bracket that leaves out the true L1 cost: the fit holds L1 at its nearest bound and prices the
+  // rest; it fits no better than the truth would, and no worse than either end of the bracket.
+  costs["levels"][0]["ns_per_miss"] = 1.5;
+  const auto tight = cost_model(results, costs).at("calibrated");
+  const auto& t = tight.at("bounded").at("fits")[0];
+  CHECK(t.at("at").at("L1") == "dependent");
+  CHECK(t["ns_per_miss"].at("L1") == 1.5);
+  CHECK(t.at("r2").get<double>() < 1.0);
+  CHECK(t["r2"].get<double>() >= tight.at("fits")[0].at("r2").get<double>() - 1e-12);
+  CHECK(t["r2"].get<double>() >= tight.at("overlapped").at("fits")[0].at("r2").get<double>() - 1e-12);
+  // Above the bracket's top the costs stay at the dependent ends; below its floor, at the floors.
+  const auto at_ends = [&](double l1, double l2) {
+    return cost_model(priced_results(l1, l2, 0, 1), costs)
+        .at("calibrated")
+        .at("bounded")
+        .at("fits")[0]
+        .at("at");
+  };
+  CHECK(at_ends(10, 300) == nlohmann::json({{"L1", "dependent"}, {"L2", "dependent"}}));
+  CHECK(at_ends(0.1, 1) == nlohmann::json({{"L1", "floor"}, {"L2", "floor"}}));
+  // With noise on the times, any bracket: the bounded fit is at least as good as both ends of it (each
+  // is one of the fits it chooses from), and its costs lie within the bracket.
+  SplitMix64 rng(3);
+  for (int trial = 0; trial < 20; ++trial) {
+    nlohmann::json noisy = priced_results(1 + 3 * rng.uniform(), 20 + 100 * rng.uniform(), 0, 1);
+    for (auto& r : noisy)
+      r["time"]["median_s"] = r["time"]["median_s"].get<double>() * (0.9 + 0.2 * rng.uniform());
+    nlohmann::json k = costs_of(0.5 + 4 * rng.uniform(), 30 + 90 * rng.uniform());
+    k["levels"][0]["overlapped_ns_per_miss"] = 0.1 + 0.4 * rng.uniform();
+    k["levels"][1]["overlapped_ns_per_miss"] = 2 + 20 * rng.uniform();
+    const auto m = cost_model(noisy, k).at("calibrated");
+    const auto& g = m.at("bounded").at("fits")[0];
+    INFO("trial " << trial);
+    CHECK(g.at("r2").get<double>() >= m.at("fits")[0].at("r2").get<double>() - 1e-9);
+    CHECK(g["r2"].get<double>() >= m.at("overlapped").at("fits")[0].at("r2").get<double>() - 1e-9);
+    for (size_t i = 0; i < 2; ++i) {
+      const std::string level = i ? "L2" : "L1";
+      const double c = g.at("ns_per_miss").at(level).get<double>();
+      CHECK(c >= k["levels"][i]["overlapped_ns_per_miss"].get<double>() * (1 - 1e-9));
+      CHECK(c <= k["levels"][i]["ns_per_miss"].get<double>() * (1 + 1e-9));
+    }
+  }
+  // Times with 5% noise and a bracket so narrow that its ends fit them alike: flagged as weakly
+  // determined; the same times with the wide bracket are not.
+  nlohmann::json noisy = results;
+  for (auto& r : noisy)
+    r["time"]["median_s"] = r["time"]["median_s"].get<double>() * (0.95 + 0.1 * rng.uniform());
+  nlohmann::json narrow = costs_of(2.02, 40.4);
+  narrow["levels"][0]["overlapped_ns_per_miss"] = 1.98;
+  narrow["levels"][1]["overlapped_ns_per_miss"] = 39.6;
+  const auto w = cost_model(noisy, narrow).at("calibrated").at("bounded").at("fits")[0];
+  REQUIRE(w.at("flags").size() == 1);
+  CHECK_THAT(w["flags"][0].get<std::string>(),
+             Catch::StartsWith("weakly determined: R^2 ") && Catch::Contains("within the results' noise"));
+  nlohmann::json wide = narrow;
+  wide["levels"][0]["ns_per_miss"] = 400.0;  // an L1 miss priced far too high at the dependent end
+  const auto d = cost_model(noisy, wide).at("calibrated").at("bounded").at("fits")[0];
+  CHECK(d.at("flags").empty());
+  // Without floors there is no bracket, and no bounded model.
+  CHECK_FALSE(cost_model(results, costs_of(4, 90)).at("calibrated").contains("bounded"));
 }

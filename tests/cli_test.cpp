@@ -375,6 +375,13 @@ TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json
     CHECK(calibrated.at("fits").size() == 2);
   else
     CHECK(calibrated.contains("reason"));
+  // Where the floors were usable too, each level's cost is also fitted within the bracket.
+  if (calibrated.contains("overlapped") && calibrated["overlapped"].contains("fits")) {
+    REQUIRE(calibrated.at("bounded").at("fits").size() == 2);
+    for (const auto& [level, at] : calibrated["bounded"]["fits"][0].at("at").items())
+      CHECK((at == "floor" || at == "between" || at == "dependent"));
+    CHECK(quick_run.out.find("within [floor, dependent]:") != std::string::npos);
+  }
   CHECK(q.at("context").at("counters").at("self_check").contains("ran"));
   const std::string tiny =
       " --scene engine --layout scanline,morton,hilbert --filter nearest --rays straight,scatter "

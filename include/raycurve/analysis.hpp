@@ -21,7 +21,9 @@
 //   sample fitted, to the time that remains (a closed form per layout). Its memory share is an upper
 //   bound, since the chases' loads wait on each other and the renderer's need not; `overlapped` fits
 //   the same with each miss at the floor of the overlapped chases (latency.hpp), the share as small as
-//   overlap alone makes it, so that the two bracket the misses' part of the time.
+//   overlap alone makes it, so that the two bracket the misses' part of the time; `bounded` fits each
+//   level's cost too, with each layout's, every cost held within [floor, dependent] (exact least squares
+//   with bounds over the few levels), flagged weakly determined where both ends fit within the noise.
 #pragma once
 
 #include <string>

@@ -269,6 +269,27 @@ void print_calibrated(const nlohmann::json& c) {
         floor.c_str());
     print_fits(c["overlapped"]["fits"]);
   }
+  if (c.contains("bounded") && c["bounded"].contains("fits")) {
+    std::printf("  the same with each level's cost fitted too, within [floor, dependent]:\n");
+    for (const auto& f : c["bounded"]["fits"]) {
+      if (!f.contains("ns_per_miss")) {
+        std::printf("  %-10s %s\n", f["filter"].get<std::string>().c_str(),
+                    f.value("reason", std::string("no fit")).c_str());
+        continue;
+      }
+      std::string levels;
+      for (const auto& [level, ns] : f["ns_per_miss"].items()) {
+        char text[96];
+        std::snprintf(text, sizeof text, "%s%s miss %.2f ns (%s)", levels.empty() ? "" : ", ", level.c_str(),
+                      ns.get<double>(), f["at"][level].get<std::string>().c_str());
+        levels += text;
+      }
+      std::printf("  %-10s R^2 %.2f: %s\n", f["filter"].get<std::string>().c_str(), f["r2"].get<double>(),
+                  levels.c_str());
+      for (const auto& flag : f["flags"])
+        std::printf("             flagged: %s\n", flag.get<std::string>().c_str());
+    }
+  }
 }
 
 // The cost model's fits and the set sampling's error, a line each.
