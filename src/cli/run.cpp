@@ -7,6 +7,7 @@
 #include <csignal>
 #include <cstdio>
 #include <map>
+#include <set>
 #include <string>
 
 #include "cli.hpp"
@@ -362,11 +363,12 @@ void print_pause_tests(const nlohmann::json& miss_costs) {
   if (!by || !by->is_array()) return;
   std::string line;
   bool lost = false;
-  std::map<uint64_t, bool> shown;  // volume sizes sharing one chase share its test
+  std::set<uint64_t> shown;  // volume sizes sharing one chase share its test
   for (const auto& d : *by) {
     const nlohmann::json* t = json_at(d, {"paused"});
-    if (!t || !t->contains("readings") || (*t)["readings"].size() < 2 || shown.count((*t)["bytes"])) continue;
-    shown[(*t)["bytes"].get<uint64_t>()] = true;
+    if (!t || !t->contains("readings") || t->at("readings").size() < 2 ||
+        !shown.insert(t->at("bytes").get<uint64_t>()).second)
+      continue;
     const auto& first = (*t)["readings"].front();
     const auto& last = (*t)["readings"].back();
     char text[160];
