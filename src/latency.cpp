@@ -187,14 +187,20 @@ namespace {
   return v;
 }
 
+void check_pauses(const std::vector<double>& pauses_ns, const std::string& what) {
+  if (pauses_ns.size() < 2 || pauses_ns.front() != 0)
+    throw UsageError(what + "a pause test needs at least two pauses, the first of 0 ns");
+  for (size_t i = 1; i < pauses_ns.size(); ++i)
+    if (!(pauses_ns[i] > pauses_ns[i - 1]) || !(pauses_ns[i] <= 10000)) {
+      char text[96];
+      std::snprintf(text, sizeof text, "%g ns after %g", pauses_ns[i], pauses_ns[i - 1]);
+      throw UsageError(what + "a pause test's pauses must ascend and stay within 10 us, not " + text);
+    }
+}
+
 PauseTest pause_test(uint64_t bytes, const std::vector<double>& pauses_ns, const ChaseOptions& o) {
   static_assert(sizeof(void*) == sizeof(uint64_t));
-  if (pauses_ns.size() < 2 || pauses_ns.front() != 0)
-    throw UsageError("a pause test needs at least two pauses, the first of 0 ns");
-  for (size_t i = 1; i < pauses_ns.size(); ++i)
-    if (!(pauses_ns[i] > pauses_ns[i - 1]) || !(pauses_ns[i] <= 10000))
-      throw UsageError("a pause test's pauses must ascend and stay within 10 us, not " +
-                       std::to_string(pauses_ns[i]) + " ns after " + std::to_string(pauses_ns[i - 1]));
+  check_pauses(pauses_ns);
   const Ring ring(bytes, o);
   const uint64_t lines = ring.lines;
   PauseTest t;
@@ -362,8 +368,11 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
   for (uint64_t d : data) {
     const uint64_t size = chase_sizes(levels, d).back();
     const ChaseResult past = size == m.beyond.bytes ? m.beyond : chase_latency(size, o);
-    m.by_data.push_back({d, past, past.ns_per_load - last.ns_per_load,
-                         past.overlapped_ns_per_load - last.overlapped_ns_per_load, {}});
+    m.by_data.push_back({d,
+                         past,
+                         past.ns_per_load - last.ns_per_load,
+                         past.overlapped_ns_per_load - last.overlapped_ns_per_load,
+                         {}});
   }
   return m;
 }

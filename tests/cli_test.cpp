@@ -866,7 +866,8 @@ TEST_CASE("probe reports caches, counters with their reason, software counters a
   CHECK(floor.at("ns_per_load").get<double>() < costs.at("beyond").at("ns_per_load").get<double>());
   CHECK(text.find(" chains)") != std::string::npos);
   // The pause test at the size of the chase past the last level, its five pauses, judged.
-  const auto& paused = j.at("pause_test");
+  REQUIRE(j.at("pause_tests").size() == 1);
+  const auto& paused = j["pause_tests"][0];
   CHECK(paused.at("bytes") == costs["beyond"]["bytes"]);
   REQUIRE(paused.at("readings").size() == 5);
   for (size_t i = 1; i < 5; ++i)
@@ -874,11 +875,37 @@ TEST_CASE("probe reports caches, counters with their reason, software counters a
   const std::string verdict = paused.at("verdict");
   CHECK_THAT(verdict, Catch::StartsWith("held: ") || Catch::StartsWith("lost_in_time: ") ||
                           Catch::StartsWith("not judged: "));
-  CHECK(text.find("pause test (the ") != std::string::npos);
+  CHECK(text.find("pause test (a 4M ring chased") != std::string::npos);
   // (the text comes from another probe, whose verdict may differ)
   CHECK((text.find("\n  held: at ") != std::string::npos ||
          text.find("\n  lost_in_time: at ") != std::string::npos ||
          text.find("\n  not judged: ") != std::string::npos));
+}
+
+TEST_CASE("probe takes the pause test at the sizes and pauses asked for and refuses bad ones",
+          "[cli][probe]") {
+  const auto r = run("probe --json --pause-sizes 16K,2M --pauses 0,40,120");
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  REQUIRE(j.at("pause_tests").size() == 2);
+  CHECK(j["pause_tests"][0].at("bytes") == 16 << 10);
+  CHECK(j["pause_tests"][1].at("bytes") == 2 << 20);
+  for (const auto& t : j["pause_tests"]) {
+    REQUIRE(t.at("readings").size() == 3);
+    CHECK(t["readings"][1].at("requested_ns") == 40);
+    CHECK(t["readings"][2].at("requested_ns") == 120);
+  }
+  // Each bad value exits 2 with one line naming the option, before anything is measured.
+  for (const char* bad :
+       {"--pause-sizes 4Q", "--pause-sizes 0", "--pause-sizes 8", "--pause-sizes 4M,,8M", "--pause-sizes 2G",
+        "--pauses 10,20", "--pauses 0", "--pauses 0,50,20", "--pauses 0,20000", "--pauses 0,x"}) {
+    const auto b = run(std::string("probe ") + bad);
+    INFO(bad << " -> " << b.err);
+    CHECK(b.status == 2);
+    CHECK(lines(b.err) == 1);
+    CHECK(b.err.find(std::string(bad).substr(0, std::string(bad).find(' '))) != std::string::npos);
+    CHECK(b.out.empty());
+  }
 }
 
 TEST_CASE("Every event of every PMU table encodes with Debian's libpfm4 (PMU forced)", "[cli][probe]") {

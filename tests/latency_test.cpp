@@ -163,6 +163,12 @@ TEST_CASE("A pause test chases one ring with growing pauses and says what it fou
   for (const std::vector<double>& bad :
        std::vector<std::vector<double>>{{}, {0}, {5, 10}, {0, 0}, {0, 50, 20}, {0, 20000}, {0, std::nan("")}})
     CHECK_THROWS_AS(pause_test(64 * 1024, bad, small_chase()), UsageError);
+  // check_pauses() alone, its message after the caller's prefix.
+  CHECK_NOTHROW(check_pauses({0, 1, 10000}));
+  CHECK_THROWS_WITH(check_pauses({0, 30, 30}, "--pauses: "),
+                    "--pauses: a pause test's pauses must ascend and stay within 10 us, not 30 ns after 30");
+  CHECK_THROWS_WITH(check_pauses({1, 2}, "--pauses: "),
+                    "--pauses: a pause test needs at least two pauses, the first of 0 ns");
   CHECK_THROWS_AS(pause_test(100, {0, 10}, small_chase()), UsageError);
   ChaseOptions odd = small_chase();
   odd.line = 48;

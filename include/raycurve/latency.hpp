@@ -112,8 +112,11 @@ inline const std::vector<double> kDefaultPausesNs = {0, 25, 50, 100, 200};
 void* follow_pointers_paused(void* start, uint64_t loads, uint64_t steps);
 // The pause alone, `loads` times, on v; returns v, which the pause leaves as it was.
 uint64_t pause_only(uint64_t v, uint64_t loads, uint64_t steps);
+// Throws UsageError, its text after `what`, for pauses that are fewer than two, do not start at 0 and
+// ascend, or hold a pause over 10 us.
+void check_pauses(const std::vector<double>& pauses_ns, const std::string& what = "");
 // The pause test over `bytes` (rounded down to whole lines of o.line). Throws UsageError for pauses that
-// do not start at 0 and ascend, a pause over 10 us, or a ring chase_latency() refuses.
+// check_pauses() refuses, or a ring chase_latency() refuses.
 PauseTest pause_test(uint64_t bytes, const std::vector<double>& pauses_ns = kDefaultPausesNs,
                      const ChaseOptions& o = {});
 // Sets ratio, lost_in_time and verdict from t.readings (at least two, the first with no pause).

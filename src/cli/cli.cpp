@@ -10,6 +10,8 @@
 #include <tuple>
 
 #include "raycurve/error.hpp"
+#include "raycurve/sim/error.hpp"
+#include "raycurve/sim/spec.hpp"
 
 namespace raycurve::cli {
 
@@ -87,6 +89,20 @@ std::vector<LayoutKind> parse_layouts(const std::string& text, const std::string
       throw UsageError(option + ": unknown layout '" + part +
                        "' (expected scanline, morton, hilbert or bricked)");
     out.push_back(*k);
+  }
+  return out;
+}
+
+std::vector<uint64_t> parse_size_list(const std::string& text, const std::string& option) {
+  std::vector<uint64_t> out;
+  for (const std::string& part : split(text, ',')) {
+    try {
+      out.push_back(sim::parse_size(part));
+    } catch (const sim::SpecError&) {
+      throw UsageError(option + ": '" + part +
+                       "' is not a size (a whole number of bytes, or with K, M or G)");
+    }
+    if (out.back() == 0) throw UsageError(option + ": a size of 0 bytes");
   }
   return out;
 }

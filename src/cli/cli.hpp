@@ -37,6 +37,8 @@ uint64_t parse_uint(const std::string& text, const std::string& option, uint64_t
 std::vector<uint32_t> parse_uint_list(const std::string& text, const std::string& option, uint32_t min,
                                       uint32_t max);
 std::vector<LayoutKind> parse_layouts(const std::string& text, const std::string& option);
+// "4M,8M,64M": sizes as a cache spec writes them (K, M, G suffixes), each from 1 up.
+std::vector<uint64_t> parse_size_list(const std::string& text, const std::string& option);
 
 // Progress on stderr when it is a terminal, silent otherwise: "label: i/n, elapsed, estimate".
 class Progress {

@@ -3,9 +3,11 @@
 // and the facts of the measurement protocol.
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "cli.hpp"
 #include "raycurve/counters.hpp"
+#include "raycurve/error.hpp"
 #include "raycurve/latency.hpp"
 #include "raycurve/selfcheck.hpp"
 #include "raycurve/topology.hpp"
@@ -16,6 +18,8 @@ namespace {
 
 struct ProbeArgs {
   bool json = false;
+  std::string pause_sizes;  // empty: the chase past the last level
+  std::string pauses;       // empty: kDefaultPausesNs
 };
 
 nlohmann::json software_check() {
@@ -35,9 +39,27 @@ nlohmann::json software_check() {
 }
 
 int run_probe(const ProbeArgs& a) {
+  // The options first, so that a bad one is refused before anything is measured.
+  std::vector<double> pauses = kDefaultPausesNs;
+  if (!a.pauses.empty()) {
+    pauses.clear();
+    for (uint32_t ns : parse_uint_list(a.pauses, "--pauses", 0, 10000)) pauses.push_back(ns);
+    check_pauses(pauses, "--pauses: ");
+  }
+  const std::vector<uint64_t> pause_sizes =
+      a.pause_sizes.empty() ? std::vector<uint64_t>{} : parse_size_list(a.pause_sizes, "--pause-sizes");
+  for (uint64_t s : pause_sizes)
+    if (!chase_allowed(s))
+      throw UsageError("--pause-sizes: " + sim::size_text(s) + " is more than a chase may take (at most " +
+                       sim::size_text(kMaxChaseBytes) + " and a quarter of this machine's memory)");
   const int cpu = pin_to_current_cpu();
   const Topology topo = discover_topology(cpu);
   const SimulatedHierarchy sim = to_simulated(topo, sim::Policy::lru);
+  const ChaseOptions line = chase_options_for(sim.levels);
+  for (uint64_t s : pause_sizes)
+    if (s / line.line < 2)
+      throw UsageError("--pause-sizes: " + sim::size_text(s) + " is under two lines of " +
+                       std::to_string(line.line) + " bytes");
   const CounterSupport counters = counter_support();
   nlohmann::json j = to_json(topo);
   nlohmann::json levels = nlohmann::json::array();
@@ -50,15 +72,20 @@ int run_probe(const ProbeArgs& a) {
   j["protocol"] = to_json(protocol_facts());
   const MissCosts costs = measure_miss_costs(sim.levels, 0);
   j["miss_costs"] = to_json(costs);
-  // The pause test at the size of the chase past the last level, where a shared cache's lines are the
-  // first to be lost in time.
-  PauseTest paused;
-  if (costs.reason.empty()) {
-    paused = pause_test(costs.beyond.bytes, kDefaultPausesNs, chase_options_for(sim.levels));
-    j["pause_test"] = to_json(paused);
+  // The pause test at each size asked for, by default at the size of the chase past the last level,
+  // where a shared cache's lines are the first to be lost in time.
+  std::vector<PauseTest> paused;
+  std::string pause_reason;
+  if (!pause_sizes.empty()) {
+    for (uint64_t s : pause_sizes) paused.push_back(pause_test(s, pauses, line));
+  } else if (costs.reason.empty()) {
+    paused.push_back(pause_test(costs.beyond.bytes, pauses, line));
   } else {
-    j["pause_test"] = {{"reason", "not taken: " + costs.reason}};
+    pause_reason = "not taken: " + costs.reason;
   }
+  j["pause_tests"] = nlohmann::json::array();
+  for (const PauseTest& t : paused) j["pause_tests"].push_back(to_json(t));
+  if (!pause_reason.empty()) j["pause_tests_reason"] = pause_reason;
   if (a.json) {
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
@@ -126,12 +153,15 @@ int run_probe(const ProbeArgs& a) {
     std::printf("  %8s past %-6s %7.1f ns (%5.2f at %d chains)%s\n", sim::size_text(b.bytes).c_str(),
                 costs.levels.back().level.c_str(), b.ns_per_load, b.overlapped_ns_per_load,
                 b.overlapped_chains, pages.c_str());
-    std::printf("pause test (the %s chase again, a dependent pause after each load, taken off):\n",
-                sim::size_text(paused.bytes).c_str());
-    for (const PausedReading& r : paused.readings)
-      std::printf("  pause %6.1f ns  a load %7.1f ns  a lap %7.2f ms\n", r.pause_ns, r.ns_per_load, r.lap_ms);
-    std::printf("  %s\n", paused.verdict.c_str());
   }
+  for (const PauseTest& t : paused) {
+    std::printf("pause test (a %s ring chased with a dependent pause after each load, taken off):\n",
+                sim::size_text(t.bytes).c_str());
+    for (const PausedReading& r : t.readings)
+      std::printf("  pause %6.1f ns  a load %7.1f ns  a lap %7.2f ms\n", r.pause_ns, r.ns_per_load, r.lap_ms);
+    std::printf("  %s\n", t.verdict.c_str());
+  }
+  if (!pause_reason.empty()) std::printf("pause test: %s\n", pause_reason.c_str());
   const auto p = j["protocol"];
   std::printf(
       "protocol: %s, pinned to CPU %d, perf_event_paranoid %s, NMI watchdog %s, THP %s, hypervisor %s\n",
@@ -169,11 +199,17 @@ void add_probe(CLI::App& app, Action& action) {
       "where\n"
       "the time per load grows with the pause, this machine loses cached lines at a rate in time (other\n"
       "tenants of a shared cache), and one chain's latency there says how fast it laps, not where data "
-      "lives.");
+      "lives.\n"
+      "--pause-sizes takes it at other sizes, e.g. 2M,4M,8M,64M, to see which sizes lose their lines.");
   sub->add_flag(
       "--json", args->json,
       "Print one JSON object: caches, simulated, counters (with software and self_check), protocol, "
-      "miss_costs, pause_test");
+      "miss_costs, pause_tests");
+  sub->add_option("--pause-sizes", args->pause_sizes,
+                  "Ring sizes for the pause test, e.g. 2M,4M,8M,64M (default: the chase past the last "
+                  "level)");
+  sub->add_option("--pauses", args->pauses,
+                  "The pause test's pauses in ns, from 0 ascending, at most 10000 (default 0,25,50,100,200)");
   sub->callback([args, &action] { action = [args] { return run_probe(*args); }; });
 }
 
