@@ -262,7 +262,21 @@ void judge(PauseTest& t) {
     return;
   }
   t.ratio = last.ns_per_load / first.ns_per_load;
-  t.lost_in_time = t.ratio > 1 + kMemoryChange;
+  // A load's time with a pause is the difference of two timings, the pause's own uncertain by about a
+  // few thousandths of it (1 ns in 400 here): a rise within a hundredth of the pause says nothing, however
+  // large against a fast level's latency.
+  const double rise = last.ns_per_load - first.ns_per_load, noise = 0.01 * last.pause_ns;
+  t.lost_in_time = t.ratio > 1 + kMemoryChange && rise > noise;
+  if (!t.lost_in_time && t.ratio > 1 + kMemoryChange) {
+    std::snprintf(text, sizeof text,
+                  "held: at %s a load took %.1f ns with no pause and %.1f ns after %.0f ns pauses "
+                  "(%.2fx, but the %.1f ns it rose is within a hundredth of the pause, the error of "
+                  "timing the pause alone)",
+                  sim::size_text(t.bytes).c_str(), first.ns_per_load, last.ns_per_load, last.pause_ns,
+                  t.ratio, rise);
+    t.verdict = text;
+    return;
+  }
   std::snprintf(
       text, sizeof text,
       t.lost_in_time

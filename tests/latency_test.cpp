@@ -201,6 +201,14 @@ TEST_CASE("A pause test's verdict on known readings", "[latency]") {
   // At the threshold, a quarter slower, still held; just past it, lost.
   CHECK_FALSE(test({{0, 40}, {100, 50}}).lost_in_time);
   CHECK(test({{0, 40}, {100, 50.5}}).lost_in_time);
+  // An L1 load, 1.1 ns, reading 2.3 ns after 408 ns pauses: twice as slow, but 1.2 ns is within a
+  // hundredth of the pause, the error of timing it alone: held. 5 ns more would not be.
+  const PauseTest fast = test({{0, 1.1}, {408, 2.3}});
+  CHECK_FALSE(fast.lost_in_time);
+  CHECK(fast.ratio == Approx(2.3 / 1.1));
+  CHECK_THAT(fast.verdict, Catch::StartsWith("held: at 4M a load took 1.1 ns with no pause and 2.3 ns after "
+                                             "408 ns pauses (2.09x, but the 1.2 ns it rose is within"));
+  CHECK(test({{0, 1.1}, {408, 6.2}}).lost_in_time);
   // A reading that is not positive (the pause's own time not steady) is not judged.
   const PauseTest noisy = test({{0, 20}, {200, -3}});
   CHECK_FALSE(noisy.lost_in_time);

@@ -101,7 +101,8 @@ struct PauseTest {
   uint64_t bytes = 0, lines = 0, loads = 0;  // the ring, and the loads of one timed pass
   std::vector<PausedReading> readings;       // one per pause, the first with none
   double ratio = 0;                          // the longest pause's ns_per_load over the first's
-  bool lost_in_time = false;                 // ratio over 1 + kMemoryChange
+  bool lost_in_time = false;                 // ratio over 1 + kMemoryChange, and the rise over 1% of
+                                             // the longest pause (the error of timing it alone)
   std::string verdict;                       // what the readings say, in a sentence
 };
 
