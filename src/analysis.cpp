@@ -237,17 +237,12 @@ nlohmann::json bounded_model(const nlohmann::json& results,
        "c fitted per filter with each c within [floor, dependent] of context.miss_costs"},
       {"memory_share_is", "what the results call for within the chases' bracket"}};
   const size_t m = lo.size();
-  if (m != hi.size() || m == 0 || m > 6) {
+  const auto same_level = [](const auto& a, const auto& b) { return a.first == b.first; };
+  if (m != hi.size() || m == 0 || m > 6 || !std::equal(lo.begin(), lo.end(), hi.begin(), same_level)) {
     out["reason"] = "the floors and the dependent costs do not name the same levels";
     out["fits"] = nlohmann::json::array();
     return out;
   }
-  for (size_t i = 0; i < m; ++i)
-    if (lo[i].first != hi[i].first) {
-      out["reason"] = "the floors and the dependent costs do not name the same levels";
-      out["fits"] = nlohmann::json::array();
-      return out;
-    }
   struct Obs {
     std::string layout;
     double time, samples;
