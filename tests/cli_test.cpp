@@ -14,6 +14,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "raycurve/sim/spec.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -413,7 +415,10 @@ TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json
   broken["results"][0]["samples"] = -1;
   std::ofstream(scratch() / "broken2.json") << broken.dump();
   CHECK_THAT(schema_violation(scratch() / "broken2.json"), Catch::Contains("results/0/samples"));
+  // (measured is set to null first: where the machine has hardware counters it holds them, and the
+  // reason is required only where it does not)
   broken = q;
+  broken["results"][0]["measured"] = nullptr;
   broken["results"][0].erase("measured_reason");
   std::ofstream(scratch() / "broken3.json") << broken.dump();
   CHECK_THAT(schema_violation(scratch() / "broken3.json"), Catch::Contains("measured_reason"));
@@ -875,7 +880,9 @@ TEST_CASE("probe reports caches, counters with their reason, software counters a
   const std::string verdict = paused.at("verdict");
   CHECK_THAT(verdict, Catch::StartsWith("held: ") || Catch::StartsWith("lost_in_time: ") ||
                           Catch::StartsWith("not judged: "));
-  CHECK(text.find("pause test (a 4M ring chased") != std::string::npos);
+  // The ring is the chase past the last level: its size follows this machine's caches.
+  const std::string ring = raycurve::sim::size_text(paused.at("bytes").get<uint64_t>());
+  CHECK(text.find("pause test (a " + ring + " ring chased") != std::string::npos);
   // (the text comes from another probe, whose verdict may differ)
   CHECK((text.find("\n  held: at ") != std::string::npos ||
          text.find("\n  lost_in_time: at ") != std::string::npos ||
