@@ -10,8 +10,9 @@ From whatever sections the reports hold (a thesis sweep and a suite run can be g
   thesis_fig3_4.png      per ray model (columns) and volume (rows), trilinear, 4 ways (Figure 3.4)
   speed_vs_error.png     set sampling: error and speed-up per fraction; renderer: time vs image RMSE
                          per filter, each point a step size
-  simulated_vs_measured.png  simulated L1 misses against measured L1 fills per experiment (or, without
-                         counters, the reason they are missing)
+  simulated_vs_measured.png  per experiment, measured L1 demand misses, L1 fills and L2 demand misses
+                         against the simulated L1 and L2 misses, each layout's median ratio in the
+                         legend (or, without counters, the reason they are missing)
   ns_per_sample.png      median ns/sample per layout, per filter and ray model
   repetitions.png        each experiment's repetitions over its own median, per scene, in the order
                          taken, with each round robin's pass factors: how far the machine drifted
@@ -27,6 +28,7 @@ Exit status 1 for a report that cannot be read or is not valid, 2 for bad usage.
 import json
 import os
 import pathlib
+import statistics
 import sys
 from collections import defaultdict
 
@@ -149,32 +151,49 @@ def speed_vs_error_figure(sve, out, written):
     save(fig, out / "speed_vs_error.png", written)
 
 
+# What each panel holds: the measured event, the simulated level it is held against, and labels.
+MEASURED_PANELS = [
+    ("l1d_demand_misses", "L1", "measured L1 demand misses", "L1 demand misses"),
+    ("l1d_fills", "L1", "measured L1 fills (demand and prefetch)", "L1 fills"),
+    ("l2_demand_misses", "L2", "measured L2 demand misses", "L2 demand misses"),
+]
+
+
 def simulated_vs_measured_figure(results, out, written):
-    fig, ax = plt.subplots(figsize=(5, 4))
-    pts = []
-    for r in results:
-        m = r.get("measured")
-        if m and "l1d_fills" in m and r["simulated"].get("lru"):
-            pts.append((r["simulated"]["lru"]["L1"]["misses"], m["l1d_fills"]["value"], r["layout"]))
-    if pts:
+    panels = []
+    for event, level, ylabel, title in MEASURED_PANELS:
+        pts = []
+        for r in results:
+            m = r.get("measured") or {}
+            lru = (r.get("simulated") or {}).get("lru") or {}
+            if event in m and level in lru and lru[level].get("misses"):
+                pts.append((lru[level]["misses"], m[event]["value"], r["layout"]))
+        if pts:
+            panels.append((level, ylabel, title, pts))
+    fig, axes = plt.subplots(1, max(1, len(panels)), figsize=(4.2 * max(1, len(panels)), 4), squeeze=False)
+    for ax, (level, ylabel, title, pts) in zip(axes[0], panels):
         for layout in sorted({p[2] for p in pts}):
             color, marker = LAYOUT_STYLE.get(layout, ("black", "x"))
             sel = [p for p in pts if p[2] == layout]
-            ax.scatter([p[0] for p in sel], [p[1] for p in sel], color=color, marker=marker, label=layout, s=14)
+            median = statistics.median(p[1] / p[0] for p in sel)
+            ax.scatter([p[0] for p in sel], [p[1] for p in sel], color=color, marker=marker, s=14,
+                       label="%s (median %.2fx)" % (layout, median))
         lo = min(min(p[0], p[1]) for p in pts)
         hi = max(max(p[0], p[1]) for p in pts)
         ax.plot([lo, hi], [lo, hi], color="gray", lw=0.8, ls="--", label="equal")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("simulated L1 misses (lru)")
-        ax.set_ylabel("measured L1 fills")
-        ax.legend(fontsize=7)
-    else:
+        ax.set_xlabel("simulated %s misses (lru)" % level)
+        ax.set_ylabel(ylabel)
+        ax.set_title(title + " against the simulator's", fontsize=9)
+        ax.legend(fontsize=6)
+    if not panels:
+        ax = axes[0][0]
         reason = next((r.get("measured_reason") for r in results if r.get("measured_reason")), "no measurements")
         ax.axis("off")
         ax.text(0.5, 0.5, "No hardware counts in this report:\n" + wrap(reason, 60), ha="center", va="center",
                 fontsize=8, transform=ax.transAxes)
-    ax.set_title("Simulated against measured L1 misses", fontsize=9)
+        ax.set_title("Simulated against measured misses", fontsize=9)
     fig.tight_layout()
     save(fig, out / "simulated_vs_measured.png", written)
 
@@ -304,7 +323,10 @@ def cost_model_figure(cost, out, written):
 
 
 def wrap(text, width):
-    words, lines, line = text.split(), [], ""
+    # A word longer than a line (a full event string) is cut into pieces of the line's width.
+    words, lines, line = [], [], ""
+    for w in text.split():
+        words += [w[i:i + width] for i in range(0, len(w), width)]
     for w in words:
         if len(line) + len(w) + 1 > width:
             lines.append(line)

@@ -501,10 +501,15 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
         if (bytes && bytes->is_number_unsigned() && flag && flag->is_boolean() && flag->get<bool>())
           lost.push_back(bytes->get<uint64_t>());
       }
+    // Where every volume is under 4x the last level, each size's chase is the one past it (latency.cpp's
+    // chase_sizes), so these fits are the first ones again: said, so that readers need not compare them.
+    bool same = true;
+    for (const auto& [bytes, c] : by_data) same = same && c == costs.back().second;
     out["by_volume_size"] = {{"last_level_ns_per_miss_by_data_bytes", last_by_data},
                              {"fits", fit(costs, by_data, true, priced)},
                              {"priced_by_volume_size", priced},
-                             {"lost_in_time_data_bytes", lost}};
+                             {"lost_in_time_data_bytes", lost},
+                             {"same_as_fits", same}};
   }
   // The same misses priced at the floor of overlapped chases: the memory share as small as overlap
   // alone can make it, so that the two fits bracket the time the misses take.

@@ -273,6 +273,7 @@ TEST_CASE("The calibrated model also fits the last level's misses priced at each
   CHECK(b.at("priced_by_volume_size") == 20);
   CHECK(b.at("last_level_ns_per_miss_by_data_bytes").at(std::to_string(small)) == 20.0);
   CHECK(b.at("lost_in_time_data_bytes").empty());  // no pause tests taken
+  CHECK(b.at("same_as_fits") == false);            // the 4 MB volume has its own price
   const auto& f = b.at("fits")[0];
   CHECK(f.at("r2").get<double>() == Approx(1.0));
   CHECK(f["layouts"]["scanline"]["ns_per_sample"].get<double>() == Approx(30).epsilon(1e-9));
@@ -295,6 +296,12 @@ TEST_CASE("The calibrated model also fits the last level's misses priced at each
         nlohmann::json::array({large}));
   paused["last_level_by_data"][1]["paused"]["lost_in_time"] = "yes";
   CHECK(cost_model(results, paused)["calibrated"]["by_volume_size"]["lost_in_time_data_bytes"].empty());
+  // Every volume priced at the last level's own cost (each under 4x it, chased past it): the same fits.
+  nlohmann::json within = costs;
+  within["last_level_by_data"][0]["ns_per_miss"] = 110.0;
+  const auto w = cost_model(results, within).at("calibrated");
+  CHECK(w.at("by_volume_size").at("same_as_fits") == true);
+  CHECK(w["by_volume_size"]["fits"][0]["r2"] == w["fits"][0]["r2"]);
   nlohmann::json bad = costs;
   bad["last_level_by_data"][0]["ns_per_miss"] = -1.0;
   CHECK_FALSE(cost_model(results, bad).at("calibrated").contains("by_volume_size"));

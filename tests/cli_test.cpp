@@ -377,6 +377,14 @@ TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json
     CHECK(calibrated.at("fits").size() == 2);
   else
     CHECK(calibrated.contains("reason"));
+  // Priced by each volume's size: its own fits, or one line saying they would repeat the first.
+  if (calibrated.contains("by_volume_size")) {
+    const bool same = calibrated["by_volume_size"].at("same_as_fits").get<bool>();
+    CHECK((quick_run.out.find("priced at each volume's size, the same: every volume (") !=
+           std::string::npos) == same);
+    CHECK((quick_run.out.find("the same with the last level's misses at each volume's size (") !=
+           std::string::npos) == !same);
+  }
   // Where the floors were usable too, each level's cost is also fitted within the bracket.
   if (calibrated.contains("overlapped") && calibrated["overlapped"].contains("fits")) {
     REQUIRE(calibrated.at("bounded").at("fits").size() == 2);

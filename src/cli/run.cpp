@@ -251,16 +251,27 @@ void print_calibrated(const nlohmann::json& c) {
                     sim::size_text(std::stoull(bytes)).c_str(), ns.get<double>());
       sizes += text;
     }
-    std::printf("  the same with the last level's misses at each volume's size (%s):\n", sizes.c_str());
-    std::string lost;
-    if (const nlohmann::json* l = json_at(b, {"lost_in_time_data_bytes"}); l && l->is_array())
-      for (const auto& bytes : *l)
-        if (bytes.is_number_unsigned())
-          lost += (lost.empty() ? "" : ", ") + sim::size_text(bytes.get<uint64_t>());
-    if (!lost.empty())
-      std::printf("  (at %s the pause test lost lines in time: those prices are the chase's pace)\n",
-                  lost.c_str());
-    print_fits(b["fits"]);
+    if (const nlohmann::json* same = json_at(b, {"same_as_fits"});
+        same && same->is_boolean() && same->get<bool>()) {
+      std::string names;
+      for (const auto& [bytes, ns] : b["last_level_ns_per_miss_by_data_bytes"].items())
+        names += (names.empty() ? "" : ", ") + sim::size_text(std::stoull(bytes));
+      std::printf(
+          "  priced at each volume's size, the same: every volume (%s) is under 4x the last level, whose\n"
+          "  chase past it is 4x its size, so each took the one price above\n",
+          names.c_str());
+    } else {
+      std::printf("  the same with the last level's misses at each volume's size (%s):\n", sizes.c_str());
+      std::string lost;
+      if (const nlohmann::json* l = json_at(b, {"lost_in_time_data_bytes"}); l && l->is_array())
+        for (const auto& bytes : *l)
+          if (bytes.is_number_unsigned())
+            lost += (lost.empty() ? "" : ", ") + sim::size_text(bytes.get<uint64_t>());
+      if (!lost.empty())
+        std::printf("  (at %s the pause test lost lines in time: those prices are the chase's pace)\n",
+                    lost.c_str());
+      print_fits(b["fits"]);
+    }
   }
   if (c.contains("overlapped") && c["overlapped"].contains("fits")) {
     const std::string floor = per_level(c["overlapped"]["ns_per_miss"], 2);
