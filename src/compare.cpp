@@ -219,6 +219,7 @@ std::vector<ContextDifference> context_differences(const nlohmann::json& a, cons
                                                                {"git_commit"},
                                                                {"protocol", "transparent_hugepages"},
                                                                {"protocol", "hypervisor"},
+                                                               {"protocol", "address_randomization"},
                                                                {"suite", "repetitions"},
                                                                {"suite", "repetition_order"},
                                                                {"simulated_hierarchy", "lru", "levels"}};

@@ -8,6 +8,7 @@
 #include <sched.h>
 #include <sys/ioctl.h>
 #include <sys/mman.h>
+#include <sys/personality.h>
 #include <sys/syscall.h>
 #include <sys/utsname.h>
 #include <unistd.h>
@@ -16,12 +17,15 @@
 #include <atomic>
 #include <cerrno>
 #include <climits>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <mutex>
 
+#include "raycurve/error.hpp"
 #include "raycurve/statistics.hpp"
 
 namespace raycurve {
@@ -400,9 +404,10 @@ MeasuredSummary summarize_repetitions(const std::vector<std::vector<CounterValue
         return {nullptr, "repetition " + std::to_string(r + 1) + " read " + v.key + " where the first read " +
                              reps[0][i].key};
       if (std::find(v.flags.begin(), v.flags.end(), "not_counted") != v.flags.end())
-        return {nullptr, "the hardware group stopped counting in repetition " + std::to_string(r + 1) + " of " +
-                             std::to_string(reps.size()) + " (" + v.key +
-                             " not counted: the group could not be scheduled, was disabled, or its read failed)"};
+        return {nullptr,
+                "the hardware group stopped counting in repetition " + std::to_string(r + 1) + " of " +
+                    std::to_string(reps.size()) + " (" + v.key +
+                    " not counted: the group could not be scheduled, was disabled, or its read failed)"};
     }
   }
   nlohmann::json m = nlohmann::json::object();
@@ -504,6 +509,11 @@ ProtocolFacts protocol_facts() {
   const auto nmi = read_int("/proc/sys/kernel/nmi_watchdog");
   p.nmi_watchdog = nmi ? (*nmi ? "on" : "off") : "unknown";
   p.perf_event_paranoid = read_int("/proc/sys/kernel/perf_event_paranoid");
+  const auto aslr = read_int("/proc/sys/kernel/randomize_va_space");
+  p.address_randomization =
+      !addresses_randomized() ? "off for this process (ADDR_NO_RANDOMIZE)"
+      : !aslr                 ? "unknown"
+              : std::string(*aslr ? "on" : "off") + " (randomize_va_space " + std::to_string(*aslr) + ")";
   std::ifstream cpuinfo("/proc/cpuinfo");
   std::string line;
   while (std::getline(cpuinfo, line))
@@ -516,6 +526,39 @@ ProtocolFacts protocol_facts() {
     for (int c = 0; c < CPU_SETSIZE; ++c)
       if (CPU_ISSET(c, &set)) p.pinned_cpu = c;
   return p;
+}
+
+bool addresses_randomized() {
+  const int persona = ::personality(0xffffffff);  // the query form: changes nothing
+  return persona == -1 || (persona & ADDR_NO_RANDOMIZE) == 0;
+}
+
+void run_again_with_fixed_addresses() {
+  if (!addresses_randomized()) return;
+  // The command line as the kernel holds it, NUL-separated.
+  std::ifstream in("/proc/self/cmdline", std::ios::binary);
+  const std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<std::string> words;
+  for (size_t at = 0; at < all.size();) {
+    const size_t end = all.find('\0', at);
+    words.push_back(all.substr(at, end == std::string::npos ? std::string::npos : end - at));
+    if (end == std::string::npos) break;
+    at = end + 1;
+  }
+  if (words.empty()) throw InputError("--fixed-addresses: cannot read this process's command line");
+  const int persona = ::personality(0xffffffff);
+  if (persona == -1 || ::personality(static_cast<unsigned long>(persona) | ADDR_NO_RANDOMIZE) == -1)
+    throw InputError(std::string("--fixed-addresses: cannot turn address randomization off (personality: ") +
+                     std::strerror(errno) + ")");
+  std::vector<char*> argv;
+  for (std::string& w : words) argv.push_back(w.data());
+  argv.push_back(nullptr);
+  std::fflush(nullptr);
+  ::execv("/proc/self/exe", argv.data());
+  const int err = errno;
+  ::personality(static_cast<unsigned long>(persona));
+  throw InputError(std::string("--fixed-addresses: cannot run this program again (") + std::strerror(err) +
+                   ")");
 }
 
 int pin_to_current_cpu() {
@@ -555,7 +598,8 @@ nlohmann::json to_json(const ProtocolFacts& p) {
           {"perf_event_paranoid",
            p.perf_event_paranoid ? nlohmann::json(*p.perf_event_paranoid) : nlohmann::json(nullptr)},
           {"hypervisor", p.hypervisor},
-          {"pinned_cpu", p.pinned_cpu}};
+          {"pinned_cpu", p.pinned_cpu},
+          {"address_randomization", p.address_randomization}};
 }
 
 nlohmann::json to_json(const CounterValue& v) {

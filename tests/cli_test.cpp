@@ -269,6 +269,11 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
   CHECK(c.at("counters").contains("available"));
   CHECK(c.at("simulated_hierarchy").contains("lru"));
   CHECK(c.at("simulated_hierarchy").contains("plru"));
+  // Where hardware counts were taken with addresses randomized, the summary says what that does to them.
+  const std::string aslr = c.at("protocol").at("address_randomization");
+  const bool warned =
+      r.out.find("\nmeasured under address randomization (" + aslr + "): ") != std::string::npos;
+  CHECK(warned == (!j.at("results")[0].at("measured").is_null() && aslr.starts_with("on")));
   // The coherence study with --quick's own 100 sampled voxels.
   REQUIRE(!j.at("coherence").empty());
   for (const auto& row : j.at("coherence")) CHECK(row.at("samples") == 100);
@@ -356,10 +361,15 @@ TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json
   const fs::path quick = scratch() / "schema-quick.json", thesis = scratch() / "schema-thesis.json",
                  s0 = scratch() / "schema-s0.json", s1 = scratch() / "schema-s1.json",
                  merged = scratch() / "schema-merged.json";
-  const auto quick_run = run("run --quick --out " + quick.string());
+  // With --fixed-addresses: the program runs again with randomization off, which its report records.
+  const auto quick_run = run("run --quick --fixed-addresses --out " + quick.string());
   REQUIRE(quick_run.status == 0);
   CHECK(schema_violation(quick) == "");
   const auto q = nlohmann::json::parse(slurp(quick));
+  CHECK(q.at("context").at("protocol").at("address_randomization") ==
+        "off for this process (ADDR_NO_RANDOMIZE)");
+  CHECK(quick_run.out.find("measured under address randomization") == std::string::npos);
+  CHECK(quick_run.out.find("report: " + quick.string()) != std::string::npos);  // printed once, after exec
   // Each volume size's pause test, in the report and on one line of the summary.
   for (const auto& d : q.at("context").at("miss_costs").at("last_level_by_data"))
     CHECK(d.at("paused").at("readings").size() == 2);
@@ -864,6 +874,9 @@ TEST_CASE("probe reports caches, counters with their reason, software counters a
   CHECK(counters.at("software").at("ok") == true);
   CHECK(counters.at("software").at("events").at("task-clock").at("value").get<uint64_t>() > 0);
   CHECK(j.at("protocol").at("pinned_cpu").get<int>() >= 0);
+  const std::string aslr = j["protocol"].at("address_randomization");
+  CHECK((aslr.starts_with("on (randomize_va_space ") || aslr == "off (randomize_va_space 0)" ||
+         aslr == "off for this process (ADDR_NO_RANDOMIZE)" || aslr == "unknown"));
   CHECK_FALSE(j.at("simulated").at("levels").empty());
   // One chase inside each simulated level, one past the last, slower than the first.
   const auto& costs = j.at("miss_costs");
@@ -872,6 +885,7 @@ TEST_CASE("probe reports caches, counters with their reason, software counters a
         costs.at("levels")[0].at("chase").at("ns_per_load").get<double>());
   const std::string text = run("probe").out;
   CHECK(text.find("hardware counters:") != std::string::npos);
+  CHECK(text.find("\n  address randomization ") != std::string::npos);
   CHECK(text.find("load latency (pointer chases over") != std::string::npos);
   // Past the last level, the overlapped floor with its chains, in the JSON and in the text.
   const auto& floor = costs.at("beyond").at("overlapped");

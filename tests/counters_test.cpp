@@ -118,6 +118,10 @@ TEST_CASE("Protocol facts are read from the system, pinning is recorded", "[coun
   CHECK(p.kernel.rfind("Linux", 0) == 0);
   CHECK_FALSE(p.transparent_hugepages.empty());
   CHECK(to_json(p).contains("perf_event_paranoid"));
+  // Address randomization as the personality and the system say; this test runs it randomized or not.
+  CHECK(p.address_randomization.starts_with("off for this process") == !addresses_randomized());
+  CHECK_FALSE(p.address_randomization.empty());
+  CHECK(to_json(p).at("address_randomization") == p.address_randomization);
   sched_setaffinity(0, sizeof old, &old);
 }
 

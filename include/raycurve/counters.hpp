@@ -127,7 +127,7 @@ class CounterGroup {
   std::vector<Member> members_;
   mutable std::vector<uint64_t> buffer_;
   std::vector<void*> pages_;  // one mapped perf_event_mmap_page per member, when all have cap_user_rdpmc
-  void unmap();  // nr, time_enabled, time_running, then (value, id) per member
+  void unmap();               // nr, time_enabled, time_running, then (value, id) per member
   std::string reason_;
 };
 
@@ -153,11 +153,22 @@ std::string explain_open_error(int err, const std::string& event);
 // Measurement facts that decide whether counts can be trusted and compared.
 struct ProtocolFacts {
   std::string kernel, transparent_hugepages, nmi_watchdog;
+  // "on (randomize_va_space 2)", "off (randomize_va_space 0)", "off for this process (ADDR_NO_RANDOMIZE)"
+  // or "unknown". Where code and data sit changes measured L1 misses from process to process (the L1's
+  // sets and way prediction follow addresses), so counts are comparable across runs only without it.
+  std::string address_randomization;
   std::optional<int> perf_event_paranoid;
   bool hypervisor = false;
   int pinned_cpu = -1;  // after pin_to_current_cpu()
 };
 ProtocolFacts protocol_facts();
+// Whether this process runs with its addresses randomized (ASLR on for it).
+bool addresses_randomized();
+// Runs this program again, the same command line, with address randomization off for it (the personality
+// flag ADDR_NO_RANDOMIZE, which the new image keeps), so that code, stacks and volumes sit at the same
+// addresses in every run. Returns at once where randomization is already off; otherwise does not return,
+// or throws InputError saying why it could not.
+void run_again_with_fixed_addresses();
 // Pins the calling thread to the CPU it runs on now; returns that CPU (-1 when it could not).
 int pin_to_current_cpu();
 

@@ -27,6 +27,12 @@ void add_compare(CLI::App& app, Action& action);  // compare and merge
 // Every subcommand above, in the order --help lists them.
 void add_all(CLI::App& app, Action& action);
 
+// The help of run's and probe's --fixed-addresses.
+inline constexpr const char* kFixedAddressesHelp =
+    "Run with address randomization off (ADDR_NO_RANDOMIZE, the program started again), so that code, "
+    "tables and volumes sit at the same addresses in every run: measured L1 misses then repeat from run "
+    "to run, where otherwise they can change several times over with where things happen to sit";
+
 // "X,Y,Z" with each axis 1 .. 2^21.
 Dims parse_dims(const std::string& text, const std::string& option);
 // "X,Y,Z" with each coordinate 0 .. max.

@@ -17,7 +17,7 @@ namespace raycurve::cli {
 namespace {
 
 struct ProbeArgs {
-  bool json = false;
+  bool json = false, fixed_addresses = false;
   std::string pause_sizes;  // empty: the chase past the last level
   std::string pauses;       // empty: kDefaultPausesNs
 };
@@ -52,6 +52,7 @@ int run_probe(const ProbeArgs& a) {
     if (!chase_allowed(s))
       throw UsageError("--pause-sizes: " + sim::size_text(s) + " is more than a chase may take (at most " +
                        sim::size_text(kMaxChaseBytes) + " and a quarter of this machine's memory)");
+  if (a.fixed_addresses) run_again_with_fixed_addresses();  // returns in the image it starts
   const int cpu = pin_to_current_cpu();
   const Topology topo = discover_topology(cpu);
   const SimulatedHierarchy sim = to_simulated(topo, sim::Policy::lru);
@@ -164,12 +165,13 @@ int run_probe(const ProbeArgs& a) {
   if (!pause_reason.empty()) std::printf("pause test: %s\n", pause_reason.c_str());
   const auto p = j["protocol"];
   std::printf(
-      "protocol: %s, pinned to CPU %d, perf_event_paranoid %s, NMI watchdog %s, THP %s, hypervisor %s\n",
+      "protocol: %s, pinned to CPU %d, perf_event_paranoid %s, NMI watchdog %s, THP %s, hypervisor %s,\n"
+      "  address randomization %s\n",
       p["kernel"].get<std::string>().c_str(), p["pinned_cpu"].get<int>(),
       p["perf_event_paranoid"].is_null() ? "unknown"
                                          : std::to_string(p["perf_event_paranoid"].get<int>()).c_str(),
       p["nmi_watchdog"].get<std::string>().c_str(), p["transparent_hugepages"].get<std::string>().c_str(),
-      p["hypervisor"].get<bool>() ? "yes" : "no");
+      p["hypervisor"].get<bool>() ? "yes" : "no", p["address_randomization"].get<std::string>().c_str());
   return 0;
 }
 
@@ -205,6 +207,7 @@ void add_probe(CLI::App& app, Action& action) {
       "--json", args->json,
       "Print one JSON object: caches, simulated, counters (with software and self_check), protocol, "
       "miss_costs, pause_tests");
+  sub->add_flag("--fixed-addresses", args->fixed_addresses, kFixedAddressesHelp);
   sub->add_option("--pause-sizes", args->pause_sizes,
                   "Ring sizes for the pause test, e.g. 2M,4M,8M,64M (default: the chase past the last "
                   "level)");

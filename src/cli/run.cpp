@@ -11,6 +11,7 @@
 #include <string>
 
 #include "cli.hpp"
+#include "raycurve/counters.hpp"
 #include "raycurve/error.hpp"
 #include "raycurve/report.hpp"
 #include "raycurve/sim/error.hpp"
@@ -31,7 +32,7 @@ struct RunArgs {
   std::string out, scenes, layouts, filters, rays, image, repetitions, order, cameras, shard, samples = "400",
                                                                                               sweep;
   std::vector<std::string> caches, volumes;
-  bool quick = false, samples_given = false;
+  bool quick = false, samples_given = false, fixed_addresses = false;
 };
 
 template <class T>
@@ -457,7 +458,8 @@ void print_simulated(const nlohmann::json& hierarchies) {
 }
 
 int run_run(const RunArgs& a) {
-  const SuiteOptions so = suite_options(a);
+  const SuiteOptions so = suite_options(a);  // a bad option is refused before running again
+  if (a.fixed_addresses) run_again_with_fixed_addresses();
   if (!a.sweep.empty() && a.sweep != "thesis")
     throw UsageError("--sweep: unknown sweep '" + a.sweep + "' (expected thesis)");
   if (!a.sweep.empty()) return run_thesis_sweep(a, so, a.out.empty() ? default_report_path() : a.out);
@@ -508,6 +510,13 @@ int run_run(const RunArgs& a) {
   print_simulated(outcome.context_additions.value("simulated_hierarchy", nlohmann::json()));
   if (outcome.results.size() > 0 && outcome.results[0]["measured"].is_null())
     std::printf("\nmeasured: none (%s)\n", outcome.results[0]["measured_reason"].get<std::string>().c_str());
+  else if (const nlohmann::json* aslr =
+               json_at(outcome.context_additions, {"protocol", "address_randomization"});
+           aslr && aslr->is_string() && aslr->get<std::string>().starts_with("on"))
+    std::printf(
+        "\nmeasured under address randomization (%s): L1 misses can change several times over from one\n"
+        "run to the next with where code, tables and volumes happen to sit; --fixed-addresses holds them\n",
+        aslr->get<std::string>().c_str());
   if (so.shard != 0)
     std::printf("\nspeed_vs_error and coherence: left to shard 0/%u (they describe the whole run)\n",
                 so.shards);
@@ -559,6 +568,7 @@ void add_run(CLI::App& app, Action& action) {
                   "round-robin (default): a scene's experiments timed in turn, one repetition each per "
                   "pass, each repetition after one sequential read of its volume, so that drift slows every "
                   "experiment alike; back-to-back: each experiment's repetitions in a row");
+  sub->add_flag("--fixed-addresses", args->fixed_addresses, kFixedAddressesHelp);
   sub->add_option("--cache", args->caches,
                   "Override a level of the discovered hierarchy: L2=512K:8:64 (repeatable)");
   sub->add_option("--shard", args->shard, "I/N: run this slice of the experiments");
