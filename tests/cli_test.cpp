@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -269,6 +270,37 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
   CHECK(c.at("counters").contains("available"));
   CHECK(c.at("simulated_hierarchy").contains("lru"));
   CHECK(c.at("simulated_hierarchy").contains("plru"));
+  // The summary's rows: per layout and filter, the means over its experiments, the measured ones beside the
+  // simulated (or "-" without counters).
+  CHECK(r.out.find("measured/filter app") != std::string::npos);
+  for (const char* layout : {"scanline", "morton", "hilbert", "bricked"}) {
+    double l1 = 0, demand = 0;
+    int n = 0, measured = 0;
+    for (const auto& e : j.at("results"))
+      if (e.at("layout") == layout && e.at("filter") == "tricubic") {
+        l1 += e["misses_per_filter_application"]["lru"]["L1"].get<double>();
+        ++n;
+        if (!e["measured"].is_null()) {
+          demand += e["measured"]["l1d_demand_misses"]["value"].get<double>() /
+                    e["filter_applications"].get<double>();
+          ++measured;
+        }
+      }
+    REQUIRE(n > 0);
+    const std::string head = std::string(layout) + std::string(10 - std::strlen(layout), ' ') + "tricubic";
+    const size_t at = r.out.find("\n" + head);
+    REQUIRE(at != std::string::npos);
+    std::istringstream row(r.out.substr(at + 1, r.out.find('\n', at + 1) - at - 1));
+    std::string l, f, demand_text;
+    double ns = 0, l1_lru = 0, l1_plru = 0, l2_lru = 0, l2_plru = 0;
+    row >> l >> f >> ns >> l1_lru >> l1_plru >> l2_lru >> l2_plru >> demand_text;
+    INFO(layout);
+    CHECK(l1_lru == Approx(l1 / n).margin(1e-4));
+    if (measured > 0)
+      CHECK(std::stod(demand_text) == Approx(demand / measured).margin(1e-4));
+    else
+      CHECK(demand_text == "-");
+  }
   // Where hardware counts were taken with addresses randomized, the summary says what that does to them.
   const std::string aslr = c.at("protocol").at("address_randomization");
   const bool warned =

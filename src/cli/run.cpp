@@ -110,11 +110,17 @@ SuiteOptions suite_options(const RunArgs& a) {
   return o;
 }
 
+// Per layout and filter, the means over its experiments (scenes, ray models) of the time per sample, the
+// simulated misses per filter application and, where the PMU counted, the measured ones beside them:
+// L1 demand misses, L1 fills (demand and prefetch) and L2 demand misses, each the mean of the
+// experiments that have it ("-" where none has).
 void print_summary(const nlohmann::json& results) {
+  static const char* const kMeasured[] = {"l1d_demand_misses", "l1d_fills", "l2_demand_misses"};
   struct Row {
     double ns = 0, l1_lru = 0, l1_plru = 0, l2_lru = 0, l2_plru = 0;
     int n = 0;
-    std::string measured = "-";
+    double measured[3] = {0, 0, 0};
+    int measured_n[3] = {0, 0, 0};
   };
   std::map<std::pair<std::string, std::string>, Row> rows;
   for (const auto& r : results) {
@@ -128,19 +134,29 @@ void print_summary(const nlohmann::json& results) {
     row.l1_plru += get("plru", "L1");
     row.l2_lru += get("lru", "L2");
     row.l2_plru += get("plru", "L2");
-    if (!r["measured"].is_null() && r["measured"].contains("l1d_fills"))
-      row.measured = std::to_string(r["measured"]["l1d_fills"]["value"].get<double>() /
-                                    r["filter_applications"].get<double>());
+    const double apps = r["filter_applications"].get<double>();
+    for (int k = 0; k < 3; ++k)
+      if (const nlohmann::json* v = json_at(r, {"measured", kMeasured[k], "value"});
+          v && v->is_number() && apps > 0) {
+        row.measured[k] += v->get<double>() / apps;
+        ++row.measured_n[k];
+      }
     ++row.n;
   }
-  std::printf("\n%-9s %-12s %10s %19s %19s %14s\n", "layout", "filter", "ns/sample", "L1 miss/filter app",
-              "L2 miss/filter app", "measured L1");
-  std::printf("%-9s %-12s %10s %9s %9s %9s %9s %14s\n", "", "", "", "lru", "plru", "lru", "plru",
-              "fills/app");
-  for (const auto& [key, r] : rows)
-    std::printf("%-9s %-12s %10.1f %9.4f %9.4f %9.4f %9.4f %14s\n", key.first.c_str(), key.second.c_str(),
-                r.ns / r.n, r.l1_lru / r.n, r.l1_plru / r.n, r.l2_lru / r.n, r.l2_plru / r.n,
-                r.measured.c_str());
+  std::printf("\n%-9s %-12s %10s %19s %19s   %s\n", "layout", "filter", "ns/sample", "L1 miss/filter app",
+              "L2 miss/filter app", "measured/filter app");
+  std::printf("%-9s %-12s %10s %9s %9s %9s %9s   %9s %9s %9s\n", "", "", "", "lru", "plru", "lru", "plru",
+              "L1 demand", "L1 fills", "L2 demand");
+  for (const auto& [key, r] : rows) {
+    std::printf("%-9s %-12s %10.1f %9.4f %9.4f %9.4f %9.4f  ", key.first.c_str(), key.second.c_str(),
+                r.ns / r.n, r.l1_lru / r.n, r.l1_plru / r.n, r.l2_lru / r.n, r.l2_plru / r.n);
+    for (int k = 0; k < 3; ++k)
+      if (r.measured_n[k] > 0)
+        std::printf(" %9.4f", r.measured[k] / r.measured_n[k]);
+      else
+        std::printf(" %9s", "-");
+    std::printf("\n");
+  }
 }
 
 ThesisOptions thesis_options(const RunArgs& a, const SuiteOptions& so) {
