@@ -65,6 +65,16 @@ void check_result(const nlohmann::json& r, const std::string& at) {
     for (const auto& c : r["cameras"])
       if (!is_count(c)) throw bad("cameras", "a list of camera numbers");
   }
+  if (r.contains("measured") && !r["measured"].is_null()) {
+    if (!r["measured"].is_object()) throw bad("measured", "an object of counter values (or null)");
+    for (const auto& [key, v] : r["measured"].items()) {
+      if (!v.is_object()) throw bad("measured." + key, "a counter value (an object with value)");
+      for (const char* k : {"value", "min", "max"})
+        if (v.contains(k) &&
+            !(v[k].is_number() && std::isfinite(v[k].get<double>()) && v[k].get<double>() >= 0))
+          throw bad("measured." + key + "." + k, "a count (a number >= 0)");
+    }
+  }
   for (const auto& [policy, levels] : r["simulated"].items()) {
     if (levels.is_null()) continue;  // a policy that could not be simulated
     if (!levels.is_object()) throw bad("simulated." + policy, "an object of cache levels (or null)");
@@ -324,6 +334,22 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
         row.misses_better |= -rel > o.threshold;
       }
     }
+    // The hardware counts both measured, judged as the time is: against their spread and the threshold.
+    for (const char* key : {"l1d_demand_misses", "l1d_fills", "l2_demand_misses"}) {
+      const nlohmann::json *va = json_at(ra, {"measured", key}), *vb = json_at(rb, {"measured", key});
+      if (!va || !vb || !va->is_object() || !vb->is_object() || !va->contains("value") ||
+          !vb->contains("value"))
+        continue;
+      const auto count_spread = [](const nlohmann::json& v) {
+        const double value = v["value"].get<double>();
+        return value > 0 ? (v.value("max", value) - v.value("min", value)) / value : 0.0;
+      };
+      ComparisonRow::Measured m{key, (*va)["value"].get<double>(), (*vb)["value"].get<double>(), 1, 0, false};
+      m.ratio = m.a > 0 ? m.b / m.a : (m.b > 0 ? 0 : 1);
+      m.noise = std::max(count_spread(*va), count_spread(*vb));
+      m.moved = m.a > 0 && std::abs(m.ratio - 1) > std::max(m.noise, o.threshold);
+      row.measured.push_back(m);
+    }
     c.rows.push_back(row);
   }
   for (const auto& [key, r] : in_b)
@@ -337,6 +363,9 @@ nlohmann::json to_json(const Comparison& c) {
   for (const ComparisonRow& r : c.rows) {
     nlohmann::json m = nlohmann::json::object();
     for (const auto& [name, ma, mb] : r.misses) m[name] = {{"a", ma}, {"b", mb}};
+    nlohmann::json measured = nlohmann::json::object();
+    for (const ComparisonRow::Measured& x : r.measured)
+      measured[x.key] = {{"a", x.a}, {"b", x.b}, {"ratio", x.ratio}, {"noise", x.noise}, {"moved", x.moved}};
     rows.push_back({{"experiment", r.key},
                     {"time_a_s", r.time_a},
                     {"time_b_s", r.time_b},
@@ -347,6 +376,7 @@ nlohmann::json to_json(const Comparison& c) {
                     {"misses", m},
                     {"misses_worse", r.misses_worse},
                     {"misses_better", r.misses_better},
+                    {"measured", measured},
                     {"memory_ratio", r.memory_ratio > 0 ? nlohmann::json(r.memory_ratio) : nlohmann::json()},
                     {"memory_floor_ratio",
                      r.memory_floor_ratio > 0 ? nlohmann::json(r.memory_floor_ratio) : nlohmann::json()},

@@ -608,6 +608,24 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
   CHECK(r.out.find("8 slower") != std::string::npos);
   CHECK(r.out.find("MORE MISSES") != std::string::npos);
   CHECK(r.out.find("DIFFERS") == std::string::npos);  // the same chases in both
+  // Hardware counts (given to both, so that this runs with a PMU or without): B's L1 demand misses three
+  // times A's are shown beside the simulated ones and summed up, and do not make the status worse.
+  {
+    const fs::path ma = scratch() / "cmp-ma.json", mb = scratch() / "cmp-mb.json";
+    auto with_counts = [&](double l1) {
+      auto report = nlohmann::json::parse(slurp(a));
+      for (auto& e : report["results"])
+        e["measured"] = {{"l1d_demand_misses", {{"value", l1}, {"min", l1}, {"max", l1}}},
+                         {"l2_demand_misses", {{"value", 50.0}, {"min", 50.0}, {"max", 50.0}}}};
+      return report;
+    };
+    std::ofstream(ma) << with_counts(100).dump();
+    std::ofstream(mb) << with_counts(300).dump();
+    const auto m = run("compare " + ma.string() + " " + mb.string());
+    CHECK(m.status == 0);
+    CHECK(m.out.find("measured L1 3.000*  measured L2 1.000  ") != std::string::npos);
+    CHECK(m.out.find("8 with a hardware count moved beyond its noise (*)") != std::string::npos);
+  }
   r = run("compare --json " + a.string() + " " + b.string());
   CHECK(r.status == 3);
   CHECK(nlohmann::json::parse(r.out).at("worse") == true);

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "raycurve/error.hpp"
 #include "raycurve/latency.hpp"
@@ -353,6 +354,10 @@ TEST_CASE("Every field that compare and merge read is checked for its type, and 
       {"/layout", 7, "layout is not a string"},
       {"/volume_memory", 5, "volume_memory.bytes is not a count"},
       {"/volume_memory", {{"bytes", -5}}, "volume_memory.bytes is not a count"},
+      {"/measured", 5, "measured is not an object of counter values"},
+      {"/measured/l1d_fills", 3, "measured.l1d_fills is not a counter value"},
+      {"/measured/l1d_fills/value", -1, "measured.l1d_fills.value is not a count"},
+      {"/measured/l1d_fills/max", "lots", "measured.l1d_fills.max is not a count"},
   };
   for (const auto& b : bad) {
     nlohmann::json r = good;
@@ -362,8 +367,9 @@ TEST_CASE("Every field that compare and merge read is checked for its type, and 
     CHECK_THROWS_AS(read_report(path), InputError);
     CHECK_THROWS_WITH(read_report(path), Catch::Contains(path) && Catch::Contains(b.named));
   }
-  // What a run writes where it could not simulate, and notes beside the counts, are not errors.
+  // What a run writes where it could not simulate or measure, and notes beside the counts, are not errors.
   nlohmann::json r = good;
+  r["measured"] = nullptr;
   r["simulated"]["plru"] = nullptr;
   r["simulated"]["lru"]["notes"] = "L3 not simulated";
   CHECK(read_report(write_temp("typed.json", report({good, r}).dump())).at("results").size() == 2);
@@ -416,4 +422,54 @@ TEST_CASE("Merged shards equal the whole run, in its order", "[compare]") {
   CHECK_THROWS_WITH(merge_reports({shards[0], report({}, "0/3")}, {"x", "y"}), Catch::Contains("shard of 3"));
   CHECK_THROWS_WITH(merge_reports({report({}, "5/2")}, {"z"}), Catch::Contains("is not I/N"));
   CHECK_THROWS_AS(merge_reports({}, {}), InputError);
+}
+
+namespace {
+
+nlohmann::json measured(nlohmann::json r, double l1, double l1_min, double l1_max, double l2) {
+  r["measured"] = {{"l1d_demand_misses", {{"value", l1}, {"min", l1_min}, {"max", l1_max}}},
+                   {"l2_demand_misses", {{"value", l2}, {"min", l2}, {"max", l2}}}};
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("Compare shows the hardware counts both reports measured, marked where they moved", "[compare]") {
+  const auto a = report({measured(result("hilbert", 1, 1, 1, 100), 1000, 990, 1010, 500),
+                         measured(result("morton", 1, 1, 1, 100), 1000, 700, 1300, 500),
+                         measured(result("scanline", 1, 1, 1, 100), 1000, 1000, 1000, 500),
+                         result("bricked", 1, 1, 1, 100)});
+  const auto b = report({measured(result("hilbert", 1, 1, 1, 100), 3000, 2990, 3010, 510),   // L1 3x: moved
+                         measured(result("morton", 1, 1, 1, 100), 1200, 1100, 1300, 500),    // within its 30%
+                         measured(result("scanline", 1, 1, 1, 100), 1030, 1030, 1030, 500),  // under 5%
+                         measured(result("bricked", 1, 1, 1, 100), 1000, 1000, 1000, 500)});  // A has none
+  const Comparison c = compare_reports(a, b);
+  REQUIRE(c.rows.size() == 4);
+  std::map<std::string, const ComparisonRow*> by_layout;
+  for (const ComparisonRow& r : c.rows) by_layout[r.key.substr(7, r.key.find(' ', 7) - 7)] = &r;
+  const ComparisonRow& h = *by_layout.at("hilbert");
+  REQUIRE(h.measured.size() == 2);
+  CHECK(h.measured[0].key == "l1d_demand_misses");
+  CHECK(h.measured[0].ratio == Approx(3.0));
+  CHECK(h.measured[0].noise == Approx(0.02));
+  CHECK(h.measured[0].moved);
+  CHECK(h.measured[1].key == "l2_demand_misses");
+  CHECK(h.measured[1].ratio == Approx(1.02));
+  CHECK_FALSE(h.measured[1].moved);
+  CHECK_FALSE(by_layout.at("morton")->measured[0].moved);  // 1.2x within a 60% spread
+  CHECK(by_layout.at("morton")->measured[0].noise == Approx(0.6));
+  CHECK_FALSE(by_layout.at("scanline")->measured[0].moved);  // 3%, under the threshold
+  CHECK(by_layout.at("bricked")->measured.empty());
+  // A moved count is shown, not a reason for the exit status: nothing here is slower or missing more.
+  CHECK_FALSE(c.worse());
+  const nlohmann::json j = to_json(c);
+  bool found = false;
+  for (const auto& row : j.at("rows"))
+    if (row.at("experiment").get<std::string>().find(" hilbert ") != std::string::npos) {
+      found = true;
+      CHECK(row.at("measured").at("l1d_demand_misses").at("moved") == true);
+      CHECK(row["measured"]["l1d_demand_misses"].at("a") == 1000.0);
+      CHECK(row["measured"]["l1d_demand_misses"].at("b") == 3000.0);
+    }
+  CHECK(found);
 }

@@ -3,7 +3,10 @@
 // compare: experiments are matched by what defines them (scene, layout, voxel, filter, gradient, rays,
 //   cameras, image, step). For each match: the median time's ratio B/A with its noise (the larger relative
 //   spread (max - min) / median of the two), flagged beyond the noise when |ratio - 1| exceeds both the
-//   noise and the threshold; simulated misses (deterministic, so any change is real) per level and policy.
+//   noise and the threshold; simulated misses (deterministic, so any change is real) per level and policy;
+//   the hardware counts both reports measured (L1 and L2 demand misses, L1 fills), each with its ratio
+//   and noise as the time has them, marked where they moved beyond both: shown, not counted as worse,
+//   since a measured L1 count can move with the process alone (README, "Measured against simulated").
 //   Like Google Benchmark's compare tool, but with the spread each report carries. Also what a load cost
 //   in each report's memory: every pointer chase of context.miss_costs (the levels', the one past the
 //   last level, and past it at each volume's size before and after that volume's experiments), matched by
@@ -41,6 +44,13 @@ struct ComparisonRow {
   // level@policy -> misses in A and B
   std::vector<std::tuple<std::string, uint64_t, uint64_t>> misses;
   bool misses_worse = false, misses_better = false;
+  // The hardware counts both reports measured, by key (l1d_demand_misses, l1d_fills, l2_demand_misses).
+  struct Measured {
+    std::string key;
+    double a = 0, b = 0, ratio = 1, noise = 0;  // noise: the larger relative spread (max - min) / value
+    bool moved = false;                         // |ratio - 1| beyond both the noise and the threshold
+  };
+  std::vector<Measured> measured;
   // The chase past the last level at this experiment's volume size, B's latency over A's, dependent and
   // at the overlapped floor; 0 where either report lacks it (reports from before volume sizes or floors
   // were chased, or without miss costs).

@@ -1,6 +1,7 @@
 // raycurve compare A.json B.json: matched experiments, time and miss changes with their spread, what is
 // beyond the noise; exit status 3 when anything got worse by more than the threshold.
 // raycurve merge --out FILE SHARD.json...: the shards of one run joined into one report.
+#include <algorithm>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -119,13 +120,24 @@ int run_compare(const CompareArgs& a) {
             name.substr(0, name.find('@')) + " " +
             (ma ? std::to_string(double(mb) / double(ma)).substr(0, 5) : std::string(mb ? "new" : "=")) +
             "  ";
+    // The measured demand misses beside the simulated ones ("*" where one moved beyond its noise).
+    bool moved = false;
+    for (const ComparisonRow::Measured& m : r.measured) {
+      moved |= m.moved;
+      if (m.key == "l1d_demand_misses" || m.key == "l2_demand_misses") {
+        char text[48];
+        std::snprintf(text, sizeof text, "measured %s %.3f%s  ", m.key == "l1d_demand_misses" ? "L1" : "L2",
+                      m.ratio, m.moved ? "*" : "");
+        misses += text;
+      }
+    }
     char memory[48] = "";
     if (r.memory_differs && r.memory_floor_ratio > 0)
       std::snprintf(memory, sizeof memory, " MEMORY %.2fx, floor %.2fx", r.memory_ratio,
                     r.memory_floor_ratio);
     else if (r.memory_differs)
       std::snprintf(memory, sizeof memory, " MEMORY %.2fx", r.memory_ratio);
-    std::printf("%-60s %10.3f %10.3f %8.3f %6.1f%%  %s%s%s%s\n", r.key.c_str(), 1e3 * r.time_a,
+    std::printf("%-60s %10.3f %10.3f %8.3f %6.1f%%  %s%s%s%s%s\n", r.key.c_str(), 1e3 * r.time_a,
                 1e3 * r.time_b, r.ratio, 100 * r.noise, misses.c_str(),
                 r.slower   ? " SLOWER"
                 : r.faster ? " faster"
@@ -133,17 +145,25 @@ int run_compare(const CompareArgs& a) {
                 r.misses_worse    ? " MORE MISSES"
                 : r.misses_better ? " fewer misses"
                                   : "",
-                memory);
+                memory, moved ? " measured moved" : "");
   }
   for (const std::string& k : c.only_a) std::printf("only in A: %s\n", k.c_str());
   for (const std::string& k : c.only_b) std::printf("only in B: %s\n", k.c_str());
-  size_t slower = 0, faster = 0, worse_m = 0, moved_by_memory = 0;
+  size_t slower = 0, faster = 0, worse_m = 0, moved_by_memory = 0, measured_moved = 0;
   for (const ComparisonRow& r : c.rows) {
     slower += r.slower, faster += r.faster, worse_m += r.misses_worse;
     moved_by_memory += (r.slower || r.faster) && r.memory_differs;
+    measured_moved += std::any_of(r.measured.begin(), r.measured.end(),
+                                  [](const ComparisonRow::Measured& m) { return m.moved; });
   }
   std::printf("\n%zu matched: %zu slower, %zu faster beyond the noise, %zu with more misses\n", c.rows.size(),
               slower, faster, worse_m);
+  if (measured_moved)
+    std::printf(
+        "%zu with a hardware count moved beyond its noise (*): shown, not counted as worse, since measured\n"
+        "L1 counts can move with the process alone (addresses, other tenants); compare runs made with\n"
+        "--fixed-addresses, and the simulated misses, which are exact\n",
+        measured_moved);
   if (moved_by_memory)
     std::printf("%zu of the %zu slower or faster are on volumes whose memory latency differed (MEMORY)\n",
                 moved_by_memory, slower + faster);
