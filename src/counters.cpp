@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <climits>
 #include <cstdio>
 #include <cstdlib>
@@ -526,6 +527,33 @@ ProtocolFacts protocol_facts() {
     for (int c = 0; c < CPU_SETSIZE; ++c)
       if (CPU_ISSET(c, &set)) p.pinned_cpu = c;
   return p;
+}
+
+CounterGroup::ReadCost CounterGroup::measure_read_cost(int reads) {
+  ReadCost cost;
+  if (!ok() || reads <= 0) return cost;
+  start();
+  std::vector<uint64_t> values(size());
+  uint64_t enabled = 0, running = 0;
+  const auto median_us = [&](auto&& read_once) {
+    std::vector<double> us;
+    for (int i = 0; i < reads; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const bool done = read_once();
+      const auto t1 = std::chrono::steady_clock::now();
+      if (!done) return -1.0;
+      us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    }
+    return median(us);
+  };
+  cost.read_us = median_us([&] { return read_raw(values.data(), enabled, running); });
+  if (user_readable()) {
+    const double user = median_us([&] { return read_user(values.data()); });
+    if (user >= 0) cost.user_us = user;
+  }
+  cost.reads = cost.read_us >= 0 ? reads : 0;
+  if (cost.read_us < 0) cost.read_us = 0;
+  return cost;
 }
 
 bool addresses_randomized() {

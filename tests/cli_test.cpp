@@ -922,6 +922,16 @@ TEST_CASE("probe reports caches, counters with their reason, software counters a
   CHECK(counters.at("available").is_boolean());
   if (!counters.at("available").get<bool>()) CHECK_FALSE(counters.at("reason").get<std::string>().empty());
   CHECK(counters.at("software").at("ok") == true);
+  // What reading a group costs: the software group by read() only (rdpmc never serves software events),
+  // the hardware group where there is one, else its reason.
+  const auto& cost = counters.at("read_cost");
+  CHECK(cost.at("software").at("read_us").get<double>() > 0);
+  CHECK(cost["software"].at("user_us").is_null());
+  CHECK(cost["software"].at("events") == counters["software"]["events"].size());
+  if (counters["available"].get<bool>())
+    CHECK(cost.at("hardware").at("read_us").get<double>() > 0);
+  else
+    CHECK_FALSE(cost.at("hardware").at("reason").get<std::string>().empty());
   CHECK(counters.at("software").at("events").at("task-clock").at("value").get<uint64_t>() > 0);
   CHECK(j.at("protocol").at("pinned_cpu").get<int>() >= 0);
   const std::string aslr = j["protocol"].at("address_randomization");
@@ -936,6 +946,7 @@ TEST_CASE("probe reports caches, counters with their reason, software counters a
   const std::string text = run("probe").out;
   CHECK(text.find("hardware counters:") != std::string::npos);
   CHECK(text.find("\n  address randomization ") != std::string::npos);
+  CHECK(text.find("\nreading a counter group: software (") != std::string::npos);
   CHECK(text.find("load latency (pointer chases over") != std::string::npos);
   // Past the last level, the overlapped floor with its chains, in the JSON and in the text.
   const auto& floor = costs.at("beyond").at("overlapped");

@@ -222,3 +222,22 @@ TEST_CASE("Repetitions summarise to medians, a group that stops counting gives n
   CHECK_FALSE(bad.stop());
   CHECK(bad.read().empty());
 }
+
+TEST_CASE("What reading a group costs is timed through the same reads the measuring loops use",
+          "[counters]") {
+  CounterGroup g(software_events());
+  REQUIRE(g.ok());
+  const CounterGroup::ReadCost c = g.measure_read_cost(9);
+  CHECK(c.reads == 9);
+  CHECK(c.read_us > 0);
+  CHECK(c.read_us < 1e5);  // a read is a system call, not a tenth of a second
+  CHECK_FALSE(c.user_us);  // rdpmc never serves software events
+  std::vector<uint64_t> v(g.size());
+  uint64_t enabled = 0, running = 0;
+  CHECK(g.read_raw(v.data(), enabled, running));  // left counting
+  CHECK(v[0] > 0);
+  g.stop();
+  // A group that could not open costs nothing and says so by its zero reads.
+  CounterGroup none(EventList{});
+  CHECK(none.measure_read_cost().reads == 0);
+}

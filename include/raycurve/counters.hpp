@@ -116,6 +116,17 @@ class CounterGroup {
   // event the smallest count (the rest is noise above it). ok() only.
   std::vector<CounterValue> measure_empty(int repetitions = 5);
 
+  // What reading the started group costs here, in microseconds a read: the median of `reads` timed reads
+  // through read_raw(), and through read_user() where the kernel allows it (otherwise absent). Under a
+  // hypervisor that traps the counters both can cost tens of microseconds (README). ok() only; starts
+  // the group if it was not, and leaves it counting.
+  struct ReadCost {
+    double read_us = 0;
+    std::optional<double> user_us;
+    int reads = 0;
+  };
+  ReadCost measure_read_cost(int reads = 25);
+
  private:
   struct Member {
     std::string key, event;

@@ -38,6 +38,25 @@ nlohmann::json software_check() {
   return {{"ok", ok}, {"events", values}};
 }
 
+// What reading the measuring loops' groups costs here: the software group, and the hardware group of
+// `run` (hardware_events) where there is one, by read() and, where the kernel allows it, by rdpmc.
+nlohmann::json read_costs(const CounterSupport& counters) {
+  const auto one = [](CounterGroup g) -> nlohmann::json {
+    if (!g.ok()) return {{"reason", g.reason()}};
+    const CounterGroup::ReadCost c = g.measure_read_cost();
+    g.stop();
+    return {{"events", g.size()},
+            {"reads", c.reads},
+            {"read_us", c.read_us},
+            {"user_us", c.user_us ? nlohmann::json(*c.user_us) : nlohmann::json(nullptr)}};
+  };
+  nlohmann::json out = {{"software", one(CounterGroup(software_events()))}};
+  out["hardware"] = counters.reason.empty()
+                        ? one(CounterGroup(hardware_events(counters), hardware_counter_limit(counters)))
+                        : nlohmann::json{{"reason", counters.reason}};
+  return out;
+}
+
 int run_probe(const ProbeArgs& a) {
   // The options first, so that a bad one is refused before anything is measured.
   std::vector<double> pauses = kDefaultPausesNs;
@@ -68,6 +87,7 @@ int run_probe(const ProbeArgs& a) {
   j["simulated"] = {{"levels", levels}, {"notes", sim.notes}};
   j["counters"] = to_json(counters);
   j["counters"]["software"] = software_check();
+  j["counters"]["read_cost"] = read_costs(counters);
   const SelfCheck check = run_self_check(sim.levels, counters);
   j["counters"]["self_check"] = to_json(check);
   j["protocol"] = to_json(protocol_facts());
@@ -124,6 +144,27 @@ int run_probe(const ProbeArgs& a) {
               sw["ok"].get<bool>()
                   ? "working"
                   : ("failed: " + sw.value("reason", std::string("flagged values"))).c_str());
+  {
+    // "reading a group: software (4 events) 0.9 us by read(); hardware (6 events) 28.1 us by read(), 354.2
+    // us by rdpmc"
+    std::string text;
+    for (const char* kind : {"software", "hardware"}) {
+      const nlohmann::json& c = j["counters"]["read_cost"][kind];
+      if (!c.contains("read_us")) continue;
+      char part[160];
+      std::snprintf(part, sizeof part, "%s%s (%d events) %.1f us by read()", text.empty() ? "" : "; ", kind,
+                    c["events"].get<int>(), c["read_us"].get<double>());
+      text += part;
+      if (c["user_us"].is_number()) {
+        std::snprintf(part, sizeof part, ", %.1f us by rdpmc%s", c["user_us"].get<double>(),
+                      c["user_us"].get<double>() > c["read_us"].get<double>()
+                          ? " (slower than the system call: trapped, as by a hypervisor)"
+                          : "");
+        text += part;
+      }
+    }
+    if (!text.empty()) std::printf("reading a counter group: %s\n", text.c_str());
+  }
   std::printf("known-answer self-check (%s): %s\n", check.l1.c_str(),
               !check.ran       ? check.reason.c_str()
               : check.passed() ? "passed"
