@@ -556,6 +556,23 @@ CounterGroup::ReadCost CounterGroup::measure_read_cost(int reads) {
   return cost;
 }
 
+nlohmann::json read_costs(const CounterSupport& counters, const EventList& hardware) {
+  const auto one = [](CounterGroup g) -> nlohmann::json {
+    if (!g.ok()) return {{"reason", g.reason()}};
+    const CounterGroup::ReadCost c = g.measure_read_cost();
+    g.stop();
+    return {{"events", g.size()},
+            {"reads", c.reads},
+            {"read_us", c.read_us},
+            {"user_us", c.user_us ? nlohmann::json(*c.user_us) : nlohmann::json(nullptr)}};
+  };
+  nlohmann::json out = {{"software", one(CounterGroup(software_events()))}};
+  out["hardware"] = !counters.reason.empty() ? nlohmann::json{{"reason", counters.reason}}
+                    : hardware.empty()       ? nlohmann::json{{"reason", "no hardware event to read"}}
+                                             : one(CounterGroup(hardware, hardware_counter_limit(counters)));
+  return out;
+}
+
 bool addresses_randomized() {
   const int persona = ::personality(0xffffffff);  // the query form: changes nothing
   return persona == -1 || (persona & ADDR_NO_RANDOMIZE) == 0;

@@ -335,6 +335,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
                              // slice of it: shard 0 runs them, the other shards leave them out.
                              {"whole_run_studies", o.shard == 0}}}};
   out.context_additions["counters"]["self_check"] = to_json(check);
+  out.context_additions["counters"]["read_cost"] = read_costs(counters, hw);
   for (const auto& [k, r] : hw)
     out.context_additions["measured_events"].push_back({{"key", k}, {"request", r}});
 

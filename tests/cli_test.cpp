@@ -268,6 +268,10 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
   CHECK(c.contains("git_commit"));
   CHECK(c.at("caches").is_array());
   CHECK(c.at("counters").contains("available"));
+  // What reading the measured groups cost on this machine, recorded beside them.
+  CHECK(c["counters"].at("read_cost").at("software").at("read_us").get<double>() > 0);
+  CHECK((c["counters"]["read_cost"].at("hardware").contains("read_us") ==
+         c["counters"]["available"].get<bool>()));
   CHECK(c.at("simulated_hierarchy").contains("lru"));
   CHECK(c.at("simulated_hierarchy").contains("plru"));
   // The summary's rows: per layout and filter, the means over its experiments, the measured ones beside the

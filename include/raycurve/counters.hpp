@@ -183,6 +183,11 @@ void run_again_with_fixed_addresses();
 // Pins the calling thread to the CPU it runs on now; returns that CPU (-1 when it could not).
 int pin_to_current_cpu();
 
+// What reading the measuring loops' groups costs here: `{software, hardware}`, each `{events, reads,
+// read_us, user_us}` (CounterGroup::measure_read_cost; user_us null where rdpmc is not allowed), or
+// `{reason}` for a group that cannot open (hardware without a PMU). `hardware` the events measured.
+nlohmann::json read_costs(const CounterSupport& counters, const EventList& hardware);
+
 nlohmann::json to_json(const CounterSupport& s);
 nlohmann::json to_json(const ProtocolFacts& p);
 nlohmann::json to_json(const CounterValue& v);

@@ -38,25 +38,6 @@ nlohmann::json software_check() {
   return {{"ok", ok}, {"events", values}};
 }
 
-// What reading the measuring loops' groups costs here: the software group, and the hardware group of
-// `run` (hardware_events) where there is one, by read() and, where the kernel allows it, by rdpmc.
-nlohmann::json read_costs(const CounterSupport& counters) {
-  const auto one = [](CounterGroup g) -> nlohmann::json {
-    if (!g.ok()) return {{"reason", g.reason()}};
-    const CounterGroup::ReadCost c = g.measure_read_cost();
-    g.stop();
-    return {{"events", g.size()},
-            {"reads", c.reads},
-            {"read_us", c.read_us},
-            {"user_us", c.user_us ? nlohmann::json(*c.user_us) : nlohmann::json(nullptr)}};
-  };
-  nlohmann::json out = {{"software", one(CounterGroup(software_events()))}};
-  out["hardware"] = counters.reason.empty()
-                        ? one(CounterGroup(hardware_events(counters), hardware_counter_limit(counters)))
-                        : nlohmann::json{{"reason", counters.reason}};
-  return out;
-}
-
 int run_probe(const ProbeArgs& a) {
   // The options first, so that a bad one is refused before anything is measured.
   std::vector<double> pauses = kDefaultPausesNs;
@@ -87,7 +68,7 @@ int run_probe(const ProbeArgs& a) {
   j["simulated"] = {{"levels", levels}, {"notes", sim.notes}};
   j["counters"] = to_json(counters);
   j["counters"]["software"] = software_check();
-  j["counters"]["read_cost"] = read_costs(counters);
+  j["counters"]["read_cost"] = read_costs(counters, hardware_events(counters));
   const SelfCheck check = run_self_check(sim.levels, counters);
   j["counters"]["self_check"] = to_json(check);
   j["protocol"] = to_json(protocol_facts());
