@@ -195,6 +195,14 @@ LeastSquaresFit least_squares_fit(const std::vector<std::vector<double>>& x, con
 
 namespace {
 
+// One layout's entry of a cost model's fit: its fitted time per sample and, over its results, the
+// shares of their total time that the samples (addressing and arithmetic) and the misses take.
+nlohmann::json layout_entry(double seconds_per_sample, double addressing_s, double memory_s, double total_s) {
+  return {{"ns_per_sample", seconds_per_sample * 1e9},
+          {"addressing_share", total_s > 0 ? addressing_s / total_s : 0.0},
+          {"memory_share", total_s > 0 ? memory_s / total_s : 0.0}};
+}
+
 // How much L1 and L2 misses move together once each layout's samples are accounted for: the correlation
 // of their residuals after each layout's samples are fitted away (through the origin, as the model
 // has no intercept). Near +-1 the regression cannot split their costs.
@@ -350,9 +358,7 @@ nlohmann::json bounded_model(const nlohmann::json& results,
     nlohmann::json per_layout = nlohmann::json::object(), flags = nlohmann::json::array();
     for (size_t j = 0; j < layouts.size(); ++j) {
       const auto& sh = share[layouts[j]];
-      per_layout[layouts[j]] = {{"ns_per_sample", best_a[j] * 1e9},
-                                {"addressing_share", sh[2] > 0 ? sh[0] / sh[2] : 0.0},
-                                {"memory_share", sh[2] > 0 ? sh[1] / sh[2] : 0.0}};
+      per_layout[layouts[j]] = layout_entry(best_a[j], sh[0], sh[1], sh[2]);
       if (best_a[j] < 0) flags.push_back("negative ns_per_sample of " + layouts[j]);
     }
     const auto r2 = [&](double ss) { return ss_tot > 0 ? 1.0 - ss / ss_tot : 1.0; };
@@ -472,9 +478,7 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
       }
       nlohmann::json layouts = nlohmann::json::object(), flags = nlohmann::json::array();
       for (const auto& [layout, p] : per) {
-        layouts[layout] = {{"ns_per_sample", p.a * 1e9},
-                           {"addressing_share", p.t > 0 ? p.a * p.s / p.t : 0.0},
-                           {"memory_share", p.t > 0 ? p.m / p.t : 0.0}};
+        layouts[layout] = layout_entry(p.a, p.a * p.s, p.m, p.t);
         if (p.a < 0)
           flags.push_back("negative ns_per_sample of " + layout +
                           ": its misses at the chased latencies take longer than it ran");
@@ -632,10 +636,8 @@ nlohmann::json cost_model(const nlohmann::json& results, const nlohmann::json& m
     nlohmann::json per_layout = nlohmann::json::object();
     for (size_t j = 0; j < layouts.size(); ++j) {
       const auto& s = share[layouts[j]];
-      per_layout[layouts[j]] = {{"ns_per_sample", b[j] * 1e9},
-                                {"ns_per_sample_se", se[j] * 1e9},
-                                {"addressing_share", s[2] > 0 ? s[0] / s[2] : 0.0},
-                                {"memory_share", s[2] > 0 ? s[1] / s[2] : 0.0}};
+      per_layout[layouts[j]] = layout_entry(b[j], s[0], s[1], s[2]);
+      per_layout[layouts[j]]["ns_per_sample_se"] = se[j] * 1e9;
     }
     f["fit"] = {{"ns_per_L1_miss", b[k - 2] * 1e9},
                 {"ns_per_L1_miss_se", se[k - 2] * 1e9},
