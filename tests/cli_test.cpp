@@ -270,8 +270,10 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
   CHECK(c.at("counters").contains("available"));
   // What reading the measured groups cost on this machine, recorded beside them.
   CHECK(c["counters"].at("read_cost").at("software").at("read_us").get<double>() > 0);
-  CHECK((c["counters"]["read_cost"].at("hardware").contains("read_us") ==
-         c["counters"]["available"].get<bool>()));
+  // (a PMU whose group would not open as a whole gives its reason too)
+  const auto& hw_cost = c["counters"]["read_cost"].at("hardware");
+  CHECK((hw_cost.contains("read_us") || hw_cost.contains("reason")));
+  if (!c["counters"]["available"].get<bool>()) CHECK(hw_cost.contains("reason"));
   CHECK(c.at("simulated_hierarchy").contains("lru"));
   CHECK(c.at("simulated_hierarchy").contains("plru"));
   // The summary's rows: per layout and filter, the means over its experiments, the measured ones beside the
@@ -932,10 +934,11 @@ TEST_CASE("probe reports caches, counters with their reason, software counters a
   CHECK(cost.at("software").at("read_us").get<double>() > 0);
   CHECK(cost["software"].at("user_us").is_null());
   CHECK(cost["software"].at("events") == counters["software"]["events"].size());
-  if (counters["available"].get<bool>())
-    CHECK(cost.at("hardware").at("read_us").get<double>() > 0);
+  if (cost.at("hardware").contains("read_us"))
+    CHECK(cost["hardware"]["read_us"].get<double>() > 0);
   else
-    CHECK_FALSE(cost.at("hardware").at("reason").get<std::string>().empty());
+    CHECK_FALSE(cost["hardware"].at("reason").get<std::string>().empty());
+  if (!counters["available"].get<bool>()) CHECK(cost["hardware"].contains("reason"));
   CHECK(counters.at("software").at("events").at("task-clock").at("value").get<uint64_t>() > 0);
   CHECK(j.at("protocol").at("pinned_cpu").get<int>() >= 0);
   const std::string aslr = j["protocol"].at("address_randomization");
