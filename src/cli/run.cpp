@@ -261,18 +261,16 @@ void print_calibrated(const nlohmann::json& c) {
   print_fits(c["fits"]);
   if (c.contains("by_volume_size")) {
     const nlohmann::json& b = c["by_volume_size"];
-    std::string sizes;
+    std::string sizes, names;  // "4M 138.6 ns, 8M 138.6 ns" and "4M, 8M"
     for (const auto& [bytes, ns] : b["last_level_ns_per_miss_by_data_bytes"].items()) {
       char text[64];
       std::snprintf(text, sizeof text, "%s%s %.1f ns", sizes.empty() ? "" : ", ",
                     sim::size_text(std::stoull(bytes)).c_str(), ns.get<double>());
       sizes += text;
+      names += (names.empty() ? "" : ", ") + sim::size_text(std::stoull(bytes));
     }
     if (const nlohmann::json* same = json_at(b, {"same_as_fits"});
         same && same->is_boolean() && same->get<bool>()) {
-      std::string names;
-      for (const auto& [bytes, ns] : b["last_level_ns_per_miss_by_data_bytes"].items())
-        names += (names.empty() ? "" : ", ") + sim::size_text(std::stoull(bytes));
       std::printf(
           "  priced at each volume's size, the same: every volume (%s) is under 4x the last level, whose\n"
           "  chase past it is 4x its size, so each took the one price above\n",
