@@ -32,9 +32,12 @@ std::string experiment_key(const nlohmann::json& r) {
   return k.str();
 }
 
-double spread(const nlohmann::json& time) {
-  const double med = time.value("median_s", 0.0);
-  return med > 0 ? (time.value("max_s", med) - time.value("min_s", med)) / med : 0.0;
+// (max - min) / middle of a reading: a time (median_s, min_s, max_s) or a counter value (value, min,
+// max); 0 where the middle is not positive, the bounds the middle where absent.
+double spread(const nlohmann::json& reading, const char* middle = "median_s", const char* min = "min_s",
+              const char* max = "max_s") {
+  const double mid = reading.value(middle, 0.0);
+  return mid > 0 ? (reading.value(max, mid) - reading.value(min, mid)) / mid : 0.0;
 }
 
 // Every field that comparing and merging read, of the type they read it as: a report edited by hand or
@@ -340,13 +343,9 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
       if (!va || !vb || !va->is_object() || !vb->is_object() || !va->contains("value") ||
           !vb->contains("value"))
         continue;
-      const auto count_spread = [](const nlohmann::json& v) {
-        const double value = v["value"].get<double>();
-        return value > 0 ? (v.value("max", value) - v.value("min", value)) / value : 0.0;
-      };
       ComparisonRow::Measured m{key, (*va)["value"].get<double>(), (*vb)["value"].get<double>(), 1, 0, false};
       m.ratio = m.a > 0 ? m.b / m.a : (m.b > 0 ? 0 : 1);
-      m.noise = std::max(count_spread(*va), count_spread(*vb));
+      m.noise = std::max(spread(*va, "value", "min", "max"), spread(*vb, "value", "min", "max"));
       m.moved = m.a > 0 && std::abs(m.ratio - 1) > std::max(m.noise, o.threshold);
       row.measured.push_back(m);
     }
