@@ -535,24 +535,23 @@ CounterGroup::ReadCost CounterGroup::measure_read_cost(int reads) {
   start();
   std::vector<uint64_t> values(size());
   uint64_t enabled = 0, running = 0;
-  const auto median_us = [&](auto&& read_once) {
+  // The median of `reads` timed reads; none where a read fails.
+  const auto median_us = [&](auto&& read_once) -> std::optional<double> {
     std::vector<double> us;
     for (int i = 0; i < reads; ++i) {
       const auto t0 = std::chrono::steady_clock::now();
       const bool done = read_once();
       const auto t1 = std::chrono::steady_clock::now();
-      if (!done) return -1.0;
+      if (!done) return std::nullopt;
       us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     }
     return median(us);
   };
-  cost.read_us = median_us([&] { return read_raw(values.data(), enabled, running); });
-  if (user_readable()) {
-    const double user = median_us([&] { return read_user(values.data()); });
-    if (user >= 0) cost.user_us = user;
-  }
-  cost.reads = cost.read_us >= 0 ? reads : 0;
-  if (cost.read_us < 0) cost.read_us = 0;
+  const std::optional<double> by_read = median_us([&] { return read_raw(values.data(), enabled, running); });
+  if (!by_read) return cost;  // reads == 0: the group could not be read
+  cost.read_us = *by_read;
+  cost.reads = reads;
+  if (user_readable()) cost.user_us = median_us([&] { return read_user(values.data()); });
   return cost;
 }
 
