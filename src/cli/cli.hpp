@@ -30,8 +30,9 @@ void add_all(CLI::App& app, Action& action);
 // The help of run's and probe's --fixed-addresses.
 inline constexpr const char* kFixedAddressesHelp =
     "Run with address randomization off (ADDR_NO_RANDOMIZE, the program started again), so that code, "
-    "tables and volumes sit at the same addresses in every run: measured L1 misses then repeat from run "
-    "to run, where otherwise they can change several times over with where things happen to sit";
+    "tables and volumes sit at the same addresses in every run: where things happen to sit then no "
+    "longer changes measured L1 misses from run to run (it has changed them several times over); "
+    "another tenant of the same core still can";
 
 // "X,Y,Z" with each axis 1 .. 2^21.
 Dims parse_dims(const std::string& text, const std::string& option);
