@@ -452,7 +452,8 @@ void target_vs_plain(benchmark::State& state, Trace trace, bool batches) {
 // "The thesis sweep (8 sizes x 3 associativities) must cost at most 2x one configuration": a = the sweep,
 // b = one of its configurations (32K, 4 ways, 16-byte lines) alone in the hierarchy, both fed the same
 // way; ratio = sweep time / one configuration's, target 2 or less. sweep_ns_per_new_line is the sweep's
-// time for each line it runs through its stacks (the accesses that are not repeats of the line before).
+// time for each line it runs through its stacks (the accesses that are not repeats of the line before);
+// stack_visits_per_access how many lookups in some set count's stacks it makes per access.
 void target_sweep(benchmark::State& state, const char* sizes, Trace trace, bool batches) {
   const SweepSpec spec = parse_sweep(std::string("sizes=") + sizes + ",ways=1,2,4,line=16");
   const std::vector<uint64_t>& t = trace_of(trace);
@@ -467,6 +468,11 @@ void target_sweep(benchmark::State& state, const char* sizes, Trace trace, bool 
       [&] { simulate_unclassified(one, t, batches); }, true, 2.0, t.size());
   const double sweep_ms = state.counters["a_ms"];
   state.counters["sweep_ns_per_new_line"] = sweep_ms * 1e6 / double(new_lines(t, 16));
+  // The work behind the ratio: lookups in some set count's stacks per access, where the configuration
+  // alone looks up each access once.
+  LruSweep sweep(spec);
+  feed(sweep, t, batches);
+  state.counters["stack_visits_per_access"] = double(sweep.stack_visits()) / double(t.size());
 }
 
 // The same target against each of the sweep's configurations in turn, since "one configuration" does not

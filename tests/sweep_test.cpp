@@ -82,6 +82,30 @@ TEST_CASE("One sweep pass equals simulating every configuration alone", "[sweep]
   }
 }
 
+TEST_CASE("Stack visits count each new line once per set count that is not skipped", "[sweep]") {
+  const auto visits = [](const char* text, const std::vector<uint64_t>& lines) {
+    LruSweep sweep(parse_sweep(text));
+    for (uint64_t line : lines) sweep.access(line * 16, 4, false);
+    return sweep.stack_visits();
+  };
+  std::vector<uint64_t> same_set, other_sets, repeats;
+  for (uint64_t i = 0; i < 1000; ++i) {
+    same_set.push_back(i % 2 * 64);  // lines 0 and 64: one set of 64, two of 128
+    other_sets.push_back(i % 2);     // lines 0 and 1: two sets of either
+    for (int r = 0; r < 5; ++r) repeats.push_back(i % 2);
+  }
+  // One set count: every line that is not a repeat of the one before, once.
+  CHECK(visits("sizes=1K,ways=1,line=16", same_set) == 1000);
+  CHECK(visits("sizes=1K,ways=1,line=16", repeats) == 1000);
+  // 64 and 128 direct-mapped sets, in one loop: lines 0 and 64 evict each other from set 0 of 64, so
+  // each goes on to 128 sets; lines 0 and 1 stay most recent in their sets of 64 after their first use,
+  // so only those two first uses go on.
+  CHECK(visits("sizes=1K,2K,ways=1,line=16", same_set) == 2000);
+  CHECK(visits("sizes=1K,2K,ways=1,line=16", other_sets) == 1002);
+  // The same where the set counts run one at a time (3 ways: 21 and 42 sets are not powers of two).
+  CHECK(visits("sizes=1008,2016,ways=3,line=16", other_sets) == 1002);
+}
+
 TEST_CASE("Sweep results may be read mid-stream and the pass goes on exactly", "[sweep]") {
   // Lines are run through the stacks in batches: reading results between batches must neither lose nor
   // repeat any, however the trace splits.

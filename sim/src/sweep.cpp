@@ -181,6 +181,7 @@ size_t LruSweep::Group::run_fixed(uint64_t* lines, size_t n, bool drop) {
     out += (!drop || !first) ? 1 : 0;
   }
   add_histogram<D>(histogram, below, n);
+  visits += n;
   return out;
 }
 
@@ -203,6 +204,7 @@ size_t LruSweep::Group::run_pair(Group& next, uint64_t* lines, size_t n, bool dr
   }
   add_histogram<D1>(histogram, below1, n);
   add_histogram<D2>(next.histogram, below2, seen2);
+  visits += n, next.visits += seen2;
   *dropped_here = n - seen2;
   return out;
 }
@@ -218,6 +220,7 @@ size_t LruSweep::Group::run(uint64_t* lines, size_t n, bool drop) {
     default:
       break;
   }
+  visits += n;
   size_t out = 0;
   for (size_t k = 0; k < n; ++k) {
     const uint64_t line = lines[k];
@@ -420,6 +423,13 @@ void LruSweep::flush() {
     dropped += n - left;
     n = left;
   }
+}
+
+uint64_t LruSweep::stack_visits() {
+  flush();
+  uint64_t v = 0;
+  for (const Group& g : groups_) v += g.visits;
+  return v;
 }
 
 std::vector<SweepResult> LruSweep::results() {

@@ -74,6 +74,11 @@ class LruSweep final : public AccessSink {
   void flush();
   // In the order of the spec: sizes outer, ways inner.
   std::vector<SweepResult> results();
+  // The pass's work so far (flush() first): how many times a line ran through one set count's stacks,
+  // summed over the set counts. A configuration simulated alone looks up each access once; the sweep
+  // looks up only the lines that are not repeats, at each set count where a coarser one did not find
+  // them most recent.
+  uint64_t stack_visits();
 
  private:
   // Lines are run through the stacks once kBatch have gathered (repeats included); reads() may gather
@@ -86,6 +91,7 @@ class LruSweep final : public AccessSink {
     std::vector<uint64_t> stacks;     // sets * depth, most recent first
     std::vector<uint64_t> histogram;  // hits by stack distance 0..depth-1, then misses beyond
     bool refined_by_rest = false;     // every later group's set count is a multiple of this one's
+    uint64_t visits = 0;              // lines run through these stacks
     // Runs lines[0, n) through the stacks. With `drop`, the lines found at distance 0 are removed from
     // the array (the others keep their order); returns how many remain.
     size_t run(uint64_t* lines, size_t n, bool drop);
