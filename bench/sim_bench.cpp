@@ -38,7 +38,9 @@
 //   target/sweep_2x/each/...    the same against every configuration of the sweep alone: the ratios to
 //                               the cheapest, the median and the dearest configuration, and to all 30
 //                               Both also give each side's rate (a_M_per_s, b_M_per_s), and the sweep
-//                               its time per line it runs through the stacks (sweep_ns_per_new_line):
+//                               its time per line it runs through the stacks (sweep_ns_per_new_line)
+//                               and its lookups in some set count's stacks per access
+//                               (stack_visits_per_access; one configuration makes one):
 //                               the targets' other possible readings. The 5x target also times a loop
 //                               that only compares each access with the first entry of its L1 set
 //                               (c_ms): a_over_c, the plain design's time over that loop's, bounds the
