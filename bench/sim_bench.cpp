@@ -460,21 +460,21 @@ void target_sweep(benchmark::State& state, const char* sizes, Trace trace, bool 
   const SweepSpec spec = parse_sweep(std::string("sizes=") + sizes + ",ways=1,2,4,line=16");
   const std::vector<uint64_t>& t = trace_of(trace);
   const std::vector<LevelSpec> one = {parse_level_spec("c=32K:4:16")};
+  uint64_t visits = 0;  // the same in every iteration
   paired(
       state,
       [&] {
         LruSweep sweep(spec);
         feed(sweep, t, batches);
         benchmark::DoNotOptimize(sweep.results());
+        visits = sweep.stack_visits();
       },
       [&] { simulate_unclassified(one, t, batches); }, true, 2.0, t.size());
   const double sweep_ms = state.counters["a_ms"];
   state.counters["sweep_ns_per_new_line"] = sweep_ms * 1e6 / double(new_lines(t, 16));
   // The work behind the ratio: lookups in some set count's stacks per access, where the configuration
   // alone looks up each access once.
-  LruSweep sweep(spec);
-  feed(sweep, t, batches);
-  state.counters["stack_visits_per_access"] = double(sweep.stack_visits()) / double(t.size());
+  state.counters["stack_visits_per_access"] = double(visits) / double(t.size());
 }
 
 // The same target against each of the sweep's configurations in turn, since "one configuration" does not
