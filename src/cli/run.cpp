@@ -263,11 +263,12 @@ void print_calibrated(const nlohmann::json& c) {
     const nlohmann::json& b = c["by_volume_size"];
     std::string sizes, names;  // "4M 138.6 ns, 8M 138.6 ns" and "4M, 8M"
     for (const auto& [bytes, ns] : b["last_level_ns_per_miss_by_data_bytes"].items()) {
+      const std::string size = sim::size_text(std::stoull(bytes));
       char text[64];
-      std::snprintf(text, sizeof text, "%s%s %.1f ns", sizes.empty() ? "" : ", ",
-                    sim::size_text(std::stoull(bytes)).c_str(), ns.get<double>());
+      std::snprintf(text, sizeof text, "%s%s %.1f ns", sizes.empty() ? "" : ", ", size.c_str(),
+                    ns.get<double>());
       sizes += text;
-      names += (names.empty() ? "" : ", ") + sim::size_text(std::stoull(bytes));
+      names += (names.empty() ? "" : ", ") + size;
     }
     if (const nlohmann::json* same = json_at(b, {"same_as_fits"});
         same && same->is_boolean() && same->get<bool>()) {
