@@ -1,6 +1,7 @@
-// Fuzzes reading, comparing and merging reports: the input is a report file. A report that read_report
-// refuses raises InputError; one it accepts must compare with itself and merge as one shard (its cost
-// model or thesis claims recomputed), raising nothing but InputError. Every other exception (a JSON type error from a field read unchecked) is a finding.
+// Fuzzes reading, comparing, merging and pooling reports: the input is a report file. A report that
+// read_report refuses raises InputError; one it accepts must compare with itself, merge as one shard (its
+// cost model or thesis claims recomputed) and pool with itself as two runs, raising nothing but
+// InputError. Every other exception (a JSON type error from a field read unchecked) is a finding.
 #include <cstdint>
 #include <string>
 
@@ -23,6 +24,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   try {
     (void)merge_reports({report}, {path}).dump();
+  } catch (const InputError&) {
+  }
+  try {
+    (void)pool_reports({report, report}, {path, path}).dump();
   } catch (const InputError&) {
   }
   return 0;

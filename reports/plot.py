@@ -233,8 +233,18 @@ def repetitions_figure(reports, out, written):
     for rep in reports:
         suite = rep.get("context", {}).get("suite", {})
         orders.add(suite.get("repetition_order", "back_to_back"))
+        # A pooled report's passes: each run's after the run before it, as its times are.
+        start = defaultdict(int)  # (scene, run) -> the first repetition of that run
+        width = defaultdict(int)  # (scene, run) -> its repetitions
         for p in suite.get("passes", []):
-            passes[p["scene"]].append(p["factors"])
+            width[(p["scene"], p.get("run", 0))] = max(width[(p["scene"], p.get("run", 0))], len(p["factors"]))
+        for (scene, run) in sorted(width):
+            start[(scene, run)] = sum(w for (sc, r), w in width.items() if sc == scene and r < run)
+        for p in suite.get("passes", []):
+            passes[p["scene"]].append((start[(p["scene"], p.get("run", 0))], p["factors"]))
+        pooled = rep.get("context", {}).get("pooled")
+        if pooled:
+            orders.add(f"{pooled['runs']} runs pooled")
         for r in rep.get("results", []):
             seconds = r["time"].get("seconds", [])
             m = sorted(seconds)[len(seconds) // 2] if seconds else 0
@@ -248,8 +258,8 @@ def repetitions_figure(reports, out, written):
         for layout, ratios in scenes[scene]:
             ax.plot(range(1, len(ratios) + 1), ratios, color=LAYOUT_STYLE.get(layout, ("gray", ""))[0],
                     alpha=0.35, lw=0.8)
-        for i, factors in enumerate(passes.get(scene, [])):
-            xs = [k + 1 for k, f in enumerate(factors) if f is not None]
+        for i, (first, factors) in enumerate(passes.get(scene, [])):
+            xs = [first + k + 1 for k, f in enumerate(factors) if f is not None]
             ax.plot(xs, [f for f in factors if f is not None], color="black", lw=2, marker="o",
                     label="pass factor" if i == 0 else None)
         ax.axhline(1.0, color="gray", lw=0.5)

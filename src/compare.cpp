@@ -18,20 +18,6 @@ namespace raycurve {
 
 namespace {
 
-std::string experiment_key(const nlohmann::json& r) {
-  std::ostringstream k;
-  k << r.value("scene", "?") << ' ' << r.value("layout", "?") << ' ' << r.value("voxel", "?") << ' '
-    << r.value("filter", "?") << ' ' << r.value("gradient", "?") << ' ' << r.value("rays", "?");
-  if (r.contains("image") && r["image"].is_array() && r["image"].size() == 2)
-    k << ' ' << r["image"][0].get<int>() << 'x' << r["image"][1].get<int>();
-  if (r.contains("step") && r["step"].is_number()) k << " step " << r["step"].get<double>();
-  if (r.contains("cameras") && r["cameras"].is_array()) {
-    k << " cams";
-    for (const auto& c : r["cameras"]) k << (c == r["cameras"][0] ? " " : ",") << c.get<int>();
-  }
-  return k.str();
-}
-
 // (max - min) / middle of a reading: a time (median_s, min_s, max_s) or a counter value (value, min,
 // max); 0 where the middle is not positive, the bounds the middle where absent.
 double spread(const nlohmann::json& reading, const char* middle = "median_s", const char* min = "min_s",
@@ -169,6 +155,20 @@ Chases read_chases(const nlohmann::json& context, const std::string& at) {
 }
 
 }  // namespace
+
+std::string experiment_key(const nlohmann::json& r) {
+  std::ostringstream k;
+  k << r.value("scene", "?") << ' ' << r.value("layout", "?") << ' ' << r.value("voxel", "?") << ' '
+    << r.value("filter", "?") << ' ' << r.value("gradient", "?") << ' ' << r.value("rays", "?");
+  if (r.contains("image") && r["image"].is_array() && r["image"].size() == 2)
+    k << ' ' << r["image"][0].get<int>() << 'x' << r["image"][1].get<int>();
+  if (r.contains("step") && r["step"].is_number()) k << " step " << r["step"].get<double>();
+  if (r.contains("cameras") && r["cameras"].is_array()) {
+    k << " cams";
+    for (const auto& c : r["cameras"]) k << (c == r["cameras"][0] ? " " : ",") << c.get<int>();
+  }
+  return k.str();
+}
 
 nlohmann::json read_report(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -503,6 +503,245 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards,
     merged["cost_model"] = cost_model(results, costs ? *costs : nlohmann::json());
   }
   return merged;
+}
+
+namespace {
+
+// The runs' readings of one counter pooled: the value the median of the runs' values, min and max over
+// every repetition of every run (a reading without them, a software event's last repetition, is its
+// value), `runs` each run's value in the order given, times enabled and running summed, flags joined,
+// the empty region's reading the largest of the runs'.
+nlohmann::json pool_counter(const std::vector<const nlohmann::json*>& readings, const std::string& at) {
+  nlohmann::json out = *readings[0];
+  std::vector<double> values;
+  double lo = 0, hi = 0;
+  uint64_t enabled = 0, running = 0, empty = 0;
+  std::set<std::string> flags;
+  const auto event = [](const nlohmann::json& r) {
+    return r.contains("event") && r["event"].is_string() ? r["event"].get<std::string>() : std::string();
+  };
+  for (const nlohmann::json* r : readings) {
+    if (!r->is_object() || !r->contains("value") || !(*r)["value"].is_number())
+      throw InputError(at + " is not a counter value (an object with value)");
+    if (event(*r) != event(out))
+      throw InputError(at + " counted '" + event(*r) + "' in one run and '" + event(out) + "' in another");
+    const auto number = [&](const char* k, double fallback) {
+      return r->contains(k) && (*r)[k].is_number() ? (*r)[k].get<double>() : fallback;
+    };
+    const double v = (*r)["value"].get<double>();
+    const double rmin = number("min", v), rmax = number("max", v);
+    lo = values.empty() ? rmin : std::min(lo, rmin);
+    hi = values.empty() ? rmax : std::max(hi, rmax);
+    values.push_back(v);
+    const auto count = [&](const char* k) {
+      return r->contains(k) && is_count((*r)[k]) ? (*r)[k].get<uint64_t>() : uint64_t(0);
+    };
+    enabled += count("time_enabled");
+    running += count("time_running");
+    empty = std::max(empty, count("empty_region"));
+    if (r->contains("flags") && (*r)["flags"].is_array())
+      for (const auto& f : (*r)["flags"])
+        if (f.is_string()) flags.insert(f.get<std::string>());
+  }
+  out["value"] = median(values);
+  out["min"] = lo;
+  out["max"] = hi;
+  out["runs"] = values;
+  out["time_enabled"] = enabled;
+  out["time_running"] = running;
+  if (out.contains("empty_region")) out["empty_region"] = empty;
+  out["flags"] = std::vector<std::string>(flags.begin(), flags.end());
+  return out;
+}
+
+// The runs' counters of one kind (`field`: measured or software) pooled event by event, over the runs
+// that have them; null where none has.
+nlohmann::json pool_counters(const std::vector<const nlohmann::json*>& results, const char* field,
+                             const std::string& at) {
+  std::vector<const nlohmann::json*> with;
+  for (const nlohmann::json* r : results)
+    if (r->contains(field) && (*r)[field].is_object()) with.push_back(&(*r)[field]);
+  if (with.empty()) return nullptr;
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& [key, first] : with[0]->items()) {
+    std::vector<const nlohmann::json*> readings;
+    for (const nlohmann::json* w : with)
+      if (w->contains(key)) readings.push_back(&(*w)[key]);
+    out[key] = pool_counter(readings, at + field + "." + key);
+  }
+  return out;
+}
+
+}  // namespace
+
+nlohmann::json pool_reports(const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names) {
+  if (runs.size() < 2)
+    throw InputError("pool: at least two reports (runs of the same experiments) are needed");
+  auto name = [&](size_t i) { return i < names.size() ? names[i] : "report " + std::to_string(i); };
+  auto text = [](const nlohmann::json* v) {
+    return v ? (v->is_string() ? v->get<std::string>() : v->dump()) : "-";
+  };
+  for (size_t i = 0; i < runs.size(); ++i) {
+    const nlohmann::json& r = runs[i];
+    if (r.contains("thesis") && r["thesis"].is_object())
+      throw InputError(name(i) +
+                       ": a thesis sweep: its rows are simulated, the same in every run, with "
+                       "nothing to pool");
+    if (r.value("partial", false))
+      throw InputError(name(i) + ": a partial run: pool whole runs of the same experiments");
+    if (r.at("context").contains("pooled"))
+      throw InputError(name(i) + ": already pooled: pool the runs it was made from");
+    // One machine, one build, one simulated hierarchy, one slice of the experiments.
+    const std::pair<const char*, const char*> fields[] = {{"host", nullptr},
+                                                          {"cpu", nullptr},
+                                                          {"compiler", nullptr},
+                                                          {"flags", nullptr},
+                                                          {"build_type", nullptr},
+                                                          {"git_commit", nullptr},
+                                                          {"raycurve_version", nullptr},
+                                                          {"simulated_hierarchy", nullptr},
+                                                          {"suite", "shard"}};
+    for (const auto& field : fields) {
+      const char *f0 = field.first, *f1 = field.second;
+      const auto at = [&](const nlohmann::json& report) {
+        return f1 ? json_at(report.at("context"), {f0, f1}) : json_at(report.at("context"), {f0});
+      };
+      const nlohmann::json *a = at(runs[0]), *b = at(r);
+      if (text(a) != text(b))
+        throw InputError(name(i) + ": context." + f0 + (f1 ? std::string(".") + f1 : std::string()) + " '" +
+                         text(b) + "' differs from " + name(0) + "'s '" + text(a) +
+                         "': pool runs of one build on one machine");
+    }
+  }
+  // Every run's experiments, by what defines them.
+  std::vector<std::map<std::string, const nlohmann::json*>> by_key(runs.size());
+  for (size_t i = 0; i < runs.size(); ++i)
+    for (const auto& r : runs[i]["results"]) {
+      const std::string k = experiment_key(r);
+      if (!by_key[i].emplace(k, &r).second) throw InputError(name(i) + ": experiment '" + k + "' twice");
+    }
+  for (size_t i = 1; i < runs.size(); ++i) {
+    for (const auto& [k, r] : by_key[0])
+      if (!by_key[i].count(k)) throw InputError(name(i) + ": lacks experiment '" + k + "' of " + name(0));
+    for (const auto& [k, r] : by_key[i])
+      if (!by_key[0].count(k)) throw InputError(name(i) + ": experiment '" + k + "' is not in " + name(0));
+  }
+  nlohmann::json pooled = runs[0];
+  nlohmann::json results = nlohmann::json::array();
+  std::vector<std::string> simulated_differs;
+  for (const auto& first : runs[0]["results"]) {
+    const std::string k = experiment_key(first);
+    const std::string at = "experiment '" + k + "': ";
+    std::vector<const nlohmann::json*> each;
+    for (size_t i = 0; i < runs.size(); ++i) each.push_back(by_key[i].at(k));
+    nlohmann::json r = first;
+    // The same rays in every run: the render's counts are deterministic.
+    for (const char* c : {"samples", "filter_applications", "voxel_fetches"})
+      for (size_t i = 1; i < runs.size(); ++i)
+        if (each[i]->value(c, nlohmann::json()) != first.value(c, nlohmann::json()))
+          throw InputError(name(i) + ": " + at + c + " differs from " + name(0) +
+                           "'s: not runs of the same experiments");
+    std::vector<double> seconds, medians;
+    bool every_time = true;
+    double lo = 0, hi = 0;
+    uint64_t repetitions = 0;
+    for (size_t i = 0; i < each.size(); ++i) {
+      const nlohmann::json& t = (*each[i])["time"];
+      if (!t.contains("median_s")) throw InputError(name(i) + ": " + at + "time.median_s is missing");
+      const double m = t["median_s"].get<double>();
+      medians.push_back(m);
+      lo = i == 0 ? t.value("min_s", m) : std::min(lo, t.value("min_s", m));
+      hi = i == 0 ? t.value("max_s", m) : std::max(hi, t.value("max_s", m));
+      repetitions +=
+          t.contains("repetitions") && is_count(t["repetitions"]) ? t["repetitions"].get<uint64_t>() : 1;
+      if (t.contains("seconds") && t["seconds"].is_array()) {
+        for (const auto& s : t["seconds"])
+          if (s.is_number()) seconds.push_back(s.get<double>());
+      } else {
+        every_time = false;
+      }
+    }
+    // The median over every repetition; over the runs' medians where a run kept only its summary.
+    const double med = every_time && !seconds.empty() ? median(seconds) : median(medians);
+    r["time"] = {
+        {"median_s", med}, {"min_s", lo}, {"max_s", hi}, {"repetitions", repetitions}, {"runs", medians}};
+    if (every_time) r["time"]["seconds"] = seconds;
+    const uint64_t samples =
+        r.contains("samples") && is_count(r["samples"]) ? r["samples"].get<uint64_t>() : 0;
+    if (r.contains("ns_per_sample")) r["ns_per_sample"] = samples ? med * 1e9 / double(samples) : 0.0;
+    const nlohmann::json measured = pool_counters(each, "measured", at);
+    r["measured"] = measured;
+    if (measured.is_null()) {
+      if (!r.contains("measured_reason")) r["measured_reason"] = "no run measured it";
+    } else {
+      r.erase("measured_reason");
+    }
+    if (r.contains("software")) {
+      const nlohmann::json sw = pool_counters(each, "software", at);
+      r["software"] = sw.is_null() ? nlohmann::json::object() : sw;
+    }
+    // Simulated misses follow from the rays and from where the volume sits: the same in every run but
+    // where set indices reach past the alignment of its mapping. The first run's are kept; those that
+    // differed are listed.
+    for (size_t i = 1; i < each.size(); ++i)
+      if (each[i]->value("simulated", nlohmann::json()) != first.value("simulated", nlohmann::json())) {
+        simulated_differs.push_back(k);
+        break;
+      }
+    if (r.contains("volume_memory") && r["volume_memory"].is_object())
+      for (const nlohmann::json* e : each) {
+        const nlohmann::json* h = json_at(*e, {"volume_memory", "huge_page_bytes"});
+        const nlohmann::json& mine = r["volume_memory"]["huge_page_bytes"];
+        if (!h || !is_count(*h) || !is_count(mine))
+          r["volume_memory"]["huge_page_bytes"] = nullptr;  // unknown in some run: unknown
+        else if (h->get<uint64_t>() < mine.get<uint64_t>())
+          r["volume_memory"]["huge_page_bytes"] = *h;  // the least that every run had
+      }
+    // The simulated L1 misses against the pooled L1 fills, as run computes them.
+    if (measured.is_null()) {
+      r["relative_error"] = nullptr;
+    } else {
+      nlohmann::json err = nlohmann::json::object();
+      const nlohmann::json* fills = json_at(measured, {"l1d_fills", "value"});
+      if (fills && fills->is_number() && fills->get<double>() > 0 && r.contains("simulated"))
+        for (const auto& [policy, levels] : r["simulated"].items()) {
+          const nlohmann::json* l1 = json_at(levels, {"L1", "misses"});
+          if (l1 && is_count(*l1))
+            err[policy] = {
+                {"L1_vs_l1d_fills", (l1->get<double>() - fills->get<double>()) / fills->get<double>()}};
+        }
+      r["relative_error"] = err;
+    }
+    results.push_back(std::move(r));
+  }
+  pooled["results"] = results;
+  std::vector<std::string> dates;
+  for (const auto& r : runs) {
+    const nlohmann::json* d = json_at(r["context"], {"date"});
+    dates.push_back(d && d->is_string() ? d->get<std::string>() : "-");
+  }
+  pooled["context"]["pooled"] = {
+      {"runs", runs.size()}, {"reports", names}, {"dates", dates}, {"simulated_differs", simulated_differs}};
+  // Every run's round robins, each marked with its run.
+  if (const nlohmann::json* p0 = json_at(runs[0]["context"], {"suite", "passes"}); p0 && p0->is_array()) {
+    nlohmann::json passes = nlohmann::json::array();
+    for (size_t i = 0; i < runs.size(); ++i) {
+      const nlohmann::json* p = json_at(runs[i]["context"], {"suite", "passes"});
+      if (!p || !p->is_array()) continue;
+      for (nlohmann::json unit : *p) {
+        if (unit.is_object()) unit["run"] = i;
+        passes.push_back(std::move(unit));
+      }
+    }
+    pooled["context"]["suite"]["passes"] = passes;
+  }
+  if (!results.empty()) {
+    // The first run's miss costs: the memory latencies it chased, which the other runs' may not match
+    // (compare them with raycurve compare).
+    const nlohmann::json* costs = json_at(pooled["context"], {"miss_costs"});
+    pooled["cost_model"] = cost_model(results, costs ? *costs : nlohmann::json());
+  }
+  return pooled;
 }
 
 }  // namespace raycurve

@@ -395,7 +395,8 @@ std::string schema_violation(const fs::path& report) {
 
 }  // namespace
 
-TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json", "[cli][schema]") {
+TEST_CASE("Reports of run and the thesis sweep and merge and pool follow reports/schema.json",
+          "[cli][schema]") {
   const fs::path quick = scratch() / "schema-quick.json", thesis = scratch() / "schema-thesis.json",
                  s0 = scratch() / "schema-s0.json", s1 = scratch() / "schema-s1.json",
                  merged = scratch() / "schema-merged.json";
@@ -462,6 +463,38 @@ TEST_CASE("Reports of run, the thesis sweep and merge follow reports/schema.json
   // The merged claims equal the unsharded run's, except index speed, which is timed.
   for (size_t i = 0; i + 1 < mj["thesis"]["claims"].size(); ++i)
     CHECK(mj["thesis"]["claims"][i]["holds"] == tj["thesis"]["claims"][i]["holds"]);
+  // Pooled with a second run (the quick run's report again, an hour later and 10% slower): a report of
+  // the schema, each time's runs both medians, and the spreads on the summary.
+  auto later = q;
+  later["context"]["date"] = "2030-01-01T00:00:00Z";
+  for (auto& r : later["results"]) {
+    for (auto& s : r["time"]["seconds"]) s = s.get<double>() * 1.1;
+    for (const char* k : {"median_s", "min_s", "max_s"}) r["time"][k] = r["time"][k].get<double>() * 1.1;
+  }
+  const fs::path second = scratch() / "schema-quick-later.json", pooled = scratch() / "schema-pooled.json";
+  std::ofstream(second) << later.dump();
+  const auto pl = run("pool --out " + pooled.string() + " " + quick.string() + " " + second.string());
+  REQUIRE(pl.status == 0);
+  CHECK(pl.out.find("pooled 2 runs of " + std::to_string(q["results"].size()) + " experiments") !=
+        std::string::npos);
+  CHECK(pl.out.find("within one run -> across 2 runs") != std::string::npos);
+  CHECK(pl.out.find("  time ") != std::string::npos);
+  CHECK(schema_violation(pooled) == "");
+  const auto pj = nlohmann::json::parse(slurp(pooled));
+  CHECK(pj.at("context").at("pooled").at("runs") == 2);
+  CHECK(pj["results"][0]["time"]["runs"].size() == 2);
+  CHECK(pj["results"][0]["time"]["max_s"].get<double>() ==
+        Approx(q["results"][0]["time"]["max_s"].get<double>() * 1.1));
+  // Bad usage (one report) exits 2, a bad report 1, each with one line; the pooled file is not written.
+  auto bad_pool = run("pool --out " + (scratch() / "pool-one.json").string() + " " + quick.string());
+  CHECK(bad_pool.status == 2);
+  CHECK(lines(bad_pool.err) == 1);
+  bad_pool = run("pool --out " + (scratch() / "pool-bad.json").string() + " " + quick.string() +
+                 " /nonexistent.json");
+  CHECK(bad_pool.status == 1);
+  CHECK(lines(bad_pool.err) == 1);
+  CHECK(bad_pool.err.find("/nonexistent.json") != std::string::npos);
+  CHECK_FALSE(fs::exists(scratch() / "pool-bad.json"));
   // The schema rejects what it must: a wrong schema string, a negative count, a missing reason.
   auto broken = q;
   broken["schema"] = "raycurve-report/2";
@@ -552,6 +585,17 @@ TEST_CASE(
   const auto [rw, rh] = png_size(figures / "repetitions.png");
   CHECK(rw >= 400);
   CHECK(rh >= 300);
+  // A pooled report: every run's repetitions one after another, each run's passes after the run before.
+  auto again = nlohmann::json::parse(slurp(repeated));
+  again["context"]["date"] = "2030-01-01T00:00:00Z";
+  const fs::path second = scratch() / "plot-repeated-2.json", pooled = scratch() / "plot-pooled.json";
+  std::ofstream(second) << again.dump();
+  REQUIRE(run("pool --out " + pooled.string() + " " + repeated.string() + " " + second.string()).status == 0);
+  fs::remove_all(figures);
+  const auto pr = plot(pooled.string() + " --out " + figures.string());
+  CHECK(pr.status == 0);
+  CHECK(pr.err.empty());
+  CHECK_THAT(pr.out, Catch::Contains("repetitions.png"));
 
   // Bad input: exit 1, one line naming the file and what is wrong.
   const fs::path missing = scratch() / "no-such-report.json", array = scratch() / "array.json",
@@ -672,7 +716,7 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("/nonexistent.json") != std::string::npos);
-  for (const char* bad : {"compare", "compare --threshold x A B", "merge", "run --sweep nope"}) {
+  for (const char* bad : {"compare", "compare --threshold x A B", "merge", "pool", "run --sweep nope"}) {
     r = run(bad);
     INFO(bad << " -> " << r.err);
     CHECK(r.status == 2);

@@ -2,6 +2,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -9,6 +10,7 @@
 #include "raycurve/error.hpp"
 #include "raycurve/latency.hpp"
 #include "raycurve/report.hpp"
+#include "raycurve/statistics.hpp"
 #include "raycurve/suite.hpp"
 
 using namespace raycurve;
@@ -472,4 +474,225 @@ TEST_CASE("Compare shows the hardware counts both reports measured, marked where
       CHECK(row["measured"]["l1d_demand_misses"].at("b") == 3000.0);
     }
   CHECK(found);
+}
+
+namespace {
+
+// One run's result of an experiment: its repetitions' times, an L1 fill count with its spread, a software
+// count, and simulated L1 misses.
+nlohmann::json run_result(const char* layout, std::vector<double> seconds, double fills, double fills_min,
+                          double fills_max, uint64_t sim_l1 = 100) {
+  nlohmann::json r = result(layout, median(seconds), *std::min_element(seconds.begin(), seconds.end()),
+                            *std::max_element(seconds.begin(), seconds.end()), sim_l1);
+  r["time"]["seconds"] = seconds;
+  r["time"]["repetitions"] = seconds.size();
+  r["samples"] = 1000;
+  r["filter_applications"] = 500;
+  r["voxel_fetches"] = 4000;
+  r["ns_per_sample"] = median(seconds) * 1e9 / 1000;
+  r["measured"] = {{"l1d_fills",
+                    {{"key", "l1d_fills"},
+                     {"event", "EV_FILLS"},
+                     {"value", fills},
+                     {"min", fills_min},
+                     {"max", fills_max},
+                     {"time_enabled", 10},
+                     {"time_running", 10},
+                     {"empty_region", 3},
+                     {"flags", nlohmann::json::array()}}}};
+  r["software"] = {{"task-clock",
+                    {{"key", "task-clock"},
+                     {"event", "SW_TASK_CLOCK"},
+                     {"value", seconds.back() * 1e9},
+                     {"time_enabled", 5},
+                     {"time_running", 5},
+                     {"flags", nlohmann::json::array()}}}};
+  r["relative_error"] = {{"lru", {{"L1_vs_l1d_fills", (double(sim_l1) - fills) / fills}}}};
+  return r;
+}
+
+nlohmann::json run_report(nlohmann::json results, const char* date) {
+  nlohmann::json r = report(std::move(results));
+  r["context"]["host"] = "h";
+  r["context"]["git_commit"] = "c";
+  r["context"]["date"] = date;
+  r["context"]["suite"]["passes"] = {
+      {{"scene", "engine"}, {"layouts", {"hilbert", "morton"}}, {"experiments", 2}, {"factors", {1.0, 1.0}}}};
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("Pooled runs keep every repetition and take their spreads between the runs", "[compare][pool]") {
+  const std::vector<nlohmann::json> runs = {
+      run_report({run_result("hilbert", {1.0, 1.1, 1.2}, 100, 98, 102),
+                  run_result("morton", {2.0, 2.0, 2.0}, 50, 50, 50, 60)},
+                 "2026-01-01T00:00:00Z"),
+      run_report({run_result("morton", {2.2, 2.4, 2.6}, 80, 70, 90, 60),
+                  run_result("hilbert", {1.5, 1.6, 1.7}, 400, 390, 410)},
+                 "2026-01-01T01:00:00Z"),
+      run_report({run_result("hilbert", {0.9, 1.3, 1.4}, 300, 290, 320),
+                  run_result("morton", {1.8, 1.9, 2.0}, 60, 55, 65, 60)},
+                 "2026-01-01T02:00:00Z")};
+  const nlohmann::json p = pool_reports(runs, {"r1.json", "r2.json", "r3.json"});
+  REQUIRE(p["results"].size() == 2);
+  // The first run's experiment order, each matched by what defines it, not by its place.
+  const nlohmann::json& h = p["results"][0];
+  REQUIRE(h["layout"] == "hilbert");
+  // Every repetition of every run, in run order; the median and bounds over all nine.
+  CHECK(h["time"]["seconds"] == nlohmann::json({1.0, 1.1, 1.2, 1.5, 1.6, 1.7, 0.9, 1.3, 1.4}));
+  CHECK(h["time"]["repetitions"] == 9);
+  CHECK(h["time"]["median_s"].get<double>() == Approx(1.3));
+  CHECK(h["time"]["min_s"].get<double>() == Approx(0.9));
+  CHECK(h["time"]["max_s"].get<double>() == Approx(1.7));
+  CHECK(h["time"]["runs"] == nlohmann::json({1.1, 1.6, 1.3}));
+  CHECK(h["ns_per_sample"].get<double>() == Approx(1.3e6));
+  // The counter: the runs' median value, the bounds over every run's, each run's value; times summed.
+  const nlohmann::json& f = h["measured"]["l1d_fills"];
+  CHECK(f["value"].get<double>() == Approx(300));
+  CHECK(f["min"].get<double>() == Approx(98));
+  CHECK(f["max"].get<double>() == Approx(410));
+  CHECK(f["runs"] == nlohmann::json({100.0, 400.0, 300.0}));
+  CHECK(f["time_enabled"] == 30);
+  CHECK(f["empty_region"] == 3);
+  // A software count (the last repetition's, no bounds) pooled the same way.
+  const nlohmann::json& sw = h["software"]["task-clock"];
+  CHECK(sw["value"].get<double>() == Approx(1.4e9));
+  CHECK(sw["min"].get<double>() == Approx(1.2e9));
+  CHECK(sw["max"].get<double>() == Approx(1.7e9));
+  // The relative error recomputed against the pooled fills: (100 - 300) / 300.
+  CHECK(h["relative_error"]["lru"]["L1_vs_l1d_fills"].get<double>() == Approx(-2.0 / 3));
+  // compare reads the runs' spread as the noise: run 2's 400 fills against run 1's 100 moved beyond
+  // either run's own spread (2-5%); against the pool, whose spread is (410 - 98) / 300, it did not.
+  const auto hilbert_fills = [](const Comparison& c) {
+    for (const ComparisonRow& row : c.rows)
+      if (row.key.find(" hilbert ") != std::string::npos) {
+        REQUIRE(row.measured.size() == 1);
+        return row.measured[0];
+      }
+    FAIL("no hilbert row");
+    return ComparisonRow::Measured{};
+  };
+  CHECK(hilbert_fills(compare_reports(runs[0], runs[1])).moved);
+  const ComparisonRow::Measured m = hilbert_fills(compare_reports(runs[1], p));
+  CHECK(m.ratio == Approx(0.75));
+  CHECK(m.noise == Approx(312.0 / 300));
+  CHECK_FALSE(m.moved);
+  // The context: the runs named and dated, every run's round robin marked with its run.
+  const nlohmann::json& pooled = p["context"]["pooled"];
+  CHECK(pooled["runs"] == 3);
+  CHECK(pooled["reports"] == nlohmann::json({"r1.json", "r2.json", "r3.json"}));
+  CHECK(pooled["dates"][2] == "2026-01-01T02:00:00Z");
+  CHECK(pooled["simulated_differs"].empty());
+  REQUIRE(p["context"]["suite"]["passes"].size() == 3);
+  CHECK(p["context"]["suite"]["passes"][1]["run"] == 1);
+
+  // Simulated counts that differ between runs: the first run's kept, the experiment listed.
+  std::vector<nlohmann::json> moved = runs;
+  moved[2]["results"][1]["simulated"]["lru"]["L1"]["misses"] = 61;
+  const nlohmann::json pm = pool_reports(moved, {"a", "b", "c"});
+  CHECK(pm["context"]["pooled"]["simulated_differs"].size() == 1);
+  CHECK(pm["results"][1]["simulated"]["lru"]["L1"]["misses"] == 60);
+
+  // A run without hardware counts: pooled over the runs that have them; none at all: null with a reason.
+  std::vector<nlohmann::json> some = runs;
+  some[1]["results"][1]["measured"] = nullptr;
+  some[1]["results"][1]["measured_reason"] = "no PMU";
+  CHECK(pool_reports(some, {"a", "b", "c"})["results"][0]["measured"]["l1d_fills"]["runs"] ==
+        nlohmann::json({100.0, 300.0}));
+  for (auto& r : some)
+    for (auto& x : r["results"]) {
+      x["measured"] = nullptr;
+      x["measured_reason"] = "no PMU";
+    }
+  const nlohmann::json none = pool_reports(some, {"a", "b", "c"});
+  CHECK(none["results"][0]["measured"].is_null());
+  CHECK(none["results"][0]["measured_reason"] == "no PMU");
+  CHECK(none["results"][0]["relative_error"].is_null());
+}
+
+TEST_CASE("Pool refuses what are not runs of the same experiments on one machine and build",
+          "[compare][pool]") {
+  const auto one = [](const char* date) {
+    return run_report(
+        {run_result("hilbert", {1.0, 1.1}, 100, 98, 102), run_result("morton", {2.0}, 50, 50, 50)}, date);
+  };
+  const nlohmann::json a = one("2026-01-01T00:00:00Z"), b = one("2026-01-01T01:00:00Z");
+  CHECK_NOTHROW(pool_reports({a, b}, {"a", "b"}));
+  CHECK_THROWS_WITH(pool_reports({a}, {"a"}), Catch::Contains("at least two"));
+  auto other = b;
+  other["context"]["host"] = "elsewhere";
+  CHECK_THROWS_WITH(pool_reports({a, other}, {"a", "b"}),
+                    Catch::Contains("b: context.host 'elsewhere' differs from a's 'h'"));
+  other = b;
+  other["context"]["git_commit"] = "d";
+  CHECK_THROWS_WITH(pool_reports({a, other}, {"a", "b"}), Catch::Contains("context.git_commit"));
+  other = b;
+  other["context"]["suite"]["shard"] = "1/2";
+  CHECK_THROWS_WITH(pool_reports({a, other}, {"a", "b"}), Catch::Contains("context.suite.shard"));
+  other = b;
+  other["results"].erase(1);
+  CHECK_THROWS_WITH(pool_reports({a, other}, {"a", "b"}), Catch::Contains("b: lacks experiment"));
+  CHECK_THROWS_WITH(pool_reports({other, a}, {"b", "a"}), Catch::Contains("is not in b"));
+  other = b;
+  other["results"][1]["layout"] = "hilbert";
+  CHECK_THROWS_WITH(pool_reports({a, other}, {"a", "b"}), Catch::Contains("twice"));
+  other = b;
+  other["results"][0]["samples"] = 999;
+  CHECK_THROWS_WITH(pool_reports({a, other}, {"a", "b"}), Catch::Contains("samples differs"));
+  other = b;
+  other["results"][0]["measured"]["l1d_fills"]["event"] = "EV_OTHER";
+  CHECK_THROWS_WITH(pool_reports({a, other}, {"a", "b"}), Catch::Contains("counted 'EV_OTHER'"));
+  other = b;
+  other["partial"] = true;
+  CHECK_THROWS_WITH(pool_reports({a, other}, {"a", "b"}), Catch::Contains("partial"));
+  other = b;
+  other["thesis"] = {{"rows", nlohmann::json::array()}};
+  CHECK_THROWS_WITH(pool_reports({a, other}, {"a", "b"}), Catch::Contains("thesis"));
+  const nlohmann::json p = pool_reports({a, b}, {"a", "b"});
+  CHECK_THROWS_WITH(pool_reports({p, a}, {"p", "a"}), Catch::Contains("already pooled"));
+}
+
+TEST_CASE("Pooled real runs keep their simulated counts and every repetition of their software counts",
+          "[compare][pool]") {
+  SuiteOptions o;
+  o.scenes = {"engine"};
+  o.layouts = {LayoutKind::scanline, LayoutKind::hilbert};
+  o.filters = {Filter::trilinear};
+  o.rays = {RayModel::straight};
+  o.cameras = {0};
+  o.width = o.height = 4;
+  o.repetitions = 2;
+  o.analysis = false;
+  std::vector<nlohmann::json> runs;
+  for (int i = 0; i < 3; ++i) {
+    const SuiteOutcome out = run_suite(o);
+    nlohmann::json r = report(out.results);
+    r["context"]["suite"]["passes"] = out.context_additions.at("suite").at("passes");
+    runs.push_back(std::move(r));
+  }
+  const nlohmann::json p = pool_reports(runs, {"1", "2", "3"});
+  REQUIRE(p["results"].size() == 2);
+  CHECK(p["context"]["pooled"]["simulated_differs"].empty());  // the same rays, the same misses
+  for (size_t e = 0; e < 2; ++e) {
+    const nlohmann::json& r = p["results"][e];
+    CHECK(r["simulated"] == runs[0]["results"][e]["simulated"]);
+    CHECK(r["time"]["repetitions"] == 6);
+    CHECK(r["time"]["seconds"].size() == 6);
+    const double lo = r["time"]["min_s"], hi = r["time"]["max_s"], med = r["time"]["median_s"];
+    CHECK(lo <= med);
+    CHECK(med <= hi);
+    for (const auto& run : runs) {
+      CHECK(run["results"][e]["time"]["min_s"].get<double>() >= lo);
+      CHECK(run["results"][e]["time"]["max_s"].get<double>() <= hi);
+    }
+    // task-clock, counted on this machine: each run's value kept, the pooled value their median.
+    const nlohmann::json& tc = r.at("software").at("task-clock");
+    REQUIRE(tc["runs"].size() == 3);
+    std::vector<double> v = tc["runs"];
+    for (size_t i = 0; i < 3; ++i)
+      CHECK(v[i] == runs[i]["results"][e]["software"]["task-clock"]["value"].get<double>());
+    CHECK(tc["value"].get<double>() == Approx(median(v)));
+    CHECK(tc["time_enabled"].get<uint64_t>() > 0);
+  }
 }

@@ -19,6 +19,14 @@
 // merge: the reports of the shards of one run (--shard I/N) joined into one: results (and thesis rows)
 //   concatenated in experiment order, claims and the cost model recomputed, partial when any shard was or
 //   one is missing. Shards from different schemas, sweeps or shard counts are refused.
+// pool: repeated runs of the same experiments (separate processes, at other times) joined into one
+//   report whose spreads are those between the runs: each experiment's times all kept (the median, min
+//   and max over every repetition of every run, `time.runs` each run's median), each counter's value the
+//   median of the runs' values with the min and max over all their repetitions (`runs` each run's
+//   value), relative errors and the cost model recomputed. compare then judges a change against how far
+//   the runs themselves lay apart, not only the repetitions within one process, which on a shared host
+//   is far less (README, "Measured against simulated"). Reports from different machines, builds or
+//   simulated hierarchies, of different experiments, thesis sweeps and partial runs are refused.
 #pragma once
 
 #include <string>
@@ -32,6 +40,10 @@ namespace raycurve {
 // comparing and merging read of the type they read (times, counts, the experiment's definition, shard,
 // thesis rows a list). Throws InputError naming the file and the field.
 nlohmann::json read_report(const std::string& path);
+
+// What matches an experiment across reports: "engine hilbert f32 tricubic central bent 24x24 step 1 cams
+// 0,6".
+std::string experiment_key(const nlohmann::json& result);
 
 struct CompareOptions {
   double threshold = 0.05;  // relative change that counts, on top of the noise
@@ -101,5 +113,9 @@ nlohmann::json to_json(const Comparison& c);
 // `names` label the reports in errors (file names). Throws InputError.
 nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards,
                              const std::vector<std::string>& names);
+
+// Repeated runs pooled (above); `names` label the reports in errors and in context.pooled. At least two.
+// Throws InputError.
+nlohmann::json pool_reports(const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names);
 
 }  // namespace raycurve

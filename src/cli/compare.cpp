@@ -1,6 +1,8 @@
 // raycurve compare A.json B.json: matched experiments, time and miss changes with their spread, what is
 // beyond the noise; exit status 3 when anything got worse by more than the threshold.
 // raycurve merge --out FILE SHARD.json...: the shards of one run joined into one report.
+// raycurve pool --out FILE RUN.json...: repeated runs of the same experiments joined into one report whose
+// spreads are those between the runs.
 #include <algorithm>
 #include <cstdio>
 #include <string>
@@ -12,6 +14,7 @@
 #include "raycurve/latency.hpp"
 #include "raycurve/report.hpp"
 #include "raycurve/sim/spec.hpp"
+#include "raycurve/statistics.hpp"
 
 namespace raycurve::cli {
 
@@ -161,8 +164,9 @@ int run_compare(const CompareArgs& a) {
   if (measured_moved)
     std::printf(
         "%zu with a hardware count moved beyond its noise (*): shown, not counted as worse, since measured\n"
-        "L1 counts can move with the process alone (addresses, other tenants); compare runs made with\n"
-        "--fixed-addresses, and the simulated misses, which are exact\n",
+        "L1 counts can move with the process alone (addresses, other tenants); pool several runs of each\n"
+        "side first (raycurve pool) to judge them against the spread between runs, and read the\n"
+        "simulated misses, which are exact\n",
         measured_moved);
   if (moved_by_memory)
     std::printf("%zu of the %zu slower or faster are on volumes whose memory latency differed (MEMORY)\n",
@@ -184,6 +188,73 @@ int run_merge(const MergeArgs& a) {
   std::printf("merged %zu of %d shards (%zu results%s) into %s\n", m["present"].get<size_t>(),
               m["shards"].get<int>(), merged["results"].size(),
               merged["partial"].get<bool>() ? ", partial" : "", a.out.c_str());
+  return 0;
+}
+
+struct PoolArgs {
+  std::string out;
+  std::vector<std::string> inputs;
+};
+
+// (max - min) / middle of a reading, as compare reads its noise; NaN where the middle is not positive.
+double relative_spread(const nlohmann::json& r, const char* mid, const char* lo, const char* hi) {
+  const double m = r.value(mid, 0.0);
+  return m > 0 ? (r.value(hi, m) - r.value(lo, m)) / m : std::nan("");
+}
+
+int run_pool(const PoolArgs& a) {
+  if (a.inputs.size() < 2)
+    throw UsageError(
+        "pool: give at least two reports, runs of the same experiments (see raycurve pool --help)");
+  std::vector<nlohmann::json> runs;
+  for (const std::string& p : a.inputs) runs.push_back(read_report(p));
+  const nlohmann::json pooled = pool_reports(runs, a.inputs);
+  write_file_atomically(a.out, pooled.dump(1) + "\n");
+  const nlohmann::json& results = pooled["results"];
+  std::printf("pooled %zu runs of %zu experiments into %s\n", runs.size(), results.size(), a.out.c_str());
+  // How far apart the runs lay, against the spread one run's repetitions show: per reading, the median
+  // over the experiments of (max - min) / middle within each run (the median of the runs') and pooled.
+  std::vector<std::string> keys = {"time"};
+  for (const auto& r : results)
+    if (r.contains("measured") && r["measured"].is_object())
+      for (const auto& [k, v] : r["measured"].items())
+        if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
+  std::printf(
+      "spread (max - min) / median, the median over the experiments: within one run -> across %zu runs\n",
+      runs.size());
+  for (const std::string& key : keys) {
+    std::vector<double> within, across;
+    for (const auto& r : results) {
+      const std::string k = experiment_key(r);
+      std::vector<double> each;
+      for (const auto& run : runs)
+        for (const auto& x : run["results"]) {
+          if (experiment_key(x) != k) continue;
+          const nlohmann::json* v =
+              key == "time" ? json_at(x, {"time"}) : json_at(x, {"measured", key.c_str()});
+          if (v && v->is_object())
+            each.push_back(key == "time" ? relative_spread(*v, "median_s", "min_s", "max_s")
+                                         : relative_spread(*v, "value", "min", "max"));
+        }
+      const nlohmann::json* p = key == "time" ? json_at(r, {"time"}) : json_at(r, {"measured", key.c_str()});
+      if (!p || !p->is_object() || each.empty()) continue;
+      const double w = median(each);
+      const double c = key == "time" ? relative_spread(*p, "median_s", "min_s", "max_s")
+                                     : relative_spread(*p, "value", "min", "max");
+      if (std::isfinite(w) && std::isfinite(c)) {
+        within.push_back(w);
+        across.push_back(c);
+      }
+    }
+    if (within.empty()) continue;
+    std::printf("  %-22s %7.1f%% -> %7.1f%%\n", key.c_str(), 100 * median(within), 100 * median(across));
+  }
+  const auto& differs = pooled["context"]["pooled"]["simulated_differs"];
+  if (!differs.empty())
+    std::printf(
+        "simulated misses differed between the runs in %zu experiments (the first run's kept): set\n"
+        "indices that reach past the volume mapping's alignment, or caches larger than it\n",
+        differs.size());
   return 0;
 }
 
@@ -219,6 +290,26 @@ void add_compare(CLI::App& app, Action& action) {
   msub->add_option("--out", margs->out, "The merged report")->required();
   msub->add_option("SHARDS", margs->inputs, "The shards' reports")->required();
   msub->callback([margs, &action] { action = [margs] { return run_merge(*margs); }; });
+
+  auto pargs = std::make_shared<PoolArgs>();
+  CLI::App* psub = app.add_subcommand(
+      "pool", "Join repeated runs of the same experiments, so that compare sees the spread between runs");
+  psub->footer(
+      "One run's spread is that of its repetitions, taken minutes apart in one process; on a shared host\n"
+      "measured counts and times move more between processes and hours (README, \"Measured against\n"
+      "simulated\"). pool joins whole runs of the same command on one machine and build: each experiment's\n"
+      "times all kept (median, min and max over every repetition of every run; time.runs each run's\n"
+      "median), each counter the median of the runs' values with min and max over all of them (runs: each\n"
+      "run's value), relative errors and the cost model recomputed, context.pooled naming the runs. The\n"
+      "summary gives each reading's spread within one run and across the runs. Pool each side, then\n"
+      "raycurve compare A.json B.json judges changes against the runs' spread. Thesis sweeps (simulated,\n"
+      "the same every run), partial runs, and runs of other experiments, builds or machines are refused.\n"
+      "The output is written atomically.\n"
+      "  for i in 1 2 3 4 5; do raycurve run --out run-$i.json; sleep 600; done\n"
+      "  raycurve pool --out pooled.json run-*.json");
+  psub->add_option("--out", pargs->out, "The pooled report")->required();
+  psub->add_option("RUNS", pargs->inputs, "The runs' reports (two or more)")->required();
+  psub->callback([pargs, &action] { action = [pargs] { return run_pool(*pargs); }; });
 }
 
 }  // namespace raycurve::cli

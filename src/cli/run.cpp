@@ -530,7 +530,8 @@ int run_run(const RunArgs& a) {
            aslr && aslr->is_string() && aslr->get<std::string>().starts_with("on"))
     std::printf(
         "\nmeasured under address randomization (%s): L1 misses can change several times over from one\n"
-        "run to the next with where code, tables and volumes happen to sit; --fixed-addresses holds them\n",
+        "run to the next with where code, tables and volumes happen to sit (--fixed-addresses holds\n"
+        "those) and with the host's other tenants: raycurve pool joins repeated runs with their spread\n",
         aslr->get<std::string>().c_str());
   if (so.shard != 0)
     std::printf("\nspeed_vs_error and coherence: left to shard 0/%u (they describe the whole run)\n",
