@@ -167,7 +167,8 @@ def simulated_vs_measured_figure(results, out, written):
             m = r.get("measured") or {}
             lru = (r.get("simulated") or {}).get("lru") or {}
             if event in m and level in lru and lru[level].get("misses"):
-                pts.append((lru[level]["misses"], m[event]["value"], r["layout"]))
+                v = m[event]["value"]
+                pts.append((lru[level]["misses"], v, r["layout"], m[event].get("min", v), m[event].get("max", v)))
         if pts:
             panels.append((level, ylabel, title, pts))
     fig, axes = plt.subplots(1, max(1, len(panels)), figsize=(4.2 * max(1, len(panels)), 4), squeeze=False)
@@ -178,14 +179,21 @@ def simulated_vs_measured_figure(results, out, written):
             median = statistics.median(p[1] / p[0] for p in sel)
             ax.scatter([p[0] for p in sel], [p[1] for p in sel], color=color, marker=marker, s=14,
                        label="%s (median %.2fx)" % (layout, median))
-        lo = min(min(p[0], p[1]) for p in pts)
-        hi = max(max(p[0], p[1]) for p in pts)
+            # Each count's range over its repetitions (in a pooled report: over every run's).
+            spread = [p for p in sel if p[4] > p[3]]
+            if spread:
+                ax.errorbar([p[0] for p in spread], [p[1] for p in spread],
+                            yerr=[[p[1] - p[3] for p in spread], [p[4] - p[1] for p in spread]],
+                            fmt="none", ecolor=color, elinewidth=0.6, alpha=0.6)
+        lo = min(x for p in pts for x in (p[0], p[1], p[3]) if x > 0)
+        hi = max(max(p[0], p[1], p[4]) for p in pts)
         ax.plot([lo, hi], [lo, hi], color="gray", lw=0.8, ls="--", label="equal")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("simulated %s misses (lru)" % level)
         ax.set_ylabel(ylabel)
-        ax.set_title(title + " against the simulator's", fontsize=9)
+        ax.set_title(title + " against the simulator's\n(bars: each count's min..max over its repetitions)",
+                     fontsize=8)
         ax.legend(fontsize=6)
     if not panels:
         ax = axes[0][0]
