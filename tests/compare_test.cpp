@@ -38,6 +38,20 @@ nlohmann::json report(nlohmann::json results, const std::string& shard = "0/1") 
           {"results", results}};
 }
 
+// A real run small enough for a test: the engine, 4x4 rays from one camera, two repetitions.
+SuiteOptions tiny_suite(std::vector<LayoutKind> layouts) {
+  SuiteOptions o;
+  o.scenes = {"engine"};
+  o.layouts = std::move(layouts);
+  o.filters = {Filter::trilinear};
+  o.rays = {RayModel::straight};
+  o.cameras = {0};
+  o.width = o.height = 4;
+  o.repetitions = 2;
+  o.analysis = false;
+  return o;
+}
+
 std::string write_temp(const std::string& name, const std::string& text) {
   const auto p = std::filesystem::temp_directory_path() / ("raycurve-compare-" + name);
   std::ofstream(p) << text;
@@ -378,15 +392,7 @@ TEST_CASE("Every field that compare and merge read is checked for its type, and 
 }
 
 TEST_CASE("Merged shards equal the whole run, in its order", "[compare]") {
-  SuiteOptions o;
-  o.scenes = {"engine"};
-  o.layouts = {LayoutKind::scanline, LayoutKind::morton, LayoutKind::hilbert};
-  o.filters = {Filter::trilinear};
-  o.rays = {RayModel::straight};
-  o.cameras = {0};
-  o.width = o.height = 4;
-  o.repetitions = 2;
-  o.analysis = false;
+  const SuiteOptions o = tiny_suite({LayoutKind::scanline, LayoutKind::morton, LayoutKind::hilbert});
   auto as_report = [](const SuiteOutcome& out, const std::string& shard) {
     nlohmann::json r = report(out.results, shard);
     r["context"]["suite"]["passes"] = out.context_additions.at("suite").at("passes");
@@ -655,15 +661,7 @@ TEST_CASE("Pool refuses what are not runs of the same experiments on one machine
 
 TEST_CASE("Pooled real runs keep their simulated counts and every repetition of their software counts",
           "[compare][pool]") {
-  SuiteOptions o;
-  o.scenes = {"engine"};
-  o.layouts = {LayoutKind::scanline, LayoutKind::hilbert};
-  o.filters = {Filter::trilinear};
-  o.rays = {RayModel::straight};
-  o.cameras = {0};
-  o.width = o.height = 4;
-  o.repetitions = 2;
-  o.analysis = false;
+  const SuiteOptions o = tiny_suite({LayoutKind::scanline, LayoutKind::hilbert});
   std::vector<nlohmann::json> runs;
   for (int i = 0; i < 3; ++i) {
     const SuiteOutcome out = run_suite(o);

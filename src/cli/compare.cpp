@@ -295,7 +295,7 @@ void add_compare(CLI::App& app, Action& action) {
   CLI::App* psub = app.add_subcommand(
       "pool", "Join repeated runs of the same experiments, so that compare sees the spread between runs");
   psub->footer(
-      "One run's spread is that of its repetitions, taken minutes apart in one process; on a shared host\n"
+      "One run's spread is that of its repetitions, all taken in one process; on a shared host\n"
       "measured counts and times move more between processes and hours (README, \"Measured against\n"
       "simulated\"). pool joins whole runs of the same command on one machine and build: each experiment's\n"
       "times all kept (median, min and max over every repetition of every run; time.runs each run's\n"
