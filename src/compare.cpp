@@ -18,14 +18,6 @@ namespace raycurve {
 
 namespace {
 
-// (max - min) / middle of a reading: a time (median_s, min_s, max_s) or a counter value (value, min,
-// max); 0 where the middle is not positive, the bounds the middle where absent.
-double spread(const nlohmann::json& reading, const char* middle = "median_s", const char* min = "min_s",
-              const char* max = "max_s") {
-  const double mid = reading.value(middle, 0.0);
-  return mid > 0 ? (reading.value(max, mid) - reading.value(min, mid)) / mid : 0.0;
-}
-
 // Every field that comparing and merging read, of the type they read it as: a report edited by hand or
 // cut by another tool is refused naming the field, where reading it would have failed without a name
 // or compared a negative count as a huge one.
@@ -155,6 +147,11 @@ Chases read_chases(const nlohmann::json& context, const std::string& at) {
 }
 
 }  // namespace
+
+double spread(const nlohmann::json& reading, const char* middle, const char* min, const char* max) {
+  const double mid = reading.value(middle, 0.0);
+  return mid > 0 ? (reading.value(max, mid) - reading.value(min, mid)) / mid : 0.0;
+}
 
 std::string experiment_key(const nlohmann::json& r) {
   std::ostringstream k;

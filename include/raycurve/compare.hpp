@@ -45,6 +45,11 @@ nlohmann::json read_report(const std::string& path);
 // 0,6".
 std::string experiment_key(const nlohmann::json& result);
 
+// (max - min) / middle of a reading: a time (median_s, min_s, max_s) or a counter value (value, min,
+// max); 0 where the middle is not positive, the bounds the middle where absent. compare's noise.
+double spread(const nlohmann::json& reading, const char* middle = "median_s", const char* min = "min_s",
+              const char* max = "max_s");
+
 struct CompareOptions {
   double threshold = 0.05;  // relative change that counts, on top of the noise
 };

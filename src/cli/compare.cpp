@@ -5,6 +5,8 @@
 // spreads are those between the runs.
 #include <algorithm>
 #include <cstdio>
+#include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -196,12 +198,6 @@ struct PoolArgs {
   std::vector<std::string> inputs;
 };
 
-// (max - min) / middle of a reading, as compare reads its noise; NaN where the middle is not positive.
-double relative_spread(const nlohmann::json& r, const char* mid, const char* lo, const char* hi) {
-  const double m = r.value(mid, 0.0);
-  return m > 0 ? (r.value(hi, m) - r.value(lo, m)) / m : std::nan("");
-}
-
 int run_pool(const PoolArgs& a) {
   if (a.inputs.size() < 2)
     throw UsageError(
@@ -222,29 +218,27 @@ int run_pool(const PoolArgs& a) {
   std::printf(
       "spread (max - min) / median, the median over the experiments: within one run -> across %zu runs\n",
       runs.size());
+  // Each experiment's results in every run (pool_reports has checked that every run has each once).
+  std::map<std::string, std::vector<const nlohmann::json*>> in_runs;
+  for (const auto& run : runs)
+    for (const auto& x : run["results"]) in_runs[experiment_key(x)].push_back(&x);
   for (const std::string& key : keys) {
+    // A result's spread of this reading; none where it lacks the reading or its middle is not positive.
+    const auto spread_of = [&key](const nlohmann::json& result) -> std::optional<double> {
+      const bool time = key == "time";
+      const nlohmann::json* v = time ? json_at(result, {"time"}) : json_at(result, {"measured", key.c_str()});
+      if (!v || !v->is_object() || !(v->value(time ? "median_s" : "value", 0.0) > 0)) return std::nullopt;
+      return time ? spread(*v) : spread(*v, "value", "min", "max");
+    };
     std::vector<double> within, across;
     for (const auto& r : results) {
-      const std::string k = experiment_key(r);
       std::vector<double> each;
-      for (const auto& run : runs)
-        for (const auto& x : run["results"]) {
-          if (experiment_key(x) != k) continue;
-          const nlohmann::json* v =
-              key == "time" ? json_at(x, {"time"}) : json_at(x, {"measured", key.c_str()});
-          if (v && v->is_object())
-            each.push_back(key == "time" ? relative_spread(*v, "median_s", "min_s", "max_s")
-                                         : relative_spread(*v, "value", "min", "max"));
-        }
-      const nlohmann::json* p = key == "time" ? json_at(r, {"time"}) : json_at(r, {"measured", key.c_str()});
-      if (!p || !p->is_object() || each.empty()) continue;
-      const double w = median(each);
-      const double c = key == "time" ? relative_spread(*p, "median_s", "min_s", "max_s")
-                                     : relative_spread(*p, "value", "min", "max");
-      if (std::isfinite(w) && std::isfinite(c)) {
-        within.push_back(w);
-        across.push_back(c);
-      }
+      for (const nlohmann::json* x : in_runs.at(experiment_key(r)))
+        if (const auto s = spread_of(*x)) each.push_back(*s);
+      const auto pooled_spread = spread_of(r);
+      if (each.empty() || !pooled_spread) continue;
+      within.push_back(median(each));
+      across.push_back(*pooled_spread);
     }
     if (within.empty()) continue;
     std::printf("  %-22s %7.1f%% -> %7.1f%%\n", key.c_str(), 100 * median(within), 100 * median(across));
