@@ -695,20 +695,10 @@ nlohmann::json pool_reports(const std::vector<nlohmann::json>& runs, const std::
           r["volume_memory"]["huge_page_bytes"] = *h;  // the least that every run had
       }
     // The simulated L1 misses against the pooled L1 fills, as run computes them.
-    if (measured.is_null()) {
-      r["relative_error"] = nullptr;
-    } else {
-      nlohmann::json err = nlohmann::json::object();
-      const nlohmann::json* fills = json_at(measured, {"l1d_fills", "value"});
-      if (fills && fills->is_number() && fills->get<double>() > 0 && r.contains("simulated"))
-        for (const auto& [policy, levels] : r["simulated"].items()) {
-          const nlohmann::json* l1 = json_at(levels, {"L1", "misses"});
-          if (l1 && is_count(*l1))
-            err[policy] = {
-                {"L1_vs_l1d_fills", (l1->get<double>() - fills->get<double>()) / fills->get<double>()}};
-        }
-      r["relative_error"] = err;
-    }
+    const nlohmann::json* fills = json_number(measured, {"l1d_fills", "value"});
+    r["relative_error"] = measured.is_null() ? nlohmann::json(nullptr)
+                                             : l1_relative_errors(r.value("simulated", nlohmann::json()),
+                                                                  fills ? fills->get<double>() : 0.0);
     results.push_back(std::move(r));
   }
   pooled["results"] = results;

@@ -94,6 +94,16 @@ const nlohmann::json* json_number(const nlohmann::json& j, std::initializer_list
   return v && v->is_number() ? v : nullptr;
 }
 
+nlohmann::json l1_relative_errors(const nlohmann::json& simulated, double l1d_fills) {
+  nlohmann::json err = nlohmann::json::object();
+  if (!(l1d_fills > 0) || !simulated.is_object()) return err;
+  for (const auto& [policy, levels] : simulated.items()) {
+    const nlohmann::json* l1 = json_at(levels, {"L1", "misses"});
+    if (l1 && is_count(*l1)) err[policy] = {{"L1_vs_l1d_fills", (l1->get<double>() - l1d_fills) / l1d_fills}};
+  }
+  return err;
+}
+
 bool is_count(const nlohmann::json& v) {
   return v.is_number_unsigned() || (v.is_number_integer() && v.get<int64_t>() >= 0);
 }

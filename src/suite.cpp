@@ -11,6 +11,7 @@
 #include "raycurve/analysis.hpp"
 #include "raycurve/counters.hpp"
 #include "raycurve/latency.hpp"
+#include "raycurve/report.hpp"
 #include "raycurve/selfcheck.hpp"
 #include "raycurve/sim/distinct.hpp"
 #include "raycurve/sim/hierarchy.hpp"
@@ -229,8 +230,7 @@ nlohmann::json finish(const Running& run, const TransferFunction& tf, const Topo
                                : c.hardware.reason();
   }
   // Simulated: the same rays, traced once into this machine's hierarchy under every policy.
-  nlohmann::json sim_json = nlohmann::json::object(), mpfa = nlohmann::json::object(),
-                 err = nlohmann::json::object();
+  nlohmann::json sim_json = nlohmann::json::object(), mpfa = nlohmann::json::object();
   std::vector<SimulatedHierarchy> hierarchies;
   std::vector<std::unique_ptr<sim::Hierarchy>> sinks;
   // The counted levels' distinct lines, by line size, for every policy's levels.
@@ -279,15 +279,14 @@ nlohmann::json finish(const Running& run, const TransferFunction& tf, const Topo
     }
     sim_json[sim::policy_name(p)] = levels;
     mpfa[sim::policy_name(p)] = per;
-    if (levels.contains("L1") && measured_median.count("l1d_fills") && measured_median["l1d_fills"] > 0) {
-      const double sim_l1 = double(levels["L1"]["misses"].get<uint64_t>());
-      err[sim::policy_name(p)] = {
-          {"L1_vs_l1d_fills", (sim_l1 - measured_median["l1d_fills"]) / measured_median["l1d_fills"]}};
-    }
   }
   j["simulated"] = sim_json;
   j["misses_per_filter_application"] = mpfa;
-  j["relative_error"] = measured_median.empty() ? nlohmann::json(nullptr) : err;
+  const auto fills = measured_median.find("l1d_fills");
+  j["relative_error"] =
+      measured_median.empty()
+          ? nlohmann::json(nullptr)
+          : l1_relative_errors(sim_json, fills != measured_median.end() ? fills->second : 0.0);
   return j;
 }
 

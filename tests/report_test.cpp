@@ -218,3 +218,17 @@ TEST_CASE("An AtomicFile not committed removes the folders it created, and only 
   CHECK(slurp(kept / "e" / "other") == "someone else's");
   CHECK(files_in(kept / "e") == 1);
 }
+
+TEST_CASE("Relative errors hold each policy's simulated L1 misses against the measured L1 fills",
+          "[report]") {
+  const nlohmann::json simulated = {{"lru", {{"L1", {{"misses", 150}}}, {"L2", {{"misses", 40}}}}},
+                                    {"plru", {{"L1", {{"misses", 50}}}}},
+                                    {"random", nullptr},                   // nothing simulated
+                                    {"fifo", {{"L2", {{"misses", 9}}}}}};  // no L1
+  const nlohmann::json e = l1_relative_errors(simulated, 100);
+  CHECK(e.size() == 2);
+  CHECK(e["lru"]["L1_vs_l1d_fills"].get<double>() == Approx(0.5));
+  CHECK(e["plru"]["L1_vs_l1d_fills"].get<double>() == Approx(-0.5));
+  CHECK(l1_relative_errors(simulated, 0).empty());  // no fills to hold them against
+  CHECK(l1_relative_errors(nlohmann::json(), 100).empty());
+}

@@ -25,6 +25,11 @@ const nlohmann::json* json_number(const nlohmann::json& j, std::initializer_list
 // A whole number >= 0, stored signed (built in memory) or unsigned (parsed).
 bool is_count(const nlohmann::json& v);
 
+// A result's relative_error: for each policy of `simulated` ({policy: {L1: {misses, ...}, ...} or null}),
+// its simulated L1 misses against the measured L1 fills, {policy: {L1_vs_l1d_fills: (simulated -
+// measured) / measured}}; an empty object where the fills are not positive.
+nlohmann::json l1_relative_errors(const nlohmann::json& simulated, double l1d_fills);
+
 // reports/runs/<host>-<UTC time>.json under `dir`.
 std::string default_report_path(const std::string& dir = "reports/runs");
 
