@@ -17,12 +17,23 @@ add_library(raycurve_core
   thesis.cpp
   analysis.cpp
   compare.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/build_commit.cpp
 )
 add_library(raycurve::core ALIAS raycurve_core)
+# The commit reports name (context.git_commit), taken when the program is built rather than when it
+# runs, so that it names what was compiled: at every build cmake/build_commit.cmake rewrites
+# build_commit.cpp if the commit or the state of the compiled files changed, and only then is it
+# recompiled.
+add_custom_target(raycurve_build_commit
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/build_commit.cpp
+          -P ${PROJECT_SOURCE_DIR}/cmake/build_commit.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/build_commit.cpp
+  COMMENT "Recording the source commit"
+  VERBATIM)
+add_dependencies(raycurve_core raycurve_build_commit)
 target_include_directories(raycurve_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(raycurve_core PUBLIC raycurve_flags raycurve::sim nlohmann_json::nlohmann_json PRIVATE PkgConfig::HWLOC raycurve_pfm PNG::PNG raycurve_volume_formats Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_definitions(raycurve_core PRIVATE
-  RAYCURVE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   RAYCURVE_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
   RAYCURVE_BUILD_FLAGS="${RAYCURVE_BUILD_FLAGS}"
   RAYCURVE_VERSION="${PROJECT_VERSION}")

@@ -5,7 +5,6 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -56,26 +55,6 @@ std::string cpu_model() {
   return "unknown";
 }
 
-// The commit the binary was built from, read at run time from the source tree it was configured in
-// ("-dirty" when that tree has uncommitted changes); "unknown" outside a git checkout.
-std::string git_commit() {
-#ifdef RAYCURVE_SOURCE_DIR
-  const std::string cmd = std::string("git -C '") + RAYCURVE_SOURCE_DIR +
-                          "' describe --always --dirty --abbrev=12 --match=NONE 2>/dev/null";
-  if (FILE* p = popen(cmd.c_str(), "r")) {
-    char buf[128] = {};
-    const bool ok = std::fgets(buf, sizeof buf, p) != nullptr;
-    pclose(p);
-    if (ok) {
-      std::string s = buf;
-      while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
-      if (!s.empty()) return s;
-    }
-  }
-#endif
-  return "unknown";
-}
-
 }  // namespace
 
 const nlohmann::json* json_at(const nlohmann::json& j, std::initializer_list<const char*> keys) {
@@ -119,7 +98,7 @@ nlohmann::json report_context() {
           {"compiler", std::string("g++ ") + __VERSION__},
           {"flags", RAYCURVE_BUILD_FLAGS},
           {"build_type", RAYCURVE_BUILD_TYPE},
-          {"git_commit", git_commit()},
+          {"git_commit", build_commit()},
           {"raycurve_version", RAYCURVE_VERSION}};
 }
 

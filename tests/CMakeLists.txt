@@ -20,6 +20,7 @@ raycurve_test(curve_test raycurve::core)
 raycurve_test(layout_test raycurve::core)
 raycurve_test(coherence_test raycurve::core)
 raycurve_test(report_test raycurve::core)
+target_compile_definitions(report_test PRIVATE RAYCURVE_CMAKE_COMMAND="${CMAKE_COMMAND}")  # runs cmake/build_commit.cmake
 raycurve_test(topology_test raycurve::core)
 raycurve_test(counters_test raycurve::core)
 raycurve_test(selfcheck_test raycurve::core)

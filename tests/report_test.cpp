@@ -6,7 +6,9 @@
 #include <unistd.h>
 
 #include <cctype>
+#include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -44,6 +46,39 @@ bool matches_shape(const std::string& s, const std::string& pattern) {
     if (pattern[i] == 'd' ? !std::isdigit(static_cast<unsigned char>(s[i])) : s[i] != pattern[i])
       return false;
   return true;
+}
+
+// A commit name as build_commit() gives it: 12 hex digits, optionally "-dirty-" and 8 more.
+bool is_commit_name(const std::string& s) {
+  auto hex = [&](size_t from, size_t n) {
+    if (s.size() < from + n) return false;
+    for (size_t i = from; i < from + n; ++i)
+      if (!std::isxdigit(static_cast<unsigned char>(s[i])) || std::isupper(static_cast<unsigned char>(s[i])))
+        return false;
+    return true;
+  };
+  if (s.size() == 12) return hex(0, 12);
+  return s.size() == 27 && hex(0, 12) && s.compare(12, 7, "-dirty-") == 0 && hex(19, 8);
+}
+
+// Runs a shell command and returns its standard output with trailing newlines dropped; fails the test
+// when it exits non-zero.
+std::string shell(const std::string& cmd) {
+  FILE* p = popen(cmd.c_str(), "r");
+  REQUIRE(p != nullptr);
+  std::string out;
+  char buf[256];
+  while (std::fgets(buf, sizeof buf, p)) out += buf;
+  const int status = pclose(p);
+  INFO(cmd);
+  REQUIRE(status == 0);
+  while (!out.empty() && out.back() == '\n') out.pop_back();
+  return out;
+}
+
+void write_file(const fs::path& p, const std::string& text) {
+  fs::create_directories(p.parent_path());
+  std::ofstream(p) << text;
 }
 
 size_t files_in(const fs::path& dir) {
@@ -103,6 +138,91 @@ TEST_CASE("The report context names the machine and the build", "[report]") {
   }
   CHECK(matches_shape(c.at("date").get<std::string>(), "dddd-dd-ddTdd:dd:ddZ"));
   CHECK(c.at("kernel").get<std::string>().rfind("Linux", 0) == 0);
+}
+
+TEST_CASE("The report names the commit recorded at build time", "[report]") {
+  const std::string commit = build_commit();
+  CHECK(report_context().at("git_commit").get<std::string>() == commit);
+  INFO(commit);
+  // This test is built from a git checkout, so the commit is known.
+  CHECK(is_commit_name(commit));
+}
+
+TEST_CASE("cmake/build_commit.cmake names the commit and hashes the compiled files' changes", "[report]") {
+  TempDir tmp;
+  const fs::path repo = tmp.path / "repo";
+  const fs::path out = tmp.path / "build_commit.cpp";
+  const std::string git = "git -C '" + repo.string() + "' ";
+  auto record = [&](const fs::path& source) {
+    shell(std::string("'") + RAYCURVE_CMAKE_COMMAND + "' -DSOURCE_DIR='" + source.string() + "' -DOUTPUT='" +
+          out.string() + "' -P '" + RAYCURVE_TEST_DIR + "/../cmake/build_commit.cmake'");
+    const std::string text = slurp(out);
+    const auto open = text.find("return \"");
+    REQUIRE(open != std::string::npos);
+    const auto close = text.find('"', open + 8);
+    REQUIRE(close != std::string::npos);
+    return text.substr(open + 8, close - open - 8);
+  };
+
+  write_file(repo / "src" / "a.cpp", "int a() { return 1; }\n");
+  write_file(repo / "README.md", "# readme\n");
+  write_file(repo / "tests" / "t.cpp", "// test\n");
+  write_file(repo / ".gitignore", "build/\n");
+  shell(git + "init -q && " + git + "add -A && " + git +
+        "-c user.name=t -c user.email=t@t -c commit.gpgsign=false commit -q -m first");
+  const std::string head = shell(git + "rev-parse --short=12 HEAD");
+  REQUIRE(head.size() == 12);
+
+  CHECK(record(repo) == head);
+  // Unchanged: the file is not rewritten, so nothing recompiles.
+  const auto written = fs::last_write_time(out);
+  fs::last_write_time(out, written - std::chrono::hours(1));
+  CHECK(record(repo) == head);
+  CHECK(fs::last_write_time(out) == written - std::chrono::hours(1));
+
+  // Documentation, tests and reports are not compiled: editing them leaves the build clean, and so do
+  // ignored files.
+  write_file(repo / "README.md", "# readme, edited\n");
+  write_file(repo / "tests" / "t.cpp", "// test, edited\n");
+  write_file(repo / "reports" / "run.json", "{}\n");
+  write_file(repo / "build" / "x.o", "object\n");
+  CHECK(record(repo) == head);
+
+  // An edit to compiled source makes it dirty, with a hash of the edit.
+  write_file(repo / "src" / "a.cpp", "int a() { return 2; }\n");
+  const std::string edit2 = record(repo);
+  CHECK(is_commit_name(edit2));
+  CHECK(edit2.rfind(head + "-dirty-", 0) == 0);
+  write_file(repo / "src" / "a.cpp", "int a() { return 3; }\n");
+  const std::string edit3 = record(repo);
+  CHECK(edit3.rfind(head + "-dirty-", 0) == 0);
+  CHECK(edit3 != edit2);
+  // The same edit gives the same name, staged or not.
+  write_file(repo / "src" / "a.cpp", "int a() { return 2; }\n");
+  CHECK(record(repo) == edit2);
+  shell(git + "add src/a.cpp");
+  CHECK(record(repo) == edit2);
+
+  // Back to the commit's content: clean again. An untracked compiled file is a change too, and its
+  // content counts.
+  shell(git + "checkout -q HEAD -- src/a.cpp");
+  CHECK(record(repo) == head);
+  write_file(repo / "src" / "b.cpp", "int b() { return 1; }\n");
+  const std::string untracked1 = record(repo);
+  CHECK(untracked1.rfind(head + "-dirty-", 0) == 0);
+  write_file(repo / "src" / "b.cpp", "int b() { return 2; }\n");
+  const std::string untracked2 = record(repo);
+  CHECK(untracked2.rfind(head + "-dirty-", 0) == 0);
+  CHECK(untracked2 != untracked1);
+
+  // A new commit is named as such, and a tree that is not a git checkout is "unknown".
+  shell(git + "add -A && " + git +
+        "-c user.name=t -c user.email=t@t -c commit.gpgsign=false commit -q -m second");
+  const std::string head2 = shell(git + "rev-parse --short=12 HEAD");
+  CHECK(head2 != head);
+  CHECK(record(repo) == head2);
+  fs::create_directories(tmp.path / "plain");
+  CHECK(record(tmp.path / "plain") == "unknown");
 }
 
 TEST_CASE("Default report paths are named by host and UTC time under reports/runs", "[report]") {

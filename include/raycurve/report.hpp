@@ -14,7 +14,14 @@ namespace raycurve {
 
 inline constexpr const char* kReportSchema = "raycurve-report/1";
 
-// date (UTC, ISO 8601), host, cpu, kernel, compiler, flags, build type, git commit, raycurve version.
+// The commit this build compiled, recorded when it was built (cmake/build_commit.cmake): 12 hex digits,
+// then "-dirty-" and 8 hex digits hashing the differences when the compiled files (everything but
+// documentation, reports/, tests/, scripts/ and .ci/) were not the commit's; "unknown" when the source
+// was not a git checkout. Running the program later from a changed or other checkout does not alter it.
+const char* build_commit();
+
+// date (UTC, ISO 8601), host, cpu, kernel, compiler, flags, build type, git commit (build_commit()),
+// raycurve version.
 nlohmann::json report_context();
 
 // The value at a path of object keys in a report read from a file, or nullptr where some key is missing or
