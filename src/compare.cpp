@@ -67,9 +67,9 @@ void check_result(const nlohmann::json& r, const std::string& at) {
   }
 }
 
-// The pointer chases of a report's context.miss_costs: each size's latencies, and the size of the chase
-// past the last level taken for each volume size. Malformed entries are refused naming the field (`at`
-// names the report); a report without miss costs has none.
+// The pointer chases of a report's context.miss_costs: each size's latencies (a pooled chase's, every
+// run's), and the size of the chase past the last level taken for each volume size. Malformed entries are
+// refused naming the field (`at` names the report); a report without miss costs has none.
 struct Chases {
   std::map<uint64_t, std::vector<double>> ns;     // chase bytes -> ns per load of each chase of that size
   std::map<uint64_t, std::vector<double>> floor;  // the same for the overlapped floors, where taken
@@ -90,13 +90,25 @@ Chases read_chases(const nlohmann::json& context, const std::string& at) {
         !(j["ns_per_load"].get<double>() > 0))
       throw InputError(where + "." + field + " is not a chase ({bytes, ns_per_load > 0, ...})");
     const uint64_t bytes = j["bytes"].get<uint64_t>();
+    // A pooled chase's `runs`: each run's latency, all of them readings of this size.
+    const auto runs = [&](const nlohmann::json& o, const std::string& f, std::vector<double>& into) {
+      if (!o.contains("runs")) return;
+      const nlohmann::json& r = o["runs"];
+      if (!r.is_array() || r.empty() || !std::all_of(r.begin(), r.end(), [](const nlohmann::json& v) {
+            return v.is_number() && std::isfinite(v.get<double>()) && v.get<double>() > 0;
+          }))
+        throw InputError(where + "." + f + ".runs is not a list of latencies > 0");
+      for (const auto& v : r) into.push_back(v.get<double>());
+    };
     c.ns[bytes].push_back(j["ns_per_load"].get<double>());
+    runs(j, field, c.ns[bytes]);
     if (j.contains("overlapped") && !j["overlapped"].is_null()) {
       const nlohmann::json& f = j["overlapped"];
       if (!f.is_object() || !f.contains("ns_per_load") || !f["ns_per_load"].is_number() ||
           !std::isfinite(f["ns_per_load"].get<double>()) || !(f["ns_per_load"].get<double>() > 0))
         throw InputError(where + "." + field + ".overlapped is not a floor ({ns_per_load > 0, ...} or null)");
       c.floor[bytes].push_back(f["ns_per_load"].get<double>());
+      runs(f, field + ".overlapped", c.floor[bytes]);
     }
     return bytes;
   };
@@ -569,6 +581,159 @@ nlohmann::json pool_counters(const std::vector<const nlohmann::json*>& results, 
   return out;
 }
 
+// The element `i` of the list at `key` of `j`; null where there is none.
+const nlohmann::json* element(const nlohmann::json* j, const char* key, size_t i) {
+  const nlohmann::json* l = j ? json_at(*j, {key}) : nullptr;
+  return l && l->is_array() && i < l->size() ? &(*l)[i] : nullptr;
+}
+
+// A chase as read_chases accepts it: an object with a latency.
+bool is_chase(const nlohmann::json* c) {
+  return c && c->is_object() && json_number(*c, {"ns_per_load"});
+}
+
+// One chase of every run pooled: ns_per_load the median of the runs', ns_min and ns_max the bounds over
+// them, `runs` each run's ns_per_load in run order; the overlapped floor's ns_per_load the same way (its
+// chains and by_chains the first run's). The first run's, unchanged, where some run lacks it.
+nlohmann::json pool_chase(const std::vector<const nlohmann::json*>& each) {
+  nlohmann::json out = *each[0];
+  if (!std::all_of(each.begin(), each.end(), is_chase)) return out;
+  std::vector<double> ns, floors;
+  double lo = 0, hi = 0;
+  for (size_t i = 0; i < each.size(); ++i) {
+    const nlohmann::json& c = *each[i];
+    const double v = json_number(c, {"ns_per_load"})->get<double>();
+    const nlohmann::json *cmin = json_number(c, {"ns_min"}), *cmax = json_number(c, {"ns_max"});
+    const double vmin = cmin ? cmin->get<double>() : v, vmax = cmax ? cmax->get<double>() : v;
+    ns.push_back(v);
+    lo = i == 0 ? vmin : std::min(lo, vmin);
+    hi = i == 0 ? vmax : std::max(hi, vmax);
+    if (const nlohmann::json* f = json_number(c, {"overlapped", "ns_per_load"}))
+      floors.push_back(f->get<double>());
+  }
+  out["ns_per_load"] = median(ns);
+  if (out.contains("ns_min")) out["ns_min"] = lo;
+  if (out.contains("ns_max")) out["ns_max"] = hi;
+  out["runs"] = ns;
+  if (floors.size() == each.size()) {
+    out["overlapped"]["ns_per_load"] = median(floors);
+    out["overlapped"]["runs"] = floors;
+  }
+  return out;
+}
+
+// Where two runs' miss costs are not alike enough to pool, a line saying how; "" where they are: the same
+// chases (the same sizes at the same places, floors at the same ones, pause tests at the same volume
+// sizes) and the same usable verdict.
+std::string miss_costs_unlike(const nlohmann::json* a, const nlohmann::json* b) {
+  if (!a || !b || !a->is_object() || !b->is_object()) return "miss costs missing";
+  if (a->value("usable", false) != b->value("usable", false)) return "usable differs";
+  const auto shape = [](const nlohmann::json* c) -> std::string {
+    if (!is_chase(c)) return "-";
+    const nlohmann::json* n = json_at(*c, {"bytes"});
+    return (n ? n->dump() : std::string("?")) +
+           (json_number(*c, {"overlapped", "ns_per_load"}) ? "+floor" : "");
+  };
+  const auto count = [](const nlohmann::json* m, const char* key) -> size_t {
+    const nlohmann::json* l = json_at(*m, {key});
+    return l && l->is_array() ? l->size() : 0;
+  };
+  const auto has = [](const nlohmann::json* e, const char* key) {
+    return e && e->is_object() && e->contains(key);
+  };
+  for (const char* list : {"levels", "last_level_by_data"}) {
+    if (count(a, list) != count(b, list))
+      return std::string(list) + ": " + std::to_string(count(b, list)) + " entries against " +
+             std::to_string(count(a, list));
+    for (size_t i = 0; i < count(a, list); ++i) {
+      const nlohmann::json *ea = element(a, list, i), *eb = element(b, list, i);
+      const std::string at = std::string(list) + "[" + std::to_string(i) + "]";
+      for (const char* k : {"level", "data_bytes"}) {
+        const nlohmann::json *va = has(ea, k) ? &(*ea)[k] : nullptr, *vb = has(eb, k) ? &(*eb)[k] : nullptr;
+        if ((va ? va->dump() : "-") != (vb ? vb->dump() : "-")) return at + "." + k + " differs";
+      }
+      for (const char* k : {"chase", "before"})
+        if (shape(has(ea, k) ? &(*ea)[k] : nullptr) != shape(has(eb, k) ? &(*eb)[k] : nullptr))
+          return at + "." + k + " differs in size or floor";
+      for (const char* k : {"ns_per_miss", "overlapped_ns_per_miss", "paused"})
+        if (has(ea, k) != has(eb, k)) return at + "." + k + " in one run only";
+    }
+  }
+  if (shape(json_at(*a, {"beyond"})) != shape(json_at(*b, {"beyond"})))
+    return "beyond differs in size or floor";
+  return "";
+}
+
+// The runs' miss costs pooled where they are alike (miss_costs_unlike): each chase by pool_chase, each
+// level's and volume size's ns_per_miss and overlapped_ns_per_miss the median of the runs', flags joined,
+// a pause test the first run's with `runs`, each run's {ratio, lost_in_time}. Otherwise the first run's.
+// `how` says which, for context.pooled.miss_costs.
+nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names,
+                               std::string& how) {
+  std::vector<const nlohmann::json*> costs;
+  for (const auto& r : runs) costs.push_back(json_at(r["context"], {"miss_costs"}));
+  const nlohmann::json* first = costs[0];
+  if (!first || !first->is_object()) {
+    how = "none: the first run has no miss costs";
+    return first ? *first : nlohmann::json();
+  }
+  for (size_t i = 1; i < runs.size(); ++i) {
+    const std::string unlike = miss_costs_unlike(first, costs[i]);
+    if (!unlike.empty()) {
+      how = "the first run's: " + names[i] + "'s are not alike (" + unlike + ")";
+      return *first;
+    }
+  }
+  how = "pooled";
+  nlohmann::json out = *first;
+  // `pick` of every run's miss costs.
+  const auto all = [&](auto&& pick) {
+    std::vector<const nlohmann::json*> each;
+    for (const nlohmann::json* m : costs) each.push_back(pick(m));
+    return each;
+  };
+  std::set<std::string> flags;
+  for (const nlohmann::json* f : all([](const nlohmann::json* m) { return json_at(*m, {"flags"}); }))
+    if (f && f->is_array())
+      for (const auto& x : *f)
+        if (x.is_string()) flags.insert(x.get<std::string>());
+  if (out.contains("flags")) out["flags"] = std::vector<std::string>(flags.begin(), flags.end());
+  if (is_chase(json_at(out, {"beyond"})))
+    out["beyond"] = pool_chase(all([](const nlohmann::json* m) { return json_at(*m, {"beyond"}); }));
+  for (const char* list : {"levels", "last_level_by_data"}) {
+    if (!out.contains(list) || !out[list].is_array()) continue;
+    for (size_t i = 0; i < out[list].size(); ++i) {
+      nlohmann::json& e = out[list][i];
+      if (!e.is_object()) continue;
+      const auto in_entry = [&](const char* k) {
+        return all([&](const nlohmann::json* m) {
+          const nlohmann::json* x = element(m, list, i);
+          return x && x->is_object() ? json_at(*x, {k}) : nullptr;
+        });
+      };
+      for (const char* k : {"chase", "before"})
+        if (is_chase(json_at(e, {k}))) e[k] = pool_chase(in_entry(k));
+      for (const char* k : {"ns_per_miss", "overlapped_ns_per_miss"}) {
+        std::vector<double> v;
+        for (const nlohmann::json* x : in_entry(k))
+          if (x && x->is_number()) v.push_back(x->get<double>());
+        if (e.contains(k) && v.size() == runs.size()) e[k] = median(v);
+      }
+      if (e.contains("paused") && e["paused"].is_object()) {
+        nlohmann::json each = nlohmann::json::array();
+        for (const nlohmann::json* t : in_entry("paused")) {
+          const nlohmann::json *ratio = t ? json_at(*t, {"ratio"}) : nullptr,
+                               *lost = t ? json_at(*t, {"lost_in_time"}) : nullptr;
+          each.push_back({{"ratio", ratio ? *ratio : nlohmann::json()},
+                          {"lost_in_time", lost ? *lost : nlohmann::json()}});
+        }
+        e["paused"]["runs"] = each;
+      }
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 nlohmann::json pool_reports(const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names) {
@@ -707,8 +872,14 @@ nlohmann::json pool_reports(const std::vector<nlohmann::json>& runs, const std::
     const nlohmann::json* d = json_at(r["context"], {"date"});
     dates.push_back(d && d->is_string() ? d->get<std::string>() : "-");
   }
+  std::vector<std::string> labels;
+  for (size_t i = 0; i < runs.size(); ++i) labels.push_back(name(i));
+  std::string costs_how;
+  if (pooled["context"].contains("miss_costs"))
+    pooled["context"]["miss_costs"] = pool_miss_costs(runs, labels, costs_how);
   pooled["context"]["pooled"] = {
       {"runs", runs.size()}, {"reports", names}, {"dates", dates}, {"simulated_differs", simulated_differs}};
+  if (!costs_how.empty()) pooled["context"]["pooled"]["miss_costs"] = costs_how;
   // Every run's round robins, each marked with its run.
   if (const nlohmann::json* p0 = json_at(runs[0]["context"], {"suite", "passes"}); p0 && p0->is_array()) {
     nlohmann::json passes = nlohmann::json::array();
@@ -723,8 +894,7 @@ nlohmann::json pool_reports(const std::vector<nlohmann::json>& runs, const std::
     pooled["context"]["suite"]["passes"] = passes;
   }
   if (!results.empty()) {
-    // The first run's miss costs: the memory latencies it chased, which the other runs' may not match
-    // (compare them with raycurve compare).
+    // The pooled miss costs: the memory latencies every run chased.
     const nlohmann::json* costs = json_at(pooled["context"], {"miss_costs"});
     pooled["cost_model"] = cost_model(results, costs ? *costs : nlohmann::json());
   }

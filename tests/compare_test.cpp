@@ -617,6 +617,101 @@ TEST_CASE("Pooled runs keep every repetition and take their spreads between the 
   CHECK(none["results"][0]["relative_error"].is_null());
 }
 
+TEST_CASE("Pooled runs pool their pointer chases where every run chased the same sizes", "[compare][pool]") {
+  // Three runs whose 8 MB chase (past the last level) moved between them, as on a shared host.
+  const double l1[] = {1.4, 1.3, 1.2}, l2[] = {4.4, 4.0, 4.2}, b8[] = {28.3, 110.0, 30.0},
+               p8[] = {20.0, 130.0, 25.0}, floor8[] = {1.0, 1.5, 1.2}, l2_cost[] = {3.2, 2.6, 2.9},
+               pause_ratio[] = {1.05, 1.3, 1.1};
+  std::vector<nlohmann::json> runs;
+  for (int i = 0; i < 3; ++i) {
+    nlohmann::json r = run_report({on_volume(run_result("hilbert", {1.0, 1.1}, 100, 98, 102), 8 << 20)},
+                                  "2026-01-01T00:00:00Z");
+    nlohmann::json m = miss_costs(l1[i], l2[i], 16.5, 17.4, b8[i], p8[i]);
+    m["levels"][0]["ns_per_miss"] = l1[i];
+    m["levels"][1]["ns_per_miss"] = l2_cost[i];
+    m["beyond"]["overlapped"] = {{"ns_per_load", floor8[i]}, {"chains", 32}};
+    m["last_level_by_data"][1]["chase"]["overlapped"] = m["beyond"]["overlapped"];
+    m["last_level_by_data"][1]["paused"] = {{"bytes", 8 << 20},
+                                            {"lost_in_time", i == 1},
+                                            {"ratio", pause_ratio[i]},
+                                            {"verdict", "run " + std::to_string(i)}};
+    m["flags"] = i == 1 ? nlohmann::json({"memory_changed"}) : nlohmann::json::array();
+    r["context"]["miss_costs"] = m;
+    runs.push_back(std::move(r));
+  }
+  const nlohmann::json p = pool_reports(runs, {"a", "b", "c"});
+  CHECK(p["context"]["pooled"]["miss_costs"] == "pooled");
+  const nlohmann::json& m = p["context"]["miss_costs"];
+  // Each chase: the median of the runs', their bounds, each run's.
+  const nlohmann::json& c1 = m["levels"][0]["chase"];
+  CHECK(c1["ns_per_load"].get<double>() == Approx(1.3));
+  CHECK(c1["runs"] == nlohmann::json({1.4, 1.3, 1.2}));
+  CHECK(c1["ns_min"].get<double>() == Approx(1.2));
+  CHECK(c1["ns_max"].get<double>() == Approx(1.4));
+  CHECK(m["levels"][1]["chase"]["ns_per_load"].get<double>() == Approx(4.2));
+  CHECK(m["levels"][1]["ns_per_miss"].get<double>() == Approx(2.9));
+  CHECK(m["beyond"]["ns_per_load"].get<double>() == Approx(25.0));
+  CHECK(m["beyond"]["runs"] == nlohmann::json({20.0, 130.0, 25.0}));
+  CHECK(m["beyond"]["overlapped"]["ns_per_load"].get<double>() == Approx(1.2));
+  CHECK(m["beyond"]["overlapped"]["runs"] == nlohmann::json({1.0, 1.5, 1.2}));
+  CHECK(m["beyond"]["overlapped"]["chains"] == 32);
+  CHECK(m["last_level_by_data"][1]["before"]["ns_per_load"].get<double>() == Approx(30.0));
+  CHECK(m["last_level_by_data"][0]["chase"]["runs"] == nlohmann::json({17.4, 17.4, 17.4}));
+  // A pause test: the first run's verdict, with every run's ratio and whether it lost its lines.
+  const nlohmann::json& t = m["last_level_by_data"][1]["paused"];
+  CHECK(t["verdict"] == "run 0");
+  REQUIRE(t["runs"].size() == 3);
+  CHECK(t["runs"][1]["lost_in_time"] == true);
+  CHECK(t["runs"][2]["ratio"].get<double>() == Approx(1.1));
+  CHECK(m["flags"] == nlohmann::json({"memory_changed"}));
+
+  // Compare sees the spread between the runs: against one later run at 140 ns the first run alone
+  // (20-28.3 ns) differs, the pooled runs (20-130 ns) do not.
+  nlohmann::json later = runs[0];
+  later["context"]["miss_costs"] = miss_costs(1.4, 4.4, 16.5, 17.4, 140.0, 140.0);
+  const auto at_8m = [](const Comparison& c) {
+    for (const MemoryReading& r : c.memory)
+      if (r.bytes == 8 << 20) return r;
+    FAIL("no 8 MB chase");
+    return MemoryReading{};
+  };
+  CHECK(at_8m(compare_reports(runs[0], later)).dependent.differs);
+  const MemoryReading pooled_8m = at_8m(compare_reports(p, later));
+  CHECK_FALSE(pooled_8m.dependent.differs);
+  CHECK(pooled_8m.dependent.a_min == Approx(20.0));
+  CHECK(pooled_8m.dependent.a_max == Approx(130.0));
+  // The pooled report reads back; a chase's runs that are not latencies are refused naming the field.
+  CHECK_NOTHROW(read_report(write_temp("pooled-chases.json", p.dump())));
+  nlohmann::json bad = p;
+  bad["context"]["miss_costs"]["beyond"]["runs"] = {20.0, "slow"};
+  CHECK_THROWS_WITH(read_report(write_temp("pooled-chases.json", bad.dump())),
+                    Catch::Contains("context.miss_costs.beyond.runs is not a list of latencies > 0"));
+  bad = p;
+  bad["context"]["miss_costs"]["beyond"]["overlapped"]["runs"] = nlohmann::json::array();
+  CHECK_THROWS_WITH(read_report(write_temp("pooled-chases.json", bad.dump())),
+                    Catch::Contains("context.miss_costs.beyond.overlapped.runs is not a list"));
+
+  // Runs that chased other sizes, or one without miss costs: the first run's kept, and why.
+  std::vector<nlohmann::json> unlike = runs;
+  unlike[2]["context"]["miss_costs"]["levels"][1]["chase"]["bytes"] = 100 << 10;
+  const nlohmann::json pu = pool_reports(unlike, {"a", "b", "c"});
+  CHECK(pu["context"]["miss_costs"] == runs[0]["context"]["miss_costs"]);
+  CHECK(pu["context"]["pooled"]["miss_costs"] ==
+        "the first run's: c's are not alike (levels[1].chase differs in size or floor)");
+  unlike = runs;
+  unlike[1]["context"]["miss_costs"]["last_level_by_data"][1].erase("paused");
+  CHECK(pool_reports(unlike, {"a", "b", "c"})["context"]["pooled"]["miss_costs"] ==
+        "the first run's: b's are not alike (last_level_by_data[1].paused in one run only)");
+  unlike = runs;
+  unlike[1]["context"].erase("miss_costs");
+  CHECK(pool_reports(unlike, {"a", "b", "c"})["context"]["pooled"]["miss_costs"] ==
+        "the first run's: b's are not alike (miss costs missing)");
+  unlike = runs;
+  unlike[1]["context"]["miss_costs"]["beyond"].erase("overlapped");
+  CHECK(pool_reports(unlike, {"a", "b", "c"})["context"]["pooled"]["miss_costs"] ==
+        "the first run's: b's are not alike (beyond differs in size or floor)");
+}
+
 TEST_CASE("Pool refuses what are not runs of the same experiments on one machine and build",
           "[compare][pool]") {
   const auto one = [](const char* date) {

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -243,6 +244,59 @@ int run_pool(const PoolArgs& a) {
     if (within.empty()) continue;
     std::printf("  %-22s %7.1f%% -> %7.1f%%\n", key.c_str(), 100 * median(within), 100 * median(across));
   }
+  // The pointer chases: every chase's spread between the runs (one chain and the floor), or why the
+  // first run's were kept.
+  if (const nlohmann::json* how = json_at(pooled["context"], {"pooled", "miss_costs"});
+      how && how->is_string()) {
+    if (*how != "pooled") {
+      std::printf("miss costs: %s\n", how->get<std::string>().c_str());
+    } else {
+      std::vector<double> one_chain, floors;
+      size_t lost = 0, paused = 0;
+      // A chase past the last level appears at each volume size and as `beyond`: one reading, taken once.
+      std::set<std::string> seen;
+      const auto take = [&seen](const nlohmann::json* runs_of, std::vector<double>& into) {
+        if (!runs_of || !runs_of->is_array() || runs_of->empty() || !seen.insert(runs_of->dump()).second)
+          return;
+        std::vector<double> v;
+        for (const auto& x : *runs_of)
+          if (x.is_number()) v.push_back(x.get<double>());
+        if (v.empty()) return;
+        const double mid = median(v);
+        if (mid > 0)
+          into.push_back((*std::max_element(v.begin(), v.end()) - *std::min_element(v.begin(), v.end())) /
+                         mid);
+      };
+      const auto chase = [&](const nlohmann::json* c) {
+        if (!c || !c->is_object()) return;
+        take(json_at(*c, {"runs"}), one_chain);
+        take(json_at(*c, {"overlapped", "runs"}), floors);
+      };
+      const nlohmann::json& m = pooled["context"]["miss_costs"];
+      chase(json_at(m, {"beyond"}));
+      for (const char* list : {"levels", "last_level_by_data"})
+        if (const nlohmann::json* l = json_at(m, {list}); l && l->is_array())
+          for (const auto& e : *l) {
+            chase(json_at(e, {"chase"}));
+            chase(json_at(e, {"before"}));
+            if (const nlohmann::json* t = json_at(e, {"paused", "runs"});
+                t && t->is_array() && seen.insert(t->dump()).second)
+              for (const auto& x : *t) {
+                ++paused;
+                if (x.is_object() && x.value("lost_in_time", false) == true) ++lost;
+              }
+          }
+      if (!one_chain.empty() || !floors.empty())
+        std::printf("pointer chases (context.miss_costs), spread across the %zu runs: median, largest\n",
+                    runs.size());
+      for (const auto& [label, v] :
+           {std::pair{"one chain", &one_chain}, std::pair{"overlapped floor", &floors}})
+        if (!v->empty())
+          std::printf("  %-22s %7.1f%%    %7.1f%%  (%zu chases)\n", label, 100 * median(*v),
+                      100 * *std::max_element(v->begin(), v->end()), v->size());
+      if (paused) std::printf("  pause tests: lost in time in %zu of %zu, every run's\n", lost, paused);
+    }
+  }
   const auto& differs = pooled["context"]["pooled"]["simulated_differs"];
   if (!differs.empty())
     std::printf(
@@ -295,6 +349,9 @@ void add_compare(CLI::App& app, Action& action) {
       "times all kept (median, min and max over every repetition of every run; time.runs each run's\n"
       "median), each counter the median of the runs' values with min and max over all of them (runs: each\n"
       "run's value), relative errors and the cost model recomputed, context.pooled naming the runs. The\n"
+      "runs' pointer chases (context.miss_costs) are pooled the same way where every run chased the same\n"
+      "sizes (each latency the median, runs: each run's), so that compare's MEMORY marks see their spread;\n"
+      "otherwise the first run's are kept and context.pooled.miss_costs says why. The\n"
       "summary gives each reading's spread within one run and across the runs. Pool each side, then\n"
       "raycurve compare A.json B.json judges changes against the runs' spread. Thesis sweeps (simulated,\n"
       "the same every run), partial runs, and runs of other experiments, builds or machines are refused.\n"
