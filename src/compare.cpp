@@ -665,9 +665,10 @@ std::string miss_costs_unlike(const nlohmann::json* a, const nlohmann::json* b) 
 }
 
 // The runs' miss costs pooled where they are alike (miss_costs_unlike): each chase by pool_chase, each
-// level's and volume size's ns_per_miss and overlapped_ns_per_miss the median of the runs', flags joined,
-// a pause test the first run's with `runs`, each run's {ratio, lost_in_time}. Otherwise the first run's.
-// `how` says which, for context.pooled.miss_costs.
+// level's and volume size's ns_per_miss and overlapped_ns_per_miss the median of the runs', flags joined
+// (a level's that not every run raised marked with the run's name), a pause test the first run's with `runs`,
+// each run's {ratio, lost_in_time}. Otherwise the first run's. `how` says which, for
+// context.pooled.miss_costs.
 nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names,
                                std::string& how) {
   std::vector<const nlohmann::json*> costs;
@@ -718,6 +719,27 @@ nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const st
         for (const nlohmann::json* x : in_entry(k))
           if (x && x->is_number()) v.push_back(x->get<double>());
         if (e.contains(k) && v.size() == runs.size()) e[k] = median(v);
+      }
+      // A level's flags: one every run raised once, the others each with the run that raised it.
+      if (e.contains("flags") && e["flags"].is_array()) {
+        const std::vector<const nlohmann::json*> each = in_entry("flags");
+        std::vector<std::vector<std::string>> raised(runs.size());
+        for (size_t r = 0; r < runs.size(); ++r)
+          if (each[r] && each[r]->is_array())
+            for (const auto& f : *each[r])
+              if (f.is_string()) raised[r].push_back(f.get<std::string>());
+        const auto in_all = [&](const std::string& f) {
+          return std::all_of(raised.begin(), raised.end(), [&](const std::vector<std::string>& v) {
+            return std::find(v.begin(), v.end(), f) != v.end();
+          });
+        };
+        nlohmann::json joined = nlohmann::json::array();
+        for (const std::string& f : raised[0])
+          if (in_all(f)) joined.push_back(f);
+        for (size_t r = 0; r < runs.size(); ++r)
+          for (const std::string& f : raised[r])
+            if (!in_all(f)) joined.push_back(names[r] + ": " + f);
+        e["flags"] = joined;
       }
       if (e.contains("paused") && e["paused"].is_object()) {
         nlohmann::json each = nlohmann::json::array();

@@ -317,6 +317,30 @@ std::vector<uint64_t> chase_sizes(const std::vector<sim::LevelSpec>& levels, uin
   return sizes;
 }
 
+void flag_level_costs(std::vector<LevelMissCost>& levels, const ChaseResult& beyond) {
+  for (size_t i = 0; i < levels.size(); ++i) {
+    LevelMissCost& l = levels[i];
+    l.flags.clear();
+    if (!(l.ns_per_miss > 0))
+      l.flags.push_back("not_positive: the chase past " + l.level + " was no slower than the one it holds");
+    const double own = l.resident.ns_per_load, past = beyond.ns_per_load;
+    if (past > 0 && own >= kNotHeldFraction * past) {
+      const std::string priced = i == 0 ? "so " + l.level + "'s miss is priced near nothing"
+                                        : "so " + levels[i - 1].level +
+                                              "'s miss is priced near a memory access and " + l.level +
+                                              "'s near nothing";
+      char text[512];
+      std::snprintf(text, sizeof text,
+                    "not_held: the %s chase that %s should hold took %.1f ns a load, %.0f%% of the %.1f ns "
+                    "past the last level: %s did not hold it in this run (a cache shared with other "
+                    "tenants, or smaller than reported), %s",
+                    sim::size_text(l.resident.bytes).c_str(), l.level.c_str(), own, 100 * own / past, past,
+                    l.level.c_str(), priced.c_str());
+      l.flags.push_back(text);
+    }
+  }
+}
+
 bool MissCosts::usable() const {
   if (levels.empty() || !reason.empty()) return false;
   for (const LevelMissCost& l : levels)
@@ -367,17 +391,14 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
   std::vector<ChaseResult> chases;
   for (uint64_t s : sizes) chases.push_back(chase_latency(s, o));
   for (size_t i = 0; i < levels.size(); ++i) {
-    LevelMissCost c{levels[i].name,
-                    chases[i],
-                    chases[i + 1].ns_per_load - chases[i].ns_per_load,
-                    chases[i + 1].overlapped_ns_per_load - chases[i].overlapped_ns_per_load,
-                    {}};
-    if (!(c.ns_per_miss > 0))
-      c.flags.push_back("not_positive: the chase past " + levels[i].name +
-                        " was no slower than the one it holds");
-    m.levels.push_back(c);
+    m.levels.push_back({levels[i].name,
+                        chases[i],
+                        chases[i + 1].ns_per_load - chases[i].ns_per_load,
+                        chases[i + 1].overlapped_ns_per_load - chases[i].overlapped_ns_per_load,
+                        {}});
   }
   m.beyond = chases.back();
+  flag_level_costs(m.levels, m.beyond);
   const ChaseResult& last = chases[levels.size() - 1];
   for (uint64_t d : data) {
     const uint64_t size = chase_sizes(levels, d).back();

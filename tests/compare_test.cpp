@@ -636,6 +636,9 @@ TEST_CASE("Pooled runs pool their pointer chases where every run chased the same
                                             {"ratio", pause_ratio[i]},
                                             {"verdict", "run " + std::to_string(i)}};
     m["flags"] = i == 1 ? nlohmann::json({"memory_changed"}) : nlohmann::json::array();
+    m["levels"][0]["flags"] = {"every run"};
+    m["levels"][1]["flags"] = i == 0 ? nlohmann::json({"every run"})
+                                     : nlohmann::json({"every run", "not_held " + std::to_string(i)});
     r["context"]["miss_costs"] = m;
     runs.push_back(std::move(r));
   }
@@ -664,6 +667,9 @@ TEST_CASE("Pooled runs pool their pointer chases where every run chased the same
   CHECK(t["runs"][1]["lost_in_time"] == true);
   CHECK(t["runs"][2]["ratio"].get<double>() == Approx(1.1));
   CHECK(m["flags"] == nlohmann::json({"memory_changed"}));
+  // A level's flags: one every run raised once, the others marked with their run.
+  CHECK(m["levels"][0]["flags"] == nlohmann::json({"every run"}));
+  CHECK(m["levels"][1]["flags"] == nlohmann::json({"every run", "b: not_held 1", "c: not_held 2"}));
 
   // Compare sees the spread between the runs: against one later run at 140 ns the first run alone
   // (20-28.3 ns) differs, the pooled runs (20-130 ns) do not.

@@ -251,7 +251,10 @@ TEST_CASE("Miss costs of a hierarchy, measured here, and read back from a report
         Approx(m.levels[1].resident.overlapped_ns_per_load - m.levels[0].resident.overlapped_ns_per_load));
   CHECK(m.levels[1].overlapped_ns_per_miss ==
         Approx(m.beyond.overlapped_ns_per_load - m.levels[1].resident.overlapped_ns_per_load));
-  for (const LevelMissCost& l : m.levels) CHECK(l.flags.empty() == (l.ns_per_miss > 0));
+  for (const LevelMissCost& l : m.levels)
+    CHECK(std::count_if(l.flags.begin(), l.flags.end(), [](const std::string& f) {
+            return f.starts_with("not_positive");
+          }) == !(l.ns_per_miss > 0));
   CHECK(m.usable() == (m.levels[0].ns_per_miss > 0 && m.levels[1].ns_per_miss > 0));
   // 16 MB of random lines is slower to chase than 16K on any machine: the costs add up to that.
   CHECK(m.beyond.ns_per_load > m.levels[0].resident.ns_per_load);
@@ -303,6 +306,48 @@ TEST_CASE("Miss costs of a hierarchy, measured here, and read back from a report
   CHECK(last_level_costs_by_data(nlohmann::json::object()).empty());
   CHECK(last_level_costs_by_data({{"last_level_by_data", {{{"data_bytes", -4}, {"ns_per_miss", 3.0}}}}})
             .empty());
+}
+
+TEST_CASE("A level whose own chase took about a memory access is flagged as not holding it", "[latency]") {
+  const auto chase = [](uint64_t bytes, double ns) {
+    ChaseResult c;
+    c.bytes = bytes, c.ns_per_load = ns;
+    return c;
+  };
+  // The Zen 4 host's readings: L3 held its chase in one run (29 ns) and not in the next (111 ns), 178 ns
+  // past it.
+  const auto levels = [&](double l3) {
+    std::vector<LevelMissCost> l = {{"L1", chase(16 << 10, 1.3), 5.0 - 1.3, 0, {"stale"}},
+                                    {"L2", chase(180 << 10, 5.0), l3 - 5.0, 0, {}},
+                                    {"L3", chase(5792 << 10, l3), 178.0 - l3, 0, {}}};
+    flag_level_costs(l, chase(128 << 20, 178.0));
+    return l;
+  };
+  const auto held = levels(28.8);
+  for (const LevelMissCost& l : held) CHECK(l.flags.empty());  // replaced: the stale flag is gone
+  const auto lost = levels(111.0);
+  CHECK(lost[0].flags.empty());
+  CHECK(lost[1].flags.empty());
+  REQUIRE(lost[2].flags.size() == 1);
+  CHECK(
+      lost[2].flags[0] ==
+      "not_held: the 5792K chase that L3 should hold took 111.0 ns a load, 62% of the 178.0 ns past the last "
+      "level: L3 did not hold it in this run (a cache shared with other tenants, or smaller than reported), "
+      "so "
+      "L2's miss is priced near a memory access and L3's near nothing");
+  // At the fraction exactly, flagged; just under, not.
+  CHECK(levels(89.0)[2].flags.size() == 1);
+  CHECK(levels(88.9)[2].flags.empty());
+  // The top level not holding its chase; a level whose next chase was no faster: not_positive.
+  std::vector<LevelMissCost> top = {{"L1", chase(16 << 10, 100.0), 50.0 - 100.0, 0, {}}};
+  flag_level_costs(top, chase(4 << 20, 150.0));
+  REQUIRE(top[0].flags.size() == 2);
+  CHECK(top[0].flags[0] == "not_positive: the chase past L1 was no slower than the one it holds");
+  CHECK(top[0].flags[1].starts_with("not_held: the 16K chase that L1 should hold took 100.0 ns a load, 67%"));
+  CHECK(top[0].flags[1].ends_with("so L1's miss is priced near nothing"));
+  // No chase past the last level (not taken): nothing to hold it against.
+  flag_level_costs(top, ChaseResult{});
+  CHECK(top[0].flags.size() == 1);
 }
 
 TEST_CASE("Miss costs: a hierarchy too large to chase says why, bad report fields read as none",

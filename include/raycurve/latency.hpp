@@ -154,6 +154,19 @@ struct MissCosts {
   bool usable() const;  // levels present and every cost positive
 };
 
+// A level's own chase (one it should hold) that took at least this fraction of a load past the last
+// level was not held by it in that run. Inside a cache a load takes a small part of a memory access (on
+// the Zen 4 host 1.3, 5 and 29 ns in L1, L2 and L3 against 178 ns past them); a shared L3 that other
+// tenants fill serves its chase at 111-142 ns there.
+inline constexpr double kNotHeldFraction = 0.5;
+
+// Flags each level's cost from its chases (levels from the top; `beyond` the chase past the last):
+// "not_positive: ..." where the next chase was no slower than the level's own, and "not_held: ..." where
+// the level's own chase took at least kNotHeldFraction of a load past the last level, saying so with
+// the readings: the level above's miss is then priced near a memory access and the level's own near
+// nothing. Replaces the levels' flags.
+void flag_level_costs(std::vector<LevelMissCost>& levels, const ChaseResult& beyond);
+
 // The chase sizes for these levels (top first) and `data_bytes` of data: one per level, then the one
 // beyond. Throws UsageError for no levels.
 std::vector<uint64_t> chase_sizes(const std::vector<sim::LevelSpec>& levels, uint64_t data_bytes);
