@@ -415,6 +415,18 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
   nlohmann::json ns = nlohmann::json::object();
   for (const auto& [level, c] : costs) ns[level] = c;
   out["ns_per_miss"] = ns;
+  // The levels that did not hold their own chase (latency.hpp, flag_level_costs): their costs and the
+  // level above's are that run's memory, not the hierarchy's.
+  nlohmann::json not_held = nlohmann::json::array();
+  for (const nlohmann::json& l : miss_costs["levels"])
+    if (const nlohmann::json* flags = json_at(l, {"flags"}); flags && flags->is_array())
+      for (const auto& f : *flags)
+        if (f.is_string() && f.get<std::string>().starts_with("not_held") && l.contains("level") &&
+            l["level"].is_string()) {
+          not_held.push_back(l["level"]);
+          break;
+        }
+  out["levels_not_held"] = not_held;
   // The last level's misses as chased past it at each result's volume size, an alternative pricing
   // fitted beside the first where those chases were taken.
   const std::map<uint64_t, double> by_data = last_level_costs_by_data(miss_costs);

@@ -666,8 +666,8 @@ std::string miss_costs_unlike(const nlohmann::json* a, const nlohmann::json* b) 
 
 // The runs' miss costs pooled where they are alike (miss_costs_unlike): each chase by pool_chase, each
 // level's and volume size's ns_per_miss and overlapped_ns_per_miss the median of the runs', flags joined
-// (a level's that not every run raised marked with the run's name), a pause test the first run's with `runs`,
-// each run's {ratio, lost_in_time}. Otherwise the first run's. `how` says which, for
+// (a level's each marked with the run that raised it, after those of the pooled readings), a pause test the
+// first run's with `runs`, each run's {ratio, lost_in_time}. Otherwise the first run's. `how` says which, for
 // context.pooled.miss_costs.
 nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names,
                                std::string& how) {
@@ -720,7 +720,8 @@ nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const st
           if (x && x->is_number()) v.push_back(x->get<double>());
         if (e.contains(k) && v.size() == runs.size()) e[k] = median(v);
       }
-      // A level's flags: one every run raised once, the others each with the run that raised it.
+      // The runs' flags of a level, each with the run that raised it ("every run" for one all raised);
+      // the pooled readings' own are put before them below.
       if (e.contains("flags") && e["flags"].is_array()) {
         const std::vector<const nlohmann::json*> each = in_entry("flags");
         std::vector<std::vector<std::string>> raised(runs.size());
@@ -735,7 +736,7 @@ nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const st
         };
         nlohmann::json joined = nlohmann::json::array();
         for (const std::string& f : raised[0])
-          if (in_all(f)) joined.push_back(f);
+          if (in_all(f)) joined.push_back("every run: " + f);
         for (size_t r = 0; r < runs.size(); ++r)
           for (const std::string& f : raised[r])
             if (!in_all(f)) joined.push_back(names[r] + ": " + f);
@@ -751,6 +752,34 @@ nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const st
         }
         e["paused"]["runs"] = each;
       }
+    }
+  }
+  // The levels' flags from the pooled readings themselves (latency.hpp, flag_level_costs), unmarked, so
+  // that a level the runs' middle did not hold reads as such.
+  if (const nlohmann::json* beyond = json_number(out, {"beyond", "ns_per_load"});
+      beyond && out.contains("levels") && out["levels"].is_array()) {
+    std::vector<LevelMissCost> levels;
+    for (const nlohmann::json& e : out["levels"]) {
+      LevelMissCost l;
+      const nlohmann::json *name = json_at(e, {"level"}), *bytes = json_at(e, {"chase", "bytes"}),
+                           *ns = json_number(e, {"chase", "ns_per_load"}),
+                           *cost = json_number(e, {"ns_per_miss"});
+      if (!name || !name->is_string() || !bytes || !is_count(*bytes) || !ns || !cost) return out;
+      l.level = name->get<std::string>();
+      l.resident.bytes = bytes->get<uint64_t>();
+      l.resident.ns_per_load = ns->get<double>();
+      l.ns_per_miss = cost->get<double>();
+      levels.push_back(std::move(l));
+    }
+    ChaseResult past;
+    past.ns_per_load = beyond->get<double>();
+    flag_level_costs(levels, past, "at the runs' middle");
+    for (size_t i = 0; i < levels.size(); ++i) {
+      nlohmann::json& flags = out["levels"][i]["flags"];
+      nlohmann::json all = levels[i].flags;
+      if (flags.is_array())
+        for (const auto& f : flags) all.push_back(f);
+      flags = all;
     }
   }
   return out;

@@ -317,7 +317,8 @@ std::vector<uint64_t> chase_sizes(const std::vector<sim::LevelSpec>& levels, uin
   return sizes;
 }
 
-void flag_level_costs(std::vector<LevelMissCost>& levels, const ChaseResult& beyond) {
+void flag_level_costs(std::vector<LevelMissCost>& levels, const ChaseResult& beyond,
+                      const std::string& when) {
   for (size_t i = 0; i < levels.size(); ++i) {
     LevelMissCost& l = levels[i];
     l.flags.clear();
@@ -332,10 +333,10 @@ void flag_level_costs(std::vector<LevelMissCost>& levels, const ChaseResult& bey
       char text[512];
       std::snprintf(text, sizeof text,
                     "not_held: the %s chase that %s should hold took %.1f ns a load, %.0f%% of the %.1f ns "
-                    "past the last level: %s did not hold it in this run (a cache shared with other "
+                    "past the last level: %s did not hold it %s (a cache shared with other "
                     "tenants, or smaller than reported), %s",
                     sim::size_text(l.resident.bytes).c_str(), l.level.c_str(), own, 100 * own / past, past,
-                    l.level.c_str(), priced.c_str());
+                    l.level.c_str(), when.c_str(), priced.c_str());
       l.flags.push_back(text);
     }
   }

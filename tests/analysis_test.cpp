@@ -176,6 +176,11 @@ TEST_CASE("The calibrated cost model prices misses at given costs and fits each 
   const auto& c = m.at("calibrated");
   CHECK(c.at("ns_per_miss").at("L1") == 4.0);
   CHECK(c.at("ns_per_miss").at("L2") == 90.0);
+  CHECK(c.at("levels_not_held").empty());
+  // A level flagged not_held (its own chase as slow as memory) is named: its prices are that run's memory.
+  nlohmann::json lost = costs_of(4, 90);
+  lost["levels"][1]["flags"] = {"not_positive: x", "not_held: the 512K chase that L2 should hold took ..."};
+  CHECK(cost_model(results, lost)["calibrated"]["levels_not_held"] == nlohmann::json({"L2"}));
   REQUIRE(c.at("fits").size() == 1);
   const auto& f = c["fits"][0];
   CHECK(f.at("observations") == 20);

@@ -636,9 +636,9 @@ TEST_CASE("Pooled runs pool their pointer chases where every run chased the same
                                             {"ratio", pause_ratio[i]},
                                             {"verdict", "run " + std::to_string(i)}};
     m["flags"] = i == 1 ? nlohmann::json({"memory_changed"}) : nlohmann::json::array();
-    m["levels"][0]["flags"] = {"every run"};
-    m["levels"][1]["flags"] = i == 0 ? nlohmann::json({"every run"})
-                                     : nlohmann::json({"every run", "not_held " + std::to_string(i)});
+    m["levels"][0]["flags"] = {"seen by all"};
+    m["levels"][1]["flags"] = i == 0 ? nlohmann::json({"seen by all"})
+                                     : nlohmann::json({"seen by all", "not_held " + std::to_string(i)});
     r["context"]["miss_costs"] = m;
     runs.push_back(std::move(r));
   }
@@ -668,8 +668,23 @@ TEST_CASE("Pooled runs pool their pointer chases where every run chased the same
   CHECK(t["runs"][2]["ratio"].get<double>() == Approx(1.1));
   CHECK(m["flags"] == nlohmann::json({"memory_changed"}));
   // A level's flags: one every run raised once, the others marked with their run.
-  CHECK(m["levels"][0]["flags"] == nlohmann::json({"every run"}));
-  CHECK(m["levels"][1]["flags"] == nlohmann::json({"every run", "b: not_held 1", "c: not_held 2"}));
+  CHECK(m["levels"][0]["flags"] == nlohmann::json({"every run: seen by all"}));
+  CHECK(m["levels"][1]["flags"] ==
+        nlohmann::json({"every run: seen by all", "b: not_held 1", "c: not_held 2"}));
+  CHECK(p["cost_model"]["calibrated"]["levels_not_held"].empty());
+  // The pooled readings' own flags come first, unmarked: here L2's chase at its runs' middle (15 ns)
+  // took 60% of a load past the last level's middle (25 ns), so L2 did not hold it.
+  std::vector<nlohmann::json> slow_l2 = runs;
+  for (auto& r : slow_l2) r["context"]["miss_costs"]["levels"][1]["chase"]["ns_per_load"] = 15.0;
+  const nlohmann::json ps = pool_reports(slow_l2, {"a", "b", "c"});
+  const nlohmann::json& l2_flags = ps["context"]["miss_costs"]["levels"][1]["flags"];
+  REQUIRE(l2_flags.size() == 4);
+  CHECK(
+      l2_flags[0].get<std::string>().starts_with("not_held: the 220K chase that L2 should hold took 15.0 ns "
+                                                 "a load, 60% of the 25.0 ns past the last level"));
+  CHECK(l2_flags[1] == "every run: seen by all");
+  CHECK(ps["cost_model"]["calibrated"]["levels_not_held"] == nlohmann::json({"L2"}));
+  CHECK(ps["context"]["miss_costs"]["levels"][0]["flags"] == nlohmann::json({"every run: seen by all"}));
 
   // Compare sees the spread between the runs: against one later run at 140 ns the first run alone
   // (20-28.3 ns) differs, the pooled runs (20-130 ns) do not.

@@ -165,7 +165,9 @@ inline constexpr double kNotHeldFraction = 0.5;
 // the level's own chase took at least kNotHeldFraction of a load past the last level, saying so with
 // the readings: the level above's miss is then priced near a memory access and the level's own near
 // nothing. Replaces the levels' flags.
-void flag_level_costs(std::vector<LevelMissCost>& levels, const ChaseResult& beyond);
+// `when` says of which readings, in the flag's words ("in this run"; pool's "at the runs' middle").
+void flag_level_costs(std::vector<LevelMissCost>& levels, const ChaseResult& beyond,
+                      const std::string& when = "in this run");
 
 // The chase sizes for these levels (top first) and `data_bytes` of data: one per level, then the one
 // beyond. Throws UsageError for no levels.

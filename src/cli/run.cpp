@@ -243,6 +243,15 @@ void print_calibrated(const nlohmann::json& c) {
       "calibrated: misses at the latencies chased here (%s), samples fitted to the rest;\n"
       "  memory share (in brackets) at most that, as if no miss overlapped another\n",
       costs.c_str());
+  if (const nlohmann::json* l = json_at(c, {"levels_not_held"}); l && l->is_array() && !l->empty()) {
+    std::string names;
+    for (const auto& n : *l)
+      if (n.is_string()) names += (names.empty() ? "" : ", ") + n.get<std::string>();
+    std::printf(
+        "  (%s did not hold its own chase in this run, flagged not_held: those prices are this run's\n"
+        "  memory, not the hierarchy's)\n",
+        names.c_str());
+  }
   const auto print_fits = [](const nlohmann::json& fits) {
     for (const auto& f : fits) {
       std::string layouts;
