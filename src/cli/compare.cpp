@@ -62,7 +62,7 @@ int run_compare(const CompareArgs& a) {
     std::printf(
         "what a load took in each report's memory (its pointer chases, by size: one chain, and the\n"
         "floor of independent chains at once where both have it; a range where a report chased a\n"
-        "size more than once):\n");
+        "size more than once, or pooled several runs' chases):\n");
     std::printf("  %-10s %17s %17s %7s   %13s %13s %7s\n", "chase", "A ns", "B ns", "B/A", "A floor",
                 "B floor", "B/A");
     // A range, or one value where the ends agree to the digits shown.
