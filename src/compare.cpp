@@ -672,7 +672,7 @@ std::string miss_costs_unlike(const nlohmann::json* a, const nlohmann::json* b) 
 nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names,
                                std::string& how) {
   std::vector<const nlohmann::json*> costs;
-  for (const auto& r : runs) costs.push_back(json_at(r["context"], {"miss_costs"}));
+  for (const auto& r : runs) costs.push_back(json_at(r.at("context"), {"miss_costs"}));
   const nlohmann::json* first = costs[0];
   if (!first || !first->is_object()) {
     how = "none: the first run has no miss costs";
