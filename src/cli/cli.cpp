@@ -9,7 +9,10 @@
 #include <map>
 #include <tuple>
 
+#include <nlohmann/json.hpp>
+
 #include "raycurve/error.hpp"
+#include "raycurve/report.hpp"
 #include "raycurve/sim/error.hpp"
 #include "raycurve/sim/spec.hpp"
 
@@ -164,6 +167,15 @@ void print_coherence_tables(const std::vector<CoherenceRow>& rows, const Coheren
                 std::to_string(o.voxel_bytes[vi]) + "-byte voxels",
             [vi](const CoherenceRow& r) { return r.mean_lines[vi]; });
   }
+}
+
+void print_level_flags(const nlohmann::json& miss_costs, const char* indent) {
+  const nlohmann::json* levels = json_at(miss_costs, {"levels"});
+  if (!levels || !levels->is_array()) return;
+  for (const auto& l : *levels)
+    if (const nlohmann::json* flags = json_at(l, {"flags"}); flags && flags->is_array())
+      for (const auto& f : *flags)
+        if (f.is_string()) std::printf("%sflagged: %s\n", indent, f.get<std::string>().c_str());
 }
 
 }  // namespace raycurve::cli

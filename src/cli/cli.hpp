@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json_fwd.hpp>
 
 #include "raycurve/coherence.hpp"
 #include "raycurve/layout.hpp"
@@ -46,6 +47,10 @@ std::vector<uint32_t> parse_uint_list(const std::string& text, const std::string
 std::vector<LayoutKind> parse_layouts(const std::string& text, const std::string& option);
 // "4M,8M,64M": sizes as a cache spec writes them (K, M, G suffixes), each from 1 up.
 std::vector<uint64_t> parse_size_list(const std::string& text, const std::string& option);
+
+// Every flag of each level of a report's context.miss_costs (not_positive, not_held), a line each as
+// "<indent>flagged: ...": run's summary and pool's print them alike.
+void print_level_flags(const nlohmann::json& miss_costs, const char* indent = "");
 
 // Progress on stderr when it is a terminal, silent otherwise: "label: i/n, elapsed, estimate".
 class Progress {

@@ -295,11 +295,7 @@ int run_pool(const PoolArgs& a) {
           std::printf("  %-22s %7.1f%%    %7.1f%%  (%zu chases)\n", label, 100 * median(*v),
                       100 * *std::max_element(v->begin(), v->end()), v->size());
       if (paused) std::printf("  pause tests: lost in time in %zu of %zu, every run's\n", lost, paused);
-      if (const nlohmann::json* levels = json_at(m, {"levels"}); levels && levels->is_array())
-        for (const auto& l : *levels)
-          if (const nlohmann::json* flags = json_at(l, {"flags"}); flags && flags->is_array())
-            for (const auto& f : *flags)
-              if (f.is_string()) std::printf("  flagged: %s\n", f.get<std::string>().c_str());
+      print_level_flags(m, "  ");
     }
   }
   const auto& differs = pooled["context"]["pooled"]["simulated_differs"];

@@ -528,14 +528,10 @@ int run_run(const RunArgs& a) {
       if (f.is_string())
         std::printf("flagged: %s; that volume's times may have moved with it\n",
                     f.get<std::string>().c_str());
-  if (const nlohmann::json* levels = json_at(outcome.context_additions, {"miss_costs", "levels"});
-      levels && levels->is_array())
-    for (const auto& l : *levels)
-      if (const nlohmann::json* flags = json_at(l, {"flags"}); flags && flags->is_array())
-        for (const auto& f : *flags)
-          if (f.is_string()) std::printf("flagged: %s\n", f.get<std::string>().c_str());
-  if (const nlohmann::json* costs = json_at(outcome.context_additions, {"miss_costs"}))
+  if (const nlohmann::json* costs = json_at(outcome.context_additions, {"miss_costs"})) {
+    print_level_flags(*costs);
     print_pause_tests(*costs);
+  }
   print_analysis(outcome.cost_model, outcome.speed_vs_error);
   print_simulated(outcome.context_additions.value("simulated_hierarchy", nlohmann::json()));
   if (outcome.results.size() > 0 && outcome.results[0]["measured"].is_null())
