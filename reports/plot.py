@@ -9,7 +9,8 @@ From whatever sections the reports hold (a thesis sweep and a suite run can be g
   thesis_fig3_3.png      the same per volume (rows) and associativity (columns), trilinear (Figure 3.3)
   thesis_fig3_4.png      per ray model (columns) and volume (rows), trilinear, 4 ways (Figure 3.4)
   speed_vs_error.png     set sampling: error and speed-up per fraction; renderer: time vs image RMSE
-                         per filter, each point a step size
+                         per filter, each point a step size (a pooled report: bars over the
+                         runs' speed-ups and times)
   simulated_vs_measured.png  per experiment, measured L1 demand misses, L1 fills and L2 demand misses
                          against the simulated L1 and L2 misses, each layout's median ratio in the
                          legend (or, without counters, the reason they are missing)
@@ -114,6 +115,11 @@ def thesis_figures(thesis, out, written):
     save(fig, out / "thesis_fig3_4.png", written)
 
 
+def runs_range(middles, runs):
+    """Error bars (below, above) from each middle to the least and largest of its runs' values."""
+    return [[m - min(v) for m, v in zip(middles, runs)], [max(v) - m for m, v in zip(middles, runs)]]
+
+
 def speed_vs_error_figure(sve, out, written):
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
     sim = sve["simulator"]["rows"]
@@ -126,7 +132,11 @@ def speed_vs_error_figure(sve, out, written):
         a.set_xlabel("fraction of sets simulated")
         a.set_ylabel("miss estimate error (%)")
         a2 = a.twinx()
-        a2.plot(fractions, [r["speedup"] for r in sim], color="gray", ls="--", marker="x", label="speed-up")
+        speedups = [r["speedup"] for r in sim]
+        a2.plot(fractions, speedups, color="gray", ls="--", marker="x", label="speed-up")
+        if all(r.get("speedup_runs") for r in sim):  # pooled: the range of the runs' own speed-ups
+            a2.errorbar(fractions, speedups, yerr=runs_range(speedups, [r["speedup_runs"] for r in sim]),
+                        fmt="none", ecolor="gray", capsize=3)
         a2.set_ylabel("speed-up over the full simulation")
         a.legend(loc="upper left", fontsize=7)
         a2.legend(loc="upper right", fontsize=7)
@@ -137,7 +147,11 @@ def speed_vs_error_figure(sve, out, written):
         by_filter[r["filter"]].append(r)
     for f, rs in by_filter.items():
         rs.sort(key=lambda r: r["step"])
-        b.plot([1e3 * r["seconds"] for r in rs], [r["rmse"] for r in rs], marker="o", label=f)
+        ms = [1e3 * r["seconds"] for r in rs]
+        line, = b.plot(ms, [r["rmse"] for r in rs], marker="o", label=f)
+        if all(r.get("runs") for r in rs):  # pooled: the range of the runs' times
+            b.errorbar(ms, [r["rmse"] for r in rs], xerr=runs_range(ms, [[1e3 * x for x in r["runs"]] for r in rs]),
+                       fmt="none", ecolor=line.get_color(), capsize=3)
         for r in rs:
             b.annotate(f"{r['step']:g}", (1e3 * r["seconds"], r["rmse"]), fontsize=6, xytext=(3, 3),
                        textcoords="offset points")

@@ -622,6 +622,30 @@ nlohmann::json pool_chase(const std::vector<const nlohmann::json*>& each) {
   return out;
 }
 
+// The flags the runs raised (`each`, a run's list or null, in run order), each marked with the run that
+// raised it: "every run: F" for one that all raised (in the first run's order), then "NAME: F" for the
+// rest, run by run.
+nlohmann::json flags_by_run(const std::vector<const nlohmann::json*>& each,
+                            const std::vector<std::string>& names) {
+  std::vector<std::vector<std::string>> raised(each.size());
+  for (size_t r = 0; r < each.size(); ++r)
+    if (each[r] && each[r]->is_array())
+      for (const auto& f : *each[r])
+        if (f.is_string()) raised[r].push_back(f.get<std::string>());
+  const auto in_all = [&](const std::string& f) {
+    return std::all_of(raised.begin(), raised.end(), [&](const std::vector<std::string>& v) {
+      return std::find(v.begin(), v.end(), f) != v.end();
+    });
+  };
+  nlohmann::json joined = nlohmann::json::array();
+  for (const std::string& f : raised[0])
+    if (in_all(f)) joined.push_back("every run: " + f);
+  for (size_t r = 0; r < each.size(); ++r)
+    for (const std::string& f : raised[r])
+      if (!in_all(f)) joined.push_back(names[r] + ": " + f);
+  return joined;
+}
+
 // Where two runs' miss costs are not alike enough to pool, a line saying how; "" where they are: the same
 // chases (the same sizes at the same places, floors at the same ones, pause tests at the same volume
 // sizes) and the same usable verdict.
@@ -665,10 +689,10 @@ std::string miss_costs_unlike(const nlohmann::json* a, const nlohmann::json* b) 
 }
 
 // The runs' miss costs pooled where they are alike (miss_costs_unlike): each chase by pool_chase, each
-// level's and volume size's ns_per_miss and overlapped_ns_per_miss the median of the runs', flags joined
-// (a level's each marked with the run that raised it, after those of the pooled readings), a pause test the
-// first run's with `runs`, each run's {ratio, lost_in_time}. Otherwise the first run's. `how` says which, for
-// context.pooled.miss_costs.
+// level's and volume size's ns_per_miss and overlapped_ns_per_miss the median of the runs', flags
+// each marked with the run that raised it (flags_by_run; a level's after those of the pooled readings), a
+// pause test the first run's with `runs`, each run's {ratio, lost_in_time}. Otherwise the first run's.
+// `how` says which, for context.pooled.miss_costs.
 nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names,
                                std::string& how) {
   std::vector<const nlohmann::json*> costs;
@@ -693,12 +717,8 @@ nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const st
     for (const nlohmann::json* m : costs) each.push_back(pick(m));
     return each;
   };
-  std::set<std::string> flags;
-  for (const nlohmann::json* f : all([](const nlohmann::json* m) { return json_at(*m, {"flags"}); }))
-    if (f && f->is_array())
-      for (const auto& x : *f)
-        if (x.is_string()) flags.insert(x.get<std::string>());
-  if (out.contains("flags")) out["flags"] = std::vector<std::string>(flags.begin(), flags.end());
+  if (out.contains("flags") && out["flags"].is_array())
+    out["flags"] = flags_by_run(all([](const nlohmann::json* m) { return json_at(*m, {"flags"}); }), names);
   if (is_chase(json_at(out, {"beyond"})))
     out["beyond"] = pool_chase(all([](const nlohmann::json* m) { return json_at(*m, {"beyond"}); }));
   for (const char* list : {"levels", "last_level_by_data"}) {
@@ -720,28 +740,9 @@ nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const st
           if (x && x->is_number()) v.push_back(x->get<double>());
         if (e.contains(k) && v.size() == runs.size()) e[k] = median(v);
       }
-      // The runs' flags of a level, each with the run that raised it ("every run" for one all raised);
-      // the pooled readings' own are put before them below.
-      if (e.contains("flags") && e["flags"].is_array()) {
-        const std::vector<const nlohmann::json*> each = in_entry("flags");
-        std::vector<std::vector<std::string>> raised(runs.size());
-        for (size_t r = 0; r < runs.size(); ++r)
-          if (each[r] && each[r]->is_array())
-            for (const auto& f : *each[r])
-              if (f.is_string()) raised[r].push_back(f.get<std::string>());
-        const auto in_all = [&](const std::string& f) {
-          return std::all_of(raised.begin(), raised.end(), [&](const std::vector<std::string>& v) {
-            return std::find(v.begin(), v.end(), f) != v.end();
-          });
-        };
-        nlohmann::json joined = nlohmann::json::array();
-        for (const std::string& f : raised[0])
-          if (in_all(f)) joined.push_back("every run: " + f);
-        for (size_t r = 0; r < runs.size(); ++r)
-          for (const std::string& f : raised[r])
-            if (!in_all(f)) joined.push_back(names[r] + ": " + f);
-        e["flags"] = joined;
-      }
+      // The runs' flags of a level, each with the run that raised it; the pooled readings' own are put
+      // before them below.
+      if (e.contains("flags") && e["flags"].is_array()) e["flags"] = flags_by_run(in_entry("flags"), names);
       if (e.contains("paused") && e["paused"].is_object()) {
         nlohmann::json each = nlohmann::json::array();
         for (const nlohmann::json* t : in_entry("paused")) {
@@ -783,6 +784,110 @@ nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const st
     }
   }
   return out;
+}
+
+// The fields that make two speed_vs_error rows the same experiment, by part.
+const std::vector<const char*>& row_identity(const std::string& part) {
+  static const std::vector<const char*> simulator = {"sample_every", "accesses"},
+                                        renderer = {"filter", "step", "samples"};
+  return part == "simulator" ? simulator : renderer;
+}
+
+// Where a run's speed_vs_error study is not the same experiments as the first run's, a line saying how;
+// "" where it is: each part's scene, camera and settings the same, and its rows the same in number and in
+// what defines them, each with its seconds.
+std::string speed_vs_error_unlike(const nlohmann::json& a, const nlohmann::json& b) {
+  if (!b.is_object()) return "it has none";
+  for (const char* part : {"simulator", "renderer"}) {
+    const nlohmann::json *pa = json_at(a, {part}), *pb = json_at(b, {part});
+    if (!pa || !pb || !pa->is_object() || !pb->is_object()) return std::string(part) + " missing";
+    nlohmann::json sa = *pa, sb = *pb;
+    sa.erase("rows");
+    sb.erase("rows");
+    if (sa != sb) return std::string(part) + ": another scene, camera or reference";
+    const nlohmann::json *ra = json_at(*pa, {"rows"}), *rb = json_at(*pb, {"rows"});
+    if (!ra || !rb || !ra->is_array() || !rb->is_array() || ra->size() != rb->size())
+      return std::string(part) + ".rows: another number of rows";
+    for (size_t i = 0; i < ra->size(); ++i) {
+      const nlohmann::json &x = (*ra)[i], &y = (*rb)[i];
+      const std::string at = std::string(part) + ".rows[" + std::to_string(i) + "]";
+      if (!x.is_object() || !y.is_object()) return at + " is not an object";
+      for (const char* k : row_identity(part))
+        if (x.value(k, nlohmann::json()) != y.value(k, nlohmann::json())) return at + "." + k + " differs";
+      if (!json_number(x, {"seconds"}) || !json_number(y, {"seconds"})) return at + ".seconds missing";
+      if (std::string(part) == "simulator" && (!json_number(x, {"speedup"}) || !json_number(y, {"speedup"})))
+        return at + ".speedup missing";
+    }
+  }
+  return "";
+}
+
+// The runs' speed_vs_error studies pooled where they are the same experiments (speed_vs_error_unlike):
+// each row's seconds the median of the runs', `runs` each run's; a set sampling row's speedup the median
+// of the speedups each run measured against its own full simulation, `speedup_runs` each run's. Misses,
+// errors and RMSE are the first run's (a row's misses can differ only where set indices reach past the
+// volume mapping's alignment; the rows where they did are named in `how`). Otherwise the first run's, and
+// `how` says why, for context.pooled.speed_vs_error.
+nlohmann::json pool_speed_vs_error(const std::vector<nlohmann::json>& runs,
+                                   const std::vector<std::string>& names, std::string& how) {
+  const nlohmann::json first = runs[0].value("speed_vs_error", nlohmann::json());
+  if (!first.is_object()) {
+    how = "none: the first run has none";
+    return first;
+  }
+  for (size_t i = 1; i < runs.size(); ++i) {
+    const std::string unlike =
+        speed_vs_error_unlike(first, runs[i].value("speed_vs_error", nlohmann::json()));
+    if (!unlike.empty()) {
+      how = "the first run's: " + names[i] + "'s is not alike (" + unlike + ")";
+      return first;
+    }
+  }
+  nlohmann::json out = first;
+  std::vector<std::string> differ;
+  const auto text = [](const nlohmann::json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); };
+  for (const char* part : {"simulator", "renderer"}) {
+    const bool simulator = std::string(part) == "simulator";
+    nlohmann::json& rows = out[part]["rows"];
+    for (size_t i = 0; i < rows.size(); ++i) {
+      std::vector<double> seconds, speedups;
+      bool same = true;
+      for (const auto& r : runs) {
+        const nlohmann::json& row = r.at("speed_vs_error").at(part).at("rows").at(i);
+        seconds.push_back(row["seconds"].get<double>());
+        if (simulator) speedups.push_back(row["speedup"].get<double>());
+        for (const char* k : {"misses", "relative_error", "rmse"})
+          if (row.value(k, nlohmann::json()) != rows[i].value(k, nlohmann::json())) same = false;
+      }
+      rows[i]["seconds"] = median(seconds);
+      rows[i]["runs"] = seconds;
+      if (simulator) {
+        rows[i]["speedup"] = median(speedups);
+        rows[i]["speedup_runs"] = speedups;
+      }
+      if (!same)
+        differ.push_back(simulator ? "1/" + rows[i].value("sample_every", nlohmann::json()).dump()
+                                   : text(rows[i].value("filter", nlohmann::json())) + " step " +
+                                         rows[i].value("step", nlohmann::json()).dump());
+    }
+  }
+  how = "pooled";
+  if (!differ.empty()) {
+    how += " (the first run's misses, errors and RMSE kept; they differed between the runs at";
+    for (size_t i = 0; i < differ.size(); ++i) how += (i ? ", " : " ") + differ[i];
+    how += ")";
+  }
+  return out;
+}
+
+// Whether every run's coherence study (seeded: the same in every run of one build) is the first run's.
+std::string coherence_same(const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names) {
+  const nlohmann::json first = runs[0].value("coherence", nlohmann::json());
+  if (first.is_null()) return "none: the first run has none";
+  for (size_t i = 1; i < runs.size(); ++i)
+    if (runs[i].value("coherence", nlohmann::json()) != first)
+      return "the first run's: " + names[i] + "'s differs";
+  return "the same in every run";
 }
 
 }  // namespace
@@ -931,6 +1036,12 @@ nlohmann::json pool_reports(const std::vector<nlohmann::json>& runs, const std::
   pooled["context"]["pooled"] = {
       {"runs", runs.size()}, {"reports", names}, {"dates", dates}, {"simulated_differs", simulated_differs}};
   if (!costs_how.empty()) pooled["context"]["pooled"]["miss_costs"] = costs_how;
+  if (pooled.contains("speed_vs_error")) {
+    std::string speed_how;
+    pooled["speed_vs_error"] = pool_speed_vs_error(runs, labels, speed_how);
+    pooled["context"]["pooled"]["speed_vs_error"] = speed_how;
+  }
+  pooled["context"]["pooled"]["coherence"] = coherence_same(runs, labels);
   // Every run's round robins, each marked with its run.
   if (const nlohmann::json* p0 = json_at(runs[0]["context"], {"suite", "passes"}); p0 && p0->is_array()) {
     nlohmann::json passes = nlohmann::json::array();

@@ -471,6 +471,9 @@ TEST_CASE("Reports of run and the thesis sweep and merge and pool follow reports
     for (auto& s : r["time"]["seconds"]) s = s.get<double>() * 1.1;
     for (const char* k : {"median_s", "min_s", "max_s"}) r["time"][k] = r["time"][k].get<double>() * 1.1;
   }
+  for (const char* part : {"simulator", "renderer"})
+    for (auto& row : later["speed_vs_error"][part]["rows"])
+      row["seconds"] = row["seconds"].get<double>() * 1.1;
   const fs::path second = scratch() / "schema-quick-later.json", pooled = scratch() / "schema-pooled.json";
   std::ofstream(second) << later.dump();
   const auto pl = run("pool --out " + pooled.string() + " " + quick.string() + " " + second.string());
@@ -485,6 +488,15 @@ TEST_CASE("Reports of run and the thesis sweep and merge and pool follow reports
   CHECK(pj["results"][0]["time"]["runs"].size() == 2);
   CHECK(pj["results"][0]["time"]["max_s"].get<double>() ==
         Approx(q["results"][0]["time"]["max_s"].get<double>() * 1.1));
+  // The speed against error study pooled too: each row's seconds the middle of the two runs'.
+  CHECK(pj["context"]["pooled"]["speed_vs_error"] == "pooled");
+  CHECK(pj["context"]["pooled"]["coherence"] == "the same in every run");
+  const nlohmann::json& row = pj.at("speed_vs_error").at("renderer").at("rows").at(0);
+  const double first_s = q["speed_vs_error"]["renderer"]["rows"][0]["seconds"];
+  CHECK(row["runs"].size() == 2);
+  CHECK(row["seconds"].get<double>() == Approx(first_s * 1.05));
+  CHECK(pl.out.find("speed_vs_error, spread across the 2 runs") != std::string::npos);
+  CHECK(pl.out.find("  renderer seconds ") != std::string::npos);
   // Bad usage (one report) exits 2, a bad report 1, each with one line; the pooled file is not written.
   auto bad_pool = run("pool --out " + (scratch() / "pool-one.json").string() + " " + quick.string());
   CHECK(bad_pool.status == 2);
@@ -595,7 +607,7 @@ TEST_CASE(
   const auto pr = plot(pooled.string() + " --out " + figures.string());
   CHECK(pr.status == 0);
   CHECK(pr.err.empty());
-  CHECK_THAT(pr.out, Catch::Contains("repetitions.png"));
+  CHECK_THAT(pr.out, Catch::Contains("repetitions.png") && Catch::Contains("speed_vs_error.png"));
 
   // Bad input: exit 1, one line naming the file and what is wrong.
   const fs::path missing = scratch() / "no-such-report.json", array = scratch() / "array.json",

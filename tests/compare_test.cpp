@@ -7,9 +7,11 @@
 #include <fstream>
 #include <map>
 
+#include "raycurve/analysis.hpp"
 #include "raycurve/error.hpp"
 #include "raycurve/latency.hpp"
 #include "raycurve/report.hpp"
+#include "raycurve/sim/spec.hpp"
 #include "raycurve/statistics.hpp"
 #include "raycurve/suite.hpp"
 
@@ -666,7 +668,8 @@ TEST_CASE("Pooled runs pool their pointer chases where every run chased the same
   REQUIRE(t["runs"].size() == 3);
   CHECK(t["runs"][1]["lost_in_time"] == true);
   CHECK(t["runs"][2]["ratio"].get<double>() == Approx(1.1));
-  CHECK(m["flags"] == nlohmann::json({"memory_changed"}));
+  // The top-level flags, like a level's, marked with the run that raised them.
+  CHECK(m["flags"] == nlohmann::json({"b: memory_changed"}));
   // A level's flags: one every run raised once, the others marked with their run.
   CHECK(m["levels"][0]["flags"] == nlohmann::json({"every run: seen by all"}));
   CHECK(m["levels"][1]["flags"] ==
@@ -731,6 +734,100 @@ TEST_CASE("Pooled runs pool their pointer chases where every run chased the same
   unlike[1]["context"]["miss_costs"]["beyond"].erase("overlapped");
   CHECK(pool_reports(unlike, {"a", "b", "c"})["context"]["pooled"]["miss_costs"] ==
         "the first run's: b's are not alike (beyond differs in size or floor)");
+}
+
+TEST_CASE("Pooled runs pool their speed against error study where every run made the same one",
+          "[compare][pool]") {
+  // Three real studies: the engine's 8x8 rays, set sampling 1/1 and 1/4 of a 48K L1, two steps.
+  SpeedVsErrorOptions o;
+  o.width = o.height = 8;
+  o.sample_every = {1, 4};
+  o.steps = {0.5f, 1.0f};
+  o.filters = {Filter::trilinear};
+  o.levels = {sim::parse_level_spec("L1=48K:12:64")};
+  std::vector<nlohmann::json> runs;
+  for (int i = 0; i < 3; ++i) {
+    nlohmann::json r = run_report({run_result("hilbert", {1.0}, 100, 98, 102)}, "2026-01-01T00:00:00Z");
+    r["speed_vs_error"] = speed_vs_error(o);
+    r["coherence"] = nlohmann::json::array({{{"layout", "hilbert"}, {"mean_abs_offset_difference", 5.5}}});
+    runs.push_back(std::move(r));
+  }
+  // Set the seconds apart by hand, so that the median is known: run 1 the slowest, run 2 the fastest.
+  const double scale[] = {1.0, 3.0, 0.5};
+  for (int i = 0; i < 3; ++i)
+    for (const char* part : {"simulator", "renderer"})
+      for (auto& row : runs[i]["speed_vs_error"][part]["rows"])
+        row["seconds"] = 0.01 * scale[i] * (1 + row.value("sample_every", 0u) + row.value("step", 0.0));
+  runs[1]["speed_vs_error"]["simulator"]["rows"][1]["speedup"] = 9.0;
+  const nlohmann::json p = pool_reports(runs, {"a", "b", "c"});
+  CHECK(p["context"]["pooled"]["speed_vs_error"] == "pooled");
+  CHECK(p["context"]["pooled"]["coherence"] == "the same in every run");
+  CHECK(p["coherence"] == runs[0]["coherence"]);
+  for (const char* part : {"simulator", "renderer"}) {
+    const nlohmann::json& rows = p["speed_vs_error"][part]["rows"];
+    REQUIRE(rows.size() == 2);
+    for (size_t i = 0; i < rows.size(); ++i) {
+      const nlohmann::json& row = rows[i];
+      INFO(part << " row " << i << ": " << row.dump());
+      const double a = runs[0]["speed_vs_error"][part]["rows"][i]["seconds"],
+                   b = runs[1]["speed_vs_error"][part]["rows"][i]["seconds"],
+                   c = runs[2]["speed_vs_error"][part]["rows"][i]["seconds"];
+      CHECK(row["runs"] == nlohmann::json({a, b, c}));
+      CHECK(row["seconds"].get<double>() == Approx(a));  // the middle of the three
+      // What the runs measured the same stays as it was: the misses, errors and RMSE are deterministic.
+      for (const char* k : {"misses", "relative_error", "rmse", "samples", "accesses"})
+        CHECK(row.value(k, nlohmann::json()) ==
+              runs[0]["speed_vs_error"][part]["rows"][i].value(k, nlohmann::json()));
+    }
+  }
+  // A sampled row's speed-up: the median of each run's own, not the ratio of the pooled seconds.
+  const nlohmann::json& sampled = p["speed_vs_error"]["simulator"]["rows"][1];
+  const double s0 = runs[0]["speed_vs_error"]["simulator"]["rows"][1]["speedup"],
+               s2 = runs[2]["speed_vs_error"]["simulator"]["rows"][1]["speedup"];
+  CHECK(sampled["speedup_runs"] == nlohmann::json({s0, 9.0, s2}));
+  CHECK(sampled["speedup"].get<double>() == Approx(std::max(s0, s2)));
+  // The pooled report reads back.
+  CHECK_NOTHROW(read_report(write_temp("pooled-speed.json", p.dump())));
+
+  // Misses that differ in one run (set indices past the volume's alignment): the first run's kept, named.
+  std::vector<nlohmann::json> differ = runs;
+  differ[2]["speed_vs_error"]["simulator"]["rows"][1]["misses"]["L1"] = 1;
+  const nlohmann::json pd = pool_reports(differ, {"a", "b", "c"});
+  CHECK(pd["context"]["pooled"]["speed_vs_error"] ==
+        "pooled (the first run's misses, errors and RMSE kept; they differed between the runs at 1/4)");
+  CHECK(pd["speed_vs_error"]["simulator"]["rows"][1]["misses"] ==
+        runs[0]["speed_vs_error"]["simulator"]["rows"][1]["misses"]);
+
+  // Studies that are not the same experiments, or missing: the first run's kept unchanged, and why.
+  std::vector<nlohmann::json> unlike = runs;
+  unlike[1]["speed_vs_error"]["renderer"]["rows"][1]["step"] = 2.0;
+  nlohmann::json pu = pool_reports(unlike, {"a", "b", "c"});
+  CHECK(pu["speed_vs_error"] == runs[0]["speed_vs_error"]);
+  CHECK(pu["context"]["pooled"]["speed_vs_error"] ==
+        "the first run's: b's is not alike (renderer.rows[1].step differs)");
+  unlike = runs;
+  unlike[2]["speed_vs_error"]["simulator"]["rows"].erase(1);
+  CHECK(pool_reports(unlike, {"a", "b", "c"})["context"]["pooled"]["speed_vs_error"] ==
+        "the first run's: c's is not alike (simulator.rows: another number of rows)");
+  unlike = runs;
+  unlike[1]["speed_vs_error"]["simulator"]["scene"] = "brain";
+  CHECK(pool_reports(unlike, {"a", "b", "c"})["context"]["pooled"]["speed_vs_error"] ==
+        "the first run's: b's is not alike (simulator: another scene, camera or reference)");
+  unlike = runs;
+  unlike[2]["speed_vs_error"] = nullptr;
+  CHECK(pool_reports(unlike, {"a", "b", "c"})["context"]["pooled"]["speed_vs_error"] ==
+        "the first run's: c's is not alike (it has none)");
+  unlike = runs;
+  unlike[0]["speed_vs_error"] = nullptr;
+  pu = pool_reports(unlike, {"a", "b", "c"});
+  CHECK(pu["speed_vs_error"].is_null());
+  CHECK(pu["context"]["pooled"]["speed_vs_error"] == "none: the first run has none");
+  // A coherence study that differs in some run: the first run's, and which run's differs.
+  unlike = runs;
+  unlike[1]["coherence"][0]["mean_abs_offset_difference"] = 6.0;
+  pu = pool_reports(unlike, {"a", "b", "c"});
+  CHECK(pu["coherence"] == runs[0]["coherence"]);
+  CHECK(pu["context"]["pooled"]["coherence"] == "the first run's: b's differs");
 }
 
 TEST_CASE("Pool refuses what are not runs of the same experiments on one machine and build",

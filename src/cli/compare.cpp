@@ -5,10 +5,12 @@
 // spreads are those between the runs.
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <map>
 #include <optional>
 #include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "cli.hpp"
@@ -194,6 +196,19 @@ int run_merge(const MergeArgs& a) {
   return 0;
 }
 
+// (max - min) / median of a reading's `runs` (one value per run); none where there are no numbers or
+// their median is not positive.
+std::optional<double> spread_of_runs(const nlohmann::json* runs_of) {
+  if (!runs_of || !runs_of->is_array()) return std::nullopt;
+  std::vector<double> v;
+  for (const auto& x : *runs_of)
+    if (x.is_number()) v.push_back(x.get<double>());
+  if (v.empty()) return std::nullopt;
+  const double mid = median(v);
+  if (!(mid > 0)) return std::nullopt;
+  return (*std::max_element(v.begin(), v.end()) - *std::min_element(v.begin(), v.end())) / mid;
+}
+
 struct PoolArgs {
   std::string out;
   std::vector<std::string> inputs;
@@ -256,16 +271,8 @@ int run_pool(const PoolArgs& a) {
       // A chase past the last level appears at each volume size and as `beyond`: one reading, taken once.
       std::set<std::string> seen;
       const auto take = [&seen](const nlohmann::json* runs_of, std::vector<double>& into) {
-        if (!runs_of || !runs_of->is_array() || runs_of->empty() || !seen.insert(runs_of->dump()).second)
-          return;
-        std::vector<double> v;
-        for (const auto& x : *runs_of)
-          if (x.is_number()) v.push_back(x.get<double>());
-        if (v.empty()) return;
-        const double mid = median(v);
-        if (mid > 0)
-          into.push_back((*std::max_element(v.begin(), v.end()) - *std::min_element(v.begin(), v.end())) /
-                         mid);
+        if (!runs_of || !seen.insert(runs_of->dump()).second) return;
+        if (const auto s = spread_of_runs(runs_of)) into.push_back(*s);
       };
       const auto chase = [&](const nlohmann::json* c) {
         if (!c || !c->is_object()) return;
@@ -296,8 +303,43 @@ int run_pool(const PoolArgs& a) {
                       100 * *std::max_element(v->begin(), v->end()), v->size());
       if (paused) std::printf("  pause tests: lost in time in %zu of %zu, every run's\n", lost, paused);
       print_level_flags(m, "  ");
+      if (const nlohmann::json* flags = json_at(m, {"flags"}); flags && flags->is_array())
+        for (const auto& f : *flags)
+          if (f.is_string()) std::printf("  flagged: %s\n", f.get<std::string>().c_str());
     }
   }
+  // The speed against error study: its timings' spread between the runs, or why the first run's was kept.
+  if (const nlohmann::json* how = json_at(pooled["context"], {"pooled", "speed_vs_error"});
+      how && how->is_string()) {
+    if (how->get<std::string>().rfind("pooled", 0) != 0) {
+      std::printf("speed_vs_error: %s\n", how->get<std::string>().c_str());
+    } else {
+      std::printf("speed_vs_error, spread across the %zu runs: median, largest\n", runs.size());
+      // The seconds of each part's rows, and the speed-ups of the sampled rows (each run's against its own
+      // full simulation: paired, so steadier than the seconds).
+      const std::tuple<const char*, const char*, const char*> readings[] = {
+          {"simulator", "runs", "set sampling seconds"},
+          {"simulator", "speedup_runs", "set sampling speed-up"},
+          {"renderer", "runs", "renderer seconds"}};
+      for (const auto& [part, field, label] : readings) {
+        std::vector<double> v;
+        if (const nlohmann::json* rows = json_at(pooled["speed_vs_error"], {part, "rows"});
+            rows && rows->is_array())
+          for (const auto& row : *rows) {
+            const nlohmann::json* every = json_at(row, {"sample_every"});
+            if (std::strcmp(field, "speedup_runs") == 0 && every && *every == 1) continue;  // 1 by definition
+            if (const auto s = spread_of_runs(json_at(row, {field}))) v.push_back(*s);
+          }
+        if (!v.empty())
+          std::printf("  %-22s %7.1f%%    %7.1f%%  (%zu rows)\n", label, 100 * median(v),
+                      100 * *std::max_element(v.begin(), v.end()), v.size());
+      }
+      if (*how != "pooled") std::printf("  %s\n", how->get<std::string>().c_str() + std::strlen("pooled "));
+    }
+  }
+  if (const nlohmann::json* how = json_at(pooled["context"], {"pooled", "coherence"});
+      how && how->is_string())
+    std::printf("coherence study: %s\n", how->get<std::string>().c_str());
   const auto& differs = pooled["context"]["pooled"]["simulated_differs"];
   if (!differs.empty())
     std::printf(
@@ -352,7 +394,9 @@ void add_compare(CLI::App& app, Action& action) {
       "run's value), relative errors and the cost model recomputed, context.pooled naming the runs. The\n"
       "runs' pointer chases (context.miss_costs) are pooled the same way where every run chased the same\n"
       "sizes (each latency the median, runs: each run's), so that compare's MEMORY marks see their spread;\n"
-      "otherwise the first run's are kept and context.pooled.miss_costs says why. The\n"
+      "otherwise the first run's are kept and context.pooled.miss_costs says why. speed_vs_error is\n"
+      "pooled where every run made the same study (each row's seconds the median, runs: each run's; a\n"
+      "sampled row's speedup the median of each run's own); context.pooled.speed_vs_error says how. The\n"
       "summary gives each reading's spread within one run and across the runs. Pool each side, then\n"
       "raycurve compare A.json B.json judges changes against the runs' spread. Thesis sweeps (simulated,\n"
       "the same every run), partial runs, and runs of other experiments, builds or machines are refused.\n"
