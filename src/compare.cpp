@@ -592,9 +592,46 @@ bool is_chase(const nlohmann::json* c) {
   return c && c->is_object() && json_number(*c, {"ns_per_load"});
 }
 
+// The overlapped floors of every run pooled (`each`: each run's `overlapped`, all with a floor): by_chains
+// every chain count that some run chased, its ns_per_load the median of the runs that chased it and `runs`
+// each run's (null where a run stopped doubling before it); chains the count at which most runs found
+// their floor (the smaller of a tie), `chains_runs` each run's. The floor itself is pool_chase's.
+void pool_by_chains(const std::vector<const nlohmann::json*>& each, nlohmann::json& out) {
+  std::map<uint64_t, std::vector<nlohmann::json>> by_count;  // chain count -> each run's reading or null
+  std::vector<uint64_t> floor_at;
+  for (size_t i = 0; i < each.size(); ++i) {
+    const nlohmann::json *chains = json_at(*each[i], {"chains"}), *by = json_at(*each[i], {"by_chains"});
+    if (!chains || !is_count(*chains) || !by || !by->is_array()) return;  // not a floor to pool: as it was
+    floor_at.push_back(chains->get<uint64_t>());
+    for (const auto& e : *by) {
+      const nlohmann::json *n = json_at(e, {"chains"}), *ns = json_number(e, {"ns_per_load"});
+      if (!n || !is_count(*n) || !ns) return;
+      std::vector<nlohmann::json>& runs = by_count[n->get<uint64_t>()];
+      runs.resize(each.size());
+      runs[i] = *ns;
+    }
+  }
+  nlohmann::json by = nlohmann::json::array();
+  for (const auto& [count, runs] : by_count) {
+    std::vector<double> v;
+    for (const nlohmann::json& x : runs)
+      if (x.is_number()) v.push_back(x.get<double>());
+    by.push_back({{"chains", count}, {"ns_per_load", median(v)}, {"runs", runs}});
+  }
+  out["by_chains"] = by;
+  uint64_t mode = floor_at[0];
+  size_t most = 0;
+  for (const uint64_t c : std::set<uint64_t>(floor_at.begin(), floor_at.end())) {
+    const size_t n = size_t(std::count(floor_at.begin(), floor_at.end(), c));
+    if (n > most) most = n, mode = c;  // counts in increasing order: a tie keeps the smaller
+  }
+  out["chains"] = mode;
+  out["chains_runs"] = floor_at;
+}
+
 // One chase of every run pooled: ns_per_load the median of the runs', ns_min and ns_max the bounds over
-// them, `runs` each run's ns_per_load in run order; the overlapped floor's ns_per_load the same way (its
-// chains and by_chains the first run's). The first run's, unchanged, where some run lacks it.
+// them, `runs` each run's ns_per_load in run order; the overlapped floor's ns_per_load the same way, its
+// chains and by_chains by pool_by_chains. The first run's, unchanged, where some run lacks it.
 nlohmann::json pool_chase(const std::vector<const nlohmann::json*>& each) {
   nlohmann::json out = *each[0];
   if (!std::all_of(each.begin(), each.end(), is_chase)) return out;
@@ -618,6 +655,9 @@ nlohmann::json pool_chase(const std::vector<const nlohmann::json*>& each) {
   if (floors.size() == each.size()) {
     out["overlapped"]["ns_per_load"] = median(floors);
     out["overlapped"]["runs"] = floors;
+    std::vector<const nlohmann::json*> overlapped;
+    for (const nlohmann::json* c : each) overlapped.push_back(&c->at("overlapped"));
+    pool_by_chains(overlapped, out["overlapped"]);
   }
   return out;
 }

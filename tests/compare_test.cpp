@@ -631,7 +631,11 @@ TEST_CASE("Pooled runs pool their pointer chases where every run chased the same
     nlohmann::json m = miss_costs(l1[i], l2[i], 16.5, 17.4, b8[i], p8[i]);
     m["levels"][0]["ns_per_miss"] = l1[i];
     m["levels"][1]["ns_per_miss"] = l2_cost[i];
-    m["beyond"]["overlapped"] = {{"ns_per_load", floor8[i]}, {"chains", 32}};
+    // Each run's floor where doubling the chains stopped gaining: run 1 went on to 8 chains.
+    nlohmann::json by = {{{"chains", 2}, {"ns_per_load", 2.0 + i}},
+                         {{"chains", 4}, {"ns_per_load", 1.0 + 0.1 * i}}};
+    if (i == 1) by.push_back({{"chains", 8}, {"ns_per_load", 1.5}});
+    m["beyond"]["overlapped"] = {{"ns_per_load", floor8[i]}, {"chains", i == 1 ? 8 : 4}, {"by_chains", by}};
     m["last_level_by_data"][1]["chase"]["overlapped"] = m["beyond"]["overlapped"];
     m["last_level_by_data"][1]["paused"] = {{"bytes", 8 << 20},
                                             {"lost_in_time", i == 1},
@@ -659,7 +663,19 @@ TEST_CASE("Pooled runs pool their pointer chases where every run chased the same
   CHECK(m["beyond"]["runs"] == nlohmann::json({20.0, 130.0, 25.0}));
   CHECK(m["beyond"]["overlapped"]["ns_per_load"].get<double>() == Approx(1.2));
   CHECK(m["beyond"]["overlapped"]["runs"] == nlohmann::json({1.0, 1.5, 1.2}));
-  CHECK(m["beyond"]["overlapped"]["chains"] == 32);
+  // Its readings by chain count: each count's median over the runs that chased it, each run's (null where
+  // it stopped before); the floor's chains where most runs found it, with each run's.
+  CHECK(m["beyond"]["overlapped"]["chains"] == 4);
+  CHECK(m["beyond"]["overlapped"]["chains_runs"] == nlohmann::json({4, 8, 4}));
+  const nlohmann::json& by = m["beyond"]["overlapped"]["by_chains"];
+  REQUIRE(by.size() == 3);
+  CHECK(by[0]["chains"] == 2);
+  CHECK(by[0]["ns_per_load"].get<double>() == Approx(3.0));
+  CHECK(by[0]["runs"] == nlohmann::json({2.0, 3.0, 4.0}));
+  CHECK(by[1]["ns_per_load"].get<double>() == Approx(1.1));
+  CHECK(by[2]["chains"] == 8);
+  CHECK(by[2]["ns_per_load"].get<double>() == Approx(1.5));
+  CHECK(by[2]["runs"] == nlohmann::json({nullptr, 1.5, nullptr}));
   CHECK(m["last_level_by_data"][1]["before"]["ns_per_load"].get<double>() == Approx(30.0));
   CHECK(m["last_level_by_data"][0]["chase"]["runs"] == nlohmann::json({17.4, 17.4, 17.4}));
   // A pause test: the first run's verdict, with every run's ratio and whether it lost its lines.
