@@ -6,7 +6,11 @@
 #   <commit>                 the files a build reads are the commit's
 #   <commit>-dirty-<8 hex>   they are not; the hex digits are a hash of the differences (changed and
 #                            untracked files), so that two builds of different edits never look alike
-#   unknown                  SOURCE_DIR is not a git checkout, or git is missing
+#   <commit>-archive         SOURCE_DIR is not a git checkout but was unpacked from `git archive` (or a
+#                            forge's tarball of a commit), which writes the commit into
+#                            cmake/archive_commit.txt (export-subst, .gitattributes); edits made after
+#                            unpacking cannot be seen
+#   unknown                  neither: not a git checkout (or git is missing), and not an archive
 #
 # "The files a build reads": everything tracked or untracked-but-not-ignored except documentation
 # (*.md), reports/ (published reports, plotting and validation scripts), tests/, scripts/ and .ci/,
@@ -18,8 +22,19 @@ set(_pathspec -- . ":(exclude)*.md" ":(exclude)reports" ":(exclude)tests" ":(exc
 set(_commit "unknown")
 find_program(_git git)
 if(_git)
-  execute_process(COMMAND ${_git} -C ${SOURCE_DIR} rev-parse --short=12 HEAD
-                  OUTPUT_VARIABLE _head OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _rc ERROR_QUIET)
+  # SOURCE_DIR must be the top of its own checkout: an unpacked archive inside some other repository is
+  # not that repository's commit.
+  execute_process(COMMAND ${_git} -C ${SOURCE_DIR} rev-parse --show-toplevel
+                  OUTPUT_VARIABLE _top OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _rc ERROR_QUIET)
+  get_filename_component(_source_real "${SOURCE_DIR}" REALPATH)
+  if(_rc EQUAL 0)
+    get_filename_component(_top "${_top}" REALPATH)
+  endif()
+  set(_head "")
+  if(_rc EQUAL 0 AND _top STREQUAL _source_real)
+    execute_process(COMMAND ${_git} -C ${SOURCE_DIR} rev-parse --short=12 HEAD
+                    OUTPUT_VARIABLE _head OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _rc ERROR_QUIET)
+  endif()
   if(_rc EQUAL 0 AND _head)
     set(_commit "${_head}")
     # Tracked changes, staged or not, against HEAD (contents, not timestamps).
@@ -46,6 +61,19 @@ if(_git)
       string(SHA256 _h "${_state}")
       string(SUBSTRING "${_h}" 0 8 _h)
       set(_commit "${_commit}-dirty-${_h}")
+    endif()
+  endif()
+endif()
+
+# Not a checkout: an archive of a commit names it in cmake/archive_commit.txt ("$Format:%H$" in the
+# repository, replaced by the commit's 40 hex digits when git archive packs it).
+if(_commit STREQUAL "unknown" AND EXISTS "${SOURCE_DIR}/cmake/archive_commit.txt")
+  file(STRINGS "${SOURCE_DIR}/cmake/archive_commit.txt" _archived LIMIT_COUNT 1)
+  if(_archived MATCHES "^[0-9a-f]+$")
+    string(LENGTH "${_archived}" _n)
+    if(_n EQUAL 40)
+      string(SUBSTRING "${_archived}" 0 12 _archived)
+      set(_commit "${_archived}-archive")
     endif()
   endif()
 endif()

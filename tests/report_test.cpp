@@ -168,6 +168,8 @@ TEST_CASE("cmake/build_commit.cmake names the commit and hashes the compiled fil
   write_file(repo / "README.md", "# readme\n");
   write_file(repo / "tests" / "t.cpp", "// test\n");
   write_file(repo / ".gitignore", "build/\n");
+  write_file(repo / ".gitattributes", "cmake/archive_commit.txt export-subst\n");
+  write_file(repo / "cmake" / "archive_commit.txt", "$Format:%H$\n");
   shell(git + "init -q && " + git + "add -A && " + git +
         "-c user.name=t -c user.email=t@t -c commit.gpgsign=false commit -q -m first");
   const std::string head = shell(git + "rev-parse --short=12 HEAD");
@@ -223,6 +225,19 @@ TEST_CASE("cmake/build_commit.cmake names the commit and hashes the compiled fil
   CHECK(record(repo) == head2);
   fs::create_directories(tmp.path / "plain");
   CHECK(record(tmp.path / "plain") == "unknown");
+  // A copy of the tree that is not a checkout, with the archive file as the repository holds it: unknown.
+  fs::copy(repo, tmp.path / "copy", fs::copy_options::recursive);
+  fs::remove_all(tmp.path / "copy" / ".git");
+  CHECK(record(tmp.path / "copy") == "unknown");
+  // Unpacked from git archive, which writes the commit into cmake/archive_commit.txt: that commit, marked
+  // as an archive, also where the archive lies inside another checkout (not that checkout's commit).
+  for (const fs::path& where : {tmp.path / "unpacked", repo / "build" / "unpacked"}) {
+    fs::create_directories(where);
+    shell(git + "archive HEAD | tar -x -C '" + where.string() + "'");
+    REQUIRE(fs::exists(where / "src" / "a.cpp"));
+    INFO(where);
+    CHECK(record(where) == head2 + "-archive");
+  }
 }
 
 TEST_CASE("Default report paths are named by host and UTC time under reports/runs", "[report]") {
