@@ -281,13 +281,15 @@ void judge(PauseTest& t) {
       text, sizeof text,
       t.lost_in_time
           ? "lost_in_time: at %s a load took %.1f ns with no pause and %.1f ns after %.0f ns pauses "
-            "(%.2fx): this machine loses lines at a rate in time as well as by capacity (as a cache "
+            "(%.2fx; over %.2fx counts): this machine loses lines at a rate in time as well as by capacity "
+            "(as a cache "
             "shared with other tenants does), so one chain's latency at this size depends on how fast "
             "it laps its ring, and a slow reading is no proof that the data lives farther away"
           : "held: at %s a load took %.1f ns with no pause and %.1f ns after %.0f ns pauses "
-            "(%.2fx): where the lines live depends on the size, not on how long a chain takes to "
-            "come back to them",
-      sim::size_text(t.bytes).c_str(), first.ns_per_load, last.ns_per_load, last.pause_ns, t.ratio);
+            "(%.2fx; over %.2fx counts): where the lines live depends on the size, not on how long a "
+            "chain takes to come back to them",
+      sim::size_text(t.bytes).c_str(), first.ns_per_load, last.ns_per_load, last.pause_ns, t.ratio,
+      1 + kMemoryChange);
   t.verdict = text;
 }
 
@@ -333,10 +335,10 @@ void flag_level_costs(std::vector<LevelMissCost>& levels, const ChaseResult& bey
       char text[512];
       std::snprintf(text, sizeof text,
                     "not_held: the %s chase that %s should hold took %.1f ns a load, %.0f%% of the %.1f ns "
-                    "past the last level: %s did not hold it %s (a cache shared with other "
-                    "tenants, or smaller than reported), %s",
+                    "past the last level (%.0f%% or more counts): %s did not hold it %s (a cache shared "
+                    "with other tenants, or smaller than reported), %s",
                     sim::size_text(l.resident.bytes).c_str(), l.level.c_str(), own, 100 * own / past, past,
-                    l.level.c_str(), when.c_str(), priced.c_str());
+                    100 * kNotHeldFraction, l.level.c_str(), when.c_str(), priced.c_str());
       l.flags.push_back(text);
     }
   }
@@ -495,11 +497,17 @@ void mark_memory_drift(nlohmann::json& costs, const std::map<uint64_t, ChaseResu
     int n =
         std::snprintf(text, sizeof text,
                       "memory_changed: past the last level at %s one chain took %.1f ns a load before that "
-                      "volume's experiments and %.1f ns after the run's%s",
-                      sim::size_text(b.bytes).c_str(), b.ns_per_load, after, chain ? "" : " (held)");
+                      "volume's experiments and %.1f ns after the run's (%+.0f%%)%s",
+                      sim::size_text(b.bytes).c_str(), b.ns_per_load, after,
+                      100 * (after / b.ns_per_load - 1), chain ? "" : " (held)");
     if (b.overlapped_ns_per_load > 0 && floor_after > 0 && n > 0 && size_t(n) < sizeof text)
-      std::snprintf(text + n, sizeof text - size_t(n), "; the floor of independent chains %.2f and %.2f ns%s",
-                    b.overlapped_ns_per_load, floor_after, overlapped ? "" : " (held)");
+      n += std::snprintf(text + n, sizeof text - size_t(n),
+                         "; the floor of independent chains %.2f and %.2f ns (%+.0f%%)%s",
+                         b.overlapped_ns_per_load, floor_after,
+                         100 * (floor_after / b.overlapped_ns_per_load - 1), overlapped ? "" : " (held)");
+    if (n > 0 && size_t(n) < sizeof text)
+      std::snprintf(text + n, sizeof text - size_t(n), "; a change of more than %.0f%% counts",
+                    100 * kMemoryChange);
     costs["flags"].push_back(text);
   }
 }

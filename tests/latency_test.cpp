@@ -192,12 +192,12 @@ TEST_CASE("A pause test's verdict on known readings", "[latency]") {
   CHECK(lost.lost_in_time);
   CHECK(lost.ratio == Approx(85 / 16.5));
   CHECK_THAT(lost.verdict, Catch::StartsWith("lost_in_time: at 4M a load took 16.5 ns with no pause and "
-                                             "85.0 ns after 108 ns pauses (5.15x)"));
+                                             "85.0 ns after 108 ns pauses (5.15x; over 1.25x counts)"));
   // Judged by the longest pause: a middle reading that moved does not decide it.
   const PauseTest held = test({{0, 80}, {50, 120}, {200, 84}});
   CHECK_FALSE(held.lost_in_time);
-  CHECK_THAT(held.verdict,
-             Catch::StartsWith("held: at 4M a load took 80.0 ns") && Catch::Contains("(1.05x)"));
+  CHECK_THAT(held.verdict, Catch::StartsWith("held: at 4M a load took 80.0 ns") &&
+                               Catch::Contains("(1.05x; over 1.25x counts)"));
   // At the threshold, a quarter slower, still held; just past it, lost.
   CHECK_FALSE(test({{0, 40}, {100, 50}}).lost_in_time);
   CHECK(test({{0, 40}, {100, 50.5}}).lost_in_time);
@@ -332,7 +332,8 @@ TEST_CASE("A level whose own chase took about a memory access is flagged as not 
   CHECK(
       lost[2].flags[0] ==
       "not_held: the 5792K chase that L3 should hold took 111.0 ns a load, 62% of the 178.0 ns past the last "
-      "level: L3 did not hold it in this run (a cache shared with other tenants, or smaller than reported), "
+      "level (50% or more counts): L3 did not hold it in this run (a cache shared with other tenants, or "
+      "smaller than reported), "
       "so "
       "L2's miss is priced near a memory access and L3's near nothing");
   // At the fraction exactly, flagged; just under, not.
@@ -414,13 +415,16 @@ TEST_CASE("Memory drift is flagged when one chain or the floor moved between bef
   REQUIRE(flags.size() == 3);
   CHECK_THAT(flags[0].get<std::string>(),
              Catch::StartsWith("memory_changed: past the last level at 5376K one chain took 74.0 ns") &&
-                 Catch::Contains("18.8 ns after the run's;") &&
-                 Catch::Contains("the floor of independent chains 1.02 and 0.99 ns (held)"));
+                 Catch::Contains("18.8 ns after the run's (-75%);") &&
+                 Catch::Contains("the floor of independent chains 1.02 and 0.99 ns (-3%) (held)"));
   CHECK_THAT(flags[1].get<std::string>(),
-             Catch::Contains("at 8M one chain took 20.5 ns") && Catch::Contains("after the run's (held);") &&
-                 Catch::EndsWith("floor of independent chains 2.00 and 1.00 ns"));
-  CHECK_THAT(flags[2].get<std::string>(),
-             Catch::Contains("at 16M one chain took 40.0 ns") && !Catch::Contains("floor"));
+             Catch::Contains("at 8M one chain took 20.5 ns") &&
+                 Catch::Contains("after the run's (-2%) (held);") &&
+                 Catch::EndsWith("floor of independent chains 2.00 and 1.00 ns (-50%); a change of more than "
+                                 "25% counts"));
+  CHECK_THAT(flags[2].get<std::string>(), Catch::Contains("at 16M one chain took 40.0 ns") &&
+                                              !Catch::Contains("floor") &&
+                                              Catch::EndsWith("; a change of more than 25% counts"));
   // Each entry chased before gains that chase; one that was not (32M) is left as it was.
   for (size_t i = 0; i < 4; ++i)
     CHECK(costs["last_level_by_data"][i].at("before").at("bytes") ==
