@@ -282,9 +282,8 @@ void judge(PauseTest& t) {
       t.lost_in_time
           ? "lost_in_time: at %s a load took %.1f ns with no pause and %.1f ns after %.0f ns pauses "
             "(%.2fx; over %.2fx counts): this machine loses lines at a rate in time as well as by capacity "
-            "(as a cache "
-            "shared with other tenants does), so one chain's latency at this size depends on how fast "
-            "it laps its ring, and a slow reading is no proof that the data lives farther away"
+            "(as a cache shared with other tenants does), so one chain's latency at this size depends on "
+            "how fast it laps its ring, and a slow reading is no proof that the data lives farther away"
           : "held: at %s a load took %.1f ns with no pause and %.1f ns after %.0f ns pauses "
             "(%.2fx; over %.2fx counts): where the lines live depends on the size, not on how long a "
             "chain takes to come back to them",
@@ -493,13 +492,14 @@ void mark_memory_drift(nlohmann::json& costs, const std::map<uint64_t, ChaseResu
                                    : 0.0;
     const bool chain = moved(b.ns_per_load, after), overlapped = moved(b.overlapped_ns_per_load, floor_after);
     if (!chain && !overlapped) continue;
-    char text[384];
+    char text[384], change[32] = "";  // the chain's change, where both readings are latencies
+    if (b.ns_per_load > 0 && after > 0)
+      std::snprintf(change, sizeof change, " (%+.0f%%)", 100 * (after / b.ns_per_load - 1));
     int n =
         std::snprintf(text, sizeof text,
                       "memory_changed: past the last level at %s one chain took %.1f ns a load before that "
-                      "volume's experiments and %.1f ns after the run's (%+.0f%%)%s",
-                      sim::size_text(b.bytes).c_str(), b.ns_per_load, after,
-                      100 * (after / b.ns_per_load - 1), chain ? "" : " (held)");
+                      "volume's experiments and %.1f ns after the run's%s%s",
+                      sim::size_text(b.bytes).c_str(), b.ns_per_load, after, change, chain ? "" : " (held)");
     if (b.overlapped_ns_per_load > 0 && floor_after > 0 && n > 0 && size_t(n) < sizeof text)
       n += std::snprintf(text + n, sizeof text - size_t(n),
                          "; the floor of independent chains %.2f and %.2f ns (%+.0f%%)%s",

@@ -169,13 +169,16 @@ void print_coherence_tables(const std::vector<CoherenceRow>& rows, const Coheren
   }
 }
 
+void print_flags(const nlohmann::json* flags, const char* indent, const char* suffix) {
+  if (!flags || !flags->is_array()) return;
+  for (const auto& f : *flags)
+    if (f.is_string()) std::printf("%sflagged: %s%s\n", indent, f.get<std::string>().c_str(), suffix);
+}
+
 void print_level_flags(const nlohmann::json& miss_costs, const char* indent) {
   const nlohmann::json* levels = json_at(miss_costs, {"levels"});
   if (!levels || !levels->is_array()) return;
-  for (const auto& l : *levels)
-    if (const nlohmann::json* flags = json_at(l, {"flags"}); flags && flags->is_array())
-      for (const auto& f : *flags)
-        if (f.is_string()) std::printf("%sflagged: %s\n", indent, f.get<std::string>().c_str());
+  for (const auto& l : *levels) print_flags(json_at(l, {"flags"}), indent);
 }
 
 }  // namespace raycurve::cli

@@ -48,8 +48,11 @@ std::vector<LayoutKind> parse_layouts(const std::string& text, const std::string
 // "4M,8M,64M": sizes as a cache spec writes them (K, M, G suffixes), each from 1 up.
 std::vector<uint64_t> parse_size_list(const std::string& text, const std::string& option);
 
-// Every flag of each level of a report's context.miss_costs (not_positive, not_held), a line each as
-// "<indent>flagged: ...": run's summary and pool's print them alike.
+// Each string of a list of flags (none where `flags` is null or not a list), a line each as
+// "<indent>flagged: <flag><suffix>".
+void print_flags(const nlohmann::json* flags, const char* indent = "", const char* suffix = "");
+// Every flag of each level of a report's context.miss_costs (not_positive, not_held), by print_flags:
+// run's summary and pool's print them alike.
 void print_level_flags(const nlohmann::json& miss_costs, const char* indent = "");
 
 // Progress on stderr when it is a terminal, silent otherwise: "label: i/n, elapsed, estimate".

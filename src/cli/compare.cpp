@@ -303,9 +303,7 @@ int run_pool(const PoolArgs& a) {
                       100 * *std::max_element(v->begin(), v->end()), v->size());
       if (paused) std::printf("  pause tests: lost in time in %zu of %zu, every run's\n", lost, paused);
       print_level_flags(m, "  ");
-      if (const nlohmann::json* flags = json_at(m, {"flags"}); flags && flags->is_array())
-        for (const auto& f : *flags)
-          if (f.is_string()) std::printf("  flagged: %s\n", f.get<std::string>().c_str());
+      print_flags(json_at(m, {"flags"}), "  ");
     }
   }
   // The speed against error study: its timings' spread between the runs, or why the first run's was kept.

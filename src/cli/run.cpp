@@ -523,11 +523,8 @@ int run_run(const RunArgs& a) {
   print_summary(outcome.results);
   print_passes(outcome.context_additions.value("suite", nlohmann::json::object()));
   print_volume_memory(outcome.results);
-  if (const nlohmann::json* flags = json_at(outcome.context_additions, {"miss_costs", "flags"}))
-    for (const auto& f : *flags)
-      if (f.is_string())
-        std::printf("flagged: %s; that volume's times may have moved with it\n",
-                    f.get<std::string>().c_str());
+  print_flags(json_at(outcome.context_additions, {"miss_costs", "flags"}), "",
+              "; that volume's times may have moved with it");
   if (const nlohmann::json* costs = json_at(outcome.context_additions, {"miss_costs"})) {
     print_level_flags(*costs);
     print_pause_tests(*costs);
