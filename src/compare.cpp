@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -271,7 +272,131 @@ std::vector<ContextDifference> context_differences(const nlohmann::json& a, cons
   return out;
 }
 
+// The name of a speed_vs_error row within its part, by what the study varies there: "1/16" (the
+// simulator's fraction of sets), "trilinear step 0.5" (the renderer's filter and step); "" where those
+// fields are missing or of another type.
+std::string study_row_key(bool simulator, const nlohmann::json& row) {
+  if (!row.is_object()) return "";
+  if (simulator) {
+    const nlohmann::json* every = json_number(row, {"sample_every"});
+    return every && every->is_number_unsigned() ? "1/" + std::to_string(every->get<uint64_t>()) : "";
+  }
+  const nlohmann::json *filter = json_at(row, {"filter"}), *step = json_number(row, {"step"});
+  if (!filter || !filter->is_string() || !step) return "";
+  std::ostringstream k;
+  k << filter->get<std::string>() << " step " << step->get<double>();
+  return k.str();
+}
+
+// The largest relative error of a simulator row's levels; 0 where it has none.
+double largest_error(const nlohmann::json& row) {
+  double e = 0;
+  if (const nlohmann::json* errors = json_at(row, {"relative_error"}); errors && errors->is_object())
+    for (const auto& [level, v] : errors->items())
+      if (v.is_number()) e = std::max(e, v.get<double>());
+  return e;
+}
+
+// The two reports' speed against error studies, row by row (StudyRow), each part compared where both
+// made it with the same scene, layout, filter, camera, image and reference.
+StudyComparison compare_studies(const nlohmann::json& a, const nlohmann::json& b, double threshold) {
+  StudyComparison out;
+  const nlohmann::json *sa = json_at(a, {"speed_vs_error"}), *sb = json_at(b, {"speed_vs_error"});
+  for (const char* part : {"simulator", "renderer"}) {
+    const bool simulator = std::string(part) == "simulator";
+    std::string& why = simulator ? out.simulator : out.renderer;
+    const nlohmann::json *pa = sa && sa->is_object() ? json_at(*sa, {part}) : nullptr,
+                         *pb = sb && sb->is_object() ? json_at(*sb, {part}) : nullptr;
+    const bool has_a = pa && pa->is_object(), has_b = pb && pb->is_object();
+    if (!has_a || !has_b) {
+      why = !has_a && !has_b ? "neither report has it" : !has_a ? "A has none" : "B has none";
+      continue;
+    }
+    const nlohmann::json *ra = json_at(*pa, {"rows"}), *rb = json_at(*pb, {"rows"});
+    if (!ra || !rb || !ra->is_array() || !rb->is_array()) {
+      why = std::string(!ra || !ra->is_array() ? "A" : "B") + "'s rows are not a list";
+      continue;
+    }
+    nlohmann::json setting_a = *pa, setting_b = *pb;
+    setting_a.erase("rows");
+    setting_b.erase("rows");
+    if (setting_a != setting_b) {
+      why = "another scene, layout, filter, camera, image or reference (A " + setting_a.dump() + ", B " +
+            setting_b.dump() + ")";
+      continue;
+    }
+    std::map<std::string, const nlohmann::json*> in_b;
+    for (const auto& row : *rb)
+      if (const std::string k = study_row_key(simulator, row); !k.empty()) in_b.emplace(k, &row);
+    std::set<std::string> matched;
+    for (const auto& x : *ra) {
+      const std::string key = study_row_key(simulator, x);
+      if (key.empty()) continue;
+      const auto it = in_b.find(key);
+      if (it == in_b.end()) {
+        out.only_a.push_back(std::string(part) + " " + key);
+        continue;
+      }
+      matched.insert(key);
+      const nlohmann::json& y = *it->second;
+      // The full simulation is timed; a sampled row is read as its speed-up over it, paired in its run.
+      const bool speedup = simulator && key != "1/1";
+      const char* reading = speedup ? "speedup" : "seconds";
+      const nlohmann::json *va = json_number(x, {reading}), *vb = json_number(y, {reading});
+      if (!va || !vb) continue;
+      StudyRow row;
+      row.part = part;
+      row.key = key;
+      row.reading = reading;
+      row.a = va->get<double>();
+      row.b = vb->get<double>();
+      row.ratio = row.a > 0 ? row.b / row.a : 1.0;
+      const char* runs = speedup ? "speedup_runs" : "runs";
+      const auto spread_a = spread_of_runs(json_at(x, {runs})), spread_b = spread_of_runs(json_at(y, {runs}));
+      if (spread_a && spread_b) row.noise = std::max(*spread_a, *spread_b);
+      row.moved = row.a > 0 && std::abs(row.ratio - 1) > std::max(row.noise.value_or(0.0), threshold);
+      if (simulator) {
+        row.error_a = largest_error(x);
+        row.error_b = largest_error(y);
+        // Over the levels both simulated, by name; other levels are another hierarchy, said apart.
+        const nlohmann::json *ea = json_at(x, {"relative_error"}), *eb = json_at(y, {"relative_error"});
+        if (ea && eb && ea->is_object() && eb->is_object()) {
+          std::set<std::string> la, lb;
+          for (const auto& [level, v] : ea->items()) {
+            la.insert(level);
+            if (eb->contains(level) && (*eb)[level] != v) row.error_differs = true;
+          }
+          for (const auto& [level, v] : eb->items()) lb.insert(level);
+          row.same_levels = la == lb;
+        }
+      } else {
+        const nlohmann::json *ea = json_number(x, {"rmse"}), *eb = json_number(y, {"rmse"});
+        row.error_a = ea ? ea->get<double>() : 0;
+        row.error_b = eb ? eb->get<double>() : 0;
+        row.error_differs = row.error_a != row.error_b;
+      }
+      const char* work = simulator ? "accesses" : "samples";
+      row.same_work = x.value(work, nlohmann::json()) == y.value(work, nlohmann::json());
+      out.rows.push_back(row);
+    }
+    for (const auto& [key, row] : in_b)
+      if (!matched.count(key)) out.only_b.push_back(std::string(part) + " " + key);
+  }
+  return out;
+}
+
 }  // namespace
+
+std::optional<double> spread_of_runs(const nlohmann::json* runs) {
+  if (!runs || !runs->is_array()) return std::nullopt;
+  std::vector<double> v;
+  for (const auto& x : *runs)
+    if (x.is_number()) v.push_back(x.get<double>());
+  if (v.empty()) return std::nullopt;
+  const double mid = median(v);
+  if (!(mid > 0)) return std::nullopt;
+  return (*std::max_element(v.begin(), v.end()) - *std::min_element(v.begin(), v.end())) / mid;
+}
 
 Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, const CompareOptions& o) {
   std::map<std::string, const nlohmann::json*> in_b;
@@ -363,6 +488,7 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
   for (const auto& [key, r] : in_b)
     if (!matched.count(key)) c.only_b.push_back(key);
   c.context = context_differences(a, b);
+  c.study = compare_studies(a, b, o.threshold);
   return c;
 }
 
@@ -409,9 +535,36 @@ nlohmann::json to_json(const Comparison& c) {
   nlohmann::json context = nlohmann::json::array();
   for (const ContextDifference& d : c.context)
     context.push_back({{"field", d.field}, {"a", d.a}, {"b", d.b}});
-  return {{"rows", rows},       {"only_a", c.only_a},
-          {"only_b", c.only_b}, {"context_differences", context},
-          {"memory", memory},   {"memory_differs", c.memory_differs()},
+  nlohmann::json study_rows = nlohmann::json::array();
+  for (const StudyRow& r : c.study.rows)
+    study_rows.push_back({{"part", r.part},
+                          {"row", r.key},
+                          {"reading", r.reading},
+                          {"a", r.a},
+                          {"b", r.b},
+                          {"ratio", r.ratio},
+                          {"noise", r.noise ? nlohmann::json(*r.noise) : nlohmann::json()},
+                          {"moved", r.moved},
+                          {"error_a", r.error_a},
+                          {"error_b", r.error_b},
+                          {"error_differs", r.error_differs},
+                          {"same_work", r.same_work},
+                          {"same_levels", r.same_levels}});
+  const auto compared = [](const std::string& why) -> nlohmann::json {
+    return why.empty() ? nlohmann::json("compared") : nlohmann::json("not compared: " + why);
+  };
+  const nlohmann::json study = {{"simulator", compared(c.study.simulator)},
+                                {"renderer", compared(c.study.renderer)},
+                                {"rows", study_rows},
+                                {"only_a", c.study.only_a},
+                                {"only_b", c.study.only_b}};
+  return {{"rows", rows},
+          {"only_a", c.only_a},
+          {"only_b", c.only_b},
+          {"context_differences", context},
+          {"memory", memory},
+          {"memory_differs", c.memory_differs()},
+          {"speed_vs_error", study},
           {"worse", c.worse()}};
 }
 

@@ -658,6 +658,30 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
   auto r = run("compare " + a.string() + " " + a.string());
   CHECK(r.status == 0);
   CHECK(r.out.find("8 matched: 0 slower") != std::string::npos);
+  // The run's speed against error study, row by row: the same report moves nothing; one whose renderer
+  // rows took twice as long says so there, and its status stays 0 (the study is shown, not counted).
+  CHECK_THAT(r.out, Catch::Contains("speed against error (each run's speed_vs_error study") &&
+                        Catch::Contains("simulator 1/1 ms") && Catch::Contains("speed-up") &&
+                        Catch::Contains("rows moved beyond the noise and threshold; 0 with another error") &&
+                        Catch::Contains("  0 of "));
+  {
+    const fs::path s = scratch() / "cmp-study.json";
+    auto slow = nlohmann::json::parse(slurp(a));
+    for (auto& row : slow["speed_vs_error"]["renderer"]["rows"])
+      row["seconds"] = 2 * row["seconds"].get<double>();
+    std::ofstream(s) << slow.dump();
+    const auto st = run("compare " + a.string() + " " + s.string());
+    CHECK(st.status == 0);
+    CHECK_THAT(st.out, Catch::Contains("  renderer ") && Catch::Contains("  2.000       -") &&
+                           Catch::Contains(" SLOWER\n") && Catch::Contains("8 matched: 0 slower"));
+    const auto sj = nlohmann::json::parse(run("compare --json " + a.string() + " " + s.string()).out);
+    CHECK(sj.at("speed_vs_error").at("renderer") == "compared");
+    size_t moved = 0;
+    for (const auto& row : sj["speed_vs_error"]["rows"])
+      moved += row["part"] == "renderer" && row["moved"] == true && row["ratio"].get<double>() == Approx(2.0);
+    CHECK(moved > 0);
+    CHECK(moved == sj["speed_vs_error"]["rows"].size() - 4);  // every renderer row; the four simulator's not
+  }
   // B: every experiment twice as slow and with more L1 misses.
   auto j = nlohmann::json::parse(slurp(a));
   for (auto& e : j["results"]) {

@@ -846,6 +846,147 @@ TEST_CASE("Pooled runs pool their speed against error study where every run made
   CHECK(pu["context"]["pooled"]["coherence"] == "the first run's: b's differs");
 }
 
+TEST_CASE("Compare sets the two reports' speed against error studies side by side row by row", "[compare]") {
+  // A real study (the engine's 8x8 rays, set sampling 1/1, 1/4 and 1/16 of a 48K L1 and a 1M L2, two
+  // steps of two filters), given to two reports with seconds and speed-ups set by hand.
+  SpeedVsErrorOptions o;
+  o.width = o.height = 8;
+  o.sample_every = {1, 4, 16};
+  o.steps = {0.5f, 1.0f};
+  o.filters = {Filter::nearest, Filter::trilinear};
+  o.levels = {sim::parse_level_spec("L1=48K:12:64"), sim::parse_level_spec("L2=1M:8:64")};
+  nlohmann::json a = run_report({run_result("hilbert", {1.0}, 100, 98, 102)}, "2026-01-01T00:00:00Z");
+  a["speed_vs_error"] = speed_vs_error(o);
+  for (auto& row : a["speed_vs_error"]["simulator"]["rows"])
+    row["speedup"] = row["sample_every"].get<double>();
+  for (auto& row : a["speed_vs_error"]["renderer"]["rows"]) row["seconds"] = 0.01;
+  a["speed_vs_error"]["simulator"]["rows"][0]["seconds"] = 0.02;
+  // B: the full simulation 1.5x slower, the 1/4 speed-up 1.02x (within the threshold), the 1/16 one 0.5x,
+  // the first renderer row 3x slower, the last faster, one RMSE different.
+  nlohmann::json b = a;
+  auto& sim_b = b["speed_vs_error"]["simulator"]["rows"];
+  auto& ren_b = b["speed_vs_error"]["renderer"]["rows"];
+  sim_b[0]["seconds"] = 0.03;
+  sim_b[1]["speedup"] = 4.08;
+  sim_b[2]["speedup"] = 8.0;
+  ren_b[0]["seconds"] = 0.03;
+  ren_b[3]["seconds"] = 0.005;
+  ren_b[2]["rmse"] = ren_b[2]["rmse"].get<double>() + 0.5;
+  const Comparison c = compare_reports(a, b);
+  CHECK(c.study.simulator.empty());
+  CHECK(c.study.renderer.empty());
+  CHECK(c.study.only_a.empty());
+  CHECK(c.study.only_b.empty());
+  REQUIRE(c.study.rows.size() == 7);
+  const auto row = [&](const std::string& key) {
+    const auto it = std::find_if(c.study.rows.begin(), c.study.rows.end(),
+                                 [&](const StudyRow& r) { return r.part + " " + r.key == key; });
+    REQUIRE(it != c.study.rows.end());
+    return *it;
+  };
+  const StudyRow full = row("simulator 1/1");
+  CHECK(full.reading == "seconds");
+  CHECK(full.ratio == Approx(1.5));
+  CHECK(full.moved);
+  CHECK_FALSE(full.noise);  // one run each: no spread between runs
+  CHECK(full.error_a == 0);
+  const StudyRow quarter = row("simulator 1/4");
+  CHECK(quarter.reading == "speedup");
+  CHECK(quarter.a == 4.0);
+  CHECK(quarter.ratio == Approx(1.02));
+  CHECK_FALSE(quarter.moved);
+  const StudyRow sixteenth = row("simulator 1/16");
+  CHECK(sixteenth.ratio == Approx(0.5));
+  CHECK(sixteenth.moved);
+  // The largest relative error of the two levels, the same in both (the same trace and hierarchy).
+  const double l1 = a["speed_vs_error"]["simulator"]["rows"][2]["relative_error"]["L1"],
+               l2 = a["speed_vs_error"]["simulator"]["rows"][2]["relative_error"]["L2"];
+  CHECK(sixteenth.error_a == std::max(l1, l2));
+  CHECK(sixteenth.error_b == sixteenth.error_a);
+  CHECK_FALSE(sixteenth.error_differs);
+  CHECK(sixteenth.same_levels);
+  CHECK(sixteenth.same_work);
+  CHECK(row("renderer nearest step 0.5").ratio == Approx(3.0));
+  CHECK(row("renderer nearest step 0.5").moved);
+  CHECK_FALSE(row("renderer nearest step 1").moved);
+  CHECK(row("renderer trilinear step 0.5").error_differs);
+  CHECK(row("renderer trilinear step 0.5").error_b ==
+        Approx(row("renderer trilinear step 0.5").error_a + 0.5));
+  CHECK_FALSE(row("renderer trilinear step 0.5").moved);
+  CHECK(row("renderer trilinear step 1").ratio == Approx(0.5));
+  CHECK(row("renderer trilinear step 1").moved);
+  // Shown, not counted: the experiments themselves are the same.
+  CHECK_FALSE(c.worse());
+  const nlohmann::json j = to_json(c);
+  CHECK(j["speed_vs_error"]["simulator"] == "compared");
+  CHECK(j["speed_vs_error"]["rows"].size() == 7);
+  CHECK(j["speed_vs_error"]["rows"][0]["noise"].is_null());
+  CHECK(j["speed_vs_error"]["rows"][0]["reading"] == "seconds");
+  CHECK(j["worse"] == false);
+
+  // Pooled on both sides: each row judged against the larger spread of the two reports' runs.
+  nlohmann::json pa = a, pb = b;
+  pa["speed_vs_error"]["simulator"]["rows"][0]["runs"] = {0.018, 0.02, 0.022};  // 20%
+  pb["speed_vs_error"]["simulator"]["rows"][0]["runs"] = {0.015, 0.03, 0.045};  // 100%: 1.5x within it
+  pa["speed_vs_error"]["simulator"]["rows"][2]["speedup_runs"] = {15.0, 16.0, 17.0};
+  pb["speed_vs_error"]["simulator"]["rows"][2]["speedup_runs"] = {7.0, 8.0, 9.0};  // 25%: 0.5x beyond
+  const Comparison p = compare_reports(pa, pb);
+  const auto pooled_row = [&](const std::string& key) {
+    return *std::find_if(p.study.rows.begin(), p.study.rows.end(),
+                         [&](const StudyRow& r) { return r.key == key; });
+  };
+  REQUIRE(pooled_row("1/1").noise);
+  CHECK(*pooled_row("1/1").noise == Approx(1.0));
+  CHECK_FALSE(pooled_row("1/1").moved);
+  REQUIRE(pooled_row("1/16").noise);
+  CHECK(*pooled_row("1/16").noise == Approx(0.25));
+  CHECK(pooled_row("1/16").moved);
+  CHECK_FALSE(pooled_row("1/4").noise);  // neither pooled that row
+  // A's runs alone are not a spread of both: the row stays judged against the threshold.
+  nlohmann::json half = b;
+  CHECK_FALSE(compare_reports(pa, half).study.rows[0].noise);
+
+  // Another hierarchy in B (an L3 too, the L2's errors other): the levels both have are compared.
+  nlohmann::json h = b;
+  for (auto& r : h["speed_vs_error"]["simulator"]["rows"]) r["relative_error"]["L3"] = 0.0;
+  h["speed_vs_error"]["simulator"]["rows"][2]["relative_error"]["L2"] = 0.9;
+  const Comparison ch = compare_reports(a, h);
+  CHECK_FALSE(ch.study.rows[0].same_levels);
+  CHECK_FALSE(ch.study.rows[0].error_differs);
+  CHECK(ch.study.rows[2].error_differs);
+  CHECK(ch.study.rows[2].error_b == 0.9);
+  // Another trace (more accesses), rows one report made alone, another scene, none at all.
+  nlohmann::json w = b;
+  w["speed_vs_error"]["simulator"]["rows"][1]["accesses"] = 1;
+  w["speed_vs_error"]["simulator"]["rows"].erase(2);
+  w["speed_vs_error"]["renderer"]["rows"][0]["step"] = 4.0;
+  const Comparison cw = compare_reports(a, w);
+  CHECK_FALSE(cw.study.rows[1].same_work);
+  CHECK(cw.study.only_a == std::vector<std::string>{"simulator 1/16", "renderer nearest step 0.5"});
+  CHECK(cw.study.only_b == std::vector<std::string>{"renderer nearest step 4"});
+  nlohmann::json other = b;
+  other["speed_vs_error"]["renderer"]["scene"] = "brain";
+  const Comparison co = compare_reports(a, other);
+  CHECK(co.study.simulator.empty());
+  CHECK_THAT(co.study.renderer,
+             Catch::StartsWith("another scene, layout, filter, camera, image or reference"));
+  CHECK(co.study.rows.size() == 3);
+  nlohmann::json none = b;
+  none.erase("speed_vs_error");
+  CHECK(compare_reports(a, none).study.simulator == "B has none");
+  CHECK(compare_reports(none, a).study.renderer == "A has none");
+  CHECK(compare_reports(none, none).study.simulator == "neither report has it");
+  CHECK(to_json(compare_reports(none, a))["speed_vs_error"]["renderer"] == "not compared: A has none");
+  // Fields of other types (a report edited by hand): those rows are left out, nothing throws.
+  nlohmann::json bad = b;
+  bad["speed_vs_error"]["simulator"]["rows"][0]["seconds"] = "fast";
+  bad["speed_vs_error"]["simulator"]["rows"][1]["sample_every"] = -4;
+  bad["speed_vs_error"]["renderer"]["rows"] = 7;
+  const Comparison cb = compare_reports(a, bad);
+  CHECK(cb.study.rows.size() == 1);
+  CHECK(cb.study.renderer == "B's rows are not a list");
+}
+
 TEST_CASE("Pool refuses what are not runs of the same experiments on one machine and build",
           "[compare][pool]") {
   const auto one = [](const char* date) {

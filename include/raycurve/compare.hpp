@@ -15,7 +15,8 @@
 //   others) may move the times with it: each row says whether its volume's chase differed, so a slower row is
 //   not read as a slower layout (the dependent chase alone can mislead: on that VM it once moved 6.6x at 8 MB
 //   with the floor the same and the renderer's times no further apart than on the volumes whose chases
-//   held).
+//   held). And the two runs' speed against error studies, row by row (StudyRow): shown, not counted as
+//   worse, since one run's study times each row as a median of 3 in milliseconds, with no spread.
 // merge: the reports of the shards of one run (--shard I/N) joined into one: results (and thesis rows)
 //   concatenated in experiment order, claims and the cost model recomputed, partial when any shard was or
 //   one is missing. Shards from different schemas, sweeps or shard counts are refused.
@@ -29,6 +30,7 @@
 //   simulated hierarchies, of different experiments, thesis sweeps and partial runs are refused.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -49,6 +51,10 @@ std::string experiment_key(const nlohmann::json& result);
 // max); 0 where the middle is not positive, the bounds the middle where absent. compare's noise.
 double spread(const nlohmann::json& reading, const char* middle = "median_s", const char* min = "min_s",
               const char* max = "max_s");
+
+// (max - min) / median of a pooled reading's `runs` (one number per run); none where it is not a list,
+// holds no numbers, or their median is not positive.
+std::optional<double> spread_of_runs(const nlohmann::json* runs);
 
 struct CompareOptions {
   double threshold = 0.05;  // relative change that counts, on top of the noise
@@ -103,12 +109,41 @@ struct ContextDifference {
   std::string a, b;   // the values as text; "-" where a report lacks the field
 };
 
+// A row of the speed against error study (analysis.hpp) that both reports made, matched by what it
+// varies: a simulator row by its fraction of sets (the full simulation's seconds, a sampled row's
+// speed-up over it), a renderer row by filter and step (its seconds). B over A, judged as the times
+// are, against the larger spread of the two reports' runs where both pooled several (`runs`,
+// `speedup_runs`) and the threshold; one run's study has no spread (its seconds are a median of 3 in
+// one process), and then the threshold alone judges. Each side's error beside it: the largest relative
+// error of the sampled misses over the levels, or the image's RMSE against the reference.
+struct StudyRow {
+  std::string part;     // "simulator" or "renderer"
+  std::string key;      // "1/16", "trilinear step 0.5"
+  std::string reading;  // "seconds" or "speedup"
+  double a = 0, b = 0, ratio = 1;
+  std::optional<double> noise;  // none unless both reports pooled their runs
+  bool moved = false;           // |ratio - 1| beyond both the noise and the threshold
+  double error_a = 0, error_b = 0;
+  // Deterministic for one trace and hierarchy, so any difference is a change: the simulator's over the
+  // levels both reports simulated (by name), the renderer's RMSE.
+  bool error_differs = false;
+  bool same_work = true;    // the same accesses (simulator) or samples (renderer) in both
+  bool same_levels = true;  // the simulator's errors are of the same levels in both
+};
+struct StudyComparison {
+  // Per part, "" where its rows were compared, otherwise why not ("A has none", "another scene, ...").
+  std::string simulator, renderer;
+  std::vector<StudyRow> rows;
+  std::vector<std::string> only_a, only_b;  // rows one report made and the other did not ("renderer ...")
+};
+
 struct Comparison {
   std::vector<ComparisonRow> rows;
   std::vector<std::string> only_a, only_b;  // unmatched experiments
   std::vector<ContextDifference> context;   // machine, build and protocol fields that differ
   std::vector<MemoryReading> memory;        // every chase size both took, smallest first
-  bool worse() const;                       // anything slower or with more misses
+  StudyComparison study;                    // speed_vs_error: shown, not counted in worse()
+  bool worse() const;                       // any experiment slower or with more misses
   bool memory_differs() const;              // any chase size differs
 };
 

@@ -43,6 +43,50 @@ double parse_fraction(const std::string& text, const std::string& option) {
   return v;
 }
 
+// The two reports' speed against error studies, row by row: what each part's timing became and the
+// error beside it (README, "raycurve compare").
+void print_study(const StudyComparison& s) {
+  if (s.simulator == "neither report has it" && s.renderer == s.simulator) return;
+  const bool spread = std::all_of(s.rows.begin(), s.rows.end(), [](const StudyRow& r) { return r.noise; });
+  std::printf(
+      "\nspeed against error (each run's speed_vs_error study; shown, not counted in the exit status)%s:\n",
+      spread ? ""
+             : ",\n  where a report is one run's, its row has no spread (noise -) and the threshold alone "
+               "judges it");
+  for (const auto& [part, why] : {std::pair{"simulator", &s.simulator}, std::pair{"renderer", &s.renderer}})
+    if (!why->empty()) std::printf("  %s: not compared: %s\n", part, why->c_str());
+  if (!s.rows.empty())
+    std::printf("  %-32s %10s %10s %8s %7s  %10s %10s\n", "row", "A", "B", "B/A", "noise", "error A",
+                "error B");
+  size_t moved = 0, errors = 0;
+  for (const StudyRow& r : s.rows) {
+    const bool speedup = r.reading == "speedup";
+    const std::string label = r.part + " " + r.key + (speedup ? " speed-up" : " ms");
+    char noise[16] = "-";
+    if (r.noise) std::snprintf(noise, sizeof noise, "%.1f%%", 100 * *r.noise);
+    const double scale = speedup ? 1.0 : 1e3;
+    const char* verdict = !r.moved      ? ""
+                          : speedup     ? (r.ratio > 1 ? " more speed-up" : " LESS SPEED-UP")
+                          : r.ratio > 1 ? " SLOWER"
+                                        : " faster";
+    std::printf("  %-32s %10.3f %10.3f %8.3f %7s  %10.3g %10.3g%s%s%s%s\n", label.c_str(), scale * r.a,
+                scale * r.b, r.ratio, noise, r.error_a, r.error_b, verdict,
+                r.error_differs ? " ERROR DIFFERS" : "", r.same_levels ? "" : " (other levels)",
+                r.same_work             ? ""
+                : r.part == "simulator" ? " (other accesses)"
+                                        : " (other samples)");
+    moved += r.moved, errors += r.error_differs;
+  }
+  for (const std::string& k : s.only_a) std::printf("  only in A: %s\n", k.c_str());
+  for (const std::string& k : s.only_b) std::printf("  only in B: %s\n", k.c_str());
+  if (!s.rows.empty())
+    std::printf(
+        "  %zu of %zu rows moved beyond the noise and threshold; %zu with another error (errors are exact\n"
+        "  for one trace and hierarchy: the simulator's the largest relative error of its levels' sampled\n"
+        "  misses, the renderer's the image's RMSE against the reference; another hierarchy changes them)\n",
+        moved, s.rows.size(), errors);
+}
+
 int run_compare(const CompareArgs& a) {
   CompareOptions o;
   o.threshold = parse_fraction(a.threshold, "--threshold");
@@ -157,6 +201,7 @@ int run_compare(const CompareArgs& a) {
   }
   for (const std::string& k : c.only_a) std::printf("only in A: %s\n", k.c_str());
   for (const std::string& k : c.only_b) std::printf("only in B: %s\n", k.c_str());
+  print_study(c.study);
   size_t slower = 0, faster = 0, worse_m = 0, moved_by_memory = 0, measured_moved = 0;
   for (const ComparisonRow& r : c.rows) {
     slower += r.slower, faster += r.faster, worse_m += r.misses_worse;
@@ -194,19 +239,6 @@ int run_merge(const MergeArgs& a) {
               m["shards"].get<int>(), merged["results"].size(),
               merged["partial"].get<bool>() ? ", partial" : "", a.out.c_str());
   return 0;
-}
-
-// (max - min) / median of a reading's `runs` (one value per run); none where there are no numbers or
-// their median is not positive.
-std::optional<double> spread_of_runs(const nlohmann::json* runs_of) {
-  if (!runs_of || !runs_of->is_array()) return std::nullopt;
-  std::vector<double> v;
-  for (const auto& x : *runs_of)
-    if (x.is_number()) v.push_back(x.get<double>());
-  if (v.empty()) return std::nullopt;
-  const double mid = median(v);
-  if (!(mid > 0)) return std::nullopt;
-  return (*std::max_element(v.begin(), v.end()) - *std::min_element(v.begin(), v.end())) / mid;
 }
 
 struct PoolArgs {
@@ -363,6 +395,10 @@ void add_compare(CLI::App& app, Action& action) {
       "slower: the mark explains, it does not excuse). Where a report took pause tests (one chain again "
       "with\n"
       "a pause after each load), each size says whether its lines were held or LOST IN TIME.\n"
+      "The runs' speed against error studies (speed_vs_error) follow, row by row: the full simulation's\n"
+      "seconds, each set sampling fraction's speed-up, each renderer filter and step's seconds, judged\n"
+      "against the spread of pooled runs or the threshold alone, with each side's error; shown, not\n"
+      "counted in the exit status.\n"
       "Exit status: 0 nothing worse, 3 something slower or with more misses, 1 bad report, 2 bad usage.");
   sub->add_option("A", args->a, "The baseline report")->required();
   sub->add_option("B", args->b, "The report compared with it")->required();
