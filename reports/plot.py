@@ -22,6 +22,12 @@ From whatever sections the reports hold (a thesis sweep and a suite run can be g
                          the latencies chased on that machine: an upper bound; darker, at the floor of
                          the overlapped chases: a lower one; a black tick, with each level's cost
                          fitted within that bracket)
+With several runs (reports with results), each run's figures above are named after its report
+(speed_vs_error-<name>.png, ...), and
+  compare.png            each run after the first against the first, experiment by experiment, grouped by
+                         scene and layout: the median time's ratio B/A and, where both measured them, the
+                         L1 demand misses', filled where beyond the larger spread of the two and 5% (as
+                         raycurve compare judges them), each layout's median ratio in the legend
 DIR defaults to reports/figures/<first report's name>/. Prints the files written. Each report is first
 checked against reports/schema.json (as reports/validate.py does, where python3-jsonschema is installed).
 Exit status 1 for a report that cannot be read or is not valid, 2 for bad usage.
@@ -120,7 +126,7 @@ def runs_range(middles, runs):
     return [[m - min(v) for m, v in zip(middles, runs)], [max(v) - m for m, v in zip(middles, runs)]]
 
 
-def speed_vs_error_figure(sve, out, written):
+def speed_vs_error_figure(sve, out, written, suffix=""):
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
     sim = sve["simulator"]["rows"]
     if sim:
@@ -162,7 +168,7 @@ def speed_vs_error_figure(sve, out, written):
     b.legend(fontsize=7)
     b.grid(alpha=0.3)
     fig.tight_layout()
-    save(fig, out / "speed_vs_error.png", written)
+    save(fig, out / f"speed_vs_error{suffix}.png", written)
 
 
 # What each panel holds: the measured event, the simulated level it is held against, and labels.
@@ -173,7 +179,7 @@ MEASURED_PANELS = [
 ]
 
 
-def simulated_vs_measured_figure(results, out, written):
+def simulated_vs_measured_figure(results, out, written, suffix=""):
     panels = []
     for event, level, ylabel, title in MEASURED_PANELS:
         pts = []
@@ -217,10 +223,10 @@ def simulated_vs_measured_figure(results, out, written):
                 fontsize=8, transform=ax.transAxes)
         ax.set_title("Simulated against measured misses", fontsize=9)
     fig.tight_layout()
-    save(fig, out / "simulated_vs_measured.png", written)
+    save(fig, out / f"simulated_vs_measured{suffix}.png", written)
 
 
-def ns_per_sample_figure(results, out, written):
+def ns_per_sample_figure(results, out, written, suffix=""):
     groups = defaultdict(lambda: defaultdict(list))
     for r in results:
         groups[(r["filter"], r["rays"])][r["layout"]].append(r["ns_per_sample"])
@@ -245,10 +251,10 @@ def ns_per_sample_figure(results, out, written):
     ax.set_title("Native time per sample by layout", fontsize=9)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    save(fig, out / "ns_per_sample.png", written)
+    save(fig, out / f"ns_per_sample{suffix}.png", written)
 
 
-def repetitions_figure(reports, out, written):
+def repetitions_figure(reports, out, written, suffix=""):
     scenes = defaultdict(list)  # scene -> [(layout, [time / its median])]
     passes = defaultdict(list)  # scene -> [factors of one round robin]
     orders = set()
@@ -295,10 +301,10 @@ def repetitions_figure(reports, out, written):
     axes[0][-1].legend(fontsize=7)
     fig.suptitle(f"Repetitions in the order taken ({', '.join(sorted(orders))})", fontsize=9)
     fig.tight_layout()
-    save(fig, out / "repetitions.png", written)
+    save(fig, out / f"repetitions{suffix}.png", written)
 
 
-def cost_model_figure(cost, out, written):
+def cost_model_figure(cost, out, written, suffix=""):
     calibrated = cost.get("calibrated") if isinstance(cost, dict) else None
     if not isinstance(calibrated, dict) or not calibrated.get("fits"):
         return
@@ -351,7 +357,96 @@ def cost_model_figure(cost, out, written):
     fig.suptitle(wrap(f"Calibrated cost model ({costs}, from pointer chases; labels: ns per sample "
                       "besides the misses at the dependent latencies)", 90), fontsize=8)
     fig.tight_layout()
-    save(fig, out / "cost_model.png", written)
+    save(fig, out / f"cost_model{suffix}.png", written)
+
+
+def experiment_key(r):
+    """What matches an experiment across reports, as raycurve compare matches them."""
+    return (r.get("scene"), r.get("layout"), r.get("voxel"), r.get("filter"), r.get("gradient"), r.get("rays"),
+            tuple(r.get("image") or ()), r.get("step"), tuple(r.get("cameras") or ()))
+
+
+def relative_spread(middle, lo, hi):
+    return (hi - lo) / middle if middle > 0 else 0.0
+
+
+def compare_figure(named, out, written, threshold=0.05):
+    """Each report after the first against the first, experiment by experiment: the median time's ratio
+    B/A and, where both measured them, the L1 demand misses', judged as raycurve compare judges them
+    (beyond the larger spread of the two and the threshold: filled)."""
+    base_label, base = named[0]
+    first = {experiment_key(r): r for r in base["results"]}
+    rows = []
+    for label, rep in named[1:]:
+        panels = {"time": [], "measured L1 demand misses": []}
+        for r in rep["results"]:
+            a = first.get(experiment_key(r))
+            if a is None:
+                continue
+            group = (r["scene"], r["layout"])
+            ta, tb = a["time"], r["time"]
+            if ta["median_s"] > 0 and tb["median_s"] > 0:  # a ratio on a log axis
+                noise = max(relative_spread(ta["median_s"], ta.get("min_s", ta["median_s"]), ta.get("max_s", ta["median_s"])),
+                            relative_spread(tb["median_s"], tb.get("min_s", tb["median_s"]), tb.get("max_s", tb["median_s"])))
+                panels["time"].append((group, tb["median_s"] / ta["median_s"], noise))
+            ma = (a.get("measured") or {}).get("l1d_demand_misses")
+            mb = (r.get("measured") or {}).get("l1d_demand_misses")
+            if ma and mb and ma["value"] > 0 and mb["value"] > 0:
+                noise = max(relative_spread(ma["value"], ma.get("min", ma["value"]), ma.get("max", ma["value"])),
+                            relative_spread(mb["value"], mb.get("min", mb["value"]), mb.get("max", mb["value"])))
+                panels["measured L1 demand misses"].append((group, mb["value"] / ma["value"], noise))
+        rows.append((label, [(k, v) for k, v in panels.items() if v]))
+    if not any(p for _, p in rows):
+        return
+    width = max(len(p) for _, p in rows)
+    fig, axes = plt.subplots(len(rows), width, figsize=(6.5 * width, 3.6 * len(rows)), squeeze=False)
+    for (label, panels), line in zip(rows, axes):
+        for ax in line[len(panels):]:
+            ax.axis("off")
+        for ax, (what, pts) in zip(line, panels):
+            groups = sorted({g for g, _, _ in pts}, key=lambda g: (g[0], list(LAYOUT_STYLE).index(g[1])
+                                                                  if g[1] in LAYOUT_STYLE else 9))
+            where = {g: i for i, g in enumerate(groups)}
+            seen = set()
+            for layout in [l for l in LAYOUT_STYLE if any(g[1] == l for g in groups)]:
+                color, marker = LAYOUT_STYLE[layout]
+                sel = [(g, ratio, noise) for g, ratio, noise in pts if g[1] == layout]
+                # Spread within a group so that the experiments of one scene and layout do not overlap.
+                count = defaultdict(int)
+                xs = []
+                for g, _, _ in sel:
+                    xs.append(where[g] + 0.06 * (count[g] - 3))
+                    count[g] += 1
+                moved = [abs(ratio - 1) > max(noise, threshold) for _, ratio, noise in sel]
+                med = statistics.median(ratio for _, ratio, _ in sel)
+                for beyond in (True, False):
+                    idx = [i for i, m in enumerate(moved) if m == beyond]
+                    if not idx:
+                        continue
+                    ax.scatter([xs[i] for i in idx], [sel[i][1] for i in idx], s=16, marker=marker,
+                               color=color if beyond else "none", edgecolors=color,
+                               label=f"{layout} (median {med:.2f}x)" if layout not in seen else None)
+                    seen.add(layout)
+            ax.axhline(1.0, color="gray", lw=0.8)
+            for bound in (1 - threshold, 1 + threshold):
+                ax.axhline(bound, color="gray", lw=0.5, ls="--")
+            ax.set_yscale("log")
+            # Ratios people read at a glance, those within the axis's range, and no minor labels.
+            lo, hi = ax.get_ylim()
+            ticks = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2, 3, 5, 10) if hi / lo > 3 else \
+                (0.5, 0.7, 0.8, 0.9, 1.0, 1.1, 1.25, 1.5, 2)
+            ax.set_yticks([t for t in ticks if lo <= t <= hi])
+            ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+            ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+            ax.set_xticks(range(len(groups)))
+            ax.set_xticklabels([f"{scene}\n{layout}" for scene, layout in groups], fontsize=6)
+            ax.set_ylabel(f"B/A, {what}", fontsize=8)
+            ax.set_title(wrap(f"B {label} over A {base_label}: {what}, {len(pts)} experiments (filled: "
+                              f"beyond the larger spread of the two and {100 * threshold:g}%)", 80), fontsize=8)
+            ax.grid(axis="y", alpha=0.3)
+            ax.legend(fontsize=6)
+    fig.tight_layout()
+    save(fig, out / "compare.png", written)
 
 
 def wrap(text, width):
@@ -437,19 +532,30 @@ def main(argv):
         out = pathlib.Path("reports/figures") / pathlib.Path(args[0]).stem
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    results = [r for rep in reports for r in rep.get("results", [])]
+    # Several runs (reports with results) each get their own figures, named after the report, and a
+    # comparison with the first; one run's figures keep their plain names.
+    runs = [(name, rep) for name, rep in zip(args, reports) if rep.get("results")]
+    labels = {}
+    for i, (name, _) in enumerate(runs):
+        stem = "".join(c if c.isalnum() or c in "._-" else "_" for c in pathlib.Path(name).stem)
+        labels[id(runs[i][1])] = stem if sum(pathlib.Path(n).stem == pathlib.Path(name).stem for n, _ in runs) == 1 \
+            else f"{i + 1}-{stem}"
+    several = len(runs) > 1
     try:
         for rep in reports:
+            suffix = f"-{labels[id(rep)]}" if several and id(rep) in labels else ""
             if isinstance(rep.get("thesis"), dict):
                 thesis_figures(rep["thesis"], out, written)
             if isinstance(rep.get("speed_vs_error"), dict):
-                speed_vs_error_figure(rep["speed_vs_error"], out, written)
+                speed_vs_error_figure(rep["speed_vs_error"], out, written, suffix)
             if isinstance(rep.get("cost_model"), dict):
-                cost_model_figure(rep["cost_model"], out, written)
-        if results:
-            simulated_vs_measured_figure(results, out, written)
-            ns_per_sample_figure(results, out, written)
-            repetitions_figure(reports, out, written)
+                cost_model_figure(rep["cost_model"], out, written, suffix)
+            if rep.get("results"):
+                simulated_vs_measured_figure(rep["results"], out, written, suffix)
+                ns_per_sample_figure(rep["results"], out, written, suffix)
+                repetitions_figure([rep], out, written, suffix)
+        if several:
+            compare_figure([(labels[id(rep)], rep) for _, rep in runs], out, written)
     except (KeyError, TypeError, ValueError, IndexError, AttributeError) as e:
         if checker:  # the reports are valid: this is a defect of plot.py, to be seen whole
             raise

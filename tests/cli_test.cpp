@@ -608,6 +608,35 @@ TEST_CASE(
   CHECK(pr.status == 0);
   CHECK(pr.err.empty());
   CHECK_THAT(pr.out, Catch::Contains("repetitions.png") && Catch::Contains("speed_vs_error.png"));
+  // Two runs: each one's figures named after its report, and the second against the first. Two files of
+  // one name from different folders are told apart by their place on the command line.
+  fs::remove_all(figures);
+  const auto two = plot("--out " + figures.string() + " " + repeated.string() + " " + second.string());
+  CHECK(two.status == 0);
+  CHECK(two.err.empty());
+  std::set<std::string> both;
+  for (const auto& f : fs::directory_iterator(figures)) both.insert(f.path().filename().string());
+  for (const char* name : {"compare.png", "repetitions-plot-repeated.png", "repetitions-plot-repeated-2.png",
+                           "ns_per_sample-plot-repeated.png", "ns_per_sample-plot-repeated-2.png",
+                           "simulated_vs_measured-plot-repeated.png", "speed_vs_error-plot-repeated-2.png"}) {
+    INFO(name);
+    CHECK(both.count(name) == 1);
+  }
+  CHECK(both.count("repetitions.png") == 0);
+  CHECK(lines(two.out) == both.size());
+  const auto [cw, ch] = png_size(figures / "compare.png");
+  CHECK(cw >= 400);
+  CHECK(ch >= 300);
+  const fs::path elsewhere = scratch() / "other";
+  fs::create_directories(elsewhere);
+  fs::copy_file(repeated, elsewhere / repeated.filename(), fs::copy_options::overwrite_existing);
+  fs::remove_all(figures);
+  const auto same_name = plot("--out " + figures.string() + " " + repeated.string() + " " +
+                              (elsewhere / repeated.filename()).string());
+  CHECK(same_name.status == 0);
+  CHECK(fs::exists(figures / "ns_per_sample-1-plot-repeated.png"));
+  CHECK(fs::exists(figures / "ns_per_sample-2-plot-repeated.png"));
+  CHECK(fs::exists(figures / "compare.png"));
 
   // Bad input: exit 1, one line naming the file and what is wrong.
   const fs::path missing = scratch() / "no-such-report.json", array = scratch() / "array.json",
