@@ -12,6 +12,7 @@
 #include "raycurve/error.hpp"
 #include "raycurve/latency.hpp"
 #include "raycurve/report.hpp"
+#include "raycurve/sim/spec.hpp"
 #include "raycurve/statistics.hpp"
 #include "raycurve/thesis.hpp"
 
@@ -223,8 +224,8 @@ bool Comparison::memory_differs() const {
 }
 
 bool Comparison::worse() const {
-  return std::any_of(rows.begin(), rows.end(),
-                     [](const ComparisonRow& r) { return r.slower || r.misses_worse; });
+  return thesis.worse() || std::any_of(rows.begin(), rows.end(),
+                                       [](const ComparisonRow& r) { return r.slower || r.misses_worse; });
 }
 
 namespace {
@@ -385,6 +386,116 @@ StudyComparison compare_studies(const nlohmann::json& a, const nlohmann::json& b
   return out;
 }
 
+// A thesis row's configuration as text, "" where a field is missing or of another type.
+std::string thesis_row_key(const nlohmann::json& row) {
+  if (!row.is_object()) return "";
+  std::string key;
+  for (const char* k : {"volume", "layout", "filter", "rays"}) {
+    const nlohmann::json* v = json_at(row, {k});
+    if (!v || !v->is_string()) return "";
+    key += v->get<std::string>() + " ";
+  }
+  const nlohmann::json *bytes = json_number(row, {"cache_bytes"}), *ways = json_number(row, {"ways"}),
+                       *line = json_number(row, {"line_bytes"});
+  if (!bytes || !ways || !bytes->is_number_unsigned() || !ways->is_number_unsigned()) return "";
+  key += sim::size_text(bytes->get<uint64_t>()) + " " + std::to_string(ways->get<uint64_t>()) + "-way";
+  if (line && line->is_number_unsigned()) key += " " + std::to_string(line->get<uint64_t>()) + "B";
+  return key;
+}
+
+// A thesis row's misses per filter application; none where it has no such number or no misses.
+std::optional<double> per_application(const nlohmann::json& row) {
+  if (const nlohmann::json* v = json_number(row, {"misses_per_filter_application"})) return v->get<double>();
+  const nlohmann::json *m = json_number(row, {"misses"}), *f = json_number(row, {"filter_applications"});
+  if (m && f && f->get<double>() > 0) return m->get<double>() / f->get<double>();
+  return std::nullopt;
+}
+
+ThesisComparison compare_theses(const nlohmann::json& a, const nlohmann::json& b, double threshold) {
+  ThesisComparison out;
+  const nlohmann::json *ta = json_at(a, {"thesis"}), *tb = json_at(b, {"thesis"});
+  const bool has_a = ta && ta->is_object(), has_b = tb && tb->is_object();
+  if (!has_a || !has_b) {
+    out.why = !has_a && !has_b ? "neither report has one" : !has_a ? "A has none" : "B has none";
+    return out;
+  }
+  for (const char* k : {"sweep", "image", "cameras", "step", "voxel", "gradient"}) {
+    const nlohmann::json va = ta->value(k, nlohmann::json()), vb = tb->value(k, nlohmann::json());
+    const auto text = [](const nlohmann::json& v) {
+      return v.is_null() ? std::string("-") : v.is_string() ? v.get<std::string>() : v.dump();
+    };
+    if (va != vb) out.settings.push_back({std::string("thesis.") + k, text(va), text(vb)});
+  }
+  const nlohmann::json *ra = json_at(*ta, {"rows"}), *rb = json_at(*tb, {"rows"});
+  if (!ra || !rb || !ra->is_array() || !rb->is_array()) {
+    out.why = std::string(!ra || !ra->is_array() ? "A" : "B") + "'s thesis.rows is not a list";
+    return out;
+  }
+  std::map<std::string, const nlohmann::json*> in_b;
+  for (const auto& row : *rb)
+    if (const std::string k = thesis_row_key(row); !k.empty()) in_b.emplace(k, &row);
+  const auto rank = [](const std::string& layout) {
+    const char* order[] = {"scanline", "morton", "hilbert", "bricked"};
+    for (int i = 0; i < 4; ++i)
+      if (layout == order[i]) return i;
+    return 4;
+  };
+  std::map<std::tuple<int, std::string, uint64_t>, std::vector<double>> by_cell;
+  std::set<std::string> matched;
+  for (const auto& x : *ra) {
+    const std::string key = thesis_row_key(x);
+    if (key.empty()) continue;
+    const auto it = in_b.find(key);
+    if (it == in_b.end()) {
+      ++out.only_a;
+      continue;
+    }
+    if (!matched.insert(key).second) continue;  // a row given twice is matched once
+    const nlohmann::json& y = *it->second;
+    const auto pa = per_application(x), pb = per_application(y);
+    if (!pa || !pb) continue;
+    ++out.matched;
+    const double ratio = *pa > 0 ? *pb / *pa : (*pb > 0 ? 2.0 : 1.0);  // from none to some: more
+    out.more_misses += ratio > 1 + threshold;
+    out.fewer_misses += ratio < 1 - threshold;
+    const std::string layout = x["layout"].get<std::string>();
+    by_cell[{rank(layout), layout, x["cache_bytes"].get<uint64_t>()}].push_back(ratio);
+    const nlohmann::json *ma = json_number(x, {"misses"}), *mb = json_number(y, {"misses"});
+    if (out.settings.empty() && ma && mb && *ma != *mb && ma->is_number_unsigned() &&
+        mb->is_number_unsigned())
+      out.changed.push_back({key, ma->get<uint64_t>(), mb->get<uint64_t>()});
+  }
+  for (const auto& [key, row] : in_b)
+    if (!matched.count(key)) ++out.only_b;
+  for (auto& [cell, ratios] : by_cell) {
+    std::sort(ratios.begin(), ratios.end());
+    out.cells.push_back(
+        {std::get<1>(cell), std::get<2>(cell), ratios.size(), median(ratios), ratios.front(), ratios.back()});
+  }
+  // The claims of both, in A's order, then B's own.
+  const auto verdict = [](const nlohmann::json* claims, const std::string& id) -> std::string {
+    if (!claims || !claims->is_array()) return "-";
+    for (const auto& c : *claims)
+      if (c.is_object() && c.value("id", nlohmann::json()) == id) {
+        const nlohmann::json h = c.value("holds", nlohmann::json());
+        return h.is_boolean() ? (h.get<bool>() ? "holds" : "does not hold") : "not judged";
+      }
+    return "-";
+  };
+  const nlohmann::json *ca = json_at(*ta, {"claims"}), *cb = json_at(*tb, {"claims"});
+  std::set<std::string> ids;
+  for (const nlohmann::json* claims : {ca, cb})
+    if (claims && claims->is_array())
+      for (const auto& c : *claims) {
+        const nlohmann::json id = c.is_object() ? c.value("id", nlohmann::json()) : nlohmann::json();
+        if (!id.is_string() || !ids.insert(id.get<std::string>()).second) continue;
+        const nlohmann::json text = c.value("claim", nlohmann::json());
+        out.claims.push_back({id.get<std::string>(), text.is_string() ? text.get<std::string>() : "",
+                              verdict(ca, id.get<std::string>()), verdict(cb, id.get<std::string>())});
+      }
+  return out;
+}
+
 }  // namespace
 
 std::optional<double> spread_of_runs(const nlohmann::json* runs) {
@@ -489,6 +600,7 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
     if (!matched.count(key)) c.only_b.push_back(key);
   c.context = context_differences(a, b);
   c.study = compare_studies(a, b, o.threshold);
+  c.thesis = compare_theses(a, b, o.threshold);
   return c;
 }
 
@@ -558,7 +670,38 @@ nlohmann::json to_json(const Comparison& c) {
                                 {"rows", study_rows},
                                 {"only_a", c.study.only_a},
                                 {"only_b", c.study.only_b}};
+  nlohmann::json thesis = nullptr;
+  if (c.thesis.why != "neither report has one") {
+    const ThesisComparison& t = c.thesis;
+    nlohmann::json settings = nlohmann::json::array(), cells = nlohmann::json::array(),
+                   changed = nlohmann::json::array(), claims = nlohmann::json::array();
+    for (const ContextDifference& d : t.settings)
+      settings.push_back({{"field", d.field}, {"a", d.a}, {"b", d.b}});
+    for (const auto& x : t.cells)
+      cells.push_back({{"layout", x.layout},
+                       {"cache_bytes", x.cache_bytes},
+                       {"rows", x.rows},
+                       {"median_ratio", x.median},
+                       {"min_ratio", x.min},
+                       {"max_ratio", x.max}});
+    for (const auto& x : t.changed)
+      changed.push_back({{"row", x.key}, {"misses_a", x.misses_a}, {"misses_b", x.misses_b}});
+    for (const auto& x : t.claims)
+      claims.push_back({{"id", x.id}, {"claim", x.claim}, {"a", x.a}, {"b", x.b}});
+    thesis = {{"compared", t.why.empty() ? std::string("compared") : "not compared: " + t.why},
+              {"settings_differ", settings},
+              {"matched", t.matched},
+              {"only_a", t.only_a},
+              {"only_b", t.only_b},
+              {"more_misses", t.more_misses},
+              {"fewer_misses", t.fewer_misses},
+              {"by_layout_and_size", cells},
+              {"changed", changed},
+              {"claims", claims},
+              {"worse", t.worse()}};
+  }
   return {{"rows", rows},
+          {"thesis", thesis},
           {"only_a", c.only_a},
           {"only_b", c.only_b},
           {"context_differences", context},

@@ -711,6 +711,44 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
     CHECK(moved > 0);
     CHECK(moved == sj["speed_vs_error"]["rows"].size() - 4);  // every renderer row; the four simulator's not
   }
+  // Two thesis sweeps: matched row by row; one with a row of more misses is worse (exit 3), one with
+  // other settings (denser rays) is not counted.
+  {
+    const fs::path ta = scratch() / "cmp-thesis-a.json", tb = scratch() / "cmp-thesis-b.json";
+    REQUIRE(
+        run("run --sweep thesis --scene engine --layout scanline,hilbert --filter nearest --rays straight "
+            "--cameras 0 --image 6,6 --out " +
+            ta.string())
+            .status == 0);
+    const auto same = run("compare " + ta.string() + " " + ta.string());
+    CHECK(same.status == 0);
+    CHECK_THAT(same.out, Catch::Contains("thesis sweeps (run --sweep thesis): 60 rows matched") &&
+                             Catch::Contains("  scanline     1.000") &&
+                             Catch::Contains("the thesis's claims:") &&
+                             Catch::Contains("0 rows with more misses, 0 with fewer"));
+    CHECK(same.out.find("CHANGED") == std::string::npos);
+    CHECK(same.out.find("experiment ") == std::string::npos);  // no experiments: no table for them
+    auto t = nlohmann::json::parse(slurp(ta));
+    auto& row = t["thesis"]["rows"][0];
+    row["misses"] = 3 * row["misses"].get<uint64_t>() + 3;
+    row["misses_per_filter_application"] =
+        row["misses"].get<double>() / row["filter_applications"].get<double>();
+    std::ofstream(tb) << t.dump();
+    const auto worse = run("compare " + ta.string() + " " + tb.string());
+    CHECK(worse.status == 3);
+    CHECK_THAT(worse.out,
+               Catch::Contains("  changed: engine scanline nearest straight 1K 1-way 16B") &&
+                   Catch::Contains("1 rows with more misses, 0 with fewer (beyond the threshold): MORE "
+                                   "MISSES, counted as worse"));
+    t["thesis"]["image"] = {12, 12};
+    std::ofstream(tb) << t.dump();
+    const auto other = run("compare --json " + ta.string() + " " + tb.string());
+    CHECK(other.status == 0);
+    const auto oj = nlohmann::json::parse(other.out);
+    CHECK(oj["thesis"]["settings_differ"][0]["field"] == "thesis.image");
+    CHECK(oj["thesis"]["more_misses"] == 1);
+    CHECK(oj["thesis"]["worse"] == false);
+  }
   // B: every experiment twice as slow and with more L1 misses.
   auto j = nlohmann::json::parse(slurp(a));
   for (auto& e : j["results"]) {

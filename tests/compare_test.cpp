@@ -14,6 +14,7 @@
 #include "raycurve/sim/spec.hpp"
 #include "raycurve/statistics.hpp"
 #include "raycurve/suite.hpp"
+#include "raycurve/thesis.hpp"
 
 using namespace raycurve;
 
@@ -985,6 +986,118 @@ TEST_CASE("Compare sets the two reports' speed against error studies side by sid
   const Comparison cb = compare_reports(a, bad);
   CHECK(cb.study.rows.size() == 1);
   CHECK(cb.study.renderer == "B's rows are not a list");
+}
+
+TEST_CASE("Compare matches two thesis sweeps row by row and counts more misses only where alike",
+          "[compare]") {
+  // A real sweep: the engine, scanline and Hilbert, straight and scattered rays, 1K..4K 1- and 2-way.
+  ThesisOptions o;
+  o.scenes = {"engine"};
+  o.layouts = {LayoutKind::scanline, LayoutKind::hilbert};
+  o.filters = {Filter::trilinear};
+  o.rays = {RayModel::straight, RayModel::scatter};
+  o.cameras = {3};
+  o.width = o.height = 6;
+  o.sweep = "sizes=1K..4K,ways=1,2,line=16";
+  o.threads = 2;
+  nlohmann::json a = report(nlohmann::json::array());
+  a["thesis"] = run_thesis(o).thesis;
+  REQUIRE(a["thesis"]["rows"].size() == 24);
+  // The same sweep again: nothing changed, every row matched, the claims the same.
+  const Comparison same = compare_reports(a, a);
+  CHECK(same.thesis.why.empty());
+  CHECK(same.thesis.settings.empty());
+  CHECK(same.thesis.matched == 24);
+  CHECK(same.thesis.changed.empty());
+  CHECK(same.thesis.more_misses + same.thesis.fewer_misses == 0);
+  REQUIRE(same.thesis.cells.size() == 2 * 3);  // two layouts at three sizes
+  CHECK(same.thesis.cells[0].layout == "scanline");
+  CHECK(same.thesis.cells[0].cache_bytes == 1024);
+  CHECK(same.thesis.cells[0].rows == 4);  // two ray models x two associativities
+  CHECK(same.thesis.cells[5].layout == "hilbert");
+  CHECK(same.thesis.cells[5].cache_bytes == 4096);
+  for (const auto& c : same.thesis.cells) CHECK(c.median == 1.0);
+  REQUIRE_FALSE(same.thesis.claims.empty());
+  for (const auto& c : same.thesis.claims) CHECK(c.a == c.b);
+  CHECK_FALSE(same.worse());
+  // B: one Hilbert row with twice the misses, one scanline row with half: the same settings, so the
+  // first is a change of the code, counted as worse; each is listed.
+  nlohmann::json b = a;
+  size_t hilbert = 0, scanline = 0;
+  for (size_t i = 0; i < b["thesis"]["rows"].size(); ++i) {
+    const auto& r = b["thesis"]["rows"][i];
+    if (r["layout"] == "hilbert" && r["cache_bytes"] == 2048 && r["misses"].get<uint64_t>() > 0) hilbert = i;
+    if (r["layout"] == "scanline" && r["cache_bytes"] == 4096 && r["misses"].get<uint64_t>() > 1)
+      scanline = i;
+  }
+  auto& rh = b["thesis"]["rows"][hilbert];
+  rh["misses"] = 2 * rh["misses"].get<uint64_t>();
+  rh["misses_per_filter_application"] = 2 * rh["misses_per_filter_application"].get<double>();
+  auto& rs = b["thesis"]["rows"][scanline];
+  rs["misses"] = rs["misses"].get<uint64_t>() / 2;
+  rs["misses_per_filter_application"] = rs["misses"].get<double>() / rs["filter_applications"].get<double>();
+  b["thesis"]["claims"][0]["holds"] =
+      !a["thesis"]["claims"][0]["holds"].is_boolean() || !a["thesis"]["claims"][0]["holds"].get<bool>();
+  const Comparison c = compare_reports(a, b);
+  CHECK(c.thesis.more_misses == 1);
+  CHECK(c.thesis.fewer_misses == 1);
+  REQUIRE(c.thesis.changed.size() == 2);
+  CHECK_THAT(c.thesis.changed[0].key + " | " + c.thesis.changed[1].key,
+             Catch::Contains("engine hilbert trilinear") && Catch::Contains(" 2K ") &&
+                 Catch::Contains("engine scanline trilinear") && Catch::Contains(" 4K "));
+  const auto cell = [&](const char* layout, uint64_t bytes) {
+    return *std::find_if(c.thesis.cells.begin(), c.thesis.cells.end(), [&](const ThesisComparison::Cell& x) {
+      return x.layout == layout && x.cache_bytes == bytes;
+    });
+  };
+  CHECK(cell("hilbert", 2048).max == Approx(2.0));
+  CHECK(cell("hilbert", 2048).min == 1.0);
+  CHECK(cell("hilbert", 1024).max == 1.0);
+  CHECK(cell("scanline", 4096).min < 0.75);
+  CHECK(c.thesis.claims[0].a != c.thesis.claims[0].b);
+  CHECK(c.thesis.worse());
+  CHECK(c.worse());
+  const nlohmann::json j = to_json(c);
+  CHECK(j["thesis"]["compared"] == "compared");
+  CHECK(j["thesis"]["more_misses"] == 1);
+  CHECK(j["thesis"]["changed"].size() == 2);
+  CHECK(j["thesis"]["by_layout_and_size"].size() == 6);
+  CHECK(j["worse"] == true);
+  // Other settings (denser rays): other experiments, shown and not counted; nothing listed as changed.
+  nlohmann::json denser = b;
+  denser["thesis"]["image"] = {96, 96};
+  const Comparison d = compare_reports(a, denser);
+  REQUIRE(d.thesis.settings.size() == 1);
+  CHECK(d.thesis.settings[0].field == "thesis.image");
+  CHECK(d.thesis.settings[0].a == "[6,6]");
+  CHECK(d.thesis.more_misses == 1);
+  CHECK(d.thesis.changed.empty());
+  CHECK_FALSE(d.worse());
+  // Rows one sweep has alone; none at all; a suite run against a sweep.
+  nlohmann::json fewer = a;
+  fewer["thesis"]["rows"].erase(0);
+  fewer["thesis"]["rows"].erase(0);
+  CHECK(compare_reports(a, fewer).thesis.only_a == 2);
+  CHECK(compare_reports(fewer, a).thesis.only_b == 2);
+  CHECK(compare_reports(fewer, a).thesis.matched == 22);
+  const nlohmann::json suite = report(nlohmann::json::array({result("hilbert", 1.0, 0.9, 1.1, 10)}));
+  CHECK(compare_reports(a, suite).thesis.why == "B has none");
+  CHECK(compare_reports(suite, a).thesis.why == "A has none");
+  CHECK(compare_reports(suite, suite).thesis.why == "neither report has one");
+  CHECK(to_json(compare_reports(suite, suite))["thesis"].is_null());
+  CHECK(to_json(compare_reports(suite, a))["thesis"]["compared"] == "not compared: A has none");
+  // Rows of other types (a report edited by hand) are left out; nothing throws.
+  nlohmann::json bad = a;
+  bad["thesis"]["rows"][0]["cache_bytes"] = "big";
+  bad["thesis"]["rows"][1]["misses_per_filter_application"] = "many";
+  bad["thesis"]["rows"][1].erase("misses");
+  bad["thesis"]["claims"] = 3;
+  const Comparison cb = compare_reports(a, bad);
+  CHECK(cb.thesis.matched == 22);
+  CHECK(cb.thesis.only_a == 1);
+  for (const auto& x : cb.thesis.claims) CHECK(x.b == "-");
+  bad["thesis"]["rows"] = "none";
+  CHECK(compare_reports(a, bad).thesis.why == "B's thesis.rows is not a list");
 }
 
 TEST_CASE("Pool refuses what are not runs of the same experiments on one machine and build",

@@ -16,7 +16,8 @@
 //   not read as a slower layout (the dependent chase alone can mislead: on that VM it once moved 6.6x at 8 MB
 //   with the floor the same and the renderer's times no further apart than on the volumes whose chases
 //   held). And the two runs' speed against error studies, row by row (StudyRow): shown, not counted as
-//   worse, since one run's study times each row as a median of 3 in milliseconds, with no spread.
+//   worse, since one run's study times each row as a median of 3 in milliseconds, with no spread. And
+//   two thesis sweeps' rows, matched by configuration (ThesisComparison).
 // merge: the reports of the shards of one run (--shard I/N) joined into one: results (and thesis rows)
 //   concatenated in experiment order, claims and the cost model recomputed, partial when any shard was or
 //   one is missing. Shards from different schemas, sweeps or shard counts are refused.
@@ -137,14 +138,46 @@ struct StudyComparison {
   std::vector<std::string> only_a, only_b;  // rows one report made and the other did not ("renderer ...")
 };
 
+// Two thesis sweeps (`raycurve run --sweep thesis`), row by row: rows matched by their configuration
+// (volume, layout, filter, rays, cache size, ways, line), each row's misses per filter application B
+// over A. Simulated, so deterministic: where the sweeps' settings (sweep, image, cameras, step, voxel,
+// gradient) are the same, any change is the code's, and more misses beyond the threshold count as worse;
+// where they differ, the rows are other experiments (denser rays, other views), shown and not counted.
+struct ThesisComparison {
+  std::string why;                          // "" where compared, otherwise why not ("A has none", ...)
+  std::vector<ContextDifference> settings;  // the settings that differ ("thesis.image", ...)
+  // The ratios B/A of the rows of one layout at one cache size (over volumes, filters, rays, ways).
+  struct Cell {
+    std::string layout;
+    uint64_t cache_bytes = 0;
+    size_t rows = 0;
+    double median = 1, min = 1, max = 1;
+  };
+  std::vector<Cell> cells;  // layouts in the order scanline, morton, hilbert, bricked; sizes ascending
+  // A row whose misses differ, where the settings are the same (a change of the code to look at).
+  struct Changed {
+    std::string key;  // "brain hilbert trilinear straight 16K 2-way 16B"
+    uint64_t misses_a = 0, misses_b = 0;
+  };
+  std::vector<Changed> changed;
+  size_t matched = 0, only_a = 0, only_b = 0, more_misses = 0, fewer_misses = 0;
+  // Each claim of either sweep: "holds", "does not hold", "not judged" or "-" where that sweep lacks it.
+  struct Claim {
+    std::string id, claim, a, b;
+  };
+  std::vector<Claim> claims;
+  bool worse() const { return why.empty() && settings.empty() && more_misses > 0; }
+};
+
 struct Comparison {
   std::vector<ComparisonRow> rows;
   std::vector<std::string> only_a, only_b;  // unmatched experiments
   std::vector<ContextDifference> context;   // machine, build and protocol fields that differ
   std::vector<MemoryReading> memory;        // every chase size both took, smallest first
   StudyComparison study;                    // speed_vs_error: shown, not counted in worse()
-  bool worse() const;                       // any experiment slower or with more misses
-  bool memory_differs() const;              // any chase size differs
+  ThesisComparison thesis;                  // the thesis sweeps, where both reports have one
+  bool worse() const;           // any experiment slower or with more misses, or a thesis row with more misses
+  bool memory_differs() const;  // any chase size differs
 };
 
 Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, const CompareOptions& o = {});

@@ -43,6 +43,64 @@ double parse_fraction(const std::string& text, const std::string& option) {
   return v;
 }
 
+// Two thesis sweeps, row by row: what their settings differ in, the ratios of misses per filter
+// application by layout and cache size, the rows that changed, the claims side by side.
+void print_thesis(const ThesisComparison& t) {
+  if (t.why == "neither report has one") return;
+  std::printf("\nthesis sweeps (run --sweep thesis)");
+  if (!t.why.empty()) {
+    std::printf(": not compared: %s\n", t.why.c_str());
+    return;
+  }
+  std::printf(
+      ": %zu rows matched by volume, layout, filter, rays, cache size, ways and line (%zu only in A, %zu "
+      "only in B)\n",
+      t.matched, t.only_a, t.only_b);
+  if (!t.settings.empty()) {
+    std::printf(
+        "  the sweeps differ in their settings, so their rows are other experiments (shown, not counted):\n");
+    for (const ContextDifference& d : t.settings)
+      std::printf("    %-16s A %s\n    %-16s B %s\n", d.field.c_str(), d.a.c_str(), "", d.b.c_str());
+  }
+  if (!t.cells.empty()) {
+    std::vector<uint64_t> sizes;
+    for (const auto& c : t.cells)
+      if (std::find(sizes.begin(), sizes.end(), c.cache_bytes) == sizes.end()) sizes.push_back(c.cache_bytes);
+    std::sort(sizes.begin(), sizes.end());
+    std::printf(
+        "  misses per filter application B/A, the median over each layout's rows at a cache size:\n  %-10s",
+        "layout");
+    for (uint64_t b : sizes) std::printf(" %7s", sim::size_text(b).c_str());
+    std::printf("\n");
+    for (size_t i = 0; i < t.cells.size();) {
+      const std::string& layout = t.cells[i].layout;
+      std::printf("  %-10s", layout.c_str());
+      for (uint64_t b : sizes) {
+        if (i < t.cells.size() && t.cells[i].layout == layout && t.cells[i].cache_bytes == b)
+          std::printf(" %7.3f", t.cells[i++].median);
+        else
+          std::printf(" %7s", "-");
+      }
+      std::printf("\n");
+    }
+  }
+  for (size_t i = 0; i < t.changed.size() && i < 10; ++i)
+    std::printf("  changed: %-48s misses %llu -> %llu\n", t.changed[i].key.c_str(),
+                static_cast<unsigned long long>(t.changed[i].misses_a),
+                static_cast<unsigned long long>(t.changed[i].misses_b));
+  if (t.changed.size() > 10)
+    std::printf("  ... and %zu more rows changed (--json lists them all)\n", t.changed.size() - 10);
+  if (!t.claims.empty()) {
+    std::printf("  the thesis's claims:\n");
+    for (const auto& c : t.claims)
+      std::printf("    %-24s A %-14s B %s%s\n", c.id.c_str(), c.a.c_str(), c.b.c_str(),
+                  c.a != c.b ? " CHANGED" : "");
+  }
+  std::printf("  %zu rows with more misses, %zu with fewer (beyond the threshold)%s\n", t.more_misses,
+              t.fewer_misses,
+              t.worse() ? ": MORE MISSES, counted as worse (simulated, so the change is the code's)" : "");
+}
+
 // The two reports' speed against error studies, row by row: what each part's timing became and the
 // error beside it (README, "raycurve compare").
 void print_study(const StudyComparison& s) {
@@ -163,7 +221,9 @@ int run_compare(const CompareArgs& a) {
           100 * kMemoryChange);
     std::printf("\n");
   }
-  std::printf("%-60s %10s %10s %8s %7s  %s\n", "experiment", "A ms", "B ms", "B/A", "noise", "misses (B/A)");
+  if (!c.rows.empty())
+    std::printf("%-60s %10s %10s %8s %7s  %s\n", "experiment", "A ms", "B ms", "B/A", "noise",
+                "misses (B/A)");
   for (const ComparisonRow& r : c.rows) {
     std::string misses;
     for (const auto& [name, ma, mb] : r.misses)
@@ -201,6 +261,7 @@ int run_compare(const CompareArgs& a) {
   }
   for (const std::string& k : c.only_a) std::printf("only in A: %s\n", k.c_str());
   for (const std::string& k : c.only_b) std::printf("only in B: %s\n", k.c_str());
+  print_thesis(c.thesis);
   print_study(c.study);
   size_t slower = 0, faster = 0, worse_m = 0, moved_by_memory = 0, measured_moved = 0;
   for (const ComparisonRow& r : c.rows) {
@@ -399,6 +460,11 @@ void add_compare(CLI::App& app, Action& action) {
       "seconds, each set sampling fraction's speed-up, each renderer filter and step's seconds, judged\n"
       "against the spread of pooled runs or the threshold alone, with each side's error; shown, not\n"
       "counted in the exit status.\n"
+      "Two thesis sweeps (run --sweep thesis) are matched row by row (volume, layout, filter, rays, cache\n"
+      "size, ways, line): misses per filter application B/A by layout and cache size, the rows that\n"
+      "changed and the claims side by side. Simulated, so where the sweeps' settings are the same a row\n"
+      "with more misses beyond the threshold counts as worse; other settings (image, cameras, ...) make\n"
+      "them other experiments, shown and not counted.\n"
       "Exit status: 0 nothing worse, 3 something slower or with more misses, 1 bad report, 2 bad usage.");
   sub->add_option("A", args->a, "The baseline report")->required();
   sub->add_option("B", args->b, "The report compared with it")->required();
