@@ -644,9 +644,12 @@ nlohmann::json to_json(const Comparison& c) {
                       {"floor", range(m.floor)},
                       {"paused", {{"a", paused(m.paused_a)}, {"b", paused(m.paused_b)}}},
                       {"differs", m.differs()}});
-  nlohmann::json context = nlohmann::json::array();
-  for (const ContextDifference& d : c.context)
-    context.push_back({{"field", d.field}, {"a", d.a}, {"b", d.b}});
+  const auto differences = [](const std::vector<ContextDifference>& list) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const ContextDifference& d : list) out.push_back({{"field", d.field}, {"a", d.a}, {"b", d.b}});
+    return out;
+  };
+  const nlohmann::json context = differences(c.context);
   nlohmann::json study_rows = nlohmann::json::array();
   for (const StudyRow& r : c.study.rows)
     study_rows.push_back({{"part", r.part},
@@ -673,10 +676,8 @@ nlohmann::json to_json(const Comparison& c) {
   nlohmann::json thesis = nullptr;
   if (c.thesis.why != "neither report has one") {
     const ThesisComparison& t = c.thesis;
-    nlohmann::json settings = nlohmann::json::array(), cells = nlohmann::json::array(),
-                   changed = nlohmann::json::array(), claims = nlohmann::json::array();
-    for (const ContextDifference& d : t.settings)
-      settings.push_back({{"field", d.field}, {"a", d.a}, {"b", d.b}});
+    nlohmann::json cells = nlohmann::json::array(), changed = nlohmann::json::array(),
+                   claims = nlohmann::json::array();
     for (const auto& x : t.cells)
       cells.push_back({{"layout", x.layout},
                        {"cache_bytes", x.cache_bytes},
@@ -689,7 +690,7 @@ nlohmann::json to_json(const Comparison& c) {
     for (const auto& x : t.claims)
       claims.push_back({{"id", x.id}, {"claim", x.claim}, {"a", x.a}, {"b", x.b}});
     thesis = {{"compared", t.why.empty() ? std::string("compared") : "not compared: " + t.why},
-              {"settings_differ", settings},
+              {"settings_differ", differences(t.settings)},
               {"matched", t.matched},
               {"only_a", t.only_a},
               {"only_b", t.only_b},
