@@ -11,6 +11,7 @@
 #include "raycurve/analysis.hpp"
 #include "raycurve/error.hpp"
 #include "raycurve/latency.hpp"
+#include "raycurve/layout.hpp"
 #include "raycurve/report.hpp"
 #include "raycurve/sim/spec.hpp"
 #include "raycurve/statistics.hpp"
@@ -434,11 +435,10 @@ ThesisComparison compare_theses(const nlohmann::json& a, const nlohmann::json& b
   std::map<std::string, const nlohmann::json*> in_b;
   for (const auto& row : *rb)
     if (const std::string k = thesis_row_key(row); !k.empty()) in_b.emplace(k, &row);
-  const auto rank = [](const std::string& layout) {
-    const char* order[] = {"scanline", "morton", "hilbert", "bricked"};
-    for (int i = 0; i < 4; ++i)
-      if (layout == order[i]) return i;
-    return 4;
+  const auto rank = [](const std::string& layout) {  // the layouts' own order, others after them
+    const auto it = std::find_if(std::begin(kAllLayouts), std::end(kAllLayouts),
+                                 [&](LayoutKind k) { return layout == layout_name(k); });
+    return int(it - std::begin(kAllLayouts));
   };
   std::map<std::tuple<int, std::string, uint64_t>, std::vector<double>> by_cell;
   std::set<std::string> matched;
@@ -689,7 +689,7 @@ nlohmann::json to_json(const Comparison& c) {
       changed.push_back({{"row", x.key}, {"misses_a", x.misses_a}, {"misses_b", x.misses_b}});
     for (const auto& x : t.claims)
       claims.push_back({{"id", x.id}, {"claim", x.claim}, {"a", x.a}, {"b", x.b}});
-    thesis = {{"compared", t.why.empty() ? std::string("compared") : "not compared: " + t.why},
+    thesis = {{"compared", compared(t.why)},
               {"settings_differ", differences(t.settings)},
               {"matched", t.matched},
               {"only_a", t.only_a},
