@@ -220,6 +220,14 @@ nlohmann::json read_report(const std::string& path) {
   return j;
 }
 
+size_t CostModelComparison::judged() const {
+  return size_t(std::count_if(costs.begin(), costs.end(), [](const Cost& c) { return c.se_a && c.se_b; }));
+}
+
+size_t CostModelComparison::differing() const {
+  return size_t(std::count_if(costs.begin(), costs.end(), [](const Cost& c) { return c.differs; }));
+}
+
 bool Comparison::memory_differs() const {
   return std::any_of(memory.begin(), memory.end(), [](const MemoryReading& m) { return m.differs(); });
 }
@@ -387,6 +395,13 @@ StudyComparison compare_studies(const nlohmann::json& a, const nlohmann::json& b
   return out;
 }
 
+// Where a layout comes in the layouts' own order (scanline, morton, hilbert, bricked), others after them.
+int layout_rank(const std::string& layout) {
+  const auto it = std::find_if(std::begin(kAllLayouts), std::end(kAllLayouts),
+                               [&](LayoutKind k) { return layout == layout_name(k); });
+  return int(it - std::begin(kAllLayouts));
+}
+
 // A thesis row's configuration as text, "" where a field is missing or of another type.
 std::string thesis_row_key(const nlohmann::json& row) {
   if (!row.is_object()) return "";
@@ -435,11 +450,7 @@ ThesisComparison compare_theses(const nlohmann::json& a, const nlohmann::json& b
   std::map<std::string, const nlohmann::json*> in_b;
   for (const auto& row : *rb)
     if (const std::string k = thesis_row_key(row); !k.empty()) in_b.emplace(k, &row);
-  const auto rank = [](const std::string& layout) {  // the layouts' own order, others after them
-    const auto it = std::find_if(std::begin(kAllLayouts), std::end(kAllLayouts),
-                                 [&](LayoutKind k) { return layout == layout_name(k); });
-    return int(it - std::begin(kAllLayouts));
-  };
+  const auto rank = layout_rank;
   std::map<std::tuple<int, std::string, uint64_t>, std::vector<double>> by_cell;
   std::set<std::string> matched;
   for (const auto& x : *ra) {
@@ -496,6 +507,188 @@ ThesisComparison compare_theses(const nlohmann::json& a, const nlohmann::json& b
   return out;
 }
 
+// One cost both reports have: B over A, and whether it differs, judged only where both carry standard
+// errors (`judge` false where the fits priced other misses).
+CostModelComparison::Cost cost_pair(const std::string& model, const std::string& filter,
+                                    const std::string& what, double a, double b, const nlohmann::json* se_a,
+                                    const nlohmann::json* se_b, bool judge, double threshold) {
+  CostModelComparison::Cost c{model, filter, what, a, b, {}, {}, {}, {}, {}, false};
+  if (a > 0) c.ratio = b / a;
+  if (se_a && se_b) {
+    c.se_a = se_a->get<double>();
+    c.se_b = se_b->get<double>();
+    const double apart = std::abs(b - a), noise = 2 * std::sqrt(*c.se_a * *c.se_a + *c.se_b * *c.se_b);
+    c.differs = judge && apart > noise && (!c.ratio || std::abs(*c.ratio - 1) > threshold);
+  }
+  return c;
+}
+
+// Each price of a miss both objects hold ({"L1": ns, ...} or {"4194304": ns, ...}), in A's order or,
+// for sizes, ascending.
+void compare_prices(CostModelComparison& out, const std::string& model, const std::string& filter,
+                    const nlohmann::json* pa, const nlohmann::json* pb, bool by_bytes) {
+  if (!pa || !pb || !pa->is_object() || !pb->is_object()) return;
+  std::vector<std::pair<uint64_t, std::string>> keys;
+  for (const auto& [k, v] : pa->items()) {
+    if (!v.is_number() || !pb->contains(k) || !(*pb)[k].is_number()) continue;
+    uint64_t bytes = 0;
+    if (by_bytes) {
+      if (k.empty() || k.size() > 19 || k.find_first_not_of("0123456789") != std::string::npos) continue;
+      bytes = std::stoull(k);
+    }
+    keys.emplace_back(bytes, k);
+  }
+  if (by_bytes) std::sort(keys.begin(), keys.end());
+  for (const auto& [bytes, k] : keys)
+    out.costs.push_back(
+        cost_pair(model, filter, by_bytes ? "last level at " + sim::size_text(bytes) : k + " ns per miss",
+                  (*pa)[k].get<double>(), (*pb)[k].get<double>(), nullptr, nullptr, false, 0));
+}
+
+// A model's fits (a list of per-filter fits in each report), matched by filter: R^2, each layout's cost
+// of a sample with its memory share, and the prices of a miss that the fit itself made.
+void compare_fits(CostModelComparison& out, const std::string& model, const nlohmann::json* fa,
+                  const nlohmann::json* fb, double threshold) {
+  const bool has_a = fa && fa->is_array(), has_b = fb && fb->is_array();
+  if (!has_a || !has_b) {
+    if (has_a && !fa->empty()) out.only_a.push_back(model);
+    if (has_b && !fb->empty()) out.only_b.push_back(model);
+    return;
+  }
+  const bool free = model == "fitted", judge = out.settings.empty();
+  const auto filter_of = [](const nlohmann::json& f) {
+    const nlohmann::json* v = f.is_object() ? json_at(f, {"filter"}) : nullptr;
+    return v && v->is_string() ? v->get<std::string>() : std::string();
+  };
+  std::map<std::string, const nlohmann::json*> in_b;
+  for (const auto& y : *fb)
+    if (const std::string k = filter_of(y); !k.empty()) in_b.emplace(k, &y);
+  std::set<std::string> matched;
+  for (const auto& x : *fa) {
+    const std::string filter = filter_of(x);
+    if (filter.empty()) continue;
+    const auto it = in_b.find(filter);
+    if (it == in_b.end()) {
+      out.only_a.push_back(model + " " + filter);
+      continue;
+    }
+    if (!matched.insert(filter).second) continue;  // a filter given twice is matched once
+    const nlohmann::json& y = *it->second;
+    // The free fit keeps its R^2 and prices under "fit" (null where it could not fit).
+    const nlohmann::json *ga = free ? json_at(x, {"fit"}) : &x, *gb = free ? json_at(y, {"fit"}) : &y;
+    if (ga && !ga->is_object()) ga = nullptr;
+    if (gb && !gb->is_object()) gb = nullptr;
+    CostModelComparison::Fit fit{model, filter, {}, {}, {}, {}, {}};
+    if (const nlohmann::json* r = ga ? json_number(*ga, {"r2"}) : nullptr) fit.r2_a = r->get<double>();
+    if (const nlohmann::json* r = gb ? json_number(*gb, {"r2"}) : nullptr) fit.r2_b = r->get<double>();
+    const auto reason = [](const nlohmann::json& f) {
+      const nlohmann::json* r = json_at(f, {"reason"});
+      return r && r->is_string() ? r->get<std::string>() : std::string();
+    };
+    fit.reason_a = reason(x);
+    fit.reason_b = reason(y);
+    out.fits.push_back(fit);
+    const nlohmann::json *la = json_at(x, {"layouts"}), *lb = json_at(y, {"layouts"});
+    if (la && lb && la->is_object() && lb->is_object()) {
+      std::vector<std::pair<int, std::string>> layouts;
+      for (const auto& [name, v] : la->items())
+        if (v.is_object() && lb->contains(name) && (*lb)[name].is_object())
+          layouts.emplace_back(layout_rank(name), name);
+      std::sort(layouts.begin(), layouts.end());
+      for (const auto& [rank, name] : layouts) {
+        const nlohmann::json &va = (*la)[name], &vb = (*lb)[name];
+        const nlohmann::json *na = json_number(va, {"ns_per_sample"}),
+                             *nb = json_number(vb, {"ns_per_sample"});
+        if (!na || !nb) continue;
+        CostModelComparison::Cost c = cost_pair(model, filter, name + " ns per sample", na->get<double>(),
+                                                nb->get<double>(), json_number(va, {"ns_per_sample_se"}),
+                                                json_number(vb, {"ns_per_sample_se"}), judge, threshold);
+        if (const nlohmann::json* m = json_number(va, {"memory_share"})) c.share_a = m->get<double>();
+        if (const nlohmann::json* m = json_number(vb, {"memory_share"})) c.share_b = m->get<double>();
+        out.costs.push_back(c);
+      }
+    }
+    if (free && ga && gb) {
+      for (const char* level : {"L1", "L2"}) {
+        const std::string key = std::string("ns_per_") + level + "_miss";
+        const nlohmann::json *pa = json_number(*ga, {key.c_str()}), *pb = json_number(*gb, {key.c_str()});
+        if (!pa || !pb) continue;
+        const std::string se = key + "_se";
+        out.costs.push_back(cost_pair(model, filter, std::string("ns per ") + level + " miss",
+                                      pa->get<double>(), pb->get<double>(), json_number(*ga, {se.c_str()}),
+                                      json_number(*gb, {se.c_str()}), judge, threshold));
+      }
+    } else if (!free) {
+      compare_prices(out, model, filter, json_at(x, {"ns_per_miss"}), json_at(y, {"ns_per_miss"}), false);
+    }
+  }
+  for (const auto& [filter, y] : in_b)
+    if (!matched.count(filter)) out.only_b.push_back(model + " " + filter);
+}
+
+CostModelComparison compare_cost_models(const nlohmann::json& a, const nlohmann::json& b, double threshold) {
+  CostModelComparison out;
+  const nlohmann::json *ma = json_at(a, {"cost_model"}), *mb = json_at(b, {"cost_model"});
+  const bool has_a = ma && ma->is_object(), has_b = mb && mb->is_object();
+  if (!has_a || !has_b) {
+    out.why = !has_a && !has_b ? "neither report has one" : !has_a ? "A has none" : "B has none";
+    return out;
+  }
+  const auto text = [](const nlohmann::json* v) {
+    return !v ? std::string("-") : v->is_string() ? v->get<std::string>() : v->dump();
+  };
+  if (const std::string va = text(json_at(*ma, {"misses"})), vb = text(json_at(*mb, {"misses"})); va != vb)
+    out.settings.push_back({"cost_model.misses", va, vb});
+  compare_fits(out, "fitted", json_at(*ma, {"fits"}), json_at(*mb, {"fits"}), threshold);
+  // The calibrated models: each a part of `calibrated` (itself the first), with its prices shared by
+  // every filter's fit, or a reason where it could not price the misses.
+  const nlohmann::json *ca = json_at(*ma, {"calibrated"}), *cb = json_at(*mb, {"calibrated"});
+  struct Part {
+    const char* model;
+    const char* key;     // under calibrated; nullptr for calibrated itself
+    const char* prices;  // the prices every fit shares; nullptr where each fit has its own
+  };
+  for (const Part& p : {Part{"calibrated", nullptr, "ns_per_miss"},
+                        Part{"overlapped", "overlapped", "ns_per_miss"}, Part{"bounded", "bounded", nullptr},
+                        Part{"by volume size", "by_volume_size", "last_level_ns_per_miss_by_data_bytes"}}) {
+    const auto part = [&](const nlohmann::json* c) -> const nlohmann::json* {
+      if (!c || !c->is_object()) return nullptr;
+      const nlohmann::json* v = p.key ? json_at(*c, {p.key}) : c;
+      return v && v->is_object() ? v : nullptr;
+    };
+    const nlohmann::json *pa = part(ca), *pb = part(cb);
+    if (!pa || !pb) {
+      if (pa) out.only_a.push_back(p.model);
+      if (pb) out.only_b.push_back(p.model);
+      continue;
+    }
+    const auto reason = [](const nlohmann::json& c) {
+      const nlohmann::json* r = json_at(c, {"reason"});
+      return r && r->is_string() ? r->get<std::string>() : std::string();
+    };
+    CostModelComparison::Fit shared{p.model, "", {}, {}, reason(*pa), reason(*pb), ""};
+    if (!p.key) {  // levels whose own chase did not hold in the run are priced at that run's memory
+      const auto held = [&](const nlohmann::json& c) {  // "-" where none is named
+        const nlohmann::json* v = json_at(c, {"levels_not_held"});
+        return v && !(v->is_array() && v->empty()) ? text(v) : std::string("-");
+      };
+      const std::string na = held(*pa), nb = held(*pb);
+      if (na != "-" || nb != "-") shared.note = "levels not held: A " + na + ", B " + nb;
+    }
+    // Where every volume was priced by the one chase past the last level, these fits repeat the first.
+    const nlohmann::json *first_a = json_at(*ca, {"fits"}), *first_b = json_at(*cb, {"fits"}),
+                         *own_a = json_at(*pa, {"fits"}), *own_b = json_at(*pb, {"fits"});
+    const bool repeats = p.key && std::string(p.key) == "by_volume_size" && first_a && own_a && first_b &&
+                         own_b && *first_a == *own_a && *first_b == *own_b;
+    if (repeats) shared.note = "its fits repeat calibrated's in both (every volume priced by the one chase)";
+    if (p.prices || !shared.reason_a.empty() || !shared.reason_b.empty()) out.fits.push_back(shared);
+    if (p.prices)
+      compare_prices(out, p.model, "", json_at(*pa, {p.prices}), json_at(*pb, {p.prices}),
+                     std::string(p.prices) != "ns_per_miss");
+    if (!repeats) compare_fits(out, p.model, own_a, own_b, threshold);
+  }
+  return out;
+}
 }  // namespace
 
 std::optional<double> spread_of_runs(const nlohmann::json* runs) {
@@ -601,6 +794,7 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
   c.context = context_differences(a, b);
   c.study = compare_studies(a, b, o.threshold);
   c.thesis = compare_theses(a, b, o.threshold);
+  c.cost_model = compare_cost_models(a, b, o.threshold);
   return c;
 }
 
@@ -701,8 +895,46 @@ nlohmann::json to_json(const Comparison& c) {
               {"claims", claims},
               {"worse", t.worse()}};
   }
+  nlohmann::json cost = nullptr;
+  if (c.cost_model.why != "neither report has one") {
+    const CostModelComparison& m = c.cost_model;
+    const auto optional = [](const std::optional<double>& v) {
+      return v ? nlohmann::json(*v) : nlohmann::json();
+    };
+    const auto reason = [](const std::string& r) { return r.empty() ? nlohmann::json() : nlohmann::json(r); };
+    nlohmann::json fits = nlohmann::json::array(), costs = nlohmann::json::array();
+    for (const auto& f : m.fits)
+      fits.push_back({{"model", f.model},
+                      {"filter", f.filter.empty() ? nlohmann::json() : nlohmann::json(f.filter)},
+                      {"r2_a", optional(f.r2_a)},
+                      {"r2_b", optional(f.r2_b)},
+                      {"reason_a", reason(f.reason_a)},
+                      {"reason_b", reason(f.reason_b)},
+                      {"note", reason(f.note)}});
+    for (const auto& x : m.costs)
+      costs.push_back({{"model", x.model},
+                       {"filter", x.filter.empty() ? nlohmann::json() : nlohmann::json(x.filter)},
+                       {"cost", x.what},
+                       {"a", x.a},
+                       {"b", x.b},
+                       {"ratio", optional(x.ratio)},
+                       {"se_a", optional(x.se_a)},
+                       {"se_b", optional(x.se_b)},
+                       {"memory_share_a", optional(x.share_a)},
+                       {"memory_share_b", optional(x.share_b)},
+                       {"differs", x.differs}});
+    cost = {{"compared", compared(m.why)},
+            {"settings_differ", differences(m.settings)},
+            {"fits", fits},
+            {"costs", costs},
+            {"only_a", m.only_a},
+            {"only_b", m.only_b},
+            {"judged", m.judged()},
+            {"differing", m.differing()}};
+  }
   return {{"rows", rows},
           {"thesis", thesis},
+          {"cost_model", cost},
           {"only_a", c.only_a},
           {"only_b", c.only_b},
           {"context_differences", context},

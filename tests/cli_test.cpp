@@ -711,6 +711,32 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
     CHECK(moved > 0);
     CHECK(moved == sj["speed_vs_error"]["rows"].size() - 4);  // every renderer row; the four simulator's not
   }
+  // The two cost models, fit by fit: the quick run's two layouts are too few for the free fit, so the
+  // calibrated fits are shown; one whose Hilbert samples cost twice as much says so, status still 0.
+  CHECK_THAT(r.out, Catch::Contains("cost model (each run's cost_model") &&
+                        Catch::Contains("A did not fit: no more results than coefficients") &&
+                        Catch::Contains("calibrated, prices of a miss every filter's fit shares:") &&
+                        Catch::Contains("0 of 0 costs with standard errors"));
+  {
+    const fs::path s = scratch() / "cmp-cost.json";
+    auto dear = nlohmann::json::parse(slurp(a));
+    for (auto& f : dear["cost_model"]["calibrated"]["fits"]) {
+      auto& h = f["layouts"]["hilbert"]["ns_per_sample"];
+      h = 2 * h.get<double>();
+    }
+    std::ofstream(s) << dear.dump();
+    const auto st = run("compare " + a.string() + " " + s.string());
+    CHECK(st.status == 0);
+    CHECK_THAT(st.out,
+               Catch::Contains("    hilbert ns per sample") && Catch::Contains("    2.000  memory share"));
+    const auto sj = nlohmann::json::parse(run("compare --json " + a.string() + " " + s.string()).out);
+    CHECK(sj.at("cost_model").at("compared") == "compared");
+    size_t doubled = 0;
+    for (const auto& c : sj["cost_model"]["costs"])
+      doubled +=
+          c["model"] == "calibrated" && c["ratio"].is_number() && c["ratio"].get<double>() == Approx(2.0);
+    CHECK(doubled == dear["cost_model"]["calibrated"]["fits"].size());
+  }
   // Two thesis sweeps: matched row by row; one with a row of more misses is worse (exit 3), one with
   // other settings (denser rays) is not counted.
   {

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 
 #include "raycurve/analysis.hpp"
 #include "raycurve/error.hpp"
@@ -135,7 +136,7 @@ nlohmann::json miss_costs(double l1, double l2, double past_4m_before, double pa
             {{"level", "L2"}, {"chase", chase(220 << 10, l2)}}}},
           {"beyond", chase(8 << 20, past_8m)},
           {"last_level_by_data",
-           {{{"data_bytes", 4 << 20},
+           {{{"data_bytes", uint64_t{4} << 20},
              {"chase", chase(4 << 20, past_4m)},
              {"before", chase(4 << 20, past_4m_before)}},
             {{"data_bytes", 8 << 20},
@@ -1098,6 +1099,210 @@ TEST_CASE("Compare matches two thesis sweeps row by row and counts more misses o
   for (const auto& x : cb.thesis.claims) CHECK(x.b == "-");
   bad["thesis"]["rows"] = "none";
   CHECK(compare_reports(a, bad).thesis.why == "B's thesis.rows is not a list");
+}
+
+namespace {
+
+// Results of two layouts whose times are made of known costs (ns per sample by layout, 4 ns per L1 miss,
+// 60 per L2 miss) with a varied part of a few percent, so that the free fit has standard errors; one per
+// step, on a 4M volume.
+nlohmann::json priced_results(double scanline_ns, double hilbert_ns, const char* filter = "trilinear") {
+  nlohmann::json results = nlohmann::json::array();
+  for (int i = 0; i < 8; ++i)
+    for (const char* layout : {"scanline", "hilbert"}) {
+      const bool h = std::string(layout) == "hilbert";
+      const double samples = 2e4 * (i + 1), l1 = 400.0 * ((i * 7 + h) % 6 + 1),
+                   l2 = 30.0 * ((i * 5 + 3 * h) % 7 + 1), wobble = 1 + 0.03 * ((i * 3 + h) % 5 - 2);
+      const double t = 1e-9 * wobble * ((h ? hilbert_ns : scanline_ns) * samples + 4 * l1 + 60 * l2);
+      nlohmann::json r = result(layout, t, t, t, uint64_t(l1));
+      r["filter"] = filter;
+      r["step"] = 0.25 * (i + 1);
+      r["samples"] = samples;
+      r["simulated"]["lru"]["L2"] = {{"misses", uint64_t(l2)}};
+      results.push_back(on_volume(r, 4 << 20));
+    }
+  return results;
+}
+
+// A report of such results with the cost model run computes from them and the prices of its context
+// (with overlapped floors, so that every calibrated model is there).
+nlohmann::json priced_report(nlohmann::json results) {
+  nlohmann::json r = report(results);
+  // The prices as latency.hpp writes them: each level's dependent and overlapped cost of a miss, and
+  // the last level's at the volume's size.
+  r["context"]["miss_costs"] = {{"levels",
+                                 {{{"level", "L1"},
+                                   {"chase", chase(24 << 10, 1.3)},
+                                   {"ns_per_miss", 4.0},
+                                   {"overlapped_ns_per_miss", 0.5},
+                                   {"flags", nlohmann::json::array()}},
+                                  {{"level", "L2"},
+                                   {"chase", chase(220 << 10, 5.3)},
+                                   {"ns_per_miss", 60.0},
+                                   {"overlapped_ns_per_miss", 6.0},
+                                   {"flags", nlohmann::json::array()}}}},
+                                {"last_level_by_data",
+                                 {{{"data_bytes", uint64_t{4} << 20},
+                                   {"chase", chase(4 << 20, 65.3)},
+                                   {"ns_per_miss", 60.0},
+                                   {"overlapped_ns_per_miss", 6.0}}}},
+                                {"beyond", chase(4 << 20, 65.3)},
+                                {"usable", true}};
+  r["cost_model"] = cost_model(r["results"], r["context"]["miss_costs"]);
+  return r;
+}
+
+const CostModelComparison::Cost* find_cost(const CostModelComparison& m, const std::string& model,
+                                           const std::string& what) {
+  for (const auto& c : m.costs)
+    if (c.model == model && c.what == what) return &c;
+  return nullptr;
+}
+
+}  // namespace
+
+TEST_CASE("Compare sets the two cost models side by side and judges the costs with standard errors",
+          "[compare]") {
+  const nlohmann::json a = priced_report(priced_results(30, 45));
+  REQUIRE(a["cost_model"]["fits"][0]["fit"].is_object());
+  REQUIRE(a["cost_model"]["calibrated"].contains("fits"));
+  REQUIRE(a["cost_model"]["calibrated"].contains("bounded"));
+
+  // Against itself: every model and price matched, every ratio 1, nothing differs.
+  const CostModelComparison same = compare_reports(a, a).cost_model;
+  CHECK(same.why.empty());
+  CHECK(same.settings.empty());
+  CHECK(same.only_a.empty());
+  CHECK(same.only_b.empty());
+  std::set<std::string> models;
+  for (const auto& f : same.fits) models.insert(f.model + (f.filter.empty() ? "" : " " + f.filter));
+  CHECK(models == std::set<std::string>{"fitted trilinear", "calibrated", "calibrated trilinear",
+                                        "overlapped", "overlapped trilinear", "bounded trilinear",
+                                        "by volume size"});
+  // The run's volumes were all priced by the one chase past the last level: those fits repeat calibrated's.
+  for (const auto& f : same.fits)
+    if (f.model == "by volume size") CHECK_THAT(f.note, Catch::Contains("repeat calibrated"));
+  CHECK(same.judged() == 4);  // the free fit's two layouts and two prices
+  CHECK(same.differing() == 0);
+  for (const auto& c : same.costs) {
+    CHECK(c.a == c.b);
+    if (c.a > 0) CHECK(c.ratio == Approx(1.0));
+  }
+  const auto* scan = find_cost(same, "fitted", "scanline ns per sample");
+  REQUIRE(scan);
+  CHECK(scan->a == Approx(30).epsilon(0.1));
+  CHECK(scan->se_a);
+  CHECK(scan->share_a);
+  const auto* l1 = find_cost(same, "calibrated", "L1 ns per miss");
+  REQUIRE(l1);
+  CHECK_FALSE(l1->se_a);
+  CHECK(l1->a == 4.0);
+  const auto* last = find_cost(same, "by volume size", "last level at 4M");
+  REQUIRE(last);
+
+  // B: Hilbert's samples twice as dear. Its free fit's cost differs beyond two standard errors; the
+  // calibrated fits show it (about 2x) and judge nothing; scanline does not move.
+  const nlohmann::json b = priced_report(priced_results(30, 90));
+  const CostModelComparison m = compare_reports(a, b).cost_model;
+  const auto* hilbert = find_cost(m, "fitted", "hilbert ns per sample");
+  REQUIRE(hilbert);
+  CHECK(hilbert->ratio);
+  CHECK(*hilbert->ratio == Approx(2).epsilon(0.15));
+  CHECK(hilbert->differs);
+  CHECK_FALSE(find_cost(m, "fitted", "scanline ns per sample")->differs);
+  const auto* calibrated = find_cost(m, "calibrated", "hilbert ns per sample");
+  REQUIRE(calibrated);
+  CHECK(*calibrated->ratio == Approx(2).epsilon(0.15));
+  CHECK_FALSE(calibrated->differs);
+  CHECK(m.differing() >= 1);
+  // Shown, not counted: with A's times and B's cost model, nothing is worse.
+  nlohmann::json model_only = a;
+  model_only["cost_model"] = b["cost_model"];
+  CHECK(compare_reports(a, model_only).cost_model.differing() == m.differing());
+  CHECK_FALSE(compare_reports(a, model_only).worse());
+  const nlohmann::json j = to_json(compare_reports(a, b)).at("cost_model");
+  CHECK(j.at("compared") == "compared");
+  CHECK(j.at("differing") == m.differing());
+  CHECK(j.at("costs").size() == m.costs.size());
+  bool found = false;
+  for (const auto& c : j["costs"])
+    if (c["model"] == "fitted" && c["cost"] == "hilbert ns per sample") {
+      found = true;
+      CHECK(c["differs"] == true);
+      CHECK(c["se_a"].is_number());
+      CHECK(c["filter"] == "trilinear");
+    }
+  CHECK(found);
+
+  // Misses measured on one side, simulated on the other: the free fits price other misses, not judged.
+  nlohmann::json measured = b;
+  measured["cost_model"]["misses"] = "measured";
+  const CostModelComparison other = compare_reports(a, measured).cost_model;
+  REQUIRE(other.settings.size() == 1);
+  CHECK(other.settings[0].field == "cost_model.misses");
+  CHECK(other.differing() == 0);
+
+  // A filter one side lacks; a model one side lacks; a fit that could not fit.
+  nlohmann::json more = a;
+  more["results"] = priced_results(30, 45);
+  for (const auto& r : priced_results(20, 25, "nearest")) more["results"].push_back(r);
+  more["cost_model"] = cost_model(more["results"], more["context"]["miss_costs"]);
+  more["cost_model"]["calibrated"].erase("bounded");
+  const CostModelComparison wider = compare_reports(a, more).cost_model;
+  CHECK(std::count(wider.only_b.begin(), wider.only_b.end(), "fitted nearest") == 1);
+  CHECK(std::count(wider.only_b.begin(), wider.only_b.end(), "calibrated nearest") == 1);
+  CHECK(std::count(wider.only_a.begin(), wider.only_a.end(), "bounded") == 1);
+  nlohmann::json unfit = a;
+  unfit["cost_model"]["fits"][0]["fit"] = nullptr;
+  unfit["cost_model"]["fits"][0]["reason"] = "no more results than coefficients (4)";
+  const CostModelComparison none = compare_reports(a, unfit).cost_model;
+  for (const auto& f : none.fits)
+    if (f.model == "fitted") {
+      CHECK(f.r2_a);
+      CHECK_FALSE(f.r2_b);
+      CHECK(f.reason_b == "no more results than coefficients (4)");
+    }
+  CHECK_FALSE(find_cost(none, "fitted", "ns per L1 miss"));
+
+  // Levels that did not hold their own chase are named beside the shared prices; none named, no note.
+  for (const auto& f : same.fits)
+    if (f.model == "calibrated") CHECK(f.note.empty());
+  nlohmann::json lost = a;
+  lost["cost_model"]["calibrated"]["levels_not_held"] = {"L2"};
+  for (const auto& f : compare_reports(a, lost).cost_model.fits)
+    if (f.model == "calibrated" && f.filter.empty()) CHECK(f.note == "levels not held: A -, B [\"L2\"]");
+  // Prices by volume size in ascending order of size, a key that is not a size skipped.
+  nlohmann::json sizes = a;
+  auto& by = sizes["cost_model"]["calibrated"]["by_volume_size"]["last_level_ns_per_miss_by_data_bytes"];
+  by = {{"8388608", 30.0}, {"4194304", 20.0}, {"x", 1.0}};
+  const CostModelComparison ordered = compare_reports(sizes, sizes).cost_model;
+  std::vector<std::string> order;
+  for (const auto& c : ordered.costs)
+    if (c.model == "by volume size" && c.filter.empty()) order.push_back(c.what);
+  CHECK(order == std::vector<std::string>{"last level at 4M", "last level at 8M"});
+
+  // Neither, one side, and fields of the wrong type: said, never a throw.
+  nlohmann::json bare = a;
+  bare.erase("cost_model");
+  CHECK(compare_reports(bare, bare).cost_model.why == "neither report has one");
+  CHECK(to_json(compare_reports(bare, bare)).at("cost_model").is_null());
+  CHECK(compare_reports(bare, a).cost_model.why == "A has none");
+  CHECK(compare_reports(a, bare).cost_model.why == "B has none");
+  nlohmann::json odd = a;
+  odd["cost_model"]["fits"] = "many";
+  odd["cost_model"]["calibrated"]["fits"][0]["layouts"]["hilbert"] = 3;
+  odd["cost_model"]["calibrated"]["fits"][0]["layouts"]["scanline"]["ns_per_sample"] = "fast";
+  odd["cost_model"]["calibrated"]["ns_per_miss"] = {{"L1", "x"}, {"L2", 1.0}};
+  odd["cost_model"]["calibrated"]["overlapped"] = 7;
+  const CostModelComparison bad = compare_reports(a, odd).cost_model;
+  CHECK(std::count(bad.only_a.begin(), bad.only_a.end(), "fitted") == 1);
+  CHECK(std::count(bad.only_a.begin(), bad.only_a.end(), "overlapped") == 1);
+  CHECK_FALSE(find_cost(bad, "calibrated", "hilbert ns per sample"));
+  CHECK_FALSE(find_cost(bad, "calibrated", "scanline ns per sample"));
+  CHECK_FALSE(find_cost(bad, "calibrated", "L1 ns per miss"));
+  CHECK(find_cost(bad, "calibrated", "L2 ns per miss"));
+  odd["cost_model"] = "none";
+  CHECK(compare_reports(a, odd).cost_model.why == "B has none");
 }
 
 TEST_CASE("Pool refuses what are not runs of the same experiments on one machine and build",

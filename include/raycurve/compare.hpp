@@ -17,7 +17,8 @@
 //   with the floor the same and the renderer's times no further apart than on the volumes whose chases
 //   held). And the two runs' speed against error studies, row by row (StudyRow): shown, not counted as
 //   worse, since one run's study times each row as a median of 3 in milliseconds, with no spread. And
-//   two thesis sweeps' rows, matched by configuration (ThesisComparison).
+//   two thesis sweeps' rows, matched by configuration (ThesisComparison), and the two cost models, fit by
+//   fit (CostModelComparison).
 // merge: the reports of the shards of one run (--shard I/N) joined into one: results (and thesis rows)
 //   concatenated in experiment order, claims and the cost model recomputed, partial when any shard was or
 //   one is missing. Shards from different schemas, sweeps or shard counts are refused.
@@ -169,6 +170,40 @@ struct ThesisComparison {
   bool worse() const { return why.empty() && settings.empty() && more_misses > 0; }
 };
 
+// The two reports' cost models (analysis.hpp), fit by fit: each model both fitted (`fitted`, the free
+// fit over measured or simulated misses; `calibrated`, `overlapped`, `bounded` and `by volume size`, the
+// calibrated ones), matched by filter, with each layout's cost of a sample, each price of a miss and each
+// fit's R^2 side by side. The free fit carries standard errors: a cost differs where A and B lie more
+// than two standard errors of their difference apart and beyond the threshold. The calibrated fits have
+// none (their prices are the chases', compared under memory, and each layout's cost is what remains of
+// its time): shown, not judged. None of it counts in worse(): the costs are fitted to the times, which
+// the experiments compare.
+struct CostModelComparison {
+  std::string why;                          // "" where compared, otherwise why not ("A has none", ...)
+  std::vector<ContextDifference> settings;  // "cost_model.misses": one fitted measured misses, one simulated
+  struct Fit {
+    std::string model, filter;         // filter "" for prices that every filter's fit shares
+    std::optional<double> r2_a, r2_b;  // none for shared prices, or where a side's fit has none
+    std::string reason_a, reason_b;    // why a side did not fit ("" where it did)
+    std::string note;                  // of shared prices: levels not held, fits that repeat another's
+  };
+  std::vector<Fit> fits;  // models in the order above, filters in A's order
+  struct Cost {
+    std::string model, filter;
+    std::string what;  // "scanline ns per sample", "ns per L1 miss", "L2 ns per miss", "last level at 4M"
+    double a = 0, b = 0;
+    std::optional<double> ratio;             // B/A, where A is positive
+    std::optional<double> se_a, se_b;        // the free fit's standard errors
+    std::optional<double> share_a, share_b;  // a layout's memory share
+    bool differs = false;                    // beyond two standard errors of the difference and the threshold
+  };
+  std::vector<Cost> costs;
+  std::vector<std::string> only_a,
+      only_b;             // fits one report made and the other did not ("calibrated nearest")
+  size_t judged() const;  // costs with standard errors on both sides
+  size_t differing() const;
+};
+
 struct Comparison {
   std::vector<ComparisonRow> rows;
   std::vector<std::string> only_a, only_b;  // unmatched experiments
@@ -176,6 +211,7 @@ struct Comparison {
   std::vector<MemoryReading> memory;        // every chase size both took, smallest first
   StudyComparison study;                    // speed_vs_error: shown, not counted in worse()
   ThesisComparison thesis;                  // the thesis sweeps, where both reports have one
+  CostModelComparison cost_model;           // shown, not counted in worse()
   bool worse() const;           // any experiment slower or with more misses, or a thesis row with more misses
   bool memory_differs() const;  // any chase size differs
 };

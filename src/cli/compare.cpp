@@ -145,6 +145,59 @@ void print_study(const StudyComparison& s) {
         moved, s.rows.size(), errors);
 }
 
+// The two cost models, fit by fit (CostModelComparison): shown, not counted in the exit status.
+void print_cost_model(const CostModelComparison& m) {
+  if (m.why == "neither report has one") return;
+  std::printf("\ncost model (each run's cost_model; shown, not counted in the exit status):\n");
+  if (!m.why.empty()) {
+    std::printf("  not compared: %s\n", m.why.c_str());
+    return;
+  }
+  for (const ContextDifference& d : m.settings)
+    std::printf("  misses fitted: A %s, B %s: the free fits price other misses, not judged\n", d.a.c_str(),
+                d.b.c_str());
+  const auto r2 = [](const std::optional<double>& v) {
+    char t[16] = "-";
+    if (v) std::snprintf(t, sizeof t, "%.3f", *v);
+    return std::string(t);
+  };
+  const auto value = [](double v, const std::optional<double>& se) {
+    char t[40];
+    if (se)
+      std::snprintf(t, sizeof t, "%.4g +- %.3g", v, *se);
+    else
+      std::snprintf(t, sizeof t, "%.4g", v);
+    return std::string(t);
+  };
+  for (const CostModelComparison::Fit& f : m.fits) {
+    if (f.filter.empty())
+      std::printf("  %s, prices of a miss every filter's fit shares%s%s:\n", f.model.c_str(),
+                  f.note.empty() ? "" : "; ", f.note.c_str());
+    else
+      std::printf("  %s %s: R^2 A %s, B %s\n", f.model.c_str(), f.filter.c_str(), r2(f.r2_a).c_str(),
+                  r2(f.r2_b).c_str());
+    for (const auto& [side, why] : {std::pair{"A", &f.reason_a}, std::pair{"B", &f.reason_b}})
+      if (!why->empty()) std::printf("    %s did not fit: %s\n", side, why->c_str());
+    for (const CostModelComparison::Cost& c : m.costs) {
+      if (c.model != f.model || c.filter != f.filter) continue;
+      char ratio[16] = "-", shares[48] = "";
+      if (c.ratio) std::snprintf(ratio, sizeof ratio, "%.3f", *c.ratio);
+      if (c.share_a && c.share_b)
+        std::snprintf(shares, sizeof shares, "  memory share %.0f%% / %.0f%%", 100 * *c.share_a,
+                      100 * *c.share_b);
+      std::printf("    %-26s %20s %20s %8s%s%s\n", c.what.c_str(), value(c.a, c.se_a).c_str(),
+                  value(c.b, c.se_b).c_str(), ratio, shares, c.differs ? " DIFFERS" : "");
+    }
+  }
+  for (const std::string& k : m.only_a) std::printf("  only in A: %s\n", k.c_str());
+  for (const std::string& k : m.only_b) std::printf("  only in B: %s\n", k.c_str());
+  std::printf(
+      "  %zu of %zu costs with standard errors (the free fit's) lie more than two standard errors of their\n"
+      "  difference apart and beyond the threshold; the calibrated fits have none (their prices are the\n"
+      "  chases' above, each layout's cost what remains of its time), so they are shown, not judged\n",
+      m.differing(), m.judged());
+}
+
 int run_compare(const CompareArgs& a) {
   CompareOptions o;
   o.threshold = parse_fraction(a.threshold, "--threshold");
@@ -263,6 +316,7 @@ int run_compare(const CompareArgs& a) {
   for (const std::string& k : c.only_b) std::printf("only in B: %s\n", k.c_str());
   print_thesis(c.thesis);
   print_study(c.study);
+  print_cost_model(c.cost_model);
   size_t slower = 0, faster = 0, worse_m = 0, moved_by_memory = 0, measured_moved = 0;
   for (const ComparisonRow& r : c.rows) {
     slower += r.slower, faster += r.faster, worse_m += r.misses_worse;
