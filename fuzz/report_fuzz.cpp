@@ -1,9 +1,12 @@
 // Fuzzes reading, comparing, merging and pooling reports: the input is a report file. A report that
-// read_report refuses raises InputError; one it accepts must compare with itself and with an empty report
-// (both ways), merge as one shard (its cost model or thesis claims recomputed) and pool with itself as two
-// runs, raising nothing but InputError. Every other exception (a JSON type error from a field read unchecked)
-// is a finding.
+// read_report refuses raises InputError; one it accepts must compare with itself, with an empty report
+// (both ways) and with a twin that differs in one value (both ways: one leaf, picked by a hash of the
+// input, made another type or another number, so that each field compare reads meets a value of the
+// other kind on the other side), merge as one shard (its cost model or thesis claims recomputed) and pool
+// with itself as two runs, raising nothing but InputError. Every other exception (a JSON type error from a
+// field read unchecked) is a finding.
 #include <cstdint>
+#include <iterator>
 #include <string>
 
 #include "fuzz_input.hpp"
@@ -31,6 +34,39 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   for (const auto& [a, b] : {std::pair{&full, &empty}, std::pair{&empty, &full}}) {
     try {
       (void)to_json(compare_reports(*a, *b)).dump();
+    } catch (const InputError&) {
+    }
+  }
+  // The twin: one leaf of the report replaced, chosen with the replacement by a hash of the input.
+  const nlohmann::json leaves = report.flatten();
+  if (!leaves.empty()) {
+    uint64_t h = 1469598103934665603ull;  // FNV-1a
+    for (size_t i = 0; i < size; ++i) h = (h ^ data[i]) * 1099511628211ull;
+    auto leaf = leaves.begin();
+    std::advance(leaf, long(h % leaves.size()));
+    const nlohmann::json& was = leaf.value();
+    const nlohmann::json other[] = {
+        "x",
+        was.is_number() ? nlohmann::json(2 * was.get<double>() + 1) : nlohmann::json(7),
+        -1,
+        nullptr,
+        nlohmann::json::object(),
+        nlohmann::json::array(),
+        true,
+        0.0};
+    nlohmann::json twin = report;
+    twin[nlohmann::json::json_pointer(leaf.key())] = other[(h >> 32) % std::size(other)];
+    const std::string text = twin.dump();
+    const std::string twin_path =
+        fuzz::as_file(reinterpret_cast<const uint8_t*>(text.data()), text.size(), "-twin.json");
+    try {
+      const nlohmann::json checked = read_report(twin_path);
+      for (const auto& [a, b] : {std::pair{&full, &checked}, std::pair{&checked, &full}}) {
+        try {
+          (void)to_json(compare_reports(*a, *b)).dump();
+        } catch (const InputError&) {
+        }
+      }
     } catch (const InputError&) {
     }
   }
