@@ -232,14 +232,19 @@ TEST_CASE("Every error is one printable line, whatever bytes it quotes", "[cli]"
 }
 
 TEST_CASE("--help explains each subcommand and exits 0", "[cli]") {
-  for (const char* args : {"--help", "run --help", "curve --help", "coherence --help", "simulate --help",
-                           "render --help", "probe --help"}) {
+  for (const char* args :
+       {"--help", "run --help", "curve --help", "coherence --help", "simulate --help", "render --help",
+        "probe --help", "compare --help", "merge --help", "pool --help"}) {
     const auto r = run(args);
     INFO(args);
     CHECK(r.status == 0);
     CHECK(r.out.find("Usage") != std::string::npos);
   }
   CHECK(run("--help").out.find("coherence") != std::string::npos);
+  // compare's help names every part it compares.
+  CHECK_THAT(run("compare --help").out,
+             Catch::Contains("context.miss_costs") && Catch::Contains("speed_vs_error") &&
+                 Catch::Contains("run --sweep thesis") && Catch::Contains("cost_model"));
 }
 
 TEST_CASE("coherence writes its JSON report and prints tables", "[cli]") {
@@ -715,7 +720,7 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
   // calibrated fits are shown; one whose Hilbert samples cost twice as much says so, status still 0.
   CHECK_THAT(r.out, Catch::Contains("cost model (each run's cost_model") &&
                         Catch::Contains("A did not fit: no more results than coefficients") &&
-                        Catch::Contains("calibrated, prices of a miss every filter's fit shares:") &&
+                        Catch::Contains("calibrated, prices of a miss every filter's fit shares") &&
                         Catch::Contains("0 of 0 costs with standard errors"));
   {
     const fs::path s = scratch() / "cmp-cost.json";

@@ -519,6 +519,10 @@ void add_compare(CLI::App& app, Action& action) {
       "changed and the claims side by side. Simulated, so where the sweeps' settings are the same a row\n"
       "with more misses beyond the threshold counts as worse; other settings (image, cameras, ...) make\n"
       "them other experiments, shown and not counted.\n"
+      "The two cost models (cost_model) last, fit by fit: the free fit and each calibrated one by\n"
+      "filter, with R^2, each layout's cost of a sample and memory share and each price of a miss, B/A.\n"
+      "The free fit's costs DIFFER beyond two standard errors of their difference and the threshold;\n"
+      "the calibrated ones carry none and are shown; not counted in the exit status.\n"
       "Exit status: 0 nothing worse, 3 something slower or with more misses, 1 bad report, 2 bad usage.");
   sub->add_option("A", args->a, "The baseline report")->required();
   sub->add_option("B", args->b, "The report compared with it")->required();
