@@ -450,7 +450,6 @@ ThesisComparison compare_theses(const nlohmann::json& a, const nlohmann::json& b
   std::map<std::string, const nlohmann::json*> in_b;
   for (const auto& row : *rb)
     if (const std::string k = thesis_row_key(row); !k.empty()) in_b.emplace(k, &row);
-  const auto rank = layout_rank;
   std::map<std::tuple<int, std::string, uint64_t>, std::vector<double>> by_cell;
   std::set<std::string> matched;
   for (const auto& x : *ra) {
@@ -470,7 +469,7 @@ ThesisComparison compare_theses(const nlohmann::json& a, const nlohmann::json& b
     out.more_misses += ratio > 1 + threshold;
     out.fewer_misses += ratio < 1 - threshold;
     const std::string layout = x["layout"].get<std::string>();
-    by_cell[{rank(layout), layout, x["cache_bytes"].get<uint64_t>()}].push_back(ratio);
+    by_cell[{layout_rank(layout), layout, x["cache_bytes"].get<uint64_t>()}].push_back(ratio);
     const nlohmann::json *ma = json_number(x, {"misses"}), *mb = json_number(y, {"misses"});
     if (out.settings.empty() && ma && mb && *ma != *mb && ma->is_number_unsigned() &&
         mb->is_number_unsigned())
