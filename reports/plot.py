@@ -27,7 +27,9 @@ With several runs (reports with results), each run's figures above are named aft
   compare.png            each run after the first against the first, experiment by experiment, grouped by
                          scene and layout: the median time's ratio B/A and, where both measured them, the
                          L1 demand misses', filled where beyond the larger spread of the two and 5% (as
-                         raycurve compare judges them), each layout's median ratio in the legend
+                         raycurve compare judges them), each layout's median ratio in the legend; and
+                         the cost models' free fit, each filter and layout's ns per sample B/A, filled
+                         beyond two standard errors of the difference and 5%
 DIR defaults to reports/figures/<first report's name>/. Prints the files written. Each report is first
 checked against reports/schema.json (as reports/validate.py does, where python3-jsonschema is installed).
 Exit status 1 for a report that cannot be read or is not valid, 2 for bad usage.
@@ -395,6 +397,30 @@ def compare_figure(named, out, written, threshold=0.05):
                 noise = max(relative_spread(ma["value"], ma.get("min", ma["value"]), ma.get("max", ma["value"])),
                             relative_spread(mb["value"], mb.get("min", mb["value"]), mb.get("max", mb["value"])))
                 panels["measured L1 demand misses"].append((group, mb["value"] / ma["value"], noise))
+        # The free fit's cost of a sample per filter and layout, judged as raycurve compare judges it:
+        # beyond two standard errors of the difference and the threshold (a ratio's "noise" of
+        # 2 sqrt(se_a^2 + se_b^2) / a); not judged where one fit measured misses and the other simulated.
+        ca, cb = base.get("cost_model"), rep.get("cost_model")
+        if isinstance(ca, dict) and isinstance(cb, dict):
+            key = "free fit's ns per sample"
+            panels[key] = []
+            same_misses = ca.get("misses") == cb.get("misses")
+            fits_b = {f.get("filter"): f for f in cb.get("fits") or [] if isinstance(f, dict)}
+            for fa in ca.get("fits") or []:
+                fb = fits_b.get(fa.get("filter")) if isinstance(fa, dict) else None
+                if not fb or not isinstance(fa.get("layouts"), dict) or not isinstance(fb.get("layouts"), dict):
+                    continue
+                for layout, la in fa["layouts"].items():
+                    lb = fb["layouts"].get(layout)
+                    if not isinstance(la, dict) or not isinstance(lb, dict):
+                        continue
+                    a, b = la.get("ns_per_sample"), lb.get("ns_per_sample")
+                    if not (isinstance(a, (int, float)) and isinstance(b, (int, float)) and a > 0 and b > 0):
+                        continue
+                    se_a, se_b = la.get("ns_per_sample_se"), lb.get("ns_per_sample_se")
+                    judged = same_misses and isinstance(se_a, (int, float)) and isinstance(se_b, (int, float))
+                    noise = 2 * (se_a ** 2 + se_b ** 2) ** 0.5 / a if judged else float("inf")
+                    panels[key].append(((fa["filter"], layout), b / a, noise))
         rows.append((label, [(k, v) for k, v in panels.items() if v]))
     if not any(p for _, p in rows):
         return
@@ -412,10 +438,12 @@ def compare_figure(named, out, written, threshold=0.05):
                 color, marker = LAYOUT_STYLE[layout]
                 sel = [(g, ratio, noise) for g, ratio, noise in pts if g[1] == layout]
                 # Spread within a group so that the experiments of one scene and layout do not overlap.
-                count = defaultdict(int)
-                xs = []
+                count, total = defaultdict(int), defaultdict(int)
                 for g, _, _ in sel:
-                    xs.append(where[g] + 0.06 * (count[g] - 3))
+                    total[g] += 1
+                xs = []
+                for g, _, _ in sel:  # centred on the group's tick
+                    xs.append(where[g] + 0.06 * (count[g] - (total[g] - 1) / 2))
                     count[g] += 1
                 moved = [abs(ratio - 1) > max(noise, threshold) for _, ratio, noise in sel]
                 med = statistics.median(ratio for _, ratio, _ in sel)
@@ -439,10 +467,15 @@ def compare_figure(named, out, written, threshold=0.05):
             ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
             ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
             ax.set_xticks(range(len(groups)))
-            ax.set_xticklabels([f"{scene}\n{layout}" for scene, layout in groups], fontsize=6)
+            ax.set_xticklabels([f"{first}\n{layout}" for first, layout in groups], fontsize=6)
             ax.set_ylabel(f"B/A, {what}", fontsize=8)
-            ax.set_title(wrap(f"B {label} over A {base_label}: {what}, {len(pts)} experiments (filled: "
-                              f"beyond the larger spread of the two and {100 * threshold:g}%)", 80), fontsize=8)
+            if what == "free fit's ns per sample":
+                title = (f"B {label} over A {base_label}: the cost model's {what}, by filter and layout "
+                         f"(filled: beyond two standard errors of the difference and {100 * threshold:g}%)")
+            else:
+                title = (f"B {label} over A {base_label}: {what}, {len(pts)} experiments (filled: beyond "
+                         f"the larger spread of the two and {100 * threshold:g}%)")
+            ax.set_title(wrap(title, 80), fontsize=8)
             ax.grid(axis="y", alpha=0.3)
             ax.legend(fontsize=6)
     fig.tight_layout()

@@ -632,6 +632,40 @@ TEST_CASE(
   const auto [cw, ch] = png_size(figures / "compare.png");
   CHECK(cw >= 400);
   CHECK(ch >= 300);
+  // Cost models whose free fits priced each layout's samples: compare.png gains a panel of their ratios.
+  {
+    const auto with_fit = [&](const fs::path& from, const fs::path& to, double hilbert_ns) {
+      auto r = nlohmann::json::parse(slurp(from));
+      const auto layout = [](double ns) {
+        return nlohmann::json{{"ns_per_sample", ns},
+                              {"ns_per_sample_se", 2.0},
+                              {"addressing_share", 0.8},
+                              {"memory_share", 0.2}};
+      };
+      r["cost_model"] = {{"model", "time_s = a[layout]*samples + b*L1_misses + c*L2_misses, per filter"},
+                         {"misses", "simulated lru"}};
+      r["cost_model"]["fits"] = {{{"filter", "trilinear"},
+                                  {"observations", 12},
+                                  {"fit",
+                                   {{"ns_per_L1_miss", 3.0},
+                                    {"ns_per_L2_miss", 20.0},
+                                    {"r2", 0.99},
+                                    {"degrees_of_freedom", 8},
+                                    {"flags", nlohmann::json::array()}}},
+                                  {"layouts", {{"scanline", layout(100)}, {"hilbert", layout(hilbert_ns)}}}}};
+      std::ofstream(to) << r.dump();
+    };
+    const fs::path fa = scratch() / "plot-fit-a.json", fb = scratch() / "plot-fit-b.json";
+    with_fit(repeated, fa, 150);
+    with_fit(second, fb, 300);
+    fs::remove_all(figures);
+    const auto fitted = plot("--out " + figures.string() + " " + fa.string() + " " + fb.string());
+    CHECK(fitted.status == 0);
+    CHECK(fitted.err.empty());
+    const auto [fw, fh] = png_size(figures / "compare.png");
+    CHECK(fw >= cw + 600);  // one more panel of 6.5 inches at 110 dpi
+    CHECK(fh == ch);
+  }
   const fs::path elsewhere = scratch() / "other";
   fs::create_directories(elsewhere);
   fs::copy_file(repeated, elsewhere / repeated.filename(), fs::copy_options::overwrite_existing);
