@@ -282,6 +282,18 @@ std::vector<ContextDifference> context_differences(const nlohmann::json& a, cons
   return out;
 }
 
+// Why two reports' parts cannot be compared where one or both lack it ("" where both have it): "neither
+// report has <it>", "A has none", "B has none".
+std::string lacking(bool has_a, bool has_b, const char* it) {
+  if (has_a && has_b) return "";
+  return !has_a && !has_b ? std::string("neither report has ") + it : !has_a ? "A has none" : "B has none";
+}
+
+// A setting's value as text: "-" where it is missing (nullptr or null), a string as it is, the rest as JSON.
+std::string value_text(const nlohmann::json* v) {
+  return !v || v->is_null() ? std::string("-") : v->is_string() ? v->get<std::string>() : v->dump();
+}
+
 // The name of a speed_vs_error row within its part, by what the study varies there: "1/16" (the
 // simulator's fraction of sets), "trilinear step 0.5" (the renderer's filter and step); "" where those
 // fields are missing or of another type.
@@ -319,7 +331,7 @@ StudyComparison compare_studies(const nlohmann::json& a, const nlohmann::json& b
                          *pb = sb && sb->is_object() ? json_at(*sb, {part}) : nullptr;
     const bool has_a = pa && pa->is_object(), has_b = pb && pb->is_object();
     if (!has_a || !has_b) {
-      why = !has_a && !has_b ? "neither report has it" : !has_a ? "A has none" : "B has none";
+      why = lacking(has_a, has_b, "it");
       continue;
     }
     const nlohmann::json *ra = json_at(*pa, {"rows"}), *rb = json_at(*pb, {"rows"});
@@ -432,15 +444,12 @@ ThesisComparison compare_theses(const nlohmann::json& a, const nlohmann::json& b
   const nlohmann::json *ta = json_at(a, {"thesis"}), *tb = json_at(b, {"thesis"});
   const bool has_a = ta && ta->is_object(), has_b = tb && tb->is_object();
   if (!has_a || !has_b) {
-    out.why = !has_a && !has_b ? "neither report has one" : !has_a ? "A has none" : "B has none";
+    out.why = lacking(has_a, has_b, "one");
     return out;
   }
   for (const char* k : {"sweep", "image", "cameras", "step", "voxel", "gradient"}) {
     const nlohmann::json va = ta->value(k, nlohmann::json()), vb = tb->value(k, nlohmann::json());
-    const auto text = [](const nlohmann::json& v) {
-      return v.is_null() ? std::string("-") : v.is_string() ? v.get<std::string>() : v.dump();
-    };
-    if (va != vb) out.settings.push_back({std::string("thesis.") + k, text(va), text(vb)});
+    if (va != vb) out.settings.push_back({std::string("thesis.") + k, value_text(&va), value_text(&vb)});
   }
   const nlohmann::json *ra = json_at(*ta, {"rows"}), *rb = json_at(*tb, {"rows"});
   if (!ra || !rb || !ra->is_array() || !rb->is_array()) {
@@ -630,13 +639,11 @@ CostModelComparison compare_cost_models(const nlohmann::json& a, const nlohmann:
   const nlohmann::json *ma = json_at(a, {"cost_model"}), *mb = json_at(b, {"cost_model"});
   const bool has_a = ma && ma->is_object(), has_b = mb && mb->is_object();
   if (!has_a || !has_b) {
-    out.why = !has_a && !has_b ? "neither report has one" : !has_a ? "A has none" : "B has none";
+    out.why = lacking(has_a, has_b, "one");
     return out;
   }
-  const auto text = [](const nlohmann::json* v) {
-    return !v ? std::string("-") : v->is_string() ? v->get<std::string>() : v->dump();
-  };
-  if (const std::string va = text(json_at(*ma, {"misses"})), vb = text(json_at(*mb, {"misses"})); va != vb)
+  if (const std::string va = value_text(json_at(*ma, {"misses"})), vb = value_text(json_at(*mb, {"misses"}));
+      va != vb)
     out.settings.push_back({"cost_model.misses", va, vb});
   compare_fits(out, "fitted", json_at(*ma, {"fits"}), json_at(*mb, {"fits"}), threshold);
   // The calibrated models: each a part of `calibrated` (itself the first), with its prices shared by
@@ -669,7 +676,7 @@ CostModelComparison compare_cost_models(const nlohmann::json& a, const nlohmann:
     if (!p.key) {  // levels whose own chase did not hold in the run are priced at that run's memory
       const auto held = [&](const nlohmann::json& c) {  // "-" where none is named
         const nlohmann::json* v = json_at(c, {"levels_not_held"});
-        return v && !(v->is_array() && v->empty()) ? text(v) : std::string("-");
+        return v && !(v->is_array() && v->empty()) ? value_text(v) : std::string("-");
       };
       const std::string na = held(*pa), nb = held(*pb);
       if (na != "-" || nb != "-") shared.note = "levels not held: A " + na + ", B " + nb;
