@@ -289,6 +289,12 @@ std::string lacking(bool has_a, bool has_b, const char* it) {
   return !has_a && !has_b ? std::string("neither report has ") + it : !has_a ? "A has none" : "B has none";
 }
 
+// The string at `key` of an object; "" where it is missing, not a string, or `j` is not an object.
+std::string string_at(const nlohmann::json& j, const char* key) {
+  const nlohmann::json* v = json_at(j, {key});
+  return v && v->is_string() ? v->get<std::string>() : std::string();
+}
+
 // A setting's value as text: "-" where it is missing (nullptr or null), a string as it is, the rest as JSON.
 std::string value_text(const nlohmann::json* v) {
   return !v || v->is_null() ? std::string("-") : v->is_string() ? v->get<std::string>() : v->dump();
@@ -564,16 +570,12 @@ void compare_fits(CostModelComparison& out, const std::string& model, const nloh
     return;
   }
   const bool free = model == "fitted", judge = out.settings.empty();
-  const auto filter_of = [](const nlohmann::json& f) {
-    const nlohmann::json* v = f.is_object() ? json_at(f, {"filter"}) : nullptr;
-    return v && v->is_string() ? v->get<std::string>() : std::string();
-  };
   std::map<std::string, const nlohmann::json*> in_b;
   for (const auto& y : *fb)
-    if (const std::string k = filter_of(y); !k.empty()) in_b.emplace(k, &y);
+    if (const std::string k = string_at(y, "filter"); !k.empty()) in_b.emplace(k, &y);
   std::set<std::string> matched;
   for (const auto& x : *fa) {
-    const std::string filter = filter_of(x);
+    const std::string filter = string_at(x, "filter");
     if (filter.empty()) continue;
     const auto it = in_b.find(filter);
     if (it == in_b.end()) {
@@ -589,12 +591,8 @@ void compare_fits(CostModelComparison& out, const std::string& model, const nloh
     CostModelComparison::Fit fit{model, filter, {}, {}, {}, {}, {}};
     if (const nlohmann::json* r = ga ? json_number(*ga, {"r2"}) : nullptr) fit.r2_a = r->get<double>();
     if (const nlohmann::json* r = gb ? json_number(*gb, {"r2"}) : nullptr) fit.r2_b = r->get<double>();
-    const auto reason = [](const nlohmann::json& f) {
-      const nlohmann::json* r = json_at(f, {"reason"});
-      return r && r->is_string() ? r->get<std::string>() : std::string();
-    };
-    fit.reason_a = reason(x);
-    fit.reason_b = reason(y);
+    fit.reason_a = string_at(x, "reason");
+    fit.reason_b = string_at(y, "reason");
     out.fits.push_back(fit);
     const nlohmann::json *la = json_at(x, {"layouts"}), *lb = json_at(y, {"layouts"});
     if (la && lb && la->is_object() && lb->is_object()) {
@@ -668,11 +666,8 @@ CostModelComparison compare_cost_models(const nlohmann::json& a, const nlohmann:
       if (pb) out.only_b.push_back(p.model);
       continue;
     }
-    const auto reason = [](const nlohmann::json& c) {
-      const nlohmann::json* r = json_at(c, {"reason"});
-      return r && r->is_string() ? r->get<std::string>() : std::string();
-    };
-    CostModelComparison::Fit shared{p.model, "", {}, {}, reason(*pa), reason(*pb), ""};
+    CostModelComparison::Fit shared{p.model, "", {}, {}, string_at(*pa, "reason"), string_at(*pb, "reason"),
+                                    ""};
     if (!p.key) {  // levels whose own chase did not hold in the run are priced at that run's memory
       const auto held = [&](const nlohmann::json& c) {  // "-" where none is named
         const nlohmann::json* v = json_at(c, {"levels_not_held"});
