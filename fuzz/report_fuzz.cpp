@@ -3,8 +3,8 @@
 // (both ways) and with a twin that differs in one value (both ways: one leaf, picked by a hash of the
 // input, made another type or another number, so that each field compare reads meets a value of the
 // other kind on the other side), merge as one shard (its cost model or thesis claims recomputed) and pool
-// with itself as two runs, raising nothing but InputError. Every other exception (a JSON type error from a
-// field read unchecked) is a finding.
+// with a copy of itself dated later as two runs, raising nothing but InputError. Every other exception (a
+// JSON type error from a field read unchecked) is a finding.
 #include <cstdint>
 #include <iterator>
 #include <string>
@@ -74,8 +74,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     (void)merge_reports({report}, {path}).dump();
   } catch (const InputError&) {
   }
+  // Pooled with itself, which pool refuses as one run given twice, and with a copy dated later, which
+  // it pools (read_report has made sure of the context).
   try {
     (void)pool_reports({report, report}, {path, path}).dump();
+  } catch (const InputError&) {
+  }
+  nlohmann::json later = report;
+  later["context"]["date"] = "a later run";
+  try {
+    (void)pool_reports({report, later}, {path, path}).dump();
   } catch (const InputError&) {
   }
   return 0;

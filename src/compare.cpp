@@ -1501,6 +1501,15 @@ nlohmann::json pool_reports(const std::vector<nlohmann::json>& runs, const std::
                          "': pool runs of one build on one machine");
     }
   }
+  // One run given twice would pool into no spread at all. Two runs never time alike, so the same start
+  // and the same results (every repetition's time among them) are the same run.
+  for (size_t i = 1; i < runs.size(); ++i)
+    for (size_t j = 0; j < i; ++j)
+      if (text(json_at(runs[i]["context"], {"date"})) == text(json_at(runs[j]["context"], {"date"})) &&
+          runs[i]["results"] == runs[j]["results"])
+        throw InputError(name(i) + ": the same run as " + name(j) +
+                         " (the same context.date and the same results, every time among them): pool "
+                         "distinct runs");
   // Every run's experiments, by what defines them.
   std::vector<std::map<std::string, const nlohmann::json*>> by_key(runs.size());
   for (size_t i = 0; i < runs.size(); ++i)

@@ -628,8 +628,9 @@ TEST_CASE("Pooled runs pool their pointer chases where every run chased the same
                pause_ratio[] = {1.05, 1.3, 1.1};
   std::vector<nlohmann::json> runs;
   for (int i = 0; i < 3; ++i) {
-    nlohmann::json r = run_report({on_volume(run_result("hilbert", {1.0, 1.1}, 100, 98, 102), 8 << 20)},
-                                  "2026-01-01T00:00:00Z");
+    const std::string date = "2026-01-01T0" + std::to_string(i) + ":00:00Z";  // three runs, one an hour
+    nlohmann::json r =
+        run_report({on_volume(run_result("hilbert", {1.0, 1.1}, 100, 98, 102), 8 << 20)}, date.c_str());
     nlohmann::json m = miss_costs(l1[i], l2[i], 16.5, 17.4, b8[i], p8[i]);
     m["levels"][0]["ns_per_miss"] = l1[i];
     m["levels"][1]["ns_per_miss"] = l2_cost[i];
@@ -765,7 +766,8 @@ TEST_CASE("Pooled runs pool their speed against error study where every run made
   o.levels = {sim::parse_level_spec("L1=48K:12:64")};
   std::vector<nlohmann::json> runs;
   for (int i = 0; i < 3; ++i) {
-    nlohmann::json r = run_report({run_result("hilbert", {1.0}, 100, 98, 102)}, "2026-01-01T00:00:00Z");
+    const std::string date = "2026-01-01T0" + std::to_string(i) + ":00:00Z";
+    nlohmann::json r = run_report({run_result("hilbert", {1.0}, 100, 98, 102)}, date.c_str());
     r["speed_vs_error"] = speed_vs_error(o);
     r["coherence"] = nlohmann::json::array({{{"layout", "hilbert"}, {"mean_abs_offset_difference", 5.5}}});
     runs.push_back(std::move(r));
@@ -1345,6 +1347,16 @@ TEST_CASE("Pool refuses what are not runs of the same experiments on one machine
   CHECK_THROWS_WITH(pool_reports({a, other}, {"a", "b"}), Catch::Contains("thesis"));
   const nlohmann::json p = pool_reports({a, b}, {"a", "b"});
   CHECK_THROWS_WITH(pool_reports({p, a}, {"p", "a"}), Catch::Contains("already pooled"));
+  // One run given twice: a copy under another name too; a third run does not hide it.
+  CHECK_THROWS_WITH(pool_reports({a, b, a}, {"a", "b", "copy"}), Catch::Contains("copy: the same run as a"));
+  CHECK_THROWS_WITH(pool_reports({a, a}, {"a", "a"}), Catch::Contains("the same run"));
+  // The same start with other times is another run (two machines' clocks, or runs started together).
+  other = b;
+  other["context"]["date"] = a["context"]["date"];
+  other["results"][0]["time"]["seconds"][1] = 1.2;
+  CHECK_NOTHROW(pool_reports({a, other}, {"a", "b"}));
+  other["results"] = a["results"];
+  CHECK_THROWS_WITH(pool_reports({a, other}, {"a", "b"}), Catch::Contains("b: the same run as a"));
 }
 
 TEST_CASE("Pooled real runs keep their simulated counts and every repetition of their software counts",

@@ -557,7 +557,8 @@ void add_compare(CLI::App& app, Action& action) {
       "sampled row's speedup the median of each run's own); context.pooled.speed_vs_error says how. The\n"
       "summary gives each reading's spread within one run and across the runs. Pool each side, then\n"
       "raycurve compare A.json B.json judges changes against the runs' spread. Thesis sweeps (simulated,\n"
-      "the same every run), partial runs, and runs of other experiments, builds or machines are refused.\n"
+      "the same every run), partial runs, runs of other experiments, builds or machines, and one run given\n"
+      "twice (the same date and results) are refused.\n"
       "The output is written atomically.\n"
       "  for i in 1 2 3 4 5; do raycurve run --out run-$i.json; sleep 600; done\n"
       "  raycurve pool --out pooled.json run-*.json");
