@@ -251,7 +251,7 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
   result.image = {o.width, o.height, std::vector<uint8_t>(size_t(o.width) * size_t(o.height) * 4, 0)};
   result.opacity.assign(size_t(o.width) * size_t(o.height), 0.0f);
   const int tiles_x = (o.width + 15) / 16, tiles_y = (o.height + 15) / 16;
-  std::atomic<int> next_tile{0};
+  std::atomic<int> next_tile{0}, tiles_done{0};
   std::vector<RenderStats> per_thread(static_cast<size_t>(threads));
 
   auto shade_pixel = [&](Sampler<V, L, Mem>& sampler, RenderStats& st, int px, int py) {
@@ -345,6 +345,8 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
       const int tx = tile % tiles_x, ty = tile / tiles_x;
       for (int py = ty * 16; py < std::min(o.height, ty * 16 + 16); ++py)
         for (int px = tx * 16; px < std::min(o.width, tx * 16 + 16); ++px) shade_pixel(sampler, st, px, py);
+      const int done = ++tiles_done;
+      if (id == 0 && o.progress) o.progress(size_t(done), size_t(tiles_x) * size_t(tiles_y));
     }
   };
   if (threads == 1) {

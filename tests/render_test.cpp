@@ -74,6 +74,41 @@ TEST_CASE("Images and counts are identical across layouts, memory policies and t
   }
 }
 
+TEST_CASE("Progress is told the tiles done by all threads and leaves the image as it is", "[render]") {
+  const ScalarField f = load_scene("engine");
+  const TransferFunction tf = TransferFunction::for_scene("engine");
+  RenderOptions o = small(Filter::trilinear);
+  o.width = 70, o.height = 33;  // 5 x 3 tiles, the last column and row partial
+  const RenderResult quiet = render_field(f, LayoutKind::hilbert, 8, VoxelFormat::f32, o, tf);
+  for (int threads : {1, 3}) {
+    INFO(threads << " threads");
+    std::vector<std::pair<size_t, size_t>> calls;
+    o.threads = threads;
+    o.progress = [&calls](size_t done, size_t total) { calls.emplace_back(done, total); };
+    const RenderResult told = render_field(f, LayoutKind::hilbert, 8, VoxelFormat::f32, o, tf);
+    CHECK(encode_png(told.image) == encode_png(quiet.image));
+    CHECK(told.stats == quiet.stats);
+    REQUIRE_FALSE(calls.empty());
+    for (size_t i = 0; i < calls.size(); ++i) {
+      CHECK(calls[i].second == 15);
+      CHECK(calls[i].first >= 1);
+      CHECK(calls[i].first <= 15);
+      if (i > 0) CHECK(calls[i].first > calls[i - 1].first);
+    }
+    // One thread finishes every tile and says so after each.
+    if (threads == 1) CHECK(calls.size() == 15);
+    if (threads == 1) CHECK(calls.back().first == 15);
+  }
+  // Traced renders run on one thread and are told the same.
+  std::vector<size_t> traced;
+  o.threads = 1;
+  o.progress = [&traced](size_t done, size_t) { traced.push_back(done); };
+  CountingSink sink;
+  render_field(f, LayoutKind::hilbert, 8, VoxelFormat::f32, o, tf, &sink);
+  CHECK(traced.size() == 15);
+  CHECK(sink.count == quiet.stats.voxel_fetches);
+}
+
 TEST_CASE("Footprints are 1, 8, 64 and 64 voxels, central gradients add six filter applications",
           "[render]") {
   const ScalarField f = load_scene("engine");

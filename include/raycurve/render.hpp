@@ -24,6 +24,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,9 @@ struct RenderOptions {
   uint64_t seed = 1;
   int threads = 1;
   uint64_t max_steps = 1 << 20;  // per ray
+  // Called after each tile (16x16 pixels) that the first thread finishes, with the tiles finished by all
+  // threads and the image's count, for a progress line; never when empty.
+  std::function<void(size_t done, size_t total)> progress;
 };
 
 struct RenderStats {

@@ -115,7 +115,11 @@ Progress::Progress(std::string label)
 
 void Progress::update(size_t done, size_t total) {
   if (!enabled_) return;
-  const double elapsed = now_seconds() - start_;
+  const double now = now_seconds(), elapsed = now - start_;
+  // A tenth of a second between lines at most, so that callers may report every small step (a render's
+  // tiles) without the terminal's writes costing more than the step.
+  if (drawn_ && done < total && now - drawn_at_ < 0.1) return;
+  drawn_at_ = now;
   const double eta = done > 0 ? elapsed / double(done) * double(total - done) : 0.0;
   std::fprintf(stderr, "\r%s: %zu/%zu, %.1f s elapsed, about %.1f s left   ", label_.c_str(), done, total,
                elapsed, eta);

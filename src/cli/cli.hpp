@@ -66,6 +66,7 @@ class Progress {
   std::string label_;
   bool enabled_;
   double start_;
+  double drawn_at_ = 0;  // when the last line was drawn
   bool drawn_ = false;
 };
 

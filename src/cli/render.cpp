@@ -126,8 +126,11 @@ int run_render(const RenderArgs& a) {
     else
       writer = std::make_unique<sim::DinWriter>(trace_file->stream());
   }
+  Progress progress("render, tiles of 16x16 pixels");
+  o.progress = [&progress](size_t done, size_t total) { progress.update(done, total); };
   const auto t0 = std::chrono::steady_clock::now();
   const RenderResult r = render_field(field, *layout, brick, *format, o, tf, writer.get());
+  progress.finish();
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   write_png(r.image, a.out);
   if (trace_file) {
