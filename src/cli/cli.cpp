@@ -119,10 +119,15 @@ void Progress::update(size_t done, size_t total) {
   // A tenth of a second between lines at most, so that callers may report every small step (a render's
   // tiles) without the terminal's writes costing more than the step.
   if (drawn_ && done < total && now - drawn_at_ < 0.1) return;
+  // The estimate is the pace since the first line, so that what came before it (a volume built, the
+  // machine's caches chased) does not count as a step's time.
+  if (!drawn_) first_at_ = now, first_done_ = done;
   drawn_at_ = now;
-  const double eta = done > 0 ? elapsed / double(done) * double(total - done) : 0.0;
-  std::fprintf(stderr, "\r%s: %zu/%zu, %.1f s elapsed, about %.1f s left   ", label_.c_str(), done, total,
-               elapsed, eta);
+  char left[64] = "estimating";
+  if (done > first_done_ && total >= done)
+    std::snprintf(left, sizeof left, "about %.1f s left",
+                  (now - first_at_) / double(done - first_done_) * double(total - done));
+  std::fprintf(stderr, "\r%s: %zu/%zu, %.1f s elapsed, %s   ", label_.c_str(), done, total, elapsed, left);
   std::fflush(stderr);
   drawn_ = true;
 }

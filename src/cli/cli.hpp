@@ -67,6 +67,8 @@ class Progress {
   bool enabled_;
   double start_;
   double drawn_at_ = 0;  // when the last line was drawn
+  double first_at_ = 0;  // when the first was, and at which step: the estimate's pace is since then
+  size_t first_done_ = 0;
   bool drawn_ = false;
 };
 
