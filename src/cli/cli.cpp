@@ -113,27 +113,32 @@ std::vector<uint64_t> parse_size_list(const std::string& text, const std::string
 Progress::Progress(std::string label)
     : label_(std::move(label)), enabled_(isatty(STDERR_FILENO) == 1), start_(now_seconds()) {}
 
-void Progress::update(size_t done, size_t total) {
+void Progress::update(size_t done, size_t total, const std::string& what) {
   if (!enabled_) return;
   const double now = now_seconds(), elapsed = now - start_;
   // A tenth of a second between lines at most, so that callers may report every small step (a render's
-  // tiles) without the terminal's writes costing more than the step.
-  if (drawn_ && done < total && now - drawn_at_ < 0.1) return;
+  // tiles) without the terminal's writes costing more than the step; a new stage is always shown.
+  if (drawn_ && done < total && what == what_ && now - drawn_at_ < 0.1) return;
+  what_ = what;
   // The estimate is the pace since the first line, so that what came before it (a volume built, the
   // machine's caches chased) does not count as a step's time.
   if (!drawn_) first_at_ = now, first_done_ = done;
   drawn_at_ = now;
-  char left[64] = "estimating";
-  if (done > first_done_ && total >= done)
-    std::snprintf(left, sizeof left, "about %.1f s left",
+  // Stages (probe's) differ in length, so they get no estimate. A line ends by clearing the rest of the
+  // terminal's line (stderr is one), where a longer one stood before.
+  char left[64] = ", estimating";
+  if (!what.empty())
+    std::snprintf(left, sizeof left, " %s", what.c_str());  // cut at 60 characters
+  else if (done > first_done_ && total >= done)
+    std::snprintf(left, sizeof left, ", about %.1f s left",
                   (now - first_at_) / double(done - first_done_) * double(total - done));
-  std::fprintf(stderr, "\r%s: %zu/%zu, %.1f s elapsed, %s   ", label_.c_str(), done, total, elapsed, left);
+  std::fprintf(stderr, "\r%s: %zu/%zu, %.1f s elapsed%s\x1b[K", label_.c_str(), done, total, elapsed, left);
   std::fflush(stderr);
   drawn_ = true;
 }
 
 void Progress::finish() {
-  if (enabled_ && drawn_) std::fprintf(stderr, "\r%*s\r", int(label_.size()) + 60, "");
+  if (enabled_ && drawn_) std::fprintf(stderr, "\r\x1b[K");
   drawn_ = false;
 }
 

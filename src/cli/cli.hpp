@@ -55,11 +55,12 @@ void print_flags(const nlohmann::json* flags, const char* indent = "", const cha
 // run's summary and pool's print them alike.
 void print_level_flags(const nlohmann::json& miss_costs, const char* indent = "");
 
-// Progress on stderr when it is a terminal, silent otherwise: "label: i/n, elapsed, estimate".
+// Progress on stderr when it is a terminal, silent otherwise: "label: i/n [what], elapsed, estimate".
 class Progress {
  public:
   explicit Progress(std::string label);
-  void update(size_t done, size_t total);
+  // `what`: the step under way, where steps differ (probe's stages).
+  void update(size_t done, size_t total, const std::string& what = "");
   void finish();
 
  private:
@@ -69,6 +70,7 @@ class Progress {
   double drawn_at_ = 0;  // when the last line was drawn
   double first_at_ = 0;  // when the first was, and at which step: the estimate's pace is since then
   size_t first_done_ = 0;
+  std::string what_;
   bool drawn_ = false;
 };
 

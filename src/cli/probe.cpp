@@ -61,6 +61,8 @@ int run_probe(const ProbeArgs& a) {
     if (s / line.line < 2)
       throw UsageError("--pause-sizes: " + sim::size_text(s) + " is under two lines of " +
                        std::to_string(line.line) + " bytes");
+  Progress progress("probe");
+  progress.update(0, 3, "(counters and their self-check)");
   const CounterSupport counters = counter_support();
   nlohmann::json j = to_json(topo);
   nlohmann::json levels = nlohmann::json::array();
@@ -72,10 +74,12 @@ int run_probe(const ProbeArgs& a) {
   const SelfCheck check = run_self_check(sim.levels, counters);
   j["counters"]["self_check"] = to_json(check);
   j["protocol"] = to_json(protocol_facts());
+  progress.update(1, 3, "(pointer chases through each level and past the last)");
   const MissCosts costs = measure_miss_costs(sim.levels, 0);
   j["miss_costs"] = to_json(costs);
   // The pause test at each size asked for, by default at the size of the chase past the last level,
   // where a shared cache's lines are the first to be lost in time.
+  progress.update(2, 3, "(pause tests)");
   std::vector<PauseTest> paused;
   std::string pause_reason;
   if (!pause_sizes.empty()) {
@@ -85,6 +89,7 @@ int run_probe(const ProbeArgs& a) {
   } else {
     pause_reason = "not taken: " + costs.reason;
   }
+  progress.finish();
   j["pause_tests"] = nlohmann::json::array();
   for (const PauseTest& t : paused) j["pause_tests"].push_back(to_json(t));
   if (!pause_reason.empty()) j["pause_tests_reason"] = pause_reason;
