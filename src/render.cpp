@@ -345,8 +345,10 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
       const int tx = tile % tiles_x, ty = tile / tiles_x;
       for (int py = ty * 16; py < std::min(o.height, ty * 16 + 16); ++py)
         for (int px = tx * 16; px < std::min(o.width, tx * 16 + 16); ++px) shade_pixel(sampler, st, px, py);
-      const int done = ++tiles_done;
-      if (id == 0 && o.progress) o.progress(size_t(done), size_t(tiles_x) * size_t(tiles_y));
+      if (o.progress) {  // counted only for it
+        const int done = ++tiles_done;
+        if (id == 0) o.progress(size_t(done), size_t(tiles_x) * size_t(tiles_y));
+      }
     }
   };
   if (threads == 1) {

@@ -55,7 +55,8 @@ void print_flags(const nlohmann::json* flags, const char* indent = "", const cha
 // run's summary and pool's print them alike.
 void print_level_flags(const nlohmann::json& miss_costs, const char* indent = "");
 
-// Progress on stderr when it is a terminal, silent otherwise: "label: i/n [what], elapsed, estimate".
+// Progress on stderr when it is a terminal, silent otherwise: "label: i/n, elapsed, estimate", or for a
+// stage "label: i/n, elapsed what".
 class Progress {
  public:
   explicit Progress(std::string label);
