@@ -372,7 +372,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
     // The chase past the last level at this volume's size, before its experiments: held against the one
     // after all of them, it tells whether the memory system changed while they ran.
     const uint64_t data = field.dims.voxels() * sizeof(float);
-    if (!before.count(data) && !lru.levels.empty()) {
+    if (o.chases && !before.count(data) && !lru.levels.empty()) {
       const uint64_t size = chase_sizes(lru.levels, data).back();
       if (chase_allowed(size)) before[data] = chase_latency(size, chase_options_for(lru.levels));
     }
@@ -436,7 +436,13 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
   std::vector<uint64_t> data_sizes;
   for (const auto& [scene, dims] : out.scene_dims) data_sizes.push_back(dims.voxels() * sizeof(float));
   if (!out.partial) {
-    MissCosts measured = measure_miss_costs(lru.levels, data_sizes);
+    MissCosts measured;
+    if (o.chases) {
+      measured = measure_miss_costs(lru.levels, data_sizes);
+    } else {
+      measured.line = chase_options_for(lru.levels).line;
+      measured.reason = "skipped by --no-chases";
+    }
     // Whether a slow chain at a volume's size is the data living farther away or lines lost in time:
     // two pauses, none and 100 ns, keep this to a few seconds.
     if (measured.reason.empty()) take_pause_tests(measured, {0, 100});

@@ -193,6 +193,7 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"run --sweep thesis --repetitions 5", "--repetitions: not with --sweep thesis"},
       {"run --sweep thesis --samples 400", "--samples: not with --sweep thesis"},
       {"run --sweep thesis --order back-to-back", "--order: not with --sweep thesis"},
+      {"run --sweep thesis --no-chases", "--no-chases: not with --sweep thesis"},
       {"run --order shuffled", "--order: unknown value 'shuffled' (expected round-robin or back-to-back)"},
       // More state than any machine's memory: refused before anything is allocated or rendered.
       {"run --quick --cache L2=1024G:1:2 --out never.json", "L2=1024G:1:2:lru"},
@@ -262,9 +263,13 @@ TEST_CASE("coherence writes its JSON report and prints tables", "[cli]") {
 
 TEST_CASE("run writes a report with results and prints its path", "[cli]") {
   const fs::path report = scratch() / "run" / "report.json";
-  const auto r = run("run --quick --out " + report.string());
+  // Without the chases, which take most of a quick run's time (the schema test below takes them).
+  const auto r = run("run --quick --no-chases --out " + report.string());
   REQUIRE(r.status == 0);
   CHECK(r.out.find("report: " + report.string()) != std::string::npos);
+  CHECK(r.out.find("calibrated cost model: none (no miss costs: skipped by --no-chases)\n") !=
+        std::string::npos);
+  CHECK(nlohmann::json::parse(slurp(report))["context"]["miss_costs"]["reason"] == "skipped by --no-chases");
   CHECK(r.out.find("L1 miss/filter app") != std::string::npos);
   const auto j = nlohmann::json::parse(slurp(report));
   CHECK(j.at("schema") == "raycurve-report/1");
@@ -591,10 +596,15 @@ TEST_CASE(
   CHECK(lines(q.out) == (calibrated ? 4 : 3));
   // With repetitions to compare: their figure too, with the round robin's pass factors.
   const fs::path repeated = scratch() / "plot-repeated.json";
-  REQUIRE(run("run --scene engine --layout scanline,hilbert --filter trilinear --rays straight --cameras 0 "
-              "--image 6,6 --repetitions 3 --out " +
-              repeated.string())
-              .status == 0);
+  // (without the chases: no miss costs, which the figures of repetitions do not need)
+  const auto repeated_run =
+      run("run --scene engine --layout scanline,hilbert --filter trilinear --rays straight --cameras 0 "
+          "--image 6,6 --repetitions 3 --no-chases --out " +
+          repeated.string());
+  REQUIRE(repeated_run.status == 0);
+  CHECK_THAT(repeated_run.out,
+             Catch::Contains("calibrated cost model: none (no miss costs: skipped by --no-chases)"));
+  CHECK(schema_violation(repeated) == "");
   fs::remove_all(figures);
   const auto rr = plot(repeated.string() + " --out " + figures.string());
   CHECK(rr.status == 0);
@@ -897,7 +907,8 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
 TEST_CASE("run --volume runs a user's file as a scene, a bad file exits 1 naming it", "[cli]") {
   const fs::path out = scratch() / "volume-run.json";
   const std::string brain = "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den";
-  auto r = run("run --quick --layout scanline,morton --volume " + brain + " --out " + out.string());
+  auto r =
+      run("run --quick --no-chases --layout scanline,morton --volume " + brain + " --out " + out.string());
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(slurp(out));
   REQUIRE(j.at("results").size() == 2 * 2 * 2);
@@ -913,8 +924,8 @@ TEST_CASE("run --volume runs a user's file as a scene, a bad file exits 1 naming
 
 TEST_CASE("run --shard splits the experiments, bad filters exit 2", "[cli]") {
   const fs::path a = scratch() / "shard0.json", b = scratch() / "shard1.json";
-  REQUIRE(run("run --quick --shard 0/2 --out " + a.string()).status == 0);
-  const auto r1 = run("run --quick --shard 1/2 --out " + b.string());
+  REQUIRE(run("run --quick --no-chases --shard 0/2 --out " + a.string()).status == 0);
+  const auto r1 = run("run --quick --no-chases --shard 1/2 --out " + b.string());
   REQUIRE(r1.status == 0);
   const auto ja = nlohmann::json::parse(slurp(a)), jb = nlohmann::json::parse(slurp(b));
   CHECK(ja.at("results").size() == 8);
@@ -953,7 +964,7 @@ TEST_CASE("run that cannot write its report exits 1 and keeps the old one", "[cl
   fs::create_directories(dir);
   const fs::path file = dir / "plain-file";
   std::ofstream(file) << "keep";
-  const auto r = run("run --quick --out " + (file / "report.json").string());
+  const auto r = run("run --quick --no-chases --out " + (file / "report.json").string());
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("plain-file") != std::string::npos);
@@ -1217,8 +1228,38 @@ TEST_CASE("probe takes the pause test at the sizes and pauses asked for and refu
   }
 }
 
+TEST_CASE("probe --no-chases gives caches and counters and says why it has no latencies", "[cli][probe]") {
+  const auto r = run("probe --json --no-chases");
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  CHECK_FALSE(j.at("caches").empty());
+  CHECK(j.at("counters").at("software").at("ok") == true);
+  CHECK(j["counters"].contains("self_check"));
+  const auto& costs = j.at("miss_costs");
+  CHECK(costs.at("reason") == "skipped by --no-chases");
+  CHECK(costs.at("levels").empty());
+  CHECK(costs.at("usable") == false);
+  CHECK(j.at("pause_tests").empty());
+  CHECK(j.at("pause_tests_reason") == "not taken: skipped by --no-chases");
+  const auto t = run("probe --no-chases");
+  REQUIRE(t.status == 0);
+  CHECK(t.out.find("hardware counters:") != std::string::npos);
+  CHECK(t.out.find("\nload latency: not measured (skipped by --no-chases)\n") != std::string::npos);
+  CHECK(t.out.find("\npause test: not taken: skipped by --no-chases\n") != std::string::npos);
+  // A pause test cannot be asked for with it.
+  for (const char* bad : {"--no-chases --pauses 0,20", "--no-chases --pause-sizes 2M"}) {
+    const auto b = run(std::string("probe ") + bad);
+    INFO(bad << " -> " << b.err);
+    CHECK(b.status == 2);
+    CHECK(lines(b.err) == 1);
+    CHECK(b.err.find("--no-chases") != std::string::npos);
+    CHECK(b.out.empty());
+  }
+}
+
 TEST_CASE("Every event of every PMU table encodes with Debian's libpfm4 (PMU forced)", "[cli][probe]") {
-  // LIBPFM_FORCE_PMU makes libpfm treat the named PMU as present, so each table is checked on any host.
+  // LIBPFM_FORCE_PMU makes libpfm treat the named PMU as present, so each table is checked on any host;
+  // the chases, which take most of a probe's time and do not touch the tables, are left out.
   const struct {
     const char* family;
     std::vector<const char*> pmus;
@@ -1227,7 +1268,7 @@ TEST_CASE("Every event of every PMU table encodes with Debian's libpfm4 (PMU for
                 {"amd_zen2", {"amd64_fam17h_zen2"}}};
   for (const auto& t : tables)
     for (const char* pmu : t.pmus) {
-      const auto r = run("probe --json", std::string("LIBPFM_FORCE_PMU=") + pmu);
+      const auto r = run("probe --json --no-chases", std::string("LIBPFM_FORCE_PMU=") + pmu);
       INFO(pmu << ": " << r.err);
       REQUIRE(r.status == 0);
       const auto j = nlohmann::json::parse(r.out);

@@ -42,7 +42,8 @@ nlohmann::json report(nlohmann::json results, const std::string& shard = "0/1") 
           {"results", results}};
 }
 
-// A real run small enough for a test: the engine, 4x4 rays from one camera, two repetitions.
+// A real run small enough for a test: the engine, 4x4 rays from one camera, two repetitions, without the
+// load-latency chases (most of a short run's time; these tests read no miss costs).
 SuiteOptions tiny_suite(std::vector<LayoutKind> layouts) {
   SuiteOptions o;
   o.scenes = {"engine"};
@@ -53,6 +54,7 @@ SuiteOptions tiny_suite(std::vector<LayoutKind> layouts) {
   o.width = o.height = 4;
   o.repetitions = 2;
   o.analysis = false;
+  o.chases = false;
   return o;
 }
 

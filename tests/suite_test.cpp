@@ -6,6 +6,7 @@
 #include <cmath>
 #include <set>
 
+#include "raycurve/analysis.hpp"
 #include "raycurve/sim/hierarchy.hpp"
 #include "raycurve/sim/spec.hpp"
 #include "raycurve/statistics.hpp"
@@ -15,7 +16,8 @@ using namespace raycurve;
 
 namespace {
 
-// One experiment, timed once, without the run's studies.
+// One experiment, timed once, without the run's studies and without the load-latency chases, which take
+// most of a short run's time (the first run below takes them).
 SuiteOptions one_experiment(const std::string& scene, LayoutKind layout, Filter filter, RayModel rays,
                             int camera, int side) {
   SuiteOptions o;
@@ -27,6 +29,7 @@ SuiteOptions one_experiment(const std::string& scene, LayoutKind layout, Filter 
   o.width = o.height = side;
   o.repetitions = 1;
   o.analysis = false;
+  o.chases = false;
   return o;
 }
 
@@ -197,6 +200,22 @@ TEST_CASE("An interrupted run keeps only the experiments it finished", "[suite]"
     CHECK(out.partial);
     CHECK(out.results.size() == (order == RepetitionOrder::back_to_back ? 1u : 0u));
   }
+}
+
+TEST_CASE("A run without chases says why it has no miss costs and its cost model no prices", "[suite]") {
+  const SuiteOptions o =
+      one_experiment("engine", LayoutKind::morton, Filter::trilinear, RayModel::straight, 0, 4);
+  const SuiteOutcome out = run_suite(o);
+  REQUIRE(out.results.size() == 1);
+  const auto& costs = out.context_additions.at("miss_costs");
+  CHECK(costs.at("reason") == "skipped by --no-chases");
+  CHECK(costs.at("levels").empty());
+  CHECK(costs.at("usable") == false);
+  CHECK(costs.at("beyond").is_null());
+  CHECK_FALSE(costs.contains("last_level_by_data"));
+  CHECK(costs.at("flags").empty());  // no chase before the experiments either: nothing to compare
+  const auto model = cost_model(out.results, costs);
+  CHECK(model.at("calibrated").at("reason") == "no miss costs: skipped by --no-chases");
 }
 
 TEST_CASE("Suite runs are deterministic: the same simulated counts on every run", "[suite][determinism]") {

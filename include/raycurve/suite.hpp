@@ -50,6 +50,10 @@ struct SuiteOptions {
   uint64_t round_robin_bytes = uint64_t(1) << 30;
   bool analysis = true;         // speed_vs_error and cost_model after the experiments
   bool quick_analysis = false;  // speed_vs_error over fewer steps and filters (quick())
+  // The load-latency chases (context miss_costs, and the chase before each volume's experiments that
+  // tells whether memory changed): most of a short run's time. false leaves miss_costs with its reason
+  // and the calibrated cost model without prices (run --no-chases).
+  bool chases = true;
   std::vector<sim::Policy> policies{sim::Policy::lru, sim::Policy::plru};
   std::vector<sim::LevelSpec> cache_overrides;
   uint32_t shard = 0, shards = 1;  // run experiments i with i % shards == shard

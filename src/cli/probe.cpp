@@ -17,7 +17,7 @@ namespace raycurve::cli {
 namespace {
 
 struct ProbeArgs {
-  bool json = false, fixed_addresses = false;
+  bool json = false, fixed_addresses = false, no_chases = false;
   std::string pause_sizes;  // empty: the chase past the last level
   std::string pauses;       // empty: kDefaultPausesNs
 };
@@ -48,6 +48,9 @@ int run_probe(const ProbeArgs& a) {
   }
   const std::vector<uint64_t> pause_sizes =
       a.pause_sizes.empty() ? std::vector<uint64_t>{} : parse_size_list(a.pause_sizes, "--pause-sizes");
+  if (a.no_chases && (!a.pause_sizes.empty() || !a.pauses.empty()))
+    throw UsageError(std::string(a.pause_sizes.empty() ? "--pauses" : "--pause-sizes") +
+                     ": no pause test is taken with --no-chases");
   for (uint64_t s : pause_sizes)
     if (!chase_allowed(s))
       throw UsageError("--pause-sizes: " + sim::size_text(s) + " is more than a chase may take (at most " +
@@ -62,7 +65,8 @@ int run_probe(const ProbeArgs& a) {
       throw UsageError("--pause-sizes: " + sim::size_text(s) + " is under two lines of " +
                        std::to_string(line.line) + " bytes");
   Progress progress("probe");
-  progress.update(0, 3, "(counters and their self-check)");
+  const int stages = a.no_chases ? 1 : 3;
+  progress.update(0, stages, "(counters and their self-check)");
   const CounterSupport counters = counter_support();
   nlohmann::json j = to_json(topo);
   nlohmann::json levels = nlohmann::json::array();
@@ -74,14 +78,19 @@ int run_probe(const ProbeArgs& a) {
   const SelfCheck check = run_self_check(sim.levels, counters);
   j["counters"]["self_check"] = to_json(check);
   j["protocol"] = to_json(protocol_facts());
-  progress.update(1, 3, "(pointer chases through each level and past the last)");
-  const MissCosts costs = measure_miss_costs(sim.levels, 0);
+  MissCosts costs;
+  if (a.no_chases) {
+    costs.reason = "skipped by --no-chases";
+  } else {
+    progress.update(1, stages, "(pointer chases through each level and past the last)");
+    costs = measure_miss_costs(sim.levels, 0);
+  }
   j["miss_costs"] = to_json(costs);
   // The pause test at each size asked for, by default at the size of the chase past the last level,
   // where a shared cache's lines are the first to be lost in time.
-  progress.update(2, 3, "(pause tests)");
   std::vector<PauseTest> paused;
   std::string pause_reason;
+  if (!a.no_chases) progress.update(2, stages, "(pause tests)");
   if (!pause_sizes.empty()) {
     for (uint64_t s : pause_sizes) paused.push_back(pause_test(s, pauses, line));
   } else if (costs.reason.empty()) {
@@ -229,12 +238,17 @@ void add_probe(CLI::App& app, Action& action) {
       "the time per load grows with the pause, this machine loses cached lines at a rate in time (other\n"
       "tenants of a shared cache), and one chain's latency there says how fast it laps, not where data "
       "lives.\n"
-      "--pause-sizes takes it at other sizes, e.g. 2M,4M,8M,64M, to see which sizes lose their lines.");
+      "--pause-sizes takes it at other sizes, e.g. 2M,4M,8M,64M, to see which sizes lose their lines.\n"
+      "--no-chases leaves out the latency chases and the pause test: caches and counters in about a second.");
   sub->add_flag(
       "--json", args->json,
       "Print one JSON object: caches, simulated, counters (with software and self_check), protocol, "
       "miss_costs, pause_tests");
   sub->add_flag("--fixed-addresses", args->fixed_addresses, kFixedAddressesHelp);
+  sub->add_flag("--no-chases", args->no_chases,
+                "Skip the load-latency chases and the pause test (most of probe's time): caches, counters "
+                "and the counters' self-check only, in about a second; miss_costs and pause_tests then say "
+                "why they are empty");
   sub->add_option("--pause-sizes", args->pause_sizes,
                   "Ring sizes for the pause test, e.g. 2M,4M,8M,64M (default: the chase past the last "
                   "level)");

@@ -32,7 +32,7 @@ struct RunArgs {
   std::string out, scenes, layouts, filters, rays, image, repetitions, order, cameras, shard, samples = "400",
                                                                                               sweep;
   std::vector<std::string> caches, volumes;
-  bool quick = false, samples_given = false, fixed_addresses = false;
+  bool quick = false, samples_given = false, fixed_addresses = false, no_chases = false;
 };
 
 template <class T>
@@ -83,6 +83,7 @@ SuiteOptions suite_options(const RunArgs& a) {
     o.height = int(wh[1]);
   }
   if (!a.repetitions.empty()) o.repetitions = int(parse_uint(a.repetitions, "--repetitions", 1, 1000));
+  o.chases = !a.no_chases;
   if (!a.order.empty() && !parse_repetition_order(a.order, o.order))
     throw UsageError("--order: unknown value '" + a.order + "' (expected round-robin or back-to-back)");
   if (!a.cameras.empty()) {
@@ -178,6 +179,7 @@ ThesisOptions thesis_options(const RunArgs& a, const SuiteOptions& so) {
   if (!a.order.empty())
     throw UsageError("--order: not with --sweep thesis, whose experiments are simulated, not timed");
   if (a.samples_given) throw UsageError("--samples: not with --sweep thesis, which has no coherence study");
+  if (a.no_chases) throw UsageError("--no-chases: not with --sweep thesis, which takes no chases");
   t.shard = so.shard;
   t.shards = so.shards;
   return t;
@@ -593,6 +595,10 @@ void add_run(CLI::App& app, Action& action) {
                   "pass, each repetition after one sequential read of its volume, so that drift slows every "
                   "experiment alike; back-to-back: each experiment's repetitions in a row");
   sub->add_flag("--fixed-addresses", args->fixed_addresses, kFixedAddressesHelp);
+  sub->add_flag("--no-chases", args->no_chases,
+                "Skip the load-latency chases (what a miss costs here, and whether memory changed during "
+                "the run): most of a short run's time; context.miss_costs then gives the reason and the "
+                "calibrated cost model has no prices");
   sub->add_option("--cache", args->caches,
                   "Override a level of the discovered hierarchy: L2=512K:8:64 (repeatable)");
   sub->add_option("--shard", args->shard, "I/N: run this slice of the experiments");
