@@ -55,6 +55,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <sstream>
 #include <string>
 #include <type_traits>
@@ -638,12 +639,18 @@ BENCHMARK_CAPTURE(sweep_thesis, rendered_batches, "1K..512K", Trace::rendered, t
 BENCHMARK_CAPTURE(sweep_one_config, rendered_batches, Trace::rendered, true)
     ->Name("sweep/one_config/rendered/batches")
     ->Unit(benchmark::kMillisecond);
+// The targets' fixed iteration counts, or one where RAYCURVE_BENCH_SMOKE is set in the environment
+// (bench/smoke.py, which checks that every benchmark runs, not what it measures).
+static int target_iterations(int n) {
+  const char* smoke = std::getenv("RAYCURVE_BENCH_SMOKE");
+  return smoke && *smoke ? 1 : n;
+}
 // The targets: 9 paired iterations each.
-#define RAYCURVE_TARGET(fn, name, ...)  \
-  BENCHMARK_CAPTURE(fn, x, __VA_ARGS__) \
-      ->Name(name)                      \
-      ->Iterations(9)                   \
-      ->UseManualTime()                 \
+#define RAYCURVE_TARGET(fn, name, ...)   \
+  BENCHMARK_CAPTURE(fn, x, __VA_ARGS__)  \
+      ->Name(name)                       \
+      ->Iterations(target_iterations(9)) \
+      ->UseManualTime()                  \
       ->Unit(benchmark::kMillisecond)
 RAYCURVE_TARGET(target_vs_plain, "target/5x_plain/image", Trace::image, false);
 RAYCURVE_TARGET(target_vs_plain, "target/5x_plain/image/batches", Trace::image, true);
@@ -660,7 +667,7 @@ RAYCURVE_TARGET(target_sweep, "target/sweep_2x/rendered/batches", "1K..512K", Tr
 #define RAYCURVE_TARGET_EACH(name, ...)                \
   BENCHMARK_CAPTURE(target_sweep_each, x, __VA_ARGS__) \
       ->Name(name)                                     \
-      ->Iterations(3)                                  \
+      ->Iterations(target_iterations(3))               \
       ->UseManualTime()                                \
       ->Unit(benchmark::kMillisecond)
 RAYCURVE_TARGET_EACH("target/sweep_2x/each/image", Trace::image, false);

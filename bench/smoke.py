@@ -4,13 +4,15 @@
 Usage: smoke.py BENCHMARK_PROGRAM
 
 Not a measurement (benchmarks are timed by hand, on a quiet machine): a check, under ctest, that no
-benchmark's setup is broken. Each benchmark runs for a minimal time. It fails, with one line naming the
-benchmark, when the program exits with an error, when a registered benchmark is missing from the
-results, or when one reports an error; only the benchmarks of hardware counter groups may skip with
-their reason (a machine without a PMU, or without rdpmc, has none to read).
+benchmark's setup is broken. Each benchmark runs for a minimal time, with RAYCURVE_BENCH_SMOKE=1 in its
+environment, which makes a benchmark of a fixed iteration count (the simulator's targets) run one. It
+fails, with one line naming the benchmark, when the program exits with an error, when a registered
+benchmark is missing from the results, or when one reports an error; only the benchmarks of hardware
+counter groups may skip with their reason (a machine without a PMU, or without rdpmc, has none to read).
 """
 
 import json
+import os
 import subprocess
 import sys
 
@@ -22,7 +24,8 @@ def fail(message):
 
 def run(program, *args):
     try:
-        done = subprocess.run([program, *args], capture_output=True, text=True, check=False)
+        env = dict(os.environ, RAYCURVE_BENCH_SMOKE="1")
+        done = subprocess.run([program, *args], capture_output=True, text=True, check=False, env=env)
     except OSError as e:
         fail(f"{program}: cannot run it: {e.strerror}")
     if done.returncode != 0:

@@ -1,19 +1,22 @@
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
-# Catch2's main, compiled once.
+# Catch2's main, compiled once, at -O1: the framework's runner is no hot path, and on the 2-core VM it
+# compiles in 29 s so against 45 s at -O3.
 add_library(raycurve_test_main OBJECT test_main.cpp)
 target_link_libraries(raycurve_test_main PUBLIC Catch2::Catch2)
+target_compile_options(raycurve_test_main PRIVATE -O1)
 
 # One test program per header; each TEST_CASE becomes a ctest test. A ctest test runs its test case by
 # name, and with --warn NoTests a name that matches nothing fails instead of passing with no test run (a
-# ';' in a name splits it in two for CMake, so names use none).
+# ';' in a name splits it in two for CMake, so names use none). Each test is labelled with its program,
+# so that a build of some programs only (the sanitize-native preset) runs their tests by label.
 function(raycurve_test name)
   add_executable(${name} ${name}.cpp $<TARGET_OBJECTS:raycurve_test_main>)
   target_link_libraries(${name} PRIVATE Catch2::Catch2 ${ARGN})
   target_compile_definitions(${name} PRIVATE RAYCURVE_BINARY="$<TARGET_FILE:raycurve>"
                                              RAYCURVE_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-  catch_discover_tests(${name} EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT 600)
+  catch_discover_tests(${name} EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT 600 LABELS ${name})
 endfunction()
 
 raycurve_test(curve_test raycurve::core)
