@@ -1261,7 +1261,8 @@ std::string miss_costs_unlike(const nlohmann::json* a, const nlohmann::json* b) 
 // The runs' miss costs pooled where they are alike (miss_costs_unlike): each chase by pool_chase, each
 // level's and volume size's ns_per_miss and overlapped_ns_per_miss the median of the runs', flags
 // each marked with the run that raised it (flags_by_run; a level's after those of the pooled readings), a
-// pause test the first run's with `runs`, each run's {ratio, lost_in_time}. Otherwise the first run's.
+// pause test the first run's with `runs`, each run's {ratio, lost_in_time}. Otherwise the first run's
+// (with nothing to pool where the first run's have a reason instead of chases, as under --no-chases).
 // `how` says which, for context.pooled.miss_costs.
 nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names,
                                std::string& how) {
@@ -1271,6 +1272,10 @@ nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const st
   if (!first || !first->is_object()) {
     how = "none: the first run has no miss costs";
     return first ? *first : nlohmann::json();
+  }
+  if (const nlohmann::json* reason = json_at(*first, {"reason"}); reason && reason->is_string()) {
+    how = "none: the first run chased nothing (" + reason->get<std::string>() + ")";
+    return *first;
   }
   for (size_t i = 1; i < runs.size(); ++i) {
     const std::string unlike = miss_costs_unlike(first, costs[i]);

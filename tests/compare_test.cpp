@@ -755,6 +755,25 @@ TEST_CASE("Pooled runs pool their pointer chases where every run chased the same
   unlike[1]["context"]["miss_costs"]["beyond"].erase("overlapped");
   CHECK(pool_reports(unlike, {"a", "b", "c"})["context"]["pooled"]["miss_costs"] ==
         "the first run's: b's are not alike (beyond differs in size or floor)");
+  // Runs that took no chases (run --no-chases): nothing to pool, and the reason kept.
+  const nlohmann::json none = {{"reason", "skipped by --no-chases"},
+                               {"levels", nlohmann::json::array()},
+                               {"usable", false},
+                               {"beyond", nullptr},
+                               {"flags", nlohmann::json::array()}};
+  unlike = runs;
+  for (auto& r : unlike) r["context"]["miss_costs"] = none;
+  const nlohmann::json pn = pool_reports(unlike, {"a", "b", "c"});
+  CHECK(pn["context"]["miss_costs"] == none);
+  CHECK(pn["context"]["pooled"]["miss_costs"] ==
+        "none: the first run chased nothing (skipped by --no-chases)");
+  // Only a later run without chases: the first run's kept, and which run had none.
+  unlike = runs;
+  unlike[2]["context"]["miss_costs"] = none;
+  const nlohmann::json pl = pool_reports(unlike, {"a", "b", "c"});
+  CHECK(pl["context"]["miss_costs"] == runs[0]["context"]["miss_costs"]);
+  CHECK_THAT(pl["context"]["pooled"]["miss_costs"].get<std::string>(),
+             Catch::StartsWith("the first run's: c's are not alike ("));
 }
 
 TEST_CASE("Pooled runs pool their speed against error study where every run made the same one",
