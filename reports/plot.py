@@ -29,7 +29,8 @@ With several runs (reports with results), each run's figures above are named aft
                          L1 demand misses', filled where beyond the larger spread of the two and 5% (as
                          raycurve compare judges them), each layout's median ratio in the legend; and
                          the cost models' free fit, each filter and layout's ns per sample B/A, filled
-                         beyond two standard errors of the difference and 5%
+                         beyond two standard errors of the difference and 5%; and their calibrated
+                         fit's the same, never filled (its costs have no standard errors)
 DIR defaults to reports/figures/<first report's name>/. Prints the files written. Each report is first
 checked against reports/schema.json (as reports/validate.py does, where python3-jsonschema is installed).
 Exit status 1 for a report that cannot be read or is not valid, 2 for bad usage.
@@ -372,6 +373,30 @@ def relative_spread(middle, lo, hi):
     return (hi - lo) / middle if middle > 0 else 0.0
 
 
+def fit_ratios(fits_a, fits_b, can_judge):
+    """Each filter and layout's ns per sample of two cost models' fits, B over A, with the ratio's noise:
+    two standard errors of the difference over A where both give them and can_judge, else infinite (shown,
+    never judged)."""
+    pts = []
+    by_filter = {f.get("filter"): f for f in fits_b or [] if isinstance(f, dict)}
+    for fa in fits_a or []:
+        fb = by_filter.get(fa.get("filter")) if isinstance(fa, dict) else None
+        if not fb or not isinstance(fa.get("layouts"), dict) or not isinstance(fb.get("layouts"), dict):
+            continue
+        for layout, la in fa["layouts"].items():
+            lb = fb["layouts"].get(layout)
+            if not isinstance(la, dict) or not isinstance(lb, dict):
+                continue
+            a, b = la.get("ns_per_sample"), lb.get("ns_per_sample")
+            if not (isinstance(a, (int, float)) and isinstance(b, (int, float)) and a > 0 and b > 0):
+                continue
+            se_a, se_b = la.get("ns_per_sample_se"), lb.get("ns_per_sample_se")
+            judged = can_judge and isinstance(se_a, (int, float)) and isinstance(se_b, (int, float))
+            noise = 2 * (se_a ** 2 + se_b ** 2) ** 0.5 / a if judged else float("inf")
+            pts.append(((fa["filter"], layout), b / a, noise))
+    return pts
+
+
 def compare_figure(named, out, written, threshold=0.05):
     """Each report after the first against the first, experiment by experiment: the median time's ratio
     B/A and, where both measured them, the L1 demand misses', judged as raycurve compare judges them
@@ -400,27 +425,17 @@ def compare_figure(named, out, written, threshold=0.05):
         # The free fit's cost of a sample per filter and layout, judged as raycurve compare judges it:
         # beyond two standard errors of the difference and the threshold (a ratio's "noise" of
         # 2 sqrt(se_a^2 + se_b^2) / a); not judged where one fit measured misses and the other simulated.
+        # The calibrated fit's beside it, shown and never judged, as raycurve compare shows it: its
+        # misses are priced at the chased latencies, and a layout's cost is what remains of its time,
+        # with no standard error.
         ca, cb = base.get("cost_model"), rep.get("cost_model")
         if isinstance(ca, dict) and isinstance(cb, dict):
-            key = "free fit's ns per sample"
-            panels[key] = []
-            same_misses = ca.get("misses") == cb.get("misses")
-            fits_b = {f.get("filter"): f for f in cb.get("fits") or [] if isinstance(f, dict)}
-            for fa in ca.get("fits") or []:
-                fb = fits_b.get(fa.get("filter")) if isinstance(fa, dict) else None
-                if not fb or not isinstance(fa.get("layouts"), dict) or not isinstance(fb.get("layouts"), dict):
-                    continue
-                for layout, la in fa["layouts"].items():
-                    lb = fb["layouts"].get(layout)
-                    if not isinstance(la, dict) or not isinstance(lb, dict):
-                        continue
-                    a, b = la.get("ns_per_sample"), lb.get("ns_per_sample")
-                    if not (isinstance(a, (int, float)) and isinstance(b, (int, float)) and a > 0 and b > 0):
-                        continue
-                    se_a, se_b = la.get("ns_per_sample_se"), lb.get("ns_per_sample_se")
-                    judged = same_misses and isinstance(se_a, (int, float)) and isinstance(se_b, (int, float))
-                    noise = 2 * (se_a ** 2 + se_b ** 2) ** 0.5 / a if judged else float("inf")
-                    panels[key].append(((fa["filter"], layout), b / a, noise))
+            cal_a, cal_b = ca.get("calibrated"), cb.get("calibrated")
+            for key, fits_a, fits_b, can_judge in (
+                    ("free fit's ns per sample", ca.get("fits"), cb.get("fits"), ca.get("misses") == cb.get("misses")),
+                    ("calibrated fit's ns per sample", cal_a.get("fits") if isinstance(cal_a, dict) else None,
+                     cal_b.get("fits") if isinstance(cal_b, dict) else None, False)):
+                panels[key] = fit_ratios(fits_a, fits_b, can_judge)
         rows.append((label, [(k, v) for k, v in panels.items() if v]))
     if not any(p for _, p in rows):
         return
@@ -472,6 +487,10 @@ def compare_figure(named, out, written, threshold=0.05):
             if what == "free fit's ns per sample":
                 title = (f"B {label} over A {base_label}: the cost model's {what}, by filter and layout "
                          f"(filled: beyond two standard errors of the difference and {100 * threshold:g}%)")
+            elif what == "calibrated fit's ns per sample":
+                title = (f"B {label} over A {base_label}: the cost model's {what}, by filter and layout "
+                         f"(misses at each run's chased latencies, the rest of the time the layout's: no "
+                         f"standard errors, so shown, never filled)")
             else:
                 title = (f"B {label} over A {base_label}: {what}, {len(pts)} experiments (filled: beyond "
                          f"the larger spread of the two and {100 * threshold:g}%)")

@@ -642,9 +642,11 @@ TEST_CASE(
   const auto [cw, ch] = png_size(figures / "compare.png");
   CHECK(cw >= 400);
   CHECK(ch >= 300);
-  // Cost models whose free fits priced each layout's samples: compare.png gains a panel of their ratios.
+  // Cost models whose free fits priced each layout's samples: compare.png gains a panel of their ratios;
+  // with calibrated fits too, one more.
   {
-    const auto with_fit = [&](const fs::path& from, const fs::path& to, double hilbert_ns) {
+    const auto with_fit = [&](const fs::path& from, const fs::path& to, double hilbert_ns,
+                              bool calibrated = false) {
       auto r = nlohmann::json::parse(slurp(from));
       const auto layout = [](double ns) {
         return nlohmann::json{{"ns_per_sample", ns},
@@ -663,6 +665,17 @@ TEST_CASE(
                                     {"degrees_of_freedom", 8},
                                     {"flags", nlohmann::json::array()}}},
                                   {"layouts", {{"scanline", layout(100)}, {"hilbert", layout(hilbert_ns)}}}}};
+      if (calibrated)
+        r["cost_model"]["calibrated"] = {
+            {"model", "time_s = a[layout]*samples + misses at the chased latencies, per filter"},
+            {"memory_share_is", "at most"},
+            {"ns_per_miss", {{"L1", 2.0}, {"L2", 20.0}}},
+            {"fits",
+             {{{"filter", "trilinear"},
+               {"observations", 12},
+               {"r2", 0.9},
+               {"flags", nlohmann::json::array()},
+               {"layouts", {{"scanline", layout(90)}, {"hilbert", layout(hilbert_ns - 10)}}}}}}};
       std::ofstream(to) << r.dump();
     };
     const fs::path fa = scratch() / "plot-fit-a.json", fb = scratch() / "plot-fit-b.json";
@@ -675,6 +688,15 @@ TEST_CASE(
     const auto [fw, fh] = png_size(figures / "compare.png");
     CHECK(fw >= cw + 600);  // one more panel of 6.5 inches at 110 dpi
     CHECK(fh == ch);
+    with_fit(repeated, fa, 150, true);
+    with_fit(second, fb, 300, true);
+    fs::remove_all(figures);
+    const auto both_fits = plot("--out " + figures.string() + " " + fa.string() + " " + fb.string());
+    CHECK(both_fits.status == 0);
+    CHECK(both_fits.err.empty());
+    const auto [bw, bh] = png_size(figures / "compare.png");
+    CHECK(bw >= fw + 600);
+    CHECK(bh == ch);
   }
   const fs::path elsewhere = scratch() / "other";
   fs::create_directories(elsewhere);
