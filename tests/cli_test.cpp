@@ -1262,6 +1262,12 @@ TEST_CASE("probe --no-chases gives caches and counters and says why it has no la
   CHECK(costs.at("reason") == "skipped by --no-chases");
   CHECK(costs.at("levels").empty());
   CHECK(costs.at("usable") == false);
+  // The line the chases would have taken: the first simulated level's.
+  const auto& top = j.at("simulated").at("levels");
+  CHECK(costs.at("line_bytes") ==
+        (top.empty()
+             ? 64u
+             : std::max<uint32_t>(8, raycurve::sim::parse_level_spec(top[0].get<std::string>()).line)));
   CHECK(j.at("pause_tests").empty());
   CHECK(j.at("pause_tests_reason") == "not taken: skipped by --no-chases");
   const auto t = run("probe --no-chases");

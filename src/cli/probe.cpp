@@ -80,6 +80,7 @@ int run_probe(const ProbeArgs& a) {
   j["protocol"] = to_json(protocol_facts());
   MissCosts costs;
   if (a.no_chases) {
+    costs.line = line.line;  // the line the chases would have taken, as run's report says it
     costs.reason = "skipped by --no-chases";
   } else {
     progress.update(1, stages, "(pointer chases through each level and past the last)");
