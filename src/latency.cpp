@@ -360,6 +360,13 @@ ChaseOptions chase_options_for(const std::vector<sim::LevelSpec>& levels, ChaseO
   return o;
 }
 
+MissCosts skipped_miss_costs(const std::vector<sim::LevelSpec>& levels) {
+  MissCosts m;
+  m.line = chase_options_for(levels).line;
+  m.reason = "skipped by --no-chases";
+  return m;
+}
+
 MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels, uint64_t data_bytes, ChaseOptions o) {
   return measure_miss_costs(levels, std::vector<uint64_t>{data_bytes}, o);
 }

@@ -436,13 +436,8 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
   std::vector<uint64_t> data_sizes;
   for (const auto& [scene, dims] : out.scene_dims) data_sizes.push_back(dims.voxels() * sizeof(float));
   if (!out.partial) {
-    MissCosts measured;
-    if (o.chases) {
-      measured = measure_miss_costs(lru.levels, data_sizes);
-    } else {
-      measured.line = chase_options_for(lru.levels).line;
-      measured.reason = "skipped by --no-chases";
-    }
+    MissCosts measured =
+        o.chases ? measure_miss_costs(lru.levels, data_sizes) : skipped_miss_costs(lru.levels);
     // Whether a slow chain at a volume's size is the data living farther away or lines lost in time:
     // two pauses, none and 100 ns, keep this to a few seconds.
     if (measured.reason.empty()) take_pause_tests(measured, {0, 100});

@@ -351,6 +351,21 @@ TEST_CASE("A level whose own chase took about a memory access is flagged as not 
   CHECK(top[0].flags.size() == 1);
 }
 
+TEST_CASE("Miss costs skipped without chasing give the reason and the line the chases would take",
+          "[latency]") {
+  const MissCosts m =
+      skipped_miss_costs({sim::parse_level_spec("L1=32K:8:128"), sim::parse_level_spec("L2=1M:8:64")});
+  CHECK(m.reason == "skipped by --no-chases");
+  CHECK(m.line == 128);
+  CHECK(m.levels.empty());
+  CHECK_FALSE(m.usable());
+  CHECK(skipped_miss_costs({}).line == 64);
+  const nlohmann::json j = to_json(m);
+  CHECK(j.at("reason") == "skipped by --no-chases");
+  CHECK(j.at("beyond").is_null());
+  CHECK(miss_costs_ns(j).empty());
+}
+
 TEST_CASE("Miss costs: a hierarchy too large to chase says why, bad report fields read as none",
           "[latency]") {
   sim::LevelSpec huge = sim::parse_level_spec("L1=32K:8:64");

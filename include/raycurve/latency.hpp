@@ -185,6 +185,9 @@ MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels, uint64_t
 // whose chase is the largest one's shares it).
 MissCosts measure_miss_costs(const std::vector<sim::LevelSpec>& levels,
                              const std::vector<uint64_t>& data_sizes, ChaseOptions o = {});
+// Miss costs taken without chasing (run and probe --no-chases): no levels, the line the chases through
+// these levels would have used, and the reason "skipped by --no-chases".
+MissCosts skipped_miss_costs(const std::vector<sim::LevelSpec>& levels);
 
 // The pause test at each by_data entry's chase size (one test per size), with these pauses: how far
 // each volume size's one-chain latency depends on the pace of the chase.

@@ -78,14 +78,8 @@ int run_probe(const ProbeArgs& a) {
   const SelfCheck check = run_self_check(sim.levels, counters);
   j["counters"]["self_check"] = to_json(check);
   j["protocol"] = to_json(protocol_facts());
-  MissCosts costs;
-  if (a.no_chases) {
-    costs.line = line.line;  // the line the chases would have taken, as run's report says it
-    costs.reason = "skipped by --no-chases";
-  } else {
-    progress.update(1, stages, "(pointer chases through each level and past the last)");
-    costs = measure_miss_costs(sim.levels, 0);
-  }
+  if (!a.no_chases) progress.update(1, stages, "(pointer chases through each level and past the last)");
+  const MissCosts costs = a.no_chases ? skipped_miss_costs(sim.levels) : measure_miss_costs(sim.levels, 0);
   j["miss_costs"] = to_json(costs);
   // The pause test at each size asked for, by default at the size of the chase past the last level,
   // where a shared cache's lines are the first to be lost in time.
