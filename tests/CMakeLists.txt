@@ -2,7 +2,7 @@ find_package(Catch2 2 REQUIRED)
 include(Catch)
 
 # Catch2's main, compiled once, at -O1: the framework's runner is no hot path, and on the 2-core VM it
-# compiles in 29 s so against 45 s at -O3.
+# compiles in 29 s against 45 s at -O3.
 add_library(raycurve_test_main OBJECT test_main.cpp)
 target_link_libraries(raycurve_test_main PUBLIC Catch2::Catch2)
 target_compile_options(raycurve_test_main PRIVATE -O1)
