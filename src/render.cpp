@@ -253,6 +253,25 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
   const int tiles_x = (o.width + 15) / 16, tiles_y = (o.height + 15) / 16;
   std::atomic<int> next_tile{0}, tiles_done{0};
   std::vector<RenderStats> per_thread(static_cast<size_t>(threads));
+  // Each tile's expected work (RenderProgress), counted only for a progress line: its rays' straight
+  // steps through the volume, as shade_pixel takes them, and one for each ray.
+  std::vector<uint64_t> tile_work;
+  uint64_t total_work = 0;
+  std::atomic<uint64_t> work_done{0};
+  if (o.progress) {
+    tile_work.assign(size_t(tiles_x) * size_t(tiles_y), 0);
+    for (int py = 0; py < o.height; ++py)
+      for (int px = 0; px < o.width; ++px) {
+        Vec3 origin, dir;
+        primary_ray(cam, o.width, o.height, px, py, origin, dir);
+        float t0, t1;
+        uint64_t w = 1;
+        if (clip_ray(origin, dir, lo, hi, t0, t1))
+          w += std::min(uint64_t(std::floor((t1 - t0) / o.step)) + 1, max_steps);
+        tile_work[size_t(py / 16) * size_t(tiles_x) + size_t(px / 16)] += w;
+        total_work += w;
+      }
+  }
 
   auto shade_pixel = [&](Sampler<V, L, Mem>& sampler, RenderStats& st, int px, int py) {
     Vec3 origin, dir;
@@ -346,8 +365,9 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
       for (int py = ty * 16; py < std::min(o.height, ty * 16 + 16); ++py)
         for (int px = tx * 16; px < std::min(o.width, tx * 16 + 16); ++px) shade_pixel(sampler, st, px, py);
       if (o.progress) {  // counted only for it
+        const uint64_t work = work_done += tile_work[size_t(tile)];
         const int done = ++tiles_done;
-        if (id == 0) o.progress(size_t(done), size_t(tiles_x) * size_t(tiles_y));
+        if (id == 0) o.progress({size_t(done), size_t(tiles_x) * size_t(tiles_y), work, total_work});
       }
     }
   };

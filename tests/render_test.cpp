@@ -82,31 +82,67 @@ TEST_CASE("Progress is told the tiles done by all threads and leaves the image a
   const RenderResult quiet = render_field(f, LayoutKind::hilbert, 8, VoxelFormat::f32, o, tf);
   for (int threads : {1, 3}) {
     INFO(threads << " threads");
-    std::vector<std::pair<size_t, size_t>> calls;
+    std::vector<RenderProgress> calls;
     o.threads = threads;
-    o.progress = [&calls](size_t done, size_t total) { calls.emplace_back(done, total); };
+    o.progress = [&calls](const RenderProgress& p) { calls.push_back(p); };
     const RenderResult told = render_field(f, LayoutKind::hilbert, 8, VoxelFormat::f32, o, tf);
     CHECK(encode_png(told.image) == encode_png(quiet.image));
     CHECK(told.stats == quiet.stats);
     REQUIRE_FALSE(calls.empty());
     for (size_t i = 0; i < calls.size(); ++i) {
-      CHECK(calls[i].second == 15);
-      CHECK(calls[i].first >= 1);
-      CHECK(calls[i].first <= 15);
-      if (i > 0) CHECK(calls[i].first > calls[i - 1].first);
+      CHECK(calls[i].tiles == 15);
+      CHECK(calls[i].tiles_done >= 1);
+      CHECK(calls[i].tiles_done <= 15);
+      CHECK(calls[i].work == calls[0].work);
+      CHECK(calls[i].work_done >= 1);
+      CHECK(calls[i].work_done <= calls[i].work);
+      if (i > 0) CHECK(calls[i].tiles_done > calls[i - 1].tiles_done);
+      if (i > 0) CHECK(calls[i].work_done > calls[i - 1].work_done);
     }
     // One thread finishes every tile and says so after each.
     if (threads == 1) CHECK(calls.size() == 15);
-    if (threads == 1) CHECK(calls.back().first == 15);
+    if (threads == 1) CHECK(calls.back().tiles_done == 15);
+    if (threads == 1) CHECK(calls.back().work_done == calls.back().work);
   }
   // Traced renders run on one thread and are told the same.
   std::vector<size_t> traced;
   o.threads = 1;
-  o.progress = [&traced](size_t done, size_t) { traced.push_back(done); };
+  o.progress = [&traced](const RenderProgress& p) { traced.push_back(p.tiles_done); };
   CountingSink sink;
   render_field(f, LayoutKind::hilbert, 8, VoxelFormat::f32, o, tf, &sink);
   CHECK(traced.size() == 15);
   CHECK(sink.count == quiet.stats.voxel_fetches);
+}
+
+TEST_CASE("Progress counts each tile's samples so that empty corners count for little", "[render]") {
+  // A sphere of low opacity: no ray is stopped by its opacity, so the expected work (a sample per
+  // straight step through the volume's box, one per ray) is what the render took, and the tiles
+  // whose rays miss the box (the corners of a perspective view) count only their rays.
+  const ScalarField f = field({24, 24, 24}, [](float x, float y, float z) {
+    const float r =
+        std::sqrt((x - 11.5f) * (x - 11.5f) + (y - 11.5f) * (y - 11.5f) + (z - 11.5f) * (z - 11.5f));
+    return r < 10 ? 1.0f : 0.0f;
+  });
+  const TransferFunction tf({{0.0f, {1, 1, 1, 0.001f}}, {1.0f, {1, 1, 1, 0.002f}}});
+  RenderOptions o = small(Filter::trilinear);
+  o.width = o.height = 96;  // 6 x 6 tiles
+  o.camera = 0;
+  o.projection = Projection::perspective;
+  std::vector<RenderProgress> calls;
+  o.progress = [&calls](const RenderProgress& p) { calls.push_back(p); };
+  const RenderResult r = render_field(f, LayoutKind::scanline, 8, VoxelFormat::f32, o, tf);
+  REQUIRE(calls.size() == 36);
+  CHECK(calls.back().work == r.stats.samples + r.stats.rays);
+  CHECK(calls.back().work_done == calls.back().work);
+  // Tile by tile, the work counted is the tile's rays and samples: the first tile's is its share.
+  uint64_t least = ~uint64_t{0}, most = 0;
+  for (size_t i = 0; i < calls.size(); ++i) {
+    const uint64_t w = calls[i].work_done - (i ? calls[i - 1].work_done : 0);
+    least = std::min(least, w), most = std::max(most, w);
+  }
+  CHECK(least >= 256);      // every ray counts
+  CHECK(most > 4 * least);  // a tile through the middle is worth many corner tiles
+  CHECK(double(calls[0].work_done) / double(calls[0].work) < 0.5 / 36);
 }
 
 TEST_CASE("Footprints are 1, 8, 64 and 64 voxels, central gradients add six filter applications",

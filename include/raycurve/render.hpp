@@ -47,6 +47,16 @@ bool parse_gradient(const std::string& s, GradientMode& g) noexcept;
 bool parse_ray_model(const std::string& s, RayModel& r) noexcept;
 int filter_taps(Filter f) noexcept;  // voxels per filter application: 1, 8, 64, 64
 
+// How far a render has come. Tiles differ in cost (an empty corner's rays miss the volume; a tile across
+// its middle samples all the way through it), so the work is counted too: each pixel's samples along a
+// straight ray clipped to the volume, capped at the steps a ray may take, plus one for the ray itself.
+// That is exact for straight rays that are not stopped early by their opacity, and an estimate for the
+// rest; it is what a progress line's time left should be paced by, not the tiles.
+struct RenderProgress {
+  size_t tiles_done = 0, tiles = 0;  // finished by all threads, and the image's count
+  uint64_t work_done = 0, work = 0;  // the finished tiles' expected work, and the image's
+};
+
 struct RenderOptions {
   Filter filter = Filter::trilinear;
   GradientMode gradient = GradientMode::none;
@@ -61,9 +71,9 @@ struct RenderOptions {
   uint64_t seed = 1;
   int threads = 1;
   uint64_t max_steps = 1 << 20;  // per ray
-  // Called after each tile (16x16 pixels) that the first thread finishes, with the tiles finished by all
-  // threads and the image's count, for a progress line; never when empty.
-  std::function<void(size_t done, size_t total)> progress;
+  // Called after each tile (16x16 pixels) that the first thread finishes, for a progress line; never
+  // when empty.
+  std::function<void(const RenderProgress&)> progress;
 };
 
 struct RenderStats {

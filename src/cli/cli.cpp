@@ -114,6 +114,15 @@ Progress::Progress(std::string label)
     : label_(std::move(label)), enabled_(isatty(STDERR_FILENO) == 1), start_(now_seconds()) {}
 
 void Progress::update(size_t done, size_t total, const std::string& what) {
+  draw(done, total, what, -1);
+}
+
+void Progress::update(size_t done, size_t total, double fraction) {
+  draw(done, total, "", std::clamp(fraction, 0.0, 1.0));
+}
+
+// `fraction` below 0: paced by the steps.
+void Progress::draw(size_t done, size_t total, const std::string& what, double fraction) {
   if (!enabled_) return;
   const double now = now_seconds(), elapsed = now - start_;
   // A tenth of a second between lines at most, so that callers may report every small step (a render's
@@ -122,14 +131,17 @@ void Progress::update(size_t done, size_t total, const std::string& what) {
   what_ = what;
   // The estimate is the pace since the first line, so that what came before it (a volume built, the
   // machine's caches chased) does not count as a step's time.
-  if (!drawn_) first_at_ = now, first_done_ = done;
+  if (!drawn_) first_at_ = now, first_done_ = done, first_fraction_ = fraction;
   drawn_at_ = now;
   // Stages (probe's) differ in length, so they get no estimate. A line ends by clearing the rest of the
   // terminal's line (stderr is one), where a longer one stood before.
   char left[64] = ", estimating";
   if (!what.empty())
     std::snprintf(left, sizeof left, " %s", what.c_str());  // cut at 60 characters
-  else if (done > first_done_ && total >= done)
+  else if (fraction >= 0 && fraction > first_fraction_)
+    std::snprintf(left, sizeof left, ", about %.1f s left",
+                  (now - first_at_) / (fraction - first_fraction_) * (1 - fraction));
+  else if (fraction < 0 && done > first_done_ && total >= done)
     std::snprintf(left, sizeof left, ", about %.1f s left",
                   (now - first_at_) / double(done - first_done_) * double(total - done));
   std::fprintf(stderr, "\r%s: %zu/%zu, %.1f s elapsed%s\x1b[K", label_.c_str(), done, total, elapsed, left);

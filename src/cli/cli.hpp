@@ -62,6 +62,9 @@ class Progress {
   explicit Progress(std::string label);
   // `what`: the step under way, where steps differ (probe's stages).
   void update(size_t done, size_t total, const std::string& what = "");
+  // As update(), the time left paced by `fraction` (0..1) of the work done rather than by the steps,
+  // where steps differ in cost and the caller can tell by how much (a render's tiles).
+  void update(size_t done, size_t total, double fraction);
   void finish();
 
  private:
@@ -71,8 +74,10 @@ class Progress {
   double drawn_at_ = 0;  // when the last line was drawn
   double first_at_ = 0;  // when the first was, and at which step: the estimate's pace is since then
   size_t first_done_ = 0;
+  double first_fraction_ = 0;
   std::string what_;
   bool drawn_ = false;
+  void draw(size_t done, size_t total, const std::string& what, double fraction);
 };
 
 // The coherence results as readable tables (one per measure), for the terminal.

@@ -127,7 +127,9 @@ int run_render(const RenderArgs& a) {
       writer = std::make_unique<sim::DinWriter>(trace_file->stream());
   }
   Progress progress("render, tiles of 16x16 pixels");
-  o.progress = [&progress](size_t done, size_t total) { progress.update(done, total); };
+  o.progress = [&progress](const RenderProgress& p) {
+    progress.update(p.tiles_done, p.tiles, p.work ? double(p.work_done) / double(p.work) : 1.0);
+  };
   const auto t0 = std::chrono::steady_clock::now();
   const RenderResult r = render_field(field, *layout, brick, *format, o, tf, writer.get());
   progress.finish();
