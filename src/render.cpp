@@ -253,6 +253,10 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
   const int tiles_x = (o.width + 15) / 16, tiles_y = (o.height + 15) / 16;
   std::atomic<int> next_tile{0}, tiles_done{0};
   std::vector<RenderStats> per_thread(static_cast<size_t>(threads));
+  // The steps of a straight ray that the box clips to [t0, t1].
+  auto straight_steps = [&o, max_steps](float t0, float t1) {
+    return std::min(uint64_t(std::floor((t1 - t0) / o.step)) + 1, max_steps);
+  };
   // Each tile's expected work (RenderProgress), counted only for a progress line: its rays' straight
   // steps through the volume, as shade_pixel takes them, and one for each ray.
   std::vector<uint64_t> tile_work;
@@ -266,8 +270,7 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
         primary_ray(cam, o.width, o.height, px, py, origin, dir);
         float t0, t1;
         uint64_t w = 1;
-        if (clip_ray(origin, dir, lo, hi, t0, t1))
-          w += std::min(uint64_t(std::floor((t1 - t0) / o.step)) + 1, max_steps);
+        if (clip_ray(origin, dir, lo, hi, t0, t1)) w += straight_steps(t0, t1);
         tile_work[size_t(py / 16) * size_t(tiles_x) + size_t(px / 16)] += w;
         total_work += w;
       }
@@ -284,8 +287,7 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
                      (0x9e3779b97f4a7c15ULL * (uint64_t(py) * uint64_t(o.width) + uint64_t(px) + 1)));
       Vec3 p = origin + dir * t0;
       float index = 1.0f;  // refract: the refractive index at the previous sample
-      const uint64_t straight_steps = uint64_t(std::floor((t1 - t0) / o.step)) + 1;
-      const uint64_t steps = o.rays == RayModel::straight ? std::min(straight_steps, max_steps) : max_steps;
+      const uint64_t steps = o.rays == RayModel::straight ? straight_steps(t0, t1) : max_steps;
       for (uint64_t i = 0; i < steps; ++i) {
         if (o.rays != RayModel::straight) {
           if (p.x < lo.x || p.y < lo.y || p.z < lo.z || p.x > hi.x || p.y > hi.y || p.z > hi.z) break;
