@@ -435,12 +435,19 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
   // (where its misses go), after the experiments so that their timings came first.
   std::vector<uint64_t> data_sizes;
   for (const auto& [scene, dims] : out.scene_dims) data_sizes.push_back(dims.voxels() * sizeof(float));
+  auto stage = [&progress](const std::string& what) {
+    if (progress.stage) progress.stage(what);
+  };
   if (!out.partial) {
+    if (o.chases) stage("(chases through each level and past it)");
     MissCosts measured =
         o.chases ? measure_miss_costs(lru.levels, data_sizes) : skipped_miss_costs(lru.levels);
     // Whether a slow chain at a volume's size is the data living farther away or lines lost in time:
     // two pauses, none and 100 ns, keep this to a few seconds.
-    if (measured.reason.empty()) take_pause_tests(measured, {0, 100});
+    if (measured.reason.empty()) {
+      stage("(pause tests)");
+      take_pause_tests(measured, {0, 100});
+    }
     nlohmann::json costs = to_json(measured);
     mark_memory_drift(costs, before);
     out.context_additions["miss_costs"] = costs;
@@ -455,7 +462,10 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
       se.steps = {0.5f, 1.0f, 2.0f};
       se.filters = {Filter::trilinear, Filter::tricubic};
     }
-    if (o.shard == 0) out.speed_vs_error = speed_vs_error(se);
+    if (o.shard == 0) {
+      stage("(speed against error of the approximations)");
+      out.speed_vs_error = speed_vs_error(se);
+    }
     out.cost_model = cost_model(out.results, out.context_additions["miss_costs"]);
   }
   return out;

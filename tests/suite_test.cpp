@@ -78,9 +78,17 @@ TEST_CASE("A suite run measures, simulates under both policies, and stops when i
   o.cameras = {3};
   o.width = o.height = 8;
   o.repetitions = 2;
-  const SuiteOutcome out = run_suite(o);
+  std::vector<std::string> stages;
+  const SuiteOutcome out = run_suite(o, {{}, nullptr, [&](const std::string& s) { stages.push_back(s); }});
   CHECK_FALSE(out.partial);
   REQUIRE(out.results.size() == 2);
+  // The studies after the experiments, named for a progress line as each starts.
+  const bool chased = !out.context_additions.at("miss_costs").contains("reason");  // else no pause tests
+  CHECK(stages == (chased
+                       ? std::vector<std::string>{"(chases through each level and past it)", "(pause tests)",
+                                                  "(speed against error of the approximations)"}
+                       : std::vector<std::string>{"(chases through each level and past it)",
+                                                  "(speed against error of the approximations)"}));
   for (const auto& r : out.results) {
     CHECK(r.at("time").at("repetitions") == 2);
     CHECK(r.at("time").at("min_s").get<double>() <= r.at("time").at("median_s").get<double>());
@@ -120,7 +128,7 @@ TEST_CASE("A suite run measures, simulates under both policies, and stops when i
     CHECK(p.at("lost_in_time") == (p.at("ratio").get<double>() > 1.25));
   }
   std::atomic<bool> stop{true};
-  const SuiteOutcome cut = run_suite(o, {{}, &stop});
+  const SuiteOutcome cut = run_suite(o, {{}, &stop, {}});
   CHECK(cut.partial);
   CHECK(cut.results.empty());
 }
@@ -137,7 +145,8 @@ TEST_CASE("Round robin and back to back time the same experiments with the same 
                                           last_total = n;
                                           ++calls;
                                         },
-                                        nullptr});
+                                        nullptr,
+                                        {}});
   const SuiteOutcome bb = run_suite(sequential);
   // Every experiment's warm-up, three repetitions and traced render, one step each.
   CHECK(increasing);
@@ -196,7 +205,8 @@ TEST_CASE("An interrupted run keeps only the experiments it finished", "[suite]"
     const SuiteOutcome out = run_suite(o, {[&](size_t d, size_t) {
                                              if (d == 4) stop = true;
                                            },
-                                           &stop});
+                                           &stop,
+                                           {}});
     CHECK(out.partial);
     CHECK(out.results.size() == (order == RepetitionOrder::back_to_back ? 1u : 0u));
   }
@@ -205,8 +215,10 @@ TEST_CASE("An interrupted run keeps only the experiments it finished", "[suite]"
 TEST_CASE("A run without chases says why it has no miss costs and its cost model no prices", "[suite]") {
   const SuiteOptions o =
       one_experiment("engine", LayoutKind::morton, Filter::trilinear, RayModel::straight, 0, 4);
-  const SuiteOutcome out = run_suite(o);
+  std::vector<std::string> stages;
+  const SuiteOutcome out = run_suite(o, {{}, nullptr, [&](const std::string& s) { stages.push_back(s); }});
   REQUIRE(out.results.size() == 1);
+  CHECK(stages.empty());  // no chases, and no studies after the experiments (one_experiment)
   const auto& costs = out.context_additions.at("miss_costs");
   CHECK(costs.at("reason") == "skipped by --no-chases");
   CHECK(costs.at("levels").empty());

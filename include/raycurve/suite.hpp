@@ -71,6 +71,9 @@ struct SuiteProgress {
   std::function<void(size_t done, size_t total)> update;
   const std::atomic<bool>* interrupted = nullptr;  // stop between steps when set; unfinished experiments
                                                    // are left out of the results
+  // After the experiments, the study under way, for a progress line: the chases through each level and
+  // past it, their pause tests, the pricing of the approximations (speed_vs_error).
+  std::function<void(const std::string& what)> stage;
 };
 
 struct SuiteOutcome {

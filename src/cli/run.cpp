@@ -494,13 +494,15 @@ int run_run(const RunArgs& a) {
   g_interrupted = false;
   auto previous = std::signal(SIGINT, on_interrupt);
   Progress progress("run");
-  SuiteProgress sp{[&](size_t d, size_t n) { progress.update(d, n); }, &g_interrupted};
+  size_t steps_done = 0, steps = 0;  // the experiments' steps, shown beside the studies after them
+  SuiteProgress sp{[&](size_t d, size_t n) { progress.update(steps_done = d, steps = n); }, &g_interrupted,
+                   [&](const std::string& what) { progress.update(steps_done, steps, what); }};
   SuiteOutcome outcome = run_suite(so, sp);
-  progress.finish();
   std::signal(SIGINT, previous);
 
   nlohmann::json coherence = nlohmann::json::array();
   if (!outcome.partial && so.shard == 0) {  // a whole-run study: shard 0's (see suite.cpp)
+    progress.update(steps_done, steps, "(coherence study)");
     CoherenceOptions co;
     co.samples = a.quick && !a.samples_given ? 100 : samples;  // --quick's own 100 unless --samples says
     for (const std::string& scene : so.scenes) {
@@ -512,6 +514,7 @@ int run_run(const RunArgs& a) {
       for (const auto& r : coherence_study(co)) coherence.push_back(to_json(r, co));
     }
   }
+  progress.finish();
   nlohmann::json context = report_context();
   for (auto& [k, v] : outcome.context_additions.items()) context[k] = v;
   const nlohmann::json doc = {{"schema", kReportSchema},
