@@ -49,12 +49,24 @@ raycurve_test(distinct_test raycurve::sim raycurve::core)
 raycurve_test(cli_test raycurve::core)
 add_dependencies(cli_test raycurve)
 
+# The presets that build some test programs only and select their tests by label name the same programs
+# in both places (tests/check_presets.py); and the check finds a mismatch where there is one.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME "The presets that build some test programs select the tests of the same programs"
+         COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_presets.py
+                 ${PROJECT_SOURCE_DIR}/CMakePresets.json ${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt)
+set(test "check_presets.py names each program that a preset builds or selects alone")
+add_test(NAME ${test} COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_presets.py
+                              ${CMAKE_CURRENT_SOURCE_DIR}/presets/mismatched.json
+                              ${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt)
+set_tests_properties(${test} PROPERTIES PASS_REGULAR_EXPRESSION
+  "preset partial: render_test is built but its tests are not selected by the label regex\npreset partial: the label regex selects layout_test, which the build preset does not build")
+
 # Every benchmark program runs once, each benchmark for a minimal time (bench/smoke.py): not for its
 # numbers, which are taken by hand on a quiet machine, but so that a benchmark whose setup breaks fails
 # here rather than when someone next measures.
 get_property(benchmark_programs GLOBAL PROPERTY RAYCURVE_BENCHMARK_PROGRAMS)  # bench/CMakeLists.txt
 if(benchmark_programs)
-  find_package(Python3 REQUIRED COMPONENTS Interpreter)
   foreach(program ${benchmark_programs})
     set(test "Every benchmark of ${program} runs")
     add_test(NAME ${test} COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/bench/smoke.py
