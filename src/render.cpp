@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <mutex>
 #include <thread>
 
 #include "raycurve/error.hpp"
@@ -251,7 +252,7 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
   result.image = {o.width, o.height, std::vector<uint8_t>(size_t(o.width) * size_t(o.height) * 4, 0)};
   result.opacity.assign(size_t(o.width) * size_t(o.height), 0.0f);
   const int tiles_x = (o.width + 15) / 16, tiles_y = (o.height + 15) / 16;
-  std::atomic<int> next_tile{0}, tiles_done{0};
+  std::atomic<int> next_tile{0};
   std::vector<RenderStats> per_thread(static_cast<size_t>(threads));
   // The steps of a straight ray that the box clips to [t0, t1].
   auto straight_steps = [&o, max_steps](float t0, float t1) {
@@ -260,8 +261,8 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
   // Each tile's expected work (RenderProgress), counted only for a progress line: its rays' straight
   // steps through the volume, as shade_pixel takes them, and one for each ray.
   std::vector<uint64_t> tile_work;
-  uint64_t total_work = 0;
-  std::atomic<uint64_t> work_done{0};
+  RenderProgress told;  // what the last call said; under told_mutex
+  std::mutex told_mutex;
   if (o.progress) {
     tile_work.assign(size_t(tiles_x) * size_t(tiles_y), 0);
     for (int py = 0; py < o.height; ++py)
@@ -272,8 +273,9 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
         uint64_t w = 1;
         if (clip_ray(origin, dir, lo, hi, t0, t1)) w += straight_steps(t0, t1);
         tile_work[size_t(py / 16) * size_t(tiles_x) + size_t(px / 16)] += w;
-        total_work += w;
+        told.work += w;
       }
+    told.tiles = tile_work.size();
   }
 
   auto shade_pixel = [&](Sampler<V, L, Mem>& sampler, RenderStats& st, int px, int py) {
@@ -366,10 +368,11 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
       const int tx = tile % tiles_x, ty = tile / tiles_x;
       for (int py = ty * 16; py < std::min(o.height, ty * 16 + 16); ++py)
         for (int px = tx * 16; px < std::min(o.width, tx * 16 + 16); ++px) shade_pixel(sampler, st, px, py);
-      if (o.progress) {  // counted only for it
-        const uint64_t work = work_done += tile_work[size_t(tile)];
-        const int done = ++tiles_done;
-        if (id == 0) o.progress({size_t(done), size_t(tiles_x) * size_t(tiles_y), work, total_work});
+      if (o.progress) {  // counted only for it, one tile at a time (a lock a tile of 256 rays)
+        const std::lock_guard<std::mutex> lock(told_mutex);
+        ++told.tiles_done;
+        told.work_done += tile_work[size_t(tile)];
+        o.progress(told);
       }
     }
   };

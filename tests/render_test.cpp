@@ -74,7 +74,8 @@ TEST_CASE("Images and counts are identical across layouts, memory policies and t
   }
 }
 
-TEST_CASE("Progress is told the tiles done by all threads and leaves the image as it is", "[render]") {
+TEST_CASE("Progress is told of every tile by the thread that finished it and leaves the image as it is",
+          "[render]") {
   const ScalarField f = load_scene("engine");
   const TransferFunction tf = TransferFunction::for_scene("engine");
   RenderOptions o = small(Filter::trilinear);
@@ -99,10 +100,10 @@ TEST_CASE("Progress is told the tiles done by all threads and leaves the image a
       if (i > 0) CHECK(calls[i].tiles_done > calls[i - 1].tiles_done);
       if (i > 0) CHECK(calls[i].work_done > calls[i - 1].work_done);
     }
-    // One thread finishes every tile and says so after each.
-    if (threads == 1) CHECK(calls.size() == 15);
-    if (threads == 1) CHECK(calls.back().tiles_done == 15);
-    if (threads == 1) CHECK(calls.back().work_done == calls.back().work);
+    // Whichever thread finishes a tile says so, one at a time: a call a tile, the last with all done.
+    CHECK(calls.size() == 15);
+    CHECK(calls.back().tiles_done == 15);
+    CHECK(calls.back().work_done == calls.back().work);
   }
   // Traced renders run on one thread and are told the same.
   std::vector<size_t> traced;

@@ -71,8 +71,8 @@ struct RenderOptions {
   uint64_t seed = 1;
   int threads = 1;
   uint64_t max_steps = 1 << 20;  // per ray
-  // Called after each tile (16x16 pixels) that the first thread finishes, for a progress line; never
-  // when empty.
+  // Called after each tile (16x16 pixels), for a progress line, by the thread that finished it, one call
+  // at a time (the threads wait for each other's); never when empty.
   std::function<void(const RenderProgress&)> progress;
 };
 
