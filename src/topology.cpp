@@ -3,7 +3,9 @@
 #include <hwloc.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
+#include <thread>
 #include <utility>
 
 #include "raycurve/error.hpp"
@@ -47,7 +49,10 @@ const char* cache_type_name(CacheType t) noexcept {
   return "?";
 }
 
-Topology discover_topology(int pu) {
+namespace {
+
+// One topology as hwloc loads it now: the caches above `pu` (-1: this thread's), unsorted and unchecked.
+Topology load_topology(int pu) {
   hwloc_topology_t topo;
   if (hwloc_topology_init(&topo) != 0) throw InputError("hwloc: cannot initialise a topology");
   hwloc_topology_set_icache_types_filter(topo, HWLOC_TYPE_FILTER_KEEP_ALL);
@@ -85,6 +90,26 @@ Topology discover_topology(int pu) {
     t.caches.push_back(c);
   }
   hwloc_topology_destroy(topo);
+  return t;
+}
+
+bool has_data_cache(const Topology& t) {
+  return std::any_of(t.caches.begin(), t.caches.end(),
+                     [](const CacheInfo& c) { return c.type != CacheType::instruction; });
+}
+
+}  // namespace
+
+Topology discover_topology(int pu) {
+  static constexpr int kPauseMs[kTopologyAttempts - 1] = {50, 200, 750};
+  Topology t = load_topology(pu);
+  while (!has_data_cache(t) && t.attempts < kTopologyAttempts) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(kPauseMs[t.attempts - 1]));
+    const int attempts = t.attempts + 1;
+    t = load_topology(pu);
+    t.attempts = attempts;
+  }
+  if (t.attempts > 1) add_flag(t.flags, has_data_cache(t) ? "caches_found_on_retry" : "no_caches_found");
   // Nearest the core first; at one level data before instruction.
   std::stable_sort(t.caches.begin(), t.caches.end(), [](const CacheInfo& a, const CacheInfo& b) {
     return std::pair(a.level, a.type == CacheType::instruction) <
@@ -145,6 +170,14 @@ void apply_overrides(Topology& t, const std::vector<sim::LevelSpec>& overrides) 
 
 SimulatedHierarchy to_simulated(const Topology& t, sim::Policy policy, uint64_t footprint_bytes) {
   SimulatedHierarchy h;
+  if (!has_data_cache(t))
+    h.notes.push_back(
+        "no caches: hwloc found no data or unified cache above processing unit " + std::to_string(t.pu) +
+        (t.attempts > 1 ? " in " + std::to_string(t.attempts) + " attempts" : "") +
+        " (where the kernel does not list them, as in many virtual machines, hwloc reads them by cpuid on "
+        "each "
+        "processing unit, which can come back empty); nothing is simulated: give the levels with --cache "
+        "L1=SIZE:WAYS:LINE --cache L2=... to simulate them");
   bool holds_all = false;
   for (const CacheInfo& c : t.caches) {
     if (c.type == CacheType::instruction) continue;
@@ -215,7 +248,8 @@ nlohmann::json to_json(const Topology& t) {
     j["inclusive"] = c.inclusive ? nlohmann::json(*c.inclusive) : nlohmann::json(nullptr);
     caches.push_back(j);
   }
-  return {{"caches", caches}, {"flags", t.flags}, {"source", t.source}, {"pu", t.pu}};
+  return {
+      {"caches", caches}, {"flags", t.flags}, {"source", t.source}, {"pu", t.pu}, {"attempts", t.attempts}};
 }
 
 }  // namespace raycurve

@@ -261,6 +261,39 @@ TEST_CASE("coherence writes its JSON report and prints tables", "[cli]") {
   CHECK(printed.at("results") == j.at("results"));
 }
 
+TEST_CASE("Where hwloc finds no caches run simulates nothing and its summary says so", "[cli]") {
+  // Without hwloc's x86 backend a machine whose kernel does not list its caches (this VM) has none.
+  const fs::path report = scratch() / "run-no-caches" / "report.json";
+  const auto r = run(
+      "run --quick --no-chases --layout scanline --filter trilinear --rays straight --out " + report.string(),
+      "HWLOC_COMPONENTS=-x86");
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(slurp(report));
+  const auto& caches = j.at("context").at("caches");
+  const bool none = std::none_of(caches.begin(), caches.end(),
+                                 [](const nlohmann::json& c) { return c.at("type") != "instruction"; });
+  const size_t at = r.out.find("\nscanline  trilinear");
+  REQUIRE(at != std::string::npos);
+  const std::string row = r.out.substr(at + 1, r.out.find('\n', at + 1) - at - 1);
+  if (none) {
+    CHECK(r.out.find("\nsimulated hierarchy: none, under lru and plru\n  no caches: hwloc found no data or "
+                     "unified cache above processing unit ") != std::string::npos);
+    const auto& flags = j.at("context").at("topology_flags");
+    CHECK(std::find(flags.begin(), flags.end(), "no_caches_found") != flags.end());
+    for (const auto& e : j.at("results")) CHECK(e.at("simulated").at("lru").is_null());
+    // Every simulated column a "-", not a zero: nothing was simulated.
+    std::istringstream fields(row);
+    std::string l, f, ns, cell;
+    fields >> l >> f >> ns;
+    for (int k = 0; k < 4; ++k) {
+      fields >> cell;
+      CHECK(cell == "-");
+    }
+  } else {
+    CHECK(r.out.find("\nsimulated hierarchy: L1=") != std::string::npos);
+  }
+}
+
 TEST_CASE("run writes a report with results and prints its path", "[cli]") {
   const fs::path report = scratch() / "run" / "report.json";
   // Without the chases, which take most of a quick run's time (the schema test below takes them).

@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <cstdlib>
 
 #include "raycurve/error.hpp"
 #include "raycurve/sim/hierarchy.hpp"
@@ -51,6 +52,56 @@ TEST_CASE("hwloc discovers this machine's caches, nearest first, with their sour
   const auto j = to_json(t);
   CHECK(j.at("caches").size() == t.caches.size());
   CHECK(j.at("caches")[0].contains("inclusive"));
+  CHECK(j.at("attempts") == t.attempts);
+  CHECK(t.attempts >= 1);
+  CHECK(has(t.flags, "caches_found_on_retry") == (t.attempts > 1));
+}
+
+TEST_CASE("Where hwloc finds no cache discovery tries again and says so", "[topology]") {
+  // Without hwloc's x86 backend, a machine whose kernel does not list its caches (this VM) has none to
+  // find; one whose kernel lists them still finds them at once.
+  setenv("HWLOC_COMPONENTS", "-x86", 1);
+  const Topology t = discover_topology();
+  unsetenv("HWLOC_COMPONENTS");
+  const bool found = std::any_of(t.caches.begin(), t.caches.end(),
+                                 [](const CacheInfo& c) { return c.type != CacheType::instruction; });
+  const SimulatedHierarchy h = to_simulated(t, sim::Policy::lru);
+  if (found) {
+    CHECK(t.attempts == 1);
+    CHECK_FALSE(has(t.flags, "no_caches_found"));
+    CHECK_FALSE(h.levels.empty());
+  } else {
+    CHECK(t.attempts == kTopologyAttempts);
+    CHECK(has(t.flags, "no_caches_found"));
+    CHECK(has(t.flags, "no_L1_data_cache"));
+    CHECK_FALSE(has(t.flags, "caches_found_on_retry"));
+    CHECK(to_json(t).at("attempts") == kTopologyAttempts);
+    CHECK(h.levels.empty());
+    REQUIRE_FALSE(h.notes.empty());
+    CHECK(h.notes[0].rfind("no caches: hwloc found no data or unified cache above processing unit " +
+                               std::to_string(t.pu) + " in 4 attempts (",
+                           0) == 0);
+  }
+}
+
+TEST_CASE("A topology without data caches simulates nothing and says how to give the levels", "[topology]") {
+  Topology none;
+  none.pu = 3;
+  check_plausibility(none);
+  CHECK(has(none.flags, "no_L1_data_cache"));
+  const SimulatedHierarchy h = to_simulated(none, sim::Policy::lru);
+  CHECK(h.levels.empty());
+  REQUIRE(h.notes.size() == 1);
+  CHECK(h.notes[0].rfind("no caches: hwloc found no data or unified cache above processing unit 3 (", 0) ==
+        0);
+  CHECK(h.notes[0].find("--cache L1=SIZE:WAYS:LINE") != std::string::npos);
+  // An instruction cache alone is no data cache either; one data level is enough to say nothing.
+  Topology icache;
+  icache.caches = {cache(1, CacheType::instruction, 32 << 10, 64, 8)};
+  CHECK(to_simulated(icache, sim::Policy::lru).notes.size() == 1);
+  Topology l1;
+  l1.caches = {cache(1, CacheType::data, 32 << 10, 64, 8)};
+  CHECK(to_simulated(l1, sim::Policy::lru).notes.empty());
 }
 
 TEST_CASE("Implausible and unknown values are flagged, missing levels noted", "[topology]") {

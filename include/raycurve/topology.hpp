@@ -41,7 +41,16 @@ struct Topology {
   std::vector<std::string> flags;  // about the whole: missing levels
   std::string source;              // e.g. "hwloc 2.9.0, Linux backend"
   int pu = -1;                     // OS index of the processing unit described
+  int attempts = 1;                // topologies hwloc loaded until one had caches (kTopologyAttempts at most)
 };
+
+// Where hwloc finds no data or unified cache above the processing unit, discovery loads the topology
+// again, up to this many times in all, a pause before each (50, 200 and 750 ms). Where the kernel does
+// not list the caches (no /sys/devices/system/cpu/cpu*/cache, as in many virtual machines) hwloc reads
+// them by cpuid on each processing unit, and on the 2-core VM that came back empty for every run started
+// over one minute, then worked again. A topology found on a later attempt is flagged
+// caches_found_on_retry; one with none after them all, no_caches_found.
+inline constexpr int kTopologyAttempts = 4;
 
 inline constexpr uint64_t kImplausibleBytesPerPu = uint64_t{256} << 20;
 

@@ -116,7 +116,7 @@ int run_probe(const ProbeArgs& a) {
   for (const auto& f : topo.flags) std::printf("  note: %s\n", f.c_str());
   std::printf("simulated hierarchy:");
   for (const auto& l : sim.levels) std::printf(" %s", sim::to_string(l).c_str());
-  std::printf("\n");
+  std::printf("%s\n", sim.levels.empty() ? " none" : "");
   for (const auto& n : sim.notes) std::printf("  %s\n", n.c_str());
   std::printf("hardware counters: %s\n",
               counters.reason.empty() ? "available" : ("unavailable: " + counters.reason).c_str());

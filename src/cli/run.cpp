@@ -117,9 +117,14 @@ SuiteOptions suite_options(const RunArgs& a) {
 // experiments that have it ("-" where none has).
 void print_summary(const nlohmann::json& results) {
   static const char* const kMeasured[] = {"l1d_demand_misses", "l1d_fills", "l2_demand_misses"};
+  // Each column a mean over the experiments that have it: simulated L1 and L2 under lru and plru (a
+  // level that was not simulated, or counted only, has none), then the measured events.
+  static const char* const kSimulated[4][2] = {{"lru", "L1"}, {"plru", "L1"}, {"lru", "L2"}, {"plru", "L2"}};
   struct Row {
-    double ns = 0, l1_lru = 0, l1_plru = 0, l2_lru = 0, l2_plru = 0;
+    double ns = 0;
     int n = 0;
+    double simulated[4] = {0, 0, 0, 0};
+    int simulated_n[4] = {0, 0, 0, 0};
     double measured[3] = {0, 0, 0};
     int measured_n[3] = {0, 0, 0};
   };
@@ -127,14 +132,13 @@ void print_summary(const nlohmann::json& results) {
   for (const auto& r : results) {
     Row& row = rows[{r["layout"].get<std::string>(), r["filter"].get<std::string>()}];
     row.ns += r["ns_per_sample"].get<double>();
-    auto get = [&](const char* policy, const char* level) {
-      const auto& m = r["misses_per_filter_application"];
-      return m.contains(policy) && m[policy].contains(level) ? m[policy][level].get<double>() : 0.0;
-    };
-    row.l1_lru += get("lru", "L1");
-    row.l1_plru += get("plru", "L1");
-    row.l2_lru += get("lru", "L2");
-    row.l2_plru += get("plru", "L2");
+    for (int k = 0; k < 4; ++k)
+      if (const nlohmann::json* v =
+              json_at(r, {"misses_per_filter_application", kSimulated[k][0], kSimulated[k][1]});
+          v && v->is_number()) {
+        row.simulated[k] += v->get<double>();
+        ++row.simulated_n[k];
+      }
     const double apps = r["filter_applications"].get<double>();
     for (int k = 0; k < 3; ++k)
       if (const nlohmann::json* v = json_at(r, {"measured", kMeasured[k], "value"});
@@ -149,8 +153,13 @@ void print_summary(const nlohmann::json& results) {
   std::printf("%-9s %-12s %10s %9s %9s %9s %9s   %9s %9s %9s\n", "", "", "", "lru", "plru", "lru", "plru",
               "L1 demand", "L1 fills", "L2 demand");
   for (const auto& [key, r] : rows) {
-    std::printf("%-9s %-12s %10.1f %9.4f %9.4f %9.4f %9.4f  ", key.first.c_str(), key.second.c_str(),
-                r.ns / r.n, r.l1_lru / r.n, r.l1_plru / r.n, r.l2_lru / r.n, r.l2_plru / r.n);
+    std::printf("%-9s %-12s %10.1f", key.first.c_str(), key.second.c_str(), r.ns / r.n);
+    for (int k = 0; k < 4; ++k)
+      if (r.simulated_n[k] > 0)
+        std::printf(" %9.4f", r.simulated[k] / r.simulated_n[k]);
+      else
+        std::printf(" %9s", "-");
+    std::printf("  ");
     for (int k = 0; k < 3; ++k)
       if (r.measured_n[k] > 0)
         std::printf(" %9.4f", r.measured[k] / r.measured_n[k]);
@@ -478,7 +487,8 @@ void print_simulated(const nlohmann::json& hierarchies) {
       levels += " " + spec;
     }
   }
-  std::printf("\nsimulated hierarchy:%s, under %s\n", levels.c_str(), policies.c_str());
+  std::printf("\nsimulated hierarchy:%s, under %s\n", levels.empty() ? " none" : levels.c_str(),
+              policies.c_str());
   for (const auto& n : hierarchies.begin().value()["notes"])
     std::printf("  %s\n", n.get<std::string>().c_str());
 }
