@@ -174,10 +174,9 @@ SimulatedHierarchy to_simulated(const Topology& t, sim::Policy policy, uint64_t 
     h.notes.push_back(
         "no caches: hwloc found no data or unified cache above processing unit " + std::to_string(t.pu) +
         (t.attempts > 1 ? " in " + std::to_string(t.attempts) + " attempts" : "") +
-        " (where the kernel does not list them, as in many virtual machines, hwloc reads them by cpuid on "
-        "each "
-        "processing unit, which can come back empty); nothing is simulated: give the levels with --cache "
-        "L1=SIZE:WAYS:LINE --cache L2=... to simulate them");
+        " (where the kernel does not list them, as in many virtual machines, hwloc reads them by cpuid"
+        " on each processing unit, which can come back empty); nothing is simulated: give the levels"
+        " with --cache L1=SIZE:WAYS:LINE --cache L2=... to simulate them");
   bool holds_all = false;
   for (const CacheInfo& c : t.caches) {
     if (c.type == CacheType::instruction) continue;

@@ -117,8 +117,8 @@ SuiteOptions suite_options(const RunArgs& a) {
 // experiments that have it ("-" where none has).
 void print_summary(const nlohmann::json& results) {
   static const char* const kMeasured[] = {"l1d_demand_misses", "l1d_fills", "l2_demand_misses"};
-  // Each column a mean over the experiments that have it: simulated L1 and L2 under lru and plru (a
-  // level that was not simulated, or counted only, has none), then the measured events.
+  // Each column a mean over the experiments that have it: simulated (or counted) L1 and L2 under lru and
+  // plru, where a level that was neither has none, then the measured events.
   static const char* const kSimulated[4][2] = {{"lru", "L1"}, {"plru", "L1"}, {"lru", "L2"}, {"plru", "L2"}};
   struct Row {
     double ns = 0;
