@@ -120,32 +120,33 @@ void print_summary(const nlohmann::json& results) {
   // Each column a mean over the experiments that have it: simulated (or counted) L1 and L2 under lru and
   // plru, where a level that was neither has none, then the measured events.
   static const char* const kSimulated[4][2] = {{"lru", "L1"}, {"plru", "L1"}, {"lru", "L2"}, {"plru", "L2"}};
+  struct Mean {
+    double sum = 0;
+    int n = 0;
+    void add(const nlohmann::json* v, double per) {
+      if (v && v->is_number() && per > 0) sum += v->get<double>() / per, ++n;
+    }
+    void print() const {
+      if (n > 0)
+        std::printf(" %9.4f", sum / n);
+      else
+        std::printf(" %9s", "-");
+    }
+  };
   struct Row {
     double ns = 0;
     int n = 0;
-    double simulated[4] = {0, 0, 0, 0};
-    int simulated_n[4] = {0, 0, 0, 0};
-    double measured[3] = {0, 0, 0};
-    int measured_n[3] = {0, 0, 0};
+    Mean simulated[4], measured[3];
   };
   std::map<std::pair<std::string, std::string>, Row> rows;
   for (const auto& r : results) {
     Row& row = rows[{r["layout"].get<std::string>(), r["filter"].get<std::string>()}];
     row.ns += r["ns_per_sample"].get<double>();
     for (int k = 0; k < 4; ++k)
-      if (const nlohmann::json* v =
-              json_at(r, {"misses_per_filter_application", kSimulated[k][0], kSimulated[k][1]});
-          v && v->is_number()) {
-        row.simulated[k] += v->get<double>();
-        ++row.simulated_n[k];
-      }
+      row.simulated[k].add(json_at(r, {"misses_per_filter_application", kSimulated[k][0], kSimulated[k][1]}),
+                           1);
     const double apps = r["filter_applications"].get<double>();
-    for (int k = 0; k < 3; ++k)
-      if (const nlohmann::json* v = json_at(r, {"measured", kMeasured[k], "value"});
-          v && v->is_number() && apps > 0) {
-        row.measured[k] += v->get<double>() / apps;
-        ++row.measured_n[k];
-      }
+    for (int k = 0; k < 3; ++k) row.measured[k].add(json_at(r, {"measured", kMeasured[k], "value"}), apps);
     ++row.n;
   }
   std::printf("\n%-9s %-12s %10s %19s %19s   %s\n", "layout", "filter", "ns/sample", "L1 miss/filter app",
@@ -154,17 +155,9 @@ void print_summary(const nlohmann::json& results) {
               "L1 demand", "L1 fills", "L2 demand");
   for (const auto& [key, r] : rows) {
     std::printf("%-9s %-12s %10.1f", key.first.c_str(), key.second.c_str(), r.ns / r.n);
-    for (int k = 0; k < 4; ++k)
-      if (r.simulated_n[k] > 0)
-        std::printf(" %9.4f", r.simulated[k] / r.simulated_n[k]);
-      else
-        std::printf(" %9s", "-");
+    for (const Mean& m : r.simulated) m.print();
     std::printf("  ");
-    for (int k = 0; k < 3; ++k)
-      if (r.measured_n[k] > 0)
-        std::printf(" %9.4f", r.measured[k] / r.measured_n[k]);
-      else
-        std::printf(" %9s", "-");
+    for (const Mean& m : r.measured) m.print();
     std::printf("\n");
   }
 }
