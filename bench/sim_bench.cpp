@@ -139,7 +139,8 @@ const std::vector<uint64_t>& rendered() {
     o.width = o.height = 32;
     Recorder r;
     raycurve::render_field(field, raycurve::LayoutKind::hilbert, 8, raycurve::VoxelFormat::f32, o,
-                           raycurve::TransferFunction::for_scene(scene), &r);
+                           raycurve::TransferFunction::for_scene(scene),
+                           raycurve::trace_into(&r, raycurve::TraceScope::voxels));
     return r.addresses;
   }();
   return t;

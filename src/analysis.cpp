@@ -78,7 +78,7 @@ nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
     RenderOptions ro = base;
     ro.filter = Filter::trilinear;
     ro.step = 1.0f;
-    render_volume(vol, ro, tf, &trace);
+    render_volume(vol, ro, tf, trace_into(&trace));
     std::vector<uint64_t> full;
     for (uint32_t every : o.sample_every) {
       sim::HierarchyOptions ho;

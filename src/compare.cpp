@@ -255,7 +255,8 @@ std::vector<ContextDifference> context_differences(const nlohmann::json& a, cons
                                                                {"protocol", "address_randomization"},
                                                                {"suite", "repetitions"},
                                                                {"suite", "repetition_order"},
-                                                               {"simulated_hierarchy", "lru", "levels"}};
+                                                               {"simulated_hierarchy", "lru", "levels"},
+                                                               {"traced_loads"}};
   const auto text = [](const nlohmann::json& ctx, const std::vector<const char*>& path) -> std::string {
     const nlohmann::json* v = &ctx;
     for (const char* k : path) {
@@ -737,6 +738,16 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
     return it == ch.past_for_volume.end() ? 0 : it->second;
   };
   std::set<std::string> matched;
+  // The simulated counts of like streams: where one report traced every load and the other the voxels
+  // alone (context.traced_loads; reports before it traced the voxels alone), the voxels' counts of both.
+  const auto traced = [](const nlohmann::json& r) {
+    const nlohmann::json& ctx = r.at("context");
+    return ctx.contains("traced_loads") && ctx["traced_loads"].is_string() ? ctx["traced_loads"].get<std::string>()
+                                                                           : std::string("voxels");
+  };
+  const bool like = traced(a) == traced(b);
+  const char* sim_a = !like && traced(a) == "all" ? "simulated_voxels" : "simulated";
+  const char* sim_b = !like && traced(b) == "all" ? "simulated_voxels" : "simulated";
   for (const auto& ra : a.at("results")) {
     const std::string key = experiment_key(ra);
     const auto it = in_b.find(key);
@@ -762,12 +773,14 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
       row.memory_floor_ratio = m.floor.present ? m.floor.ratio : 0;
       row.memory_differs = m.differs();
     }
-    for (const auto& [policy, levels] : ra["simulated"].items()) {
+    static const nlohmann::json kNone = nlohmann::json::object();
+    const nlohmann::json& counts_a = ra.contains(sim_a) && ra[sim_a].is_object() ? ra[sim_a] : kNone;
+    for (const auto& [policy, levels] : counts_a.items()) {
       if (!levels.is_object()) continue;
       for (const auto& [level, s] : levels.items()) {
         // Counts that read_report checked, where both reports have them.
         const nlohmann::json *in_a = json_number(s, {"misses"}),
-                             *in_b = json_number(rb, {"simulated", policy.c_str(), level.c_str(), "misses"});
+                             *in_b = json_number(rb, {sim_b, policy.c_str(), level.c_str(), "misses"});
         if (!in_a || !in_b) continue;
         const uint64_t ma = in_a->get<uint64_t>(), mb = in_b->get<uint64_t>();
         row.misses.emplace_back(level + "@" + policy, ma, mb);

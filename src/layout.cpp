@@ -6,6 +6,7 @@
 #include <string>
 
 #include "raycurve/error.hpp"
+#include "raycurve/traced_loads.hpp"
 
 namespace raycurve {
 
@@ -92,20 +93,21 @@ uint64_t clipped_count(const Dims& d, uint64_t ox, uint64_t oy, uint64_t oz, uin
 
 // The curve's order of children: octant (Morton bit order) of child number `digit` of a node in `state`,
 // and the state of the child at `octant`.
-template <Curve C>
-unsigned child_octant(unsigned state, unsigned digit) {
+template <Curve C, class M>
+unsigned child_octant(unsigned state, unsigned digit, const M& m) {
   if constexpr (C == Curve::morton)
-    return (void)state, digit;
+    return (void)state, (void)m, digit;
   else
-    return detail::kHilbert.dec1[(state << 3) | digit] & 7;
+    return m.lookup(&detail::kHilbert.dec1[(state << 3) | digit]) & 7;
 }
-template <Curve C>
-unsigned child_digit(unsigned state, unsigned octant, unsigned& next) {
+template <Curve C, class M>
+unsigned child_digit(unsigned state, unsigned octant, unsigned& next, const M& m) {
   if constexpr (C == Curve::morton) {
+    (void)m;
     next = state;
     return octant;
   } else {
-    const unsigned e = detail::kHilbert.enc1[(state << 3) | octant];
+    const unsigned e = m.lookup(&detail::kHilbert.enc1[(state << 3) | octant]);
     next = e >> 3;
     return e & 7;
   }
@@ -170,9 +172,10 @@ CurveLayout<C>::CurveLayout(Dims d) : dims_(d) {
 }
 
 template <Curve C>
+template <class M>
 uint64_t CurveLayout<C>::block_base(uint64_t prefix, uint32_t bx, uint32_t by, uint32_t bz, uint64_t base,
-                                    unsigned& state) const {
-  state = C == Curve::hilbert ? state_[prefix >> (3 * k_)] : 0;
+                                    unsigned& state, const M& m) const {
+  state = C == Curve::hilbert ? m.lookup(&state_[prefix >> (3 * k_)]) : 0;
   uint64_t ox = bx >> k_ << k_, oy = by >> k_ << k_, oz = bz >> k_ << k_;
   uint64_t count = base;
   for (unsigned level = k_; level > 3; --level) {
@@ -180,9 +183,9 @@ uint64_t CurveLayout<C>::block_base(uint64_t prefix, uint32_t bx, uint32_t by, u
     const uint64_t half = uint64_t{1} << l;
     const unsigned octant = ((bx >> l) & 1) | ((by >> l) & 1) << 1 | ((bz >> l) & 1) << 2;
     unsigned next = 0;
-    const unsigned digit = child_digit<C>(state, octant, next);
+    const unsigned digit = child_digit<C>(state, octant, next, m);
     for (unsigned dgt = 0; dgt < digit; ++dgt) {
-      const unsigned o = child_octant<C>(state, dgt);
+      const unsigned o = child_octant<C>(state, dgt, m);
       count +=
           clipped_count(dims_, ox + (o & 1) * half, oy + ((o >> 1) & 1) * half, oz + (o >> 2) * half, half);
     }
@@ -194,7 +197,7 @@ uint64_t CurveLayout<C>::block_base(uint64_t prefix, uint32_t bx, uint32_t by, u
       // Wholly inside: the rest is the block's index inside this child. Finish the orientation descent.
       if constexpr (C == Curve::hilbert) {
         const unsigned rest = l - 3;
-        detail::hilbert_run_levels(morton_encode(bx >> 3, by >> 3, bz >> 3), rest, rest, state);
+        detail::hilbert_run_levels(morton_encode(bx >> 3, by >> 3, bz >> 3), rest, rest, state, m);
       }
       return count + (prefix & ((uint64_t{1} << (3 * l)) - 1));
     }
@@ -203,8 +206,9 @@ uint64_t CurveLayout<C>::block_base(uint64_t prefix, uint32_t bx, uint32_t by, u
 }
 
 template <Curve C>
+template <class M>
 typename CurveLayout<C>::CutBlock CurveLayout<C>::cut_block(unsigned state, uint32_t ox, uint32_t oy,
-                                                            uint32_t oz) const {
+                                                            uint32_t oz, const M& m) const {
   const uint32_t clip[3] = {std::min<uint32_t>(8, dims_.x - ox), std::min<uint32_t>(8, dims_.y - oy),
                             std::min<uint32_t>(8, dims_.z - oz)};
   CutBlock b;
@@ -213,14 +217,14 @@ typename CurveLayout<C>::CutBlock CurveLayout<C>::cut_block(unsigned state, uint
   // reads u = 7 - p, so p < c becomes u >= 8 - c.
   const auto& lt = kBelowMasks<C>;
   const detail::HilbertState hs =
-      C == Curve::hilbert ? detail::kHilbert.states[state] : detail::HilbertState{};
+      C == Curve::hilbert ? m.lookup(&detail::kHilbert.states[state]) : detail::HilbertState{};
   for (int w = 0; w < 8; ++w) {
-    uint64_t m = ~uint64_t{0};
+    uint64_t mask = ~uint64_t{0};
     for (int k = 0; k < 3; ++k) {
       const uint32_t c = clip[hs.perm[size_t(k)]];
-      m &= hs.flip[size_t(k)] ? ~lt[k][8 - c][w] : lt[k][c][w];
+      mask &= hs.flip[size_t(k)] ? ~m.lookup(&lt[k][8 - c][w]) : m.lookup(&lt[k][c][w]);
     }
-    b.mask[w] = m;
+    b.mask[w] = mask;
   }
   uint32_t running = 0;
   for (int w = 0; w < 8; ++w) {
@@ -231,10 +235,12 @@ typename CurveLayout<C>::CutBlock CurveLayout<C>::cut_block(unsigned state, uint
 }
 
 template <Curve C>
-uint64_t CurveLayout<C>::rank_partial(uint64_t index, uint32_t x, uint32_t y, uint32_t z,
-                                      uint64_t base) const {
+template <class M>
+uint64_t CurveLayout<C>::rank_partial(uint64_t index, uint32_t x, uint32_t y, uint32_t z, uint64_t base,
+                                      const M& m) const {
   if (order_ < 3) {
-    // Tiny volumes (at most 4 voxels per axis): count the earlier voxels of the cube directly.
+    // Tiny volumes (at most 4 voxels per axis): count the earlier voxels of the cube directly (this
+    // decoding's table loads are not traced: such a volume lies in a few lines).
     uint64_t before = 0;
     for (uint64_t i = 0; i < index; ++i) {
       const Coord3 p = decode(C, i, order_);
@@ -244,13 +250,27 @@ uint64_t CurveLayout<C>::rank_partial(uint64_t index, uint32_t x, uint32_t y, ui
   }
   unsigned state = 0;
   const uint32_t bx = x & ~7u, by = y & ~7u, bz = z & ~7u;
-  const uint64_t b = block_base(index & ~uint64_t{511}, bx, by, bz, base, state);
+  const uint64_t b = block_base(index & ~uint64_t{511}, bx, by, bz, base, state, m);
   if (bx + 8 <= dims_.x && by + 8 <= dims_.y && bz + 8 <= dims_.z) return b + (index & 511);
-  return b + cut_block(state, bx, by, bz).rank(index & 511);
+  return b + cut_block(state, bx, by, bz, m).rank(index & 511);
 }
 
 template class CurveLayout<Curve::morton>;
 template class CurveLayout<Curve::hilbert>;
+
+// The slow paths, for both load policies.
+#define RAYCURVE_CURVE_SLOW_PATHS(C, M)                                                                     \
+  template uint64_t CurveLayout<C>::block_base(uint64_t, uint32_t, uint32_t, uint32_t, uint64_t, unsigned&, \
+                                               const M&) const;                                             \
+  template CurveLayout<C>::CutBlock CurveLayout<C>::cut_block(unsigned, uint32_t, uint32_t, uint32_t,       \
+                                                              const M&) const;                              \
+  template uint64_t CurveLayout<C>::rank_partial(uint64_t, uint32_t, uint32_t, uint32_t, uint64_t, const M&) \
+      const;
+RAYCURVE_CURVE_SLOW_PATHS(Curve::morton, PlainLoads)
+RAYCURVE_CURVE_SLOW_PATHS(Curve::hilbert, PlainLoads)
+RAYCURVE_CURVE_SLOW_PATHS(Curve::morton, TracedLoads)
+RAYCURVE_CURVE_SLOW_PATHS(Curve::hilbert, TracedLoads)
+#undef RAYCURVE_CURVE_SLOW_PATHS
 
 // ---------------------------------------------------------------------------------------------------------
 

@@ -14,6 +14,7 @@
 #include "raycurve/error.hpp"
 #include "raycurve/random.hpp"
 #include "raycurve/report.hpp"
+#include "raycurve/traced_loads.hpp"
 
 namespace raycurve {
 
@@ -69,6 +70,15 @@ bool parse_ray_model(const std::string& s, RayModel& r) noexcept {
     if (s == ray_model_name(x)) return r = x, true;
   return false;
 }
+const char* trace_scope_name(TraceScope s) noexcept {
+  return s == TraceScope::all ? "all" : "voxels";
+}
+bool parse_trace_scope(const char* name, TraceScope& out) noexcept {
+  const std::string n = name ? name : "";
+  if (n == "all") return out = TraceScope::all, true;
+  if (n == "voxels") return out = TraceScope::voxels, true;
+  return false;
+}
 int filter_taps(Filter f) noexcept {
   return f == Filter::nearest ? 1 : f == Filter::trilinear ? 8 : 64;
 }
@@ -89,22 +99,6 @@ void validate(const RenderOptions& o) {
 }
 
 namespace {
-
-struct Native {
-  template <class V>
-  const V& load(const V* base, uint64_t offset) const {
-    return base[offset];
-  }
-};
-
-struct Traced {
-  sim::ReadBatch* batch;  // of sizeof(V) reads
-  template <class V>
-  const V& load(const V* base, uint64_t offset) const {
-    batch->read(reinterpret_cast<uint64_t>(base + offset));
-    return base[offset];
-  }
-};
 
 // Filter weights for the fractional position t in [0, 1) of the four taps -1, 0, 1, 2.
 void cubic_weights(Filter f, float t, float w[4]) {
@@ -152,7 +146,7 @@ class Sampler {
                      y = clamp_index(std::floor(p.y + 0.5f), d_.y),
                      z = clamp_index(std::floor(p.z + 0.5f), d_.z);
       ++st_.voxel_fetches;
-      add(mem_.load(base, vol_.layout().offset(x, y, z)), 1.0f);
+      add(mem_.data(base, vol_.layout().offset(x, y, z, mem_)), 1.0f);
       return s;
     }
     const float fx = std::floor(p.x), fy = std::floor(p.y), fz = std::floor(p.z);
@@ -165,12 +159,12 @@ class Sampler {
         t.z[i] = clamp_index(fz + float(i), d_.z);
       }
       uint64_t off[8];
-      vol_.layout().template footprint<2>(t, off);
+      vol_.layout().template footprint<2>(t, off, mem_);
       const float wx[2] = {1 - tx, tx}, wy[2] = {1 - ty, ty}, wz[2] = {1 - tz, tz};
       st_.voxel_fetches += 8;
       for (int k = 0; k < 2; ++k)
         for (int j = 0; j < 2; ++j)
-          for (int i = 0; i < 2; ++i) add(mem_.load(base, off[i + 2 * j + 4 * k]), wx[i] * wy[j] * wz[k]);
+          for (int i = 0; i < 2; ++i) add(mem_.data(base, off[i + 2 * j + 4 * k]), wx[i] * wy[j] * wz[k]);
       return s;
     }
     Taps<4> t;
@@ -180,7 +174,7 @@ class Sampler {
       t.z[i] = clamp_index(fz + float(i - 1), d_.z);
     }
     uint64_t off[64];
-    vol_.layout().template footprint<4>(t, off);
+    vol_.layout().template footprint<4>(t, off, mem_);
     float wx[4], wy[4], wz[4];
     cubic_weights(f, tx, wx);
     cubic_weights(f, ty, wy);
@@ -188,7 +182,7 @@ class Sampler {
     st_.voxel_fetches += 64;
     for (int k = 0; k < 4; ++k)
       for (int j = 0; j < 4; ++j)
-        for (int i = 0; i < 4; ++i) add(mem_.load(base, off[i + 4 * j + 16 * k]), wx[i] * wy[j] * wz[k]);
+        for (int i = 0; i < 4; ++i) add(mem_.data(base, off[i + 4 * j + 16 * k]), wx[i] * wy[j] * wz[k]);
     return s;
   }
 
@@ -226,20 +220,21 @@ RenderResult render_impl(const Volume<V, L>& vol, const RenderOptions& o, const 
   const Dims d = vol.dims();
   const Camera cam = make_camera(d, o.camera, o.projection, o.width, o.height);
   const Vec3 lo{-0.5f, -0.5f, -0.5f}, hi{float(d.x) - 0.5f, float(d.y) - 0.5f, float(d.z) - 0.5f};
-  // Opacity per step from opacity per voxel: 1 - (1 - a)^step, tabulated once.
-  std::array<Rgba, 1024> table;
+  // Opacity per step from opacity per voxel: 1 - (1 - a)^step, tabulated once, at a fixed alignment
+  // (LookupAllocator) rather than on the stack, so that its lookups miss alike on every run.
+  std::vector<Rgba, LookupAllocator<Rgba>> table(1024);
   for (int i = 0; i < 1024; ++i) {
     Rgba c = tf(float(i) / 1023.0f);
     c.a = 1.0f - std::pow(1.0f - std::min(c.a, 1.0f), o.step);
     table[size_t(i)] = c;
   }
-  auto classify = [&table](float density) {
+  auto classify = [&table, &mem](float density) {
     const float x = std::clamp(density, 0.0f, 1.0f) * 1023.0f;
     const int i = int(x);
     const int j = std::min(i + 1, 1023);
     const float f = x - float(i);
-    const Rgba& p = table[size_t(i)];
-    const Rgba& q = table[size_t(j)];
+    const Rgba p = mem.lookup(&table[size_t(i)]);
+    const Rgba q = mem.lookup(&table[size_t(j)]);
     return Rgba{p.r + (q.r - p.r) * f, p.g + (q.g - p.g) * f, p.b + (q.b - p.b) * f, p.a + (q.a - p.a) * f};
   };
   const float cos_b = std::cos(o.bend_degrees * 3.14159265f / 180.0f),
@@ -409,18 +404,18 @@ Vec3 refract_direction(Vec3 dir, Vec3 normal, float n1, float n2, bool& total_in
 
 template <class V, class L>
 RenderResult render_volume(const Volume<V, L>& volume, const RenderOptions& options,
-                           const TransferFunction& tf, sim::AccessSink* sink) {
-  if (sink) {
-    sim::ReadBatch batch(sink, uint32_t(sizeof(V)));
-    RenderResult r = render_impl(volume, options, tf, Traced{&batch}, 1);
+                           const TransferFunction& tf, TraceSinks sinks) {
+  if (sinks.all || sinks.voxels) {
+    sim::LoadBatch batch(sinks.all, sinks.voxels, uint32_t(sizeof(V)));
+    RenderResult r = render_impl(volume, options, tf, TracedLoads{&batch}, 1);
     batch.flush();
     return r;
   }
-  return render_impl(volume, options, tf, Native{}, options.threads);
+  return render_impl(volume, options, tf, PlainLoads{}, options.threads);
 }
 
 RenderResult render_field(const ScalarField& field, LayoutKind layout, uint32_t brick, VoxelFormat format,
-                          const RenderOptions& options, const TransferFunction& tf, sim::AccessSink* sink) {
+                          const RenderOptions& options, const TransferFunction& tf, TraceSinks sink) {
   validate(options);
   const Layout any = Layout::make(layout, field.dims, brick);
   return any.visit([&](const auto& l) {
@@ -442,20 +437,20 @@ RenderResult render_field(const ScalarField& field, LayoutKind layout, uint32_t 
 template <class L>
 float sample_density(const Volume<float, L>& volume, Filter filter, Vec3 p) {
   RenderStats st;
-  Native mem;
-  Sampler<float, L, Native> s(volume, mem, st);
+  PlainLoads mem;
+  Sampler<float, L, PlainLoads> s(volume, mem, st);
   return s.template filter<false>(filter, p).value;
 }
 
 #define RAYCURVE_RENDER_INSTANCES(L)                                                    \
   template RenderResult render_volume(const Volume<uint8_t, L>&, const RenderOptions&,  \
-                                      const TransferFunction&, sim::AccessSink*);       \
+                                      const TransferFunction&, TraceSinks);       \
   template RenderResult render_volume(const Volume<uint16_t, L>&, const RenderOptions&, \
-                                      const TransferFunction&, sim::AccessSink*);       \
+                                      const TransferFunction&, TraceSinks);       \
   template RenderResult render_volume(const Volume<float, L>&, const RenderOptions&,    \
-                                      const TransferFunction&, sim::AccessSink*);       \
+                                      const TransferFunction&, TraceSinks);       \
   template RenderResult render_volume(const Volume<Rgba32f, L>&, const RenderOptions&,  \
-                                      const TransferFunction&, sim::AccessSink*);       \
+                                      const TransferFunction&, TraceSinks);       \
   template float sample_density(const Volume<float, L>&, Filter, Vec3);
 RAYCURVE_RENDER_INSTANCES(ScanlineLayout)
 RAYCURVE_RENDER_INSTANCES(MortonLayout)

@@ -86,13 +86,13 @@ class BoundVolume {
  public:
   virtual ~BoundVolume() = default;
   // Every camera of the experiment, rendered one after another into the sink (none: native).
-  virtual RenderStats render(const Experiment& e, const TransferFunction& tf,
-                             sim::AccessSink* sink) const = 0;
+  virtual RenderStats render(const Experiment& e, const TransferFunction& tf, TraceSinks sinks) const = 0;
   // One sequential read of every line of the voxels, so that a timed pass starts with the volume as
   // resident in the caches as they can hold it, whichever volume ran before.
   virtual void touch() const = 0;
   virtual uint64_t base() const = 0;
   virtual size_t bytes() const = 0;
+  virtual size_t index_bytes() const = 0;  // the layout's own tables
   virtual int64_t huge_page_bytes() const = 0;
 };
 
@@ -100,9 +100,9 @@ template <class L>
 class TypedVolume final : public BoundVolume {
  public:
   TypedVolume(const ScalarField& f, const L& l) : vol_(f, l) {}
-  RenderStats render(const Experiment& e, const TransferFunction& tf, sim::AccessSink* sink) const override {
+  RenderStats render(const Experiment& e, const TransferFunction& tf, TraceSinks sinks) const override {
     RenderStats total;
-    for (int c : e.cameras) total += render_volume(vol_, render_options(e, c), tf, sink).stats;
+    for (int c : e.cameras) total += render_volume(vol_, render_options(e, c), tf, sinks).stats;
     return total;
   }
   void touch() const override {
@@ -113,6 +113,7 @@ class TypedVolume final : public BoundVolume {
   }
   uint64_t base() const override { return reinterpret_cast<uint64_t>(vol_.voxels()); }
   size_t bytes() const override { return vol_.bytes(); }
+  size_t index_bytes() const override { return vol_.layout().index_bytes(); }
   int64_t huge_page_bytes() const override { return vol_.huge_page_bytes(); }
 
  private:
@@ -157,7 +158,7 @@ void timed_repetition(Running& run, const TransferFunction& tf, Counting& c) {
   if (c.software.ok()) c.software.start();
   bool hw_started = c.hw_ok && c.hardware.start();
   const auto t0 = std::chrono::steady_clock::now();
-  run.vol->render(*run.e, tf, nullptr);
+  run.vol->render(*run.e, tf, {});
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (c.hw_ok) hw_started = c.hardware.stop() && hw_started;
   if (c.software.ok()) c.software.stop();
@@ -170,6 +171,68 @@ void timed_repetition(Running& run, const TransferFunction& tf, Counting& c) {
   }
   if (c.software.ok()) run.last_sw = subtract_empty(c.software.read(), c.sw_empty);
 }
+
+// One traced stream's simulation: every policy's hierarchy of this machine's caches, the levels that hold
+// the whole footprint counted as distinct lines (of the voxels, and with count_outside of the lookup
+// tables beside them too).
+struct StreamSimulation {
+  std::vector<SimulatedHierarchy> hierarchies;
+  std::vector<std::unique_ptr<sim::Hierarchy>> sinks;
+  std::map<uint32_t, std::unique_ptr<sim::DistinctLines>> distinct;  // by line size
+  std::vector<sim::AccessSink*> feeds;
+
+  StreamSimulation(const Topology& topo, const SuiteOptions& so, const BoundVolume& vol, uint64_t footprint,
+                   bool count_outside) {
+    sim::HierarchyOptions unclassified;
+    unclassified.classify_misses = false;
+    for (sim::Policy p : so.policies) {
+      hierarchies.push_back(to_simulated(topo, p, footprint));
+      const SimulatedHierarchy& h = hierarchies.back();
+      // Where every level holds the footprint there is nothing to simulate, but the lines are still counted.
+      sinks.push_back(h.levels.empty() ? nullptr : std::make_unique<sim::Hierarchy>(h.levels, unclassified));
+      if (sinks.back()) feeds.push_back(sinks.back().get());
+      for (uint32_t line : h.counted_line)
+        if (!distinct.count(line)) {
+          distinct[line] = std::make_unique<sim::DistinctLines>(vol.base(), vol.bytes(), line, count_outside);
+          feeds.push_back(distinct[line].get());
+        }
+    }
+  }
+
+  // {policy: {level: {spec, accesses, misses, evictions} or {counted, line_bytes, misses}}}, null for a
+  // policy with nothing to simulate or count; and the misses per filter application.
+  void results(const SuiteOptions& so, const RenderStats& stats, nlohmann::json& sim_json,
+               nlohmann::json& mpfa) const {
+    sim_json = nlohmann::json::object();
+    mpfa = nlohmann::json::object();
+    for (size_t k = 0; k < so.policies.size(); ++k) {
+      const sim::Policy p = so.policies[k];
+      const SimulatedHierarchy& h = hierarchies[k];
+      nlohmann::json levels = nlohmann::json::object(), per = nlohmann::json::object();
+      if (!sinks[k] && h.counted_only.empty()) {  // no level to simulate or count
+        sim_json[sim::policy_name(p)] = nullptr;
+        continue;
+      }
+      for (size_t i = 0; i < h.levels.size(); ++i) {
+        const sim::LevelStats s = sinks[k]->stats(i);
+        levels[h.levels[i].name] = {{"spec", sim::to_string(h.levels[i])},
+                                    {"accesses", s.accesses},
+                                    {"misses", s.misses},
+                                    {"evictions", s.evictions}};
+        per[h.levels[i].name] =
+            stats.filter_applications ? double(s.misses) / double(stats.filter_applications) : 0.0;
+      }
+      for (size_t c = 0; c < h.counted_only.size(); ++c) {
+        const uint64_t lines = distinct.at(h.counted_line[c])->distinct();
+        levels[h.counted_only[c]] = {{"counted", true}, {"line_bytes", h.counted_line[c]}, {"misses", lines}};
+        per[h.counted_only[c]] =
+            stats.filter_applications ? double(lines) / double(stats.filter_applications) : 0.0;
+      }
+      sim_json[sim::policy_name(p)] = levels;
+      mpfa[sim::policy_name(p)] = per;
+    }
+  }
+};
 
 // The experiment's result: its native times and counts, then the same rays traced once into this
 // machine's hierarchy under every policy.
@@ -229,59 +292,18 @@ nlohmann::json finish(const Running& run, const TransferFunction& tf, const Topo
                                ? std::string("no hardware event of the PMU table could be encoded")
                                : c.hardware.reason();
   }
-  // Simulated: the same rays, traced once into this machine's hierarchy under every policy.
-  nlohmann::json sim_json = nlohmann::json::object(), mpfa = nlohmann::json::object();
-  std::vector<SimulatedHierarchy> hierarchies;
-  std::vector<std::unique_ptr<sim::Hierarchy>> sinks;
-  // The counted levels' distinct lines, by line size, for every policy's levels.
-  std::map<uint32_t, std::unique_ptr<sim::DistinctLines>> distinct;
-  std::vector<sim::AccessSink*> feeds;
-  sim::HierarchyOptions unclassified;
-  unclassified.classify_misses = false;
-  for (sim::Policy p : so.policies) {
-    hierarchies.push_back(to_simulated(topo, p, run.vol->bytes()));
-    const SimulatedHierarchy& h = hierarchies.back();
-    // Where every level holds the volume there is nothing to simulate, but the lines are still counted.
-    sinks.push_back(h.levels.empty() ? nullptr : std::make_unique<sim::Hierarchy>(h.levels, unclassified));
-    if (sinks.back()) feeds.push_back(sinks.back().get());
-    for (uint32_t line : h.counted_line)
-      if (!distinct.count(line)) {
-        distinct[line] = std::make_unique<sim::DistinctLines>(run.vol->base(), run.vol->bytes(), line);
-        feeds.push_back(distinct[line].get());
-      }
+  // Simulated: the same rays, traced once into this machine's hierarchy under every policy: every load
+  // of the render (what the native program reads), and beside it the voxel loads alone.
+  StreamSimulation all(topo, so, *run.vol, run.vol->bytes() + run.vol->index_bytes() + kLookupTableBytes, true);
+  StreamSimulation voxels(topo, so, *run.vol, run.vol->bytes(), false);
+  if (!all.feeds.empty() || !voxels.feeds.empty()) {
+    sim::TeeSink tee_all(all.feeds), tee_voxels(voxels.feeds);
+    run.vol->render(e, tf, {all.feeds.empty() ? nullptr : &tee_all, voxels.feeds.empty() ? nullptr : &tee_voxels});
   }
-  if (!feeds.empty()) {
-    sim::TeeSink tee(feeds);
-    run.vol->render(e, tf, &tee);
-  }
-  for (size_t k = 0; k < so.policies.size(); ++k) {
-    const sim::Policy p = so.policies[k];
-    const SimulatedHierarchy& h = hierarchies[k];
-    nlohmann::json levels = nlohmann::json::object(), per = nlohmann::json::object();
-    if (!sinks[k] && h.counted_only.empty()) {  // no level to simulate or count
-      sim_json[sim::policy_name(p)] = nullptr;
-      continue;
-    }
-    for (size_t i = 0; i < h.levels.size(); ++i) {
-      const sim::LevelStats s = sinks[k]->stats(i);
-      levels[h.levels[i].name] = {{"spec", sim::to_string(h.levels[i])},
-                                  {"accesses", s.accesses},
-                                  {"misses", s.misses},
-                                  {"evictions", s.evictions}};
-      per[h.levels[i].name] =
-          stats.filter_applications ? double(s.misses) / double(stats.filter_applications) : 0.0;
-    }
-    for (size_t c = 0; c < h.counted_only.size(); ++c) {
-      const uint64_t lines = distinct.at(h.counted_line[c])->distinct();
-      levels[h.counted_only[c]] = {{"counted", true}, {"line_bytes", h.counted_line[c]}, {"misses", lines}};
-      per[h.counted_only[c]] =
-          stats.filter_applications ? double(lines) / double(stats.filter_applications) : 0.0;
-    }
-    sim_json[sim::policy_name(p)] = levels;
-    mpfa[sim::policy_name(p)] = per;
-  }
-  j["simulated"] = sim_json;
-  j["misses_per_filter_application"] = mpfa;
+  nlohmann::json mpfa_voxels;
+  all.results(so, stats, j["simulated"], j["misses_per_filter_application"]);
+  voxels.results(so, stats, j["simulated_voxels"], mpfa_voxels);
+  const nlohmann::json& sim_json = j["simulated"];
   const auto fills = measured_median.find("l1d_fills");
   j["relative_error"] =
       measured_median.empty()
@@ -318,7 +340,8 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
   // The known-answer self-check, on the hierarchy's L1, before any hardware cache count is reported.
   const SimulatedHierarchy lru = to_simulated(topo, sim::Policy::lru);
   const SelfCheck check = run_self_check(lru.levels, counters);
-  out.context_additions = {{"caches", to_json(topo).at("caches")},
+  out.context_additions = {{"traced_loads", "all"},
+                           {"caches", to_json(topo).at("caches")},
                            {"topology_flags", topo.flags},
                            {"simulated_hierarchy", hierarchies},
                            {"counters", to_json(counters)},
@@ -395,7 +418,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
       }
       for (Running& r : runs) {  // the warm-ups, which also count the samples
         if (interrupted()) break;
-        r.stats = r.vol->render(*r.e, tf, nullptr);
+        r.stats = r.vol->render(*r.e, tf, {});
         stepped();
         if (!round_robin)  // back to back: the repetitions right after the warm-up
           for (size_t k = 0; k < reps && !interrupted(); ++k) {

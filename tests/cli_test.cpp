@@ -158,6 +158,8 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"render --scene teapot --out x.png", "--scene"},
       {"render --scene engine --camera 17 --out x.png", "--camera"},
       {"render --scene engine --step nan --out x.png", "--step"},
+      {"render --scene engine --out x.png --trace-scope voxels", "--trace-scope needs --trace"},
+      {"render --scene engine --out x.png --trace t.din --trace-scope index", "--trace-scope: 'index'"},
       {"render --scene engine --step inf --out x.png", "--step"},
       {"render --scene engine --step -1 --out x.png", "--step"},
       {"render --scene engine --image 0,10 --out x.png", "--image"},
@@ -323,11 +325,13 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
   // simulated (or "-" without counters).
   CHECK(r.out.find("measured/filter app") != std::string::npos);
   for (const char* layout : {"scanline", "morton", "hilbert", "bricked"}) {
-    double l1 = 0, demand = 0;
+    double l1 = 0, l1_voxels = 0, demand = 0;
     int n = 0, measured = 0;
     for (const auto& e : j.at("results"))
       if (e.at("layout") == layout && e.at("filter") == "tricubic") {
         l1 += e["misses_per_filter_application"]["lru"]["L1"].get<double>();
+        l1_voxels += e["simulated_voxels"]["lru"]["L1"]["misses"].get<double>() /
+                     e["filter_applications"].get<double>();
         ++n;
         if (!e["measured"].is_null()) {
           demand += e["measured"]["l1d_demand_misses"]["value"].get<double>() /
@@ -341,10 +345,11 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
     REQUIRE(at != std::string::npos);
     std::istringstream row(r.out.substr(at + 1, r.out.find('\n', at + 1) - at - 1));
     std::string l, f, demand_text;
-    double ns = 0, l1_lru = 0, l1_plru = 0, l2_lru = 0, l2_plru = 0;
-    row >> l >> f >> ns >> l1_lru >> l1_plru >> l2_lru >> l2_plru >> demand_text;
+    double ns = 0, l1_lru = 0, l1_plru = 0, l1_vox = 0, l2_lru = 0, l2_plru = 0;
+    row >> l >> f >> ns >> l1_lru >> l1_plru >> l1_vox >> l2_lru >> l2_plru >> demand_text;
     INFO(layout);
     CHECK(l1_lru == Approx(l1 / n).margin(1e-4));
+    CHECK(l1_vox == Approx(l1_voxels / n).margin(1e-4));
     if (measured > 0)
       CHECK(std::stod(demand_text) == Approx(demand / measured).margin(1e-4));
     else
@@ -372,7 +377,11 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
       INFO(policy);
       const double l1 = e.at("misses_per_filter_application").at(policy).at("L1").get<double>();
       CHECK(l1 > 0);
-      CHECK(e.at("simulated").at(policy).at("L1").at("accesses").get<uint64_t>() ==
+      // Every load: the voxels and at least the transfer function's two entries a sample; beside them
+      // the voxels alone.
+      CHECK(e.at("simulated").at(policy).at("L1").at("accesses").get<uint64_t>() >=
+            e.at("voxel_fetches").get<uint64_t>() + 2 * e.at("samples").get<uint64_t>());
+      CHECK(e.at("simulated_voxels").at(policy).at("L1").at("accesses").get<uint64_t>() ==
             e.at("voxel_fetches").get<uint64_t>());
     }
   }
@@ -1366,7 +1375,8 @@ TEST_CASE("render writes the same PNG for every layout and prints its counts", "
   const auto s = run("simulate --trace " + trace.string() + " --cache L1=32K:8:64 --json");
   REQUIRE(s.status == 0);
   CHECK(nlohmann::json::parse(s.out).at("trace_accesses").get<uint64_t>() > 0);
-  // The binary format, by name or by --trace-format: the same accesses, about a sixth of the bytes.
+  // The binary format, by name or by --trace-format: the same accesses, about a quarter of the bytes
+  // (voxels and lookups alternate in size, so most records carry one).
   const fs::path bin = scratch() / "render.bin", named = scratch() / "render-bin.trace";
   for (const std::string& args :
        {"--trace " + bin.string(), "--trace-format bin --trace " + named.string()}) {
@@ -1376,7 +1386,7 @@ TEST_CASE("render writes the same PNG for every layout and prints its counts", "
   }
   CHECK(slurp(bin).substr(0, 7) == "RCTRACE");
   CHECK(slurp(named).substr(0, 7) == "RCTRACE");
-  CHECK(slurp(bin).size() * 4 < slurp(trace).size());
+  CHECK(slurp(bin).size() * 3 < slurp(trace).size());
   // The volume's address differs between runs, its 64-byte alignment does not: the same line accesses.
   const auto sb = run("simulate --trace " + bin.string() + " --cache L1=32K:8:64 --json");
   REQUIRE(sb.status == 0);

@@ -99,6 +99,35 @@ TEST_CASE("Compare flags time changes beyond noise and threshold, and any miss c
   CHECK(to_json(m).at("worse") == true);
 }
 
+TEST_CASE("Compare holds like traced streams against each other: the voxels' where one traced them alone",
+          "[compare]") {
+  // An older report traced the voxels alone (no context.traced_loads); a newer one every load, with the
+  // voxels' counts beside them.
+  const auto old = report({result("hilbert", 1, 1, 1, 100)});
+  auto newer = report({result("hilbert", 1, 1, 1, 140)});
+  newer["context"]["traced_loads"] = "all";
+  newer["results"][0]["simulated_voxels"] = {{"lru", {{"L1", {{"misses", 100}}}}}};
+  for (bool old_first : {true, false}) {
+    INFO((old_first ? "old, new" : "new, old"));
+    const Comparison c = old_first ? compare_reports(old, newer) : compare_reports(newer, old);
+    REQUIRE(c.rows.size() == 1);
+    REQUIRE(c.rows[0].misses.size() == 1);
+    CHECK(std::get<1>(c.rows[0].misses[0]) == 100);
+    CHECK(std::get<2>(c.rows[0].misses[0]) == 100);
+    CHECK_FALSE(c.rows[0].misses_worse);
+    bool named = false;
+    for (const ContextDifference& d : c.context) named |= d.field == "traced_loads";
+    CHECK(named);
+  }
+  // Two reports of every load compare their full counts.
+  const Comparison both = compare_reports(newer, newer);
+  CHECK(std::get<1>(both.rows[0].misses[0]) == 140);
+  // A newer report without the voxels' counts leaves nothing to hold against the older one's.
+  auto bare = newer;
+  bare["results"][0].erase("simulated_voxels");
+  CHECK(compare_reports(old, bare).rows[0].misses.empty());
+}
+
 TEST_CASE("Compare names the machine, build and protocol fields in which two reports differ", "[compare]") {
   nlohmann::json a = report({result("morton", 1, 1, 1, 100)}), b = a;
   CHECK(compare_reports(a, b).context.empty());

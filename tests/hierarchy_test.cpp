@@ -387,42 +387,112 @@ TEST_CASE("A reset hierarchy counts as a new one in every policy", "[sim]") {
     }
 }
 
-TEST_CASE("A read batch hands every read over in order, at flush and at the end", "[sim]") {
+TEST_CASE("A load batch hands every load to one sink and the data loads alone to the other, in order",
+          "[sim]") {
   struct Log final : AccessSink {
-    std::vector<uint64_t> seen;
+    std::vector<std::pair<uint64_t, uint32_t>> seen;
     std::vector<size_t> batches;
-    uint32_t size = 0;
-    void access(uint64_t address, uint32_t s, bool) override { seen.push_back(address), size = s; }
+    void access(uint64_t address, uint32_t s, bool write) override {
+      CHECK_FALSE(write);
+      seen.emplace_back(address, s);
+    }
     void reads(const uint64_t* a, size_t n, uint32_t s) override {
       batches.push_back(n);
-      size = s;
-      seen.insert(seen.end(), a, a + n);
+      for (size_t i = 0; i < n; ++i) seen.emplace_back(a[i], s);
     }
-  } log;
-  std::vector<uint64_t> sent;
+    void sized_reads(const uint64_t* a, const uint8_t* s, size_t n) override {
+      batches.push_back(n);
+      for (size_t i = 0; i < n; ++i) seen.emplace_back(a[i], s[i]);
+    }
+  };
+  Log all, data;
+  std::vector<std::pair<uint64_t, uint32_t>> sent_all, sent_data;
+  uint64_t lookups = 0;
   {
-    ReadBatch batch(&log, 8);
-    for (uint64_t i = 0; i < 600; ++i) batch.read(i * 13), sent.push_back(i * 13);
-    CHECK(log.seen.size() == 512);  // two full batches so far
+    LoadBatch batch(&all, &data, 4);
+    for (uint64_t i = 0; i < 600; ++i) {
+      if (i % 3 == 0) {
+        batch.lookup(1000000 + i * 8, 8 + uint32_t(i % 2) * 8);
+        sent_all.emplace_back(1000000 + i * 8, 8 + uint32_t(i % 2) * 8);
+        ++lookups;
+      } else {
+        batch.data(i * 13);
+        sent_all.emplace_back(i * 13, 4);
+        sent_data.emplace_back(i * 13, 4);
+      }
+    }
+    CHECK(all.seen.size() == 512);  // two full batches so far
+    CHECK(batch.loads() == 600);
+    CHECK(batch.lookups() == lookups);
     batch.flush();
-    CHECK(log.seen == sent);
+    CHECK(all.seen == sent_all);
+    CHECK(data.seen == sent_data);
     batch.flush();  // nothing left: no call
-    for (uint64_t i = 0; i < 5; ++i) batch.read(i), sent.push_back(i);
+    for (uint64_t i = 0; i < 5; ++i) batch.data(i), sent_all.emplace_back(i, 4), sent_data.emplace_back(i, 4);
   }
-  CHECK(log.seen == sent);
-  CHECK(log.batches == std::vector<size_t>{256, 256, 88, 5});
-  CHECK(log.size == 8);
-  // Without an override, a sink's reads are its accesses one by one.
+  CHECK(all.seen == sent_all);
+  CHECK(data.seen == sent_data);
+  CHECK(all.batches == std::vector<size_t>{256, 256, 88, 5});
+  // Without a sink for every load, the lookups are dropped where they are made.
+  Log only;
+  {
+    LoadBatch batch(nullptr, &only, 2);
+    batch.lookup(7, 8);
+    batch.data(40);
+    batch.lookup(9, 8);
+    batch.data(42);
+    CHECK(batch.lookups() == 0);
+  }
+  CHECK(only.seen == std::vector<std::pair<uint64_t, uint32_t>>{{40, 2}, {42, 2}});
+  CHECK(only.batches == std::vector<size_t>{2});
+  // Without an override, a sink's reads are its accesses one by one, and its sized reads runs of reads.
   struct Plain final : AccessSink {
-    std::vector<uint64_t> seen;
-    void access(uint64_t address, uint32_t, bool write) override {
+    std::vector<std::pair<uint64_t, uint32_t>> seen;
+    std::vector<uint32_t> runs;
+    void access(uint64_t address, uint32_t s, bool write) override {
       CHECK_FALSE(write);
-      seen.push_back(address);
+      seen.emplace_back(address, s);
+    }
+    void reads(const uint64_t* a, size_t n, uint32_t s) override {
+      runs.push_back(s);
+      AccessSink::reads(a, n, s);
     }
   } plain;
-  const uint64_t a[3] = {5, 1, 9};
-  plain.reads(a, 3, 4);
-  CHECK(plain.seen == std::vector<uint64_t>{5, 1, 9});
+  const uint64_t a[5] = {5, 1, 9, 30, 31};
+  const uint8_t sizes[5] = {4, 4, 16, 16, 4};
+  plain.sized_reads(a, sizes, 5);
+  CHECK(plain.seen == std::vector<std::pair<uint64_t, uint32_t>>{{5, 4}, {1, 4}, {9, 16}, {30, 16}, {31, 4}});
+  CHECK(plain.runs == std::vector<uint32_t>{4, 16, 4});
+}
+
+TEST_CASE("Sized reads count as the same accesses one by one, lines crossed included", "[sim]") {
+  // Mixed sizes inside lines (the batch of one-byte reads), and batches with reads that cross a line
+  // (the runs of one size), against access() one at a time, classified and not, in every inclusion.
+  raycurve::SplitMix64 rng(5);
+  for (const char* inclusion : {"non-inclusive", "inclusive", "exclusive"})
+    for (bool classify : {false, true}) {
+      HierarchyOptions ho;
+      ho.inclusion = parse_inclusion(inclusion);
+      ho.classify_misses = classify;
+      const auto levels = specs({"L1=1K:2:64", "L2=4K:4:64"});
+      Hierarchy batched(levels, ho), alone(levels, ho);
+      for (int round = 0; round < 200; ++round) {
+        uint64_t a[64];
+        uint8_t s[64];
+        const bool crossing = round % 4 == 3;
+        for (int i = 0; i < 64; ++i) {
+          s[i] = uint8_t(1u << rng.below(5));  // 1..16 bytes
+          a[i] = (rng.below(256) * 64 + rng.below(64)) & ~uint64_t{s[i] - 1u};  // aligned: inside a line
+          if (crossing && i % 7 == 0) a[i] = rng.below(256) * 64 + 60, s[i] = 8;  // crosses into the next
+          alone.access(a[i], s[i], false);
+        }
+        batched.sized_reads(a, s, 64);
+      }
+      for (size_t i = 0; i < 2; ++i) {
+        INFO(inclusion << (classify ? " classified" : "") << " level " << i);
+        CHECK(batched.stats(i) == alone.stats(i));
+      }
+    }
 }
 
 TEST_CASE("A tee feeds several hierarchies as if each were fed alone", "[sim]") {

@@ -2,7 +2,9 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <map>
 
 #include "raycurve/error.hpp"
 #include "raycurve/volume_io.hpp"
@@ -57,7 +59,7 @@ TEST_CASE("Images and counts are identical across layouts, memory policies and t
       CHECK(ref.stats.samples > 0);
       for (LayoutKind l : kAllLayouts) {
         CountingSink sink;
-        const RenderResult traced = render_field(f, l, 8, VoxelFormat::f32, o, tf, &sink);
+        const RenderResult traced = render_field(f, l, 8, VoxelFormat::f32, o, tf, trace_into(&sink, TraceScope::voxels));
         INFO(scene << " " << layout_name(l) << " " << filter_name(filter) << " " << ray_model_name(rays));
         CHECK(encode_png(traced.image) == ref_png);
         CHECK(traced.stats == ref.stats);
@@ -72,6 +74,87 @@ TEST_CASE("Images and counts are identical across layouts, memory policies and t
       }
     }
   }
+}
+
+TEST_CASE("A traced render records every load: the voxels in order, and the lookups beside them", "[render]") {
+  // Every load with its size, in order, as the renderer hands them over.
+  struct Log final : sim::AccessSink {
+    std::vector<uint64_t> addresses;
+    std::vector<uint32_t> sizes;
+    uint64_t writes = 0;
+    void access(uint64_t address, uint32_t size, bool write) override {
+      writes += write;
+      addresses.push_back(address);
+      sizes.push_back(size);
+    }
+  };
+  const ScalarField engine = load_scene("engine");
+  // 60 x 50 x 44: sub-cubes cut by the far faces, so the curve layouts' slow paths run too.
+  const ScalarField cut = field({60, 50, 44}, [](float x, float y, float z) {
+    return (int(x) / 5 + int(y) / 7 + int(z) / 3) % 2 ? 0.3f : 0.0f;
+  });
+  for (const ScalarField* f : {&engine, &cut})
+    for (Filter filter : {Filter::nearest, Filter::trilinear, Filter::tricubic})
+      for (LayoutKind l : kAllLayouts) {
+        const TransferFunction tf = TransferFunction::for_scene("engine");
+        RenderOptions o = small(filter, GradientMode::central);
+        o.width = o.height = 12;
+        // One volume for every render, so that all of them load the same addresses.
+        RenderResult native, traced;
+        Log all, voxels, both_all, both_voxels;
+        uint64_t lo = 0;
+        Layout::make(l, f->dims).visit([&](const auto& layout) {
+          const Volume<float, std::decay_t<decltype(layout)>> vol(*f, layout);
+          lo = reinterpret_cast<uint64_t>(vol.voxels());
+          native = render_volume(vol, o, tf);
+          traced = render_volume(vol, o, tf, trace_into(&all));
+          render_volume(vol, o, tf, trace_into(&voxels, TraceScope::voxels));
+          render_volume(vol, o, tf, TraceSinks{&both_all, &both_voxels});
+        });
+        INFO(f->name << " " << layout_name(l) << " " << filter_name(filter));
+        CHECK(encode_png(traced.image) == encode_png(native.image));
+        CHECK(traced.stats == native.stats);
+        // The voxel stream is the all stream's 4-byte loads inside the volume, in the same order, and both
+        // sinks of one render see what two renders' see.
+        REQUIRE(voxels.addresses.size() == native.stats.voxel_fetches);
+        const uint64_t hi = lo + f->dims.voxels() * sizeof(float);
+        std::vector<uint64_t> in_volume;
+        std::map<uint32_t, uint64_t> lookups;  // by size
+        uint64_t wrong_size = 0;
+        for (size_t i = 0; i < all.addresses.size(); ++i) {
+          if (all.addresses[i] >= lo && all.addresses[i] < hi) {
+            wrong_size += all.sizes[i] != 4;
+            in_volume.push_back(all.addresses[i]);
+          } else {
+            ++lookups[all.sizes[i]];
+          }
+        }
+        CHECK(wrong_size == 0);
+        CHECK(all.writes + voxels.writes == 0);
+        CHECK(in_volume == voxels.addresses);
+        CHECK(both_voxels.addresses == voxels.addresses);
+        // Each render has a transfer function table of its own, at the same place in its 2 MiB.
+        auto placed = [](std::vector<uint64_t> a) {
+          for (uint64_t& x : a) x &= kLookupAlignment - 1;
+          return a;
+        };
+        CHECK(placed(both_all.addresses) == placed(all.addresses));
+        CHECK(both_all.sizes == all.sizes);
+        // The transfer function's table: two 16-byte entries a sample, whatever the layout.
+        CHECK(lookups[16] == 2 * native.stats.samples);
+        uint64_t others = 0;
+        for (const auto& [size, n] : lookups)
+          if (size != 16) others += n;
+        if (l == LayoutKind::scanline || l == LayoutKind::bricked) {
+          CHECK(others == 0);  // arithmetic only
+        } else {
+          // A table entry (8 bytes) at least once per filter application; Hilbert's state tables (1 and 2
+          // bytes) too, and for Morton none of those.
+          CHECK(lookups[8] >= native.stats.filter_applications);
+          if (l == LayoutKind::hilbert) CHECK(lookups[2] >= native.stats.filter_applications);
+          if (l == LayoutKind::morton) CHECK(lookups.count(2) == 0);
+        }
+      }
 }
 
 TEST_CASE("Progress is told of every tile by the thread that finished it and leaves the image as it is",
@@ -110,7 +193,7 @@ TEST_CASE("Progress is told of every tile by the thread that finished it and lea
   o.threads = 1;
   o.progress = [&traced](const RenderProgress& p) { traced.push_back(p.tiles_done); };
   CountingSink sink;
-  render_field(f, LayoutKind::hilbert, 8, VoxelFormat::f32, o, tf, &sink);
+  render_field(f, LayoutKind::hilbert, 8, VoxelFormat::f32, o, tf, trace_into(&sink, TraceScope::voxels));
   CHECK(traced.size() == 15);
   CHECK(sink.count == quiet.stats.voxel_fetches);
 }

@@ -242,6 +242,32 @@ TEST_CASE("Suite runs are deterministic: the same simulated counts on every run"
   }
 }
 
+TEST_CASE("A run simulates every load of the render and the voxels alone beside them", "[suite]") {
+  for (LayoutKind l : kAllLayouts) {
+    INFO(layout_name(l));
+    SuiteOptions o = one_experiment("engine", l, Filter::trilinear, RayModel::straight, 5, 12);
+    o.cache_overrides = {sim::parse_level_spec("L1=4K:4:64"), sim::parse_level_spec("L2=64K:8:64")};
+    const SuiteOutcome out = run_suite(o);
+    CHECK(out.context_additions.at("traced_loads") == "all");
+    REQUIRE(out.results.size() == 1);
+    const auto& r = out.results[0];
+    for (const char* policy : {"lru", "plru"}) {
+      INFO(policy);
+      const auto& all = r.at("simulated").at(policy).at("L1");
+      const auto& voxels = r.at("simulated_voxels").at(policy).at("L1");
+      // The voxels' accesses are the voxel fetches; every load adds the lookups (two transfer function
+      // entries a sample at least), and misses no fewer lines.
+      CHECK(voxels.at("accesses") == r.at("voxel_fetches"));
+      CHECK(all.at("accesses").get<uint64_t>() >=
+            r.at("voxel_fetches").get<uint64_t>() + 2 * r.at("samples").get<uint64_t>());
+      // Under LRU a line's reuse can only lie deeper for loads added between (a stack algorithm): every
+      // voxel miss stays a miss.
+      if (std::string(policy) == "lru") CHECK(all.at("misses").get<uint64_t>() >= voxels.at("misses").get<uint64_t>());
+      CHECK(all.at("misses").get<uint64_t>() > 0);
+    }
+  }
+}
+
 TEST_CASE("A level that holds the whole volume gets its distinct lines counted", "[suite]") {
   SuiteOptions o =
       one_experiment("vessels", LayoutKind::hilbert, Filter::trilinear, RayModel::straight, 2, 12);
@@ -308,7 +334,7 @@ TEST_CASE("A counted level's misses are the distinct lines of its own line size"
       using L = std::decay_t<decltype(layout)>;
       const Volume<float, L> vol(field, layout);
       sim::Hierarchy h({sim::parse_level_spec("L1=8K:4:" + l)});
-      for (int c : e.cameras) render_volume(vol, render_options(e, c), tf, &h);
+      for (int c : e.cameras) render_volume(vol, render_options(e, c), tf, trace_into(&h));
       compulsory = h.stats(0).compulsory;
     });
     CHECK(compulsory > 0);

@@ -15,6 +15,8 @@
 #include <array>
 #include <cstdint>
 
+#include "raycurve/loads.hpp"
+
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
 #define RAYCURVE_X86 1
@@ -350,9 +352,11 @@ static_assert(kHilbert.state_count == kHilbertStates, "the thesis curve reaches 
 // Runs `levels` levels of a Hilbert state machine over the 3-bit groups of `in`, starting at level
 // `level_top` - 1 and going down, from `state`; returns the output groups and updates state. The encoder
 // reads Morton octants and writes Hilbert digits (enc tables); the decoder the reverse (dec tables). Levels
-// beyond a multiple of three go one at a time first, the rest three per load.
-template <bool kEncode>
-inline uint64_t hilbert_run(uint64_t in, unsigned level_top, unsigned levels, unsigned& state) {
+// beyond a multiple of three go one at a time first, the rest three per load; the table loads go through
+// the load policy `m` (loads.hpp).
+template <bool kEncode, class M = PlainLoads>
+inline uint64_t hilbert_run(uint64_t in, unsigned level_top, unsigned levels, unsigned& state,
+                            const M& m = {}) {
   const auto& one = kEncode ? kHilbert.enc1 : kHilbert.dec1;
   const auto& three = kEncode ? kHilbert.enc3 : kHilbert.dec3;
   uint64_t out = 0;
@@ -360,21 +364,23 @@ inline uint64_t hilbert_run(uint64_t in, unsigned level_top, unsigned levels, un
   const unsigned stop = level_top - levels;
   for (unsigned single = levels % 3; single > 0; --single) {
     --level;
-    const unsigned e = one[(state << 3) | unsigned((in >> (3 * level)) & 7)];
+    const unsigned e = m.lookup(&one[(state << 3) | unsigned((in >> (3 * level)) & 7)]);
     out = (out << 3) | (e & 7);
     state = e >> 3;
   }
   while (level > stop) {
     level -= 3;
-    const unsigned e = three[(state << 9) | unsigned((in >> (3 * level)) & 511)];
+    const unsigned e = m.lookup(&three[(state << 9) | unsigned((in >> (3 * level)) & 511)]);
     out = (out << 9) | (e & 511);
     state = e >> 9;
   }
   return out;
 }
 
-inline uint64_t hilbert_run_levels(uint64_t m, unsigned level_top, unsigned levels, unsigned& state) {
-  return hilbert_run<true>(m, level_top, levels, state);
+template <class M = PlainLoads>
+inline uint64_t hilbert_run_levels(uint64_t morton, unsigned level_top, unsigned levels, unsigned& state,
+                                   const M& m = {}) {
+  return hilbert_run<true>(morton, level_top, levels, state, m);
 }
 
 }  // namespace detail
@@ -387,15 +393,15 @@ namespace detail {
 // entered by one jump on the order.
 inline constexpr unsigned kHilbertSwapYZ = kHilbert.enc1[0] >> 3;
 
-template <bool kEncode>
-[[gnu::always_inline]] inline uint64_t hilbert_run_cube(uint64_t in, unsigned order) {
+template <bool kEncode, class M = PlainLoads>
+[[gnu::always_inline]] inline uint64_t hilbert_run_cube(uint64_t in, unsigned order, const M& m = {}) {
   const auto& three = kEncode ? kHilbert.enc3 : kHilbert.dec3;
   const unsigned triples = (order + 2) / 3;
   unsigned state = ((3 * triples - order) & 1) ? kHilbertSwapYZ : 0;
   uint64_t out = 0;
   unsigned e;
 #define RAYCURVE_HILBERT_STEP(t)                               \
-  e = three[(state << 9) | unsigned((in >> (9 * (t))) & 511)]; \
+  e = m.lookup(&three[(state << 9) | unsigned((in >> (9 * (t))) & 511)]); \
   out = (out << 9) | (e & 511);                                \
   state = e >> 9;
   // One jump into a straight run of steps: constant shifts, no loop.
@@ -424,8 +430,9 @@ template <bool kEncode>
 }  // namespace detail
 
 // Hilbert index of (x, y, z) on the 2^order cube; coordinates must be below 2^order.
-inline uint64_t hilbert_encode(uint32_t x, uint32_t y, uint32_t z, unsigned order) {
-  return detail::hilbert_run_cube<true>(morton_encode(x, y, z), order);
+template <class M = PlainLoads>
+inline uint64_t hilbert_encode(uint32_t x, uint32_t y, uint32_t z, unsigned order, const M& m = {}) {
+  return detail::hilbert_run_cube<true>(morton_encode(x, y, z), order, m);
 }
 
 inline Coord3 hilbert_decode(uint64_t index, unsigned order) {

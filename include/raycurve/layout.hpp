@@ -17,6 +17,10 @@
 // answers without N^3 full encodes: scanline and bricked from per-axis parts, morton by OR-ing dilated
 // per-axis coordinates, hilbert by running the shared high levels once and only the few levels where the
 // taps differ per voxel; when all taps share one full sub-cube, one table load serves all of them.
+//
+// Loads: offset() and footprint() read their tables (a curve layout's sub-cube bases, the Hilbert state
+// tables, the constant tables of the footprint code) through a load policy (loads.hpp), so that a traced
+// render records them beside the voxels; PlainLoads, the default, is a plain load.
 #pragma once
 
 #include <bit>
@@ -28,6 +32,7 @@
 #include <vector>
 
 #include "raycurve/curve.hpp"
+#include "raycurve/loads.hpp"
 
 namespace raycurve {
 
@@ -71,11 +76,15 @@ class ScanlineLayout {
   const Dims& dims() const { return dims_; }
   size_t index_bytes() const { return 0; }
 
-  uint64_t offset(uint32_t x, uint32_t y, uint32_t z) const { return x + stride_y_ * y + stride_z_ * z; }
+  // Arithmetic only: no lookups, whatever the load policy.
+  template <class M = PlainLoads>
+  uint64_t offset(uint32_t x, uint32_t y, uint32_t z, const M& = {}) const {
+    return x + stride_y_ * y + stride_z_ * z;
+  }
   Coord3 coord(uint64_t offset) const;
 
-  template <int N>
-  void footprint(const Taps<N>& t, uint64_t* out) const {
+  template <int N, class M = PlainLoads>
+  void footprint(const Taps<N>& t, uint64_t* out, const M& = {}) const {
     uint64_t oy[N], oz[N];
     for (int i = 0; i < N; ++i) {
       oy[i] = stride_y_ * t.y[i];
@@ -104,14 +113,16 @@ class BrickedLayout {
   uint32_t brick() const { return brick_; }
   size_t index_bytes() const { return 0; }
 
-  uint64_t offset(uint32_t x, uint32_t y, uint32_t z) const {
+  // Arithmetic only: no lookups, whatever the load policy.
+  template <class M = PlainLoads>
+  uint64_t offset(uint32_t x, uint32_t y, uint32_t z, const M& = {}) const {
     const Axis ax = axis_x(x), ay = axis_y(y), az = axis_z(z);
     return combine(ax, ay, az);
   }
   Coord3 coord(uint64_t offset) const;
 
-  template <int N>
-  void footprint(const Taps<N>& t, uint64_t* out) const {
+  template <int N, class M = PlainLoads>
+  void footprint(const Taps<N>& t, uint64_t* out, const M& = {}) const {
     // x's share per tap, then per (y, z) pair the rest, so the inner loop is two multiply-adds.
     uint64_t x_start[N], x_local[N], x_extent[N];
     for (int i = 0; i < N; ++i) {
@@ -177,22 +188,26 @@ class CurveLayout {
   size_t index_bytes() const { return table_.size() * sizeof(uint64_t) + state_.size(); }
 
   // Index of (x, y, z) on the enclosing cube's curve.
-  uint64_t curve_index(uint32_t x, uint32_t y, uint32_t z) const {
+  template <class M = PlainLoads>
+  uint64_t curve_index(uint32_t x, uint32_t y, uint32_t z, const M& m = {}) const {
     if constexpr (C == Curve::morton)
-      return morton_encode(x, y, z);
+      return (void)m, morton_encode(x, y, z);
     else
-      return hilbert_encode(x, y, z, order_);
+      return hilbert_encode(x, y, z, order_, m);
   }
 
-  uint64_t offset(uint32_t x, uint32_t y, uint32_t z) const { return rank(curve_index(x, y, z), x, y, z); }
+  template <class M = PlainLoads>
+  uint64_t offset(uint32_t x, uint32_t y, uint32_t z, const M& m = {}) const {
+    return rank(curve_index(x, y, z, m), x, y, z, m);
+  }
 
-  template <int N>
-  void footprint(const Taps<N>& t, uint64_t* out) const {
+  template <int N, class M = PlainLoads>
+  void footprint(const Taps<N>& t, uint64_t* out, const M& m = {}) const {
     static_assert(N >= 1 && N <= 8, "taps of one axis span at most two aligned 8-voxel blocks");
     if (order_ < 3) {
       for (int k = 0; k < N; ++k)
         for (int j = 0; j < N; ++j)
-          for (int i = 0; i < N; ++i) *out++ = offset(t.x[i], t.y[j], t.z[k]);
+          for (int i = 0; i < N; ++i) *out++ = offset(t.x[i], t.y[j], t.z[k], m);
       return;
     }
     // The taps of each axis fall into one or two aligned 8-voxel runs, so the footprint is covered by at
@@ -203,9 +218,9 @@ class CurveLayout {
     uint32_t lx[N], ly[N], lz[N];  // dilated local coordinates, in place for OR-ing
     unsigned rx[N], ry[N], rz[N];  // run of each tap: 0 or 1, as block-selector bits
     for (int i = 0; i < N; ++i) {
-      lx[i] = kLocalDilate[t.x[i] & 7];
-      ly[i] = kLocalDilate[t.y[i] & 7] << 1;
-      lz[i] = kLocalDilate[t.z[i] & 7] << 2;
+      lx[i] = m.lookup(&kLocalDilate[t.x[i] & 7]);
+      ly[i] = m.lookup(&kLocalDilate[t.y[i] & 7]) << 1;
+      lz[i] = m.lookup(&kLocalDilate[t.z[i] & 7]) << 2;
       rx[i] = (t.x[i] >> 3) != (t.x[0] >> 3);
       ry[i] = unsigned((t.y[i] >> 3) != (t.y[0] >> 3)) << 1;
       rz[i] = unsigned((t.z[i] >> 3) != (t.z[0] >> 3)) << 2;
@@ -222,10 +237,11 @@ class CurveLayout {
           if constexpr (C == Curve::morton) {
             prefix = morton_encode(bx, by, bz) << 9;
           } else {
-            prefix = detail::hilbert_run_levels(morton_encode(bx, by, bz), order_ - 3, order_ - 3, state[sel])
-                     << 9;
+            prefix =
+                detail::hilbert_run_levels(morton_encode(bx, by, bz), order_ - 3, order_ - 3, state[sel], m)
+                << 9;
           }
-          const uint64_t entry = table_[prefix >> (3 * k_)];
+          const uint64_t entry = m.lookup(&table_[prefix >> (3 * k_)]);
           any_cut |= entry >= kPartial;
           base[sel] = entry + (prefix & low_mask_);  // meaningless for cut sub-cubes: redone below
         }
@@ -242,12 +258,12 @@ class CurveLayout {
             const uint64_t b0 = base[sel0], b1 = base[sel0 | 1];
             const unsigned s0 = state[sel0] << 9, s1 = state[sel0 | 1] << 9;
             for (int i = 0; i < N; ++i)
-              *out++ = (rx[i] ? b1 : b0) + (detail::kHilbert.enc3[(rx[i] ? s1 : s0) | lx[i] | lyz] & 511);
+              *out++ = (rx[i] ? b1 : b0) + (m.lookup(&detail::kHilbert.enc3[(rx[i] ? s1 : s0) | lx[i] | lyz]) & 511);
           }
         }
       return;
     }
-    footprint_cut<N>(t, lx, ly, lz, rx, ry, rz, out);
+    footprint_cut<N>(t, lx, ly, lz, rx, ry, rz, out, m);
   }
 
  private:
@@ -256,18 +272,20 @@ class CurveLayout {
   static constexpr uint32_t kLocalDilate[8] = {0, 1, 8, 9, 64, 65, 72, 73};
 
   // Index inside an aligned 8^3 block from the block's orientation and the voxel's local Morton code.
-  static uint64_t local_index(unsigned state, uint32_t local_morton) {
+  template <class M>
+  static uint64_t local_index(unsigned state, uint32_t local_morton, const M& m) {
     if constexpr (C == Curve::morton)
-      return (void)state, local_morton;
+      return (void)state, (void)m, local_morton;
     else
-      return detail::kHilbert.enc3[(state << 9) | local_morton] & 511;
+      return m.lookup(&detail::kHilbert.enc3[(state << 9) | local_morton]) & 511;
   }
 
-  uint64_t rank(uint64_t index, uint32_t x, uint32_t y, uint32_t z) const {
-    const uint64_t entry = table_[index >> (3 * k_)];
+  template <class M>
+  uint64_t rank(uint64_t index, uint32_t x, uint32_t y, uint32_t z, const M& m) const {
+    const uint64_t entry = m.lookup(&table_[index >> (3 * k_)]);
     if (entry < kPartial) [[likely]]
       return entry + (index & low_mask_);
-    return rank_partial(index, x, y, z, entry & ~kPartial);
+    return rank_partial(index, x, y, z, entry & ~kPartial, m);
   }
 
   // The volume's voxels inside an aligned 8^3 block, as a 512-bit mask over the block's local curve
@@ -281,13 +299,15 @@ class CurveLayout {
       return below[w] + uint64_t(std::popcount(mask[w] & ((uint64_t{1} << (local & 63)) - 1)));
     }
   };
-  CutBlock cut_block(unsigned state, uint32_t ox, uint32_t oy, uint32_t oz) const;
+  template <class M>
+  CutBlock cut_block(unsigned state, uint32_t ox, uint32_t oy, uint32_t oz, const M& m) const;
 
   // The footprint when some of its blocks lie in sub-cubes cut by the volume's faces: every block's base
   // by descent, and ranks inside cut blocks by popcount (near the faces only, so off the hot path).
-  template <int N>
+  template <int N, class M>
   void footprint_cut(const Taps<N>& t, const uint32_t* lx, const uint32_t* ly, const uint32_t* lz,
-                     const unsigned* rx, const unsigned* ry, const unsigned* rz, uint64_t* out) const {
+                     const unsigned* rx, const unsigned* ry, const unsigned* rz, uint64_t* out,
+                     const M& m) const {
     uint64_t base[8];
     unsigned state[8] = {};
     CutBlock cut[8];
@@ -298,16 +318,16 @@ class CurveLayout {
           const uint32_t ox = ((t.x[0] >> 3) + bi) << 3, oy = ((t.y[0] >> 3) + bj) << 3,
                          oz = ((t.z[0] >> 3) + bk) << 3;
           unsigned st = 0;
-          const uint64_t prefix = curve_index(ox, oy, oz) & ~uint64_t{511};
+          const uint64_t prefix = curve_index(ox, oy, oz, m) & ~uint64_t{511};
           if constexpr (C == Curve::hilbert)
-            detail::hilbert_run_levels(morton_encode(ox >> 3, oy >> 3, oz >> 3), order_ - 3, order_ - 3, st);
-          const uint64_t entry = table_[prefix >> (3 * k_)];
+            detail::hilbert_run_levels(morton_encode(ox >> 3, oy >> 3, oz >> 3), order_ - 3, order_ - 3, st, m);
+          const uint64_t entry = m.lookup(&table_[prefix >> (3 * k_)]);
           if (entry < kPartial) {
             base[sel] = entry + (prefix & low_mask_);
-            cut[sel] = cut_block(st, 0, 0, 0);  // wholly inside: every bit set
+            cut[sel] = cut_block(st, 0, 0, 0, m);  // wholly inside: every bit set
           } else {
-            base[sel] = block_base(prefix, ox, oy, oz, entry & ~kPartial, st);
-            cut[sel] = cut_block(st, ox, oy, oz);
+            base[sel] = block_base(prefix, ox, oy, oz, entry & ~kPartial, st, m);
+            cut[sel] = cut_block(st, ox, oy, oz, m);
           }
           state[sel] = st;
         }
@@ -315,7 +335,7 @@ class CurveLayout {
       for (int j = 0; j < N; ++j)
         for (int i = 0; i < N; ++i) {
           const unsigned sel = rx[i] | ry[j] | rz[k];
-          *out++ = base[sel] + cut[sel].rank(local_index(state[sel], lx[i] | ly[j] | lz[k]));
+          *out++ = base[sel] + cut[sel].rank(local_index(state[sel], lx[i] | ly[j] | lz[k], m));
         }
   }
 
@@ -323,16 +343,21 @@ class CurveLayout {
   // `prefix`, inside a cut sub-cube whose own base is `base`: descend from the sub-cube, adding the clipped
   // counts of the children before the block's, until a child lies wholly inside the volume. Sets `state`
   // to the block's orientation (Hilbert; 0 for Morton).
-  uint64_t block_base(uint64_t prefix, uint32_t ox, uint32_t oy, uint32_t oz, uint64_t base,
-                      unsigned& state) const;
-  uint64_t rank_partial(uint64_t index, uint32_t x, uint32_t y, uint32_t z, uint64_t base) const;
+  // Both are instantiated in layout.cpp for PlainLoads and TracedLoads.
+  template <class M>
+  uint64_t block_base(uint64_t prefix, uint32_t ox, uint32_t oy, uint32_t oz, uint64_t base, unsigned& state,
+                      const M& m) const;
+  template <class M>
+  uint64_t rank_partial(uint64_t index, uint32_t x, uint32_t y, uint32_t z, uint64_t base, const M& m) const;
 
   Dims dims_;
   unsigned order_ = 0;
   unsigned k_ = 0;
   uint64_t low_mask_ = 0;
-  std::vector<uint64_t> table_;  // per sub-cube in curve order: base offset, | kPartial when cut
-  std::vector<uint8_t> state_;   // Hilbert: orientation at each sub-cube (slow path only)
+  // At a fixed alignment (LookupAllocator), so that their lookups miss alike on every run.
+  std::vector<uint64_t, LookupAllocator<uint64_t>> table_;  // per sub-cube in curve order: base offset,
+                                                            // | kPartial when cut
+  std::vector<uint8_t, LookupAllocator<uint8_t>> state_;    // Hilbert: orientation at each sub-cube (slow path)
 };
 
 using MortonLayout = CurveLayout<Curve::morton>;

@@ -1,6 +1,7 @@
 // The raycaster, written once, run on any voxel format, any layout and either memory policy:
 //   Native        plain loads (for timing and hardware counters);
-//   Traced        every voxel fetch also goes to an AccessSink: a simulator hierarchy or a trace writer.
+//   TracedLoads   every load also goes to an AccessSink (a simulator hierarchy or a trace writer): the voxels
+//                 and the lookups made to find and shade them (loads.hpp), or the voxels alone.
 // The image never depends on the layout or the policy: positions, taps and arithmetic are the same, only
 // the storage offsets differ.
 //
@@ -29,6 +30,7 @@
 #include <vector>
 
 #include "raycurve/camera.hpp"
+#include "raycurve/loads.hpp"
 #include "raycurve/sim/hierarchy.hpp"
 #include "raycurve/transfer.hpp"
 #include "raycurve/volume.hpp"
@@ -102,16 +104,26 @@ struct RenderResult {
 // Checks options (InputError naming the field and the expected range).
 void validate(const RenderOptions& o);
 
-// Stores the field in the layout and format, renders, and (with a sink) traces every voxel fetch at its
-// real address. The volume is built on each call: callers that render many times use render_volume.
+// Where a traced render's loads go, at their real addresses and in program order: every load (what the
+// native render reads: voxels and lookups), and the voxel loads alone. Either may be null; with both
+// null the render is native (plain loads, options.threads threads).
+struct TraceSinks {
+  sim::AccessSink* all = nullptr;
+  sim::AccessSink* voxels = nullptr;
+};
+inline TraceSinks trace_into(sim::AccessSink* sink, TraceScope scope = TraceScope::all) {
+  return scope == TraceScope::all ? TraceSinks{sink, nullptr} : TraceSinks{nullptr, sink};
+}
+
+// Stores the field in the layout and format and renders it, traced where a sink is given. The volume is
+// built on each call: callers that render many times use render_volume.
 RenderResult render_field(const ScalarField& field, LayoutKind layout, uint32_t brick, VoxelFormat format,
-                          const RenderOptions& options, const TransferFunction& tf,
-                          sim::AccessSink* sink = nullptr);
+                          const RenderOptions& options, const TransferFunction& tf, TraceSinks sinks = {});
 
 // The same on a stored volume (any format, any layout); instantiated in render.cpp.
 template <class V, class L>
 RenderResult render_volume(const Volume<V, L>& volume, const RenderOptions& options,
-                           const TransferFunction& tf, sim::AccessSink* sink = nullptr);
+                           const TransferFunction& tf, TraceSinks sinks = {});
 
 // Snell's law: the direction after crossing from index n1 into n2 at an interface with unit normal
 // `normal` (either orientation). Sets total_internal and returns the mirror direction when there is no

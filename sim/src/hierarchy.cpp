@@ -412,6 +412,39 @@ void Hierarchy::reads(const uint64_t* addresses, size_t n, uint32_t size) {
   }
 }
 
+void Hierarchy::sized_reads(const uint64_t* addresses, const uint8_t* sizes, size_t n) {
+  const uint64_t line = uint64_t{1} << top_shift_;
+  bool inside = true;
+  for (size_t i = 0; i < n; ++i) inside &= (addresses[i] & (line - 1)) + sizes[i] <= line;
+  if (inside && n) {
+    reads(addresses, n, 1);
+    return;
+  }
+  AccessSink::sized_reads(addresses, sizes, n);
+}
+
+void LoadBatch::flush() {
+  if (!count_) return;
+  loads_ += count_;
+  size_t looked = 0;
+  for (size_t i = 0; i < count_; ++i) looked += lookup_[i];
+  if (all_) all_->sized_reads(addresses_, sizes_, count_);
+  if (data_) {
+    if (looked == 0) {
+      data_->reads(addresses_, count_, data_size_);
+    } else {
+      // The data loads alone, in order, moved to the front (a lookup's slot is overwritten).
+      size_t m = 0;
+      for (size_t i = 0; i < count_; ++i) {
+        addresses_[m] = addresses_[i];
+        m += 1 - lookup_[i];
+      }
+      if (m) data_->reads(addresses_, m, data_size_);
+    }
+  }
+  count_ = 0;
+}
+
 void Hierarchy::reads_picked(const uint64_t* addresses, size_t n, uint32_t size) {
   if (levels_[0].ordered_) {
     reads_ordered_any(addresses, n, size);

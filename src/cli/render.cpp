@@ -1,5 +1,6 @@
 // raycurve render: one image of a scene or volume file, in a chosen layout and voxel format, with a filter,
-// gradient mode and ray model; prints what it fetched; optionally writes the voxel trace (din or binary).
+// gradient mode and ray model; prints what it fetched; optionally writes the trace of its loads (din or
+// binary): every load the native render makes, or the voxels alone (--trace-scope).
 #include <charconv>
 #include <chrono>
 #include <cmath>
@@ -21,7 +22,7 @@ namespace {
 struct RenderArgs {
   std::string scene, volume, layout = "scanline", brick = "8", voxel = "f32", filter = "trilinear",
                              gradient = "none", rays = "straight", camera = "0", image = "256,256",
-                             step = "0.5", seed = "1", threads = "1", tf, trace, trace_format, out,
+                             step = "0.5", seed = "1", threads = "1", tf, trace, trace_format, trace_scope, out,
                              projection = "orthographic", termination = "0.99", dims, type;
   bool brick_given = false, seed_given = false;
 };
@@ -80,6 +81,10 @@ int run_render(const RenderArgs& a) {
   if (a.seed_given && o.rays != RayModel::scatter)
     throw UsageError("--seed applies to --rays scatter, the only random rays, not " + a.rays);
   if (!a.trace_format.empty() && a.trace.empty()) throw UsageError("--trace-format needs --trace FILE");
+  if (!a.trace_scope.empty() && a.trace.empty()) throw UsageError("--trace-scope needs --trace FILE");
+  TraceScope scope = TraceScope::all;
+  if (!a.trace_scope.empty() && !parse_trace_scope(a.trace_scope.c_str(), scope))
+    throw UsageError("--trace-scope: '" + a.trace_scope + "' (expected all or voxels)");
   if (o.threads > 1 && !a.trace.empty())
     throw UsageError("--threads " + a.threads + ": a traced render runs on one thread, its fetches in order");
   if ((!a.dims.empty() || !a.type.empty()) && !a.volume.ends_with(".raw"))
@@ -131,7 +136,7 @@ int run_render(const RenderArgs& a) {
     progress.update(p.tiles_done, p.tiles, p.work ? double(p.work_done) / double(p.work) : 1.0);
   };
   const auto t0 = std::chrono::steady_clock::now();
-  const RenderResult r = render_field(field, *layout, brick, *format, o, tf, writer.get());
+  const RenderResult r = render_field(field, *layout, brick, *format, o, tf, trace_into(writer.get(), scope));
   progress.finish();
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   write_png(r.image, a.out);
@@ -149,7 +154,12 @@ int run_render(const RenderArgs& a) {
       static_cast<unsigned long long>(r.stats.rays), static_cast<unsigned long long>(r.stats.samples),
       static_cast<unsigned long long>(r.stats.filter_applications),
       static_cast<unsigned long long>(r.stats.voxel_fetches), seconds);
-  std::printf("image: %s%s\n", a.out.c_str(), a.trace.empty() ? "" : (", trace: " + a.trace).c_str());
+  std::printf("image: %s%s\n", a.out.c_str(),
+              a.trace.empty() ? ""
+                              : (", trace: " + a.trace + " (" +
+                                 (scope == TraceScope::all ? "every load: voxels and lookups" : "voxel loads alone") +
+                                 ")")
+                                    .c_str());
   return 0;
 }
 
@@ -162,9 +172,10 @@ void add_render(CLI::App& app, Action& action) {
   sub->footer(
       "The image is identical for every layout, voxel storage order being the only difference; the counts "
       "of\n"
-      "samples, filter applications and voxel fetches too. --trace writes every voxel fetch (one thread), "
-      "as\n"
-      "extended din for raycurve simulate or other simulators, or in raycurve's binary format (t.bin, or\n"
+      "samples, filter applications and voxel fetches too. --trace writes every load of the render (one\n"
+      "thread): the voxels and the lookups made to find and shade them (a curve layout's table, the Hilbert\n"
+      "tables, the transfer function's table), or with --trace-scope voxels the voxels alone; as extended\n"
+      "din for raycurve simulate or other simulators, or in raycurve's binary format (t.bin, or\n"
       "--trace-format bin): about 2.7 bytes an access instead of 17, and 3x faster to read.");
   sub->add_option("--scene", args->scene, "brain (the real UNC MR brain), engine or vessels");
   sub->add_option("--volume", args->volume, "A volume file: .den, .raw, .nrrd/.nhdr, .nii/.nii.gz");
@@ -186,9 +197,11 @@ void add_render(CLI::App& app, Action& action) {
   sub->add_option("--threads", args->threads, "Threads (default 1; the image is the same for any count)");
   sub->add_option("--tf", args->tf, "Transfer function JSON {\"points\": [[density, r, g, b, a], ...]}");
   sub->add_option("--trace", args->trace,
-                  "Write the voxel fetches to this file: extended din, or raycurve's binary format for a "
+                  "Write the render's loads to this file: extended din, or raycurve's binary format for a "
                   "name ending in .bin");
   sub->add_option("--trace-format", args->trace_format, "din or bin, whatever the --trace name");
+  sub->add_option("--trace-scope", args->trace_scope,
+                  "all (default: every load the native render makes) or voxels (the voxel loads alone)");
   sub->add_option("--out", args->out, "The PNG image to write")->required();
   sub->callback([args, sub, &action] {
     args->brick_given = sub->count("--brick") > 0;

@@ -112,7 +112,8 @@ SuiteOptions suite_options(const RunArgs& a) {
 }
 
 // Per layout and filter, the means over its experiments (scenes, ray models) of the time per sample, the
-// simulated misses per filter application and, where the PMU counted, the measured ones beside them:
+// simulated misses per filter application (of every load, and the L1's of the voxel loads alone, so that
+// the difference is what the layout's lookups cost) and, where the PMU counted, the measured ones beside them:
 // L1 demand misses, L1 fills (demand and prefetch) and L2 demand misses, each the mean of the
 // experiments that have it ("-" where none has).
 void print_summary(const nlohmann::json& results) {
@@ -136,7 +137,7 @@ void print_summary(const nlohmann::json& results) {
   struct Row {
     double ns = 0;
     int n = 0;
-    Mean simulated[4], measured[3];
+    Mean simulated[4], voxels, measured[3];
   };
   std::map<std::pair<std::string, std::string>, Row> rows;
   for (const auto& r : results) {
@@ -146,16 +147,21 @@ void print_summary(const nlohmann::json& results) {
       row.simulated[k].add(json_at(r, {"misses_per_filter_application", kSimulated[k][0], kSimulated[k][1]}),
                            1);
     const double apps = r["filter_applications"].get<double>();
+    row.voxels.add(json_at(r, {"simulated_voxels", "lru", "L1", "misses"}), apps);
     for (int k = 0; k < 3; ++k) row.measured[k].add(json_at(r, {"measured", kMeasured[k], "value"}), apps);
     ++row.n;
   }
-  std::printf("\n%-9s %-12s %10s %19s %19s   %s\n", "layout", "filter", "ns/sample", "L1 miss/filter app",
+  std::printf("\n%-9s %-12s %10s %29s %19s   %s\n", "layout", "filter", "ns/sample", "L1 miss/filter app",
               "L2 miss/filter app", "measured/filter app");
-  std::printf("%-9s %-12s %10s %9s %9s %9s %9s   %9s %9s %9s\n", "", "", "", "lru", "plru", "lru", "plru",
-              "L1 demand", "L1 fills", "L2 demand");
+  std::printf("%-9s %-12s %10s %9s %9s %9s %9s %9s   %9s %9s %9s\n", "", "", "", "lru", "plru", "voxels",
+              "lru", "plru", "L1 demand", "L1 fills", "L2 demand");
   for (const auto& [key, r] : rows) {
     std::printf("%-9s %-12s %10.1f", key.first.c_str(), key.second.c_str(), r.ns / r.n);
-    for (const Mean& m : r.simulated) m.print();
+    r.simulated[0].print();
+    r.simulated[1].print();
+    r.voxels.print();
+    r.simulated[2].print();
+    r.simulated[3].print();
     std::printf("  ");
     for (const Mean& m : r.measured) m.print();
     std::printf("\n");
@@ -482,6 +488,8 @@ void print_simulated(const nlohmann::json& hierarchies) {
   }
   std::printf("\nsimulated hierarchy:%s, under %s\n", levels.empty() ? " none" : levels.c_str(),
               policies.c_str());
+  std::printf("  fed every load of the render (voxels, and the lookups made to find and shade them); 'voxels':\n"
+              "  the L1 fed the voxel loads alone (the stack and the objects' own fields are not traced)\n");
   for (const auto& n : hierarchies.begin().value()["notes"])
     std::printf("  %s\n", n.get<std::string>().c_str());
 }

@@ -5,13 +5,15 @@
 // A byte per line of the range, set by a plain store and summed when asked: no load and no branch on
 // whether the line was seen before. (A bit per line, tested and counted at each new line, took 7.3% of
 // the samples of `raycurve run --scene engine --layout scanline,hilbert`, against 3.9% for this.) The
-// state is 1/LINE of the range's bytes. Bytes outside
-// the range are not counted; an access running past the top of the address space stops there.
+// state is 1/LINE of the range's bytes. Bytes outside the range are not counted, or, where asked for, counted
+// in a hash set (for the few lines of the lookup tables that a program reads beside its data); an access
+// running past the top of the address space stops there.
 #pragma once
 
 #include <algorithm>
 #include <bit>
 #include <cstdint>
+#include <unordered_set>
 #include <vector>
 
 #include "raycurve/sim/hierarchy.hpp"
@@ -22,10 +24,11 @@ class DistinctLines final : public AccessSink {
  public:
   // The range [base, base + bytes) (one byte where bytes is 0), in lines of `line` bytes (a power of two,
   // 1 included).
-  DistinctLines(uint64_t base, uint64_t bytes, uint32_t line)
+  DistinctLines(uint64_t base, uint64_t bytes, uint32_t line, bool count_outside = false)
       : shift_(unsigned(std::countr_zero(line))),
         first_(base >> shift_),
-        seen_((top(base, std::max<uint64_t>(bytes, 1)) >> shift_) - first_ + 1, 0) {}
+        seen_((top(base, std::max<uint64_t>(bytes, 1)) >> shift_) - first_ + 1, 0),
+        count_outside_(count_outside) {}
 
   void access(uint64_t address, uint32_t size, bool) override { mark(address, size); }
   void reads(const uint64_t* addresses, size_t n, uint32_t size) override {
@@ -42,8 +45,20 @@ class DistinctLines final : public AccessSink {
         mark(a, size);
     }
   }
-  // Lines of the range touched so far.
-  uint64_t distinct() const { return uint64_t(std::count(seen_.begin(), seen_.end(), uint8_t{1})); }
+  void sized_reads(const uint64_t* addresses, const uint8_t* sizes, size_t n) override {
+    for (size_t i = 0; i < n; ++i) {
+      const uint64_t a = addresses[i], l = a >> shift_;
+      if (((a + (sizes[i] - 1u)) >> shift_) == l && l - first_ < seen_.size() && sizes[i] != 0 &&
+          a + (sizes[i] - 1u) >= a) [[likely]]
+        seen_[l - first_] = 1;
+      else
+        mark(a, sizes[i]);
+    }
+  }
+  // Lines touched so far: of the range, and outside it where they are counted.
+  uint64_t distinct() const {
+    return uint64_t(std::count(seen_.begin(), seen_.end(), uint8_t{1})) + outside_.size();
+  }
   uint32_t line() const { return uint32_t{1} << shift_; }
 
  private:
@@ -55,6 +70,11 @@ class DistinctLines final : public AccessSink {
   // 1-byte lines the last line of the address space is 2^64 - 1, where a bound past it would wrap.
   void mark(uint64_t address, uint32_t size) {
     if (size == 0) return;
+    if (count_outside_)
+      for (uint64_t l = address >> shift_;; ++l) {
+        if (l < first_ || l - first_ >= seen_.size()) outside_.insert(l);
+        if (l == top(address, size) >> shift_) break;
+      }
     const uint64_t lo = std::max(address >> shift_, first_);
     const uint64_t hi = std::min(top(address, size) >> shift_, first_ + (seen_.size() - 1));
     if (lo > hi) return;
@@ -67,6 +87,8 @@ class DistinctLines final : public AccessSink {
   unsigned shift_;
   uint64_t first_;             // the range's first line
   std::vector<uint8_t> seen_;  // per line of the range: 1 once touched
+  bool count_outside_;
+  std::unordered_set<uint64_t> outside_;  // lines outside the range, where counted
 };
 
 }  // namespace raycurve::sim

@@ -80,6 +80,15 @@ class AccessSink {
   virtual void reads(const uint64_t* addresses, size_t n, uint32_t size) {
     for (size_t i = 0; i < n; ++i) access(addresses[i], size, false);
   }
+  // Reads of sizes[i] bytes (1..255) at addresses[i], in order: the same as n calls of access(). By
+  // default each run of one size goes through reads(); a sink for which a read's size only decides which
+  // lines it touches does better (Hierarchy: reads inside one line are one-byte reads of it).
+  virtual void sized_reads(const uint64_t* addresses, const uint8_t* sizes, size_t n) {
+    for (size_t i = 0, j; i < n; i = j) {
+      for (j = i + 1; j < n && sizes[j] == sizes[i];) ++j;
+      reads(addresses + i, j - i, sizes[i]);
+    }
+  }
 };
 
 // Hands every access to each of several sinks in turn, batches as batches: one traced render feeding the
@@ -93,36 +102,59 @@ class TeeSink final : public AccessSink {
   void reads(const uint64_t* addresses, size_t n, uint32_t size) override {
     for (AccessSink* s : sinks_) s->reads(addresses, n, size);
   }
+  void sized_reads(const uint64_t* addresses, const uint8_t* sizes, size_t n) override {
+    for (AccessSink* s : sinks_) s->sized_reads(addresses, sizes, n);
+  }
 
  private:
   std::vector<AccessSink*> sinks_;
 };
 
-// Gathers reads of one size for a sink and hands them over in batches through AccessSink::reads, in
-// order; whatever is left goes at flush() or destruction. Producers that issue one access at a time
-// (the renderer's traced loads) use it to spare a virtual call per access.
-class ReadBatch {
+// The loads of a traced program, in order, each with its size and whether it reads the data under study
+// (a voxel) or something the program reads to find it (an index table, a lookup table): handed in batches
+// to up to two sinks, one for every load (through sized_reads) and one for the data loads alone (through
+// reads, all of one size). Either sink may be null; with no sink for every load, the others are dropped
+// where they are made.
+class LoadBatch {
  public:
-  ReadBatch(AccessSink* sink, uint32_t size) : sink_(sink), size_(size) {}
-  ReadBatch(const ReadBatch&) = delete;
-  ReadBatch& operator=(const ReadBatch&) = delete;
-  ~ReadBatch() { flush(); }
-  void read(uint64_t address) {
-    addresses_[count_++] = address;
-    if (count_ == kSize) [[unlikely]]
+  LoadBatch(AccessSink* all, AccessSink* data, uint32_t data_size)
+      : all_(all), data_(data), data_size_(data_size) {}
+  LoadBatch(const LoadBatch&) = delete;
+  LoadBatch& operator=(const LoadBatch&) = delete;
+  ~LoadBatch() { flush(); }
+  // A load of the data under study (data_size bytes).
+  void data(uint64_t address) {
+    addresses_[count_] = address;
+    sizes_[count_] = uint8_t(data_size_);
+    lookup_[count_] = 0;
+    if (++count_ == kSize) [[unlikely]]
       flush();
   }
-  void flush() {
-    if (count_) sink_->reads(addresses_, count_, size_);
-    count_ = 0;
+  // Any other load, of 1..255 bytes.
+  void lookup(uint64_t address, uint32_t size) {
+    if (!all_) return;
+    ++lookups_;
+    addresses_[count_] = address;
+    sizes_[count_] = uint8_t(size);
+    lookup_[count_] = 1;
+    if (++count_ == kSize) [[unlikely]]
+      flush();
   }
+  void flush();
+  // Loads recorded so far, and of them the lookups (none where no sink takes every load).
+  uint64_t loads() const { return loads_ + count_; }
+  uint64_t lookups() const { return lookups_; }
 
  private:
   static constexpr size_t kSize = 256;
-  AccessSink* sink_;
-  uint32_t size_;
+  AccessSink* all_;
+  AccessSink* data_;
+  uint32_t data_size_;
   size_t count_ = 0;
+  uint64_t loads_ = 0, lookups_ = 0;
   uint64_t addresses_[kSize];
+  uint8_t sizes_[kSize];
+  uint8_t lookup_[kSize];
 };
 
 class Hierarchy final : public AccessSink {
@@ -164,6 +196,9 @@ class Hierarchy final : public AccessSink {
   // takes the path of access(). Under set sampling the sampled reads are picked first (eight at a time where
   // the top level has up to 512 sets).
   void reads(const uint64_t* addresses, size_t n, uint32_t size) override;
+  // A batch whose reads each lie inside one top-level line is a batch of one-byte reads (a read's size
+  // decides only the lines it touches); any other goes a run of one size at a time.
+  void sized_reads(const uint64_t* addresses, const uint8_t* sizes, size_t n) override;
   void read(uint64_t address, uint32_t size = 1) { access(address, size, false); }
   void write(uint64_t address, uint32_t size = 1) { access(address, size, true); }
 
