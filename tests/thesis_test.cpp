@@ -43,6 +43,7 @@ TEST_CASE("The thesis sweep's rows equal simulating each configuration alone", "
   o.threads = 2;
   const ThesisOutcome out = run_thesis(o);
   CHECK_FALSE(out.partial);
+  CHECK(out.thesis.at("traced_loads") == "voxels");  // the thesis's model, said in the report
   const auto& rows = out.thesis.at("rows");
   REQUIRE(rows.size() == 2 * 2 * 6);
   // Check one experiment's rows against a hierarchy per configuration.
