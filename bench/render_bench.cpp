@@ -66,9 +66,8 @@ void render_bench(benchmark::State& state, uint32_t n, Filter filter) {
   counters.report(state, double(samples));
   // The simulator's misses for one render of the same view, per sample, beside the measured ones.
   const double one_render = samples ? double(samples) / double(state.iterations()) : 0.0;
-  raycurve::bench::BenchCounters::predict(state, one_render, [&](sim::AccessSink& sink) {
-    render_volume(vol, o, tf(), trace_into(&sink));
-  });
+  raycurve::bench::BenchCounters::predict(
+      state, one_render, [&](sim::AccessSink& sink) { render_volume(vol, o, tf(), trace_into(&sink)); });
   // Seconds per sample (printed with an SI prefix: "31n" is 31 ns).
   state.counters["per_sample"] =
       benchmark::Counter(double(samples), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);

@@ -742,12 +742,14 @@ Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, con
   // alone (context.traced_loads; reports before it traced the voxels alone), the voxels' counts of both.
   const auto traced = [](const nlohmann::json& r) {
     const nlohmann::json& ctx = r.at("context");
-    return ctx.contains("traced_loads") && ctx["traced_loads"].is_string() ? ctx["traced_loads"].get<std::string>()
-                                                                           : std::string("voxels");
+    return ctx.contains("traced_loads") && ctx["traced_loads"].is_string()
+               ? ctx["traced_loads"].get<std::string>()
+               : std::string(trace_scope_name(TraceScope::voxels));
   };
+  const std::string all = trace_scope_name(TraceScope::all);
   const bool like = traced(a) == traced(b);
-  const char* sim_a = !like && traced(a) == "all" ? "simulated_voxels" : "simulated";
-  const char* sim_b = !like && traced(b) == "all" ? "simulated_voxels" : "simulated";
+  const char* sim_a = !like && traced(a) == all ? "simulated_voxels" : "simulated";
+  const char* sim_b = !like && traced(b) == all ? "simulated_voxels" : "simulated";
   for (const auto& ra : a.at("results")) {
     const std::string key = experiment_key(ra);
     const auto it = in_b.find(key);

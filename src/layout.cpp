@@ -259,11 +259,11 @@ template class CurveLayout<Curve::morton>;
 template class CurveLayout<Curve::hilbert>;
 
 // The slow paths, for both load policies.
-#define RAYCURVE_CURVE_SLOW_PATHS(C, M)                                                                     \
-  template uint64_t CurveLayout<C>::block_base(uint64_t, uint32_t, uint32_t, uint32_t, uint64_t, unsigned&, \
-                                               const M&) const;                                             \
-  template CurveLayout<C>::CutBlock CurveLayout<C>::cut_block(unsigned, uint32_t, uint32_t, uint32_t,       \
-                                                              const M&) const;                              \
+#define RAYCURVE_CURVE_SLOW_PATHS(C, M)                                                                      \
+  template uint64_t CurveLayout<C>::block_base(uint64_t, uint32_t, uint32_t, uint32_t, uint64_t, unsigned&,  \
+                                               const M&) const;                                              \
+  template CurveLayout<C>::CutBlock CurveLayout<C>::cut_block(unsigned, uint32_t, uint32_t, uint32_t,        \
+                                                              const M&) const;                               \
   template uint64_t CurveLayout<C>::rank_partial(uint64_t, uint32_t, uint32_t, uint32_t, uint64_t, const M&) \
       const;
 RAYCURVE_CURVE_SLOW_PATHS(Curve::morton, PlainLoads)

@@ -73,10 +73,9 @@ bool parse_ray_model(const std::string& s, RayModel& r) noexcept {
 const char* trace_scope_name(TraceScope s) noexcept {
   return s == TraceScope::all ? "all" : "voxels";
 }
-bool parse_trace_scope(const char* name, TraceScope& out) noexcept {
-  const std::string n = name ? name : "";
-  if (n == "all") return out = TraceScope::all, true;
-  if (n == "voxels") return out = TraceScope::voxels, true;
+bool parse_trace_scope(std::string_view name, TraceScope& out) noexcept {
+  for (TraceScope s : {TraceScope::all, TraceScope::voxels})
+    if (name == trace_scope_name(s)) return out = s, true;
   return false;
 }
 int filter_taps(Filter f) noexcept {
@@ -415,20 +414,20 @@ RenderResult render_volume(const Volume<V, L>& volume, const RenderOptions& opti
 }
 
 RenderResult render_field(const ScalarField& field, LayoutKind layout, uint32_t brick, VoxelFormat format,
-                          const RenderOptions& options, const TransferFunction& tf, TraceSinks sink) {
+                          const RenderOptions& options, const TransferFunction& tf, TraceSinks sinks) {
   validate(options);
   const Layout any = Layout::make(layout, field.dims, brick);
   return any.visit([&](const auto& l) {
     using L = std::decay_t<decltype(l)>;
     switch (format) {
       case VoxelFormat::u8:
-        return render_volume(Volume<uint8_t, L>(field, l), options, tf, sink);
+        return render_volume(Volume<uint8_t, L>(field, l), options, tf, sinks);
       case VoxelFormat::u16:
-        return render_volume(Volume<uint16_t, L>(field, l), options, tf, sink);
+        return render_volume(Volume<uint16_t, L>(field, l), options, tf, sinks);
       case VoxelFormat::f32:
-        return render_volume(Volume<float, L>(field, l), options, tf, sink);
+        return render_volume(Volume<float, L>(field, l), options, tf, sinks);
       case VoxelFormat::rgba32f:
-        return render_volume(Volume<Rgba32f, L>(field, l), options, tf, sink);
+        return render_volume(Volume<Rgba32f, L>(field, l), options, tf, sinks);
     }
     throw InputError("unknown voxel format");
   });
@@ -444,13 +443,13 @@ float sample_density(const Volume<float, L>& volume, Filter filter, Vec3 p) {
 
 #define RAYCURVE_RENDER_INSTANCES(L)                                                    \
   template RenderResult render_volume(const Volume<uint8_t, L>&, const RenderOptions&,  \
-                                      const TransferFunction&, TraceSinks);       \
+                                      const TransferFunction&, TraceSinks);             \
   template RenderResult render_volume(const Volume<uint16_t, L>&, const RenderOptions&, \
-                                      const TransferFunction&, TraceSinks);       \
+                                      const TransferFunction&, TraceSinks);             \
   template RenderResult render_volume(const Volume<float, L>&, const RenderOptions&,    \
-                                      const TransferFunction&, TraceSinks);       \
+                                      const TransferFunction&, TraceSinks);             \
   template RenderResult render_volume(const Volume<Rgba32f, L>&, const RenderOptions&,  \
-                                      const TransferFunction&, TraceSinks);       \
+                                      const TransferFunction&, TraceSinks);             \
   template float sample_density(const Volume<float, L>&, Filter, Vec3);
 RAYCURVE_RENDER_INSTANCES(ScanlineLayout)
 RAYCURVE_RENDER_INSTANCES(MortonLayout)

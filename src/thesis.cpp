@@ -100,7 +100,8 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
       RenderStats stats;
       const Experiment e{j.scene, j.layout, VoxelFormat::f32, j.filter, GradientMode::central,
                          j.rays,  cameras,  o.width,          o.height, o.step};
-      for (int c : cameras) stats += render_volume(vol, render_options(e, c), tf, trace_into(&sweep, TraceScope::voxels)).stats;
+      for (int c : cameras)
+        stats += render_volume(vol, render_options(e, c), tf, trace_into(&sweep, TraceScope::voxels)).stats;
       nlohmann::json r = nlohmann::json::array();
       for (const sim::SweepResult& s : sweep.results())
         r.push_back(
@@ -155,19 +156,20 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
     for (auto& r : job_rows[i]) rows.push_back(std::move(r));
   }
   const nlohmann::json speed = index_speed();
-  out.thesis = {{"sweep", o.sweep},
-                {"traced_loads", "voxels"},
-                {"traced_loads_note",
-                 "the thesis's model: the voxel loads alone (16-byte lines of 4 voxels), not the layouts' lookups"},
-                {"voxel", "f32"},
-                {"gradient", "central"},
-                {"image", {o.width, o.height}},
-                {"step", o.step},
-                {"cameras", cameras},
-                {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)},
-                {"index_speed", speed},
-                {"claims", thesis_claims(rows, speed)},
-                {"rows", rows}};
+  out.thesis = {
+      {"sweep", o.sweep},
+      {"traced_loads", trace_scope_name(TraceScope::voxels)},
+      {"traced_loads_note",
+       "the thesis's model: the voxel loads alone (16-byte lines of 4 voxels), not the layouts' lookups"},
+      {"voxel", "f32"},
+      {"gradient", "central"},
+      {"image", {o.width, o.height}},
+      {"step", o.step},
+      {"cameras", cameras},
+      {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)},
+      {"index_speed", speed},
+      {"claims", thesis_claims(rows, speed)},
+      {"rows", rows}};
   return out;
 }
 

@@ -90,14 +90,14 @@ TEST_CASE("Distinct lines known answers: a stream counts its lines once and noth
 TEST_CASE("Distinct lines outside the range count once each where asked for", "[sim]") {
   DistinctLines inside(4096, 4096, 64), all(4096, 4096, 64, true);
   for (DistinctLines* d : {&inside, &all}) {
-    d->access(4096, 4, false);     // the range's first line
-    d->access(4100, 4, false);     // again
-    d->access(100, 8, false);      // outside, below
-    d->access(104, 8, false);      // the same line
-    d->access(9000, 64, false);    // outside, above: two lines (8960 and 9024)
+    d->access(4096, 4, false);   // the range's first line
+    d->access(4100, 4, false);   // again
+    d->access(100, 8, false);    // outside, below
+    d->access(104, 8, false);    // the same line
+    d->access(9000, 64, false);  // outside, above: two lines (8960 and 9024)
     const uint64_t a[3] = {64, 4096 + 64, 1 << 20};
     const uint8_t s[3] = {16, 16, 2};
-    d->sized_reads(a, s, 3);       // line 1 again, the range's second line, one more outside
+    d->sized_reads(a, s, 3);  // line 1 again, the range's second line, one more outside
     d->reads(a, 3, 2);
   }
   CHECK(inside.distinct() == 2);

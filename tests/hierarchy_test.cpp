@@ -481,8 +481,8 @@ TEST_CASE("Sized reads count as the same accesses one by one, lines crossed incl
         uint8_t s[64];
         const bool crossing = round % 4 == 3;
         for (int i = 0; i < 64; ++i) {
-          s[i] = uint8_t(1u << rng.below(5));  // 1..16 bytes
-          a[i] = (rng.below(256) * 64 + rng.below(64)) & ~uint64_t{s[i] - 1u};  // aligned: inside a line
+          s[i] = uint8_t(1u << rng.below(5));                                     // 1..16 bytes
+          a[i] = (rng.below(256) * 64 + rng.below(64)) & ~uint64_t{s[i] - 1u};    // aligned: inside a line
           if (crossing && i % 7 == 0) a[i] = rng.below(256) * 64 + 60, s[i] = 8;  // crosses into the next
           alone.access(a[i], s[i], false);
         }

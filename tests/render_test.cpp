@@ -59,7 +59,8 @@ TEST_CASE("Images and counts are identical across layouts, memory policies and t
       CHECK(ref.stats.samples > 0);
       for (LayoutKind l : kAllLayouts) {
         CountingSink sink;
-        const RenderResult traced = render_field(f, l, 8, VoxelFormat::f32, o, tf, trace_into(&sink, TraceScope::voxels));
+        const RenderResult traced =
+            render_field(f, l, 8, VoxelFormat::f32, o, tf, trace_into(&sink, TraceScope::voxels));
         INFO(scene << " " << layout_name(l) << " " << filter_name(filter) << " " << ray_model_name(rays));
         CHECK(encode_png(traced.image) == ref_png);
         CHECK(traced.stats == ref.stats);
@@ -76,7 +77,8 @@ TEST_CASE("Images and counts are identical across layouts, memory policies and t
   }
 }
 
-TEST_CASE("A traced render records every load: the voxels in order, and the lookups beside them", "[render]") {
+TEST_CASE("A traced render records every load: the voxels in order, and the lookups beside them",
+          "[render]") {
   // Every load with its size, in order, as the renderer hands them over.
   struct Log final : sim::AccessSink {
     std::vector<uint64_t> addresses;

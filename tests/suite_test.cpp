@@ -262,7 +262,8 @@ TEST_CASE("A run simulates every load of the render and the voxels alone beside 
             r.at("voxel_fetches").get<uint64_t>() + 2 * r.at("samples").get<uint64_t>());
       // Under LRU a line's reuse can only lie deeper for loads added between (a stack algorithm): every
       // voxel miss stays a miss.
-      if (std::string(policy) == "lru") CHECK(all.at("misses").get<uint64_t>() >= voxels.at("misses").get<uint64_t>());
+      if (std::string(policy) == "lru")
+        CHECK(all.at("misses").get<uint64_t>() >= voxels.at("misses").get<uint64_t>());
       CHECK(all.at("misses").get<uint64_t>() > 0);
     }
   }

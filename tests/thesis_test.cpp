@@ -64,7 +64,8 @@ TEST_CASE("The thesis sweep's rows equal simulating each configuration alone", "
     sim::HierarchyOptions ho;
     ho.classify_misses = false;
     sim::Hierarchy h({sim::parse_level_spec(spec)}, ho);
-    const RenderResult rr = render_volume(vol, ro, TransferFunction::for_scene("engine"), trace_into(&h, TraceScope::voxels));
+    const RenderResult rr =
+        render_volume(vol, ro, TransferFunction::for_scene("engine"), trace_into(&h, TraceScope::voxels));
     INFO(spec);
     CHECK(r["misses"].get<uint64_t>() == h.stats(0).misses);
     CHECK(r["filter_applications"].get<uint64_t>() == rr.stats.filter_applications);

@@ -400,9 +400,9 @@ template <bool kEncode, class M = PlainLoads>
   unsigned state = ((3 * triples - order) & 1) ? kHilbertSwapYZ : 0;
   uint64_t out = 0;
   unsigned e;
-#define RAYCURVE_HILBERT_STEP(t)                               \
+#define RAYCURVE_HILBERT_STEP(t)                                          \
   e = m.lookup(&three[(state << 9) | unsigned((in >> (9 * (t))) & 511)]); \
-  out = (out << 9) | (e & 511);                                \
+  out = (out << 9) | (e & 511);                                           \
   state = e >> 9;
   // One jump into a straight run of steps: constant shifts, no loop.
   switch (triples) {

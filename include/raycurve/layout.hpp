@@ -258,7 +258,8 @@ class CurveLayout {
             const uint64_t b0 = base[sel0], b1 = base[sel0 | 1];
             const unsigned s0 = state[sel0] << 9, s1 = state[sel0 | 1] << 9;
             for (int i = 0; i < N; ++i)
-              *out++ = (rx[i] ? b1 : b0) + (m.lookup(&detail::kHilbert.enc3[(rx[i] ? s1 : s0) | lx[i] | lyz]) & 511);
+              *out++ = (rx[i] ? b1 : b0) +
+                       (m.lookup(&detail::kHilbert.enc3[(rx[i] ? s1 : s0) | lx[i] | lyz]) & 511);
           }
         }
       return;
@@ -320,7 +321,8 @@ class CurveLayout {
           unsigned st = 0;
           const uint64_t prefix = curve_index(ox, oy, oz, m) & ~uint64_t{511};
           if constexpr (C == Curve::hilbert)
-            detail::hilbert_run_levels(morton_encode(ox >> 3, oy >> 3, oz >> 3), order_ - 3, order_ - 3, st, m);
+            detail::hilbert_run_levels(morton_encode(ox >> 3, oy >> 3, oz >> 3), order_ - 3, order_ - 3, st,
+                                       m);
           const uint64_t entry = m.lookup(&table_[prefix >> (3 * k_)]);
           if (entry < kPartial) {
             base[sel] = entry + (prefix & low_mask_);
@@ -354,10 +356,11 @@ class CurveLayout {
   unsigned order_ = 0;
   unsigned k_ = 0;
   uint64_t low_mask_ = 0;
-  // At a fixed alignment (LookupAllocator), so that their lookups miss alike on every run.
-  std::vector<uint64_t, LookupAllocator<uint64_t>> table_;  // per sub-cube in curve order: base offset,
-                                                            // | kPartial when cut
-  std::vector<uint8_t, LookupAllocator<uint8_t>> state_;    // Hilbert: orientation at each sub-cube (slow path)
+  // Per sub-cube in curve order: the base offset, | kPartial when cut; and for Hilbert the orientation
+  // at each sub-cube (slow path only). At a fixed alignment (LookupAllocator), so that their lookups miss
+  // alike on every run.
+  std::vector<uint64_t, LookupAllocator<uint64_t>> table_;
+  std::vector<uint8_t, LookupAllocator<uint8_t>> state_;
 };
 
 using MortonLayout = CurveLayout<Curve::morton>;

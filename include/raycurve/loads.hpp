@@ -11,13 +11,14 @@
 // Left out, because no policy can see them: the stack (locals, spills, a footprint's offsets written and
 // read back), the fields of the objects themselves (dims, strides, a table's pointer), which the compiler
 // keeps in registers or reads from lines that stay in the L1, and the C library's own tables (powf's,
-// behind the specular term). `raycurve crosscheck` measures what they amount to against cachegrind.
+// behind the specular term). docs/measurements.md measures what they amount to against cachegrind.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
 #include <new>
+#include <string_view>
 
 namespace raycurve {
 
@@ -66,6 +67,6 @@ inline constexpr uint64_t kLookupTableBytes = uint64_t{64} << 10;
 // (the thesis's model of a raycaster's memory traffic).
 enum class TraceScope { all, voxels };
 const char* trace_scope_name(TraceScope s) noexcept;
-bool parse_trace_scope(const char* name, TraceScope& out) noexcept;
+bool parse_trace_scope(std::string_view name, TraceScope& out) noexcept;
 
 }  // namespace raycurve

@@ -1,5 +1,5 @@
 // The raycaster, written once, run on any voxel format, any layout and either memory policy:
-//   Native        plain loads (for timing and hardware counters);
+//   PlainLoads    plain loads (for timing and hardware counters);
 //   TracedLoads   every load also goes to an AccessSink (a simulator hierarchy or a trace writer): the voxels
 //                 and the lookups made to find and shade them (loads.hpp), or the voxels alone.
 // The image never depends on the layout or the policy: positions, taps and arithmetic are the same, only

@@ -22,8 +22,8 @@ namespace {
 struct RenderArgs {
   std::string scene, volume, layout = "scanline", brick = "8", voxel = "f32", filter = "trilinear",
                              gradient = "none", rays = "straight", camera = "0", image = "256,256",
-                             step = "0.5", seed = "1", threads = "1", tf, trace, trace_format, trace_scope, out,
-                             projection = "orthographic", termination = "0.99", dims, type;
+                             step = "0.5", seed = "1", threads = "1", tf, trace, trace_format, trace_scope,
+                             out, projection = "orthographic", termination = "0.99", dims, type;
   bool brick_given = false, seed_given = false;
 };
 
@@ -83,7 +83,7 @@ int run_render(const RenderArgs& a) {
   if (!a.trace_format.empty() && a.trace.empty()) throw UsageError("--trace-format needs --trace FILE");
   if (!a.trace_scope.empty() && a.trace.empty()) throw UsageError("--trace-scope needs --trace FILE");
   TraceScope scope = TraceScope::all;
-  if (!a.trace_scope.empty() && !parse_trace_scope(a.trace_scope.c_str(), scope))
+  if (!a.trace_scope.empty() && !parse_trace_scope(a.trace_scope, scope))
     throw UsageError("--trace-scope: '" + a.trace_scope + "' (expected all or voxels)");
   if (o.threads > 1 && !a.trace.empty())
     throw UsageError("--threads " + a.threads + ": a traced render runs on one thread, its fetches in order");
@@ -154,12 +154,12 @@ int run_render(const RenderArgs& a) {
       static_cast<unsigned long long>(r.stats.rays), static_cast<unsigned long long>(r.stats.samples),
       static_cast<unsigned long long>(r.stats.filter_applications),
       static_cast<unsigned long long>(r.stats.voxel_fetches), seconds);
-  std::printf("image: %s%s\n", a.out.c_str(),
-              a.trace.empty() ? ""
-                              : (", trace: " + a.trace + " (" +
-                                 (scope == TraceScope::all ? "every load: voxels and lookups" : "voxel loads alone") +
-                                 ")")
-                                    .c_str());
+  const std::string traced =
+      a.trace.empty()
+          ? std::string()
+          : ", trace: " + a.trace + " (" +
+                (scope == TraceScope::all ? "every load: voxels and lookups" : "voxel loads alone") + ")";
+  std::printf("image: %s%s\n", a.out.c_str(), traced.c_str());
   return 0;
 }
 

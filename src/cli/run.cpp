@@ -113,8 +113,8 @@ SuiteOptions suite_options(const RunArgs& a) {
 
 // Per layout and filter, the means over its experiments (scenes, ray models) of the time per sample, the
 // simulated misses per filter application (of every load, and the L1's of the voxel loads alone, so that
-// the difference is what the layout's lookups cost) and, where the PMU counted, the measured ones beside them:
-// L1 demand misses, L1 fills (demand and prefetch) and L2 demand misses, each the mean of the
+// the difference is what the layout's lookups cost) and, where the PMU counted, the measured ones beside
+// them: L1 demand misses, L1 fills (demand and prefetch) and L2 demand misses, each the mean of the
 // experiments that have it ("-" where none has).
 void print_summary(const nlohmann::json& results) {
   static const char* const kMeasured[] = {"l1d_demand_misses", "l1d_fills", "l2_demand_misses"};
@@ -488,8 +488,9 @@ void print_simulated(const nlohmann::json& hierarchies) {
   }
   std::printf("\nsimulated hierarchy:%s, under %s\n", levels.empty() ? " none" : levels.c_str(),
               policies.c_str());
-  std::printf("  fed every load of the render (voxels, and the lookups made to find and shade them); 'voxels':\n"
-              "  the L1 fed the voxel loads alone (the stack and the objects' own fields are not traced)\n");
+  std::printf(
+      "  fed every load of the render (voxels, and the lookups made to find and shade them); 'voxels':\n"
+      "  the L1 fed the voxel loads alone (the stack and the objects' own fields are not traced)\n");
   for (const auto& n : hierarchies.begin().value()["notes"])
     std::printf("  %s\n", n.get<std::string>().c_str());
 }

@@ -32,28 +32,10 @@ class DistinctLines final : public AccessSink {
 
   void access(uint64_t address, uint32_t size, bool) override { mark(address, size); }
   void reads(const uint64_t* addresses, size_t n, uint32_t size) override {
-    if (size == 0) return;
-    uint8_t* const seen = seen_.data();
-    const uint64_t lines = seen_.size(), first = first_;
-    const unsigned shift = shift_;
-    for (size_t i = 0; i < n; ++i) {
-      const uint64_t a = addresses[i], l = a >> shift;
-      // One line, in the range (l - first wraps past `lines` for a line before it).
-      if (((a + (size - 1)) >> shift) == l && l - first < lines && a + (size - 1) >= a) [[likely]]
-        seen[l - first] = 1;
-      else
-        mark(a, size);
-    }
+    touch(addresses, n, [size](size_t) { return size; });
   }
   void sized_reads(const uint64_t* addresses, const uint8_t* sizes, size_t n) override {
-    for (size_t i = 0; i < n; ++i) {
-      const uint64_t a = addresses[i], l = a >> shift_;
-      if (((a + (sizes[i] - 1u)) >> shift_) == l && l - first_ < seen_.size() && sizes[i] != 0 &&
-          a + (sizes[i] - 1u) >= a) [[likely]]
-        seen_[l - first_] = 1;
-      else
-        mark(a, sizes[i]);
-    }
+    touch(addresses, n, [sizes](size_t i) { return uint32_t{sizes[i]}; });
   }
   // Lines touched so far: of the range, and outside it where they are counted.
   uint64_t distinct() const {
@@ -66,17 +48,36 @@ class DistinctLines final : public AccessSink {
   static uint64_t top(uint64_t address, uint64_t size) {
     return address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
   }
+  // Reads of size_of(i) bytes at addresses[i]: a read of one line in the range is one store, anything else
+  // goes to mark(). The state is read into locals first: a byte store may alias any member.
+  template <class SizeOf>
+  void touch(const uint64_t* addresses, size_t n, SizeOf size_of) {
+    uint8_t* const seen = seen_.data();
+    const uint64_t lines = seen_.size(), first = first_;
+    const unsigned shift = shift_;
+    for (size_t i = 0; i < n; ++i) {
+      const uint64_t a = addresses[i], l = a >> shift;
+      const uint32_t size = size_of(i);
+      // One line, in the range (l - first wraps past `lines` for a line before it).
+      if (size != 0 && ((a + (size - 1)) >> shift) == l && l - first < lines && a + (size - 1) >= a)
+          [[likely]]
+        seen[l - first] = 1;
+      else
+        mark(a, size);
+    }
+  }
   // The access's lines within the range only. The loop stops at the last one rather than past it: with
   // 1-byte lines the last line of the address space is 2^64 - 1, where a bound past it would wrap.
   void mark(uint64_t address, uint32_t size) {
     if (size == 0) return;
+    const uint64_t last = top(address, size) >> shift_;
     if (count_outside_)
       for (uint64_t l = address >> shift_;; ++l) {
         if (l < first_ || l - first_ >= seen_.size()) outside_.insert(l);
-        if (l == top(address, size) >> shift_) break;
+        if (l == last) break;
       }
     const uint64_t lo = std::max(address >> shift_, first_);
-    const uint64_t hi = std::min(top(address, size) >> shift_, first_ + (seen_.size() - 1));
+    const uint64_t hi = std::min(last, first_ + (seen_.size() - 1));
     if (lo > hi) return;
     for (uint64_t l = lo;; ++l) {
       seen_[l - first_] = 1;
