@@ -200,11 +200,11 @@ struct StreamSimulation {
   }
 
   // {policy: {level: {spec, accesses, misses, evictions} or {counted, line_bytes, misses}}}, null for a
-  // policy with nothing to simulate or count; and the misses per filter application.
+  // policy with nothing to simulate or count; and, where asked for, the misses per filter application.
   void results(const SuiteOptions& so, const RenderStats& stats, nlohmann::json& sim_json,
-               nlohmann::json& mpfa) const {
+               nlohmann::json* mpfa) const {
     sim_json = nlohmann::json::object();
-    mpfa = nlohmann::json::object();
+    if (mpfa) *mpfa = nlohmann::json::object();
     for (size_t k = 0; k < so.policies.size(); ++k) {
       const sim::Policy p = so.policies[k];
       const SimulatedHierarchy& h = hierarchies[k];
@@ -229,7 +229,7 @@ struct StreamSimulation {
             stats.filter_applications ? double(lines) / double(stats.filter_applications) : 0.0;
       }
       sim_json[sim::policy_name(p)] = levels;
-      mpfa[sim::policy_name(p)] = per;
+      if (mpfa) (*mpfa)[sim::policy_name(p)] = per;
     }
   }
 };
@@ -294,15 +294,16 @@ nlohmann::json finish(const Running& run, const TransferFunction& tf, const Topo
   }
   // Simulated: the same rays, traced once into this machine's hierarchy under every policy: every load
   // of the render (what the native program reads), and beside it the voxel loads alone.
-  StreamSimulation all(topo, so, *run.vol, run.vol->bytes() + run.vol->index_bytes() + kLookupTableBytes, true);
+  StreamSimulation all(topo, so, *run.vol, run.vol->bytes() + run.vol->index_bytes() + kLookupTableBytes,
+                       true);
   StreamSimulation voxels(topo, so, *run.vol, run.vol->bytes(), false);
   if (!all.feeds.empty() || !voxels.feeds.empty()) {
     sim::TeeSink tee_all(all.feeds), tee_voxels(voxels.feeds);
-    run.vol->render(e, tf, {all.feeds.empty() ? nullptr : &tee_all, voxels.feeds.empty() ? nullptr : &tee_voxels});
+    run.vol->render(e, tf,
+                    {all.feeds.empty() ? nullptr : &tee_all, voxels.feeds.empty() ? nullptr : &tee_voxels});
   }
-  nlohmann::json mpfa_voxels;
-  all.results(so, stats, j["simulated"], j["misses_per_filter_application"]);
-  voxels.results(so, stats, j["simulated_voxels"], mpfa_voxels);
+  all.results(so, stats, j["simulated"], &j["misses_per_filter_application"]);
+  voxels.results(so, stats, j["simulated_voxels"], nullptr);
   const nlohmann::json& sim_json = j["simulated"];
   const auto fills = measured_median.find("l1d_fills");
   j["relative_error"] =
@@ -323,24 +324,26 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
   const EventList hw = hardware_events(
       counters, {"l1d_fills", "l1d_demand_misses", "l2_demand_misses", "l2_fills", "instructions", "cycles"});
   nlohmann::json hierarchies = nlohmann::json::object();
-  uint64_t state_bytes = 0;  // every policy's hierarchy is fed at once, from one traced render
+  // Every policy's hierarchy is fed at once, twice (every load, and the voxels alone), from one traced
+  // render.
+  uint64_t state_bytes = 0;
   std::string simulated;
   for (sim::Policy p : o.policies) {
     const SimulatedHierarchy h = to_simulated(topo, p);
     nlohmann::json levels = nlohmann::json::array();
     for (const auto& l : h.levels) levels.push_back(sim::to_string(l));
     hierarchies[sim::policy_name(p)] = {{"levels", levels}, {"notes", h.notes}};
-    state_bytes += sim::Hierarchy::state_bytes(h.levels);
+    state_bytes += 2 * sim::Hierarchy::state_bytes(h.levels);
     simulated += std::string(simulated.empty() ? "" : " and ") + sim::policy_name(p);
   }
   std::string overrides;
   for (const sim::LevelSpec& c : o.cache_overrides) overrides += " --cache " + sim::to_string(c);
-  sim::check_memory(state_bytes, "the " + simulated + " hierarchies of this machine's caches" +
+  sim::check_memory(state_bytes, "the " + simulated + " hierarchies of this machine's caches, twice," +
                                      (overrides.empty() ? "" : " with" + overrides));
   // The known-answer self-check, on the hierarchy's L1, before any hardware cache count is reported.
   const SimulatedHierarchy lru = to_simulated(topo, sim::Policy::lru);
   const SelfCheck check = run_self_check(lru.levels, counters);
-  out.context_additions = {{"traced_loads", "all"},
+  out.context_additions = {{"traced_loads", trace_scope_name(TraceScope::all)},
                            {"caches", to_json(topo).at("caches")},
                            {"topology_flags", topo.flags},
                            {"simulated_hierarchy", hierarchies},
