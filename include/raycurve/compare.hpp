@@ -6,7 +6,7 @@
 //   noise and the threshold; simulated misses (deterministic, so any change is real) per level and policy;
 //   the hardware counts both reports measured (L1 and L2 demand misses, L1 fills), each with its ratio
 //   and noise as the time has them, marked where they moved beyond both: shown, not counted as worse,
-//   since a measured L1 count can move with the process alone (README, "Measured against simulated").
+//   since a measured L1 count can move with the process alone (docs/methodology.md).
 //   Like Google Benchmark's compare tool, but with the spread each report carries. Also what a load cost
 //   in each report's memory: every pointer chase of context.miss_costs (the levels', the one past the
 //   last level, and past it at each volume's size before and after that volume's experiments), matched by
@@ -28,7 +28,7 @@
 //   median of the runs' values with the min and max over all their repetitions (`runs` each run's
 //   value), relative errors and the cost model recomputed. compare then judges a change against how far
 //   the runs themselves lay apart, not only the repetitions within one process, which on a shared host
-//   is far less (README, "Measured against simulated"). Reports from different machines, builds or
+//   is far less (docs/methodology.md). Reports from different machines, builds or
 //   simulated hierarchies, of different experiments, thesis sweeps and partial runs are refused.
 #pragma once
 

@@ -102,7 +102,7 @@ void print_thesis(const ThesisComparison& t) {
 }
 
 // The two reports' speed against error studies, row by row: what each part's timing became and the
-// error beside it (README, "raycurve compare").
+// error beside it (docs/commands.md, "raycurve compare").
 void print_study(const StudyComparison& s) {
   if (s.simulator == "neither report has it" && s.renderer == s.simulator) return;
   const bool spread = std::all_of(s.rows.begin(), s.rows.end(), [](const StudyRow& r) { return r.noise; });
@@ -545,8 +545,8 @@ void add_compare(CLI::App& app, Action& action) {
       "pool", "Join repeated runs of the same experiments, so that compare sees the spread between runs");
   psub->footer(
       "One run's spread is that of its repetitions, all taken in one process; on a shared host\n"
-      "measured counts and times move more between processes and hours (README, \"Measured against\n"
-      "simulated\"). pool joins whole runs of the same command on one machine and build: each experiment's\n"
+      "measured counts and times move more between processes and hours (docs/methodology.md). pool\n"
+      "joins whole runs of the same command on one machine and build: each experiment's\n"
       "times all kept (median, min and max over every repetition of every run; time.runs each run's\n"
       "median), each counter the median of the runs' values with min and max over all of them (runs: each\n"
       "run's value), relative errors and the cost model recomputed, context.pooled naming the runs. The\n"

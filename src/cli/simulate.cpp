@@ -329,7 +329,7 @@ void add_simulate(CLI::App& app, Action& action) {
       "Cache spec: NAME=SIZE:WAYS:LINE[:POLICY]; SIZE with K/M/G; WAYS a number or 'full'; POLICY lru "
       "(default),\n"
       "plru, fifo or random. Levels are listed from the top. Traces: extended din 'r|w|i HEXADDR HEXSIZE',\n"
-      "traditional din 'LABEL HEXADDR', or raycurve's binary format (see the README); instruction fetches "
+      "traditional din 'LABEL HEXADDR', or raycurve's binary format (see docs/simulator.md); instruction fetches "
       "are\n"
       "skipped and counted. With --sample-sets 1/N only 1/N of the sets are simulated and the counts\n"
       "scaled (the top level's accesses are counted in full), and the estimate's error against a full\n"
