@@ -343,9 +343,11 @@ def cost_model_figure(cost, out, written, suffix=""):
             ax.hlines([addressing[x] + v for x, v in ticks], [x - 0.3 for x, _ in ticks],
                       [x + 0.3 for x, _ in ticks], colors="black", linewidth=1.5,
                       label="memory (costs fitted within the bracket)")
+        # Each label above its bar, held inside the axes: a fit whose memory share passes 1 (a negative
+        # addressing cost) would put it far above them, where tight_layout finds no room for it.
         for x, l in zip(xs, layouts):
-            ax.text(x, addressing[x] + memory[x] + 0.02, f"{f['layouts'][l]['ns_per_sample']:.0f} ns",
-                    ha="center", fontsize=7)
+            ax.text(x, min(addressing[x] + memory[x], 1.1) + 0.02,
+                    f"{f['layouts'][l]['ns_per_sample']:.0f} ns", ha="center", fontsize=7)
         ax.set_xticks(list(xs))
         ax.set_xticklabels(layouts, fontsize=8)
         ax.set_ylim(0, 1.15)

@@ -636,6 +636,22 @@ TEST_CASE(
   const auto q = plot(quick.string() + " --out " + figures.string());
   CHECK(q.status == 0);
   CHECK(lines(q.out) == (calibrated ? 4 : 3));
+  // A calibrated fit whose memory share passes 1 (a negative addressing cost, as noisy trilinear fits
+  // give) still draws without a word on stderr: its labels stay inside the axes.
+  if (calibrated) {
+    nlohmann::json wide = nlohmann::json::parse(slurp(quick));
+    for (auto& fit : wide["cost_model"]["calibrated"]["fits"])
+      for (auto& [layout, cost] : fit["layouts"].items()) {
+        cost["addressing_share"] = -1.3;
+        cost["memory_share"] = 2.3;
+      }
+    const fs::path wide_report = scratch() / "plot-wide-share.json";
+    std::ofstream(wide_report) << wide.dump();
+    fs::remove_all(figures);
+    const auto w = plot(wide_report.string() + " --out " + figures.string());
+    CHECK(w.status == 0);
+    CHECK(w.err.empty());
+  }
   // With repetitions to compare: their figure too, with the round robin's pass factors.
   const fs::path repeated = scratch() / "plot-repeated.json";
   // (without the chases: no miss costs, which the figures of repetitions do not need)
