@@ -33,6 +33,29 @@ add_custom_target(raycurve_build_commit
 add_dependencies(raycurve_core raycurve_build_commit)
 target_include_directories(raycurve_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(raycurve_core PUBLIC raycurve_flags raycurve::sim nlohmann_json::nlohmann_json PRIVATE PkgConfig::HWLOC raycurve_pfm PNG::PNG raycurve_volume_formats Threads::Threads ${CMAKE_DL_LIBS})
+# The native render once more for x86-64-v4 (render_wide.hpp). Its object's symbols are made local but for
+# the entry points, and its sections leave their COMDAT groups, so that the linker keeps what it compiled
+# for this object alone: no function compiled for AVX-512 there stands in for another file's copy.
+add_library(raycurve_render_wide OBJECT render_wide.cpp)
+target_include_directories(raycurve_render_wide PRIVATE ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(raycurve_render_wide PRIVATE raycurve_flags raycurve::sim nlohmann_json::nlohmann_json)
+# Inline variables as weak symbols, not GNU unique ones, which objcopy leaves global.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(raycurve_render_wide PRIVATE -fno-gnu-unique)
+endif()
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND NOT RAYCURVE_NATIVE)
+  target_compile_options(raycurve_render_wide PRIVATE -march=x86-64-v4 -mtune=znver3)
+endif()
+set(_rc_wide ${CMAKE_CURRENT_BINARY_DIR}/render_wide_local.o)
+add_custom_command(OUTPUT ${_rc_wide}
+  COMMAND ${CMAKE_OBJCOPY} --remove-section=.group --wildcard
+          --keep-global-symbol=_ZN8raycurve6detail18render_native_wide*
+          $<TARGET_OBJECTS:raycurve_render_wide> ${_rc_wide}
+  DEPENDS raycurve_render_wide $<TARGET_OBJECTS:raycurve_render_wide>
+  COMMENT "Localizing the x86-64-v4 render's symbols"
+  VERBATIM)
+set_source_files_properties(${_rc_wide} PROPERTIES EXTERNAL_OBJECT TRUE GENERATED TRUE)
+target_sources(raycurve_core PRIVATE ${_rc_wide})
 target_compile_definitions(raycurve_core PRIVATE
   RAYCURVE_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
   RAYCURVE_BUILD_FLAGS="${RAYCURVE_BUILD_FLAGS}"

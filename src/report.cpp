@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "raycurve/error.hpp"
+#include "raycurve/sim/cache.hpp"
 
 #ifndef RAYCURVE_BUILD_TYPE
 #define RAYCURVE_BUILD_TYPE "unknown"
@@ -98,6 +99,7 @@ nlohmann::json report_context() {
           {"compiler", std::string("g++ ") + __VERSION__},
           {"flags", RAYCURVE_BUILD_FLAGS},
           {"build_type", RAYCURVE_BUILD_TYPE},
+          {"simulator_kernels", sim::sim_uses_avx512() ? "avx512f" : "build"},
           {"git_commit", build_commit()},
           {"raycurve_version", RAYCURVE_VERSION}};
 }

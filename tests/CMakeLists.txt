@@ -49,6 +49,14 @@ raycurve_test(distinct_test raycurve::sim raycurve::core)
 raycurve_test(cli_test raycurve::core)
 add_dependencies(cli_test raycurve)
 
+# The tests of the simulator and the renderer once more with the build's kernels alone (RAYCURVE_KERNELS=build):
+# a CPU with AVX-512 otherwise runs only the simulator's Avx512 kernels and the x86-64-v4 native render
+# (the extra argument makes the second discovery a file of its own).
+foreach(name cache_test hierarchy_test sweep_test distinct_test render_test)
+  catch_discover_tests(${name} TEST_PREFIX "build kernels: " EXTRA_ARGS --warn NoTests --use-colour no
+                       PROPERTIES TIMEOUT 600 LABELS ${name} ENVIRONMENT RAYCURVE_KERNELS=build)
+endforeach()
+
 # The presets that build some test programs only and select their tests by label name the same programs
 # in both places (tests/check_presets.py); and the check finds a mismatch where there is one.
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
@@ -61,6 +69,24 @@ add_test(NAME ${test} COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/c
                               ${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt)
 set_tests_properties(${test} PROPERTIES PASS_REGULAR_EXPRESSION
   "preset partial: render_test is built but its tests are not selected by the label regex\npreset partial: the label regex selects layout_test, which the build preset does not build")
+
+# The simulator's AVX-512 translation unit defines its kernels alone (tests/check_kernels.py), and the check
+# finds a leaked definition where there is one.
+set(test "The AVX-512 translation unit of the simulator defines no function that another unit defines")
+add_test(NAME ${test} COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_kernels.py
+                              $<TARGET_OBJECTS:raycurve_sim> COMMAND_EXPAND_LISTS)
+set(test "The x86-64-v4 render's object defines nothing global but its entry points, in no COMDAT group")
+add_test(NAME ${test} COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_kernels.py --localized
+                              ${PROJECT_BINARY_DIR}/src/render_wide_local.o _ZN8raycurve6detail18render_native_wide)
+set(test "check_kernels.py --localized finds the globals of an object that objcopy did not localize")
+add_test(NAME ${test} COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_kernels.py --localized
+                              $<TARGET_OBJECTS:raycurve_render_wide> _ZN8raycurve6detail18render_native_wide)
+set_tests_properties(${test} PROPERTIES PASS_REGULAR_EXPRESSION "global outside the entry points: _ZN8raycurve")
+set(test "check_kernels.py names the definitions that leak out of the AVX-512 kernels")
+add_test(NAME ${test} COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_kernels.py
+                              --nm ${CMAKE_CURRENT_SOURCE_DIR}/kernels/leaky.nm)
+set_tests_properties(${test} PROPERTIES PASS_REGULAR_EXPRESSION
+  "defined outside the Avx512 kernels: raycurve::sim::CacheLevel::find_way\\(unsigned long, unsigned long\\) const\ndefined outside the Avx512 kernels: std::vector")
 
 # Every benchmark program runs once, each benchmark for a minimal time (bench/smoke.py): not for its
 # numbers, which are taken by hand on a quiet machine, but so that a benchmark whose setup breaks fails

@@ -158,17 +158,7 @@ uint32_t CacheLevel::victim_way(uint64_t set) {
   return uint32_t((static_cast<Uint128>(next_random()) * ways_) >> 64);
 }
 
-bool CacheLevel::lookup_deeper(uint64_t set, uint64_t line, bool write) {
-  const int found = find_way(set, line);
-  if (found < 0) return false;
-  move_to_front(&tags_[set * ways_], &dirty_bits_[set], uint32_t(found), line, spec_.policy == Policy::lru,
-                write);
-  return true;
-}
-
-CacheLevel::Victim CacheLevel::fill(uint64_t line, bool dirty) {
-  const uint64_t set = set_of(line);
-  if (ordered_) return fill_ordered(&tags_[set * ways_], &dirty_bits_[set], ways_, line, dirty);
+CacheLevel::Victim CacheLevel::fill_indexed(uint64_t set, uint64_t line, bool dirty) {
   Victim v;
   const uint32_t w = victim_way(set);
   const uint64_t i = set * ways_ + w;

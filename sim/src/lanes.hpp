@@ -24,13 +24,15 @@ inline bool lines4(__m256i v, __m256i minus, __m128i by, __m256i* lines) {
   return _mm256_movemask_pd(_mm256_castsi256_pd(_mm256_cmpeq_epi64(*lines, last))) == 0xf;
 }
 
-#if defined(__AVX512F__)
+// The AVX-512 kernels' attribute: compiled for AVX-512F whatever the build targets, and run only where
+// detail::use_avx512().
+#define RAYCURVE_SIM_AVX512 __attribute__((target("avx512f")))
+
 // lines4() for eight reads (`by` the shift in every lane).
-inline bool lines8(__m512i v, __m512i minus, __m512i by, __m512i* lines) {
+RAYCURVE_SIM_AVX512 inline bool lines8(__m512i v, __m512i minus, __m512i by, __m512i* lines) {
   *lines = _mm512_maskz_srlv_epi64(0xff, v, by);
   return _mm512_cmpneq_epu64_mask(*lines, _mm512_maskz_srlv_epi64(0xff, _mm512_add_epi64(v, minus), by)) == 0;
 }
-#endif
 
 struct Pack4 {
   alignas(32) uint32_t lanes[8];

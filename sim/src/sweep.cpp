@@ -5,10 +5,6 @@
 #include <map>
 #include <type_traits>
 
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#endif
-
 #include "lanes.hpp"
 #include "raycurve/sim/error.hpp"
 #include "raycurve/sim/spec.hpp"
@@ -264,6 +260,46 @@ size_t LruSweep::Group::run_with(Group& next, uint64_t* lines, size_t n, bool dr
   }
 }
 
+#if defined(__AVX2__)
+namespace {
+// The lines of addresses[0, n), eight reads at a time, each kept at *cursor where it differs from the line
+// before (`previous`); `count` counts the reads, and `full(cursor, count)` hands the batch on once the
+// cursor reaches `end`. Returns how many reads it took: it stops before eight reads of which one spans two
+// lines.
+template <class Full>
+RAYCURVE_SIM_AVX512 size_t gather8(const uint64_t* addresses, size_t n, uint32_t size, unsigned shift,
+                                   const uint64_t* end, uint64_t*& cursor_ref, uint64_t& previous_ref,
+                                   uint64_t& count_ref, Full&& full) {
+  uint64_t* cursor = cursor_ref;
+  uint64_t previous = previous_ref, count = count_ref;
+  const __m512i minus = _mm512_set1_epi64(int64_t{size - 1});
+  const __m512i by = _mm512_set1_epi64(int64_t{shift});
+  size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const __m512i v = _mm512_loadu_si512(addresses + i);
+    __m512i f;
+    if (!detail::lines8(v, minus, by, &f)) [[unlikely]]
+      break;
+    // Lane j's predecessor: lane j - 1, or the line before these eight for lane 0.
+    const __m512i before = _mm512_mask_blend_epi64(
+        1, _mm512_maskz_permutexvar_epi64(0xff, _mm512_set_epi64(6, 5, 4, 3, 2, 1, 0, 0), f),
+        _mm512_set1_epi64(int64_t(previous)));
+    const __mmask8 fresh = _mm512_cmpneq_epu64_mask(f, before);
+    _mm512_storeu_si512(cursor, _mm512_maskz_compress_epi64(fresh, f));
+    cursor += std::popcount(unsigned{fresh});
+    previous = addresses[i + 7] >> shift;
+    count += 8;
+    if (cursor >= end) [[unlikely]]
+      full(cursor, count);
+  }
+  cursor_ref = cursor;
+  previous_ref = previous;
+  count_ref = count;
+  return i;
+}
+}  // namespace
+#endif
+
 void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
   if (size == 0) return;
   const unsigned shift = shift_;
@@ -301,34 +337,33 @@ void LruSweep::reads(const uint64_t* addresses, size_t n, uint32_t size) {
     }
   };
   size_t i = 0;
+#if defined(__AVX2__)
+  // Eight reads at a time where the CPU has AVX-512, and none of them spans two lines: their lines, those
+  // that differ from the line before, compressed into the batch with one store (the register form: a
+  // compressing store to memory is slow on some cores). Gathering runs 2.2-2.5x faster than one read at a
+  // time, which takes 7-9% off the thesis sweep in batches (medians of 9 paired runs on the image-order,
+  // rendered and brain traces).
 #if defined(__AVX512F__)
-  // Eight reads at a time, where none of them spans two lines: their lines, those that differ from the
-  // line before, compressed into the batch with one store (the register form: a compressing store to
-  // memory is slow on some cores). Gathering runs 2.2-2.5x faster than one read at a time, which takes
-  // 7-9% off the thesis sweep in batches (medians of 9 paired runs on the image-order, rendered and
-  // brain traces).
-  const __m512i minus = _mm512_set1_epi64(int64_t{size - 1});
-  const __m512i by = _mm512_set1_epi64(int64_t{shift});
-  for (; i + 8 <= n; i += 8) {
-    const __m512i v = _mm512_loadu_si512(addresses + i);
-    __m512i f;
-    if (!detail::lines8(v, minus, by, &f)) [[unlikely]] {
-      for (size_t j = i; j < i + 8; ++j) each_line(addresses[j]);
-      continue;
+  constexpr bool wide = true;
+#else
+  const bool wide = detail::g_sim_avx512;
+#endif
+  if (wide) {
+    while (i + 8 <= n) {
+      i += gather8(addresses + i, n - i, size, shift, end, cursor, previous, count,
+                   [&](uint64_t*& c, uint64_t& k) {
+                     cursor = c;
+                     count = k;
+                     flush_when_full();
+                     c = cursor;
+                     k = count;
+                   });
+      if (i + 8 > n) break;
+      for (size_t j = i; j < i + 8; ++j) each_line(addresses[j]);  // one of them spans two lines
+      i += 8;
     }
-    // Lane j's predecessor: lane j - 1, or the line before these eight for lane 0.
-    const __m512i before = _mm512_mask_blend_epi64(
-        1, _mm512_maskz_permutexvar_epi64(0xff, _mm512_set_epi64(6, 5, 4, 3, 2, 1, 0, 0), f),
-        _mm512_set1_epi64(int64_t(previous)));
-    const __mmask8 fresh = _mm512_cmpneq_epu64_mask(f, before);
-    _mm512_storeu_si512(cursor, _mm512_maskz_compress_epi64(fresh, f));
-    cursor += std::popcount(unsigned{fresh});
-    previous = addresses[i + 7] >> shift;
-    count += 8;
-    flush_when_full();
   }
-#elif defined(__AVX2__)
-  // The same four reads at a time, the new lines packed by a permute (lanes.hpp).
+  // Elsewhere four reads at a time, the new lines packed by a permute (lanes.hpp).
   const __m256i minus = _mm256_set1_epi64x(int64_t{size - 1});
   const __m128i by = _mm_cvtsi32_si128(int(shift));
   for (; i + 4 <= n; i += 4) {

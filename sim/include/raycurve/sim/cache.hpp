@@ -19,6 +19,7 @@
 
 #include <bit>
 #include <cstdint>
+#include <type_traits>
 #include <vector>
 
 #if defined(__AVX512F__) || defined(__AVX2__)
@@ -27,7 +28,33 @@
 
 #include "raycurve/sim/spec.hpp"
 
+#if defined(__AVX512F__)
+#define RAYCURVE_SIM_AVX512_HERE true
+#else
+#define RAYCURVE_SIM_AVX512_HERE false
+#endif
+
 namespace raycurve::sim {
+
+// The instruction sets of the simulator's kernels: its access paths are templates over one of these tags,
+// each instantiated in one translation unit compiled for its set, so that no inline function compiled
+// for one set is ever linked in place of another's. Build: what the build targets (x86-64-v3 by default).
+// Avx512: AVX-512F, in the translation unit built for it (hierarchy_avx512.cpp). Dispatch: either, chosen
+// at run time where the paths leave the inline code of these headers.
+namespace isa {
+struct Build {};
+struct Avx512 {};
+struct Dispatch {};
+}  // namespace isa
+
+namespace detail {
+// Whether the CPU has AVX-512F, so that the Avx512 kernels run; set at static initialisation, false when
+// the build itself targets AVX-512 (its Build kernels then are those).
+extern const bool g_sim_avx512;
+}  // namespace detail
+
+// Whether the simulator runs kernels compiled for AVX-512F on this CPU.
+bool sim_uses_avx512();
 
 struct LevelStats {
   uint64_t accesses = 0, hits = 0, misses = 0, evictions = 0, writebacks = 0;
@@ -60,27 +87,33 @@ class CacheLevel {
 
   // Demand access: on a hit, updates the replacement state (and the dirty bit for a write) and returns
   // true; on a miss changes nothing and returns false.
-  bool lookup(uint64_t line, bool write) {
+  bool lookup(uint64_t line, bool write);
+  template <class I>
+  bool lookup_k(uint64_t line, bool write) {
     const uint64_t set = set_of(line);
     const uint64_t base = set * ways_;
     if (ordered_)
       return hit_first_two(&tags_[base], &dirty_bits_[set], line, ways_, spec_.policy == Policy::lru,
                            write) ||
-             lookup_deeper(set, line, write);
+             lookup_deeper_k<I>(set, line, write);
     // The two most recently used ways first: rays revisit a few lines per set in turn.
     const uint32_t w = mru_[set];
     if (tags_[base + w] == line) {  // already the most recent: no state changes
       if (write) dirty_[base + w] = 1;
       return true;
     }
-    return lookup_past_mru(set, line, write);
+    return lookup_past_mru_k<I>(set, line, write);
   }
   // lookup() of a way-indexed level once the way its set used last was found not to hold the line.
   bool lookup_past_mru(uint64_t set, uint64_t line, bool write) {
+    return lookup_past_mru_k<isa::Build>(set, line, write);
+  }
+  template <class I>
+  bool lookup_past_mru_k(uint64_t set, uint64_t line, bool write) {
     const uint64_t base = set * ways_;
     uint32_t w = mru2_[set];
     if (tags_[base + w] != line) {
-      const int found = find_way(set, line);
+      const int found = find_way_k<I>(set, line);
       if (found < 0) return false;
       w = uint32_t(found);
     }
@@ -94,7 +127,11 @@ class CacheLevel {
   // where nothing may happen between the miss and the fill (a non-inclusive level: the levels below never
   // touch this one).
   bool lookup_or_fill_ordered(uint64_t line, bool write, Victim* victim) {
-    return first_two_ordered(line, write) || deeper_or_fill_ordered(line, write, victim);
+    return lookup_or_fill_ordered_k<isa::Build>(line, write, victim);
+  }
+  template <class I>
+  bool lookup_or_fill_ordered_k(uint64_t line, bool write, Victim* victim) {
+    return first_two_ordered(line, write) || deeper_or_fill_ordered_k<I>(line, write, victim);
   }
   // The two halves of lookup_or_fill_ordered(): the hit on the set's first two entries, and the rest.
   bool first_two_ordered(uint64_t line, bool write) {
@@ -103,20 +140,30 @@ class CacheLevel {
                          write);
   }
   bool deeper_or_fill_ordered(uint64_t line, bool write, Victim* victim) {
+    return deeper_or_fill_ordered_k<isa::Build>(line, write, victim);
+  }
+  template <class I>
+  bool deeper_or_fill_ordered_k(uint64_t line, bool write, Victim* victim) {
     const uint64_t set = set_of(line);
     uint64_t* t = &tags_[set * ways_];
     uint32_t* bits = &dirty_bits_[set];
-    const int found = find_way(set, line);
+    const int found = find_way_k<I>(set, line);
     if (found >= 0) {
-      move_to_front(t, bits, uint32_t(found), line, spec_.policy == Policy::lru, write);
+      move_to_front<I>(t, bits, uint32_t(found), line, spec_.policy == Policy::lru, write);
       return true;
     }
-    *victim = fill_ordered(t, bits, ways_, line, write);
+    *victim = fill_ordered<I>(t, bits, ways_, line, write);
     return false;
   }
 
   // Inserts a line that is not present, evicting if the set is full.
   Victim fill(uint64_t line, bool dirty);
+  template <class I>
+  Victim fill_k(uint64_t line, bool dirty) {
+    const uint64_t set = set_of(line);
+    if (ordered_) return fill_ordered<I>(&tags_[set * ways_], &dirty_bits_[set], ways_, line, dirty);
+    return fill_indexed(set, line, dirty);
+  }
   // Removes a line if present; returns whether it was, and its dirty bit.
   bool remove(uint64_t line, bool* dirty);
   // Sets the dirty bit of a present line without touching the replacement state.
@@ -129,11 +176,15 @@ class CacheLevel {
   uint64_t set_of(uint64_t line) const { return sets_pow2_ ? (line & set_mask_) : line % sets_; }
   // The way holding `line` in `set`, or -1. Up to 16 ways the comparison runs without early exit, as a
   // bit mask the compiler vectorises; wider sets search linearly.
-  int find_way(uint64_t set, uint64_t line) const {
+  int find_way(uint64_t set, uint64_t line) const { return find_way_k<isa::Build>(set, line); }
+  template <class I>
+  int find_way_k(uint64_t set, uint64_t line) const {
     const uint64_t* tags = &tags_[set * ways_];
     if (ways_ <= 16) {
       // Reads 16 tags whatever the ways: the ones past this set belong to other sets (or the padding at
       // the end) and never hold this line, since a line lives only in its own set.
+      static_assert(!std::is_same_v<I, isa::Avx512> || RAYCURVE_SIM_AVX512_HERE,
+                    "the Avx512 kernels are compiled with AVX-512F only");
 #if defined(__AVX512F__)
       const __m512i key = _mm512_set1_epi64(int64_t(line));
       const uint32_t mask = uint32_t(_mm512_cmpeq_epi64_mask(_mm512_loadu_si512(tags), key)) |
@@ -170,14 +221,28 @@ class CacheLevel {
     return true;
   }
   // An ordered set's search past its first two entries, and the move to the front (lru).
-  bool lookup_deeper(uint64_t set, uint64_t line, bool write);
+  template <class I>
+  bool lookup_deeper_k(uint64_t set, uint64_t line, bool write) {
+    const int found = find_way_k<I>(set, line);
+    if (found < 0) return false;
+    move_to_front<I>(&tags_[set * ways_], &dirty_bits_[set], uint32_t(found), line,
+                     spec_.policy == Policy::lru, write);
+    return true;
+  }
+  // fill() of a way-indexed level.
+  Victim fill_indexed(uint64_t set, uint64_t line, bool dirty);
+  // The Avx512 kernels that the Dispatch ones call, defined in the translation unit built for AVX-512F.
+  bool lookup_deeper_avx512(uint64_t set, uint64_t line, bool write);
+  bool lookup_past_mru_avx512(uint64_t set, uint64_t line, bool write);
+  Victim fill_avx512(uint64_t line, bool dirty);
   // An ordered set's hit on the entry at p: under lru it moves to the front with its dirty bit; a write
   // sets that bit.
+  template <class I>
   static void move_to_front(uint64_t* t, uint32_t* dirty_bits, uint32_t p, uint64_t line, bool lru,
                             bool write) {
     uint32_t bits = *dirty_bits;
     if (lru) {
-      insert_first(t, p, line);
+      insert_first<I>(t, p, line);
       if (bits) bits = move_bit_to_front(bits, p);
       if (write) bits |= 1;
     } else if (write) {
@@ -212,6 +277,7 @@ class CacheLevel {
   // entries past p (and past the set, or the padding) are stored back unchanged. Where only AVX2 is
   // there, that took 11-18% off the hierarchy on image order and scattered rays against the loop below
   // (whose trip count, a deep hit's position, no branch predictor learns).
+  template <class I>
   static void insert_first(uint64_t* t, uint32_t p, uint64_t line) {
 #if defined(__AVX512F__)
     // Lane i of a two-register permute takes lane i-1; index 8 is the other register's lane 0.
@@ -247,11 +313,12 @@ class CacheLevel {
   }
   // An ordered set's fill: the last entry goes (an empty one while the set is not full), the rest move
   // down by one, and the line goes first with its dirty bit.
+  template <class I>
   static Victim fill_ordered(uint64_t* t, uint32_t* dirty_bits, uint32_t ways, uint64_t line, bool dirty) {
     const uint32_t last = ways - 1, bits = *dirty_bits;
     Victim v;
     if (t[last] != kInvalid) v = {true, t[last], ((bits >> last) & 1) != 0};
-    insert_first(t, last, line);
+    insert_first<I>(t, last, line);
     *dirty_bits = ((bits << 1) & ((uint32_t{2} << last) - 1)) | (dirty ? 1 : 0);
     return v;
   }
@@ -287,5 +354,28 @@ class CacheLevel {
   uint64_t clock_ = 0;
   uint64_t rng_seed_, rng_;
 };
+
+// The Dispatch kernels: where the inline paths leave for code of one instruction set or the other.
+template <>
+inline bool CacheLevel::lookup_deeper_k<isa::Dispatch>(uint64_t set, uint64_t line, bool write) {
+  return detail::g_sim_avx512 ? lookup_deeper_avx512(set, line, write)
+                              : lookup_deeper_k<isa::Build>(set, line, write);
+}
+template <>
+inline bool CacheLevel::lookup_past_mru_k<isa::Dispatch>(uint64_t set, uint64_t line, bool write) {
+  return detail::g_sim_avx512 ? lookup_past_mru_avx512(set, line, write)
+                              : lookup_past_mru_k<isa::Build>(set, line, write);
+}
+template <>
+inline CacheLevel::Victim CacheLevel::fill_k<isa::Dispatch>(uint64_t line, bool dirty) {
+  return detail::g_sim_avx512 ? fill_avx512(line, dirty) : fill_k<isa::Build>(line, dirty);
+}
+
+inline bool CacheLevel::lookup(uint64_t line, bool write) {
+  return lookup_k<isa::Dispatch>(line, write);
+}
+inline CacheLevel::Victim CacheLevel::fill(uint64_t line, bool dirty) {
+  return fill_k<isa::Dispatch>(line, dirty);
+}
 
 }  // namespace raycurve::sim

@@ -177,16 +177,18 @@ class Hierarchy final : public AccessSink {
   Hierarchy& operator=(Hierarchy&&) noexcept;
 
   // Bytes [address, address + size); an access running past the top of the address space stops there.
-  void access(uint64_t address, uint32_t size, bool write) override {
+  void access(uint64_t address, uint32_t size, bool write) override;
+  template <class I>
+  void access_k(uint64_t address, uint32_t size, bool write) {
     if (size == 0) return;
     const uint64_t end = address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
     const uint64_t first = address >> top_shift_, last = end >> top_shift_;
     if (options_.sample_every != 1) [[unlikely]] {
-      access_sampled(first, last, write);
+      access_sampled<I>(first, last, write);
       return;
     }
     for (uint64_t line = first;; ++line) {
-      access_top_line(line, write);
+      access_top_line<I>(line, write);
       if (line == last) break;
     }
   }
@@ -217,7 +219,11 @@ class Hierarchy final : public AccessSink {
   struct Classifier;
 
   // access() under set sampling: lines first..last counted, the sampled ones accessed.
+  // The access paths are templates over the instruction set they are compiled for (cache.hpp); the
+  // Dispatch ones choose at run time, and those for AVX-512F are behind the *_avx512 functions.
+  template <class I>
   void access_sampled(uint64_t first, uint64_t last, bool write);
+  template <class I>
   void access_top_line(uint64_t line, bool write) {
     // One counter for the top level's accesses on the inline paths (hits follow as accesses - misses):
     // a single scalar increment per access keeps the loop free of store-forwarding stalls.
@@ -236,7 +242,7 @@ class Hierarchy final : public AccessSink {
       last_line_ = line;
       last_dirty_ = write;
       if (!levels_[0].first_two_ordered(line, write))
-        top_deeper(line, write);
+        top_deeper<I>(line, write);
       else if (!classifiers_.empty())
         defer_top_hit(line);  // all classify() does with a top-level hit
       return;
@@ -245,51 +251,73 @@ class Hierarchy final : public AccessSink {
       ++top_accesses_;
       last_line_ = line;
       last_dirty_ = write;
-      if (levels_[0].lookup(line, write)) [[likely]]
+      if (levels_[0].lookup_k<I>(line, write)) [[likely]]
         return;
       ++stats_[0].misses;
-      top_missed(line, write);
+      top_missed<I>(line, write);
       return;
     }
-    access_line_slow(line, write);
+    access_line_slow<I>(line, write);
   }
+  template <class I>
   void access_line_slow(uint64_t top_line, bool write);
   void defer_top_hit(uint64_t top_line);
   // reads() where the top level keeps its sets in order, for its kind of set count and policy, with or
   // without miss classification.
-  template <bool Pow2, bool Lru, bool Classify>
+  template <class I, bool Pow2, bool Lru, bool Classify>
   void reads_ordered(const uint64_t* addresses, size_t n, uint32_t size);
+  template <class I>
   void reads_ordered_any(const uint64_t* addresses, size_t n, uint32_t size);
   // reads() where the top level keeps its lines by way (plru, random, lru and fifo over 16 ways): repeats
   // and hits on the way its set used last stay in the loop; anything else takes the path of access().
-  template <bool Pow2, bool Classify>
+  template <class I, bool Pow2, bool Classify>
   void reads_indexed(const uint64_t* addresses, size_t n, uint32_t size);
+  template <class I>
   void reads_indexed_any(const uint64_t* addresses, size_t n, uint32_t size);
   // reads() under set sampling: the reads whose line is sampled go on to reads_picked, in order.
+  template <class I>
   void reads_sampled(const uint64_t* addresses, size_t n, uint32_t size);
   // Reads of one sampled line each: through the batch loop where it applies, else one at a time.
+  template <class I>
   void reads_picked(const uint64_t* addresses, size_t n, uint32_t size);
+  template <class I>
+  void reads_k(const uint64_t* addresses, size_t n, uint32_t size);
   // After a miss in the top level (counted): the levels below, then the fill.
+  template <class I>
   void top_missed(uint64_t top_line, bool write);
   // Where fused_: the top level's access past its set's first two entries, and on a miss the levels
   // below and the fill. Each level's search and fill share one pass over its set (the fill first, which
   // is exact when non-inclusive: the levels below never touch the ones above, nor their classifiers),
   // and the victims go down after the levels below have been accessed, as in demand(). Each level's
   // access is classified where asked for, in the same order as demand() has them.
+  template <class I>
   void top_deeper(uint64_t top_line, bool write);
+  template <class I>
   void demand_fused(size_t level, uint64_t byte_address);
+  template <class I>
   void evicted_fused(size_t level, const CacheLevel::Victim& v) {
     if (v.dirty)
-      evicted(level, v);
+      evicted<I>(level, v);
     else
       ++stats_[level].evictions;  // all evicted() does with a clean victim, non-inclusive
   }
   // Demand access of a line (in level `level`'s own line units) that missed everywhere above.
+  template <class I>
   bool demand(size_t level, uint64_t byte_address, bool write);
+  template <class I>
   void demand_exclusive(uint64_t byte_address, bool write);
+  template <class I>
   void exclusive_below(uint64_t line, bool write);
+  template <class I>
   void write_back(size_t level, uint64_t byte_address);
+  template <class I>
   void evicted(size_t level, const CacheLevel::Victim& v);
+  // The Avx512 kernels that the Dispatch ones call, defined in hierarchy_avx512.cpp.
+  void reads_avx512(const uint64_t* addresses, size_t n, uint32_t size);
+  void access_sampled_avx512(uint64_t first, uint64_t last, bool write);
+  void access_line_slow_avx512(uint64_t top_line, bool write);
+  void top_missed_avx512(uint64_t top_line, bool write);
+  void top_deeper_avx512(uint64_t top_line, bool write);
   // Classification of one demand access (when enabled).
   void classify(size_t level, uint64_t line, bool hit);
 
@@ -308,5 +336,30 @@ class Hierarchy final : public AccessSink {
   // Whether reads_ordered() checks reads four at a time, from how many lines the last batch moved.
   bool quads_ = false;
 };
+
+// The Dispatch kernels, where the inline paths leave: the Avx512 ones on a CPU with AVX-512F, else the
+// Build ones (instantiated in hierarchy.cpp).
+template <>
+inline void Hierarchy::access_sampled<isa::Dispatch>(uint64_t first, uint64_t last, bool write) {
+  detail::g_sim_avx512 ? access_sampled_avx512(first, last, write)
+                       : access_sampled<isa::Build>(first, last, write);
+}
+template <>
+inline void Hierarchy::access_line_slow<isa::Dispatch>(uint64_t top_line, bool write) {
+  detail::g_sim_avx512 ? access_line_slow_avx512(top_line, write)
+                       : access_line_slow<isa::Build>(top_line, write);
+}
+template <>
+inline void Hierarchy::top_missed<isa::Dispatch>(uint64_t top_line, bool write) {
+  detail::g_sim_avx512 ? top_missed_avx512(top_line, write) : top_missed<isa::Build>(top_line, write);
+}
+template <>
+inline void Hierarchy::top_deeper<isa::Dispatch>(uint64_t top_line, bool write) {
+  detail::g_sim_avx512 ? top_deeper_avx512(top_line, write) : top_deeper<isa::Build>(top_line, write);
+}
+
+inline void Hierarchy::access(uint64_t address, uint32_t size, bool write) {
+  access_k<isa::Dispatch>(address, size, write);
+}
 
 }  // namespace raycurve::sim
