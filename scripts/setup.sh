@@ -10,6 +10,7 @@ packages=(
   python3 python3-matplotlib python3-jsonschema
   libvolpack1-dev
   clang libclang-rt-14-dev
+  valgrind
 )
 
 missing=()

@@ -17,6 +17,7 @@ add_library(raycurve_core
   thesis.cpp
   analysis.cpp
   compare.cpp
+  crosscheck.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/build_commit.cpp
 )
 add_library(raycurve::core ALIAS raycurve_core)
@@ -72,13 +73,14 @@ add_library(raycurve_cli STATIC
   cli/probe.cpp
   cli/compare.cpp
   cli/render.cpp
+  cli/crosscheck.cpp
 )
 target_include_directories(raycurve_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
-# Compiled as two unity files of four subcommands each: every file that includes CLI11 (2.1, header-only)
-# compiles all of its inline code again, 10-15 s at -O3, which had made the eight files of cli/ take about
-# 200 s of a build's compile time (60 s as two). Names private to one file must therefore differ between
-# the files of cli/.
-set_target_properties(raycurve_cli PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
+# Compiled as two unity files (five files of cli/ and four): every file that includes CLI11 (2.1,
+# header-only) compiles all of its inline code again, 10-15 s at -O3, which had made the eight files of
+# cli/ take about 200 s of a build's compile time (60 s as two). Names private to one file must therefore
+# differ between the files of cli/.
+set_target_properties(raycurve_cli PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 5)
 target_link_libraries(raycurve_cli PUBLIC raycurve::core raycurve::sim CLI11::CLI11)
 add_executable(raycurve cli/main.cpp)
 target_link_libraries(raycurve PRIVATE raycurve_cli)

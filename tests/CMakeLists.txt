@@ -48,6 +48,14 @@ raycurve_test(sweep_test raycurve::sim raycurve::core)
 raycurve_test(distinct_test raycurve::sim raycurve::core)
 raycurve_test(cli_test raycurve::core)
 add_dependencies(cli_test raycurve)
+raycurve_test(crosscheck_test raycurve::core)
+add_dependencies(crosscheck_test raycurve)
+# A binary valgrind cannot run: instrumented by a sanitizer, or built for this CPU (AVX-512, maybe).
+if(RAYCURVE_SANITIZE OR RAYCURVE_TSAN OR RAYCURVE_FUZZ)
+  target_compile_definitions(crosscheck_test PRIVATE RAYCURVE_NO_VALGRIND="the sanitizer build's binary does not run under valgrind")
+elseif(RAYCURVE_NATIVE)
+  target_compile_definitions(crosscheck_test PRIVATE RAYCURVE_NO_VALGRIND="a -march=native binary may hold AVX-512, which valgrind cannot decode")
+endif()
 
 # The tests of the simulator and the renderer once more with the build's kernels alone (RAYCURVE_KERNELS=build):
 # a CPU with AVX-512 otherwise runs only the simulator's Avx512 kernels and the x86-64-v4 native render

@@ -15,48 +15,18 @@
 
 #include <nlohmann/json.hpp>
 
+#include "binary.hpp"
 #include "raycurve/sim/spec.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int status;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-fs::path scratch() {
-  static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("raycurve-cli-test-" + std::to_string(getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
-  return dir;
-}
-
-// `program` with `args` through the shell; env: NAME=VALUE assignments for it, or empty; input: the file
-// on its standard input.
-Result run_program(const std::string& program, const std::string& args, const std::string& env,
-                   const std::string& input) {
-  const fs::path out = scratch() / "stdout", err = scratch() / "stderr";
-  const std::string cmd =
-      env + " " + program + " " + args + " >" + out.string() + " 2>" + err.string() + " <" + input;
-  const int raw = std::system(cmd.c_str());
-  return {WIFEXITED(raw) ? WEXITSTATUS(raw) : 128, slurp(out), slurp(err)};
-}
-
-// The raycurve binary.
-Result run(const std::string& args, const std::string& env = "", const std::string& input = "/dev/null") {
-  return run_program(RAYCURVE_BINARY, args, env, input);
-}
+using raycurve::test::Result;
+using raycurve::test::run;
+using raycurve::test::run_program;
+using raycurve::test::scratch;
+using raycurve::test::slurp;
 
 size_t lines(const std::string& s) {
   return size_t(std::count(s.begin(), s.end(), '\n'));
@@ -1455,4 +1425,43 @@ TEST_CASE("render refuses bad volume files with exit 1", "[cli][render]") {
           (scratch() / "x.png").string());
   CHECK(r.status == 1);
   CHECK(r.err.find("tf.json") != std::string::npos);
+}
+
+TEST_CASE("crosscheck without valgrind says what is missing and how to install it", "[cli][crosscheck]") {
+  const fs::path out = scratch() / "crosscheck-none.json";
+  const auto r = run("crosscheck --out " + out.string(), "PATH=/nonexistent");
+  CHECK(r.status == 1);
+  CHECK(lines(r.err) == 1);
+  CHECK(r.err.find("valgrind is not installed") != std::string::npos);
+  CHECK(r.err.find("apt-get install valgrind") != std::string::npos);
+  CHECK_FALSE(fs::exists(out));
+}
+
+TEST_CASE("crosscheck reports a valgrind failure with valgrind's message and keeps the old report",
+          "[cli][crosscheck]") {
+  if (std::system("command -v valgrind >/dev/null 2>&1") != 0) {
+    WARN("skipped: valgrind is not installed (bash scripts/setup.sh installs it)");
+    return;
+  }
+  // 24K in 2 ways of 64 bytes is 192 sets: raycurve's simulator takes it, cachegrind does not.
+  const fs::path out = write_file("crosscheck-kept.json", "{\"kept\": true}\n");
+  const auto r =
+      run("crosscheck --layout scanline --image 2,2 --l1 24K:2:64 --ll 1M:16:64 --out " + out.string());
+  CHECK(r.status == 1);
+  CHECK(lines(r.err) == 1);
+  CHECK(r.err.find("valgrind failed on the engine/scanline/trilinear/central/straight render") !=
+        std::string::npos);
+  CHECK(r.err.find("Cache set count is not a power of two") != std::string::npos);
+  CHECK(slurp(out) == "{\"kept\": true}\n");
+}
+
+TEST_CASE("crosscheck refuses bad options with exit 2, one line each", "[cli][crosscheck]") {
+  for (const char* args : {"--gradient precomputed", "--image 0,4", "--image 4", "--l1 48K:12", "--ll big",
+                           "--camera 17", "--step 0", "--jobs 0", "--scene nowhere", "--layout zigzag"}) {
+    INFO(args);
+    const auto r = run(std::string("crosscheck ") + args + " --out " + (scratch() / "never.json").string());
+    CHECK(r.status == 2);
+    CHECK(lines(r.err) == 1);
+  }
+  CHECK_FALSE(fs::exists(scratch() / "never.json"));
 }

@@ -74,6 +74,13 @@ void add_all(CLI::App& app, Action& action) {
   add_render(app, action);
   add_probe(app, action);
   add_compare(app, action);
+  add_crosscheck(app, action);
+}
+
+bool parse_scene(const std::string& s, std::string& out) {
+  if (s != "brain" && s != "engine" && s != "vessels") return false;
+  out = s;
+  return true;
 }
 
 Dims parse_dims(const std::string& text, const std::string& option) {

@@ -11,6 +11,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "raycurve/coherence.hpp"
+#include "raycurve/error.hpp"
 #include "raycurve/layout.hpp"
 
 namespace raycurve::cli {
@@ -25,6 +26,7 @@ void add_simulate(CLI::App& app, Action& action);
 void add_probe(CLI::App& app, Action& action);
 void add_render(CLI::App& app, Action& action);
 void add_compare(CLI::App& app, Action& action);  // compare and merge
+void add_crosscheck(CLI::App& app, Action& action);  // and its child, crosscheck-render (hidden)
 // Every subcommand above, in the order --help lists them.
 void add_all(CLI::App& app, Action& action);
 
@@ -45,6 +47,25 @@ uint64_t parse_uint(const std::string& text, const std::string& option, uint64_t
 std::vector<uint32_t> parse_uint_list(const std::string& text, const std::string& option, uint32_t min,
                                       uint32_t max);
 std::vector<LayoutKind> parse_layouts(const std::string& text, const std::string& option);
+// "a,b,c", each part parsed by `parse`; a part it refuses is a UsageError naming the option and `expected`.
+template <class T>
+std::vector<T> parse_list(const std::string& text, const std::string& option,
+                          bool (*parse)(const std::string&, T&), const std::string& expected) {
+  std::vector<T> out;
+  size_t start = 0;
+  while (true) {
+    const size_t end = text.find(',', start);
+    const std::string part = text.substr(start, end == std::string::npos ? std::string::npos : end - start);
+    T v;
+    if (!parse(part, v))
+      throw UsageError(option + ": unknown value '" + part + "' (expected " + expected + ")");
+    out.push_back(v);
+    if (end == std::string::npos) return out;
+    start = end + 1;
+  }
+}
+// A built-in scene's name: brain, engine or vessels.
+bool parse_scene(const std::string& s, std::string& out);
 // "4M,8M,64M": sizes as a cache spec writes them (K, M, G suffixes), each from 1 up.
 std::vector<uint64_t> parse_size_list(const std::string& text, const std::string& option);
 

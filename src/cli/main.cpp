@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
   std::string known;
   bool is_known = false;
   for (const CLI::App* sub : app.get_subcommands({})) {
-    known += (known.empty() ? "" : ", ") + sub->get_name();
+    if (!sub->get_group().empty()) known += (known.empty() ? "" : ", ") + sub->get_name();
     is_known |= argc > 1 && sub->get_name() == argv[1];
   }
   if (argc > 1 && argv[1][0] != '-' && !is_known) {

@@ -35,29 +35,6 @@ struct RunArgs {
   bool quick = false, samples_given = false, fixed_addresses = false, no_chases = false;
 };
 
-template <class T>
-std::vector<T> parse_list(const std::string& text, const std::string& option,
-                          bool (*parse)(const std::string&, T&), const std::string& expected) {
-  std::vector<T> out;
-  size_t start = 0;
-  while (true) {
-    const size_t end = text.find(',', start);
-    const std::string part = text.substr(start, end == std::string::npos ? std::string::npos : end - start);
-    T v;
-    if (!parse(part, v))
-      throw UsageError(option + ": unknown value '" + part + "' (expected " + expected + ")");
-    out.push_back(v);
-    if (end == std::string::npos) return out;
-    start = end + 1;
-  }
-}
-
-bool parse_scene(const std::string& s, std::string& out) {
-  if (s != "brain" && s != "engine" && s != "vessels") return false;
-  out = s;
-  return true;
-}
-
 SuiteOptions suite_options(const RunArgs& a) {
   SuiteOptions o = a.quick ? SuiteOptions::quick() : SuiteOptions{};
   if (!a.scenes.empty())
