@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""Checks raycurve reports against reports/schema.json.
+"""Checks raycurve reports against their schema: reports/schema.json, or reports/crosscheck.schema.json for
+a cross-check report (its "schema" is "raycurve-crosscheck").
 
 usage: reports/validate.py REPORT.json [REPORT.json ...]
 
@@ -11,11 +12,11 @@ import pathlib
 import sys
 
 
-def validator():
-    """The schema's validator; raises ImportError without python3-jsonschema."""
+def validator(name="schema.json"):
+    """The validator of a schema beside this script; raises ImportError without python3-jsonschema."""
     import jsonschema
 
-    schema = json.loads((pathlib.Path(__file__).resolve().parent / "schema.json").read_text())
+    schema = json.loads((pathlib.Path(__file__).resolve().parent / name).read_text())
     jsonschema.Draft202012Validator.check_schema(schema)
     return jsonschema.Draft202012Validator(schema)
 
@@ -36,6 +37,7 @@ def main(argv):
         return 2 if len(argv) < 2 else 0
     try:
         v = validator()
+        crosscheck = validator("crosscheck.schema.json")
     except ImportError:
         print("validate.py: python3-jsonschema is not installed (run scripts/setup.sh)", file=sys.stderr)
         return 1
@@ -47,7 +49,8 @@ def main(argv):
             print(f"{name}: cannot read: {e}")
             bad += 1
             continue
-        problem = violations(v, report)
+        is_crosscheck = isinstance(report, dict) and report.get("schema") == "raycurve-crosscheck"
+        problem = violations(crosscheck if is_crosscheck else v, report)
         if problem:
             print(f"{name}: {problem}")
             bad += 1

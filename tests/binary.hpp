@@ -52,4 +52,14 @@ inline Result run(const std::string& args, const std::string& env = "",
   return run_program(RAYCURVE_BINARY, args, env, input);
 }
 
+// reports/validate.py on a report (against reports/schema.json, or crosscheck.schema.json for a
+// cross-check's): "" when valid, else what it said.
+inline std::string schema_violation(const std::filesystem::path& report) {
+  const std::filesystem::path out = scratch() / "validate.out";
+  const std::string cmd = "/usr/bin/python3 " + std::string(RAYCURVE_TEST_DIR) + "/../reports/validate.py " +
+                          report.string() + " >" + out.string() + " 2>&1";
+  const int raw = std::system(cmd.c_str());
+  return WIFEXITED(raw) && WEXITSTATUS(raw) == 0 ? "" : slurp(out);
+}
+
 }  // namespace raycurve::test

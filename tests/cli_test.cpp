@@ -404,18 +404,7 @@ TEST_CASE("run --cache overrides a level and says so of one no larger than the l
   for (const auto& row : j.at("coherence")) CHECK(row.at("samples") == 150);
 }
 
-namespace {
-
-// reports/validate.py against reports/schema.json: "" when valid, else what it said.
-std::string schema_violation(const fs::path& report) {
-  const fs::path out = scratch() / "validate.out";
-  const std::string cmd = "/usr/bin/python3 " + std::string(RAYCURVE_TEST_DIR) + "/../reports/validate.py " +
-                          report.string() + " >" + out.string() + " 2>&1";
-  const int raw = std::system(cmd.c_str());
-  return WIFEXITED(raw) && WEXITSTATUS(raw) == 0 ? "" : slurp(out);
-}
-
-}  // namespace
+using raycurve::test::schema_violation;
 
 TEST_CASE("Reports of run and the thesis sweep and merge and pool follow reports/schema.json",
           "[cli][schema]") {

@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <fstream>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -15,6 +16,7 @@
 
 namespace fs = std::filesystem;
 using raycurve::test::run;
+using raycurve::test::schema_violation;
 using raycurve::test::scratch;
 using raycurve::test::slurp;
 
@@ -32,6 +34,7 @@ nlohmann::json crosscheck(const std::string& args, const std::string& name) {
   const auto r = run("crosscheck " + args + " --out " + out.string());
   INFO(r.err);
   REQUIRE(r.status == 0);
+  CHECK(schema_violation(out) == "");
   return nlohmann::json::parse(slurp(out));
 }
 
@@ -114,6 +117,16 @@ TEST_CASE("crosscheck_ranking orders each group's layouts by L1 misses and says 
   CHECK(r[1]["cachegrind"] == nlohmann::json({"hilbert", "morton", "scanline"}));
   CHECK(r[1]["simulated_all"] == nlohmann::json({"morton", "hilbert", "scanline"}));
   CHECK(r[1]["agree"] == false);
+}
+
+TEST_CASE("Cross-check reports follow reports/crosscheck.schema.json, and the schema refuses a broken one") {
+  const std::string published = std::string(RAYCURVE_TEST_DIR) + "/../reports/published/crosscheck-48K-12.json";
+  CHECK(schema_violation(published) == "");
+  nlohmann::json broken = nlohmann::json::parse(slurp(published));
+  broken["experiments"][0]["simulated"]["all"].erase("l1_ratio_one_way_less");
+  const fs::path bad = scratch() / "crosscheck-broken.json";
+  std::ofstream(bad) << broken.dump();
+  CHECK(schema_violation(bad).find("l1_ratio_one_way_less") != std::string::npos);
 }
 
 TEST_CASE(
