@@ -235,7 +235,9 @@ nlohmann::json crosscheck_ranking(const nlohmann::json& experiments) {
                                x["simulated"]["all"]["l1_misses"].get<int64_t>());
   }
   nlohmann::json out = nlohmann::json::array();
-  for (auto& [group, rows] : groups) {
+  for (const auto& entry : groups) {  // not a structured binding: clang 14 captures none in a lambda
+    const std::string& group = entry.first;
+    const auto& rows = entry.second;
     const auto order = [&](int which) {
       std::vector<std::tuple<std::string, int64_t, int64_t>> r = rows;
       std::stable_sort(r.begin(), r.end(), [&](const auto& a, const auto& b) {
