@@ -206,22 +206,14 @@ nlohmann::json to_json(const CrosscheckRow& row) {
   const int64_t less = difference(row.sim_image.l1_one_way_less, row.sim_pixel.l1_one_way_less);
   all["l1_misses_one_way_less"] = less;
   all["l1_ratio_one_way_less"] = ratio(less, d1);
-  return {{"scene", e.scene},
-          {"layout", layout_name(e.layout)},
-          {"voxel", voxel_format_name(e.voxel)},
-          {"filter", filter_name(e.filter)},
-          {"gradient", gradient_name(e.gradient)},
-          {"rays", ray_model_name(e.rays)},
-          {"cameras", e.cameras},
-          {"image", {e.width, e.height}},
-          {"step", e.step},
-          {"cachegrind",
-           {{"d1_read_misses", d1},
-            {"ll_read_misses", ll},
-            {"data_reads", difference(row.image.dr, row.pixel.dr)},
-            {"image_run", counts(row.image)},
-            {"one_pixel_run", counts(row.pixel)}}},
-          {"simulated", {{"all", all}, {"voxels", stream(row.sim_image.voxels, row.sim_pixel.voxels)}}}};
+  nlohmann::json j = experiment_json(e);
+  j["cachegrind"] = {{"d1_read_misses", d1},
+                     {"ll_read_misses", ll},
+                     {"data_reads", difference(row.image.dr, row.pixel.dr)},
+                     {"image_run", counts(row.image)},
+                     {"one_pixel_run", counts(row.pixel)}};
+  j["simulated"] = {{"all", all}, {"voxels", stream(row.sim_image.voxels, row.sim_pixel.voxels)}};
+  return j;
 }
 
 nlohmann::json crosscheck_ranking(const nlohmann::json& experiments) {

@@ -46,6 +46,18 @@ RenderOptions render_options(const Experiment& e, int camera) {
   return o;
 }
 
+nlohmann::json experiment_json(const Experiment& e) {
+  return {{"scene", e.scene},
+          {"layout", layout_name(e.layout)},
+          {"voxel", voxel_format_name(e.voxel)},
+          {"filter", filter_name(e.filter)},
+          {"gradient", gradient_name(e.gradient)},
+          {"rays", ray_model_name(e.rays)},
+          {"cameras", e.cameras},
+          {"image", {e.width, e.height}},
+          {"step", e.step}};
+}
+
 std::vector<Experiment> build_experiments(const SuiteOptions& o) {
   std::vector<Experiment> all;
   std::vector<int> cameras = o.cameras;
@@ -242,18 +254,10 @@ nlohmann::json finish(const Running& run, const TransferFunction& tf, const Topo
   const Experiment& e = *run.e;
   const RenderStats& stats = run.stats;
   const bool hw_ok = c.hw_ok;
-  nlohmann::json j = {{"scene", e.scene},
-                      {"layout", layout_name(e.layout)},
-                      {"voxel", voxel_format_name(e.voxel)},
-                      {"filter", filter_name(e.filter)},
-                      {"gradient", gradient_name(e.gradient)},
-                      {"rays", ray_model_name(e.rays)},
-                      {"cameras", e.cameras},
-                      {"image", {e.width, e.height}},
-                      {"step", e.step},
-                      {"samples", stats.samples},
-                      {"filter_applications", stats.filter_applications},
-                      {"voxel_fetches", stats.voxel_fetches}};
+  nlohmann::json j = experiment_json(e);
+  j["samples"] = stats.samples;
+  j["filter_applications"] = stats.filter_applications;
+  j["voxel_fetches"] = stats.voxel_fetches;
   // What backed the volume once it had been timed: the TLB reach of its pages is part of its misses' cost.
   const int64_t huge = run.vol->huge_page_bytes();
   j["volume_memory"] = {{"bytes", run.vol->bytes()},

@@ -63,6 +63,10 @@ struct SuiteOptions {
 // How one camera of an experiment is rendered: its filter, gradient, rays, image and step, one thread.
 RenderOptions render_options(const Experiment& e, int camera);
 
+// What a result says of its experiment: scene, layout, voxel, filter, gradient, rays, cameras, image, step
+// (run's results and crosscheck's rows alike).
+nlohmann::json experiment_json(const Experiment& e);
+
 // The experiments in a stable order (scene, layout, filter, rays), this shard's only.
 std::vector<Experiment> build_experiments(const SuiteOptions& o);
 

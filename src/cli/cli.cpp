@@ -77,6 +77,13 @@ void add_all(CLI::App& app, Action& action) {
   add_crosscheck(app, action);
 }
 
+void parse_image(const std::string& text, uint32_t max, int* width, int* height) {
+  const auto wh = parse_uint_list(text, "--image", 1, max);
+  if (wh.size() != 2) throw UsageError("--image: '" + text + "' is not W,H");
+  *width = int(wh[0]);
+  *height = int(wh[1]);
+}
+
 bool parse_scene(const std::string& s, std::string& out) {
   if (s != "brain" && s != "engine" && s != "vessels") return false;
   out = s;

@@ -64,6 +64,8 @@ std::vector<T> parse_list(const std::string& text, const std::string& option,
     start = end + 1;
   }
 }
+// --image's "W,H", each side 1 .. max pixels, into *width and *height.
+void parse_image(const std::string& text, uint32_t max, int* width, int* height);
 // A built-in scene's name: brain, engine or vessels.
 bool parse_scene(const std::string& s, std::string& out);
 // "4M,8M,64M": sizes as a cache spec writes them (K, M, G suffixes), each from 1 up.

@@ -241,10 +241,7 @@ int run_crosscheck(const CrosscheckArgs& a) {
       throw UsageError("--gradient: precomputed needs rgba32f voxels, which the cross-check does not store");
   so.rays = parse_list<RayModel>(a.rays, "--rays", parse_ray_model, "straight, bent, scatter or refract");
   so.cameras = {int(parse_uint(a.camera, "--camera", 0, kCameraCount - 1))};
-  const auto wh = parse_uint_list(a.image, "--image", 1, 4096);
-  if (wh.size() != 2) throw UsageError("--image: '" + a.image + "' is not W,H");
-  so.width = int(wh[0]);
-  so.height = int(wh[1]);
+  parse_image(a.image, 4096, &so.width, &so.height);
   so.step = parse_step(a.step);
   const unsigned jobs = a.jobs.empty() ? std::max(1u, std::thread::hardware_concurrency())
                                        : unsigned(parse_uint(a.jobs, "--jobs", 1, 256));
@@ -363,10 +360,7 @@ int run_child_render(const ChildArgs& a) {
   if (!parse_gradient(a.gradient, e.gradient)) throw UsageError("--gradient: '" + a.gradient + "'");
   if (!parse_ray_model(a.rays, e.rays)) throw UsageError("--rays: '" + a.rays + "'");
   e.cameras = {int(parse_uint(a.camera, "--camera", 0, kCameraCount - 1))};
-  const auto wh = parse_uint_list(a.image, "--image", 1, 4096);
-  if (wh.size() != 2) throw UsageError("--image: '" + a.image + "' is not W,H");
-  e.width = int(wh[0]);
-  e.height = int(wh[1]);
+  parse_image(a.image, 4096, &e.width, &e.height);
   e.step = parse_step(a.step);
   const uint64_t flush = parse_uint(a.flush, "--flush", 0, uint64_t{1} << 36);
   const Placement p = crosscheck_render(e, flush);

@@ -67,10 +67,7 @@ int run_render(const RenderArgs& a) {
   else
     throw UsageError("--projection: '" + a.projection + "' (expected orthographic or perspective)");
   o.camera = int(parse_uint(a.camera, "--camera", 0, kCameraCount - 1));
-  const auto wh = parse_uint_list(a.image, "--image", 1, 16384);
-  if (wh.size() != 2) throw UsageError("--image: '" + a.image + "' is not W,H");
-  o.width = int(wh[0]);
-  o.height = int(wh[1]);
+  parse_image(a.image, 16384, &o.width, &o.height);
   o.step = parse_float(a.step, "--step", 0.001f, 64.0f);
   o.termination = parse_float(a.termination, "--termination", 0.0f, 1.0f);
   o.seed = parse_uint(a.seed, "--seed", 0, UINT64_MAX);

@@ -53,12 +53,7 @@ SuiteOptions suite_options(const RunArgs& a) {
                                    "nearest, trilinear, tricubic or catmull-rom");
   if (!a.rays.empty())
     o.rays = parse_list<RayModel>(a.rays, "--rays", parse_ray_model, "straight, bent, scatter or refract");
-  if (!a.image.empty()) {
-    const auto wh = parse_uint_list(a.image, "--image", 1, 4096);
-    if (wh.size() != 2) throw UsageError("--image: '" + a.image + "' is not W,H");
-    o.width = int(wh[0]);
-    o.height = int(wh[1]);
-  }
+  if (!a.image.empty()) parse_image(a.image, 4096, &o.width, &o.height);
   if (!a.repetitions.empty()) o.repetitions = int(parse_uint(a.repetitions, "--repetitions", 1, 1000));
   o.chases = !a.no_chases;
   if (!a.order.empty() && !parse_repetition_order(a.order, o.order))
