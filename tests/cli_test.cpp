@@ -819,11 +819,16 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
                Catch::Contains("    hilbert ns per sample") && Catch::Contains("    2.000  memory share"));
     const auto sj = nlohmann::json::parse(run("compare --json " + a.string() + " " + s.string()).out);
     CHECK(sj.at("cost_model").at("compared") == "compared");
-    size_t doubled = 0;
+    size_t doubled = 0, positive = 0;
     for (const auto& c : sj["cost_model"]["costs"])
       doubled +=
           c["model"] == "calibrated" && c["ratio"].is_number() && c["ratio"].get<double>() == Approx(2.0);
-    CHECK(doubled == dear["cost_model"]["calibrated"]["fits"].size());
+    // A ratio is given where A's cost is positive; a fit of a loaded machine's timings can price Hilbert's
+    // samples at zero or below.
+    for (const auto& f : dear["cost_model"]["calibrated"]["fits"])
+      positive += f["layouts"]["hilbert"]["ns_per_sample"].get<double>() > 0;
+    CHECK(positive > 0);
+    CHECK(doubled == positive);
   }
   // Two thesis sweeps: matched row by row; one with a row of more misses is worse (exit 3), one with
   // other settings (denser rays) is not counted.
