@@ -1174,8 +1174,171 @@ TEST_CASE("simulate reads standard input and compressed traces as it reads files
   const auto r = run("simulate --trace - --cache L1=1K:2:64", "", bad.string());
   CHECK(r.status == 1);
   CHECK(r.err ==
-        "raycurve: standard input:2: unknown access type 'q' (expected r, w or i followed by HEXADDR "
-        "HEXSIZE, or 0, 1 or 2 followed by HEXADDR)\n");
+        "raycurve: standard input:2: unknown access type 'q' (expected r, w, i, m, c or v followed by "
+        "HEXADDR HEXSIZE, or a label 0..5 followed by HEXADDR)\n");
+}
+
+namespace {
+
+// valgrind lackey's lines as extended din: L r, S w, M r then w, I i, the decimal size in hex.
+std::string lackey_as_din(const std::string& lackey) {
+  std::istringstream in(lackey);
+  std::string line, out;
+  while (std::getline(in, line)) {
+    if (line.size() < 4 || line[0] == '=') continue;
+    const char kind = line[0] == 'I' ? 'I' : line[1];
+    const size_t comma = line.find(',');
+    const std::string address = line.substr(3, comma - 3);
+    char size[16];
+    std::snprintf(size, sizeof size, "%x", std::stoi(line.substr(comma + 1)));
+    const std::string rest = " " + address + " " + size + "\n";
+    if (kind == 'I') out += "i" + rest;
+    if (kind == 'L' || kind == 'M') out += "r" + rest;
+    if (kind == 'S' || kind == 'M') out += "w" + rest;
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("simulate reads valgrind lackey's output, from a pipe too, as the same accesses in din",
+          "[cli][simulate]") {
+  // A real program's lackey trace where valgrind is installed; a recorded excerpt otherwise.
+  const fs::path lackey = scratch() / "true.lackey";
+  const bool traced =
+      std::system(
+          ("valgrind --tool=lackey --trace-mem=yes true 2>" + lackey.string() + " >/dev/null").c_str()) == 0;
+  if (!traced)
+    write_file("true.lackey",
+               "==7== Lackey, an example Valgrind tool\n==7== Command: true\n==7== \nI  0401ab70,3\n"
+               " S 1fff0005a8,8\n L 04227d8,8\n M 0422a40,4\nI  0401ab73,5\n==7== \n==7== Exit code: 0\n");
+  const std::string text = slurp(lackey);
+  const fs::path din = write_file("true.din", lackey_as_din(text));
+  const std::string cache = " --cache L1=4K:4:64 --cache L2=32K:8:64 --json";
+  const auto piped = run("simulate --format lackey --trace -" + cache, "", lackey.string());
+  REQUIRE(piped.status == 0);
+  const auto j = nlohmann::json::parse(piped.out);
+  const auto as_din = run("simulate --trace " + din.string() + cache);
+  REQUIRE(as_din.status == 0);
+  const auto d = nlohmann::json::parse(as_din.out);
+  CHECK(j.at("format") == "lackey");
+  CHECK(d.at("format") == "din");
+  CHECK(j.at("levels") == d.at("levels"));
+  CHECK(j.at("trace_accesses") == d.at("trace_accesses"));
+  CHECK(j.at("instruction_fetches_skipped") == d.at("instruction_fetches_skipped"));
+  CHECK(j.at("valgrind_lines_skipped").get<uint64_t>() >= 4);
+  if (traced) CHECK(j.at("trace_accesses").get<uint64_t>() > 10000);
+  // Detected from the first line, without --format; and the table says what was skipped.
+  const auto detected = run("simulate --trace " + lackey.string() + " --cache L1=4K:4:64");
+  REQUIRE(detected.status == 0);
+  CHECK(detected.out.find("data accesses (lackey; ") != std::string::npos);
+  CHECK(detected.out.find(" lines of valgrind's skipped") != std::string::npos);
+  // A program's own line among lackey's, and a din line in a lackey trace: the line, what was expected.
+  const fs::path mixed = write_file("mixed.lackey", "==7== Lackey\n L 10,4\nhello\n");
+  const auto m = run("simulate --format lackey --trace " + mixed.string() + " --cache L1=1K:2:64");
+  CHECK(m.status == 1);
+  CHECK(m.err ==
+        "raycurve: " + mixed.string() +
+            ":3: 'hello': expected valgrind lackey's 'I  HEXADDR,SIZE', ' L|S|M HEXADDR,SIZE' or one of "
+            "valgrind's '==PID==' lines\n");
+  const fs::path din_in_lackey = write_file("din-in.lackey", " L 10,4\nr 20 4\n");
+  const auto dl = run("simulate --trace - --format lackey --cache L1=1K:2:64", "", din_in_lackey.string());
+  CHECK(dl.status == 1);
+  CHECK(dl.err.find("standard input:2: 'r 20 4': expected valgrind lackey's") != std::string::npos);
+  CHECK(dl.err.find("(this line is din: --format din)") != std::string::npos);
+  const fs::path truncated = write_file("truncated.lackey", " L 10,4\n S 20,");
+  const auto t = run("simulate --trace " + truncated.string() + " --cache L1=1K:2:64");
+  CHECK(t.status == 1);
+  CHECK(t.err == "raycurve: " + truncated.string() + ":2: size '' is not a decimal number\n");
+  const auto f = run("simulate --trace " + truncated.string() + " --format pin --cache L1=1K:2:64");
+  CHECK(f.status == 2);
+  CHECK(f.err.find("--format: 'pin' (expected din, lackey or bin)") != std::string::npos);
+}
+
+namespace {
+std::string hex(uint64_t v) {
+  char s[24];
+  std::snprintf(s, sizeof s, "%llx", static_cast<unsigned long long>(v));
+  return s;
+}
+}  // namespace
+
+TEST_CASE("simulate --skip warms the caches uncounted, --limit stops, both say where the trace ends",
+          "[cli][simulate]") {
+  // 64 lines read twice over, 8 reads per line: a 4K cache holds them all.
+  std::string text;
+  for (int pass = 0; pass < 2; ++pass)
+    for (int i = 0; i < 512; ++i) text += "r " + hex(0x10000 + i * 8) + " 8\ni 400 4\n";
+  const fs::path trace = write_file("twice.din", text);
+  const std::string cache = " --cache L1=4K:4:64 --json";
+  const auto all = nlohmann::json::parse(run("simulate --trace " + trace.string() + cache).out);
+  CHECK(all.at("levels")[0].at("misses") == 64);
+  const auto warm = run("simulate --trace " + trace.string() + " --skip 512" + cache);
+  REQUIRE(warm.status == 0);
+  const auto w = nlohmann::json::parse(warm.out);
+  CHECK(w.at("warm_up_accesses") == 512);
+  CHECK(w.at("trace_accesses") == 512);
+  CHECK(w.at("instruction_fetches_skipped") == 513);  // those after the warm-up's last data access
+  CHECK(w.at("levels")[0].at("accesses") == 512);
+  CHECK(w.at("levels")[0].at("misses") == 0);      // warm: every line held
+  CHECK(w.at("levels")[0].at("compulsory") == 0);  // and seen before
+  // --limit N counts as a trace of its first N data accesses does.
+  std::string first;
+  for (int i = 0; i < 100; ++i) first += "r " + hex(0x10000 + i * 8) + " 8\ni 400 4\n";
+  const auto cut =
+      nlohmann::json::parse(run("simulate --trace " + write_file("first.din", first).string() + cache).out);
+  const auto limited = run("simulate --trace " + trace.string() + " --limit 100" + cache);
+  REQUIRE(limited.status == 0);
+  const auto l = nlohmann::json::parse(limited.out);
+  CHECK(l.at("levels") == cut.at("levels"));
+  CHECK(l.at("trace_accesses") == 100);
+  CHECK(l.at("limit") == 100);
+  const auto both =
+      nlohmann::json::parse(run("simulate --trace " + trace.string() + " --skip 512 --limit 1" + cache).out);
+  CHECK(both.at("levels")[0].at("accesses") == 1);
+  CHECK(both.at("levels")[0].at("misses") == 0);
+  // The same over a pipe and for the sweep.
+  const auto sweep =
+      run("simulate --trace - --skip 512 --sweep sizes=1K..4K,ways=4,line=64 --json", "", trace.string());
+  REQUIRE(sweep.status == 0);
+  CHECK(nlohmann::json::parse(sweep.out).at("results")[2].at("misses") == 0);
+  CHECK(nlohmann::json::parse(sweep.out).at("results")[2].at("accesses") == 512);
+  // Beyond the trace: how many data accesses it holds.
+  const auto past = run("simulate --trace " + trace.string() + " --skip 1024" + cache);
+  CHECK(past.status == 1);
+  CHECK(past.err == "raycurve: " + trace.string() +
+                        ": --skip 1024 leaves nothing to count: the trace holds 1024 data accesses\n");
+  CHECK(run("simulate --trace " + trace.string() + " --skip 5000" + cache)
+            .err.find("holds 1024 data accesses") != std::string::npos);
+  const auto over = run("simulate --trace " + trace.string() + " --skip 24 --limit 1001" + cache);
+  CHECK(over.status == 1);
+  CHECK(
+      over.err ==
+      "raycurve: " + trace.string() +
+          ": --limit 1001 reaches past the trace, which holds 1024 data accesses (24 of them the warm-up)\n");
+  for (const char* bad : {" --limit 0", " --skip x", " --limit -1"}) {
+    INFO(bad);
+    const auto u = run("simulate --trace " + trace.string() + bad + cache);
+    CHECK(u.status == 2);
+  }
+}
+
+TEST_CASE("simulate applies DineroIV's copy-back and invalidate records, a sweep refuses them",
+          "[cli][simulate]") {
+  const fs::path trace = write_file("control.din", "w 1000 8\nc 1000 1\nR 1000 4\nv 0 0\nr 1000 4\n");
+  const auto r = run("simulate --trace " + trace.string() + " --cache L1=1K:2:64 --cache L2=4K:4:64 --json");
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  CHECK(j.at("trace_accesses") == 3);
+  CHECK(j.at("copy_back_and_invalidate_records") == 2);
+  CHECK(j.at("levels")[0].at("misses") == 2);
+  CHECK(j.at("levels")[0].at("writebacks") == 1);
+  CHECK(j.at("levels")[0].at("invalidations") == 1);
+  CHECK(j.at("levels")[1].at("invalidations") == 1);
+  const auto s = run("simulate --trace " + trace.string() + " --sweep sizes=1K,ways=2,line=64");
+  CHECK(s.status == 1);
+  CHECK(s.err.find("copy-back records (DineroIV's c) need a simulator that holds lines") !=
+        std::string::npos);
 }
 
 TEST_CASE("probe reports caches, counters with their reason, software counters and protocol facts",

@@ -778,3 +778,87 @@ TEST_CASE("Sampling error shrinks as the sampled fraction grows", "[sim][samplin
   CHECK(errors[3] < errors[0]);
   CHECK(errors[2] < errors[0]);
 }
+
+TEST_CASE("Copy-back and invalidate records: known answers in every level", "[sim][control]") {
+  for (const bool classify : {false, true}) {
+    HierarchyOptions o;
+    o.classify_misses = classify;
+    Hierarchy h(specs({"L1=256:2:64", "L2=1K:4:128"}), o);
+    h.write(0x1000, 8);
+    h.copy_back(0x1000, false);  // L1's dirty line goes to L2 (dirty there), which writes it back in turn
+    CHECK(h.stats(0).writebacks == 1);
+    CHECK(h.stats(1).writebacks == 1);
+    h.copy_back(0x1000, false);  // clean everywhere now
+    CHECK(h.stats(0).writebacks == 1);
+    CHECK(h.stats(1).writebacks == 1);
+    h.read(0x1004);  // still held: a hit
+    CHECK(h.stats(0).misses == 1);
+    h.write(0x1008);  // the last line again, but clean since the copy-back: dirty once more
+    h.copy_back(0x1000, false);
+    CHECK(h.stats(0).writebacks == 2);
+    h.invalidate(0x1000, false);  // gone from both levels, with no write-back
+    CHECK(h.stats(0).invalidations == 1);
+    CHECK(h.stats(1).invalidations == 1);
+    h.read(0x1000);
+    CHECK(h.stats(0).misses == 2);
+    CHECK(h.stats(1).misses == 2);
+    if (classify) {  // a line invalidated is new again, as DineroIV's -ccc has it
+      CHECK(h.stats(0).compulsory == 2);
+      CHECK(h.stats(1).compulsory == 2);
+    }
+    // Every line: four dirty lines in L1 (two sets of two ways), then all invalidated.
+    for (uint64_t a : {0x0, 0x40, 0x80, 0xc0}) h.write(a);
+    const LevelStats before = h.stats(0), below = h.stats(1);
+    h.copy_back(0, true);
+    CHECK(h.stats(0).writebacks == before.writebacks + 4);
+    h.invalidate(0, true);
+    CHECK(h.stats(0).invalidations == before.invalidations + 4);
+    for (uint64_t a : {0x0, 0x40, 0x80, 0xc0}) h.read(a);
+    CHECK(h.stats(0).misses == before.misses + 4);
+    CHECK(h.stats(1).misses == below.misses + 2);  // L2's lines are 128 bytes: two, gone too
+  }
+}
+
+TEST_CASE("Copy-backs leave the top level's counts alone, a whole invalidation starts it afresh",
+          "[sim][control]") {
+  const std::vector<Access> trace = random_trace(20000, 1 << 15, 7, 0.3);
+  const std::vector<Access> rest = random_trace(20000, 1 << 15, 8, 0.3);
+  for (const char* policy : {"lru", "fifo", "plru", "random"})
+    for (const Inclusion inclusion : {Inclusion::non_inclusive, Inclusion::inclusive, Inclusion::exclusive})
+      for (const bool classify : {false, true}) {
+        const std::string p = policy;
+        const auto levels = specs({("L1=2K:4:64:" + p).c_str(), ("L2=8K:8:64:" + p).c_str()});
+        HierarchyOptions o;
+        o.inclusion = inclusion;
+        o.classify_misses = classify;
+        INFO(policy << " " << inclusion_name(inclusion) << " classify " << classify);
+        // Copy-backs every 97 accesses change no line's place: the top level hits and misses as before.
+        Hierarchy plain(levels, o), cleaned(levels, o);
+        for (size_t i = 0; i < trace.size(); ++i) {
+          const Access& a = trace[i];
+          plain.access(a.address, a.size, a.kind == AccessKind::write);
+          cleaned.access(a.address, a.size, a.kind == AccessKind::write);
+          if (i % 97 == 0) cleaned.copy_back(a.address, i % 3 == 0);
+        }
+        LevelStats x = plain.stats(0), y = cleaned.stats(0);
+        // (Exclusive: a dirty line moving between the levels counts a write-back each time it goes down,
+        // and a copy-back cleans it for good.)
+        if (inclusion != Inclusion::exclusive) CHECK(y.writebacks >= x.writebacks);
+        x.writebacks = y.writebacks = 0;
+        if (inclusion != Inclusion::non_inclusive) {
+          // A copy-back may fill a line below (or, exclusive, not): evictions there may reach the top.
+          x.invalidations = y.invalidations = 0;
+        }
+        if (inclusion == Inclusion::non_inclusive) CHECK(x == y);
+        // Invalidating everything: what follows counts as on a new hierarchy (but random replacement's
+        // sequence, which goes on).
+        if (p == "random") continue;
+        Hierarchy used(levels, o), fresh(levels, o);
+        replay(used, trace);
+        used.invalidate(0, true);
+        used.reset_counts();
+        replay(used, rest);
+        replay(fresh, rest);
+        for (size_t l = 0; l < levels.size(); ++l) CHECK(used.stats(l) == fresh.stats(l));
+      }
+}

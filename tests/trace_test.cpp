@@ -5,6 +5,7 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -33,10 +34,111 @@ TEST_CASE("Both din dialects parse, with comments, blank lines and 0x prefixes",
   CHECK(t[0] == Access{0x1000, 4, AccessKind::read});
   CHECK(t[1] == Access{0x2000, 16, AccessKind::write});
   CHECK(t[2] == Access{0x400, 4, AccessKind::instruction});
-  CHECK(t[3] == Access{0x1004, 1, AccessKind::read});
-  CHECK(t[4] == Access{0x2008, 1, AccessKind::write});
-  CHECK(t[5] == Access{~uint64_t{0}, 1, AccessKind::instruction});
+  // Traditional din, as DineroIV reads it: the 4-byte word holding the address.
+  CHECK(t[3] == Access{0x1004, 4, AccessKind::read});
+  CHECK(t[4] == Access{0x2008, 4, AccessKind::write});
+  CHECK(t[5] == Access{~uint64_t{3}, 4, AccessKind::instruction});
   CHECK(t[6] == Access{~uint64_t{0}, 1, AccessKind::read});
+}
+
+TEST_CASE("din reads all that DineroIV's reader takes: capitals, every kind, extra fields", "[trace]") {
+  const auto t = parse_din(
+      "R 1000 4 extra fields, ignored\n"
+      "W 0X2000 8\n"
+      "I 400 2\n"
+      "m 3000 1\n"
+      "M 3001 2\n"
+      "c 1000 4\n"
+      "C 0 0\n"
+      "v 2000 1\n"
+      "V\t0\t0\n"
+      "3 1003 anything\n"
+      "4 2002\n"
+      "5 0\n",
+      "t.din");
+  REQUIRE(t.size() == 12);
+  CHECK(t[0] == Access{0x1000, 4, AccessKind::read});
+  CHECK(t[1] == Access{0x2000, 8, AccessKind::write});
+  CHECK(t[2] == Access{0x400, 2, AccessKind::instruction});
+  CHECK(t[3] == Access{0x3000, 1, AccessKind::read});  // miscellaneous: a read
+  CHECK(t[4] == Access{0x3001, 2, AccessKind::read});
+  // A copy-back or invalidate keeps only whether its size is 0 (every line) or not (one line).
+  CHECK(t[5] == Access{0x1000, 1, AccessKind::copy_back});
+  CHECK(t[6] == Access{0, 0, AccessKind::copy_back});
+  CHECK(t[7] == Access{0x2000, 1, AccessKind::invalidate});
+  CHECK(t[8] == Access{0, 0, AccessKind::invalidate});
+  CHECK(t[9] == Access{0x1000, 4, AccessKind::read});
+  CHECK(t[10] == Access{0x2000, 1, AccessKind::copy_back});
+  CHECK(t[11] == Access{0, 1, AccessKind::invalidate});
+}
+
+TEST_CASE("lackey output parses: loads, stores, modifies as two, valgrind's lines skipped", "[trace]") {
+  const std::string text =
+      "==123== Lackey, an example Valgrind tool\n"
+      "==123== Command: gzip -9\n"
+      "==123== \n"
+      "I  0401ab70,3\n"
+      " S 1fff0005a8,8\n"
+      " L 04227d8,16\n"
+      " M 0422a40,4\n"
+      "\n"
+      "--123-- a verbose line\n"
+      "I  ffffffffffffffff,1\n"
+      " L 10,4096\n";
+  detail::LackeyParser parser{"t.lackey"};
+  std::vector<Access> t;
+  parser.run(text.data(), text.data() + text.size(), true, t);
+  REQUIRE(t.size() == 7);
+  CHECK(t[0] == Access{0x0401ab70, 3, AccessKind::instruction});
+  CHECK(t[1] == Access{0x1fff0005a8, 8, AccessKind::write});
+  CHECK(t[2] == Access{0x04227d8, 16, AccessKind::read});  // the size is decimal
+  CHECK(t[3] == Access{0x0422a40, 4, AccessKind::read});
+  CHECK(t[4] == Access{0x0422a40, 4, AccessKind::write});
+  CHECK(t[5] == Access{~uint64_t{0}, 1, AccessKind::instruction});
+  CHECK(t[6] == Access{0x10, 4096, AccessKind::read});
+  CHECK(parser.skipped == 5);
+  CHECK(parse_lackey(text, "t.lackey") == t);
+  // Cut anywhere, as the streaming reader meets it at its block boundaries: the same accesses.
+  for (size_t cut = 0; cut <= text.size(); ++cut) {
+    detail::LackeyParser p{"t.lackey"};
+    std::vector<Access> pieces;
+    const char* stop = p.run(text.data(), text.data() + cut, false, pieces);
+    p.run(stop, text.data() + text.size(), true, pieces);
+    INFO(cut);
+    CHECK(pieces == t);
+    CHECK(p.skipped == 5);
+  }
+}
+
+TEST_CASE("Malformed lackey lines are refused with the line and what was expected", "[trace]") {
+  const struct {
+    const char* text;
+    const char* why;
+  } bad[] = {
+      {"I  10,4\nhello from the program\n",
+       "t.lackey:2: 'hello from the program': expected valgrind lackey's 'I  HEXADDR,SIZE', ' L|S|M "
+       "HEXADDR,SIZE' or one of valgrind's '==PID==' lines"},
+      {"r 10 4\n", "t.lackey:1: 'r 10 4': expected valgrind lackey's"},
+      {" L 10,4\nr 10 4\n", "(this line is din: --format din)"},
+      {" L 10\n", "t.lackey:1: '10': expected HEXADDR,SIZE"},
+      {" L 10,4 5\n", "t.lackey:1: expected 2 fields (L HEXADDR,SIZE), got 3"},
+      {" L zz,4\n", "address 'zz' is not hexadecimal"},
+      {" L 0x10,4\n", "address '0x10' is not hexadecimal"},
+      {" L 10,0x4\n", "size '0x4' is not a decimal number"},
+      {" L 10,\n", "size '' is not a decimal number"},
+      {" L 10,0\n", "size 0 not in 1..4096"},
+      {" L 10,4097\n", "size 4097 not in 1..4096"},
+      {" L 10000000000000000,4\n", "overflows 64 bits"},
+      {" L fffffffffffffffe,4\n", "runs past the top of the address space"},
+      {" L 10,4\n S 20,", "t.lackey:2: size '' is not a decimal number"},  // truncated
+      {" L 10,4\n S 2", "t.lackey:2: '2': expected HEXADDR,SIZE"},         // truncated
+  };
+  for (const auto& b : bad) {
+    INFO(b.text);
+    CHECK_THROWS_AS(parse_lackey(b.text, "t.lackey"), TraceError);
+    CHECK_THROWS_WITH(parse_lackey(b.text, "t.lackey"), Catch::Contains(b.why));
+  }
+  CHECK(parse_lackey("", "empty").empty());
 }
 
 TEST_CASE("Malformed din lines are refused with file and line", "[trace]") {
@@ -46,15 +148,23 @@ TEST_CASE("Malformed din lines are refused with file and line", "[trace]") {
   } bad[] = {
       {"r 10 4\nx 10 4\n", "t.din:2: unknown access type 'x'"},
       {"r 10\n", "t.din:1: expected 3 fields"},
-      {"0 10 4\n", "t.din:1: expected 2 fields"},
+      {"0\n", "t.din:1: expected 2 fields"},
+      {"r 10 4\nI  0401ab70,3\n",
+       "t.din:2: expected 3 fields (KIND HEXADDR HEXSIZE), got 2; this is valgrind lackey output: --format "
+       "lackey"},
+      {"==12== Lackey\n",
+       "t.din:1: unknown access type '==12==' (expected r, w, i, m, c or v followed by HEXADDR HEXSIZE, or a "
+       "label 0..5 followed by HEXADDR); this is valgrind lackey output: --format lackey"},
+      {"6 10\n", "t.din:1: unknown access type '6'"},
+      {"rw 10 4\n", "t.din:1: unknown access type 'rw'"},
+      {"c 10\n", "t.din:1: expected 3 fields"},
+      {"v 10 zz\n", "size 'zz' is not hexadecimal"},
       {"r zz 4\n", "t.din:1: address 'zz' is not hexadecimal"},
       {"r 10000000000000000 4\n", "overflows 64 bits"},
       {"r 10 0\n", "t.din:1: size 0"},
       {"r 10 100000000\n", "exceeds 1000"},
       {"r 10 1001\n", "exceeds 1000"},
       {"r fffffffffffffffe 4\n", "runs past the top"},
-      {"3 10\n", "escape"},
-      {"\n\n4 10\n", "t.din:3: traditional din label 4 (cache flush)"},
       {"r -10 4\n", "not hexadecimal"},
   };
   for (const auto& b : bad) {
@@ -118,19 +228,27 @@ DinReading read_din_plainly(const std::string& text) {
       }
     }
     if (fields.empty()) continue;
-    const std::string& label = fields[0];
-    const bool extended = label == "r" || label == "w" || label == "i";
-    const bool traditional = label == "0" || label == "1" || label == "2";
+    std::string label = fields[0];
+    for (char& c : label) c = char(std::tolower(static_cast<unsigned char>(c)));
+    const std::string kinds = "rwimcv";  // DineroIV's, by its number
+    const bool extended = label.size() == 1 && kinds.find(label[0]) != std::string::npos;
+    const bool traditional = label.size() == 1 && label[0] >= '0' && label[0] <= '5';
+    const size_t number_of_kind = extended ? kinds.find(label[0]) : traditional ? size_t(label[0] - '0') : 0;
+    const bool control = number_of_kind >= 4;
     uint64_t address = 0, size = 1;
-    const bool fields_right = (extended || traditional) && fields.size() == (extended ? 3u : 2u);
+    const bool fields_right = (extended || traditional) && fields.size() >= (extended ? 3u : 2u);
     if (!fields_right || !plain_hex(fields[1], address) || (extended && !plain_hex(fields[2], size)) ||
-        size == 0 || size > 4096 || address + (size - 1) < address) {
+        (!control && (size == 0 || size > 4096 || address + (size - 1) < address))) {
       r.bad_line = number;
       return r;
     }
-    const AccessKind kind = label == "r" || label == "0"   ? AccessKind::read
-                            : label == "w" || label == "1" ? AccessKind::write
-                                                           : AccessKind::instruction;
+    if (traditional) address &= ~uint64_t{3}, size = 4;
+    if (control) size = extended && size == 0 ? 0 : 1;
+    const AccessKind kind = number_of_kind == 0 || number_of_kind == 3 ? AccessKind::read
+                            : number_of_kind == 1                      ? AccessKind::write
+                            : number_of_kind == 2                      ? AccessKind::instruction
+                            : number_of_kind == 4                      ? AccessKind::copy_back
+                                                                       : AccessKind::invalidate;
     r.accesses.push_back({address, uint32_t(size), kind});
   }
   return r;
@@ -163,12 +281,14 @@ std::string random_din_line(std::mt19937_64& rng) {
     size = pick(32) ? 1 : 4;
   }
   if (pick(256) == 0) size = pick(2) ? 0 : 0x1001;
-  std::string line(1, extended ? "rwi"[pick(3)] : "012"[pick(3)]);
+  // Mostly r, w and i (0, 1, 2), some of DineroIV's other kinds, some in capitals.
+  std::string line(1, extended ? (pick(8) ? "rwi"[pick(3)] : "mcvRWIMCV"[pick(9)])
+                               : (pick(8) ? "012"[pick(3)] : "345"[pick(3)]));
   line += pick(10) ? " " : "\t ";
   if (pick(12) == 0) line += "0x";
   line += hex(address, pick(10) ? 0 : digits + pick(3), pick(6) == 0);
   if (extended) line += (pick(12) ? " " : "  ") + hex(size, pick(10) ? 0 : 1 + pick(4), pick(6) == 0);
-  if (pick(15) == 0) line += pick(2) ? "\r" : " # note";
+  if (pick(15) == 0) line += pick(3) == 0 ? "\r" : pick(2) ? " # note" : " an extra field";
   return line + "\n";
 }
 
@@ -395,10 +515,10 @@ TEST_CASE("The streaming reader equals parsing the whole file, across block boun
     char line[32];
     std::snprintf(line, sizeof line, "%d %llx\n", int(i % 3), static_cast<unsigned long long>(i * 64));
     traditional += line;
-    expected.push_back({i * 64, 1, AccessKind(i % 3)});
+    expected.push_back({i * 64, 4, AccessKind(i % 3)});
   }
   traditional += "1 ffff";
-  expected.push_back({0xffff, 1, AccessKind::write});
+  expected.push_back({0xfffc, 4, AccessKind::write});
   CHECK(read_trace(dir.write("t2.din", traditional), TraceFormat::din, true) == expected);
   {
     TraceReader din_reader(din, TraceFormat::din);
@@ -656,4 +776,90 @@ TEST_CASE("Reading ahead on a thread gives the streaming reader's blocks, errors
   CHECK(empty.next().empty());
   CHECK(empty.next().empty());
   CHECK(empty.file_offset() == 0);
+}
+
+TEST_CASE("A lackey trace streams across blocks, is detected, and counts valgrind's lines", "[trace]") {
+  const TempDir dir;
+  std::string text = "==42== Lackey, an example Valgrind tool\n==42== \n";
+  std::vector<Access> expected;
+  uint64_t valgrind_lines = 2;
+  for (uint64_t i = 0; i < 200000; ++i) {
+    char line[48];
+    const uint64_t address = 0x1fff000000 + i * 24;
+    const uint32_t size = 1 + uint32_t(i % 9) * 2;
+    const char kinds[] = {'I', 'L', 'S', 'M'};
+    const char kind = kinds[i % 4];
+    if (kind != 'I')
+      std::snprintf(line, sizeof line, " %c %llx,%u\n", kind, static_cast<unsigned long long>(address), size);
+    else
+      std::snprintf(line, sizeof line, "I  %08llx,%u\n", static_cast<unsigned long long>(address), size);
+    text += line;
+    const AccessKind k = kind == 'I'   ? AccessKind::instruction
+                         : kind == 'S' ? AccessKind::write
+                                       : AccessKind::read;
+    expected.push_back({address, size, k});
+    if (kind == 'M') expected.push_back({address, size, AccessKind::write});
+    if (i % 50000 == 7) {
+      text += "==42== a message in the middle\n";
+      ++valgrind_lines;
+    }
+  }
+  REQUIRE(text.size() > 3 * (size_t{1} << 20));
+  const std::string path = dir.write("t.lackey", text);
+  CHECK(read_trace(path, TraceFormat::lackey) == expected);
+  CHECK(read_trace(path, TraceFormat::din, true) == expected);  // detected from its first line
+  for (const auto threading : {ReadAhead::Threading::always, ReadAhead::Threading::never}) {
+    ReadAhead reader(path, TraceFormat::din, true, threading);
+    CHECK(reader.format() == TraceFormat::lackey);
+    std::vector<Access> got;
+    for (;;) {
+      const auto& block = reader.next();
+      if (block.empty()) break;
+      got.insert(got.end(), block.begin(), block.end());
+    }
+    CHECK(got == expected);
+    CHECK(reader.skipped_lines() == valgrind_lines);
+  }
+  // A line of lackey's form first, with no valgrind header, is detected too; din stays din.
+  CHECK(TraceReader(dir.write("bare.lackey", " L 10,4\n"), TraceFormat::din, true).format() ==
+        TraceFormat::lackey);
+  CHECK(TraceReader(dir.write("t.din", "r 10 4\n"), TraceFormat::din, true).format() == TraceFormat::din);
+  // An error past the first block names its line.
+  const std::string bad = dir.write("bad.lackey", text + " L 10,4\nI  oops\n");
+  const size_t lines = size_t(std::count(text.begin(), text.end(), '\n'));
+  CHECK_THROWS_WITH(read_trace(bad, TraceFormat::lackey),
+                    bad + ":" + std::to_string(lines + 2) + ": 'oops': expected HEXADDR,SIZE");
+}
+
+TEST_CASE("replay applies copy-backs and invalidates in their place and counts them apart", "[trace]") {
+  struct Recorder final : AccessSink {
+    std::vector<std::string> seen;
+    void access(uint64_t a, uint32_t s, bool w) override {
+      seen.push_back((w ? "w " : "r ") + std::to_string(a) + " " + std::to_string(s));
+    }
+    void copy_back(uint64_t a, bool all) override {
+      seen.push_back("c " + std::to_string(a) + (all ? " all" : ""));
+    }
+    void invalidate(uint64_t a, bool all) override {
+      seen.push_back("v " + std::to_string(a) + (all ? " all" : ""));
+    }
+  } rec;
+  const auto trace = parse_din("r 10 4\nr 14 4\nc 10 1\nw 20 4\ni 30 4\nv 0 0\nr 10 4\n", "t.din");
+  uint64_t control = 0;
+  CHECK(raycurve::sim::replay(rec, trace, &control) == 4);
+  CHECK(control == 2);
+  CHECK(rec.seen == std::vector<std::string>{"r 16 4", "r 20 4", "c 16", "w 32 4", "v 0 all", "r 16 4"});
+  CHECK(after_data_accesses(trace, 0) == 0);
+  CHECK(after_data_accesses(trace, 2) == 2);
+  CHECK(after_data_accesses(trace, 3) == 4);  // past the copy-back, to the write
+  CHECK(after_data_accesses(trace, 4) == trace.size());
+  CHECK(after_data_accesses(trace, 9) == trace.size());
+  // A sink with no lines refuses them; the binary writer cannot hold them.
+  struct Plain final : AccessSink {
+    void access(uint64_t, uint32_t, bool) override {}
+  } plain;
+  CHECK_THROWS_AS(raycurve::sim::replay(plain, trace), SpecError);
+  std::ostringstream out;
+  BinWriter bin(out);
+  CHECK_THROWS_AS(bin.put(0, 0, AccessKind::invalidate), SpecError);
 }

@@ -1,5 +1,6 @@
 #include "raycurve/sim/cache.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <cstdint>
 
@@ -207,6 +208,42 @@ bool CacheLevel::mark_dirty(uint64_t line) {
   else
     dirty_[set * ways_ + uint32_t(found)] = 1;
   return true;
+}
+
+bool CacheLevel::clean(uint64_t line) {
+  const uint64_t set = set_of(line);
+  const int found = find_way(set, line);
+  if (found < 0) return false;
+  if (ordered_) {
+    const uint32_t bit = uint32_t{1} << found;
+    const bool was = (dirty_bits_[set] & bit) != 0;
+    dirty_bits_[set] &= ~bit;
+    return was;
+  }
+  uint8_t& d = dirty_[set * ways_ + uint32_t(found)];
+  const bool was = d != 0;
+  d = 0;
+  return was;
+}
+
+std::vector<uint64_t> CacheLevel::dirty_lines() const {
+  std::vector<uint64_t> lines;
+  for (uint64_t set = 0; set < sets_; ++set)
+    for (uint32_t w = 0; w < ways_; ++w) {
+      const uint64_t tag = tags_[set * ways_ + w];
+      const bool dirty = ordered_ ? ((dirty_bits_[set] >> w) & 1) != 0 : dirty_[set * ways_ + w] != 0;
+      if (tag != kInvalid && dirty) lines.push_back(tag);
+    }
+  return lines;
+}
+
+uint64_t CacheLevel::invalidate_all() {
+  const uint64_t held =
+      uint64_t(std::count_if(tags_.begin(), tags_.end(), [](uint64_t t) { return t != kInvalid; }));
+  const uint64_t rng = rng_;
+  clear();
+  rng_ = rng;
+  return held;
 }
 
 bool CacheLevel::contains(uint64_t line) const {

@@ -45,6 +45,16 @@ class LineSet {
       }
     }
   }
+  // Forgets the line (a slot whose bits empty stays, keyed: probes pass over it as before).
+  void erase(uint64_t line) {
+    const uint64_t key = line >> 6, bit = uint64_t{1} << (line & 63);
+    const size_t mask = slots_.size() - 1;
+    for (size_t i = mix(key) & mask; slots_[i].key != kEmpty; i = (i + 1) & mask)
+      if (slots_[i].key == key) {
+        slots_[i].bits &= ~bit;
+        return;
+      }
+  }
 
  private:
   static constexpr uint64_t kEmpty = ~uint64_t{0};  // no key: keys are lines >> 6
@@ -93,6 +103,9 @@ class FullyAssociativeLru {
       unlink(n);
       erase(nodes_[n].line);
       --size_;
+    } else if (free_ != kNone) {  // a node that remove() gave back
+      n = free_;
+      free_ = nodes_[n].next;
     } else {
       n = uint32_t(nodes_.size());
       nodes_.push_back({});
@@ -103,6 +116,17 @@ class FullyAssociativeLru {
     if ((size_ + 1) * 2 > table_.size()) rehash(table_.size() * 2);
     table_[find(line)] = {line, n};
     return false;
+  }
+  // Drops the line where held (its node goes on a free list).
+  void remove(uint64_t line) {
+    const size_t slot = find(line);
+    if (table_[slot].node == kNone) return;
+    const uint32_t n = table_[slot].node;
+    unlink(n);
+    erase(line);
+    --size_;
+    nodes_[n].next = free_;
+    free_ = n;
   }
 
  private:
@@ -166,6 +190,7 @@ class FullyAssociativeLru {
   std::vector<Slot> table_;
   std::vector<Node> nodes_;
   uint32_t head_ = kNone, tail_ = kNone;
+  uint32_t free_ = kNone;  // removed nodes, linked through next
 };
 
 }  // namespace
@@ -322,6 +347,62 @@ void Hierarchy::reset() {
   quads_ = false;
   top_accesses_ = 0;
   top_lines_all_ = 0;
+}
+
+void AccessSink::copy_back(uint64_t, bool) {
+  throw SpecError("copy-back records (DineroIV's c) need a simulator that holds lines; this one does not");
+}
+
+void AccessSink::invalidate(uint64_t, bool) {
+  throw SpecError("invalidate records (DineroIV's v) need a simulator that holds lines; this one does not");
+}
+
+void Hierarchy::reset_counts() {
+  for (LevelStats& s : stats_) s = {};
+  top_accesses_ = 0;
+  top_lines_all_ = 0;
+}
+
+void Hierarchy::copy_back(uint64_t address, bool all) {
+  last_dirty_ = false;  // the top level's last line may be clean now: a write to it marks it again
+  for (size_t i = 0; i < levels_.size(); ++i) {
+    CacheLevel& level = levels_[i];
+    const unsigned shift = level.line_shift();
+    std::vector<uint64_t> lines;
+    if (all)
+      lines = level.dirty_lines();
+    else
+      lines.push_back(address >> shift);
+    for (const uint64_t line : lines) {
+      // An inclusive write-back below may have evicted it (and written it back) already.
+      if (!level.clean(line)) continue;
+      ++stats_[i].writebacks;
+      if (options_.inclusion != Inclusion::exclusive && i + 1 < levels_.size())
+        write_back<isa::Build>(i + 1, line << shift);
+    }
+  }
+}
+
+void Hierarchy::invalidate(uint64_t address, bool all) {
+  last_line_ = CacheLevel::kInvalid;
+  last_dirty_ = false;
+  for (size_t i = 0; i < levels_.size(); ++i) {
+    CacheLevel& level = levels_[i];
+    const uint64_t line = address >> level.line_shift();
+    if (all)
+      stats_[i].invalidations += level.invalidate_all();
+    else if (level.remove(line, nullptr))
+      ++stats_[i].invalidations;
+    if (classifiers_.empty()) continue;
+    Classifier& c = *classifiers_[i];
+    c.settle();  // the hits before it, in order
+    if (all) {
+      classifiers_[i] = std::make_unique<Classifier>(level.spec().size / level.spec().line);
+    } else {
+      c.state->shadow.remove(line);
+      c.state->seen.erase(line);
+    }
+  }
 }
 
 LevelStats Hierarchy::stats(size_t level) const {

@@ -467,6 +467,12 @@ uint64_t LruSweep::stack_visits() {
   return v;
 }
 
+void LruSweep::reset_counts() {
+  flush();
+  for (Group& g : groups_) std::fill(g.histogram.begin(), g.histogram.end(), 0);
+  accesses_ = gathered_ = 0;
+}
+
 std::vector<SweepResult> LruSweep::results() {
   flush();
   std::vector<SweepResult> out;

@@ -68,10 +68,12 @@ inline void put(std::vector<Access>& out, uint64_t address, uint32_t size, Acces
 }
 
 #if defined(__SSE2__) && defined(__x86_64__)
-// The fields after a din line's "K " in 16 bytes at q: the address's hex digits (1..15), then for the
-// extended form a space and the size's (1..4), then the newline, all within the 16 bytes. Found and
-// converted without a loop over the digits; false for anything else (the scalar path then decides).
-inline bool din_fields16(const char* q, bool extended, uint64_t& address, uint64_t& size, unsigned& length) {
+// The fields after a line's kind in 16 bytes at q: the address's hex digits (1..15), then where Sized the
+// separator Sep and the size's digits (1..4; hex, or decimal where Decimal), then the newline, all within
+// the 16 bytes. Found and converted without a loop over the address's digits; false for anything else
+// (the scalar path then decides).
+template <bool Sized, char Sep, bool Decimal>
+inline bool fields16(const char* q, uint64_t& address, uint64_t& size, unsigned& length) {
   const __m128i c = _mm_loadu_si128(reinterpret_cast<const __m128i*>(q));
   auto in = [](__m128i v, char lo, char hi) {
     return _mm_and_si128(_mm_cmpgt_epi8(v, _mm_set1_epi8(char(lo - 1))),
@@ -80,7 +82,7 @@ inline bool din_fields16(const char* q, bool extended, uint64_t& address, uint64
   const __m128i lower = _mm_or_si128(c, _mm_set1_epi8(0x20));
   const uint32_t hex = uint32_t(_mm_movemask_epi8(_mm_or_si128(in(c, '0', '9'), in(lower, 'a', 'f'))));
   const unsigned n = unsigned(std::countr_zero(~hex));  // the address's digits
-  if (n == 0 || n >= 16 || q[n] != (extended ? ' ' : '\n')) return false;
+  if (n == 0 || n >= 16 || q[n] != (Sized ? Sep : '\n')) return false;
   // Each byte's digit value (c & 15, plus 9 for a letter), two digits to a byte, the 16 as one number.
   const __m128i low4 = _mm_set1_epi8(0x0f);
   const __m128i letter = _mm_and_si128(_mm_srli_epi16(c, 6), _mm_set1_epi8(0x01));
@@ -90,7 +92,7 @@ inline bool din_fields16(const char* q, bool extended, uint64_t& address, uint64
                                       _mm_set1_epi16(0x00ff));
   const uint64_t digits = __builtin_bswap64(uint64_t(_mm_cvtsi128_si64(_mm_packus_epi16(pairs, pairs))));
   address = digits >> (4 * (16 - n));
-  if (!extended) {
+  if constexpr (!Sized) {
     size = 1;
     length = n + 1;
     return true;
@@ -98,7 +100,16 @@ inline bool din_fields16(const char* q, bool extended, uint64_t& address, uint64
   const unsigned m = unsigned(std::countr_zero(~(hex >> (n + 1))));  // the size's digits
   const unsigned newline = n + 1 + m;
   if (m == 0 || m > 4 || newline >= 16 || q[newline] != '\n') return false;
-  size = (digits >> (4 * (16 - newline))) & ((uint64_t{1} << (4 * m)) - 1);
+  if constexpr (Decimal) {
+    size = 0;
+    for (unsigned k = n + 1; k < newline; ++k) {
+      const unsigned d = unsigned(q[k] - '0');
+      if (d > 9) return false;
+      size = size * 10 + d;
+    }
+  } else {
+    size = (digits >> (4 * (16 - newline))) & ((uint64_t{1} << (4 * m)) - 1);
+  }
   length = newline + 1;
   return true;
 }
@@ -156,76 +167,241 @@ inline bool fast_line(const char*& p, const char* end, std::vector<Access>& out)
   uint64_t address, size;
   unsigned length;
 #if defined(__SSE2__) && defined(__x86_64__)
-  const bool found = (end - q >= 16 && din_fields16(q, extended, address, size, length)) ||
+  const bool found = (end - q >= 16 && (extended ? fields16<true, ' ', false>(q, address, size, length)
+                                                 : fields16<false, ' ', false>(q, address, size, length))) ||
                      din_fields(q, end, extended, address, size, length);
 #else
   const bool found = din_fields(q, end, extended, address, size, length);
 #endif
   if (!found || size == 0 || size > kMaxAccessBytes || address + (size - 1) < address) return false;
+  if (!extended) {  // DineroIV's traditional din: the word holding the address
+    address &= ~uint64_t{3};
+    size = 4;
+  }
   put(out, address, uint32_t(size), AccessKind(kind));
   p = q + length;
   return true;
 }
 
-// One din line of any form (without its newline): false for a blank or comment line.
-bool parse_line(std::string_view line, const std::string& name, size_t line_no, Access& a) {
-  if (const size_t hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
-  std::string_view fields[4];
+// The common lackey line, "I  HEX,DEC\n" or " L|S|M HEX,DEC\n", when it is also valid: appended to
+// `out` (an M as a read and a write), and p moved past its newline. Anything else is left to the general
+// parser.
+inline bool fast_lackey_line(const char*& p, const char* end, std::vector<Access>& out) {
+  const char* q = p;
+  if (end - q < 6 || q[2] != ' ') return false;
+  AccessKind kind;
+  bool modify = false;
+  if (q[0] == 'I' && q[1] == ' ')
+    kind = AccessKind::instruction;
+  else if (q[0] != ' ')
+    return false;
+  else if (q[1] == 'L')
+    kind = AccessKind::read;
+  else if (q[1] == 'S')
+    kind = AccessKind::write;
+  else if (q[1] == 'M')
+    kind = AccessKind::read, modify = true;
+  else
+    return false;
+  q += 3;
+  uint64_t address, size;
+  unsigned length;
+#if defined(__SSE2__) && defined(__x86_64__)
+  if (end - q < 16 || !fields16<true, ',', true>(q, address, size, length)) return false;
+#else
+  return false;
+#endif
+  if (size == 0 || size > kMaxAccessBytes || address + (size - 1) < address) return false;
+  put(out, address, uint32_t(size), kind);
+  if (modify) put(out, address, uint32_t(size), AccessKind::write);
+  p = q + length;
+  return true;
+}
+
+// The kind of a din label: extended (r w i m c v, either case) or traditional (0..5, DineroIV's access
+// types). False for anything else.
+bool din_label(std::string_view label, AccessKind& kind, bool& extended) {
+  if (label.size() != 1) return false;
+  switch (label[0]) {
+    case 'r':
+    case 'R':
+    case 'm':
+    case 'M':
+    case '0':
+    case '3':
+      kind = AccessKind::read;
+      break;
+    case 'w':
+    case 'W':
+    case '1':
+      kind = AccessKind::write;
+      break;
+    case 'i':
+    case 'I':
+    case '2':
+      kind = AccessKind::instruction;
+      break;
+    case 'c':
+    case 'C':
+    case '4':
+      kind = AccessKind::copy_back;
+      break;
+    case 'v':
+    case 'V':
+    case '5':
+      kind = AccessKind::invalidate;
+      break;
+    default:
+      return false;
+  }
+  extended = label[0] > '9';
+  return true;
+}
+
+// Splits a line at spaces and tabs (and a '\r' before the newline) into up to `max` fields; returns how
+// many there are in all.
+size_t split_fields(std::string_view line, std::string_view* fields, size_t max) {
   size_t count = 0;
   for (size_t i = 0; i < line.size();) {
     while (i < line.size() && is_space(line[i])) ++i;
     const size_t start = i;
     while (i < line.size() && !is_space(line[i])) ++i;
     if (i > start) {
-      if (count < 4) fields[count] = line.substr(start, i - start);
+      if (count < max) fields[count] = line.substr(start, i - start);
       ++count;
     }
   }
+  return count;
+}
+
+// Whether a line is one of valgrind's own ("==PID== ...", "--PID-- ...", "**PID** ...").
+bool valgrind_line(std::string_view line) {
+  if (line.size() < 5) return false;
+  const char mark = line[0];
+  if ((mark != '=' && mark != '-' && mark != '*') || line[1] != mark) return false;
+  size_t i = 2;
+  while (i < line.size() && line[i] >= '0' && line[i] <= '9') ++i;
+  return i > 2 && i + 1 < line.size() && line[i] == mark && line[i + 1] == mark;
+}
+
+// Whether a line has lackey's form ("I  ADDR,SIZE", " L ADDR,SIZE" ...), for the hint in din's messages.
+bool lackey_form(std::string_view line) {
+  std::string_view f[3];
+  const size_t n = split_fields(line, f, 3);
+  return n == 2 && f[0].size() == 1 && std::string_view("ILSM").find(f[0][0]) != std::string_view::npos &&
+         f[1].find(',') != std::string_view::npos;
+}
+
+// One din line of any form (without its newline): false for a blank or comment line.
+bool parse_line(std::string_view line, const std::string& name, size_t line_no, Access& a) {
+  if (const size_t hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
+  std::string_view fields[3];
+  const size_t count = split_fields(line, fields, 3);
   if (count == 0) return false;
   auto fail = [&](const std::string& why) {
     return TraceError(name + ":" + std::to_string(line_no) + ": " + why);
   };
   const std::string_view label = fields[0];
   a = Access{0, 1, AccessKind::read};
-  size_t expected;
-  if (label == "r" || label == "w" || label == "i") {
-    a.kind = label == "r" ? AccessKind::read : label == "w" ? AccessKind::write : AccessKind::instruction;
-    expected = 3;
-  } else if (label == "0" || label == "1" || label == "2") {
-    a.kind = AccessKind(label[0] - '0');
-    expected = 2;
-  } else if (label == "3" || label == "4") {
-    throw fail("traditional din label " + std::string(label) + " (" +
-               (label == "3" ? "escape" : "cache flush") +
-               ") is not supported; expected 0 (read), 1 (write) or 2 (instruction fetch)");
-  } else {
+  bool extended = true;
+  if (!din_label(label, a.kind, extended)) {
+    std::string hint;
+    if (line.substr(0, kBinMagic.size()) == kBinMagic)
+      hint = "; this is a raycurve binary trace: --format bin";
+    else if (valgrind_line(line) || lackey_form(line))
+      hint = "; this is valgrind lackey output: --format lackey";
     throw fail("unknown access type '" + detail::shown(label) +
-               "' (expected r, w or i followed by HEXADDR HEXSIZE, or 0, 1 or 2 followed by HEXADDR)" +
-               (line.substr(0, kBinMagic.size()) == kBinMagic
-                    ? "; this is a raycurve binary trace: --format bin"
-                    : ""));
+               "' (expected r, w, i, m, c or v followed by HEXADDR HEXSIZE, or a label 0..5 followed by "
+               "HEXADDR)" +
+               hint);
   }
-  if (count != expected)
+  const size_t expected = extended ? 3 : 2;
+  if (count < expected)
     throw fail("expected " + std::to_string(expected) + " fields (" +
-               (expected == 3 ? "r|w|i HEXADDR HEXSIZE" : "LABEL HEXADDR") + "), got " +
-               std::to_string(count));
+               (expected == 3 ? "KIND HEXADDR HEXSIZE" : "LABEL HEXADDR") + "), got " +
+               std::to_string(count) +
+               (lackey_form(line) ? "; this is valgrind lackey output: --format lackey" : ""));
   bool overflow = false;
   if (!parse_hex(fields[1], a.address, overflow))
     throw fail(overflow ? "address " + detail::shown(fields[1]) + " overflows 64 bits"
-                        : "address '" + detail::shown(fields[1]) + "' is not hexadecimal");
-  if (expected == 3) {
-    uint64_t size = 0;
-    if (!parse_hex(fields[2], size, overflow))
-      throw fail(overflow ? "size " + detail::shown(fields[2]) + " overflows"
-                          : "size '" + detail::shown(fields[2]) + "' is not hexadecimal");
-    if (size == 0) throw fail("size 0: an access covers at least one byte");
-    if (size > kMaxAccessBytes)
-      throw fail("size " + detail::shown(fields[2]) +
-                 " exceeds 1000 (4096 bytes, the most one access may span)");
-    a.size = uint32_t(size);
+                        : "address '" + detail::shown(fields[1]) + "' is not hexadecimal" +
+                              (lackey_form(line) ? "; this is valgrind lackey output: --format lackey" : ""));
+  const bool control = a.kind == AccessKind::copy_back || a.kind == AccessKind::invalidate;
+  if (!extended) {  // DineroIV's traditional din: the word holding the address
+    a.address &= ~uint64_t{3};
+    a.size = control ? 1 : 4;
+    return true;
   }
+  uint64_t size = 0;
+  if (!parse_hex(fields[2], size, overflow))
+    throw fail(overflow ? "size " + detail::shown(fields[2]) + " overflows"
+                        : "size '" + detail::shown(fields[2]) + "' is not hexadecimal");
+  if (control) {  // only whether the size is 0 (every line) matters
+    a.size = size != 0 ? 1 : 0;
+    return true;
+  }
+  if (size == 0) throw fail("size 0: an access covers at least one byte");
+  if (size > kMaxAccessBytes)
+    throw fail("size " + detail::shown(fields[2]) +
+               " exceeds 1000 (4096 bytes, the most one access may span)");
+  a.size = uint32_t(size);
   if (a.address + (a.size - 1) < a.address)
     throw fail("access at " + detail::shown(fields[1]) + " runs past the top of the address space");
+  return true;
+}
+
+// One lackey line (without its newline); false for valgrind's own lines and blank ones. An M line is
+// two accesses: `modify` is set for it.
+bool parse_lackey_line(std::string_view line, const std::string& name, size_t line_no, Access& a,
+                       bool& modify) {
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  if (valgrind_line(line)) return false;
+  std::string_view fields[3];
+  const size_t count = split_fields(line, fields, 3);
+  if (count == 0) return false;
+  auto fail = [&](const std::string& why) {
+    return TraceError(name + ":" + std::to_string(line_no) + ": " + why);
+  };
+  const std::string expected =
+      "expected valgrind lackey's 'I  HEXADDR,SIZE', ' L|S|M HEXADDR,SIZE' or one of valgrind's '==PID==' "
+      "lines";
+  const std::string_view label = fields[0];
+  modify = false;
+  if (label == "I")
+    a.kind = AccessKind::instruction;
+  else if (label == "L")
+    a.kind = AccessKind::read;
+  else if (label == "S")
+    a.kind = AccessKind::write;
+  else if (label == "M")
+    a.kind = AccessKind::read, modify = true;
+  else {
+    AccessKind k;
+    bool extended;
+    std::string why = detail::shown(line.substr(0, 40));
+    why.insert(0, 1, '\'');
+    why.append("': ").append(expected);
+    if (din_label(label, k, extended)) why.append(" (this line is din: --format din)");
+    throw fail(why);
+  }
+  if (count != 2)
+    throw fail("expected 2 fields (" + std::string(label) + " HEXADDR,SIZE), got " + std::to_string(count));
+  const std::string_view value = fields[1];
+  const size_t comma = value.find(',');
+  if (comma == std::string_view::npos) throw fail("'" + detail::shown(value) + "': expected HEXADDR,SIZE");
+  bool overflow = false;
+  const std::string_view address = value.substr(0, comma), size = value.substr(comma + 1);
+  if (address.substr(0, 2) == "0x" || !parse_hex(address, a.address, overflow))
+    throw fail(overflow ? "address " + detail::shown(address) + " overflows 64 bits"
+                        : "address '" + detail::shown(address) + "' is not hexadecimal");
+  uint64_t bytes = 0;
+  const auto [end, ec] = std::from_chars(size.data(), size.data() + size.size(), bytes);
+  if (size.empty() || ec != std::errc() || end != size.data() + size.size())
+    throw fail("size '" + detail::shown(size) + "' is not a decimal number");
+  if (bytes == 0 || bytes > kMaxAccessBytes) throw fail("size " + std::string(size) + " not in 1..4096");
+  a.size = uint32_t(bytes);
+  if (a.address + (a.size - 1) < a.address)
+    throw fail("access at " + detail::shown(address) + " runs past the top of the address space");
   return true;
 }
 
@@ -245,6 +421,30 @@ const char* DinParser::run(const char* p, const char* end, bool final, std::vect
     const char* line_end = newline ? newline : end;
     ++line_no;
     if (Access a; parse_line(std::string_view(p, size_t(line_end - p)), name, line_no, a)) out.push_back(a);
+    p = newline ? newline + 1 : end;
+  }
+  return p;
+}
+
+const char* LackeyParser::run(const char* p, const char* end, bool final, std::vector<Access>& out,
+                              size_t limit) {
+  while (p < end && out.size() < limit) {
+    if (fast_lackey_line(p, end, out)) {
+      ++line_no;
+      continue;
+    }
+    const char* newline = static_cast<const char*>(std::memchr(p, '\n', size_t(end - p)));
+    if (!newline && !final) return p;
+    const char* line_end = newline ? newline : end;
+    ++line_no;
+    Access a;
+    bool modify = false;
+    if (parse_lackey_line(std::string_view(p, size_t(line_end - p)), name, line_no, a, modify)) {
+      out.push_back(a);
+      if (modify) out.push_back({a.address, a.size, AccessKind::write});
+    } else {
+      ++skipped;
+    }
     p = newline ? newline + 1 : end;
   }
   return p;
@@ -296,6 +496,25 @@ std::vector<Access> parse_din(std::string_view text, const std::string& name) {
   return out;
 }
 
+std::vector<Access> parse_lackey(std::string_view text, const std::string& name) {
+  std::vector<Access> out;
+  detail::LackeyParser parser{name};
+  parser.run(text.data(), text.data() + text.size(), true, out);
+  return out;
+}
+
+const char* format_name(TraceFormat f) noexcept {
+  switch (f) {
+    case TraceFormat::din:
+      return "din";
+    case TraceFormat::bin:
+      return "bin";
+    case TraceFormat::lackey:
+      return "lackey";
+  }
+  return "?";
+}
+
 std::vector<Access> parse_bin(std::string_view bytes, const std::string& name) {
   if (bytes.size() < kBinMagic.size() || bytes.substr(0, kBinMagic.size()) != kBinMagic)
     throw TraceError(name + ": not a raycurve binary trace (the file must start with \"RCTRACE\\x01\")");
@@ -312,7 +531,7 @@ void TraceReader::Close::operator()(gzFile_s* f) const {
 
 TraceReader::TraceReader(const std::string& path, TraceFormat format, bool detect)
     : path_(path == "-" ? "standard input" : path), format_(format), buffer_(kBlock) {
-  din_.name = bin_.name = path_;
+  din_.name = bin_.name = lackey_.name = path_;
   errno = 0;
   if (path == "-") {
     const int fd = dup(STDIN_FILENO);
@@ -329,7 +548,13 @@ TraceReader::TraceReader(const std::string& path, TraceFormat format, bool detec
   gzbuffer(file_.get(), 1 << 17);
   fill();
   const std::string_view head(buffer_.data(), std::min(end_, kBinMagic.size()));
-  if (detect) format_ = head == kBinMagic ? TraceFormat::bin : TraceFormat::din;
+  if (detect) {
+    const std::string_view text(buffer_.data(), end_);
+    const std::string_view first = text.substr(0, text.find('\n'));
+    format_ = head == kBinMagic                            ? TraceFormat::bin
+              : valgrind_line(first) || lackey_form(first) ? TraceFormat::lackey
+                                                           : TraceFormat::din;
+  }
   if (format_ == TraceFormat::bin) {
     if (head != kBinMagic)
       throw TraceError(path_ + ": not a raycurve binary trace (the file must start with \"RCTRACE\\x01\")");
@@ -375,13 +600,16 @@ const std::vector<Access>& TraceReader::next() {
     const char* const b = buffer_.data();
     const char* const stop = format_ == TraceFormat::din
                                  ? din_.run(b + begin_, b + end_, eof_, out_, kMaxAccesses)
+                             : format_ == TraceFormat::lackey
+                                 ? lackey_.run(b + begin_, b + end_, eof_, out_, kMaxAccesses)
                                  : bin_.run(b + begin_, b + end_, eof_, offset_ + begin_, out_, kMaxAccesses);
     begin_ = size_t(stop - b);
     if (!out_.empty() || (eof_ && begin_ == end_)) return out_;
     // Nothing whole in what is left: read on.
     if (begin_ == 0 && end_ == buffer_.size())
-      throw TraceError(path_ + ":" + std::to_string(din_.line_no + 1) + ": line longer than " +
-                       std::to_string(kBlock) + " bytes");
+      throw TraceError(path_ + ":" +
+                       std::to_string((format_ == TraceFormat::lackey ? lackey_.line_no : din_.line_no) + 1) +
+                       ": line longer than " + std::to_string(kBlock) + " bytes");
     fill();
   }
 }
@@ -419,6 +647,7 @@ bool ReadAhead::read_into(Slot& s) {
   try {
     reader_.next_into(s.accesses);
     s.file_offset = reader_.file_offset();
+    s.skipped = reader_.skipped_lines();
     last = s.accesses.empty();
   } catch (...) {
     s.error = std::current_exception();
@@ -456,6 +685,7 @@ const std::vector<Access>& ReadAhead::next() {
     if (finished_) return none;
     finished_ = read_into(s);
     if (s.error) std::rethrow_exception(s.error);
+    given_skipped_ = s.skipped;
     if (!finished_) given_offset_ = s.file_offset;
     return s.accesses;
   }
@@ -476,6 +706,7 @@ const std::vector<Access>& ReadAhead::next() {
     std::unique_lock<std::mutex> lock(mutex_);
     changed_.wait(lock, [&] { return s.full; });
   }
+  given_skipped_ = s.skipped;
   if (s.error || s.accesses.empty()) {
     finished_ = true;
     if (s.error) std::rethrow_exception(s.error);
@@ -497,7 +728,14 @@ std::vector<Access> read_trace(const std::string& path, TraceFormat format, bool
   }
 }
 
-uint64_t replay(AccessSink& sink, std::span<const Access> trace) {
+size_t after_data_accesses(std::span<const Access> trace, uint64_t n) {
+  size_t i = 0;
+  for (; i < trace.size() && n > 0; ++i)
+    if (trace[i].kind == AccessKind::read || trace[i].kind == AccessKind::write) --n;
+  return i;
+}
+
+uint64_t replay(AccessSink& sink, std::span<const Access> trace, uint64_t* control) {
   constexpr size_t kBatch = 256;
   uint64_t batch[kBatch];
   size_t n = 0;
@@ -525,6 +763,15 @@ uint64_t replay(AccessSink& sink, std::span<const Access> trace) {
     }
     const Access& a = *p++;
     if (a.kind == AccessKind::instruction) continue;
+    if (a.kind == AccessKind::copy_back || a.kind == AccessKind::invalidate) [[unlikely]] {
+      flush();
+      if (a.kind == AccessKind::copy_back)
+        sink.copy_back(a.address, a.size == 0);
+      else
+        sink.invalidate(a.address, a.size == 0);
+      if (control) ++*control;
+      continue;
+    }
     ++data;
     if (a.kind == AccessKind::write) {
       flush();
@@ -567,6 +814,8 @@ BinWriter::BinWriter(std::ostream& out) : BufferedWriter(out) {
 }
 
 void BinWriter::put(uint64_t address, uint32_t size, AccessKind kind) {
+  if (uint8_t(kind) > uint8_t(AccessKind::instruction))
+    throw SpecError("raycurve's binary trace holds reads, writes and instruction fetches only");
   auto varint = [this](uint64_t v) {
     while (v >= 0x80) {
       buf_.push_back(char(uint8_t(v) | 0x80));

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 
 #include "cli.hpp"
@@ -22,7 +23,7 @@ namespace {
 using namespace raycurve::sim;
 
 struct SimulateArgs {
-  std::string trace, format, inclusion = "non-inclusive", sample, sweep, seed = "1", policy;
+  std::string trace, format, inclusion = "non-inclusive", sample, sweep, seed = "1", policy, skip, limit;
   bool inclusion_given = false, seed_given = false;
   std::vector<std::string> caches;
   bool json = false, no_classify = false;
@@ -34,9 +35,10 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 // Sends a block of the trace to a simulator; adds the seconds spent to `seconds`. Returns how many data
 // accesses it sent.
-uint64_t timed_replay(AccessSink& sink, const std::vector<Access>& block, double& seconds) {
+uint64_t timed_replay(AccessSink& sink, std::span<const Access> block, double& seconds,
+                      uint64_t* control = nullptr) {
   const auto t0 = std::chrono::steady_clock::now();
-  const uint64_t sent = replay(sink, block);
+  const uint64_t sent = replay(sink, block, control);
   seconds += seconds_since(t0);
   return sent;
 }
@@ -94,8 +96,13 @@ int run_simulate(const SimulateArgs& a) {
   const bool detect = a.format.empty();
   if (a.format == "bin")
     format = TraceFormat::bin;
+  else if (a.format == "lackey")
+    format = TraceFormat::lackey;
   else if (!detect && a.format != "din")
-    throw UsageError("--format: '" + a.format + "' (expected din or bin)");
+    throw UsageError("--format: '" + a.format + "' (expected din, lackey or bin)");
+  const uint64_t skip = a.skip.empty() ? 0 : parse_uint(a.skip, "--skip", 0, UINT64_MAX);
+  const bool limited = !a.limit.empty();
+  const uint64_t limit = limited ? parse_uint(a.limit, "--limit", 1, UINT64_MAX) : UINT64_MAX;
 
   // Options first (exit 2 before reading a possibly large file), then the trace (exit 1 on bad content).
   std::vector<LevelSpec> levels;
@@ -152,7 +159,9 @@ int run_simulate(const SimulateArgs& a) {
       sampled = std::make_unique<Hierarchy>(levels, so);
     }
   }
-  uint64_t data = 0, fetches = 0;
+  // Counted: the data accesses after the warm-up, up to the limit; warm: those of the warm-up.
+  uint64_t data = 0, fetches = 0, control = 0, warm = 0, skipped_lines = 0;
+  TraceFormat read_format = format;
   double sweep_s = 0, full_s = 0, sampled_s = 0;
   // Progress in MiB of the file (compressed, where it is), where its size is known: not for a pipe.
   std::error_code size_error;
@@ -161,36 +170,82 @@ int run_simulate(const SimulateArgs& a) {
   uint64_t shown_mib = 0;
   const auto start = std::chrono::steady_clock::now();
   double read_s = 0;
+  // One of the sweep and the full hierarchy runs; its replay counts the data accesses (a pass of its own
+  // over the block took 8% of the time of simulating the render's trace).
+  const auto send = [&](std::span<const Access> part) {
+    uint64_t c = 0;
+    const uint64_t sent =
+        sweep ? timed_replay(*sweep, part, sweep_s, &c) : timed_replay(*full, part, full_s, &c);
+    if (sampled) timed_replay(*sampled, part, sampled_s);
+    control += c;
+    fetches += part.size() - sent - c;
+    return sent;
+  };
+  const auto name = [&] { return a.trace == "-" ? std::string("standard input") : a.trace; };
   try {
     // Read and parsed on a thread of its own, blocks ahead of the simulation.
     ReadAhead reader(a.trace, format, detect);
-    for (;;) {
+    read_format = reader.format();
+    bool done = false;
+    while (!done) {
       const std::vector<Access>& block = reader.next();
       if (block.empty()) break;
       if (file_bytes > 0 && !size_error && reader.file_offset() >> 24 != shown_mib >> 4) {
         shown_mib = reader.file_offset() >> 20;
         progress.update(size_t(shown_mib), size_t(file_bytes >> 20));
       }
-      // One of the sweep and the full hierarchy runs; its replay counts the data accesses (a pass of
-      // its own over the block took 8% of the time of simulating the render's trace).
-      const uint64_t sent = sweep ? timed_replay(*sweep, block, sweep_s) : timed_replay(*full, block, full_s);
-      data += sent;
-      fetches += block.size() - sent;
-      if (sampled) timed_replay(*sampled, block, sampled_s);
+      std::span<const Access> rest(block);
+      if (warm < skip) {  // the warm-up: simulated, then its counts zeroed
+        const size_t cut = after_data_accesses(rest, skip - warm);
+        warm += send(rest.first(cut));
+        rest = rest.subspan(cut);
+        if (warm < skip) continue;
+        if (sweep) sweep->reset_counts();
+        if (full) full->reset_counts();
+        if (sampled) sampled->reset_counts();
+        fetches = control = 0;
+      }
+      if (limited) rest = rest.first(after_data_accesses(rest, limit - data));
+      data += send(rest);
+      done = limited && data == limit;
     }
     read_s = reader.busy_seconds();
+    skipped_lines = reader.skipped_lines();
   } catch (const TraceError& e) {
     progress.finish();
     throw InputError(e.what());
+  } catch (const SpecError& e) {  // a record the simulator has no form of
+    progress.finish();
+    throw InputError(name() + ": " + e.what() + " (--sweep is a one-pass LRU stack; give --cache levels)");
   }
+  if (skip > 0 && data == 0)
+    throw InputError(name() + ": --skip " + std::to_string(skip) +
+                     " leaves nothing to count: the trace holds " + std::to_string(warm) + " data accesses");
+  if (limited && data < limit)
+    throw InputError(name() + ": --limit " + std::to_string(limit) + " reaches past the trace, which holds " +
+                     std::to_string(warm + data) + " data accesses" +
+                     (skip ? " (" + std::to_string(skip) + " of them the warm-up)" : ""));
   progress.finish();
   const double elapsed_s = seconds_since(start);
 
   nlohmann::json out = {{"trace", a.trace},
+                        {"format", format_name(read_format)},
                         {"trace_accesses", data},
                         {"instruction_fetches_skipped", fetches},
-                        {"read_seconds", read_s},
-                        {"elapsed_seconds", elapsed_s}};
+                        {"copy_back_and_invalidate_records", control},
+                        {"warm_up_accesses", warm}};
+  if (limited) out["limit"] = limit;
+  if (read_format == TraceFormat::lackey) out["valgrind_lines_skipped"] = skipped_lines;
+  out["read_seconds"] = read_s;
+  out["elapsed_seconds"] = elapsed_s;
+  // The first words of the table's heading: what was counted, and what was not.
+  std::string counted = std::to_string(data) + " data accesses (" + format_name(read_format) + "; " +
+                        std::to_string(fetches) + " instruction fetches skipped";
+  if (read_format == TraceFormat::lackey)
+    counted += ", " + std::to_string(skipped_lines) + " lines of valgrind's skipped";
+  if (control) counted += ", " + std::to_string(control) + " copy-back and invalidate records applied";
+  if (skip) counted += ", after " + std::to_string(warm) + " of warm-up";
+  counted += ")";
   if (!a.sweep.empty()) {
     const auto t0 = std::chrono::steady_clock::now();
     const std::vector<SweepResult> results = sweep->results();  // runs the last gathered lines
@@ -212,11 +267,8 @@ int run_simulate(const SimulateArgs& a) {
     if (a.json) {
       std::printf("%s\n", out.dump(2).c_str());
     } else {
-      std::printf(
-          "%llu data accesses (%llu instruction fetches skipped), read in %.3f s alongside, LRU sweep in one "
-          "pass: %.3f s, %.3f s in all\n\n",
-          static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches), read_s, s,
-          elapsed_s);
+      std::printf("%s, read in %.3f s alongside, LRU sweep in one pass: %.3f s, %.3f s in all\n\n",
+                  counted.c_str(), read_s, s, elapsed_s);
       std::printf("%12s %6s %6s %8s %14s %14s %10s\n", "size", "ways", "line", "sets", "accesses", "misses",
                   "miss ratio");
       for (const auto& r : rows)
@@ -263,16 +315,13 @@ int run_simulate(const SimulateArgs& a) {
     std::printf("%s\n", out.dump(2).c_str());
     return 0;
   }
-  std::printf(
-      "%llu data accesses (%llu instruction fetches skipped), read in %.3f s alongside, %s, simulated in "
-      "%.3f s%s, %.3f s in all\n\n",
-      static_cast<unsigned long long>(data), static_cast<unsigned long long>(fetches), read_s,
-      inclusion_name(options.inclusion), shown_s,
-      sample > 1 ? (" (1/" + std::to_string(sample) +
-                    " of the sets; counts scaled, the top level's accesses in full)")
-                       .c_str()
-                 : "",
-      elapsed_s);
+  std::printf("%s, read in %.3f s alongside, %s, simulated in %.3f s%s, %.3f s in all\n\n", counted.c_str(),
+              read_s, inclusion_name(options.inclusion), shown_s,
+              sample > 1 ? (" (1/" + std::to_string(sample) +
+                            " of the sets; counts scaled, the top level's accesses in full)")
+                               .c_str()
+                         : "",
+              elapsed_s);
   if (machine) {
     std::printf("hierarchy: this machine's caches as hwloc reports them (--cache gives others)\n");
     for (const std::string& n : notes) std::printf("  %s\n", n.c_str());
@@ -326,12 +375,14 @@ void add_simulate(CLI::App& app, Action& action) {
       "  raycurve simulate --trace t.din --sweep sizes=1K..512K,ways=1,2,4,line=16 --json\n"
       "  raycurve simulate --trace t.bin --cache L1=32K:8:64 --sample-sets 1/16\n"
       "  zcat t.din.gz | raycurve simulate --trace - --cache L1=48K:12:64   (or --trace t.din.gz)\n"
+      "  valgrind --tool=lackey --trace-mem=yes PROG 2>&1 >/dev/null | raycurve simulate --format lackey "
+      "--trace -\n"
       "Cache spec: NAME=SIZE:WAYS:LINE[:POLICY]; SIZE with K/M/G; WAYS a number or 'full'; POLICY lru "
       "(default),\n"
-      "plru, fifo or random. Levels are listed from the top. Traces: extended din 'r|w|i HEXADDR HEXSIZE',\n"
-      "traditional din 'LABEL HEXADDR', or raycurve's binary format (see docs/simulator.md); instruction fetches "
-      "are\n"
-      "skipped and counted. With --sample-sets 1/N only 1/N of the sets are simulated and the counts\n"
+      "plru, fifo or random. Levels are listed from the top. Traces: DineroIV's extended din 'r|w|i|m|c|v\n"
+      "HEXADDR HEXSIZE' or traditional din 'LABEL HEXADDR', valgrind lackey's output, or raycurve's binary\n"
+      "format (see docs/simulator.md); instruction fetches are skipped and counted. With --sample-sets 1/N "
+      "only 1/N of the sets are simulated and the counts\n"
       "scaled (the top level's accesses are counted in full), and the estimate's error against a full\n"
       "run is reported with the speed-up. The trace is read and parsed on a thread of its own, alongside\n"
       "the simulation: simulate_seconds excludes it, read_seconds gives its time, and elapsed_seconds the\n"
@@ -339,7 +390,12 @@ void add_simulate(CLI::App& app, Action& action) {
   sub->add_option("--trace", args->trace,
                   "Trace file, - for standard input; gzip-compressed ones are read as they are")
       ->required();
-  sub->add_option("--format", args->format, "din or bin (default: detected from the file's first bytes)");
+  sub->add_option("--format", args->format,
+                  "din, lackey (valgrind --tool=lackey --trace-mem=yes) or bin (default: detected from the "
+                  "file's first bytes)");
+  sub->add_option("--skip", args->skip,
+                  "Simulate the first N data accesses as a warm-up, without counting them");
+  sub->add_option("--limit", args->limit, "Count N data accesses (after any --skip) and stop");
   sub->add_option("--policy", args->policy,
                   "Without --cache: the replacement policy of this machine's levels (default lru)");
   sub->add_option("--cache", args->caches,

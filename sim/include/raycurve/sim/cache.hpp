@@ -58,7 +58,7 @@ bool sim_uses_avx512();
 
 struct LevelStats {
   uint64_t accesses = 0, hits = 0, misses = 0, evictions = 0, writebacks = 0;
-  // Lines removed because a level below evicted them (inclusive hierarchies).
+  // Lines removed because a level below evicted them (inclusive hierarchies), or by a trace's invalidate.
   uint64_t invalidations = 0;
   // Misses by cause, when the hierarchy classifies them: first touch (compulsory), also a miss in a fully
   // associative LRU cache of the same size (capacity), and the rest (conflict). They add up to misses.
@@ -168,6 +168,12 @@ class CacheLevel {
   bool remove(uint64_t line, bool* dirty);
   // Sets the dirty bit of a present line without touching the replacement state.
   bool mark_dirty(uint64_t line);
+  // Clears the line's dirty bit: true where it was held dirty.
+  bool clean(uint64_t line);
+  // The dirty lines held, set by set.
+  std::vector<uint64_t> dirty_lines() const;
+  // Empties the level, keeping its random replacement's sequence where it is: the lines it held.
+  uint64_t invalidate_all();
   bool contains(uint64_t line) const;
   void clear();
 

@@ -89,6 +89,12 @@ class AccessSink {
       reads(addresses + i, j - i, sizes[i]);
     }
   }
+  // DineroIV's copy-back and invalidate records: in each level the line holding `address` (every line
+  // where `all`) is written back where dirty and kept (copy_back), or dropped without a write-back
+  // (invalidate). A sink that holds no lines it could write back refuses them: by default these throw
+  // SpecError.
+  virtual void copy_back(uint64_t address, bool all);
+  virtual void invalidate(uint64_t address, bool all);
 };
 
 // Hands every access to each of several sinks in turn, batches as batches: one traced render feeding the
@@ -104,6 +110,12 @@ class TeeSink final : public AccessSink {
   }
   void sized_reads(const uint64_t* addresses, const uint8_t* sizes, size_t n) override {
     for (AccessSink* s : sinks_) s->sized_reads(addresses, sizes, n);
+  }
+  void copy_back(uint64_t address, bool all) override {
+    for (AccessSink* s : sinks_) s->copy_back(address, all);
+  }
+  void invalidate(uint64_t address, bool all) override {
+    for (AccessSink* s : sinks_) s->invalidate(address, all);
   }
 
  private:
@@ -201,6 +213,19 @@ class Hierarchy final : public AccessSink {
   // A batch whose reads each lie inside one top-level line is a batch of one-byte reads (a read's size
   // decides only the lines it touches); any other goes a run of one size at a time.
   void sized_reads(const uint64_t* addresses, const uint8_t* sizes, size_t n) override;
+  // In every level, the line holding `address` or every line: a dirty one is written back (counted at
+  // its level, and marking the line dirty in the level below, as an eviction's write-back does, but for
+  // an exclusive hierarchy, where the line lives in one level) and kept; levels from the top. With miss
+  // classification each level's shadow keeps its order.
+  void copy_back(uint64_t address, bool all) override;
+  // In every level, the line holding `address` or every line is dropped without a write-back (counted as
+  // an invalidation). With miss classification the line leaves each level's fully associative shadow and
+  // its record of lines seen, so that its next miss counts as compulsory again (DineroIV's -ccc does the
+  // same).
+  void invalidate(uint64_t address, bool all) override;
+  // Zeroes the counts and keeps the contents (and what miss classification has seen): the end of a
+  // warm-up.
+  void reset_counts();
   void read(uint64_t address, uint32_t size = 1) { access(address, size, false); }
   void write(uint64_t address, uint32_t size = 1) { access(address, size, true); }
 

@@ -72,6 +72,8 @@ class LruSweep final : public AccessSink {
 
   // Runs the lines gathered so far through the stacks (results() does it too).
   void flush();
+  // Zeroes the counts and keeps the stacks: the end of a warm-up.
+  void reset_counts();
   // In the order of the spec: sizes outer, ways inner.
   std::vector<SweepResult> results();
   // The pass's work so far (flush() first): how many times a line ran through one set count's stacks,

@@ -1,13 +1,24 @@
 // Address traces: reading them from files, writing them from a running program.
 //
-// Text (din), one access per line; blank lines and lines starting with '#' are ignored, as is anything
-// after a '#':
-//   extended din, DineroIV's default:  r|w|i HEXADDR HEXSIZE     e.g. "r 7ffd1234 4"
-//   traditional din:                   LABEL HEXADDR             label 0 read, 1 write, 2 instruction fetch
-// Both dialects may be mixed; hex may carry a 0x prefix; a traditional access is one byte. Addresses are
-// at most 64 bits, sizes 1..1000 (hex: 4096 bytes, a page; no single access spans more, and the bound keeps
-// the simulator's memory proportional to the trace), and an access may not run past the top of the address
-// space.
+// Text (din), one access per line, as DineroIV reads it; blank lines and lines starting with '#' are
+// ignored, as is anything after a '#':
+//   extended din, DineroIV's default:  KIND HEXADDR HEXSIZE [anything]   e.g. "r 7ffd1234 4"
+//     KIND r read, w write, i instruction fetch, m miscellaneous (a read), c copy-back, v invalidate,
+//     in either case. A copy-back writes back the line holding the address where it is dirty, in every
+//     level, and keeps it; an invalidate drops that line from every level without a write-back; with
+//     size 0 either applies to every line.
+//   traditional din (Dinero III):      LABEL HEXADDR [anything]
+//     LABEL 0 read, 1 write, 2 instruction fetch, 3 miscellaneous, 4 copy-back, 5 invalidate (DineroIV's
+//     access types); the access is the 4-byte word holding the address, as DineroIV has it.
+// Both dialects may be mixed; hex may carry a 0x prefix; fields are separated by spaces or tabs. Addresses
+// are at most 64 bits, sizes 1..1000 (hex: 4096 bytes, a page; no single access spans more, and the bound
+// keeps the simulator's memory proportional to the trace), and an access may not run past the top of the
+// address space.
+//
+// valgrind lackey (--trace-mem=yes), one access per line:
+//   "I  HEXADDR,SIZE" instruction fetch, " L HEXADDR,SIZE" load, " S HEXADDR,SIZE" store,
+//   " M HEXADDR,SIZE" modify (a load, then a store: two accesses); SIZE decimal, 1..4096.
+// valgrind's own lines ("==PID== ...", "--PID-- ...", "**PID** ...") and blank lines are skipped and counted.
 //
 // Binary (bin), raycurve's compact format: the 8 bytes "RCTRACE\x01", then one record per access:
 //   one tag byte: bits 0-1 kind (0 read, 1 write, 2 instruction fetch), bit 2 set when a size follows,
@@ -17,13 +28,15 @@
 //   when bit 2 is set, the size in LEB128 (1..4096); otherwise the previous record's size (first: 1).
 // A ray's accesses are near each other, so a record is typically 2-3 bytes (16 as plain fields).
 //
-// Malformed content throws TraceError naming the file and line (din) or byte offset (bin). A din line
-// may be at most 1 MiB long (TraceReader reads blocks of that size); parse_din has no such bound.
+// Malformed content throws TraceError naming the file and line (text) or byte offset (bin), and what was
+// expected. A text line may be at most 1 MiB long (TraceReader reads blocks of that size); parse_din and
+// parse_lackey have no such bound.
 //
 // TraceReader streams a file a block at a time, so a trace of any length is simulated in bounded memory
 // (what raycurve simulate does); read_trace loads a whole file. Both read gzip-compressed files as they
 // are (through zlib, whatever the name), and "-" is standard input; a binary trace's byte offsets then
-// count the decompressed bytes.
+// count the decompressed bytes. Detection picks bin by its magic, lackey by a first line of valgrind's or
+// of lackey's form, and din otherwise.
 #pragma once
 
 #include <atomic>
@@ -45,7 +58,9 @@ struct gzFile_s;  // zlib's
 
 namespace raycurve::sim {
 
-enum class AccessKind : uint8_t { read = 0, write = 1, instruction = 2 };
+// Reads, writes and instruction fetches carry bytes [address, address + size); a copy-back or an
+// invalidate names the line holding `address` in each level, or, with size 0, every line.
+enum class AccessKind : uint8_t { read = 0, write = 1, instruction = 2, copy_back = 3, invalidate = 4 };
 
 struct Access {
   uint64_t address;
@@ -54,13 +69,15 @@ struct Access {
   bool operator==(const Access&) const = default;
 };
 
-enum class TraceFormat { din, bin };
+enum class TraceFormat { din, bin, lackey };
+const char* format_name(TraceFormat f) noexcept;
 
 inline constexpr std::string_view kBinMagic{"RCTRACE\x01", 8};
 inline constexpr uint64_t kMaxAccessBytes = 4096;  // the largest access a trace may hold
 
 std::vector<Access> parse_din(std::string_view text, const std::string& name);
 std::vector<Access> parse_bin(std::string_view bytes, const std::string& name);
+std::vector<Access> parse_lackey(std::string_view text, const std::string& name);
 
 // Reads a file; the format is given, or detected from the magic when `detect` is true.
 std::vector<Access> read_trace(const std::string& path, TraceFormat format, bool detect = false);
@@ -72,6 +89,13 @@ namespace detail {
 struct DinParser {
   std::string name;
   size_t line_no = 0;  // lines consumed so far
+  const char* run(const char* p, const char* end, bool final, std::vector<Access>& out,
+                  size_t limit = SIZE_MAX);
+};
+struct LackeyParser {
+  std::string name;
+  size_t line_no = 0;    // lines consumed so far
+  uint64_t skipped = 0;  // valgrind's own lines and blank ones
   const char* run(const char* p, const char* end, bool final, std::vector<Access>& out,
                   size_t limit = SIZE_MAX);
 };
@@ -110,6 +134,8 @@ class TraceReader {
     next();
     out.swap(out_);
   }
+  // Lines skipped so far: valgrind's own and blank ones in a lackey trace.
+  uint64_t skipped_lines() const { return lackey_.skipped; }
   // Bytes of the trace read so far (decompressed).
   uint64_t bytes_read() const { return offset_ + end_; }
   // How far into the file itself (compressed, where it is) the reading has gone, for progress.
@@ -131,6 +157,7 @@ class TraceReader {
   bool eof_ = false;
   detail::DinParser din_;
   detail::BinParser bin_;
+  detail::LackeyParser lackey_;
   std::vector<Access> out_;
 };
 
@@ -155,6 +182,8 @@ class ReadAhead {
   const std::vector<Access>& next();
   // How far into the file (compressed, where it is) the block last given reaches: for progress.
   uint64_t file_offset() const { return given_offset_; }
+  // TraceReader::skipped_lines() as of the block last given.
+  uint64_t skipped_lines() const { return given_skipped_; }
   // The time spent reading and parsing so far (on the reading thread: its waits for the caller left out).
   double busy_seconds() const { return double(busy_ns_.load(std::memory_order_relaxed)) * 1e-9; }
   // Whether a thread of its own reads.
@@ -165,7 +194,7 @@ class ReadAhead {
  private:
   struct Slot {
     std::vector<Access> accesses;
-    uint64_t file_offset = 0;
+    uint64_t file_offset = 0, skipped = 0;
     std::exception_ptr error;
     bool full = false;  // written by the reading thread, not yet given back by the caller
   };
@@ -178,7 +207,7 @@ class ReadAhead {
   size_t take_ = 0;        // the caller's next slot
   bool holding_ = false;   // the caller holds the slot before take_
   bool finished_ = false;  // the caller has had the end (or the error)
-  uint64_t given_offset_ = 0;
+  uint64_t given_offset_ = 0, given_skipped_ = 0;
   std::atomic<int64_t> busy_ns_{0};
   std::mutex mutex_;
   std::condition_variable changed_;
@@ -187,8 +216,14 @@ class ReadAhead {
 };
 
 // Sends the data accesses of a trace to a sink in order, instruction fetches skipped; runs of reads of
-// one size go in batches through AccessSink::reads. Returns how many data accesses it sent.
-uint64_t replay(AccessSink& sink, std::span<const Access> trace);
+// one size go in batches through AccessSink::reads; copy-backs and invalidates go to the sink's
+// copy_back() and invalidate() (and are added to *control where given). Returns how many data accesses
+// it sent.
+uint64_t replay(AccessSink& sink, std::span<const Access> trace, uint64_t* control = nullptr);
+// Where the data accesses of `trace` reach `n`: the index just past its n-th data access (reads and
+// writes; instruction fetches and copy-backs and invalidates are not counted), or trace.size() where it
+// holds fewer. For splitting a block at a warm-up's end or a limit.
+size_t after_data_accesses(std::span<const Access> trace, uint64_t n);
 
 namespace detail {
 // What both writers share: up to 64 KiB held, written to the stream as it fills and when destroyed.
@@ -217,6 +252,8 @@ class DinWriter final : public detail::BufferedWriter {
     line(write ? 'w' : 'r', address, size);
   }
   void instruction(uint64_t address, uint32_t size) { line('i', address, size); }
+  void copy_back(uint64_t address, bool all) override { line('c', address, all ? 0 : 1); }
+  void invalidate(uint64_t address, bool all) override { line('v', address, all ? 0 : 1); }
 
  private:
   void line(char kind, uint64_t address, uint32_t size);
