@@ -31,9 +31,12 @@ void check_equal(const std::vector<LevelSpec>& levels, HierarchyOptions o, const
   for (bool classify : {o.classify_misses, false}) {
     HierarchyOptions fo = o;
     fo.classify_misses = classify;
-    Hierarchy fast(levels, fo);
+    Hierarchy fast(levels, fo), records(levels, fo);
     replay(fast, trace);
+    // And as a trace's records, mixed reads and writes in one call (the loop of an ordered top level).
+    raycurve::sim::replay(records, trace);
     for (size_t i = 0; i < levels.size(); ++i) {
+      CHECK(records.stats(i) == fast.stats(i));
       LevelStats f = fast.stats(i), r = ref.result(i);
       if (!classify) r.compulsory = r.capacity = r.conflict = 0;
       INFO(what << " level " << levels[i].name << " (" << to_string(levels[i]) << ") "
@@ -861,4 +864,46 @@ TEST_CASE("Copy-backs leave the top level's counts alone, a whole invalidation s
         replay(fresh, rest);
         for (size_t l = 0; l < levels.size(); ++l) CHECK(used.stats(l) == fresh.stats(l));
       }
+}
+
+TEST_CASE("A trace's records in one call count as its accesses one at a time, fetches and controls in place",
+          "[sim][control]") {
+  std::vector<Access> trace = random_trace(30000, 1 << 16, 11, 0.35);
+  // Instruction fetches, copy-backs and invalidates among them, and accesses over two lines.
+  for (size_t i = 0; i < trace.size(); i += 37) trace[i].kind = AccessKind::instruction;
+  for (size_t i = 5; i < trace.size(); i += 1001)
+    trace[i] = {trace[i].address, i % 2 ? 1u : 0u, AccessKind::copy_back};
+  for (size_t i = 9; i < trace.size(); i += 1503)
+    trace[i] = {trace[i].address, i % 3 ? 1u : 0u, AccessKind::invalidate};
+  for (size_t i = 3; i < trace.size(); i += 101)
+    trace[i].address = (trace[i].address | 63) - 2, trace[i].size = 8;
+  for (const char* policy : {"lru", "fifo", "plru"})
+    for (const Inclusion inclusion : {Inclusion::non_inclusive, Inclusion::inclusive, Inclusion::exclusive})
+      for (const bool classify : {false, true})
+        for (const char* sets : {"2K:4:64", "3K:4:64"}) {  // a power of two of sets, and not
+          const std::string p = policy;
+          const auto levels =
+              specs({("L1=" + std::string(sets) + ":" + p).c_str(), ("L2=16K:8:64:" + p).c_str()});
+          HierarchyOptions o;
+          o.inclusion = inclusion;
+          o.classify_misses = classify;
+          INFO(policy << " " << sets << " " << inclusion_name(inclusion) << " classify " << classify);
+          Hierarchy one(levels, o), batch(levels, o);
+          uint64_t data = 0, control = 0;
+          for (const Access& a : trace) {
+            if (a.kind == AccessKind::instruction) continue;
+            if (a.kind == AccessKind::copy_back || a.kind == AccessKind::invalidate) {
+              a.kind == AccessKind::copy_back ? one.copy_back(a.address, a.size == 0)
+                                              : one.invalidate(a.address, a.size == 0);
+              ++control;
+              continue;
+            }
+            one.access(a.address, a.size, a.kind == AccessKind::write);
+            ++data;
+          }
+          uint64_t counted = 0;
+          CHECK(raycurve::sim::replay(batch, trace, &counted) == data);
+          CHECK(counted == control);
+          for (size_t l = 0; l < levels.size(); ++l) CHECK(batch.stats(l) == one.stats(l));
+        }
 }

@@ -458,6 +458,23 @@ void Hierarchy::reads(const uint64_t* addresses, size_t n, uint32_t size) {
   reads_k<isa::Build>(addresses, n, size);
 }
 
+uint64_t Hierarchy::records(const Access* records, size_t n, uint64_t* control) {
+  if (options_.sample_every != 1 || !levels_[0].ordered_) return AccessSink::records(records, n, control);
+  uint64_t data = 0;
+  for (size_t i = 0; i < n;) {
+    i += detail::g_sim_avx512 ? records_avx512(records + i, n - i, &data)
+                              : records_k<isa::Build>(records + i, n - i, &data);
+    if (i == n) break;
+    const Access& a = records[i++];  // a copy-back or an invalidate
+    if (a.kind == AccessKind::copy_back)
+      copy_back(a.address, a.size == 0);
+    else
+      invalidate(a.address, a.size == 0);
+    if (control) ++*control;
+  }
+  return data;
+}
+
 void Hierarchy::sized_reads(const uint64_t* addresses, const uint8_t* sizes, size_t n) {
   const uint64_t line = uint64_t{1} << top_shift_;
   bool inside = true;

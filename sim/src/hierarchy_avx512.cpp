@@ -23,6 +23,9 @@ CacheLevel::Victim CacheLevel::fill_avx512(uint64_t line, bool dirty) {
 void Hierarchy::reads_avx512(const uint64_t* addresses, size_t n, uint32_t size) {
   reads_k<Wide>(addresses, n, size);
 }
+size_t Hierarchy::records_avx512(const Access* records, size_t n, uint64_t* data) {
+  return records_k<Wide>(records, n, data);
+}
 void Hierarchy::access_sampled_avx512(uint64_t first, uint64_t last, bool write) {
   access_sampled<Wide>(first, last, write);
 }

@@ -278,6 +278,96 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
 }
 
 template <class I>
+size_t Hierarchy::records_k(const Access* records, size_t n, uint64_t* data) {
+  const CacheLevel& top = levels_[0];
+  const bool lru = top.spec_.policy == Policy::lru;
+  const auto run = [&](auto classify) {
+    constexpr bool C = decltype(classify)::value;
+    if (top.sets_pow2_)
+      return lru ? records_ordered<I, true, true, C>(records, n, data)
+                 : records_ordered<I, true, false, C>(records, n, data);
+    return lru ? records_ordered<I, false, true, C>(records, n, data)
+               : records_ordered<I, false, false, C>(records, n, data);
+  };
+  return classifiers_.empty() ? run(std::false_type{}) : run(std::true_type{});
+}
+
+template <class I, bool Pow2, bool Lru, bool Classify>
+size_t Hierarchy::records_ordered(const Access* records, size_t n, uint64_t* data) {
+  CacheLevel& top = levels_[0];
+  const unsigned shift = top_shift_;
+  uint64_t* const tags = top.tags_.data();
+  uint32_t* const dirty_bits = top.dirty_bits_.data();
+  const uint64_t sets = top.sets_, mask = top.set_mask_;
+  const uint32_t ways = top.ways_;
+  Classifier* const classifier = Classify ? classifiers_[0].get() : nullptr;
+  uint64_t last = last_line_, count = 0, sent = 0;
+  bool last_dirty = last_dirty_;
+  size_t i = 0;
+  for (; i < n; ++i) {
+    const Access& a = records[i];
+    const AccessKind kind = a.kind;
+    if (kind > AccessKind::write) [[unlikely]] {
+      if (kind == AccessKind::instruction) continue;
+      break;  // a copy-back or invalidate: the caller's
+    }
+    const bool write = kind == AccessKind::write;
+    const uint64_t address = a.address, end = address + (a.size - 1);
+    const uint64_t line = address >> shift;
+    ++sent;
+    if ((end >> shift) != line || end < address || a.size == 0) [[unlikely]] {
+      // Over two lines or more, or to the top of the address space: the general path, in its place.
+      top_accesses_ += count, count = 0;
+      last_line_ = last;
+      last_dirty_ = last_dirty;
+      access_k<I>(address, a.size, write);
+      last = last_line_;
+      last_dirty = last_dirty_;
+      continue;
+    }
+    ++count;
+    const uint64_t set = Pow2 ? (line & mask) : line % sets;
+    uint64_t* const t = tags + set * ways;
+    if (line == last) {
+      // A repeat changes nothing, but a first write to the line marks it (under lru it is first in its
+      // set).
+      if (write && !last_dirty) [[unlikely]] {
+        if (Lru && t[0] == line)
+          dirty_bits[set] |= 1;
+        else
+          top.mark_dirty(line);
+        last_dirty = true;
+      }
+      continue;
+    }
+    last = line;
+    last_dirty = write;
+    if (CacheLevel::hit_first_two(t, dirty_bits + set, line, ways, Lru, write)) {
+      if constexpr (Classify)
+        classifier->template defer<I>(line);  // all classify() does with a top-level hit
+      continue;
+    }
+    if (fused_) {
+      top_deeper<I>(line, write);
+      continue;
+    }
+    const bool hit = top.lookup_deeper_k<I>(set, line, write);
+    if (Classify) classify(0, line, hit);
+    if (hit) continue;
+    ++stats_[0].misses;
+    last_line_ = last;
+    last_dirty_ = last_dirty;
+    top_missed<I>(line, write);
+    last = last_line_;  // an inclusive level below may have invalidated it
+  }
+  top_accesses_ += count;
+  last_line_ = last;
+  last_dirty_ = last_dirty;
+  *data += sent;
+  return i;
+}
+
+template <class I>
 void Hierarchy::reads_sampled(const uint64_t* addresses, size_t n, uint32_t size) {
   // The sampled accesses gather here and go on a buffer at a time; an access over two lines (whose two
   // may differ in being sampled) goes through access() in its place in the order.

@@ -736,6 +736,11 @@ size_t after_data_accesses(std::span<const Access> trace, uint64_t n) {
 }
 
 uint64_t replay(AccessSink& sink, std::span<const Access> trace, uint64_t* control) {
+  return sink.records(trace.data(), trace.size(), control);
+}
+
+uint64_t AccessSink::records(const Access* records, size_t count, uint64_t* control) {
+  AccessSink& sink = *this;
   constexpr size_t kBatch = 256;
   uint64_t batch[kBatch];
   size_t n = 0;
@@ -745,8 +750,8 @@ uint64_t replay(AccessSink& sink, std::span<const Access> trace, uint64_t* contr
     if (n) sink.reads(batch, n, size);
     n = 0;
   };
-  const Access* p = trace.data();
-  const Access* const end = p + trace.size();
+  const Access* p = records;
+  const Access* const end = p + count;
   while (p != end) {
     // Four reads of the batch's size that fit it, tested together with one branch: most of a ray trace.
     if (end - p >= 4 && n + 4 <= kBatch) {

@@ -70,6 +70,17 @@ struct HierarchyOptions {
   uint64_t seed = 1;            // random replacement
 };
 
+// A trace's record. Reads, writes and instruction fetches carry bytes [address, address + size); a
+// copy-back or an invalidate names the line holding `address` in each level, or, with size 0, every line.
+enum class AccessKind : uint8_t { read = 0, write = 1, instruction = 2, copy_back = 3, invalidate = 4 };
+
+struct Access {
+  uint64_t address;
+  uint32_t size;
+  AccessKind kind;
+  bool operator==(const Access&) const = default;
+};
+
 // Where addresses go: the renderer's traced memory policy streams into one of these without files.
 class AccessSink {
  public:
@@ -95,6 +106,10 @@ class AccessSink {
   // SpecError.
   virtual void copy_back(uint64_t address, bool all);
   virtual void invalidate(uint64_t address, bool all);
+  // A trace's records in order: reads and writes as access() (runs of reads of one size through reads()
+  // by default), instruction fetches skipped, copy-backs and invalidates as above (each adding one to
+  // *control where it is given). Returns the reads and writes.
+  virtual uint64_t records(const Access* records, size_t n, uint64_t* control);
 };
 
 // Hands every access to each of several sinks in turn, batches as batches: one traced render feeding the
@@ -110,6 +125,12 @@ class TeeSink final : public AccessSink {
   }
   void sized_reads(const uint64_t* addresses, const uint8_t* sizes, size_t n) override {
     for (AccessSink* s : sinks_) s->sized_reads(addresses, sizes, n);
+  }
+  uint64_t records(const Access* records, size_t n, uint64_t* control) override {
+    uint64_t data = 0;
+    for (size_t i = 0; i < sinks_.size(); ++i)
+      data = sinks_[i]->records(records, n, i == 0 ? control : nullptr);
+    return data;
   }
   void copy_back(uint64_t address, bool all) override {
     for (AccessSink* s : sinks_) s->copy_back(address, all);
@@ -213,6 +234,9 @@ class Hierarchy final : public AccessSink {
   // A batch whose reads each lie inside one top-level line is a batch of one-byte reads (a read's size
   // decides only the lines it touches); any other goes a run of one size at a time.
   void sized_reads(const uint64_t* addresses, const uint8_t* sizes, size_t n) override;
+  // Where the top level keeps its sets in order and nothing is sampled, the reads and writes of any size
+  // stay in one loop (a program's trace mixes them, a record or two at a time); else as AccessSink's.
+  uint64_t records(const Access* records, size_t n, uint64_t* control) override;
   // In every level, the line holding `address` or every line: a dirty one is written back (counted at
   // its level, and marking the line dirty in the level below, as an eviction's write-back does, but for
   // an exclusive hierarchy, where the line lives in one level) and kept; levels from the top. With miss
@@ -307,6 +331,14 @@ class Hierarchy final : public AccessSink {
   void reads_picked(const uint64_t* addresses, size_t n, uint32_t size);
   template <class I>
   void reads_k(const uint64_t* addresses, size_t n, uint32_t size);
+  // records() for an ordered top level, by its kind of set count and policy, with or without miss
+  // classification: the records up to the first copy-back or invalidate; returns how many it took and
+  // adds the data accesses to *data.
+  template <class I, bool Pow2, bool Lru, bool Classify>
+  size_t records_ordered(const Access* records, size_t n, uint64_t* data);
+  template <class I>
+  size_t records_k(const Access* records, size_t n, uint64_t* data);
+  size_t records_avx512(const Access* records, size_t n, uint64_t* data);
   // After a miss in the top level (counted): the levels below, then the fill.
   template <class I>
   void top_missed(uint64_t top_line, bool write);

@@ -58,17 +58,6 @@ struct gzFile_s;  // zlib's
 
 namespace raycurve::sim {
 
-// Reads, writes and instruction fetches carry bytes [address, address + size); a copy-back or an
-// invalidate names the line holding `address` in each level, or, with size 0, every line.
-enum class AccessKind : uint8_t { read = 0, write = 1, instruction = 2, copy_back = 3, invalidate = 4 };
-
-struct Access {
-  uint64_t address;
-  uint32_t size;
-  AccessKind kind;
-  bool operator==(const Access&) const = default;
-};
-
 enum class TraceFormat { din, bin, lackey };
 const char* format_name(TraceFormat f) noexcept;
 
@@ -215,10 +204,9 @@ class ReadAhead {
   std::thread thread_;
 };
 
-// Sends the data accesses of a trace to a sink in order, instruction fetches skipped; runs of reads of
-// one size go in batches through AccessSink::reads; copy-backs and invalidates go to the sink's
-// copy_back() and invalidate() (and are added to *control where given). Returns how many data accesses
-// it sent.
+// Sends the records of a trace to a sink in order (AccessSink::records): instruction fetches skipped,
+// copy-backs and invalidates to the sink's copy_back() and invalidate() (and added to *control where
+// given). Returns how many data accesses it sent.
 uint64_t replay(AccessSink& sink, std::span<const Access> trace, uint64_t* control = nullptr);
 // Where the data accesses of `trace` reach `n`: the index just past its n-th data access (reads and
 // writes; instruction fetches and copy-backs and invalidates are not counted), or trace.size() where it
