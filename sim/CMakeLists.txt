@@ -8,6 +8,7 @@ add_library(raycurve_sim
   src/hierarchy.cpp
   src/trace.cpp
   src/sweep.cpp
+  src/partition.cpp
 )
 add_library(raycurve::sim ALIAS raycurve_sim)
 target_include_directories(raycurve_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -1622,3 +1622,50 @@ TEST_CASE("crosscheck refuses bad options with exit 2, one line each", "[cli][cr
   }
   CHECK_FALSE(fs::exists(scratch() / "never.json"));
 }
+
+TEST_CASE("simulate --threads partitions the sets exactly, and says when it cannot", "[cli][simulate]") {
+  std::string text;
+  for (int i = 0; i < 60000; ++i)
+    text += (i % 5 ? "r " : "w ") + hex(0x100000 + uint64_t(i) * 7919 % 400000 * 4) + " 4\n";
+  const fs::path trace = write_file("threads.din", text);
+  const std::string cache = " --cache L1=8K:4:64 --cache L2=64K:8:64 --no-classify --json";
+  const auto one = nlohmann::json::parse(run("simulate --trace " + trace.string() + cache).out);
+  for (const char* how : {" --threads 2 --read-first", " --threads 4 --read-first", " --threads 2",
+                          " --threads 2 --read-first --skip 100 --limit 50000"}) {
+    INFO(how);
+    const auto r = run("simulate --trace " + trace.string() + cache + how);
+    REQUIRE(r.status == 0);
+    const auto j = nlohmann::json::parse(r.out);
+    CHECK(j.at("threads").at("asked").get<uint32_t>() >= 2);
+    if (std::string(how).find("--skip") == std::string::npos) {
+      CHECK(j.at("levels") == one.at("levels"));
+    } else {
+      const auto cut = nlohmann::json::parse(
+          run("simulate --trace " + trace.string() + cache + " --skip 100 --limit 50000").out);
+      CHECK(j.at("levels") == cut.at("levels"));
+    }
+    // As many as this process's CPUs allow (the reading thread takes one unless the trace is read first).
+    CHECK(j.at("threads").at("used").get<uint32_t>() >= 1);
+    if (j.at("threads").at("used") != j.at("threads").at("asked"))
+      CHECK(j.at("threads").contains("why_fewer"));
+  }
+  // Miss classification (the default) and random replacement stay on one thread, saying why.
+  const auto classified =
+      run("simulate --trace " + trace.string() + " --cache L1=8K:4:64 --threads 2 --read-first");
+  REQUIRE(classified.status == 0);
+  CHECK(
+      classified.out.find("threads: 1 of 2 asked, each simulating a partition of the sets; fewer: miss "
+                          "classification's fully associative shadow spans every set (give --no-classify)") !=
+      std::string::npos);
+  const auto random =
+      nlohmann::json::parse(run("simulate --trace " + trace.string() +
+                                " --cache L1=8K:4:64:random --no-classify --threads 2 --read-first --json")
+                                .out);
+  CHECK(random.at("threads").at("used") == 1);
+  CHECK(random.at("threads").at("why_fewer") ==
+        "level L1 replaces at random, by one sequence for all its sets");
+  for (const char* bad : {" --threads 0", " --threads x", " --threads 2 --sweep sizes=1K,ways=1,line=64"}) {
+    INFO(bad);
+    CHECK(run("simulate --trace " + trace.string() + bad).status == 2);
+  }
+}

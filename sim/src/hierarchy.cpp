@@ -301,6 +301,17 @@ void Hierarchy::check(const std::vector<LevelSpec>& levels, const HierarchyOptio
         throw SpecError("an exclusive hierarchy needs one line size at every level (" + l.name + " has " +
                         std::to_string(l.line) + ", " + levels.front().name + " " +
                         std::to_string(levels.front().line) + ")");
+  if (options.partitions != 1) {
+    if (options.partitions == 0 || !std::has_single_bit(options.partitions) ||
+        options.partition >= options.partitions)
+      throw SpecError("set partition " + std::to_string(options.partition) + " of " +
+                      std::to_string(options.partitions) +
+                      ": the partitions must be a power of two, the partition below it");
+    if (options.classify_misses || options.sample_every != 1)
+      throw SpecError("set partitioning is exact only without miss classification and set sampling");
+    const std::string why = partition_refusal(levels, options.partitions);
+    if (!why.empty()) throw SpecError(why);
+  }
   std::string given;
   for (const LevelSpec& l : levels) given += (given.empty() ? "" : " + ") + to_string(l);
   check_memory(state_bytes(levels), "cache " + given, memory_limit);
@@ -323,6 +334,13 @@ Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)
   }
   stats_.resize(levels_.size());
   top_shift_ = levels_.front().line_shift();
+  if (options_.partitions > 1) {
+    unsigned widest = 0;
+    for (const CacheLevel& l : levels_) widest = std::max(widest, l.line_shift());
+    part_shift_ = widest - top_shift_;
+    part_mask_ = options_.partitions - 1;
+    part_index_ = options_.partition;
+  }
   fused_ = options_.inclusion == Inclusion::non_inclusive &&
            std::all_of(levels_.begin(), levels_.end(), [](const CacheLevel& l) { return l.ordered_; });
 }
@@ -355,6 +373,21 @@ void AccessSink::copy_back(uint64_t, bool) {
 
 void AccessSink::invalidate(uint64_t, bool) {
   throw SpecError("invalidate records (DineroIV's v) need a simulator that holds lines; this one does not");
+}
+
+std::string partition_refusal(const std::vector<LevelSpec>& levels, uint32_t partitions) {
+  unsigned widest = 0;
+  for (const LevelSpec& l : levels) widest = std::max(widest, unsigned(std::countr_zero(l.line)));
+  for (const LevelSpec& l : levels) {
+    if (l.policy == Policy::random)
+      return "level " + l.name + " replaces at random, by one sequence for all its sets";
+    const uint64_t unit = uint64_t{partitions} << (widest - unsigned(std::countr_zero(l.line)));
+    if (l.sets() % unit != 0)
+      return "level " + l.name + " has " + std::to_string(l.sets()) + " sets, not a multiple of " +
+             std::to_string(unit) +
+             (unit == partitions ? "" : " (its lines per widest line times the partitions)");
+  }
+  return "";
 }
 
 void Hierarchy::reset_counts() {
@@ -459,7 +492,42 @@ void Hierarchy::reads(const uint64_t* addresses, size_t n, uint32_t size) {
 }
 
 uint64_t Hierarchy::records(const Access* records, size_t n, uint64_t* control) {
+  if (part_mask_ != 0) return records_partitioned(records, n, control);
   if (options_.sample_every != 1 || !levels_[0].ordered_) return AccessSink::records(records, n, control);
+  return records_here(records, n, control);
+}
+
+uint64_t Hierarchy::records_partitioned(const Access* records, size_t n, uint64_t* control) {
+  // This partition's records are gathered first, without a branch on whose each is: tested in the loop
+  // that simulates them, the test went either way at random (the partition bit is a line's low set bit)
+  // and its mispredictions took most of a thread's time. Kept: a data access whose first line is this
+  // partition's or that spans lines (access() takes its own lines of those), and every copy-back and
+  // invalidate (each level holds this partition's lines only).
+  constexpr size_t kChunk = 4096;
+  if (part_buffer_.size() < kChunk) part_buffer_.resize(kChunk);
+  Access* const kept = part_buffer_.data();
+  const unsigned shift = top_shift_;
+  uint64_t data = 0;
+  for (size_t at = 0; at < n; at += kChunk) {
+    const size_t stop = std::min(n, at + kChunk);
+    size_t k = 0;
+    for (size_t i = at; i < stop; ++i) {
+      const Access& a = records[i];
+      const uint64_t first = a.address >> shift, last = (a.address + (a.size - 1)) >> shift;
+      const bool is_data = a.kind <= AccessKind::write;
+      const bool keep =
+          is_data ? (mine(first) | (first != last) | (a.size == 0)) : a.kind != AccessKind::instruction;
+      data += is_data;
+      kept[k] = a;
+      k += keep;
+    }
+    records_here(kept, k, control);
+  }
+  return data;
+}
+
+uint64_t Hierarchy::records_here(const Access* records, size_t n, uint64_t* control) {
+  if (!levels_[0].ordered_) return AccessSink::records(records, n, control);
   uint64_t data = 0;
   for (size_t i = 0; i < n;) {
     i += detail::g_sim_avx512 ? records_avx512(records + i, n - i, &data)

@@ -57,7 +57,9 @@ void Hierarchy::reads_k(const uint64_t* addresses, size_t n, uint32_t size) {
     for (size_t i = 0; i < n; ++i) access_k<I>(addresses[i], size, false);
     return;
   }
-  if (options_.sample_every != 1) {
+  if (part_mask_ != 0) {  // partitioned: each read for its own lines
+    for (size_t i = 0; i < n; ++i) access_k<I>(addresses[i], size, false);
+  } else if (options_.sample_every != 1) {
     reads_sampled<I>(addresses, n, size);
   } else if (!top.ordered_) {
     reads_indexed_any<I>(addresses, n, size);
@@ -68,6 +70,13 @@ void Hierarchy::reads_k(const uint64_t* addresses, size_t n, uint32_t size) {
 
 template <class I>
 void Hierarchy::access_sampled(uint64_t first, uint64_t last, bool write) {
+  if (part_mask_ != 0) {
+    for (uint64_t line = first;; ++line) {
+      if (mine(line)) access_top_line<I>(line, write);
+      if (line == last) break;
+    }
+    return;
+  }
   top_lines_all_ += last - first + 1;
   for (uint64_t line = first;; ++line) {
     if (sampler_.take(line)) access_top_line<I>(line, write);
@@ -281,18 +290,20 @@ template <class I>
 size_t Hierarchy::records_k(const Access* records, size_t n, uint64_t* data) {
   const CacheLevel& top = levels_[0];
   const bool lru = top.spec_.policy == Policy::lru;
-  const auto run = [&](auto classify) {
-    constexpr bool C = decltype(classify)::value;
+  const auto run = [&](auto classify, auto part) {
+    constexpr bool C = decltype(classify)::value, P = decltype(part)::value;
     if (top.sets_pow2_)
-      return lru ? records_ordered<I, true, true, C>(records, n, data)
-                 : records_ordered<I, true, false, C>(records, n, data);
-    return lru ? records_ordered<I, false, true, C>(records, n, data)
-               : records_ordered<I, false, false, C>(records, n, data);
+      return lru ? records_ordered<I, true, true, C, P>(records, n, data)
+                 : records_ordered<I, true, false, C, P>(records, n, data);
+    return lru ? records_ordered<I, false, true, C, P>(records, n, data)
+               : records_ordered<I, false, false, C, P>(records, n, data);
   };
-  return classifiers_.empty() ? run(std::false_type{}) : run(std::true_type{});
+  if (part_mask_ != 0) return run(std::false_type{}, std::true_type{});  // never classified
+  return classifiers_.empty() ? run(std::false_type{}, std::false_type{})
+                              : run(std::true_type{}, std::false_type{});
 }
 
-template <class I, bool Pow2, bool Lru, bool Classify>
+template <class I, bool Pow2, bool Lru, bool Classify, bool Part>
 size_t Hierarchy::records_ordered(const Access* records, size_t n, uint64_t* data) {
   CacheLevel& top = levels_[0];
   const unsigned shift = top_shift_;
@@ -325,6 +336,8 @@ size_t Hierarchy::records_ordered(const Access* records, size_t n, uint64_t* dat
       last_dirty = last_dirty_;
       continue;
     }
+    if constexpr (Part)
+      if (!mine(line)) continue;  // another partition's
     ++count;
     const uint64_t set = Pow2 ? (line & mask) : line % sets;
     uint64_t* const t = tags + set * ways;

@@ -625,8 +625,9 @@ bool one_cpu() {
 
 }  // namespace
 
-ReadAhead::ReadAhead(const std::string& path, TraceFormat format, bool detect, Threading threading)
-    : reader_(path, format, detect), format_(reader_.format()) {
+ReadAhead::ReadAhead(const std::string& path, TraceFormat format, bool detect, Threading threading,
+                     Arrange arrange)
+    : reader_(path, format, detect), format_(reader_.format()), arrange_(std::move(arrange)) {
   if (threading == Threading::always || (threading == Threading::automatic && !one_cpu()))
     thread_ = std::thread([this] { run(); });
 }
@@ -649,6 +650,7 @@ bool ReadAhead::read_into(Slot& s) {
     s.file_offset = reader_.file_offset();
     s.skipped = reader_.skipped_lines();
     last = s.accesses.empty();
+    if (!last && arrange_) arrange_(s.accesses, s.info);
   } catch (...) {
     s.error = std::current_exception();
     last = true;
@@ -686,6 +688,7 @@ const std::vector<Access>& ReadAhead::next() {
     finished_ = read_into(s);
     if (s.error) std::rethrow_exception(s.error);
     given_skipped_ = s.skipped;
+    given_info_ = &s.info;
     if (!finished_) given_offset_ = s.file_offset;
     return s.accesses;
   }
@@ -707,6 +710,7 @@ const std::vector<Access>& ReadAhead::next() {
     changed_.wait(lock, [&] { return s.full; });
   }
   given_skipped_ = s.skipped;
+  given_info_ = &s.info;
   if (s.error || s.accesses.empty()) {
     finished_ = true;
     if (s.error) std::rethrow_exception(s.error);

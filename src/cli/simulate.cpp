@@ -6,12 +6,16 @@
 #include <memory>
 #include <optional>
 #include <span>
+#include <thread>
+
+#include <sched.h>
 #include <string>
 
 #include "cli.hpp"
 #include "raycurve/error.hpp"
 #include "raycurve/sim/error.hpp"
 #include "raycurve/sim/hierarchy.hpp"
+#include "raycurve/sim/partition.hpp"
 #include "raycurve/sim/sweep.hpp"
 #include "raycurve/sim/trace.hpp"
 #include "raycurve/topology.hpp"
@@ -23,7 +27,9 @@ namespace {
 using namespace raycurve::sim;
 
 struct SimulateArgs {
-  std::string trace, format, inclusion = "non-inclusive", sample, sweep, seed = "1", policy, skip, limit;
+  std::string trace, format, inclusion = "non-inclusive", sample, sweep, seed = "1", policy, skip, limit,
+                             threads = "1";
+  bool read_first = false;
   bool inclusion_given = false, seed_given = false;
   std::vector<std::string> caches;
   bool json = false, no_classify = false;
@@ -66,6 +72,14 @@ nlohmann::json level_json(const LevelSpec& s, const LevelStats& st, bool classif
   return j;
 }
 
+// The CPUs this process may run on (its affinity mask; a container of one core has one).
+uint32_t usable_cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) == 0) return uint32_t(std::max(1, CPU_COUNT(&set)));
+  return std::max(1u, std::thread::hardware_concurrency());
+}
+
 uint32_t parse_fraction(const std::string& text) {
   if (text.rfind("1/", 0) != 0) throw UsageError("--sample-sets: '" + text + "' is not 1/N");
   const uint64_t n = parse_uint(text.substr(2), "--sample-sets", 1, 64);
@@ -88,6 +102,7 @@ int run_simulate(const SimulateArgs& a) {
     if (a.inclusion_given) refuse("--inclusion", "its caches are single levels");
     if (a.seed_given) refuse("--seed", "a sweep is LRU, with no random replacement");
     if (a.no_classify) refuse("--no-classify", "a sweep does not classify misses");
+    if (a.threads != "1") refuse("--threads", "a sweep runs on one thread");
   }
   const bool machine = a.caches.empty() && a.sweep.empty();
   const std::optional<Policy> machine_policy = parse_policy(a.policy.empty() ? "lru" : a.policy);
@@ -100,6 +115,7 @@ int run_simulate(const SimulateArgs& a) {
     format = TraceFormat::lackey;
   else if (!detect && a.format != "din")
     throw UsageError("--format: '" + a.format + "' (expected din, lackey or bin)");
+  const uint32_t threads_asked = uint32_t(parse_uint(a.threads, "--threads", 1, 1024));
   const uint64_t skip = a.skip.empty() ? 0 : parse_uint(a.skip, "--skip", 0, UINT64_MAX);
   const bool limited = !a.limit.empty();
   const uint64_t limit = limited ? parse_uint(a.limit, "--limit", 1, UINT64_MAX) : UINT64_MAX;
@@ -143,6 +159,9 @@ int run_simulate(const SimulateArgs& a) {
   // The trace streams through the simulators a block at a time: memory stays bounded for any length.
   std::unique_ptr<LruSweep> sweep;
   std::unique_ptr<Hierarchy> full, sampled;
+  // With --threads, the full hierarchy's sets partitioned over threads where the levels allow it.
+  std::unique_ptr<PartitionedHierarchy> parted;
+  PartitionPlan plan;
   if (!a.sweep.empty()) {
     sweep = parsed("--sweep", [&] {
       try {
@@ -152,7 +171,19 @@ int run_simulate(const SimulateArgs& a) {
       }
     });
   } else {
-    full = std::make_unique<Hierarchy>(levels, options);
+    // Reading a trace takes a CPU of its own, but with --read-first: the threads asked are held to the
+    // CPUs this process may use besides (on two, one thread simulating beside the reading one ran the
+    // render's trace in 0.06 s, two in 0.12 s, the three taking turns).
+    const uint32_t cpus = usable_cpus();
+    const uint32_t room = a.read_first ? cpus : std::max<uint32_t>(1, cpus - 1);
+    plan = plan_partitions(levels, options, std::min(threads_asked, room));
+    if (threads_asked > room && plan.reason.empty())
+      plan.reason = "this process may use " + std::to_string(cpus) + " CPUs" +
+                    (a.read_first ? "" : ", one of them reading the trace (--read-first reads it all first)");
+    if (plan.threads > 1)
+      parted = std::make_unique<PartitionedHierarchy>(levels, options, plan.threads);
+    else
+      full = std::make_unique<Hierarchy>(levels, options);
     if (sample > 1) {
       HierarchyOptions so = options;
       so.sample_every = sample;
@@ -169,13 +200,17 @@ int run_simulate(const SimulateArgs& a) {
   Progress progress("simulate, MiB of the trace");
   uint64_t shown_mib = 0;
   const auto start = std::chrono::steady_clock::now();
-  double read_s = 0;
+  double read_s = 0, split_s = 0;
   // One of the sweep and the full hierarchy runs; its replay counts the data accesses (a pass of its own
   // over the block took 8% of the time of simulating the render's trace).
+  AccessSink& main_sink = sweep    ? static_cast<AccessSink&>(*sweep)
+                          : parted ? static_cast<AccessSink&>(*parted)
+                                   : static_cast<AccessSink&>(*full);
+  double& main_s = sweep ? sweep_s : full_s;
+  const auto full_stats = [&](size_t level) { return parted ? parted->stats(level) : full->stats(level); };
   const auto send = [&](std::span<const Access> part) {
     uint64_t c = 0;
-    const uint64_t sent =
-        sweep ? timed_replay(*sweep, part, sweep_s, &c) : timed_replay(*full, part, full_s, &c);
+    const uint64_t sent = timed_replay(main_sink, part, main_s, &c);
     if (sampled) timed_replay(*sampled, part, sampled_s);
     control += c;
     fetches += part.size() - sent - c;
@@ -183,14 +218,62 @@ int run_simulate(const SimulateArgs& a) {
   };
   const auto name = [&] { return a.trace == "-" ? std::string("standard input") : a.trace; };
   try {
-    // Read and parsed on a thread of its own, blocks ahead of the simulation.
-    ReadAhead reader(a.trace, format, detect);
+    // Read and parsed on a thread of its own, blocks ahead of the simulation; or, with --read-first, all
+    // of it before the simulation starts. Partitioned over threads, each block is also regrouped by
+    // partition there (the whole trace at once with --read-first), so that the simulating threads only
+    // simulate; but not where the trace's order counts beyond each partition (a warm-up or limit cut
+    // at a place in it, a sampled run beside), where the threads split each block themselves.
+    const bool arranged = parted && skip == 0 && !limited && !sampled;
+    ReadAhead::Arrange arrange;
+    if (arranged && !a.read_first)
+      arrange = [&parted](std::vector<Access>& block, std::vector<uint64_t>& info) {
+        parted->arrange(block, info);
+      };
+    ReadAhead reader(a.trace, format, detect,
+                     a.read_first ? ReadAhead::Threading::never : ReadAhead::Threading::automatic, arrange);
     read_format = reader.format();
-    bool done = false;
-    while (!done) {
+    std::vector<Access> whole;
+    if (a.read_first) {
+      for (;;) {
+        const std::vector<Access>& block = reader.next();
+        if (block.empty()) break;
+        whole.insert(whole.end(), block.begin(), block.end());
+      }
+    }
+    if (arranged && a.read_first) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const PartitionedHierarchy::SplitTrace split = parted->split(whole);
+      split_s = seconds_since(t0);
+      const auto t1 = std::chrono::steady_clock::now();
+      data = parted->records(split, &control);
+      full_s += seconds_since(t1);
+      fetches = whole.size() - data - control;
+      whole.clear();
+    }
+    while (arranged && !a.read_first) {
       const std::vector<Access>& block = reader.next();
       if (block.empty()) break;
       if (file_bytes > 0 && !size_error && reader.file_offset() >> 24 != shown_mib >> 4) {
+        shown_mib = reader.file_offset() >> 20;
+        progress.update(size_t(shown_mib), size_t(file_bytes >> 20));
+      }
+      const auto t0 = std::chrono::steady_clock::now();
+      data += parted->records_arranged(block, reader.info(), &control, &fetches);
+      full_s += seconds_since(t0);
+    }
+    size_t whole_at = 0;
+    const auto next_block = [&]() -> std::span<const Access> {
+      if (arranged) return {};
+      if (!a.read_first) return reader.next();
+      const size_t n = std::min(whole.size() - whole_at, TraceReader::kMaxAccesses);
+      whole_at += n;
+      return std::span<const Access>(whole.data() + whole_at - n, n);
+    };
+    bool done = false;
+    while (!done) {
+      const std::span<const Access> block = next_block();
+      if (block.empty()) break;
+      if (!a.read_first && file_bytes > 0 && !size_error && reader.file_offset() >> 24 != shown_mib >> 4) {
         shown_mib = reader.file_offset() >> 20;
         progress.update(size_t(shown_mib), size_t(file_bytes >> 20));
       }
@@ -202,6 +285,7 @@ int run_simulate(const SimulateArgs& a) {
         if (warm < skip) continue;
         if (sweep) sweep->reset_counts();
         if (full) full->reset_counts();
+        if (parted) parted->reset_counts();
         if (sampled) sampled->reset_counts();
         fetches = control = 0;
       }
@@ -237,6 +321,7 @@ int run_simulate(const SimulateArgs& a) {
   if (limited) out["limit"] = limit;
   if (read_format == TraceFormat::lackey) out["valgrind_lines_skipped"] = skipped_lines;
   out["read_seconds"] = read_s;
+  if (split_s > 0) out["split_seconds"] = split_s;
   out["elapsed_seconds"] = elapsed_s;
   // The first words of the table's heading: what was counted, and what was not.
   std::string counted = std::to_string(data) + " data accesses (" + format_name(read_format) + "; " +
@@ -267,8 +352,8 @@ int run_simulate(const SimulateArgs& a) {
     if (a.json) {
       std::printf("%s\n", out.dump(2).c_str());
     } else {
-      std::printf("%s, read in %.3f s alongside, LRU sweep in one pass: %.3f s, %.3f s in all\n\n",
-                  counted.c_str(), read_s, s, elapsed_s);
+      std::printf("%s, read in %.3f s%s, LRU sweep in one pass: %.3f s, %.3f s in all\n\n", counted.c_str(),
+                  read_s, a.read_first ? " first" : " alongside", s, elapsed_s);
       std::printf("%12s %6s %6s %8s %14s %14s %10s\n", "size", "ways", "line", "sets", "accesses", "misses",
                   "miss ratio");
       for (const auto& r : rows)
@@ -283,15 +368,13 @@ int run_simulate(const SimulateArgs& a) {
   }
 
   nlohmann::json lv = nlohmann::json::array();
-  const Hierarchy* shown = full.get();
   double shown_s = full_s;
   nlohmann::json sampling;
   if (sample > 1) {
     shown_s = sampled_s;
-    shown = sampled.get();
     nlohmann::json err = nlohmann::json::array();
     for (size_t i = 0; i < levels.size(); ++i) {
-      const LevelStats e = sampled->stats(i), f = full->stats(i);
+      const LevelStats e = sampled->stats(i), f = full_stats(i);
       err.push_back(
           {{"name", levels[i].name},
            {"misses_estimate", e.misses},
@@ -304,24 +387,35 @@ int run_simulate(const SimulateArgs& a) {
                 {"levels", err}};
   }
   for (size_t i = 0; i < levels.size(); ++i)
-    lv.push_back(level_json(levels[i], shown->stats(i), options.classify_misses));
+    lv.push_back(
+        level_json(levels[i], sample > 1 ? sampled->stats(i) : full_stats(i), options.classify_misses));
   out["inclusion"] = inclusion_name(options.inclusion);
   out["hierarchy"] = machine ? "this machine (hwloc)" : "--cache";
   if (machine) out["hierarchy_notes"] = notes;
   out["levels"] = lv;
   out["simulate_seconds"] = shown_s;
+  out["threads"] = {{"asked", threads_asked}, {"used", plan.threads}};
+  if (!plan.reason.empty()) out["threads"]["why_fewer"] = plan.reason;
   if (sample > 1) out["sampling"] = sampling;
   if (a.json) {
     std::printf("%s\n", out.dump(2).c_str());
     return 0;
   }
-  std::printf("%s, read in %.3f s alongside, %s, simulated in %.3f s%s, %.3f s in all\n\n", counted.c_str(),
-              read_s, inclusion_name(options.inclusion), shown_s,
+  std::printf("%s, read in %.3f s%s, %s, simulated in %.3f s%s, %.3f s in all\n\n", counted.c_str(), read_s,
+              a.read_first ? (split_s > 0 ? " first (and split by partition in " +
+                                                std::to_string(split_s).substr(0, 5) + " s)"
+                                          : std::string(" first"))
+                                 .c_str()
+                           : " alongside",
+              inclusion_name(options.inclusion), shown_s,
               sample > 1 ? (" (1/" + std::to_string(sample) +
                             " of the sets; counts scaled, the top level's accesses in full)")
                                .c_str()
                          : "",
               elapsed_s);
+  if (threads_asked > 1)
+    std::printf("threads: %u of %u asked, each simulating a partition of the sets%s%s\n\n", plan.threads,
+                threads_asked, plan.reason.empty() ? "" : "; fewer: ", plan.reason.c_str());
   if (machine) {
     std::printf("hierarchy: this machine's caches as hwloc reports them (--cache gives others)\n");
     for (const std::string& n : notes) std::printf("  %s\n", n.c_str());
@@ -404,6 +498,12 @@ void add_simulate(CLI::App& app, Action& action) {
   sub->add_option("--sample-sets", args->sample, "Simulate 1/N of the sets (N = 1..64) and report the error");
   sub->add_option("--sweep", args->sweep, "LRU sweep in one pass: sizes=A..B|list,ways=list,line=N");
   sub->add_option("--seed", args->seed, "Seed of random replacement (default 1)");
+  sub->add_option("--threads", args->threads,
+                  "Simulate on N threads, each a partition of every level's sets (exact counts; without "
+                  "miss classification)");
+  sub->add_flag("--read-first", args->read_first,
+                "Read and parse the whole trace before simulating (16 bytes of memory per access), so "
+                "that the simulation has the cores to itself");
   sub->add_flag("--no-classify", args->no_classify,
                 "Skip the compulsory/capacity/conflict breakdown (faster)");
   sub->add_flag("--json", args->json, "Print one JSON object instead of the table");

@@ -68,7 +68,18 @@ struct HierarchyOptions {
   bool classify_misses = true;  // compulsory / capacity / conflict, at some cost in speed
   uint32_t sample_every = 1;    // set sampling: simulate 1/N of the lines
   uint64_t seed = 1;            // random replacement
+  // Set partitioning (sim/partition.hpp runs the partitions on threads): with partitions = P > 1 (a
+  // power of two) only the lines whose address bits [B, B + log2 P) equal `partition` are simulated, B
+  // being the largest line shift of the levels; every level's set count must be a multiple of P times
+  // its lines per B-line, so that no two partitions share a set anywhere. The P partitions' counts add
+  // up to the whole hierarchy's, exactly. Not with miss classification (its fully associative shadow
+  // spans every set), set sampling or random replacement (one sequence for all sets).
+  uint32_t partitions = 1, partition = 0;
 };
+
+// Why `levels` cannot be split into `partitions` set partitions (a random level, or a set count that is
+// not a multiple of what it needs); empty where they can.
+std::string partition_refusal(const std::vector<LevelSpec>& levels, uint32_t partitions);
 
 // A trace's record. Reads, writes and instruction fetches carry bytes [address, address + size); a
 // copy-back or an invalidate names the line holding `address` in each level, or, with size 0, every line.
@@ -216,7 +227,7 @@ class Hierarchy final : public AccessSink {
     if (size == 0) return;
     const uint64_t end = address + (size - 1) < address ? ~uint64_t{0} : address + (size - 1);
     const uint64_t first = address >> top_shift_, last = end >> top_shift_;
-    if (options_.sample_every != 1) [[unlikely]] {
+    if (options_.sample_every != 1 || part_mask_ != 0) [[unlikely]] {
       access_sampled<I>(first, last, write);
       return;
     }
@@ -265,9 +276,16 @@ class Hierarchy final : public AccessSink {
   void reset();
 
  private:
+  friend class PartitionedHierarchy;  // splits records by partition, reads the partitioning
   struct Classifier;
 
-  // access() under set sampling: lines first..last counted, the sampled ones accessed.
+  // A top-level line's partition: its address bits [B, B + log2 P) (0 without partitioning). (A hash of
+  // all the set-index bits that every level shares balanced no better: a render's trace splits 61:39
+  // either way, from a few lines read at every sample, and gzip's went from 47:53 to 53:47.)
+  uint64_t partition_of(uint64_t top_line) const { return (top_line >> part_shift_) & part_mask_; }
+  bool mine(uint64_t top_line) const { return partition_of(top_line) == part_index_; }
+  // access() under set sampling: lines first..last counted, the sampled ones accessed; or partitioned:
+  // this partition's lines of them accessed.
   // The access paths are templates over the instruction set they are compiled for (cache.hpp); the
   // Dispatch ones choose at run time, and those for AVX-512F are behind the *_avx512 functions.
   template <class I>
@@ -334,11 +352,15 @@ class Hierarchy final : public AccessSink {
   // records() for an ordered top level, by its kind of set count and policy, with or without miss
   // classification: the records up to the first copy-back or invalidate; returns how many it took and
   // adds the data accesses to *data.
-  template <class I, bool Pow2, bool Lru, bool Classify>
+  template <class I, bool Pow2, bool Lru, bool Classify, bool Part>
   size_t records_ordered(const Access* records, size_t n, uint64_t* data);
   template <class I>
   size_t records_k(const Access* records, size_t n, uint64_t* data);
   size_t records_avx512(const Access* records, size_t n, uint64_t* data);
+  // records() of a partition: its own records gathered, then records_here().
+  uint64_t records_partitioned(const Access* records, size_t n, uint64_t* control);
+  // records() of an ordered top level (else AccessSink's).
+  uint64_t records_here(const Access* records, size_t n, uint64_t* control);
   // After a miss in the top level (counted): the levels below, then the fill.
   template <class I>
   void top_missed(uint64_t top_line, bool write);
@@ -392,6 +414,11 @@ class Hierarchy final : public AccessSink {
   bool fused_ = false;
   // Whether reads_ordered() checks reads four at a time, from how many lines the last batch moved.
   bool quads_ = false;
+  // Partitioning: a top-level line is this partition's where partition_of() is part_index_; part_mask_
+  // is P - 1 (0: not partitioned).
+  unsigned part_shift_ = 0;
+  uint64_t part_mask_ = 0, part_index_ = 0;
+  std::vector<Access> part_buffer_;  // records_partitioned()'s gathered records
 };
 
 // The Dispatch kernels, where the inline paths leave: the Avx512 ones on a CPU with AVX-512F, else the

@@ -43,6 +43,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <exception>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <ostream>
@@ -160,8 +161,12 @@ class TraceReader {
 class ReadAhead {
  public:
   enum class Threading { automatic, always, never };
+  // Work done on each block where it is read, after parsing, for the caller: a partitioned simulator
+  // regroups the block by partition there (PartitionedHierarchy::arrange), off the simulating threads.
+  // It may reorder the block and leaves what it found in `info`.
+  using Arrange = std::function<void(std::vector<Access>& block, std::vector<uint64_t>& info)>;
   ReadAhead(const std::string& path, TraceFormat format, bool detect = false,
-            Threading threading = Threading::automatic);
+            Threading threading = Threading::automatic, Arrange arrange = {});
   ~ReadAhead();  // stops the reading thread and waits for it
   ReadAhead(const ReadAhead&) = delete;
   ReadAhead& operator=(const ReadAhead&) = delete;
@@ -173,6 +178,8 @@ class ReadAhead {
   uint64_t file_offset() const { return given_offset_; }
   // TraceReader::skipped_lines() as of the block last given.
   uint64_t skipped_lines() const { return given_skipped_; }
+  // What the Arrange left for the block last given.
+  const std::vector<uint64_t>& info() const { return *given_info_; }
   // The time spent reading and parsing so far (on the reading thread: its waits for the caller left out).
   double busy_seconds() const { return double(busy_ns_.load(std::memory_order_relaxed)) * 1e-9; }
   // Whether a thread of its own reads.
@@ -184,6 +191,7 @@ class ReadAhead {
   struct Slot {
     std::vector<Access> accesses;
     uint64_t file_offset = 0, skipped = 0;
+    std::vector<uint64_t> info;
     std::exception_ptr error;
     bool full = false;  // written by the reading thread, not yet given back by the caller
   };
@@ -197,6 +205,8 @@ class ReadAhead {
   bool holding_ = false;   // the caller holds the slot before take_
   bool finished_ = false;  // the caller has had the end (or the error)
   uint64_t given_offset_ = 0, given_skipped_ = 0;
+  const std::vector<uint64_t>* given_info_ = &slots_[0].info;
+  Arrange arrange_;
   std::atomic<int64_t> busy_ns_{0};
   std::mutex mutex_;
   std::condition_variable changed_;
