@@ -8,7 +8,7 @@
 # result also goes to WORK_DIR/bench-peers.json.
 #
 # What is timed, and how the counts compare (PEERS_DIR/README.md gives the peers' semantics):
-# - raycurve `simulate --no-classify` and classified (the default): simulate_seconds, the simulation
+# - raycurve `simulate` (unclassified, the default) and `--classify`: simulate_seconds, the simulation
 #   alone (the trace is read and parsed on a thread of its own alongside); set-partitioned on every CPU
 #   (`--threads N --read-first`: the trace read and split by partition first, as pycachesim's driver
 #   parses it first); and the whole run, reading the din text included (elapsed_seconds), and for the
@@ -155,7 +155,7 @@ for trace, is_lackey in traces:
             times["whole"].append(j["elapsed_seconds"])
             accesses = j["trace_accesses"]
             counts["raycurve"] = m
-            j, m = simulate(din, levels, ["--format", "din"])
+            j, m = simulate(din, levels, ["--format", "din", "--classify"])
             times["classified"].append(j["simulate_seconds"])
             if m != counts["raycurve"]:
                 sys.exit(f"bench-peers: {trace} {cname}: classified and unclassified misses differ")

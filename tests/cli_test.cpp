@@ -122,6 +122,10 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
        "--seed applies to random replacement, which no level here uses"},
       {"simulate --trace x.din --sweep sizes=1K,ways=1,line=16 --no-classify",
        "--no-classify applies to hierarchies"},
+      {"simulate --trace x.din --sweep sizes=1K,ways=1,line=16 --classify",
+       "--classify applies to hierarchies"},
+      {"simulate --trace x.din --cache L1=32K:8:64 --classify --no-classify",
+       "give --classify or --no-classify, not both"},
       {"simulate --trace x.din --cache L1=32K:8:64 --format elf", "--format"},
       {"render --scene engine", "--out"},
       {"render --out x.png", "--scene"},
@@ -1033,7 +1037,7 @@ TEST_CASE("simulate reads din, prints a table or one JSON object", "[cli][simula
   REQUIRE(r.status == 0);
   CHECK(r.out.find("L2=8K:4:64:plru") != std::string::npos);
   CHECK(r.out.find("1 instruction fetches skipped") != std::string::npos);
-  r = run("simulate --trace " + trace.string() + " --cache L1=1K:2:64 --cache L2=8K:4:64 --json");
+  r = run("simulate --trace " + trace.string() + " --cache L1=1K:2:64 --cache L2=8K:4:64 --classify --json");
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(r.out);
   CHECK(j.at("trace_accesses") == 5);
@@ -1270,7 +1274,7 @@ TEST_CASE("simulate --skip warms the caches uncounted, --limit stops, both say w
   for (int pass = 0; pass < 2; ++pass)
     for (int i = 0; i < 512; ++i) text += "r " + hex(0x10000 + i * 8) + " 8\ni 400 4\n";
   const fs::path trace = write_file("twice.din", text);
-  const std::string cache = " --cache L1=4K:4:64 --json";
+  const std::string cache = " --cache L1=4K:4:64 --classify --json";
   const auto all = nlohmann::json::parse(run("simulate --trace " + trace.string() + cache).out);
   CHECK(all.at("levels")[0].at("misses") == 64);
   const auto warm = run("simulate --trace " + trace.string() + " --skip 512" + cache);
@@ -1649,14 +1653,13 @@ TEST_CASE("simulate --threads partitions the sets exactly, and says when it cann
     if (j.at("threads").at("used") != j.at("threads").at("asked"))
       CHECK(j.at("threads").contains("why_fewer"));
   }
-  // Miss classification (the default) and random replacement stay on one thread, saying why.
+  // Miss classification and random replacement stay on one thread, saying why.
   const auto classified =
-      run("simulate --trace " + trace.string() + " --cache L1=8K:4:64 --threads 2 --read-first");
+      run("simulate --trace " + trace.string() + " --cache L1=8K:4:64 --classify --threads 2 --read-first");
   REQUIRE(classified.status == 0);
-  CHECK(
-      classified.out.find("threads: 1 of 2 asked, each simulating a partition of the sets; fewer: miss "
-                          "classification's fully associative shadow spans every set (give --no-classify)") !=
-      std::string::npos);
+  CHECK(classified.out.find("threads: 1 of 2 asked, each simulating a partition of the sets; fewer: miss "
+                            "classification's fully associative shadow spans every set") !=
+        std::string::npos);
   const auto random =
       nlohmann::json::parse(run("simulate --trace " + trace.string() +
                                 " --cache L1=8K:4:64:random --no-classify --threads 2 --read-first --json")

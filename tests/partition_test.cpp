@@ -2,6 +2,10 @@
 
 #include <catch2/catch.hpp>
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -174,4 +178,45 @@ TEST_CASE("A partition alone counts its own lines, and the partitions add up", "
     }
   }
   for (size_t l = 0; l < 2; ++l) CHECK(sum[l] == whole.stats(l));
+}
+
+TEST_CASE("A trace read ahead and arranged on the reading thread counts as one thread does",
+          "[sim][partition]") {
+  const std::vector<Access> trace = mixed_trace(200000, 13);
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("raycurve-partition-" + std::to_string(::getpid()) + ".din"))
+          .string();
+  {
+    std::ofstream out(path);
+    DinWriter din(out);
+    for (const Access& a : trace) {
+      if (a.kind == AccessKind::instruction)
+        din.instruction(a.address, a.size);
+      else if (a.kind == AccessKind::copy_back)
+        din.copy_back(a.address, a.size == 0);
+      else if (a.kind == AccessKind::invalidate)
+        din.invalidate(a.address, a.size == 0);
+      else
+        din.access(a.address, a.size, a.kind == AccessKind::write);
+    }
+  }
+  const auto levels = specs({"L1=8K:4:64", "L2=64K:8:64"});
+  Hierarchy one(levels, plain());
+  uint64_t control_one = 0;
+  const uint64_t data_one = replay(one, read_trace(path, TraceFormat::din), &control_one);
+  PartitionedHierarchy parted(levels, plain(), 2);
+  ReadAhead reader(
+      path, TraceFormat::din, false, ReadAhead::Threading::always,
+      [&parted](std::vector<Access>& block, std::vector<uint64_t>& info) { parted.arrange(block, info); });
+  uint64_t data = 0, control = 0, fetches = 0;
+  for (;;) {
+    const std::vector<Access>& block = reader.next();
+    if (block.empty()) break;
+    data += parted.records_arranged(block, reader.info(), &control, &fetches);
+  }
+  std::filesystem::remove(path);
+  CHECK(data == data_one);
+  CHECK(control == control_one);
+  CHECK(data + control + fetches == trace.size());
+  for (size_t l = 0; l < levels.size(); ++l) CHECK(parted.stats(l) == one.stats(l));
 }

@@ -320,7 +320,7 @@ void Hierarchy::check(const std::vector<LevelSpec>& levels, const HierarchyOptio
       if (l.size / l.line > kMaxClassifiedLines)
         throw SpecError("miss classification follows at most " + std::to_string(kMaxClassifiedLines) +
                         " lines a level, and " + to_string(l) + " holds " + std::to_string(l.size / l.line) +
-                        " (turn the classification off: --no-classify on the command line)");
+                        " (simulate it without --classify)");
 }
 
 Hierarchy::Hierarchy(std::vector<LevelSpec> levels, HierarchyOptions options)

@@ -40,7 +40,7 @@ PartitionPlan plan_partitions(const std::vector<LevelSpec>& levels, const Hierar
   PartitionPlan plan;
   if (asked <= 1) return plan;
   if (options.classify_misses) {
-    plan.reason = "miss classification's fully associative shadow spans every set (give --no-classify)";
+    plan.reason = "miss classification's fully associative shadow spans every set";
     return plan;
   }
   if (options.sample_every != 1) {

@@ -32,7 +32,7 @@ struct SimulateArgs {
   bool read_first = false;
   bool inclusion_given = false, seed_given = false;
   std::vector<std::string> caches;
-  bool json = false, no_classify = false;
+  bool json = false, no_classify = false, classify = false;
 };
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -102,6 +102,7 @@ int run_simulate(const SimulateArgs& a) {
     if (a.inclusion_given) refuse("--inclusion", "its caches are single levels");
     if (a.seed_given) refuse("--seed", "a sweep is LRU, with no random replacement");
     if (a.no_classify) refuse("--no-classify", "a sweep does not classify misses");
+    if (a.classify) refuse("--classify", "a sweep does not classify misses");
     if (a.threads != "1") refuse("--threads", "a sweep runs on one thread");
   }
   const bool machine = a.caches.empty() && a.sweep.empty();
@@ -136,7 +137,8 @@ int run_simulate(const SimulateArgs& a) {
     levels.push_back(parsed("--cache", [&] { return parse_level_spec(c); }));
   options.inclusion = parsed("--inclusion", [&] { return parse_inclusion(a.inclusion); });
   if (!a.sweep.empty()) sweep_spec = parsed("--sweep", [&] { return parse_sweep(a.sweep); });
-  options.classify_misses = !a.no_classify;
+  if (a.classify && a.no_classify) throw UsageError("give --classify or --no-classify, not both");
+  options.classify_misses = a.classify;
   options.seed = parse_uint(a.seed, "--seed", 0, UINT64_MAX);
   const uint32_t sample = a.sample.empty() ? 1 : parse_fraction(a.sample);
   if (!a.sample.empty() && !a.sweep.empty())
@@ -504,8 +506,10 @@ void add_simulate(CLI::App& app, Action& action) {
   sub->add_flag("--read-first", args->read_first,
                 "Read and parse the whole trace before simulating (16 bytes of memory per access), so "
                 "that the simulation has the cores to itself");
-  sub->add_flag("--no-classify", args->no_classify,
-                "Skip the compulsory/capacity/conflict breakdown (faster)");
+  sub->add_flag("--classify", args->classify,
+                "Split the misses into compulsory, capacity and conflict (1.6-2.6x the time on programs' "
+                "traces; one thread)");
+  sub->add_flag("--no-classify", args->no_classify, "No split of the misses: the default");
   sub->add_flag("--json", args->json, "Print one JSON object instead of the table");
   sub->callback([args, sub, &action] {
     args->inclusion_given = sub->count("--inclusion") > 0;
