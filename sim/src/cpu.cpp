@@ -1,7 +1,12 @@
 // Whether the simulator's Avx512 kernels run on this CPU (cache.hpp). RAYCURVE_KERNELS=build in the
-// environment keeps the Build ones, so that the tests run both on a CPU with AVX-512F.
+// environment keeps the Build ones, so that the tests run both on a CPU with AVX-512F. And how many CPUs
+// the process may use, for its threads.
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <thread>
+
+#include <sched.h>
 
 #include "raycurve/sim/cache.hpp"
 
@@ -30,6 +35,13 @@ bool sim_uses_avx512() {
 #else
   return detail::g_sim_avx512;
 #endif
+}
+
+uint32_t usable_cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) == 0) return uint32_t(std::max(1, CPU_COUNT(&set)));
+  return std::max(1u, std::thread::hardware_concurrency());
 }
 
 }  // namespace raycurve::sim

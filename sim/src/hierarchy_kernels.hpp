@@ -155,6 +155,31 @@ void Hierarchy::reads_indexed(const uint64_t* addresses, size_t n, uint32_t size
   if (any_new) last_dirty_ = false;
 }
 
+template <class I, bool Lru, bool Classify>
+[[gnu::always_inline]] inline void Hierarchy::top_ordered_rest(uint64_t* t, uint32_t* bits, uint64_t set,
+                                                               uint64_t line, bool write, uint64_t& last,
+                                                               bool last_dirty) {
+  // With classification the top level's classifier sees each line that is not a repeat, hit or miss,
+  // before the levels below (as demand() has it); it is independent of them and of the real caches.
+  if (CacheLevel::hit_first_two(t, bits, line, levels_[0].ways_, Lru, write)) {
+    if constexpr (Classify)
+      classifiers_[0]->template defer<I>(line);  // all classify() does with a top-level hit
+    return;
+  }
+  if (fused_) {
+    top_deeper<I>(line, write);
+    return;
+  }
+  const bool hit = levels_[0].lookup_deeper_k<I>(set, line, write);
+  if (Classify) classify(0, line, hit);
+  if (hit) return;
+  ++stats_[0].misses;
+  last_line_ = last;
+  last_dirty_ = last_dirty;
+  top_missed<I>(line, write);
+  last = last_line_;  // an inclusive level below may have invalidated it
+}
+
 template <class I>
 void Hierarchy::reads_ordered_any(const uint64_t* addresses, size_t n, uint32_t size) {
   const CacheLevel& top = levels_[0];
@@ -208,24 +233,7 @@ void Hierarchy::reads_ordered(const uint64_t* addresses, size_t n, uint32_t size
       return;
     }
     ++moves;
-    // With classification the top level's classifier sees each line that is not a repeat, hit or miss,
-    // before the levels below (as demand() has it); it is independent of them and of the real caches.
-    if (CacheLevel::hit_first_two(t, dirty_bits + set, line, ways, Lru, false)) {
-      if constexpr (Classify)
-        classifier->template defer<I>(line);  // all classify() does with a top-level hit
-      return;
-    }
-    if (fused_) {
-      top_deeper<I>(line, false);
-      return;
-    }
-    const bool hit = top.lookup_deeper_k<I>(set, line, false);
-    if (Classify) classify(0, line, hit);
-    if (hit) return;
-    ++stats_[0].misses;
-    last_line_ = last;
-    top_missed<I>(line, false);
-    last = last_line_;  // an inclusive level below may have invalidated it
+    top_ordered_rest<I, Lru, Classify>(t, dirty_bits + set, set, line, false, last, false);
   };
   // Where four reads checked together go one by one, out of line: inlined four times, one() takes the
   // registers of the loop around it (13% slower on the real render's trace, compiled for AVX-512).
@@ -311,7 +319,6 @@ size_t Hierarchy::records_ordered(const Access* records, size_t n, uint64_t* dat
   uint32_t* const dirty_bits = top.dirty_bits_.data();
   const uint64_t sets = top.sets_, mask = top.set_mask_;
   const uint32_t ways = top.ways_;
-  Classifier* const classifier = Classify ? classifiers_[0].get() : nullptr;
   uint64_t last = last_line_, count = 0, sent = 0;
   bool last_dirty = last_dirty_;
   size_t i = 0;
@@ -355,23 +362,7 @@ size_t Hierarchy::records_ordered(const Access* records, size_t n, uint64_t* dat
     }
     last = line;
     last_dirty = write;
-    if (CacheLevel::hit_first_two(t, dirty_bits + set, line, ways, Lru, write)) {
-      if constexpr (Classify)
-        classifier->template defer<I>(line);  // all classify() does with a top-level hit
-      continue;
-    }
-    if (fused_) {
-      top_deeper<I>(line, write);
-      continue;
-    }
-    const bool hit = top.lookup_deeper_k<I>(set, line, write);
-    if (Classify) classify(0, line, hit);
-    if (hit) continue;
-    ++stats_[0].misses;
-    last_line_ = last;
-    last_dirty_ = last_dirty;
-    top_missed<I>(line, write);
-    last = last_line_;  // an inclusive level below may have invalidated it
+    top_ordered_rest<I, Lru, Classify>(t, dirty_bits + set, set, line, write, last, last_dirty);
   }
   top_accesses_ += count;
   last_line_ = last;

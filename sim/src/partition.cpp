@@ -73,6 +73,7 @@ PartitionedHierarchy::PartitionedHierarchy(const std::vector<LevelSpec>& levels,
   for (Split& s : splits_) s.to.resize((kPiece + threads - 1) / threads);
   data_.resize(threads);
   control_.resize(threads);
+  counts_.resize(size_t{threads} * (threads + 8));
   // Each thread makes its own partition: its state then comes from that thread's malloc arena, apart
   // from the others' (two partitions' counts on one cache line, written at every miss by two cores, made
   // two threads slower than one).
@@ -119,16 +120,17 @@ void PartitionedHierarchy::step(size_t k) {
   const Hierarchy& h = *parts_[0];
   const unsigned shift = h.top_shift_;
   uint64_t data = 0, control = 0;
-  // The counts stay in registers (a count in memory, read and written for each record, chained them
-  // through store forwarding), and a record goes to its partition's array by a select, not a branch.
+  // For two partitions the counts stay in registers (a count in memory, read and written for each
+  // record, chained them through store forwarding), and a record goes to its partition's array by a
+  // select, not a branch.
   const auto split = [&](auto two) {
     constexpr bool Two = decltype(two)::value;
-    size_t counts[Two ? 2 : 1];
     size_t n0 = 0, n1 = 0;
-    size_t* const many = Two ? nullptr : new size_t[parts]();
+    // Past two partitions the counts are this thread's row of counts_ (rows 64 bytes or more apart).
+    size_t* const many = Two ? nullptr : &counts_[k * (parts + 8)];
+    if (!Two) std::fill(many, many + parts, size_t{0});
     Access* const o0 = out[0].to.data();
     Access* const o1 = out[parts > 1 ? 1 : 0].to.data();
-    (void)counts;
     for (size_t i = begin; i < end; ++i) {
       const Access& a = block_[i];
       if (a.kind == AccessKind::instruction) continue;
@@ -161,7 +163,6 @@ void PartitionedHierarchy::step(size_t k) {
       out[1].count = n1;
     } else {
       for (size_t j = 0; j < parts; ++j) out[j].count = many[j];
-      delete[] many;
     }
   };
   if (parts == 2)

@@ -9,7 +9,6 @@
 #include <cstdio>
 #include <cstring>
 
-#include <sched.h>
 #include <unistd.h>
 #include <zlib.h>
 
@@ -219,41 +218,25 @@ inline bool fast_lackey_line(const char*& p, const char* end, std::vector<Access
 }
 
 // The kind of a din label: extended (r w i m c v, either case) or traditional (0..5, DineroIV's access
-// types). False for anything else.
+// types), by its character; 0xff for anything else.
+constexpr auto kDinLabel = [] {
+  std::array<uint8_t, 256> t{};
+  t.fill(0xff);
+  const auto kinds = [&](const char* labels, AccessKind kind) {
+    for (const char* c = labels; *c; ++c) t[uint8_t(*c)] = uint8_t(kind);
+  };
+  kinds("rRmM03", AccessKind::read);
+  kinds("wW1", AccessKind::write);
+  kinds("iI2", AccessKind::instruction);
+  kinds("cC4", AccessKind::copy_back);
+  kinds("vV5", AccessKind::invalidate);
+  return t;
+}();
+
+// A din label's kind, and whether it is an extended one; false for anything else.
 bool din_label(std::string_view label, AccessKind& kind, bool& extended) {
-  if (label.size() != 1) return false;
-  switch (label[0]) {
-    case 'r':
-    case 'R':
-    case 'm':
-    case 'M':
-    case '0':
-    case '3':
-      kind = AccessKind::read;
-      break;
-    case 'w':
-    case 'W':
-    case '1':
-      kind = AccessKind::write;
-      break;
-    case 'i':
-    case 'I':
-    case '2':
-      kind = AccessKind::instruction;
-      break;
-    case 'c':
-    case 'C':
-    case '4':
-      kind = AccessKind::copy_back;
-      break;
-    case 'v':
-    case 'V':
-    case '5':
-      kind = AccessKind::invalidate;
-      break;
-    default:
-      return false;
-  }
+  if (label.size() != 1 || kDinLabel[uint8_t(label[0])] == 0xff) return false;
+  kind = AccessKind(kDinLabel[uint8_t(label[0])]);
   extended = label[0] > '9';
   return true;
 }
@@ -409,10 +392,15 @@ bool parse_lackey_line(std::string_view line, const std::string& name, size_t li
 
 namespace detail {
 
-const char* DinParser::run(const char* p, const char* end, bool final, std::vector<Access>& out,
-                           size_t limit) {
+namespace {
+
+// The loop of both text parsers: a line through `fast` where it takes it (the common form, appended and
+// passed over), else the whole line, without its newline, through `slow`.
+template <class Fast, class Slow>
+const char* run_lines(const char* p, const char* end, bool final, std::vector<Access>& out, size_t limit,
+                      size_t& line_no, Fast fast, Slow slow) {
   while (p < end && out.size() < limit) {
-    if (fast_line(p, end, out)) {
+    if (fast(p, end, out)) {
       ++line_no;
       continue;
     }
@@ -420,34 +408,37 @@ const char* DinParser::run(const char* p, const char* end, bool final, std::vect
     if (!newline && !final) return p;
     const char* line_end = newline ? newline : end;
     ++line_no;
-    if (Access a; parse_line(std::string_view(p, size_t(line_end - p)), name, line_no, a)) out.push_back(a);
+    slow(std::string_view(p, size_t(line_end - p)));
     p = newline ? newline + 1 : end;
   }
   return p;
 }
 
+}  // namespace
+
+const char* DinParser::run(const char* p, const char* end, bool final, std::vector<Access>& out,
+                           size_t limit) {
+  const auto fast = [](const char*& q, const char* e, std::vector<Access>& o) { return fast_line(q, e, o); };
+  return run_lines(p, end, final, out, limit, line_no, fast, [&](std::string_view line) {
+    if (Access a; parse_line(line, name, line_no, a)) out.push_back(a);
+  });
+}
+
 const char* LackeyParser::run(const char* p, const char* end, bool final, std::vector<Access>& out,
                               size_t limit) {
-  while (p < end && out.size() < limit) {
-    if (fast_lackey_line(p, end, out)) {
-      ++line_no;
-      continue;
-    }
-    const char* newline = static_cast<const char*>(std::memchr(p, '\n', size_t(end - p)));
-    if (!newline && !final) return p;
-    const char* line_end = newline ? newline : end;
-    ++line_no;
+  const auto fast = [](const char*& q, const char* e, std::vector<Access>& o) {
+    return fast_lackey_line(q, e, o);
+  };
+  return run_lines(p, end, final, out, limit, line_no, fast, [&](std::string_view line) {
     Access a;
     bool modify = false;
-    if (parse_lackey_line(std::string_view(p, size_t(line_end - p)), name, line_no, a, modify)) {
+    if (parse_lackey_line(line, name, line_no, a, modify)) {
       out.push_back(a);
       if (modify) out.push_back({a.address, a.size, AccessKind::write});
     } else {
       ++skipped;
     }
-    p = newline ? newline + 1 : end;
-  }
-  return p;
+  });
 }
 
 const char* BinParser::run(const char* p, const char* end, bool final, uint64_t offset,
@@ -614,21 +605,10 @@ const std::vector<Access>& TraceReader::next() {
   }
 }
 
-namespace {
-
-bool one_cpu() {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  if (sched_getaffinity(0, sizeof set, &set) == 0) return CPU_COUNT(&set) <= 1;
-  return std::thread::hardware_concurrency() == 1;
-}
-
-}  // namespace
-
 ReadAhead::ReadAhead(const std::string& path, TraceFormat format, bool detect, Threading threading,
                      Arrange arrange)
     : reader_(path, format, detect), format_(reader_.format()), arrange_(std::move(arrange)) {
-  if (threading == Threading::always || (threading == Threading::automatic && !one_cpu()))
+  if (threading == Threading::always || (threading == Threading::automatic && usable_cpus() > 1))
     thread_ = std::thread([this] { run(); });
 }
 

@@ -6,9 +6,6 @@
 #include <memory>
 #include <optional>
 #include <span>
-#include <thread>
-
-#include <sched.h>
 #include <string>
 
 #include "cli.hpp"
@@ -70,14 +67,6 @@ nlohmann::json level_json(const LevelSpec& s, const LevelStats& st, bool classif
     j["conflict"] = st.conflict;
   }
   return j;
-}
-
-// The CPUs this process may run on (its affinity mask; a container of one core has one).
-uint32_t usable_cpus() {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  if (sched_getaffinity(0, sizeof set, &set) == 0) return uint32_t(std::max(1, CPU_COUNT(&set)));
-  return std::max(1u, std::thread::hardware_concurrency());
 }
 
 uint32_t parse_fraction(const std::string& text) {

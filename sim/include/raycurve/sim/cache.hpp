@@ -55,6 +55,8 @@ extern const bool g_sim_avx512;
 
 // Whether the simulator runs kernels compiled for AVX-512F on this CPU.
 bool sim_uses_avx512();
+// The CPUs this process may run on (its affinity mask: a container of one core has one), at least 1.
+uint32_t usable_cpus();
 
 struct LevelStats {
   uint64_t accesses = 0, hits = 0, misses = 0, evictions = 0, writebacks = 0;

@@ -335,6 +335,13 @@ class Hierarchy final : public AccessSink {
   void reads_ordered(const uint64_t* addresses, size_t n, uint32_t size);
   template <class I>
   void reads_ordered_any(const uint64_t* addresses, size_t n, uint32_t size);
+  // What reads_ordered() and records_ordered() do with a line that is not a repeat (nor, for reads, first
+  // in its set): the hit on the set's first two entries, else the search past them and on a miss the
+  // levels below. `last` is the caller's last line, which an inclusive level below may invalidate;
+  // `last_dirty` whether it is dirty, for the paths that read the members.
+  template <class I, bool Lru, bool Classify>
+  void top_ordered_rest(uint64_t* t, uint32_t* bits, uint64_t set, uint64_t line, bool write, uint64_t& last,
+                        bool last_dirty);
   // reads() where the top level keeps its lines by way (plru, random, lru and fifo over 16 ways): repeats
   // and hits on the way its set used last stay in the loop; anything else takes the path of access().
   template <class I, bool Pow2, bool Classify>

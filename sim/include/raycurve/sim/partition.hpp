@@ -100,6 +100,7 @@ class PartitionedHierarchy final : public AccessSink {
   // splits_[k * P + j]: thread k's share's records for partition j; data_/control_ their counts by k.
   std::vector<Split> splits_;
   std::vector<uint64_t> data_, control_;
+  std::vector<size_t> counts_;  // step()'s counts of each partition's records, a row per thread
   // The piece the threads are on, announced by a new generation; each thread reports its split, then
   // its simulation, done.
   const Access* block_ = nullptr;
