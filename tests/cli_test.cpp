@@ -1236,7 +1236,7 @@ TEST_CASE("simulate reads valgrind lackey's output, from a pipe too, as the same
   const auto detected = run("simulate --trace " + lackey.string() + " --cache L1=4K:4:64");
   REQUIRE(detected.status == 0);
   CHECK(detected.out.find("data accesses (lackey; ") != std::string::npos);
-  CHECK(detected.out.find(" lines of valgrind's skipped") != std::string::npos);
+  CHECK(detected.out.find(" of valgrind's own lines skipped") != std::string::npos);
   // A program's own line among lackey's, and a din line in a lackey trace: the line, what was expected.
   const fs::path mixed = write_file("mixed.lackey", "==7== Lackey\n L 10,4\nhello\n");
   const auto m = run("simulate --format lackey --trace " + mixed.string() + " --cache L1=1K:2:64");

@@ -318,7 +318,7 @@ int run_simulate(const SimulateArgs& a) {
   std::string counted = std::to_string(data) + " data accesses (" + format_name(read_format) + "; " +
                         std::to_string(fetches) + " instruction fetches skipped";
   if (read_format == TraceFormat::lackey)
-    counted += ", " + std::to_string(skipped_lines) + " lines of valgrind's skipped";
+    counted += ", " + std::to_string(skipped_lines) + " of valgrind's own lines skipped";
   if (control) counted += ", " + std::to_string(control) + " copy-back and invalidate records applied";
   if (skip) counted += ", after " + std::to_string(warm) + " of warm-up";
   counted += ")";
