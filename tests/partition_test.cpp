@@ -47,18 +47,22 @@ void check_same(const std::vector<LevelSpec>& levels, const HierarchyOptions& o,
   Hierarchy one(levels, o);
   uint64_t control_one = 0;
   const uint64_t data = replay(one, trace, &control_one);
-  // Blocks of a trace, split by the threads; the whole trace split first; blocks arranged as a reading
-  // thread does; and accesses given one at a time (gathered into blocks).
+  // Blocks of a trace, split by the threads; the whole trace arranged first (--read-first); blocks
+  // arranged as a reading thread does; and accesses given one at a time (gathered into blocks).
   PartitionedHierarchy blocks(levels, o, threads), presplit(levels, o, threads), arranged(levels, o, threads),
       single(levels, o, threads);
   REQUIRE(blocks.threads() == threads);
   uint64_t control = 0;
   CHECK(replay(blocks, trace, &control) == data);
   CHECK(control == control_one);
-  const auto split = presplit.split(trace);
+  std::vector<Access> whole = trace;
+  std::vector<uint64_t> whole_info;
+  presplit.arrange(whole, whole_info);
   control = 0;
-  CHECK(presplit.records(split, &control) == data);
+  uint64_t whole_fetches = 0;
+  CHECK(presplit.records_arranged(whole, whole_info, &control, &whole_fetches) == data);
   CHECK(control == control_one);
+  CHECK(whole_fetches + data + control == trace.size());
   uint64_t arranged_data = 0, fetches = 0;
   control = 0;
   for (size_t at = 0; at < trace.size(); at += 5000) {
@@ -172,9 +176,7 @@ TEST_CASE("A partition alone counts its own lines, and the partitions add up", "
       const LevelStats s = part.stats(l);
       CHECK(s.accesses > 0);
       CHECK(s.accesses < whole.stats(l).accesses);
-      sum[l].accesses += s.accesses, sum[l].hits += s.hits, sum[l].misses += s.misses;
-      sum[l].evictions += s.evictions, sum[l].writebacks += s.writebacks,
-          sum[l].invalidations += s.invalidations;
+      sum[l] += s;
     }
   }
   for (size_t l = 0; l < 2; ++l) CHECK(sum[l] == whole.stats(l));

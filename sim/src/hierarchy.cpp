@@ -493,7 +493,7 @@ void Hierarchy::reads(const uint64_t* addresses, size_t n, uint32_t size) {
 
 uint64_t Hierarchy::records(const Access* records, size_t n, uint64_t* control) {
   if (part_mask_ != 0) return records_partitioned(records, n, control);
-  if (options_.sample_every != 1 || !levels_[0].ordered_) return AccessSink::records(records, n, control);
+  if (options_.sample_every != 1) return AccessSink::records(records, n, control);
   return records_here(records, n, control);
 }
 

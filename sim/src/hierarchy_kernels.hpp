@@ -298,20 +298,18 @@ template <class I>
 size_t Hierarchy::records_k(const Access* records, size_t n, uint64_t* data) {
   const CacheLevel& top = levels_[0];
   const bool lru = top.spec_.policy == Policy::lru;
-  const auto run = [&](auto classify, auto part) {
-    constexpr bool C = decltype(classify)::value, P = decltype(part)::value;
+  const auto run = [&](auto classify) {
+    constexpr bool C = decltype(classify)::value;
     if (top.sets_pow2_)
-      return lru ? records_ordered<I, true, true, C, P>(records, n, data)
-                 : records_ordered<I, true, false, C, P>(records, n, data);
-    return lru ? records_ordered<I, false, true, C, P>(records, n, data)
-               : records_ordered<I, false, false, C, P>(records, n, data);
+      return lru ? records_ordered<I, true, true, C>(records, n, data)
+                 : records_ordered<I, true, false, C>(records, n, data);
+    return lru ? records_ordered<I, false, true, C>(records, n, data)
+               : records_ordered<I, false, false, C>(records, n, data);
   };
-  if (part_mask_ != 0) return run(std::false_type{}, std::true_type{});  // never classified
-  return classifiers_.empty() ? run(std::false_type{}, std::false_type{})
-                              : run(std::true_type{}, std::false_type{});
+  return classifiers_.empty() ? run(std::false_type{}) : run(std::true_type{});
 }
 
-template <class I, bool Pow2, bool Lru, bool Classify, bool Part>
+template <class I, bool Pow2, bool Lru, bool Classify>
 size_t Hierarchy::records_ordered(const Access* records, size_t n, uint64_t* data) {
   CacheLevel& top = levels_[0];
   const unsigned shift = top_shift_;
@@ -343,8 +341,6 @@ size_t Hierarchy::records_ordered(const Access* records, size_t n, uint64_t* dat
       last_dirty = last_dirty_;
       continue;
     }
-    if constexpr (Part)
-      if (!mine(line)) continue;  // another partition's
     ++count;
     const uint64_t set = Pow2 ? (line & mask) : line % sets;
     uint64_t* const t = tags + set * ways;

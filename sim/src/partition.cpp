@@ -111,14 +111,23 @@ PartitionedHierarchy::~PartitionedHierarchy() {
   stop();
 }
 
+uint64_t PartitionedHierarchy::where(const Access& a) const {
+  const uint64_t parts = parts_.size();
+  if (a.kind == AccessKind::instruction) return parts + 1;
+  const Hierarchy& h = *parts_[0];
+  const uint64_t first = a.address >> h.top_shift_, last = (a.address + (a.size - 1)) >> h.top_shift_;
+  const bool is_data = a.kind <= AccessKind::write;
+  if ((is_data && (first != last || a.size == 0)) || (!is_data && a.size == 0)) [[unlikely]]
+    return parts;
+  return h.partition_of(first);
+}
+
 void PartitionedHierarchy::step(size_t k) {
   const size_t parts = parts_.size();
   const size_t share = (block_size_ + parts - 1) / parts;
   const size_t begin = std::min(block_size_, k * share), end = std::min(block_size_, begin + share);
   Split* const out = &splits_[k * parts];
   for (size_t j = 0; j < parts; ++j) out[j].count = 0;
-  const Hierarchy& h = *parts_[0];
-  const unsigned shift = h.top_shift_;
   uint64_t data = 0, control = 0;
   // For two partitions the counts stay in registers (a count in memory, read and written for each
   // record, chained them through store forwarding), and a record goes to its partition's array by a
@@ -133,22 +142,20 @@ void PartitionedHierarchy::step(size_t k) {
     Access* const o1 = out[parts > 1 ? 1 : 0].to.data();
     for (size_t i = begin; i < end; ++i) {
       const Access& a = block_[i];
-      if (a.kind == AccessKind::instruction) continue;
-      const uint64_t first = a.address >> shift, last = (a.address + (a.size - 1)) >> shift;
+      const uint64_t j = where(a);
+      if (j > parts) continue;  // an instruction fetch
       const bool is_data = a.kind <= AccessKind::write;
       data += is_data;
       control += !is_data;
-      // Spanning lines (or, a copy-back or invalidate of every line, all of them): every partition's.
-      if ((is_data && (first != last || a.size == 0)) || (!is_data && a.size == 0)) [[unlikely]] {
+      if (j == parts) [[unlikely]] {  // every partition's
         if constexpr (Two) {
           o0[n0++] = a;
           o1[n1++] = a;
         } else {
-          for (size_t j = 0; j < parts; ++j) out[j].to[many[j]++] = a;
+          for (size_t p = 0; p < parts; ++p) out[p].to[many[p]++] = a;
         }
         continue;
       }
-      const uint64_t j = h.partition_of(first);
       if constexpr (Two) {
         Access* const to = j ? o1 + n1 : o0 + n0;
         *to = a;
@@ -182,29 +189,7 @@ void PartitionedHierarchy::step(size_t k) {
   }
 }
 
-PartitionedHierarchy::SplitTrace PartitionedHierarchy::split(std::span<const Access> records) const {
-  SplitTrace out;
-  const size_t parts = parts_.size();
-  out.parts.resize(parts);
-  const Hierarchy& h = *parts_[0];
-  const unsigned shift = h.top_shift_;
-  for (auto& p : out.parts) p.reserve(records.size() / parts + records.size() / 16);
-  for (const Access& a : records) {
-    if (a.kind == AccessKind::instruction) continue;
-    const uint64_t first = a.address >> shift, last = (a.address + (a.size - 1)) >> shift;
-    const bool is_data = a.kind <= AccessKind::write;
-    out.data += is_data;
-    out.control += !is_data;
-    if ((is_data && (first != last || a.size == 0)) || (!is_data && a.size == 0)) [[unlikely]] {
-      for (auto& p : out.parts) p.push_back(a);
-      continue;
-    }
-    out.parts[h.partition_of(first)].push_back(a);
-  }
-  return out;
-}
-
-uint64_t PartitionedHierarchy::run_spans() {
+void PartitionedHierarchy::run_spans() {
   flush();
   if (!threads_.empty()) {
     spanned_ = true;
@@ -229,29 +214,10 @@ uint64_t PartitionedHierarchy::run_spans() {
       e = nullptr;
     }
   if (error) std::rethrow_exception(error);
-  return 0;
-}
-
-uint64_t PartitionedHierarchy::records(const SplitTrace& trace, uint64_t* control) {
-  spans_.assign(trace.parts.begin(), trace.parts.end());
-  run_spans();
-  if (control) *control += trace.control;
-  return trace.data;
 }
 
 void PartitionedHierarchy::arrange(std::vector<Access>& block, std::vector<uint64_t>& info) {
   const size_t parts = parts_.size();
-  const Hierarchy& h = *parts_[0];
-  const unsigned shift = h.top_shift_;
-  // Each record's partition, or `parts` for one of every partition (spanning lines, or a copy-back or
-  // invalidate of every line), or parts + 1 for an instruction fetch.
-  const auto where = [&](const Access& a) -> uint64_t {
-    if (a.kind == AccessKind::instruction) return parts + 1;
-    const uint64_t first = a.address >> shift, last = (a.address + (a.size - 1)) >> shift;
-    const bool is_data = a.kind <= AccessKind::write;
-    if ((is_data && (first != last || a.size == 0)) || (!is_data && a.size == 0)) return parts;
-    return h.partition_of(first);
-  };
   arranged_n_.assign(parts + 2, 0);
   uint64_t data = 0;
   for (const Access& a : block) {
@@ -378,15 +344,7 @@ void PartitionedHierarchy::invalidate(uint64_t address, bool all) {
 LevelStats PartitionedHierarchy::stats(size_t level) {
   flush();
   LevelStats sum;
-  for (const std::unique_ptr<Hierarchy>& h : parts_) {
-    const LevelStats s = h->stats(level);
-    sum.accesses += s.accesses;
-    sum.hits += s.hits;
-    sum.misses += s.misses;
-    sum.evictions += s.evictions;
-    sum.writebacks += s.writebacks;
-    sum.invalidations += s.invalidations;
-  }
+  for (const std::unique_ptr<Hierarchy>& h : parts_) sum += h->stats(level);
   return sum;
 }
 

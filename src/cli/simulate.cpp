@@ -231,23 +231,26 @@ int run_simulate(const SimulateArgs& a) {
         whole.insert(whole.end(), block.begin(), block.end());
       }
     }
-    if (arranged && a.read_first) {
+    const auto show_progress = [&] {
+      if (!a.read_first && file_bytes > 0 && !size_error && reader.file_offset() >> 24 != shown_mib >> 4) {
+        shown_mib = reader.file_offset() >> 20;
+        progress.update(size_t(shown_mib), size_t(file_bytes >> 20));
+      }
+    };
+    if (arranged && a.read_first) {  // the whole trace as one arranged block
       const auto t0 = std::chrono::steady_clock::now();
-      const PartitionedHierarchy::SplitTrace split = parted->split(whole);
+      std::vector<uint64_t> info;
+      parted->arrange(whole, info);
       split_s = seconds_since(t0);
       const auto t1 = std::chrono::steady_clock::now();
-      data = parted->records(split, &control);
+      data = parted->records_arranged(whole, info, &control, &fetches);
       full_s += seconds_since(t1);
-      fetches = whole.size() - data - control;
       whole.clear();
     }
     while (arranged && !a.read_first) {
       const std::vector<Access>& block = reader.next();
       if (block.empty()) break;
-      if (file_bytes > 0 && !size_error && reader.file_offset() >> 24 != shown_mib >> 4) {
-        shown_mib = reader.file_offset() >> 20;
-        progress.update(size_t(shown_mib), size_t(file_bytes >> 20));
-      }
+      show_progress();
       const auto t0 = std::chrono::steady_clock::now();
       data += parted->records_arranged(block, reader.info(), &control, &fetches);
       full_s += seconds_since(t0);
@@ -264,10 +267,7 @@ int run_simulate(const SimulateArgs& a) {
     while (!done) {
       const std::span<const Access> block = next_block();
       if (block.empty()) break;
-      if (!a.read_first && file_bytes > 0 && !size_error && reader.file_offset() >> 24 != shown_mib >> 4) {
-        shown_mib = reader.file_offset() >> 20;
-        progress.update(size_t(shown_mib), size_t(file_bytes >> 20));
-      }
+      show_progress();
       std::span<const Access> rest(block);
       if (warm < skip) {  // the warm-up: simulated, then its counts zeroed
         const size_t cut = after_data_accesses(rest, skip - warm);

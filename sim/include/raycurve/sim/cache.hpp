@@ -66,6 +66,13 @@ struct LevelStats {
   // associative LRU cache of the same size (capacity), and the rest (conflict). They add up to misses.
   uint64_t compulsory = 0, capacity = 0, conflict = 0;
   bool operator==(const LevelStats&) const = default;
+  // Adds another's counts: the partitions of one level add up to the level.
+  LevelStats& operator+=(const LevelStats& o) {
+    accesses += o.accesses, hits += o.hits, misses += o.misses, evictions += o.evictions;
+    writebacks += o.writebacks, invalidations += o.invalidations;
+    compulsory += o.compulsory, capacity += o.capacity, conflict += o.conflict;
+    return *this;
+  }
 };
 
 class CacheLevel {

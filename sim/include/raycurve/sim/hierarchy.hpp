@@ -359,14 +359,17 @@ class Hierarchy final : public AccessSink {
   // records() for an ordered top level, by its kind of set count and policy, with or without miss
   // classification: the records up to the first copy-back or invalidate; returns how many it took and
   // adds the data accesses to *data.
-  template <class I, bool Pow2, bool Lru, bool Classify, bool Part>
+  template <class I, bool Pow2, bool Lru, bool Classify>
   size_t records_ordered(const Access* records, size_t n, uint64_t* data);
   template <class I>
   size_t records_k(const Access* records, size_t n, uint64_t* data);
   size_t records_avx512(const Access* records, size_t n, uint64_t* data);
   // records() of a partition: its own records gathered, then records_here().
   uint64_t records_partitioned(const Access* records, size_t n, uint64_t* control);
-  // records() of an ordered top level (else AccessSink's).
+  // records() of an ordered top level (else AccessSink's). Partitioned, the records must be this
+  // partition's already, as records_partitioned() and PartitionedHierarchy hand them on: a record over
+  // one line is taken as this partition's (one over several takes the path of access(), which keeps
+  // only its own lines).
   uint64_t records_here(const Access* records, size_t n, uint64_t* control);
   // After a miss in the top level (counted): the levels below, then the fill.
   template <class I>

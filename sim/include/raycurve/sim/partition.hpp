@@ -53,21 +53,12 @@ class PartitionedHierarchy final : public AccessSink {
   // Simulates what is gathered.
   void flush();
 
-  // A trace already split by partition (its records for each, in order), as a reader that holds the
-  // whole trace can do before simulating: then each thread runs through its own records with no
-  // step in between. Splitting costs about 1.3 ns a record here, 70% of simulating a render's trace.
-  struct SplitTrace {
-    std::vector<std::vector<Access>> parts;
-    uint64_t data = 0, control = 0;  // the trace's data accesses, and copy-backs and invalidates
-  };
-  SplitTrace split(std::span<const Access> records) const;
-  // Simulates a split trace (every thread its part); returns its data accesses and adds its copy-backs
-  // and invalidates to *control.
-  uint64_t records(const SplitTrace& trace, uint64_t* control);
-  // The same split within one block, for ReadAhead's Arrange on the reading thread: the block is
-  // regrouped by partition (instruction fetches dropped) and `info` holds the P + 1 bounds of the
-  // groups, then the data accesses, the copy-backs and invalidates, and the instruction fetches.
-  // Not to be called from two threads at once (it keeps its scratch space).
+  // A block split by partition before it is simulated, where its records are made (ReadAhead's Arrange
+  // on the reading thread), or a whole trace read first: then each thread runs through its own records
+  // with no step in between. Splitting costs about 1.3 ns a record here, 70% of simulating a render's
+  // trace. The block is regrouped by partition (instruction fetches dropped) and `info` holds the P + 1
+  // bounds of the groups, then the data accesses, the copy-backs and invalidates, and the instruction
+  // fetches. Not to be called from two threads at once (it keeps its scratch space).
   void arrange(std::vector<Access>& block, std::vector<uint64_t>& info);
   // Simulates an arranged block: returns its data accesses, adds its copy-backs and invalidates to
   // *control and its instruction fetches to *fetches.
@@ -90,6 +81,9 @@ class PartitionedHierarchy final : public AccessSink {
   void step(size_t k);
   void work(size_t k);
   void stop();  // ends the threads and waits for them
+  // Where a record goes: its partition, parts_.size() for every partition (it spans lines, or is a
+  // copy-back or invalidate of every line), or parts_.size() + 1 for none (an instruction fetch).
+  uint64_t where(const Access& a) const;
 
   struct Split {
     std::vector<Access> to;  // the records for one partition, from one thread's share
@@ -108,7 +102,7 @@ class PartitionedHierarchy final : public AccessSink {
   // Set: each thread runs through its own span of records instead.
   std::vector<std::span<const Access>> spans_;
   bool spanned_ = false;
-  uint64_t run_spans();
+  void run_spans();
   std::vector<Access> arranged_;  // arrange()'s scratch
   std::vector<uint64_t> arranged_n_;
   std::atomic<uint64_t> generation_{0};
