@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 
 #include <algorithm>
 #include <atomic>
@@ -136,6 +137,94 @@ Vec3 refract_direction(Vec3 dir, Vec3 normal, float n1, float n2, bool& total_in
   return normalize(dir * eta + n * (eta * cosi - std::sqrt(k)));
 }
 
+namespace {
+
+// The taps of each filter application, addressed as each of several layouts stores the voxels and handed
+// to that layout's sink a buffer at a time.
+class TapFanOut {
+ public:
+  TapFanOut(std::span<const LayoutTrace> traces, uint32_t voxel_bytes) {
+    for (const LayoutTrace& t : traces) {
+      if (!t.layout || !t.sink) throw InputError("render_fanned: a trace without a layout or a sink");
+      t.layout->visit([&](const auto& l) {
+        lanes_.push_back(std::make_unique<Lane<std::decay_t<decltype(l)>>>(l, t.base, voxel_bytes, t.sink));
+      });
+    }
+  }
+  template <int N>
+  void taps(const Taps<N>& t) {
+    for (const auto& lane : lanes_) lane->take(t);
+  }
+  void flush() {
+    for (const auto& lane : lanes_) lane->flush();
+  }
+
+ private:
+  struct AnyLane {
+    virtual ~AnyLane() = default;
+    virtual void take(const Taps<1>&) = 0;
+    virtual void take(const Taps<2>&) = 0;
+    virtual void take(const Taps<4>&) = 0;
+    virtual void flush() = 0;
+  };
+  template <class L>
+  struct Lane final : AnyLane {
+    Lane(const L& l, uint64_t b, uint32_t bytes, sim::AccessSink* s)
+        : layout(l), base(b), voxel_bytes(bytes), sink(s) {}
+    template <int N>
+    void add(const Taps<N>& t) {
+      constexpr int kCount = N * N * N;
+      uint64_t off[kCount];
+      if constexpr (N == 1)
+        off[0] = layout.offset(t.x[0], t.y[0], t.z[0]);
+      else
+        layout.template footprint<N>(t, off);
+      for (int i = 0; i < kCount; ++i) buffer[count + size_t(i)] = base + off[i] * voxel_bytes;
+      count += kCount;
+      if (count > kBuffer - 64) flush();
+    }
+    void take(const Taps<1>& t) override { add(t); }
+    void take(const Taps<2>& t) override { add(t); }
+    void take(const Taps<4>& t) override { add(t); }
+    void flush() override {
+      if (count) sink->reads(buffer, count, voxel_bytes);
+      count = 0;
+    }
+    static constexpr size_t kBuffer = 512;
+    const L layout;
+    const uint64_t base;
+    const uint32_t voxel_bytes;
+    sim::AccessSink* const sink;
+    size_t count = 0;
+    uint64_t buffer[kBuffer];
+  };
+  std::vector<std::unique_ptr<AnyLane>> lanes_;
+};
+
+// Plain loads that hand each filter application's taps to a TapFanOut.
+struct FannedLoads : PlainLoads {
+  TapFanOut* fan;
+  template <int N>
+  void taps(const Taps<N>& t) const {
+    fan->taps(t);
+  }
+};
+
+}  // namespace
+
+template <class V, class L>
+RenderResult render_fanned(const Volume<V, L>& volume, const RenderOptions& options,
+                           const TransferFunction& tf, std::span<const LayoutTrace> traces) {
+  for (const LayoutTrace& t : traces)
+    if (t.layout && !(t.layout->dims() == volume.dims()))
+      throw InputError(std::string("render_fanned: the ") + t.layout->name() +
+                       " layout's dims differ from the volume's");
+  TapFanOut fan(traces, uint32_t(sizeof(V)));
+  RenderResult r = render_impl(volume, options, tf, FannedLoads{{}, &fan}, 1);
+  fan.flush();
+  return r;
+}
+
 template <class V, class L>
 RenderResult render_volume(const Volume<V, L>& volume, const RenderOptions& options,
                            const TransferFunction& tf, TraceSinks sinks) {
@@ -186,7 +275,9 @@ float sample_density(const Volume<float, L>& volume, Filter filter, Vec3 p) {
                                       const TransferFunction&, TraceSinks);             \
   template RenderResult render_volume(const Volume<Rgba32f, L>&, const RenderOptions&,  \
                                       const TransferFunction&, TraceSinks);             \
-  template float sample_density(const Volume<float, L>&, Filter, Vec3);
+  template float sample_density(const Volume<float, L>&, Filter, Vec3);                 \
+  template RenderResult render_fanned(const Volume<float, L>&, const RenderOptions&,    \
+                                      const TransferFunction&, std::span<const LayoutTrace>);
 RAYCURVE_RENDER_INSTANCES(ScanlineLayout)
 RAYCURVE_RENDER_INSTANCES(MortonLayout)
 RAYCURVE_RENDER_INSTANCES(HilbertLayout)

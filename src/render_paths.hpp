@@ -37,6 +37,13 @@ void cubic_weights(Filter f, float t, float w[4]) {
   }
 }
 
+// A load policy that also takes each filter application's taps (FannedLoads, render.cpp) gets them
+// before the taps are read.
+template <class Mem, int N>
+concept TakesTaps = requires(const Mem& m, const Taps<N>& t) {
+  m.taps(t);
+};
+
 struct Sample {
   float value = 0;
   float g[3] = {0, 0, 0};  // interpolated precomputed gradient (rgba32f only)
@@ -67,7 +74,8 @@ class Sampler {
                      y = clamp_index(std::floor(p.y + 0.5f), d_.y),
                      z = clamp_index(std::floor(p.z + 0.5f), d_.z);
       ++st_.voxel_fetches;
-      add(mem_.data(base, vol_.layout().offset(x, y, z, mem_)), 1.0f);
+      if constexpr (TakesTaps<Mem, 1>) mem_.taps(Taps<1>{{x}, {y}, {z}});
+      add(mem_.data(base, vol_.layout().offset(x, y, z, layout_loads())), 1.0f);
       return s;
     }
     const float fx = std::floor(p.x), fy = std::floor(p.y), fz = std::floor(p.z);
@@ -79,8 +87,9 @@ class Sampler {
         t.y[i] = clamp_index(fy + float(i), d_.y);
         t.z[i] = clamp_index(fz + float(i), d_.z);
       }
+      if constexpr (TakesTaps<Mem, 2>) mem_.taps(t);
       uint64_t off[8];
-      vol_.layout().template footprint<2>(t, off, mem_);
+      vol_.layout().template footprint<2>(t, off, layout_loads());
       const float wx[2] = {1 - tx, tx}, wy[2] = {1 - ty, ty}, wz[2] = {1 - tz, tz};
       st_.voxel_fetches += 8;
       for (int k = 0; k < 2; ++k)
@@ -94,8 +103,9 @@ class Sampler {
       t.y[i] = clamp_index(fy + float(i - 1), d_.y);
       t.z[i] = clamp_index(fz + float(i - 1), d_.z);
     }
+    if constexpr (TakesTaps<Mem, 4>) mem_.taps(t);
     uint64_t off[64];
-    vol_.layout().template footprint<4>(t, off, mem_);
+    vol_.layout().template footprint<4>(t, off, layout_loads());
     float wx[4], wy[4], wz[4];
     cubic_weights(f, tx, wx);
     cubic_weights(f, ty, wy);
@@ -108,6 +118,14 @@ class Sampler {
   }
 
  private:
+  // The policy the layout's own lookups go through: a fanning policy's plain base (the layouts are built
+  // for plain and traced loads alone).
+  const auto& layout_loads() const {
+    if constexpr (TakesTaps<Mem, 1>)
+      return static_cast<const PlainLoads&>(mem_);
+    else
+      return mem_;
+  }
   static uint32_t clamp_index(float v, uint32_t dim) {
     return v <= 0.0f ? 0u : v >= float(dim - 1) ? dim - 1 : uint32_t(v);
   }

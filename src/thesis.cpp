@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "raycurve/curve.hpp"
+#include "raycurve/error.hpp"
 #include "raycurve/random.hpp"
 #include "raycurve/report.hpp"
 #include "raycurve/sim/sweep.hpp"
@@ -23,8 +24,7 @@ namespace raycurve {
 namespace {
 
 struct Job {
-  std::string scene;
-  LayoutKind layout;
+  size_t scene;  // index into ThesisOptions::scenes
   Filter filter;
   RayModel rays;
 };
@@ -35,78 +35,127 @@ nlohmann::json number_or_null(double x) {
 
 }  // namespace
 
+int thesis_image_side(const Dims& d, float spacing) {
+  // The orthographic cameras frame the bounding sphere: the image spans the volume's diagonal.
+  const double diagonal = std::sqrt(double(d.x) * d.x + double(d.y) * d.y + double(d.z) * d.z);
+  return int(std::ceil(diagonal / double(spacing) - 1e-9));
+}
+
 ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress) {
   const sim::SweepSpec spec = sim::parse_sweep(o.sweep);
+  if (!(o.spacing > 0) || !std::isfinite(o.spacing))
+    throw UsageError("thesis sweep: ray spacing " + std::to_string(o.spacing) + " is not a positive number");
   std::vector<int> cameras = o.cameras;
   if (cameras.empty())
     for (int c = 0; c < kCameraCount; ++c) cameras.push_back(c);
+  // One job per (scene, filter, rays): a render traced once for every layout (render_fanned).
   std::vector<Job> all, jobs;
-  for (const std::string& scene : o.scenes)
-    for (LayoutKind layout : o.layouts)
-      for (Filter f : o.filters)
-        for (RayModel r : o.rays) all.push_back({scene, layout, f, r});
+  for (size_t s = 0; s < o.scenes.size(); ++s)
+    for (Filter f : o.filters)
+      for (RayModel r : o.rays) all.push_back({s, f, r});
   for (size_t i = 0; i < all.size(); ++i)
     if (i % o.shards == o.shard) jobs.push_back(all[i]);
 
   ThesisOutcome out;
-  nlohmann::json rows = nlohmann::json::array();
-  std::vector<nlohmann::json> job_rows(jobs.size());
-  std::vector<bool> job_done(jobs.size(), false);
   const unsigned threads = o.threads ? o.threads : std::max(1u, std::thread::hardware_concurrency());
   std::mutex progress_mutex;
   size_t done = 0;
-  // The scenes' fields, loaded here (where a load error is thrown) before any job starts.
-  std::map<std::string, ScalarField> fields;
-  for (const Job& j : jobs)
-    if (!fields.count(j.scene)) fields.emplace(j.scene, load_scene_or_volume(j.scene));
-
-  // Jobs come ordered by scene and layout: each run of one (scene, layout) is a group sharing one stored
-  // volume, built by the first of its jobs to start and freed by the last to finish, so that the threads
-  // go from one group's jobs to the next's with no wait between groups (a wait for each group's last
-  // job had left a thread idle for about a tricubic job per group). Within a group the dearest filters
-  // go first, so that the cheap jobs fill in beside them at the end.
-  struct Group {
-    explicit Group(Layout l) : layout(std::move(l)) {}
-    Layout layout;  // made once here, in this thread
+  // Each scene's field, its layouts and its image, made here (where a load error is thrown) before any
+  // job starts. Its volumes, one per layout, are built by the first of its jobs to start and freed by the
+  // last to finish, so that the threads go from one scene's jobs to the next's with no wait between.
+  struct Scene {
+    ScalarField field;
+    std::vector<Layout> layouts;
+    int width = 0, height = 0;
     std::once_flag built;
-    std::shared_ptr<const void> volume;  // a Volume<float, L> of the group's layout
-    std::atomic<size_t> left{0};         // its jobs not finished
+    std::shared_ptr<const Volume<float, ScanlineLayout>> render;  // the volume the render reads
+    std::vector<std::shared_ptr<const void>> volumes;             // a Volume<float, L> per layout
+    std::vector<LayoutTrace> traces;                              // their bases; sinks set per job
+    std::atomic<size_t> left{0};                                  // its jobs not finished
   };
-  std::vector<size_t> group_of(jobs.size());
-  std::vector<std::unique_ptr<Group>> groups;
-  for (size_t i = 0; i < jobs.size(); ++i) {
-    if (i == 0 || jobs[i].scene != jobs[i - 1].scene || jobs[i].layout != jobs[i - 1].layout)
-      groups.push_back(std::make_unique<Group>(Layout::make(jobs[i].layout, fields.at(jobs[i].scene).dims)));
-    group_of[i] = groups.size() - 1;
-    ++groups.back()->left;
+  std::vector<std::unique_ptr<Scene>> scenes(o.scenes.size());
+  for (const Job& j : jobs) {
+    if (scenes[j.scene]) {
+      ++scenes[j.scene]->left;
+      continue;
+    }
+    auto sc = std::make_unique<Scene>();
+    sc->field = load_scene_or_volume(o.scenes[j.scene]);
+    for (LayoutKind k : o.layouts) sc->layouts.push_back(Layout::make(k, sc->field.dims));
+    sc->width = o.width ? o.width : thesis_image_side(sc->field.dims, o.spacing);
+    sc->height = o.height ? o.height : thesis_image_side(sc->field.dims, o.spacing);
+    if (sc->width > 16384 || sc->height > 16384)
+      throw UsageError("thesis sweep: ray spacing " + std::to_string(o.spacing) + " asks for " +
+                       std::to_string(sc->width) + "x" + std::to_string(sc->height) + " images of " +
+                       o.scenes[j.scene] + " (at most 16384 a side)");
+    sc->left = 1;
+    scenes[j.scene] = std::move(sc);
   }
+  const auto build = [](Scene& sc) {
+    sc.render =
+        std::make_shared<const Volume<float, ScanlineLayout>>(sc.field, ScanlineLayout(sc.field.dims));
+    for (const Layout& layout : sc.layouts) {
+      uint64_t base = 0;
+      if (layout.kind() == LayoutKind::scanline) {
+        base = reinterpret_cast<uint64_t>(sc.render->voxels());
+        sc.volumes.push_back(sc.render);
+      } else {
+        layout.visit([&](const auto& l) {
+          using L = std::decay_t<decltype(l)>;
+          auto v = std::make_shared<const Volume<float, L>>(sc.field, l);
+          base = reinterpret_cast<uint64_t>(v->voxels());
+          sc.volumes.push_back(std::move(v));
+        });
+      }
+      sc.traces.push_back({&layout, base, nullptr});
+    }
+  };
+  // (job, layout) -> its rows
+  std::vector<std::vector<nlohmann::json>> job_rows(jobs.size());
+  std::vector<bool> job_done(jobs.size(), false);
   std::vector<size_t> order(jobs.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  // Scene by scene, the dearest filters first, so that the cheap jobs fill in beside them at the end.
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-    return group_of[a] != group_of[b] ? group_of[a] < group_of[b]
-                                      : filter_taps(jobs[a].filter) > filter_taps(jobs[b].filter);
+    return jobs[a].scene != jobs[b].scene ? jobs[a].scene < jobs[b].scene
+                                          : filter_taps(jobs[a].filter) > filter_taps(jobs[b].filter);
   });
 
   const auto run_job = [&](size_t i) {
     const Job& j = jobs[i];
-    Group& g = *groups[group_of[i]];
-    const ScalarField& field = fields.at(j.scene);
-    const TransferFunction tf = TransferFunction::for_scene(j.scene);
-    g.layout.visit([&](const auto& l) {
-      using L = std::decay_t<decltype(l)>;
-      std::call_once(g.built, [&] { g.volume = std::make_shared<const Volume<float, L>>(field, l); });
-      const auto& vol = *static_cast<const Volume<float, L>*>(g.volume.get());
-      sim::LruSweep sweep(spec);
-      RenderStats stats;
-      const Experiment e{j.scene, j.layout, VoxelFormat::f32, j.filter, GradientMode::central,
-                         j.rays,  cameras,  o.width,          o.height, o.step};
-      for (int c : cameras)
-        stats += render_volume(vol, render_options(e, c), tf, trace_into(&sweep, TraceScope::voxels)).stats;
+    Scene& sc = *scenes[j.scene];
+    const std::string& scene = o.scenes[j.scene];
+    const TransferFunction tf = TransferFunction::for_scene(scene);
+    std::call_once(sc.built, [&] { build(sc); });
+    std::vector<std::unique_ptr<sim::LruSweep>> sweeps;
+    std::vector<LayoutTrace> traces = sc.traces;
+    for (LayoutTrace& t : traces) {
+      sweeps.push_back(std::make_unique<sim::LruSweep>(spec));
+      t.sink = sweeps.back().get();
+    }
+    RenderStats stats;
+    const Experiment e{scene,
+                       LayoutKind::scanline,
+                       VoxelFormat::f32,
+                       j.filter,
+                       GradientMode::central,
+                       j.rays,
+                       cameras,
+                       sc.width,
+                       sc.height,
+                       o.step};
+    for (int c : cameras) {
+      RenderOptions ro = render_options(e, c);
+      ro.bend_degrees = o.bend_degrees;
+      ro.scatter_every = o.scatter_every;
+      stats += render_fanned(*sc.render, ro, tf, traces).stats;
+    }
+    for (size_t l = 0; l < traces.size(); ++l) {
       nlohmann::json r = nlohmann::json::array();
-      for (const sim::SweepResult& s : sweep.results())
+      for (const sim::SweepResult& s : sweeps[l]->results())
         r.push_back(
-            {{"volume", j.scene},
-             {"layout", layout_name(j.layout)},
+            {{"volume", scene},
+             {"layout", layout_name(o.layouts[l])},
              {"filter", filter_name(j.filter)},
              {"rays", ray_model_name(j.rays)},
              {"cache_bytes", s.size},
@@ -117,9 +166,13 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
              {"filter_applications", stats.filter_applications},
              {"misses_per_filter_application",
               stats.filter_applications ? double(s.misses) / double(stats.filter_applications) : 0.0}});
-      job_rows[i] = std::move(r);
-    });
-    if (--g.left == 0) g.volume.reset();  // every job of the group is done with it
+      job_rows[i].push_back(std::move(r));
+    }
+    if (--sc.left == 0) {  // every job of the scene is done with its volumes
+      sc.traces.clear();
+      sc.volumes.clear();
+      sc.render.reset();
+    }
   };
 
   std::atomic<size_t> next{0};
@@ -148,13 +201,17 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
   work();
   for (std::thread& t : pool) t.join();
   if (error) std::rethrow_exception(error);
-  for (size_t i = 0; i < jobs.size(); ++i) {
-    if (!job_done[i]) {
-      out.partial = true;
-      continue;
-    }
-    for (auto& r : job_rows[i]) rows.push_back(std::move(r));
-  }
+  // The rows in the order of the experiments: scene, layout, filter, rays.
+  nlohmann::json rows = nlohmann::json::array();
+  out.partial = std::find(job_done.begin(), job_done.end(), false) != job_done.end();
+  for (size_t s = 0; s < o.scenes.size(); ++s)
+    for (size_t l = 0; l < o.layouts.size(); ++l)
+      for (size_t i = 0; i < jobs.size(); ++i)
+        if (jobs[i].scene == s && job_done[i])
+          for (auto& r : job_rows[i][l]) rows.push_back(std::move(r));
+  nlohmann::json images = nlohmann::json::object();
+  for (size_t s = 0; s < scenes.size(); ++s)
+    if (scenes[s]) images[o.scenes[s]] = {scenes[s]->width, scenes[s]->height};
   const nlohmann::json speed = index_speed();
   out.thesis = {
       {"sweep", o.sweep},
@@ -163,8 +220,11 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
        "the thesis's model: the voxel loads alone (16-byte lines of 4 voxels), not the layouts' lookups"},
       {"voxel", "f32"},
       {"gradient", "central"},
-      {"image", {o.width, o.height}},
+      {"ray_spacing", o.width || o.height ? nlohmann::json(nullptr) : nlohmann::json(o.spacing)},
+      {"images", images},
       {"step", o.step},
+      {"bend_degrees", o.bend_degrees},
+      {"scatter_every", o.scatter_every},
       {"cameras", cameras},
       {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)},
       {"index_speed", speed},

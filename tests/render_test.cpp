@@ -159,6 +159,67 @@ TEST_CASE("A traced render records every load: the voxels in order, and the look
       }
 }
 
+TEST_CASE("A fanned render gives each layout's sink the voxel stream of that layout's own render",
+          "[render]") {
+  struct Log final : sim::AccessSink {
+    std::vector<uint64_t> addresses;
+    uint64_t not_4_bytes = 0;
+    void access(uint64_t address, uint32_t size, bool) override {
+      not_4_bytes += size != 4;
+      addresses.push_back(address);
+    }
+  };
+  const ScalarField engine = load_scene("engine");
+  // Sub-cubes cut by the far faces, so the curve layouts' slow paths run too.
+  const ScalarField cut = field({60, 50, 44}, [](float x, float y, float z) {
+    return (int(x) / 5 + int(y) / 7 + int(z) / 3) % 2 ? 0.3f : 0.0f;
+  });
+  const TransferFunction tf = TransferFunction::for_scene("engine");
+  for (const ScalarField* f : {&engine, &cut})
+    for (Filter filter : {Filter::nearest, Filter::trilinear, Filter::tricubic})
+      for (RayModel rays : {RayModel::straight, RayModel::bent, RayModel::scatter}) {
+        RenderOptions o = small(filter, GradientMode::central, rays);
+        o.width = o.height = 10;
+        o.camera = 9;
+        const Volume<float, ScanlineLayout> render_on(*f, ScanlineLayout(f->dims));
+        std::vector<Layout> layouts;
+        for (LayoutKind l : kAllLayouts) layouts.push_back(Layout::make(l, f->dims));
+        // Each layout's stream from its own traced render, and its volume's base.
+        std::vector<Log> own(layouts.size()), fanned(layouts.size());
+        std::vector<LayoutTrace> traces;
+        std::vector<RenderStats> own_stats;
+        for (size_t i = 0; i < layouts.size(); ++i)
+          layouts[i].visit([&](const auto& layout) {
+            const Volume<float, std::decay_t<decltype(layout)>> vol(*f, layout);
+            own_stats.push_back(render_volume(vol, o, tf, trace_into(&own[i], TraceScope::voxels)).stats);
+            // Another volume of that layout would be elsewhere: the fanned trace takes the base it is
+            // given, here the one the layout's own render had.
+            traces.push_back({&layouts[i], reinterpret_cast<uint64_t>(vol.voxels()), &fanned[i]});
+          });
+        const RenderResult r = render_fanned(render_on, o, tf, traces);
+        const RenderResult plain = render_volume(render_on, o, tf);
+        INFO(f->name << " " << filter_name(filter) << " " << ray_model_name(rays));
+        CHECK(encode_png(r.image) == encode_png(plain.image));
+        CHECK(r.stats == plain.stats);
+        for (size_t i = 0; i < layouts.size(); ++i) {
+          INFO(layouts[i].name());
+          CHECK(own_stats[i] == r.stats);
+          CHECK(fanned[i].addresses.size() == r.stats.voxel_fetches);
+          CHECK(fanned[i].addresses == own[i].addresses);
+          CHECK(fanned[i].not_4_bytes == 0);
+        }
+      }
+  // A layout of other dims, or a trace without a sink, is refused.
+  const Volume<float, ScanlineLayout> vol(cut, ScanlineLayout(cut.dims));
+  const Layout other = Layout::make(LayoutKind::morton, engine.dims);
+  Log log;
+  const LayoutTrace wrong_dims[] = {{&other, 0, &log}};
+  CHECK_THROWS_AS(render_fanned(vol, small(Filter::trilinear), tf, wrong_dims), InputError);
+  const Layout same = Layout::make(LayoutKind::morton, cut.dims);
+  const LayoutTrace no_sink[] = {{&same, 0, nullptr}};
+  CHECK_THROWS_AS(render_fanned(vol, small(Filter::trilinear), tf, no_sink), InputError);
+}
+
 TEST_CASE("Progress is told of every tile by the thread that finished it and leaves the image as it is",
           "[render]") {
   const ScalarField f = load_scene("engine");

@@ -197,13 +197,13 @@ TEST_CASE("An interrupted thesis sweep keeps the jobs it finished, in order, and
   o.scenes = {"vessels"};
   o.layouts = {LayoutKind::scanline, LayoutKind::hilbert};
   o.filters = {Filter::nearest, Filter::trilinear};
-  o.rays = {RayModel::straight};
+  o.rays = {RayModel::straight, RayModel::bent};  // 4 jobs, each rendered once for both layouts
   o.cameras = {2};
   o.width = o.height = 4;
   o.sweep = "sizes=1K..4K,ways=1,2,line=16";
   o.threads = 2;
   const nlohmann::json whole = run_thesis(o).thesis.at("rows");
-  REQUIRE(whole.size() == 4 * 6);
+  REQUIRE(whole.size() == 2 * 4 * 6);
   std::atomic<bool> stop{false};
   ThesisProgress p;
   p.interrupted = &stop;
@@ -215,7 +215,7 @@ TEST_CASE("An interrupted thesis sweep keeps the jobs it finished, in order, and
   const nlohmann::json& rows = cut.thesis.at("rows");
   REQUIRE(rows.size() % 6 == 0);
   CHECK(rows.size() >= 6);
-  CHECK(rows.size() < whole.size());  // at most the two jobs running when it stopped
+  CHECK(rows.size() <= 2 * 2 * 6);  // at most the two jobs running when it stopped, for both layouts
   // Each finished job's rows are the whole run's rows of that job, and they keep the jobs' order.
   size_t from = 0;
   for (size_t k = 0; k < rows.size(); k += 6) {

@@ -26,6 +26,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -124,6 +125,21 @@ RenderResult render_field(const ScalarField& field, LayoutKind layout, uint32_t 
 template <class V, class L>
 RenderResult render_volume(const Volume<V, L>& volume, const RenderOptions& options,
                            const TransferFunction& tf, TraceSinks sinks = {});
+
+// One render traced as several layouts store the volume: each filter application's voxel taps go, as
+// layout i would address them (traces[i].base + offset * sizeof(V)), to traces[i].sink, in program order.
+// Positions, taps and their order do not depend on the layout, so each sink sees exactly what
+// render_volume on that layout's volume at that base, traced with TraceScope::voxels, gives it (render_test
+// holds the two equal): the thesis sweep renders each configuration once for all its layouts. The
+// render itself reads `volume`; every layout must have its dims. Runs on one thread.
+struct LayoutTrace {
+  const Layout* layout;
+  uint64_t base;  // the address of the layout's voxel storage
+  sim::AccessSink* sink;
+};
+template <class V, class L>
+RenderResult render_fanned(const Volume<V, L>& volume, const RenderOptions& options,
+                           const TransferFunction& tf, std::span<const LayoutTrace> traces);
 
 // Snell's law: the direction after crossing from index n1 into n2 at an interface with unit normal
 // `normal` (either orientation). Sets total_internal and returns the mirror direction when there is no

@@ -26,8 +26,13 @@ struct ThesisOptions {
   std::vector<Filter> filters{Filter::nearest, Filter::trilinear, Filter::tricubic};
   std::vector<RayModel> rays{RayModel::straight, RayModel::bent, RayModel::scatter};
   std::vector<int> cameras;  // empty: all 17
-  int width = 24, height = 24;
+  // Rays at most `spacing` voxels apart: each scene's images are square, ceil(diagonal / spacing) pixels
+  // a side (thesis_image_side); width and height, where not 0, give one image size for every scene.
+  float spacing = 1.0f;
+  int width = 0, height = 0;
   float step = 1.0f;
+  float bend_degrees = 0.5f;  // the ray models' free parameters (RenderOptions)
+  int scatter_every = 8;
   std::string sweep = "sizes=1K..512K,ways=1,2,4,line=16";
   unsigned threads = 0;  // 0: one per hardware thread
   uint32_t shard = 0, shards = 1;
@@ -43,7 +48,11 @@ struct ThesisOutcome {
   bool partial = false;
 };
 
-// Throws sim::SpecError (bad usage) for a bad sweep.
+// The side of a scene's images for rays `spacing` voxels apart: the cameras frame the bounding sphere, so
+// the image spans the volume's diagonal.
+int thesis_image_side(const Dims& d, float spacing);
+
+// Throws sim::SpecError (bad usage) for a bad sweep, UsageError for a bad spacing.
 ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress = {});
 
 // How fast Hilbert and Z indices are computed on this machine, both as the thesis wrote them (its
