@@ -8,6 +8,9 @@ From whatever sections the reports hold (a thesis sweep and a suite run can be g
                          one panel per filter, one line per layout (the thesis's Figure 3.1)
   thesis_fig3_3.png      the same per volume (rows) and associativity (columns), trilinear (Figure 3.3)
   thesis_fig3_4.png      per ray model (columns) and volume (rows), trilinear, 4 ways (Figure 3.4)
+  thesis_study.png       a density study (run --sweep thesis --study density): each claim's verdict
+                         (holds, in direction only, does not hold) against the ray spacing, and against
+                         the bend angle and the steps between random turns where the study varied them
   speed_vs_error.png     set sampling: error and speed-up per fraction; renderer: time vs image RMSE
                          per filter, each point a step size (a pooled report: bars over the
                          runs' speed-ups and times)
@@ -81,11 +84,66 @@ def select(rows, **kw):
     return [r for r in rows if all(r.get(k) == v for k, v in kw.items())]
 
 
+def image_note(thesis):
+    """The images' size as a figure's note says it: the ray spacing, or the one size of older reports."""
+    if thesis.get("ray_spacing") is not None:
+        return f"rays {thesis['ray_spacing']:g} voxels apart"
+    if "images" in thesis and thesis["images"]:
+        sizes = sorted({tuple(v) for v in thesis["images"].values()})
+        return ", ".join(f"{w}x{h}" for w, h in sizes) + " images"
+    return f"{thesis['image'][0]}x{thesis['image'][1]} images"
+
+
+VERDICT_STYLE = {
+    "holds": ("tab:green", "o", "holds"),
+    "direction_only": ("tab:orange", "s", "in direction only"),
+    "does_not_hold": ("tab:red", "X", "does not hold"),
+    None: ("lightgray", ".", "not judged"),
+}
+
+
+def thesis_study_figure(study, out, written):
+    claims = study["claims"]
+    if not claims or not study["settings"]:
+        return
+    kinds = [k for k in ("spacing", "bend_degrees", "scatter_every") if any(v["varies"] == k for v in claims[0]["verdicts"])]
+    title = {"spacing": "ray spacing (voxels)", "bend_degrees": f"bend per step (degrees), at spacing {study['model_spacing']:g}",
+             "scatter_every": f"steps between random turns, at spacing {study['model_spacing']:g}"}
+    fig, axes = plt.subplots(1, len(kinds), figsize=(3.2 + 2.2 * len(kinds), 0.45 * len(claims) + 1.6), squeeze=False,
+                             sharey=True)
+    seen = set()
+    for ax, kind in zip(axes[0], kinds):
+        for i, c in enumerate(claims):
+            for v in c["verdicts"]:
+                if v["varies"] != kind:
+                    continue
+                color, marker, label = VERDICT_STYLE.get(v["verdict"], VERDICT_STYLE[None])
+                ax.scatter([v["value"]], [i], color=color, marker=marker, s=60,
+                           label=None if label in seen else label)
+                seen.add(label)
+        ax.set_xscale("log")
+        values = sorted({v["value"] for v in claims[0]["verdicts"] if v["varies"] == kind})
+        ax.set_xticks(values)
+        ax.set_xticklabels([f"{x:g}" for x in values], fontsize=7)
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        if kind == "spacing":
+            ax.invert_xaxis()  # denser to the right
+        ax.set_xlabel(title[kind], fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_yticks(range(len(claims)))
+    axes[0][0].set_yticklabels([c["id"] for c in claims], fontsize=7)
+    axes[0][0].invert_yaxis()
+    fig.legend(loc="lower center", ncol=4, fontsize=7, frameon=False)
+    fig.suptitle("The thesis's claims against ray density and the ray models' parameters", fontsize=9)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    save(fig, out / "thesis_study.png", written)
+
+
 def thesis_figures(thesis, out, written):
     rows = thesis["rows"]
     if not rows:
         return
-    note = f"{thesis['sweep']}, {thesis['image'][0]}x{thesis['image'][1]} images, {len(thesis['cameras'])} cameras"
+    note = f"{thesis['sweep']}, {image_note(thesis)}, {len(thesis['cameras'])} cameras"
     volumes = sorted({r["volume"] for r in rows})
     filters = [f for f in ("nearest", "trilinear", "tricubic", "catmull-rom") if select(rows, filter=f)]
     ways = sorted({r["ways"] for r in rows})
@@ -600,6 +658,8 @@ def main(argv):
             suffix = f"-{labels[id(rep)]}" if several and id(rep) in labels else ""
             if isinstance(rep.get("thesis"), dict):
                 thesis_figures(rep["thesis"], out, written)
+                if isinstance(rep["thesis"].get("study"), dict):
+                    thesis_study_figure(rep["thesis"]["study"], out, written)
             if isinstance(rep.get("speed_vs_error"), dict):
                 speed_vs_error_figure(rep["speed_vs_error"], out, written, suffix)
             if isinstance(rep.get("cost_model"), dict):

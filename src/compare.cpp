@@ -454,7 +454,8 @@ ThesisComparison compare_theses(const nlohmann::json& a, const nlohmann::json& b
     out.why = lacking(has_a, has_b, "one");
     return out;
   }
-  for (const char* k : {"sweep", "image", "cameras", "step", "voxel", "gradient"}) {
+  for (const char* k : {"sweep", "image", "images", "ray_spacing", "bend_degrees", "scatter_every", "cameras",
+                        "step", "voxel", "gradient"}) {
     const nlohmann::json va = ta->value(k, nlohmann::json()), vb = tb->value(k, nlohmann::json());
     if (va != vb) out.settings.push_back({std::string("thesis.") + k, value_text(&va), value_text(&vb)});
   }

@@ -4,10 +4,12 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <exception>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "raycurve/curve.hpp"
@@ -29,6 +31,20 @@ struct Job {
   RayModel rays;
 };
 
+enum class Verdict { holds, direction_only, does_not_hold };
+
+const char* verdict_name(Verdict v) {
+  switch (v) {
+    case Verdict::holds:
+      return "holds";
+    case Verdict::direction_only:
+      return "direction_only";
+    case Verdict::does_not_hold:
+      break;
+  }
+  return "does_not_hold";
+}
+
 nlohmann::json number_or_null(double x) {
   return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr);
 }
@@ -41,13 +57,27 @@ int thesis_image_side(const Dims& d, float spacing) {
   return int(std::ceil(diagonal / double(spacing) - 1e-9));
 }
 
-ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress) {
-  const sim::SweepSpec spec = sim::parse_sweep(o.sweep);
-  if (!(o.spacing > 0) || !std::isfinite(o.spacing))
-    throw UsageError("thesis sweep: ray spacing " + std::to_string(o.spacing) + " is not a positive number");
+namespace {
+
+std::vector<int> cameras_of(const ThesisOptions& o) {
   std::vector<int> cameras = o.cameras;
   if (cameras.empty())
     for (int c = 0; c < kCameraCount; ++c) cameras.push_back(c);
+  return cameras;
+}
+
+// The sweep's rows ({volume, layout, filter, rays, cache_bytes, ways, ...}, in that order) and each
+// scene's image size; partial where interrupted.
+struct SweepRows {
+  nlohmann::json rows, images;
+  bool partial = false;
+};
+
+SweepRows sweep_rows(const ThesisOptions& o, const ThesisProgress& progress) {
+  const sim::SweepSpec spec = sim::parse_sweep(o.sweep);
+  if (!(o.spacing > 0) || !std::isfinite(o.spacing))
+    throw UsageError("thesis sweep: ray spacing " + std::to_string(o.spacing) + " is not a positive number");
+  const std::vector<int> cameras = cameras_of(o);
   // One job per (scene, filter, rays): a render traced once for every layout (render_fanned).
   std::vector<Job> all, jobs;
   for (size_t s = 0; s < o.scenes.size(); ++s)
@@ -56,7 +86,7 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
   for (size_t i = 0; i < all.size(); ++i)
     if (i % o.shards == o.shard) jobs.push_back(all[i]);
 
-  ThesisOutcome out;
+  SweepRows out;
   const unsigned threads = o.threads ? o.threads : std::max(1u, std::thread::hardware_concurrency());
   std::mutex progress_mutex;
   size_t done = 0;
@@ -209,27 +239,238 @@ ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress)
       for (size_t i = 0; i < jobs.size(); ++i)
         if (jobs[i].scene == s && job_done[i])
           for (auto& r : job_rows[i][l]) rows.push_back(std::move(r));
-  nlohmann::json images = nlohmann::json::object();
+  out.rows = std::move(rows);
+  out.images = nlohmann::json::object();
   for (size_t s = 0; s < scenes.size(); ++s)
-    if (scenes[s]) images[o.scenes[s]] = {scenes[s]->width, scenes[s]->height};
+    if (scenes[s]) out.images[o.scenes[s]] = {scenes[s]->width, scenes[s]->height};
+  return out;
+}
+
+// The report's thesis section around a sweep's rows.
+nlohmann::json thesis_section(const ThesisOptions& o, const SweepRows& r, const std::vector<int>& cameras,
+                              const nlohmann::json& speed) {
+  return {{"sweep", o.sweep},
+          {"traced_loads", trace_scope_name(TraceScope::voxels)},
+          {"traced_loads_note",
+           "the thesis's model: the voxel loads alone (16-byte lines of 4 voxels), not the layouts' lookups"},
+          {"voxel", "f32"},
+          {"gradient", "central"},
+          {"ray_spacing", o.width || o.height ? nlohmann::json(nullptr) : nlohmann::json(o.spacing)},
+          {"images", r.images},
+          {"step", o.step},
+          {"bend_degrees", o.bend_degrees},
+          {"scatter_every", o.scatter_every},
+          {"cameras", cameras},
+          {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)},
+          {"index_speed", speed},
+          {"claims", thesis_claims(r.rows, speed)},
+          {"rows", r.rows}};
+}
+
+}  // namespace
+
+ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress) {
+  const SweepRows r = sweep_rows(o, progress);
+  ThesisOutcome out;
+  out.partial = r.partial;
+  out.thesis = thesis_section(o, r, cameras_of(o), index_speed());
+  return out;
+}
+
+namespace {
+
+std::string number_text(double x) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", x);
+  return b;
+}
+
+size_t job_count(const ThesisOptions& o) {
+  const size_t all = o.scenes.size() * o.filters.size() * o.rays.size();
+  return all / o.shards + (o.shard < all % o.shards ? 1 : 0);
+}
+
+}  // namespace
+
+ThesisOutcome run_thesis_study(const ThesisOptions& base, const StudyOptions& st,
+                               const ThesisProgress& progress) {
+  if (base.width || base.height)
+    throw UsageError("--image: not with --study, whose image sizes follow from its ray spacings");
+  if (base.shards != 1)
+    throw UsageError(
+        "--shard: not with --study (shard one setting instead, e.g. --spacing 0.5 --shard I/N, and merge)");
+  if (st.spacings.empty()) throw UsageError("--spacings: the study needs at least one ray spacing");
+  const auto has_rays = [&](RayModel r) {
+    return std::find(base.rays.begin(), base.rays.end(), r) != base.rays.end();
+  };
+  // The scenes' diagonals bound the spacings: each must leave at least 2 rays across every scene.
+  std::vector<std::pair<std::string, Dims>> dims;
+  for (const std::string& scene : base.scenes) dims.emplace_back(scene, load_scene_or_volume(scene).dims);
+  for (float s : st.spacings) {
+    if (!(s > 0) || !std::isfinite(s))
+      throw UsageError("--spacings: " + number_text(s) + " is not a positive number of voxels");
+    for (const auto& [scene, d] : dims)
+      if (thesis_image_side(d, s) < 2)
+        throw UsageError("--spacings: " + number_text(s) + " leaves at most one ray across " + scene);
+  }
+  const bool models = !st.bend_degrees.empty() || !st.scatter_every.empty();
+  if (models && std::find(st.spacings.begin(), st.spacings.end(), st.model_spacing) == st.spacings.end())
+    throw UsageError("--spacing: " + number_text(st.model_spacing) +
+                     ", where the ray models' parameters vary, is not one of the --spacings");
+  for (float b : st.bend_degrees)
+    if (!(b > 0) || !(b <= 90))
+      throw UsageError("--bend-degrees: " + number_text(b) + " is not an angle in (0, 90]");
+  for (int k : st.scatter_every)
+    if (k < 1 || k > 1000000)
+      throw UsageError("--scatter-every: " + std::to_string(k) + " is not in 1..1000000");
+  if (!st.bend_degrees.empty() && !has_rays(RayModel::bent))
+    throw UsageError("--bend-degrees: the study's rays (--rays) have no bent rays to bend");
+  if (!st.scatter_every.empty() && !has_rays(RayModel::scatter))
+    throw UsageError("--scatter-every: the study's rays (--rays) have no random rays to turn");
+
+  struct Setting {
+    const char* varies;
+    ThesisOptions o;
+    std::optional<size_t> rows_from;  // the spacing setting whose other rays it is judged with
+  };
+  std::vector<Setting> settings;
+  // The study's points, each a setting's verdicts: a spacing's, or at the model spacing one bend angle's
+  // or one number of steps' (the base ones that spacing's own setting).
+  struct Point {
+    size_t setting;
+    const char* varies;
+    double value;
+  };
+  std::vector<Point> points;
+  for (float s : st.spacings) {
+    ThesisOptions o = base;
+    o.spacing = s;
+    points.push_back({settings.size(), "spacing", s});
+    settings.push_back({"spacing", o, std::nullopt});
+  }
+  const size_t model_base =
+      size_t(std::find(st.spacings.begin(), st.spacings.end(), st.model_spacing) - st.spacings.begin());
+  for (float b : st.bend_degrees) {
+    if (b == base.bend_degrees) {
+      points.push_back({model_base, "bend_degrees", b});
+      continue;
+    }
+    ThesisOptions o = base;
+    o.spacing = st.model_spacing;
+    o.bend_degrees = b;
+    o.rays = {RayModel::bent};
+    points.push_back({settings.size(), "bend_degrees", b});
+    settings.push_back({"bend_degrees", o, model_base});
+  }
+  for (int k : st.scatter_every) {
+    if (k == base.scatter_every) {
+      points.push_back({model_base, "scatter_every", double(k)});
+      continue;
+    }
+    ThesisOptions o = base;
+    o.spacing = st.model_spacing;
+    o.scatter_every = k;
+    o.rays = {RayModel::scatter};
+    points.push_back({settings.size(), "scatter_every", double(k)});
+    settings.push_back({"scatter_every", o, model_base});
+  }
+  size_t total = 0, done = 0;
+  for (const Setting& s : settings) total += job_count(s.o);
+
   const nlohmann::json speed = index_speed();
-  out.thesis = {
-      {"sweep", o.sweep},
-      {"traced_loads", trace_scope_name(TraceScope::voxels)},
-      {"traced_loads_note",
-       "the thesis's model: the voxel loads alone (16-byte lines of 4 voxels), not the layouts' lookups"},
-      {"voxel", "f32"},
-      {"gradient", "central"},
-      {"ray_spacing", o.width || o.height ? nlohmann::json(nullptr) : nlohmann::json(o.spacing)},
-      {"images", images},
-      {"step", o.step},
-      {"bend_degrees", o.bend_degrees},
-      {"scatter_every", o.scatter_every},
-      {"cameras", cameras},
-      {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)},
-      {"index_speed", speed},
-      {"claims", thesis_claims(rows, speed)},
-      {"rows", rows}};
+  const std::vector<int> cameras = cameras_of(base);
+  ThesisOutcome out;
+  nlohmann::json ran = nlohmann::json::array();
+  std::vector<SweepRows> results;
+  for (const Setting& s : settings) {
+    ThesisProgress p = progress;
+    p.update = [&](size_t d, size_t) {
+      if (progress.update) progress.update(done + d, total);
+    };
+    SweepRows r = sweep_rows(s.o, p);
+    done += job_count(s.o);
+    if (r.partial) {
+      out.partial = true;
+      break;
+    }
+    // The rows the claims are judged on: this setting's, and its spacing's of the other ray models.
+    nlohmann::json judged = r.rows, rays = nlohmann::json::array();
+    for (RayModel m : s.o.rays) rays.push_back(ray_model_name(m));
+    if (s.rows_from)
+      for (const auto& row : results[*s.rows_from].rows)
+        if (std::find(rays.begin(), rays.end(), row["rays"]) == rays.end()) judged.push_back(row);
+    nlohmann::json setting = {
+        {"varies", s.varies},
+        {"spacing", s.o.spacing},
+        {"bend_degrees", s.o.bend_degrees},
+        {"scatter_every", s.o.scatter_every},
+        {"images", r.images},
+        {"rays", rays},
+        {"rows_from", s.rows_from ? nlohmann::json(*s.rows_from) : nlohmann::json(nullptr)},
+        {"claims", thesis_claims(judged, speed)},
+        {"rows", r.rows}};
+    ran.push_back(std::move(setting));
+    results.push_back(std::move(r));
+  }
+
+  // The reference setting: spacing 1 where it ran, else the densest spacing that ran.
+  std::optional<size_t> ref;
+  for (size_t i = 0; i < ran.size(); ++i)
+    if (ran[i]["varies"] == "spacing" &&
+        (!ref || ran[i]["spacing"] == 1.0 ||
+         (ran[*ref]["spacing"] != 1.0 &&
+          ran[i]["spacing"].get<double>() < ran[*ref]["spacing"].get<double>())))
+      ref = i;
+  ThesisOptions ref_o = base;
+  SweepRows ref_rows;
+  if (ref) {
+    ref_o.spacing = ran[*ref]["spacing"].get<float>();
+    ref_rows = results[*ref];
+  } else {
+    ref_rows.rows = nlohmann::json::array();
+    ref_rows.images = nlohmann::json::object();
+  }
+  out.thesis = thesis_section(ref_o, ref_rows, cameras, speed);
+
+  // Per claim: its verdict at every setting, and where it holds.
+  nlohmann::json summary = nlohmann::json::array();
+  const nlohmann::json& first = ran.empty() ? out.thesis["claims"] : ran[0]["claims"];
+  for (size_t c = 0; c < first.size(); ++c) {
+    nlohmann::json verdicts = nlohmann::json::array(), holds_at = nlohmann::json::array();
+    for (const Point& p : points) {
+      if (p.setting >= ran.size()) continue;  // not run: interrupted
+      const nlohmann::json& claim = ran[p.setting]["claims"][c];
+      nlohmann::json v = {
+          {"setting", p.setting}, {"varies", p.varies}, {"value", p.value}, {"verdict", claim["verdict"]}};
+      verdicts.push_back(v);
+      if (claim["verdict"] == "holds") holds_at.push_back(v);
+    }
+    nlohmann::json entry = {{"id", first[c]["id"]},     {"claim", first[c]["claim"]},
+                            {"test", first[c]["test"]}, {"verdicts", verdicts},
+                            {"holds_at", holds_at},     {"holds_at_none", holds_at.empty()}};
+    if (holds_at.empty()) {
+      std::string tried;
+      for (const auto& v : verdicts)
+        tried += (tried.empty() ? "" : ", ") + v["varies"].get<std::string>() + " " +
+                 number_text(v["value"].get<double>());
+      entry["note"] =
+          "holds at none of the " + std::to_string(verdicts.size()) + " settings tried (" + tried + ")";
+    }
+    summary.push_back(std::move(entry));
+  }
+  nlohmann::json spacings = nlohmann::json::array(), bends = nlohmann::json::array(),
+                 steps = nlohmann::json::array();
+  for (float s : st.spacings) spacings.push_back(s);
+  for (float b : st.bend_degrees) bends.push_back(b);
+  for (int k : st.scatter_every) steps.push_back(k);
+  out.thesis["study"] = {{"kind", "density"},
+                         {"spacings", spacings},
+                         {"bend_degrees", bends},
+                         {"scatter_every", steps},
+                         {"model_spacing", st.model_spacing},
+                         {"reference_setting", ref ? nlohmann::json(*ref) : nlohmann::json(nullptr)},
+                         {"settings", ran},
+                         {"claims", summary}};
   return out;
 }
 
@@ -303,32 +544,66 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
     return true;
   };
   nlohmann::json claims = nlohmann::json::array();
-  auto add = [&](const char* id, const char* claim, nlohmann::json measured, std::optional<bool> holds,
-                 const std::string& missing = "") {
-    nlohmann::json c = {{"id", id}, {"claim", claim}, {"measured", measured}};
-    c["holds"] = holds ? nlohmann::json(*holds) : nlohmann::json(nullptr);
-    if (!holds) c["reason"] = missing.empty() ? "the rows this claim needs were not run" : missing;
+  // Each claim states its test. A verdict is "holds", "direction_only" (the effect is there but outside
+  // the stated band) or "does_not_hold"; null where the rows it needs were not run. `holds` is true for
+  // "holds" alone.
+  auto add = [&](const char* id, const char* claim, const char* test, nlohmann::json measured,
+                 std::optional<Verdict> verdict, const std::string& missing = "") {
+    nlohmann::json c = {{"id", id}, {"claim", claim}, {"test", test}, {"measured", measured}};
+    c["verdict"] = verdict ? nlohmann::json(verdict_name(*verdict)) : nlohmann::json(nullptr);
+    c["holds"] = verdict ? nlohmann::json(*verdict == Verdict::holds) : nlohmann::json(nullptr);
+    if (!verdict) c["reason"] = missing.empty() ? "the rows this claim needs were not run" : missing;
     claims.push_back(c);
+    return claims.size() - 1;
+  };
+  const auto banded = [](double x, double lo, double hi, double direction) {
+    return x >= lo && x <= hi ? Verdict::holds
+           : x > direction    ? Verdict::direction_only
+                              : Verdict::does_not_hold;
+  };
+  // Claims decided per configuration, where a pooled median is given beside the count: both verdicts, and
+  // which decides.
+  const auto paired = [&](size_t at, bool by_count, std::optional<bool> by_median) {
+    nlohmann::json& c = claims[at];
+    c["by_count"] = by_count ? "holds" : "does_not_hold";
+    c["by_median"] =
+        by_median ? nlohmann::json(*by_median ? "holds" : "does_not_hold") : nlohmann::json(nullptr);
+    c["decided_by"] = "count";
+    c["decided_by_why"] =
+        "the count compares the two sides configuration by configuration (the same volume, layout, filter "
+        "and cache); the medians pool each side over every configuration, where cache size alone spreads "
+        "the misses over orders of magnitude";
+    c["count_and_median_agree"] =
+        by_median ? nlohmann::json(*by_median == by_count) : nlohmann::json(nullptr);
+  };
+  const auto median_of = [](const std::map<std::string, std::vector<double>>& m, const char* k) {
+    const auto it = m.find(k);
+    return it == m.end() ? std::nan("") : median(it->second);
   };
 
   // Scanline against the curves (straight rays): the ratio per configuration.
   std::map<uint64_t, std::vector<double>> ratio_by_size;
   std::vector<double> ratios;
+  size_t scanline_more = 0;
   for (const auto& [k, m] : cell) {
     if (std::get<2>(k) != "straight" || !has(m, {"scanline", "morton", "hilbert"})) continue;
     const double curves = 0.5 * (m.at("morton") + m.at("hilbert"));
     if (curves <= 0) continue;
     ratio_by_size[std::get<3>(k)].push_back(m.at("scanline") / curves);
     ratios.push_back(m.at("scanline") / curves);
+    scanline_more += m.at("scanline") > curves;
   }
   nlohmann::json by_size = nlohmann::json::object();
   for (const auto& [s, v] : ratio_by_size) by_size[std::to_string(s)] = median(v);
   const double ratio = median(ratios);
   add("scanline_2_3x", "Scanline has 2-3x the misses of the space-filling curves (straight rays)",
+      "the median over configurations of scanline's misses over the mean of Z's and Hilbert's is in [2, 3] "
+      "(above 1: in direction only)",
       {{"median_ratio_scanline_to_curves", number_or_null(ratio)},
        {"median_ratio_by_cache_bytes", by_size},
-       {"configurations", ratios.size()}},
-      ratios.empty() ? std::nullopt : std::optional<bool>(ratio >= 2.0 && ratio <= 3.0));
+       {"configurations", ratios.size()},
+       {"configurations_scanline_more", scanline_more}},
+      ratios.empty() ? std::nullopt : std::optional<Verdict>(banded(ratio, 2.0, 3.0, 1.0)));
 
   std::vector<double> small_ratios;
   for (const auto& [s, v] : ratio_by_size)
@@ -337,42 +612,58 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
                large = ratio_by_size.count(largest) ? median(ratio_by_size[largest]) : std::nan("");
   add("gap_narrows_large",
       "The gap narrows at the largest cache (512K, a typical L2) but a considerable difference remains",
+      "the median scanline-to-curves ratio at the largest cache is below the median up to 32K and above "
+      "1.2 (narrower and above 1 but not above 1.2: in direction only)",
       {{"median_ratio_up_to_32K", number_or_null(small)},
        {"median_ratio_at_largest", number_or_null(large)},
        {"largest_cache_bytes", largest}},
       std::isfinite(small) && std::isfinite(large) && largest > 32 * 1024
-          ? std::optional<bool>(large < small && large > 1.2)
+          ? std::optional<Verdict>(large >= small ? Verdict::does_not_hold
+                                                  : banded(large, 1.2, INFINITY, 1.0))
           : std::nullopt);
 
   // Z against Hilbert, by cache size, every ray model.
   auto z_vs_h = [&](auto&& in_range) {
     int z_fewer = 0, n = 0;
-    std::vector<double> h_over_z;
+    std::vector<double> h_over_z, z_all, h_all;
     for (const auto& [k, m] : cell) {
       if (!in_range(std::get<3>(k)) || !has(m, {"morton", "hilbert"})) continue;
       ++n;
       z_fewer += m.at("morton") < m.at("hilbert");
+      z_all.push_back(m.at("morton"));
+      h_all.push_back(m.at("hilbert"));
       if (m.at("morton") > 0) h_over_z.push_back(m.at("hilbert") / m.at("morton"));
     }
-    return std::tuple{z_fewer, n, median(h_over_z)};
+    return std::tuple{z_fewer, n, median(h_over_z), median(z_all), median(h_all)};
   };
   {
-    const auto [z_fewer, n, h_over_z] = z_vs_h([](uint64_t s) { return s <= 16 * 1024; });
-    add("z_beats_hilbert_small", "The Z curve has fewer misses than Hilbert with small caches (up to 16K)",
+    const auto [z_fewer, n, h_over_z, z_med, h_med] = z_vs_h([](uint64_t s) { return s <= 16 * 1024; });
+    const size_t at = add(
+        "z_beats_hilbert_small", "The Z curve has fewer misses than Hilbert with small caches (up to 16K)",
+        "Z has fewer misses than Hilbert in more than half of the configurations up to 16K",
         {{"configurations", n},
          {"z_fewer", z_fewer},
          {"fraction_z_fewer", n ? double(z_fewer) / n : 0.0},
-         {"median_hilbert_to_z", number_or_null(h_over_z)}},
-        n ? std::optional<bool>(2 * z_fewer > n) : std::nullopt);
+         {"median_hilbert_to_z", number_or_null(h_over_z)},
+         {"median_misses_z", number_or_null(z_med)},
+         {"median_misses_hilbert", number_or_null(h_med)}},
+        n ? std::optional<Verdict>(2 * z_fewer > n ? Verdict::holds : Verdict::does_not_hold) : std::nullopt);
+    if (n) paired(at, 2 * z_fewer > n, std::optional<bool>(z_med < h_med));
   }
   {
-    const auto [z_fewer, n, h_over_z] = z_vs_h([](uint64_t s) { return s >= 256 * 1024; });
-    add("hilbert_pays_large", "Hilbert's better clustering pays only with large caches (256K and 512K)",
-        {{"configurations", n},
-         {"hilbert_at_most_z", n - z_fewer},
-         {"fraction_hilbert_at_most_z", n ? double(n - z_fewer) / n : 0.0},
-         {"median_hilbert_to_z", number_or_null(h_over_z)}},
-        n ? std::optional<bool>(2 * (n - z_fewer) > n) : std::nullopt);
+    const auto [z_fewer, n, h_over_z, z_med, h_med] = z_vs_h([](uint64_t s) { return s >= 256 * 1024; });
+    const size_t at =
+        add("hilbert_pays_large", "Hilbert's better clustering pays only with large caches (256K and 512K)",
+            "Hilbert has at most Z's misses in more than half of the configurations at 256K and above",
+            {{"configurations", n},
+             {"hilbert_at_most_z", n - z_fewer},
+             {"fraction_hilbert_at_most_z", n ? double(n - z_fewer) / n : 0.0},
+             {"median_hilbert_to_z", number_or_null(h_over_z)},
+             {"median_misses_z", number_or_null(z_med)},
+             {"median_misses_hilbert", number_or_null(h_med)}},
+            n ? std::optional<Verdict>(2 * (n - z_fewer) > n ? Verdict::holds : Verdict::does_not_hold)
+              : std::nullopt);
+    if (n) paired(at, 2 * (n - z_fewer) > n, std::optional<bool>(h_med <= z_med));
   }
 
   // Ray models, for the curves: per (volume, layout, filter, size, ways) compare straight, bent, scatter.
@@ -393,17 +684,37 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
   }
   nlohmann::json medians = nlohmann::json::object();
   for (const auto& [model, v] : per_model) medians[model] = median(v);
-  add("bent_fewest", "Bent rays give the fewest misses of the ray models (curves)",
-      {{"configurations", n_rays},
-       {"bent_fewest", bent_fewest},
-       {"fraction_bent_fewest", n_rays ? double(bent_fewest) / n_rays : 0.0},
-       {"median_misses_per_filter_application", medians}},
-      n_rays ? std::optional<bool>(2 * bent_fewest > n_rays) : std::nullopt);
-  add("random_more_misses", "Random (scattered) rays give more misses than straight rays (curves)",
-      {{"configurations", n_rays},
-       {"scatter_more", scatter_more},
-       {"fraction_scatter_more", n_rays ? double(scatter_more) / n_rays : 0.0}},
-      n_rays ? std::optional<bool>(2 * scatter_more > n_rays) : std::nullopt);
+  const double med_straight = median_of(per_model, "straight"), med_bent = median_of(per_model, "bent"),
+               med_scatter = median_of(per_model, "scatter");
+  {
+    const size_t at = add(
+        "bent_fewest", "Bent rays give the fewest misses of the ray models (curves)",
+        "bent rays have fewer misses than both straight and random rays in more than half of the "
+        "configurations (Z and Hilbert)",
+        {{"configurations", n_rays},
+         {"bent_fewest", bent_fewest},
+         {"fraction_bent_fewest", n_rays ? double(bent_fewest) / n_rays : 0.0},
+         {"median_misses_per_filter_application", medians}},
+        n_rays ? std::optional<Verdict>(2 * bent_fewest > n_rays ? Verdict::holds : Verdict::does_not_hold)
+               : std::nullopt);
+    if (n_rays)
+      paired(at, 2 * bent_fewest > n_rays,
+             std::optional<bool>(med_bent < med_straight && med_bent < med_scatter));
+  }
+  {
+    const size_t at = add(
+        "random_more_misses", "Random (scattered) rays give more misses than straight rays (curves)",
+        "random rays have more misses than straight rays in more than half of the configurations (Z and "
+        "Hilbert)",
+        {{"configurations", n_rays},
+         {"scatter_more", scatter_more},
+         {"fraction_scatter_more", n_rays ? double(scatter_more) / n_rays : 0.0},
+         {"median_scatter_to_straight",
+          number_or_null(med_straight > 0 ? med_scatter / med_straight : std::nan(""))}},
+        n_rays ? std::optional<Verdict>(2 * scatter_more > n_rays ? Verdict::holds : Verdict::does_not_hold)
+               : std::nullopt);
+    if (n_rays) paired(at, 2 * scatter_more > n_rays, std::optional<bool>(med_scatter > med_straight));
+  }
 
   // Random rays: the curves alike; little gain from bigger caches.
   auto spread = [&](const char* rays) {
@@ -415,10 +726,15 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
   };
   const double spread_scatter = spread("scatter"), spread_straight = spread("straight");
   add("random_curves_alike", "With random rays Z and Hilbert behave almost the same",
+      "the median relative difference of Z and Hilbert under random rays is below 0.1 and no more than "
+      "under straight rays (one of the two: in direction only)",
       {{"median_relative_difference_scatter", number_or_null(spread_scatter)},
        {"median_relative_difference_straight", number_or_null(spread_straight)}},
       std::isfinite(spread_scatter) && std::isfinite(spread_straight)
-          ? std::optional<bool>(spread_scatter < 0.1 && spread_scatter <= spread_straight)
+          ? std::optional<Verdict>(
+                (spread_scatter < 0.1) + (spread_scatter <= spread_straight) == 2 ? Verdict::holds
+                : (spread_scatter < 0.1) || (spread_scatter <= spread_straight)   ? Verdict::direction_only
+                                                                                  : Verdict::does_not_hold)
           : std::nullopt);
   auto gain = [&](const char* rays) {
     std::vector<double> g;
@@ -434,24 +750,29 @@ nlohmann::json thesis_claims(const nlohmann::json& rows, const nlohmann::json& s
   add("random_little_gain",
       "Random rays gain only modestly from bigger caches: misses at the largest cache over the smallest "
       "stay higher than with straight rays (curves)",
+      "the median of misses at the largest cache over the smallest is higher under random rays than "
+      "under straight rays (Z and Hilbert)",
       {{"median_largest_to_smallest_scatter", number_or_null(gain_scatter)},
        {"median_largest_to_smallest_straight", number_or_null(gain_straight)},
        {"smallest_cache_bytes", smallest},
        {"largest_cache_bytes", largest}},
       std::isfinite(gain_scatter) && std::isfinite(gain_straight) && largest > smallest
-          ? std::optional<bool>(gain_scatter > gain_straight)
+          ? std::optional<Verdict>(gain_scatter > gain_straight ? Verdict::holds : Verdict::does_not_hold)
           : std::nullopt);
 
   // Index computation.
+  const char* index_test =
+      "the thesis's Hilbert code (its Figure 2.5) takes 2-3x the time of a bit-interleaving Z code per "
+      "index (above 1: in direction only)";
   if (const nlohmann::json* thesis_code = json_number(speed, {"thesis_code", "ratio"})) {
     const double r = thesis_code->get<double>();
     const nlohmann::json* ours = json_number(speed, {"raycurve", "ratio"});
-    add("hilbert_index_2_5x", "Hilbert index computation is about 2.5x slower than Z (2x-3x)",
+    add("hilbert_index_2_5x", "Hilbert index computation is about 2.5x slower than Z (2x-3x)", index_test,
         {{"thesis_code_ratio", r}, {"raycurve_ratio", ours ? *ours : nlohmann::json(nullptr)}},
-        std::optional<bool>(r >= 2.0 && r <= 3.0));
+        std::optional<Verdict>(banded(r, 2.0, 3.0, 1.0)));
   } else {
-    add("hilbert_index_2_5x", "Hilbert index computation is about 2.5x slower than Z (2x-3x)", nullptr,
-        std::nullopt, "index speed not measured");
+    add("hilbert_index_2_5x", "Hilbert index computation is about 2.5x slower than Z (2x-3x)", index_test,
+        nullptr, std::nullopt, "index speed not measured");
   }
   return claims;
 }

@@ -165,7 +165,27 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"run --repetitions 1e3", "--repetitions"},
       {"run --sweep thesis --cache L1=32K:8:64", "--cache"},
       {"run --quick --cache L2=512K:8:64:fifo", "--cache: L2=512K:8:64:fifo names a policy"},
-      {"run --sweep thesis --quick", "--quick: not with --sweep thesis"},
+      {"run --sweep thesis --quick --spacing 2", "--spacing: not with --quick"},
+      {"run --sweep thesis --image 8,8 --spacing 2", "--spacing: not with --image"},
+      {"run --sweep thesis --spacing 0", "--spacing: 0 is out of range"},
+      {"run --sweep thesis --spacing -1", "--spacing: -1 is out of range"},
+      {"run --sweep thesis --spacing nan", "--spacing: 'nan' is not a finite number"},
+      {"run --spacing 1", "--spacing: only with --sweep thesis"},
+      {"run --study density", "--study: only with --sweep thesis"},
+      {"run --sweep thesis --spacings 1,2", "--spacings: only with --study density"},
+      {"run --sweep thesis --bend-degrees 1", "--bend-degrees: only with --study density"},
+      {"run --sweep thesis --study sizes", "--study: unknown study 'sizes' (expected density)"},
+      {"run --sweep thesis --study density --spacings 0", "--spacings: 0 is out of range"},
+      {"run --sweep thesis --study density --spacings 2,nan", "--spacings: 'nan' is not a finite number"},
+      {"run --sweep thesis --study density --scene engine --spacings 400",
+       "--spacings: 400 leaves at most one ray"},
+      {"run --sweep thesis --study density --scene engine --rays straight --bend-degrees 1",
+       "--bend-degrees: the study's rays (--rays) have no bent rays"},
+      {"run --sweep thesis --study density --scene engine --spacings 4,2 --spacing 3", "--spacing: 3, where"},
+      {"run --sweep thesis --study density --scatter-every 0", "--scatter-every"},
+      {"run --sweep thesis --study density --image 8,8", "--image: not with --study"},
+      {"run --sweep thesis --study density --quick", "--quick: not with --study"},
+      {"run --sweep thesis --study density --shard 0/2", "--shard: not with --study"},
       {"run --sweep thesis --repetitions 5", "--repetitions: not with --sweep thesis"},
       {"run --sweep thesis --samples 400", "--samples: not with --sweep thesis"},
       {"run --sweep thesis --order back-to-back", "--order: not with --sweep thesis"},
@@ -561,6 +581,56 @@ std::pair<uint32_t, uint32_t> png_size(const fs::path& p) {
 }
 
 }  // namespace
+
+TEST_CASE("run --sweep thesis --study density: a report of every setting, its verdicts printed and drawn",
+          "[cli][plot][study]") {
+  const fs::path report = scratch() / "study.json", figures = scratch() / "study-figures";
+  const auto r = run(
+      "run --sweep thesis --study density --scene engine --layout scanline,morton,hilbert --filter nearest "
+      "--cameras 0 --spacings 48,24 --bend-degrees 0.5,4 --scatter-every 3 --spacing 24 --out " +
+      report.string());
+  REQUIRE(r.status == 0);
+  // One column per point of the study, one line per claim.
+  CHECK_THAT(r.out,
+             Catch::Contains("verdict at             s=48      s=24      bend=0.5  bend=4    k=3") &&
+                 Catch::Contains("(s: ray spacing in voxels; bend: degrees per step, and k: steps between "
+                                 "random turns, at s=24)"));
+  CHECK(schema_violation(report) == "");
+  const auto j = nlohmann::json::parse(slurp(report));
+  const auto& study = j.at("thesis").at("study");
+  CHECK(study.at("settings").size() == 4);
+  CHECK(study.at("claims").size() == 9);
+  for (const auto& c : j.at("thesis").at("claims")) {
+    INFO(c.dump());
+    CHECK(c.at("test").is_string());
+    CHECK(c.contains("verdict"));
+  }
+  // A plain sweep reports its spacing and each scene's image.
+  const fs::path plain = scratch() / "study-plain.json";
+  REQUIRE(run("run --sweep thesis --scene engine --layout morton,hilbert --filter nearest --rays straight "
+              "--cameras 0 --spacing 16 --out " +
+              plain.string())
+              .status == 0);
+  const auto p = nlohmann::json::parse(slurp(plain));
+  CHECK(p["thesis"]["ray_spacing"] == 16.0);
+  CHECK(p["thesis"]["images"]["engine"] == nlohmann::json::array({12, 12}));
+  // --quick: 24x24 images, the spacing not stated.
+  const fs::path quick = scratch() / "study-quick.json";
+  REQUIRE(run("run --sweep thesis --quick --scene engine --layout morton,hilbert --filter nearest --rays "
+              "straight --cameras 0 --out " +
+              quick.string())
+              .status == 0);
+  const auto q = nlohmann::json::parse(slurp(quick));
+  CHECK(q["thesis"]["ray_spacing"].is_null());
+  CHECK(q["thesis"]["images"]["engine"] == nlohmann::json::array({24, 24}));
+  fs::remove_all(figures);
+  const auto f = plot("--out " + figures.string() + " " + report.string());
+  REQUIRE(f.status == 0);
+  CHECK_THAT(f.out, Catch::Contains("thesis_study.png"));
+  const auto [w, h] = png_size(figures / "thesis_study.png");
+  CHECK(w > 400);
+  CHECK(h > 300);
+}
 
 TEST_CASE(
     "reports/plot.py draws the figures of a run and a thesis sweep, exits 1 for bad input, 2 for bad usage",

@@ -1118,11 +1118,11 @@ TEST_CASE("Compare matches two thesis sweeps row by row and counts more misses o
   CHECK(j["worse"] == true);
   // Other settings (denser rays): other experiments, shown and not counted; nothing listed as changed.
   nlohmann::json denser = b;
-  denser["thesis"]["image"] = {96, 96};
+  denser["thesis"]["images"]["engine"] = {96, 96};
   const Comparison d = compare_reports(a, denser);
   REQUIRE(d.thesis.settings.size() == 1);
-  CHECK(d.thesis.settings[0].field == "thesis.image");
-  CHECK(d.thesis.settings[0].a == "[6,6]");
+  CHECK(d.thesis.settings[0].field == "thesis.images");
+  CHECK(d.thesis.settings[0].a == R"({"engine":[6,6]})");
   CHECK(d.thesis.more_misses == 1);
   CHECK(d.thesis.changed.empty());
   CHECK_FALSE(d.worse());

@@ -55,6 +55,28 @@ int thesis_image_side(const Dims& d, float spacing);
 // Throws sim::SpecError (bad usage) for a bad sweep, UsageError for a bad spacing.
 ThesisOutcome run_thesis(const ThesisOptions& o, const ThesisProgress& progress = {});
 
+// The density and ray-model study (`run --sweep thesis --study density`). The thesis states neither its
+// image size, nor its bend angle, nor how many steps a random ray takes between turns, so each claim's
+// verdict is shown against them: the sweep at each ray spacing; then, at one of those spacings, bent rays
+// at each bend angle and random rays at each number of steps between turns, each beside that spacing's rows
+// of the other ray models (which those parameters do not change). A setting equal to a spacing's own
+// (the base bend angle or scatter steps) is not run twice.
+struct StudyOptions {
+  std::vector<float> spacings{5, 2, 1, 0.5};
+  std::vector<float> bend_degrees{0.25f, 0.5f, 1, 2};
+  std::vector<int> scatter_every{4, 8, 16, 32};
+  float model_spacing = 2;  // one of the spacings
+};
+
+// thesis: the reference setting's section as run_thesis gives it (spacing 1 where studied, else the
+// densest), and thesis.study = {kind, model_spacing, settings: [{varies, spacing, bend_degrees,
+// scatter_every, images, rows_from, claims, rows}], claims: [{id, claim, test, verdicts, holds_at,
+// holds_at_none, note}]}. A setting's rows are those it ran; rows_from names the setting whose rows of the
+// other ray models it was judged with. Interrupted: the settings finished, and partial. UsageError for a
+// setting that cannot run (naming the option: --spacings, --bend-degrees, --scatter-every, --spacing).
+ThesisOutcome run_thesis_study(const ThesisOptions& base, const StudyOptions& study,
+                               const ThesisProgress& progress = {});
+
 // How fast Hilbert and Z indices are computed on this machine, both as the thesis wrote them (its
 // Figure 2.5 code against a bit-by-bit Z interleave) and as raycurve computes them (state tables
 // against BMI2 pdep): {thesis_code: {hilbert_ns, z_ns, ratio}, raycurve: {...}}.

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <charconv>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <tuple>
@@ -56,6 +57,31 @@ std::vector<uint32_t> parse_uint_list(const std::string& text, const std::string
   std::vector<uint32_t> out;
   for (const std::string& part : split(text, ','))
     out.push_back(uint32_t(parse_uint(part, option, min, max)));
+  return out;
+}
+
+namespace {
+std::string number_text(float x) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", double(x));
+  return b;
+}
+}  // namespace
+
+float parse_float(const std::string& text, const std::string& option, float lo, float hi) {
+  float v = 0;
+  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || ec != std::errc() || ptr != text.data() + text.size() || !std::isfinite(v))
+    throw UsageError(option + ": '" + text + "' is not a finite number");
+  if (v < lo || v > hi)
+    throw UsageError(option + ": " + text + " is out of range (expected " + number_text(lo) + " .. " +
+                     number_text(hi) + ")");
+  return v;
+}
+
+std::vector<float> parse_float_list(const std::string& text, const std::string& option, float lo, float hi) {
+  std::vector<float> out;
+  for (const std::string& part : split(text, ',')) out.push_back(parse_float(part, option, lo, hi));
   return out;
 }
 

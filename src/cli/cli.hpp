@@ -43,6 +43,10 @@ Dims parse_dims(const std::string& text, const std::string& option);
 Coord3 parse_coord3(const std::string& text, const std::string& option, uint32_t max);
 // A decimal integer in [min, max]; no sign, spaces, fraction or trailing characters.
 uint64_t parse_uint(const std::string& text, const std::string& option, uint64_t min, uint64_t max);
+// A finite decimal number in [lo, hi]; NaN, infinities and garbage exit 2 naming the option.
+float parse_float(const std::string& text, const std::string& option, float lo, float hi);
+// "a,b,c" of parse_float values.
+std::vector<float> parse_float_list(const std::string& text, const std::string& option, float lo, float hi);
 // "a,b,c" of parse_uint values.
 std::vector<uint32_t> parse_uint_list(const std::string& text, const std::string& option, uint32_t min,
                                       uint32_t max);

@@ -27,18 +27,6 @@ struct RenderArgs {
   bool brick_given = false, seed_given = false;
 };
 
-// A finite decimal number in [lo, hi]; NaN, infinities and garbage exit 2 naming the option.
-float parse_float(const std::string& text, const std::string& option, float lo, float hi) {
-  float v = 0;
-  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (text.empty() || ec != std::errc() || ptr != text.data() + text.size() || !std::isfinite(v))
-    throw UsageError(option + ": '" + text + "' is not a finite number");
-  if (v < lo || v > hi)
-    throw UsageError(option + ": " + text + " is out of range (expected " + std::to_string(lo) + " .. " +
-                     std::to_string(hi) + ")");
-  return v;
-}
-
 int run_render(const RenderArgs& a) {
   if (a.scene.empty() == a.volume.empty())
     throw UsageError("give --scene brain|engine|vessels or --volume PATH");

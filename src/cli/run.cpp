@@ -7,6 +7,7 @@
 #include <csignal>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 
@@ -31,6 +32,7 @@ extern "C" void on_interrupt(int) {
 struct RunArgs {
   std::string out, scenes, layouts, filters, rays, image, repetitions, order, cameras, shard, samples = "400",
                                                                                               sweep;
+  std::string spacing, study, spacings, bend_degrees, scatter_every;  // --sweep thesis's own
   std::vector<std::string> caches, volumes;
   bool quick = false, samples_given = false, fixed_addresses = false, no_chases = false;
 };
@@ -148,12 +150,16 @@ ThesisOptions thesis_options(const RunArgs& a, const SuiteOptions& so) {
   if (!a.rays.empty()) t.rays = so.rays;
   if (!a.cameras.empty()) t.cameras = so.cameras;
   if (!a.image.empty()) t.width = so.width, t.height = so.height;
+  if (!a.image.empty() && !a.spacing.empty() && a.study.empty())
+    throw UsageError("--spacing: not with --image (each sets the images' size)");
+  // --quick: the thesis sweep at 24x24, rays 5 to 9 voxels apart.
+  if (a.quick) {
+    if (!a.spacing.empty()) throw UsageError("--spacing: not with --quick, whose images are 24x24");
+    if (a.image.empty()) t.width = t.height = 24;
+  }
+  if (!a.spacing.empty()) t.spacing = parse_float(a.spacing, "--spacing", 0.01f, 1000.0f);
   if (!a.caches.empty()) throw UsageError("--cache: not with --sweep thesis, whose caches are its sweep");
   // What only the main job has is refused, not ignored.
-  if (a.quick)
-    throw UsageError(
-        "--quick: not with --sweep thesis (narrow it with --scene, --layout, --filter, --rays, "
-        "--cameras or --image)");
   if (!a.repetitions.empty())
     throw UsageError("--repetitions: not with --sweep thesis, whose experiments are simulated, not timed");
   if (!a.order.empty())
@@ -165,24 +171,94 @@ ThesisOptions thesis_options(const RunArgs& a, const SuiteOptions& so) {
   return t;
 }
 
+StudyOptions study_options(const RunArgs& a) {
+  if (a.study != "density") throw UsageError("--study: unknown study '" + a.study + "' (expected density)");
+  if (a.quick) throw UsageError("--quick: not with --study, whose image sizes follow from its --spacings");
+  if (!a.image.empty())
+    throw UsageError("--image: not with --study, whose image sizes follow from its --spacings");
+  if (!a.shard.empty())
+    throw UsageError(
+        "--shard: not with --study (shard one setting instead, e.g. --spacing 0.5 --shard I/N, then merge)");
+  StudyOptions st;
+  if (!a.spacings.empty()) st.spacings = parse_float_list(a.spacings, "--spacings", 0.01f, 1000.0f);
+  if (!a.bend_degrees.empty())
+    st.bend_degrees = parse_float_list(a.bend_degrees, "--bend-degrees", 0.001f, 90.0f);
+  if (!a.scatter_every.empty()) {
+    st.scatter_every.clear();
+    for (uint32_t k : parse_uint_list(a.scatter_every, "--scatter-every", 1, 1000000))
+      st.scatter_every.push_back(int(k));
+  }
+  if (!a.spacing.empty()) st.model_spacing = parse_float(a.spacing, "--spacing", 0.01f, 1000.0f);
+  // The default parameters of a ray model that --rays leaves out are not studied; asked for, they are
+  // refused (run_thesis_study).
+  if (!a.rays.empty()) {
+    const auto rays =
+        parse_list<RayModel>(a.rays, "--rays", parse_ray_model, "straight, bent, scatter or refract");
+    const auto has = [&](RayModel r) { return std::find(rays.begin(), rays.end(), r) != rays.end(); };
+    if (a.bend_degrees.empty() && !has(RayModel::bent)) st.bend_degrees.clear();
+    if (a.scatter_every.empty() && !has(RayModel::scatter)) st.scatter_every.clear();
+  }
+  return st;
+}
+
+const char* verdict_text(const nlohmann::json& v) {
+  if (!v.is_string()) return "n/a";
+  const std::string s = v.get<std::string>();
+  return s == "holds" ? "yes" : s == "direction_only" ? "direction" : "NO";
+}
+
 void print_claims(const nlohmann::json& claims) {
-  std::printf("\n%-22s %-6s %s\n", "thesis claim", "holds", "");
+  std::printf("\n%-22s %-9s %s\n", "thesis claim", "holds", "test");
   for (const auto& c : claims)
-    std::printf("%-22s %-6s %s\n", c["id"].get<std::string>().c_str(),
-                c["holds"].is_null()     ? "n/a"
-                : c["holds"].get<bool>() ? "yes"
-                                         : "NO",
-                c["claim"].get<std::string>().c_str());
+    std::printf("%-22s %-9s %s\n", c["id"].get<std::string>().c_str(), verdict_text(c["verdict"]),
+                c.value("test", c["claim"].get<std::string>()).c_str());
+}
+
+// The study's verdicts, one line per claim, one column per setting.
+void print_study(const nlohmann::json& study) {
+  if (study["claims"].empty()) return;
+  std::printf("\n%-22s", "verdict at");
+  bool models = false;
+  for (const auto& v : study["claims"][0]["verdicts"]) {
+    const std::string varies = v["varies"];
+    models = models || varies != "spacing";
+    char head[32];
+    std::snprintf(head, sizeof head, "%s%g",
+                  varies == "spacing"        ? "s="
+                  : varies == "bend_degrees" ? "bend="
+                                             : "k=",
+                  v["value"].get<double>());
+    std::printf(" %-9s", head);
+  }
+  std::printf("\n");
+  for (const auto& c : study["claims"]) {
+    std::printf("%-22s", c["id"].get<std::string>().c_str());
+    for (const auto& v : c["verdicts"]) std::printf(" %-9s", verdict_text(v["verdict"]));
+    std::printf("\n");
+  }
+  if (models)
+    std::printf(
+        "(s: ray spacing in voxels; bend: degrees per step, and k: steps between random turns, at s=%g)\n",
+        study["model_spacing"].get<double>());
+  else
+    std::printf("(s: ray spacing in voxels)\n");
 }
 
 int run_thesis_sweep(const RunArgs& a, const SuiteOptions& so, const std::string& path) {
   const ThesisOptions t = thesis_options(a, so);
+  const std::optional<StudyOptions> study = a.study.empty() ? std::nullopt : std::optional(study_options(a));
+  if (!study && (!a.spacings.empty() || !a.bend_degrees.empty() || !a.scatter_every.empty()))
+    throw UsageError(std::string(!a.spacings.empty()       ? "--spacings"
+                                 : !a.bend_degrees.empty() ? "--bend-degrees"
+                                                           : "--scatter-every") +
+                     ": only with --study density");
   g_interrupted = false;
   auto previous = std::signal(SIGINT, on_interrupt);
-  Progress progress("thesis sweep");
+  Progress progress(study ? "thesis study" : "thesis sweep");
   ThesisOutcome outcome;
   try {
-    outcome = run_thesis(t, {[&](size_t d, size_t n) { progress.update(d, n); }, &g_interrupted});
+    const ThesisProgress p{[&](size_t d, size_t n) { progress.update(d, n); }, &g_interrupted};
+    outcome = study ? run_thesis_study(t, *study, p) : run_thesis(t, p);
   } catch (const sim::SpecError& e) {
     throw UsageError(std::string("--sweep: ") + e.what());
   }
@@ -197,6 +273,7 @@ int run_thesis_sweep(const RunArgs& a, const SuiteOptions& so, const std::string
                               {"thesis", outcome.thesis}};
   write_file_atomically(path, doc.dump(1) + "\n");
   print_claims(outcome.thesis["claims"]);
+  if (study) print_study(outcome.thesis["study"]);
   std::printf("\nreport: %s (%zu rows%s)\n", path.c_str(), outcome.thesis["rows"].size(),
               outcome.partial ? ", partial: interrupted" : "");
   return outcome.partial ? 130 : 0;
@@ -473,6 +550,12 @@ int run_run(const RunArgs& a) {
   if (!a.sweep.empty() && a.sweep != "thesis")
     throw UsageError("--sweep: unknown sweep '" + a.sweep + "' (expected thesis)");
   if (!a.sweep.empty()) return run_thesis_sweep(a, so, a.out.empty() ? default_report_path() : a.out);
+  for (const auto& [given, name] : {std::pair{&a.spacing, "--spacing"},
+                                    {&a.study, "--study"},
+                                    {&a.spacings, "--spacings"},
+                                    {&a.bend_degrees, "--bend-degrees"},
+                                    {&a.scatter_every, "--scatter-every"}})
+    if (!given->empty()) throw UsageError(std::string(name) + ": only with --sweep thesis");
   const uint32_t samples = uint32_t(parse_uint(a.samples, "--samples", 1, 1000000));
   const std::string path = a.out.empty() ? default_report_path() : a.out;
   g_interrupted = false;
@@ -589,10 +672,23 @@ void add_run(CLI::App& app, Action& action) {
   sub->add_option("--cache", args->caches,
                   "Override a level of the discovered hierarchy: L2=512K:8:64 (repeatable)");
   sub->add_option("--shard", args->shard, "I/N: run this slice of the experiments");
-  sub->add_option("--sweep", args->sweep,
-                  "thesis: the thesis's experiments instead (3 volumes x 4 layouts x nearest/trilinear/"
-                  "tricubic x straight/bent/scatter, LRU 1K..512K x 1/2/4 ways, 16-byte lines, 24x24 "
-                  "images), simulated in one pass each, with the thesis's claims checked");
+  sub->add_option(
+      "--sweep", args->sweep,
+      "thesis: the thesis's experiments instead (3 volumes x 4 layouts x nearest/trilinear/"
+      "tricubic x straight/bent/scatter, LRU 1K..512K x 1/2/4 ways, 16-byte lines, rays 1 voxel "
+      "apart; --quick: 24x24 images), simulated in one pass each, with the thesis's claims checked");
+  sub->add_option(
+      "--spacing", args->spacing,
+      "--sweep thesis: rays at most this many voxels apart (default 1); with --study, the spacing "
+      "where the ray models' parameters vary (default 2)");
+  sub->add_option("--study", args->study,
+                  "--sweep thesis: density: the sweep at each of --spacings, then bent rays at each of "
+                  "--bend-degrees and random rays at each of --scatter-every, every claim's verdict at each");
+  sub->add_option("--spacings", args->spacings, "--study: ray spacings in voxels (default 5,2,1,0.5)");
+  sub->add_option("--bend-degrees", args->bend_degrees,
+                  "--study: bent rays' turns per step in degrees (default 0.25,0.5,1,2)");
+  sub->add_option("--scatter-every", args->scatter_every,
+                  "--study: random rays' steps between turns (default 4,8,16,32)");
   sub->add_option("--samples", args->samples,
                   "Sampled voxels of the coherence study (default 400; 100 with --quick); under --shard "
                   "only shard 0 runs that study");
