@@ -387,7 +387,9 @@ ThesisOutcome run_thesis_study(const ThesisOptions& base, const StudyOptions& st
     p.update = [&](size_t d, size_t) {
       if (progress.update) progress.update(done + d, total);
     };
+    const auto t0 = std::chrono::steady_clock::now();
     SweepRows r = sweep_rows(s.o, p);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     done += job_count(s.o);
     if (r.partial) {
       out.partial = true;
@@ -407,6 +409,7 @@ ThesisOutcome run_thesis_study(const ThesisOptions& base, const StudyOptions& st
         {"images", r.images},
         {"rays", rays},
         {"rows_from", s.rows_from ? nlohmann::json(*s.rows_from) : nlohmann::json(nullptr)},
+        {"seconds", seconds},
         {"claims", thesis_claims(judged, speed)},
         {"rows", r.rows}};
     ran.push_back(std::move(setting));

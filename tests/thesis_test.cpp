@@ -237,6 +237,7 @@ TEST_CASE("The density study runs each spacing, then each ray model parameter be
   CHECK(settings[2]["rays"] == nlohmann::json::array({"bent"}));
   CHECK(settings[2]["rows_from"] == 1);
   CHECK(settings[3]["scatter_every"] == 2);
+  for (const auto& x : settings) CHECK(x["seconds"].get<double>() >= 0);
   // Images of ceil(diagonal / spacing): engine's diagonal is 192 voxels.
   CHECK(settings[0]["images"]["engine"] == nlohmann::json::array({8, 8}));
   CHECK(settings[1]["images"]["engine"] == nlohmann::json::array({16, 16}));

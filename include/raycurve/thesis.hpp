@@ -2,11 +2,13 @@
 // per cache line (16-byte lines), LRU caches of 1K..512K with associativity 1, 2 and 4, nearest/trilinear/
 // tricubic reconstruction with central-difference gradients, straight, bent and random (scatter) rays,
 // the 17 cameras together, and misses per filter application as the figure of merit (its Figures 3.1,
-// 3.3, 3.4). Every layout's rays are traced once into a one-pass LRU sweep (sim/sweep.hpp), which equals
+// 3.3, 3.4). Rays are a stated spacing apart (the thesis does not give its image size). Each
+// configuration is rendered once and its taps traced as every layout stores the voxels
+// (render_fanned), each layout's stream into a one-pass LRU sweep (sim/sweep.hpp), which equals
 // simulating each of the 30 configurations alone.
 //
-// The claims of the thesis are then checked against the rows, each with the numbers it rests on and
-// whether it holds here; where it does not, the report says so.
+// The claims of the thesis are then checked against the rows, each with its stated test, the numbers it
+// rests on and a verdict: holds, holds in direction only (outside the stated band), or does not hold.
 #pragma once
 
 #include <atomic>
@@ -70,7 +72,7 @@ struct StudyOptions {
 
 // thesis: the reference setting's section as run_thesis gives it (spacing 1 where studied, else the
 // densest), and thesis.study = {kind, model_spacing, settings: [{varies, spacing, bend_degrees,
-// scatter_every, images, rows_from, claims, rows}], claims: [{id, claim, test, verdicts, holds_at,
+// scatter_every, images, rows_from, seconds, claims, rows}], claims: [{id, claim, test, verdicts, holds_at,
 // holds_at_none, note}]}. A setting's rows are those it ran; rows_from names the setting whose rows of the
 // other ray models it was judged with. Interrupted: the settings finished, and partial. UsageError for a
 // setting that cannot run (naming the option: --spacings, --bend-degrees, --scatter-every, --spacing).
