@@ -87,7 +87,8 @@ def select(rows, **kw):
 def image_note(thesis):
     """The images' size as a figure's note says it: the ray spacing, or the one size of older reports."""
     if thesis.get("ray_spacing") is not None:
-        return f"rays {thesis['ray_spacing']:g} voxels apart"
+        s = thesis["ray_spacing"]
+        return f"rays {s:g} voxel{'' if s == 1 else 's'} apart"
     if "images" in thesis and thesis["images"]:
         sizes = sorted({tuple(v) for v in thesis["images"].values()})
         return ", ".join(f"{w}x{h}" for w, h in sizes) + " images"

@@ -309,6 +309,8 @@ ThesisOutcome run_thesis_study(const ThesisOptions& base, const StudyOptions& st
   for (float s : st.spacings) {
     if (!(s > 0) || !std::isfinite(s))
       throw UsageError("--spacings: " + number_text(s) + " is not a positive number of voxels");
+    if (std::count(st.spacings.begin(), st.spacings.end(), s) > 1)
+      throw UsageError("--spacings: " + number_text(s) + " is given twice");
     for (const auto& [scene, d] : dims)
       if (thesis_image_side(d, s) < 2)
         throw UsageError("--spacings: " + number_text(s) + " leaves at most one ray across " + scene);

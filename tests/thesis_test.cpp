@@ -285,6 +285,8 @@ TEST_CASE("The density study runs each spacing, then each ray model parameter be
   refused(bad, o, "--spacings: nan is not a positive");
   bad.spacings = {500};
   refused(bad, o, "--spacings: 500 leaves at most one ray across engine");
+  bad.spacings = {24, 12, 24};
+  refused(bad, o, "--spacings: 24 is given twice");
   bad = st;
   bad.model_spacing = 3;
   refused(bad, o, "--spacing: 3, where the ray models' parameters vary, is not one of the --spacings");
