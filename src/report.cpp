@@ -101,7 +101,11 @@ nlohmann::json report_context() {
           {"build_type", RAYCURVE_BUILD_TYPE},
           {"simulator_kernels", sim::sim_uses_avx512() ? "avx512f" : "build"},
           {"git_commit", build_commit()},
-          {"raycurve_version", RAYCURVE_VERSION}};
+          {"raycurve_version", raycurve_version()}};
+}
+
+const char* raycurve_version() {
+  return RAYCURVE_VERSION;
 }
 
 std::string default_report_path(const std::string& dir) {

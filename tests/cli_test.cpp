@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -16,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "binary.hpp"
+#include "raycurve/report.hpp"
 #include "raycurve/sim/spec.hpp"
 
 namespace fs = std::filesystem;
@@ -33,6 +35,24 @@ size_t lines(const std::string& s) {
 }
 
 }  // namespace
+
+TEST_CASE("raycurve --version prints the version and the commit the build compiled, as reports record them",
+          "[cli]") {
+  const auto r = run("--version");
+  CHECK(r.status == 0);
+  CHECK(r.err.empty());
+  INFO(r.out);
+  CHECK(lines(r.out) == 1);
+  std::smatch m;
+  const std::string out = r.out;
+  REQUIRE(std::regex_match(
+      out, m,
+      std::regex(R"(raycurve (\d+\.\d+\.\d+) \(commit ([0-9a-f]{12}(-dirty-[0-9a-f]{8})?|unknown)\)\n)")));
+  CHECK(m[1] == raycurve::raycurve_version());
+  CHECK(m[2] == raycurve::build_commit());
+  // A subcommand's --version is not one.
+  CHECK(run("probe --version").status == 2);
+}
 
 TEST_CASE("curve encodes and decodes the thesis's worked example", "[cli]") {
   auto r = run("curve --curve hilbert --order 2 --encode 3,1,2");

@@ -20,6 +20,9 @@ inline constexpr const char* kReportSchema = "raycurve-report/1";
 // was not a git checkout. Running the program later from a changed or other checkout does not alter it.
 const char* build_commit();
 
+// raycurve's version (the CMake project's).
+const char* raycurve_version();
+
 // date (UTC, ISO 8601), host, cpu, kernel, compiler, flags, build type, git commit (build_commit()),
 // raycurve version.
 nlohmann::json report_context();

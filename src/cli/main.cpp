@@ -10,6 +10,7 @@
 
 #include "cli.hpp"
 #include "raycurve/error.hpp"
+#include "raycurve/report.hpp"
 #include "raycurve/sim/error.hpp"
 
 namespace {
@@ -46,6 +47,9 @@ int main(int argc, char** argv) {
       "raycurve"};
   app.require_subcommand(1);
   app.set_help_all_flag("--help-all", "Print help for every subcommand");
+  app.set_version_flag("--version",
+                       std::string("raycurve ") + raycurve_version() + " (commit " + build_commit() + ")",
+                       "Print the version and the commit this build compiled, and exit");
   cli::Action action;
   cli::add_all(app, action);
   std::string known;
