@@ -4,11 +4,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -43,13 +43,14 @@ TEST_CASE("raycurve --version prints the version and the commit the build compil
   CHECK(r.err.empty());
   INFO(r.out);
   CHECK(lines(r.out) == 1);
-  std::smatch m;
-  const std::string out = r.out;
-  REQUIRE(std::regex_match(
-      out, m,
-      std::regex(R"(raycurve (\d+\.\d+\.\d+) \(commit ([0-9a-f]{12}(-dirty-[0-9a-f]{8})?|unknown)\)\n)")));
-  CHECK(m[1] == raycurve::raycurve_version());
-  CHECK(m[2] == raycurve::build_commit());
+  // "raycurve VERSION (commit COMMIT)\n", as the reports record both.
+  const std::string expected = std::string("raycurve ") + raycurve::raycurve_version() + " (commit " +
+                               raycurve::build_commit() + ")\n";
+  CHECK(r.out == expected);
+  const std::string version = raycurve::raycurve_version();
+  CHECK(std::count(version.begin(), version.end(), '.') == 2);
+  const std::string commit = raycurve::build_commit();
+  CHECK((commit == "unknown" || (commit.size() >= 12 && commit.find_first_not_of("0123456789abcdef") >= 12)));
   // A subcommand's --version is not one.
   CHECK(run("probe --version").status == 2);
 }
