@@ -171,14 +171,10 @@ ThesisOptions thesis_options(const RunArgs& a, const SuiteOptions& so) {
   return t;
 }
 
-StudyOptions study_options(const RunArgs& a) {
+// --image and --shard are refused by run_thesis_study, from the thesis options.
+StudyOptions study_options(const RunArgs& a, const ThesisOptions& t) {
   if (a.study != "density") throw UsageError("--study: unknown study '" + a.study + "' (expected density)");
   if (a.quick) throw UsageError("--quick: not with --study, whose image sizes follow from its --spacings");
-  if (!a.image.empty())
-    throw UsageError("--image: not with --study, whose image sizes follow from its --spacings");
-  if (!a.shard.empty())
-    throw UsageError(
-        "--shard: not with --study (shard one setting instead, e.g. --spacing 0.5 --shard I/N, then merge)");
   StudyOptions st;
   if (!a.spacings.empty()) st.spacings = parse_float_list(a.spacings, "--spacings", 0.01f, 1000.0f);
   if (!a.bend_degrees.empty())
@@ -191,13 +187,9 @@ StudyOptions study_options(const RunArgs& a) {
   if (!a.spacing.empty()) st.model_spacing = parse_float(a.spacing, "--spacing", 0.01f, 1000.0f);
   // The default parameters of a ray model that --rays leaves out are not studied; asked for, they are
   // refused (run_thesis_study).
-  if (!a.rays.empty()) {
-    const auto rays =
-        parse_list<RayModel>(a.rays, "--rays", parse_ray_model, "straight, bent, scatter or refract");
-    const auto has = [&](RayModel r) { return std::find(rays.begin(), rays.end(), r) != rays.end(); };
-    if (a.bend_degrees.empty() && !has(RayModel::bent)) st.bend_degrees.clear();
-    if (a.scatter_every.empty() && !has(RayModel::scatter)) st.scatter_every.clear();
-  }
+  const auto has = [&](RayModel r) { return std::find(t.rays.begin(), t.rays.end(), r) != t.rays.end(); };
+  if (a.bend_degrees.empty() && !has(RayModel::bent)) st.bend_degrees.clear();
+  if (a.scatter_every.empty() && !has(RayModel::scatter)) st.scatter_every.clear();
   return st;
 }
 
@@ -246,7 +238,8 @@ void print_study(const nlohmann::json& study) {
 
 int run_thesis_sweep(const RunArgs& a, const SuiteOptions& so, const std::string& path) {
   const ThesisOptions t = thesis_options(a, so);
-  const std::optional<StudyOptions> study = a.study.empty() ? std::nullopt : std::optional(study_options(a));
+  const std::optional<StudyOptions> study =
+      a.study.empty() ? std::nullopt : std::optional(study_options(a, t));
   if (!study && (!a.spacings.empty() || !a.bend_degrees.empty() || !a.scatter_every.empty()))
     throw UsageError(std::string(!a.spacings.empty()       ? "--spacings"
                                  : !a.bend_degrees.empty() ? "--bend-degrees"
