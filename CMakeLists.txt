@@ -1,6 +1,8 @@
 cmake_minimum_required(VERSION 3.25)
 project(raycurve VERSION 0.1.0 LANGUAGES CXX)
 
+include(GNUInstallDirs)
+
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -16,11 +18,19 @@ set(RAYCURVE_ARCH "x86-64-v3" CACHE STRING
     "The x86-64 level that the default build targets (-march=): x86-64-v3 has AVX2 and BMI2, which valgrind decodes; the simulator adds AVX-512 kernels chosen at run time")
 option(RAYCURVE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(RAYCURVE_TSAN "Build with ThreadSanitizer (the tsan preset: the tests of the code that runs threads)" OFF)
-option(RAYCURVE_BUILD_TESTS "Build the Catch2 tests" ON)
-option(RAYCURVE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+# Tests and benchmarks are raycurve's own: a project that adds raycurve as a subdirectory builds neither.
+if(PROJECT_IS_TOP_LEVEL)
+  set(_rc_top ON)
+else()
+  set(_rc_top OFF)
+endif()
+option(RAYCURVE_BUILD_TESTS "Build the Catch2 tests" ${_rc_top})
+option(RAYCURVE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ${_rc_top})
+option(RAYCURVE_INSTALL "Install the CLI, the headers, the libraries and their CMake and pkg-config files" ${_rc_top})
 option(RAYCURVE_FUZZ "Build the libFuzzer targets in fuzz/ (clang; with ASan and UBSan)" OFF)
 
-# Warnings and code-generation flags every target of ours shares.
+# Warnings and code-generation flags every target of ours shares, linked PRIVATE by each (never in an
+# installed target's interface: a program using raycurve's libraries chooses its own).
 add_library(raycurve_flags INTERFACE)
 target_compile_options(raycurve_flags INTERFACE -Wall -Wextra -Wpedantic)
 if(RAYCURVE_WERROR)
@@ -104,4 +114,8 @@ endif()
 if(RAYCURVE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+add_subdirectory(man)
+if(RAYCURVE_INSTALL)
+  include(cmake/install.cmake)
 endif()

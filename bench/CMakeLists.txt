@@ -4,7 +4,7 @@ find_package(benchmark REQUIRED)
 # tests/ gives each one its smoke test.
 function(raycurve_benchmark name source)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE ${ARGN} benchmark::benchmark)
+  target_link_libraries(${name} PRIVATE raycurve_flags ${ARGN} benchmark::benchmark)
   set_property(GLOBAL APPEND PROPERTY RAYCURVE_BENCHMARK_PROGRAMS ${name})
 endfunction()
 

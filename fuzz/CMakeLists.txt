@@ -3,7 +3,7 @@
 # (scripts/fuzz.sh runs them all for a fixed time, on copies of the corpora).
 function(raycurve_fuzz name)
   add_executable(raycurve-fuzz-${name} ${name}_fuzz.cpp)
-  target_link_libraries(raycurve-fuzz-${name} PRIVATE ${ARGN})
+  target_link_libraries(raycurve-fuzz-${name} PRIVATE raycurve_flags ${ARGN})
   target_link_options(raycurve-fuzz-${name} PRIVATE -fsanitize=fuzzer)
 endfunction()
 

@@ -8,7 +8,7 @@ packages=(
   libbenchmark-dev libpfm4-dev libhwloc-dev catch2 nlohmann-json3-dev libcli11-dev
   libpng-dev libteem-dev libnifti-dev zlib1g-dev
   python3 python3-matplotlib python3-jsonschema
-  libvolpack1-dev
+  libvolpack1-dev help2man
   clang libclang-rt-14-dev
   valgrind
 )

@@ -32,8 +32,13 @@ add_custom_target(raycurve_build_commit
   COMMENT "Recording the source commit"
   VERBATIM)
 add_dependencies(raycurve_core raycurve_build_commit)
-target_include_directories(raycurve_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(raycurve_core PUBLIC raycurve_flags raycurve::sim nlohmann_json::nlohmann_json PRIVATE PkgConfig::HWLOC raycurve_pfm PNG::PNG raycurve_volume_formats Threads::Threads ${CMAKE_DL_LIBS})
+target_include_directories(raycurve_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(raycurve_core PUBLIC cxx_std_20)
+set_target_properties(raycurve_core PROPERTIES EXPORT_NAME core)
+target_link_libraries(raycurve_core PUBLIC raycurve::sim nlohmann_json::nlohmann_json
+                                    PRIVATE $<BUILD_INTERFACE:raycurve_flags> PkgConfig::HWLOC raycurve_pfm PNG::PNG
+                                            raycurve_volume_formats Threads::Threads ${CMAKE_DL_LIBS})
 # The native render once more for x86-64-v4 (render_wide.hpp). Its object's symbols are made local but for
 # the entry points, and its sections leave their COMDAT groups, so that the linker keeps what it compiled
 # for this object alone: no function compiled for AVX-512 there stands in for another file's copy.
@@ -81,6 +86,6 @@ target_include_directories(raycurve_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 # cli/ take about 200 s of a build's compile time (60 s as two). Names private to one file must therefore
 # differ between the files of cli/.
 set_target_properties(raycurve_cli PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 5)
-target_link_libraries(raycurve_cli PUBLIC raycurve::core raycurve::sim CLI11::CLI11)
+target_link_libraries(raycurve_cli PUBLIC raycurve_flags raycurve::core raycurve::sim CLI11::CLI11)
 add_executable(raycurve cli/main.cpp)
 target_link_libraries(raycurve PRIVATE raycurve_cli)

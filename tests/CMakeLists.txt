@@ -13,7 +13,7 @@ target_compile_options(raycurve_test_main PRIVATE -O1)
 # so that a build of some programs only (the sanitize-native preset) runs their tests by label.
 function(raycurve_test name)
   add_executable(${name} ${name}.cpp $<TARGET_OBJECTS:raycurve_test_main>)
-  target_link_libraries(${name} PRIVATE Catch2::Catch2 ${ARGN})
+  target_link_libraries(${name} PRIVATE Catch2::Catch2 raycurve_flags ${ARGN})
   target_compile_definitions(${name} PRIVATE RAYCURVE_BINARY="$<TARGET_FILE:raycurve>"
                                              RAYCURVE_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   catch_discover_tests(${name} EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT 600 LABELS ${name})
