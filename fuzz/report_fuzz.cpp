@@ -1,10 +1,10 @@
-// Fuzzes reading, comparing, merging and pooling reports: the input is a report file. A report that
-// read_report refuses raises InputError; one it accepts must compare with itself, with an empty report
-// (both ways) and with a twin that differs in one value (both ways: one leaf, picked by a hash of the
-// input, made another type or another number, so that each field compare reads meets a value of the
-// other kind on the other side), merge as one shard (its cost model or thesis claims recomputed) and pool
-// with a copy of itself dated later as two runs, raising nothing but InputError. Every other exception (a
-// JSON type error from a field read unchecked) is a finding.
+// Fuzzes reading, comparing, exporting, merging and pooling reports: the input is a report file. A
+// report that read_report refuses raises InputError; one it accepts must export in every format, compare
+// with itself, with an empty report (both ways) and with a twin that differs in one value (both ways: one
+// leaf, picked by a hash of the input, made another type or another number, so that each field compare
+// reads meets a value of the other kind on the other side), merge as one shard (its cost model or thesis
+// claims recomputed) and pool with a copy of itself dated later as two runs, raising nothing but
+// InputError. Every other exception (a JSON type error from a field read unchecked) is a finding.
 #include <cstdint>
 #include <iterator>
 #include <string>
@@ -12,6 +12,7 @@
 #include "fuzz_input.hpp"
 #include "raycurve/compare.hpp"
 #include "raycurve/error.hpp"
+#include "raycurve/export.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace raycurve;
@@ -25,6 +26,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     (void)to_json(compare_reports(report, report)).dump();
   } catch (const InputError&) {
+  }
+  for (ExportFormat f : {ExportFormat::gbench, ExportFormat::csv, ExportFormat::markdown}) {
+    try {
+      (void)export_report(report, f, path);
+    } catch (const InputError&) {
+    }
   }
   // Against a report with nothing in it, both ways: every part one side has and the other lacks.
   const nlohmann::json empty = {{"schema", report["schema"]},

@@ -18,6 +18,7 @@ add_library(raycurve_core
   analysis.cpp
   compare.cpp
   crosscheck.cpp
+  export.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/build_commit.cpp
 )
 add_library(raycurve::core ALIAS raycurve_core)
@@ -79,9 +80,10 @@ add_library(raycurve_cli STATIC
   cli/compare.cpp
   cli/render.cpp
   cli/crosscheck.cpp
+  cli/summary.cpp
 )
 target_include_directories(raycurve_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
-# Compiled as two unity files (five files of cli/ and four): every file that includes CLI11 (2.1,
+# Compiled as two unity files (five files of cli/ each): every file that includes CLI11 (2.1,
 # header-only) compiles all of its inline code again, 10-15 s at -O3, which had made the eight files of
 # cli/ take about 200 s of a build's compile time (60 s as two). Names private to one file must therefore
 # differ between the files of cli/.

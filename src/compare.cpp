@@ -189,9 +189,16 @@ nlohmann::json read_report(const std::string& path) {
   if (j.is_discarded()) throw InputError(path + ": not JSON");
   if (!j.is_object() || !j.contains("schema") || !j["schema"].is_string())
     throw InputError(path + ": not a raycurve report (no \"schema\")");
-  if (j["schema"] != kReportSchema)
-    throw InputError(path + ": schema '" + j["schema"].get<std::string>() + "', expected '" + kReportSchema +
-                     "'");
+  if (const std::string schema = j["schema"].get<std::string>(); schema != kReportSchema) {
+    // "raycurve-report/N" with N above this build's: a report of a later raycurve.
+    const std::string ours = kReportSchema, kind = ours.substr(0, ours.find('/') + 1);
+    const std::string number = schema.starts_with(kind) ? schema.substr(kind.size()) : "";
+    if (!number.empty() && number.size() < 9 && number.find_first_not_of("0123456789") == std::string::npos &&
+        std::stoul(number) > std::stoul(ours.substr(kind.size())))
+      throw InputError(path + ": schema '" + schema + "' is of a newer raycurve: this one (" +
+                       raycurve_version() + ") reads '" + ours + "'");
+    throw InputError(path + ": schema '" + schema + "', expected a raycurve report ('" + ours + "')");
+  }
   if (!j.contains("results") || !j["results"].is_array())
     throw InputError(path + ": \"results\" is missing or not a list");
   if (!j.contains("context") || !j["context"].is_object())

@@ -482,20 +482,29 @@ TEST_CASE("Reports of run and the thesis sweep and merge and pool follow reports
     CHECK(calibrated.at("fits").size() == 2);
   else
     CHECK(calibrated.contains("reason"));
+  // The summary: `raycurve summary` prints what run did; --verbose adds the details.
+  const auto summary = run("summary " + quick.string());
+  REQUIRE(summary.status == 0);
+  CHECK(summary.out == quick_run.out);
+  const auto verbose = run("summary --verbose " + quick.string());
+  REQUIRE(verbose.status == 0);
+  CHECK(lines(verbose.out) > lines(summary.out));
   // Priced by each volume's size: its own fits, or one line saying they would repeat the first.
   if (calibrated.contains("by_volume_size")) {
     const bool same = calibrated["by_volume_size"].at("same_as_fits").get<bool>();
-    CHECK((quick_run.out.find("priced at each volume's size, the same: every volume (") !=
-           std::string::npos) == same);
-    CHECK((quick_run.out.find("the same with the last level's misses at each volume's size (") !=
+    CHECK((verbose.out.find("priced at each volume's size, the same: every volume (") != std::string::npos) ==
+          same);
+    CHECK((verbose.out.find("the same with the last level's misses at each volume's size (") !=
            std::string::npos) == !same);
+    CHECK(summary.out.find("at each volume's size") == std::string::npos);
   }
   // Where the floors were usable too, each level's cost is also fitted within the bracket.
   if (calibrated.contains("overlapped") && calibrated["overlapped"].contains("fits")) {
     REQUIRE(calibrated.at("bounded").at("fits").size() == 2);
     for (const auto& [level, at] : calibrated["bounded"]["fits"][0].at("at").items())
       CHECK((at == "floor" || at == "between" || at == "dependent"));
-    CHECK(quick_run.out.find("within [floor, dependent]:") != std::string::npos);
+    CHECK(verbose.out.find("within [floor, dependent]:") != std::string::npos);
+    CHECK(summary.out.find("within [floor, dependent]:") == std::string::npos);
   }
   CHECK(q.at("context").at("counters").at("self_check").contains("ran"));
   const std::string tiny =
@@ -1762,4 +1771,125 @@ TEST_CASE("simulate --threads partitions the sets exactly, and says when it cann
     INFO(bad);
     CHECK(run("simulate --trace " + trace.string() + bad).status == 2);
   }
+}
+
+namespace {
+
+std::string published(const std::string& name) {
+  return std::string(RAYCURVE_TEST_DIR) + "/../reports/published/" + name;
+}
+
+}  // namespace
+
+TEST_CASE("summary prints a report's summary within a screen, the details with --verbose", "[cli][summary]") {
+  for (const char* name : {"dev-vm-epyc-2core-run.json", "dev-vm-epyc-zen4-pmu-pooled-4-runs.json"}) {
+    INFO(name);
+    const auto r = run("summary " + published(name));
+    REQUIRE(r.status == 0);
+    CHECK(lines(r.out) <= 40);
+    CHECK(r.out.find("L1 miss/filter app") != std::string::npos);
+    CHECK(r.out.find("report: " + published(name) + " (72 experiments)") != std::string::npos);
+    // A flagged fit is one line saying so, not its numbers.
+    CHECK((r.out.find("+- ") == std::string::npos || r.out.find("flagged: negative") == std::string::npos));
+    const auto v = run("summary --verbose " + published(name));
+    REQUIRE(v.status == 0);
+    CHECK(lines(v.out) > lines(r.out));
+    CHECK(v.out.find("fed every load of the render") != std::string::npos);
+    CHECK(r.out.find("fed every load of the render") == std::string::npos);
+  }
+  // On the 2-core run both fits are flagged: each one line naming its flags.
+  const auto r = run("summary " + published("dev-vm-epyc-2core-run.json"));
+  CHECK(r.out.find("  tricubic   flagged: negative ns_per_L2_miss;") != std::string::npos);
+  const auto v = run("summary --verbose " + published("dev-vm-epyc-2core-run.json"));
+  CHECK(v.out.find("  tricubic   36 results (30 degrees of freedom), R^2 ") != std::string::npos);
+  // The pooled run's measured fits are determined: shown with their prices.
+  const auto p = run("summary " + published("dev-vm-epyc-zen4-pmu-pooled-4-runs.json"));
+  CHECK(p.out.find("  tricubic   36 results (30 degrees of freedom), R^2 0.99, L1 miss 8.3 +- 3.5 ns") !=
+        std::string::npos);
+  CHECK(p.out.find("pooled: 4 runs") != std::string::npos);
+  // A thesis sweep's summary is its claims' verdicts; --verbose adds what each measured.
+  const auto t = run("summary " + published("dev-vm-epyc-2core-thesis.json"));
+  REQUIRE(t.status == 0);
+  CHECK(t.out.find("thesis claim") != std::string::npos);
+  CHECK(t.out.find("scanline_2_3x") != std::string::npos);
+  CHECK(t.out.find("measured: {") == std::string::npos);
+  CHECK(t.out.find("scanline_2_3x          yes ") != std::string::npos);  // an older report's `holds`
+  CHECK(run("summary --verbose " + published("dev-vm-epyc-2core-thesis.json")).out.find("measured: {") !=
+        std::string::npos);
+}
+
+TEST_CASE("summary and export refuse what is not a report with exit 1, an unknown format with exit 2",
+          "[cli][summary]") {
+  const fs::path dir = scratch() / "summary-bad";
+  fs::create_directories(dir);
+  const auto write = [&](const char* name, const std::string& text) {
+    std::ofstream(dir / name) << text;
+    return (dir / name).string();
+  };
+  const std::string not_json = write("notjson.json", "{oops"),
+                    probe = published("dev-vm-epyc-zen4-pmu-probe.json");
+  const std::string newer =
+      write("newer.json", R"({"schema":"raycurve-report/9","context":{},"results":[]})");
+  for (const std::string& cmd : {std::string("summary "), std::string("export --format csv ")}) {
+    INFO(cmd);
+    for (const auto& [file, says] : std::vector<std::pair<std::string, std::string>>{
+             {not_json, ": not JSON"},
+             {probe, ": not a raycurve report (no \"schema\")"},
+             {newer, ": schema 'raycurve-report/9' is of a newer raycurve"},
+             {published("crosscheck-48K-12.json"),
+              ": schema 'raycurve-crosscheck', expected a raycurve report"},
+             {(dir / "absent.json").string(), ": cannot open the report"}}) {
+      const auto r = run(cmd + file);
+      CHECK(r.status == 1);
+      CHECK(r.err.starts_with("raycurve: " + file + says));
+      CHECK(lines(r.err) == 1);
+      CHECK(r.out.empty());
+    }
+  }
+  const auto f = run("export --format xml " + published("dev-vm-epyc-2core-run.json"));
+  CHECK(f.status == 2);
+  CHECK(f.err.find("--format") != std::string::npos);
+  CHECK(f.err.find("gbench") != std::string::npos);
+  CHECK(f.err.find("markdown") != std::string::npos);
+  CHECK(lines(f.err) == 1);
+  CHECK(run("export " + published("dev-vm-epyc-2core-run.json")).status == 2);  // --format is required
+  CHECK(run("summary").status == 2);
+  // A thesis sweep has no times for Google Benchmark's format: exit 1 saying so; csv has its rows.
+  const auto g = run("export --format gbench " + published("dev-vm-epyc-2core-thesis.json"));
+  CHECK(g.status == 1);
+  CHECK(g.err.find("simulated, not timed") != std::string::npos);
+}
+
+TEST_CASE("export writes a report as Google Benchmark JSON, CSV and a Markdown table", "[cli][summary]") {
+  const std::string report = published("dev-vm-epyc-zen4-pmu-run.json");
+  const auto j = nlohmann::json::parse(slurp(report));
+  const auto g = run("export --format gbench " + report);
+  REQUIRE(g.status == 0);
+  const auto gb = nlohmann::json::parse(g.out);
+  REQUIRE(gb.at("benchmarks").size() == j.at("results").size());
+  CHECK(gb.at("benchmarks")[0].at("real_time") == j["results"][0]["time"]["median_s"].get<double>() * 1e9);
+  const auto c = run("export --format csv " + report);
+  REQUIRE(c.status == 0);
+  CHECK(lines(c.out) == j.at("results").size() + 1);
+  CHECK(c.out.starts_with("name,scene,layout,voxel,filter,gradient,rays,image,step,cameras,"));
+  const auto m = run("export --format markdown " + report);
+  REQUIRE(m.status == 0);
+  CHECK(lines(m.out) == j.at("results").size() + 2);
+  CHECK(m.out.find("L1 demand miss/app (measured)") != std::string::npos);
+  // --out writes the file whole and prints nothing; an unwritable one exits 1 and keeps what was there.
+  const fs::path out = scratch() / "export" / "r.csv";
+  fs::create_directories(out.parent_path());
+  const auto w = run("export --format csv --out " + out.string() + " " + report);
+  REQUIRE(w.status == 0);
+  CHECK(w.out.empty());
+  CHECK(slurp(out) == c.out);
+  const auto bad = run("export --format csv --out " + out.string() + "/under-a-file.csv " + report);
+  CHECK(bad.status == 1);
+  CHECK(lines(bad.err) == 1);
+  // The thesis sweep exports its rows.
+  const std::string thesis = published("dev-vm-epyc-2core-thesis.json");
+  const auto tc = run("export --format csv " + thesis);
+  REQUIRE(tc.status == 0);
+  CHECK(lines(tc.out) == nlohmann::json::parse(slurp(thesis))["thesis"]["rows"].size() + 1);
+  CHECK(tc.out.starts_with("volume,layout,filter,rays,cache_bytes,ways,line_bytes,accesses,misses,"));
 }

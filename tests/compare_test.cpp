@@ -339,7 +339,11 @@ TEST_CASE("Reports are checked when read: each problem named with the file", "[c
   CHECK_THROWS_WITH(read_report(write_temp("a.json", "{not json")), Catch::Contains("not JSON"));
   CHECK_THROWS_WITH(read_report(write_temp("b.json", "{}")), Catch::Contains("no \"schema\""));
   CHECK_THROWS_WITH(read_report(write_temp("c.json", R"({"schema":"other/2","results":[]})")),
-                    Catch::Contains("expected 'raycurve-report/1'"));
+                    Catch::Contains("expected a raycurve report ('raycurve-report/1')"));
+  CHECK_THROWS_WITH(read_report(write_temp("n.json", R"({"schema":"raycurve-report/2","results":[]})")),
+                    Catch::Contains("n.json: schema 'raycurve-report/2' is of a newer raycurve"));
+  CHECK_THROWS_WITH(read_report(write_temp("o.json", R"({"schema":"raycurve-report/0","results":[]})")),
+                    Catch::Contains("expected a raycurve report"));
   CHECK_THROWS_WITH(
       read_report(write_temp("d.json", R"({"schema":"raycurve-report/1","context":{},"results":[{}]})")),
       Catch::Contains("results[0]"));

@@ -100,6 +100,7 @@ void add_all(CLI::App& app, Action& action) {
   add_render(app, action);
   add_probe(app, action);
   add_compare(app, action);
+  add_summary(app, action);
   add_crosscheck(app, action);
 }
 

@@ -27,6 +27,11 @@ void add_probe(CLI::App& app, Action& action);
 void add_render(CLI::App& app, Action& action);
 void add_compare(CLI::App& app, Action& action);  // compare and merge
 void add_crosscheck(CLI::App& app, Action& action);  // and its child, crosscheck-render (hidden)
+void add_summary(CLI::App& app, Action& action);     // summary and export
+
+// What run prints when it finishes, from the report it wrote (summary.cpp): a run's, a merged or pooled
+// one, or a thesis sweep's. At most a screen unless `verbose`.
+void print_report_summary(const nlohmann::json& report, const std::string& path, bool verbose);
 // Every subcommand above, in the order --help lists them.
 void add_all(CLI::App& app, Action& action);
 
