@@ -150,24 +150,24 @@ for trace, is_lackey in traces:
         times = {k: [] for k in ("plain", "classified", "threads", "whole", "whole_lackey", "pycachesim", "dinero")}
         counts = {}
         for r in range(runs):
-            j, m = simulate(din, levels, ["--format", "din", "--no-classify"])
+            j, m = simulate(din, levels, ["--trace-format", "din", "--no-classify"])
             times["plain"].append(j["simulate_seconds"])
             times["whole"].append(j["elapsed_seconds"])
             accesses = j["trace_accesses"]
             counts["raycurve"] = m
-            j, m = simulate(din, levels, ["--format", "din", "--classify"])
+            j, m = simulate(din, levels, ["--trace-format", "din", "--classify"])
             times["classified"].append(j["simulate_seconds"])
             if m != counts["raycurve"]:
                 sys.exit(f"bench-peers: {trace} {cname}: classified and unclassified misses differ")
             # Set-partitioned on every CPU, the trace read (and split) first as pycachesim's is parsed.
-            j, m = simulate(din, levels, ["--format", "din", "--no-classify", "--read-first", "--threads",
+            j, m = simulate(din, levels, ["--trace-format", "din", "--no-classify", "--read-first", "--threads",
                                           str(os.cpu_count())])
             times["threads"].append(j["simulate_seconds"])
             threads = j["threads"]["used"]
             if m != counts["raycurve"]:
                 sys.exit(f"bench-peers: {trace} {cname}: {threads} threads count other than one")
             if is_lackey:
-                j, m = simulate(f"{trace}.lackey", levels, ["--format", "lackey", "--no-classify"])
+                j, m = simulate(f"{trace}.lackey", levels, ["--trace-format", "lackey", "--no-classify"])
                 times["whole_lackey"].append(j["elapsed_seconds"])
                 if m != counts["raycurve"] or j["trace_accesses"] != accesses:
                     sys.exit(f"bench-peers: {trace} {cname}: the lackey trace counts other than its din")

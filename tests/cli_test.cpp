@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -56,22 +57,22 @@ TEST_CASE("raycurve --version prints the version and the commit the build compil
 }
 
 TEST_CASE("curve encodes and decodes the thesis's worked example", "[cli]") {
-  auto r = run("curve --curve hilbert --order 2 --encode 3,1,2");
+  auto r = run("curve --layout hilbert --order 2 --encode 3,1,2");
   CHECK(r.status == 0);
   CHECK(r.out == "20\n");
-  r = run("curve --curve hilbert --order 2 --decode 20");
+  r = run("curve --layout hilbert --order 2 --decode 20");
   CHECK(r.out == "3,1,2\n");
-  CHECK(run("curve --curve morton --order 21 --encode 2097151,2097151,2097151").out ==
+  CHECK(run("curve --layout morton --order 21 --encode 2097151,2097151,2097151").out ==
         "9223372036854775807\n");
-  CHECK(run("curve --curve scanline --order 3 --encode 1,2,3").out ==
+  CHECK(run("curve --layout scanline --order 3 --encode 1,2,3").out ==
         std::to_string(1 + 2 * 8 + 3 * 64) + "\n");
-  CHECK(run("curve --curve bricked --brick 2 --order 2 --decode 4").out == "0,0,1\n");
+  CHECK(run("curve --layout bricked --brick 2 --order 2 --decode 4").out == "0,0,1\n");
 }
 
 TEST_CASE("curve --dims prints every voxel once, in increasing offset", "[cli]") {
   for (const char* curve : {"scanline", "morton", "hilbert", "bricked"}) {
     const std::string brick = std::string(curve) == "bricked" ? " --brick 2" : "";
-    const auto r = run(std::string("curve --curve ") + curve + " --dims 5,3,6" + brick);
+    const auto r = run(std::string("curve --layout ") + curve + " --dims 5,3,6" + brick);
     INFO(curve);
     REQUIRE(r.status == 0);
     std::istringstream in(r.out);
@@ -95,19 +96,19 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
     const char* args;
     const char* mentions;
   } cases[] = {
-      {"curve --curve hilbert --dims 0,4,4", "--dims"},
-      {"curve --curve hilbert --dims 4,4", "--dims"},
-      {"curve --curve hilbert --dims 4,4,x", "--dims"},
-      {"curve --curve hilbert --dims 4,4,2097153", "--dims"},
-      {"curve --curve hilbert --dims -4,4,4", "--dims"},
-      {"curve --curve peano --dims 4,4,4", "--curve"},
-      {"curve --curve hilbert --order 22 --encode 1,1,1", "--order"},
-      {"curve --curve hilbert --order 2 --encode 4,0,0", "--encode"},
-      {"curve --curve hilbert --order 2 --decode 64", "--decode"},
-      {"curve --curve hilbert --order 2", "--encode"},
-      {"curve --curve bricked --dims 4,4,4 --brick 3", "--brick"},
-      {"curve --dims 4,4,4", "--curve"},
-      {"curve --curve hilbert --dims 4,4,4 --brick 2", "--brick applies to --curve bricked, not hilbert"},
+      {"curve --layout hilbert --dims 0,4,4", "--dims"},
+      {"curve --layout hilbert --dims 4,4", "--dims"},
+      {"curve --layout hilbert --dims 4,4,x", "--dims"},
+      {"curve --layout hilbert --dims 4,4,2097153", "--dims"},
+      {"curve --layout hilbert --dims -4,4,4", "--dims"},
+      {"curve --layout peano --dims 4,4,4", "--layout"},
+      {"curve --layout hilbert --order 22 --encode 1,1,1", "--order"},
+      {"curve --layout hilbert --order 2 --encode 4,0,0", "--encode"},
+      {"curve --layout hilbert --order 2 --decode 64", "--decode"},
+      {"curve --layout hilbert --order 2", "--encode"},
+      {"curve --layout bricked --dims 4,4,4 --brick 3", "--brick"},
+      {"curve --dims 4,4,4", "--layout is required"},
+      {"curve --layout hilbert --dims 4,4,4 --brick 2", "--brick applies to --layout bricked, not hilbert"},
       {"coherence --layout scanline,hilbert --brick 4", "--brick applies to the bricked layout"},
       {"coherence --radii 70", "--radii"},
       {"coherence --dims 8,8,8 --radii 4", "--radii"},
@@ -147,7 +148,7 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
        "--classify applies to hierarchies"},
       {"simulate --trace x.din --cache L1=32K:8:64 --classify --no-classify",
        "give --classify or --no-classify, not both"},
-      {"simulate --trace x.din --cache L1=32K:8:64 --format elf", "--format"},
+      {"simulate --trace x.din --cache L1=32K:8:64 --trace-format elf", "--trace-format"},
       {"render --scene engine", "--out"},
       {"render --out x.png", "--scene"},
       {"render --scene teapot --out x.png", "--scene"},
@@ -1319,7 +1320,7 @@ TEST_CASE("simulate reads valgrind lackey's output, from a pipe too, as the same
   const std::string text = slurp(lackey);
   const fs::path din = write_file("true.din", lackey_as_din(text));
   const std::string cache = " --cache L1=4K:4:64 --cache L2=32K:8:64 --json";
-  const auto piped = run("simulate --format lackey --trace -" + cache, "", lackey.string());
+  const auto piped = run("simulate --trace-format lackey --trace -" + cache, "", lackey.string());
   REQUIRE(piped.status == 0);
   const auto j = nlohmann::json::parse(piped.out);
   const auto as_din = run("simulate --trace " + din.string() + cache);
@@ -1332,31 +1333,32 @@ TEST_CASE("simulate reads valgrind lackey's output, from a pipe too, as the same
   CHECK(j.at("instruction_fetches_skipped") == d.at("instruction_fetches_skipped"));
   CHECK(j.at("valgrind_lines_skipped").get<uint64_t>() >= 4);
   if (traced) CHECK(j.at("trace_accesses").get<uint64_t>() > 10000);
-  // Detected from the first line, without --format; and the table says what was skipped.
+  // Detected from the first line, without --trace-format; and the table says what was skipped.
   const auto detected = run("simulate --trace " + lackey.string() + " --cache L1=4K:4:64");
   REQUIRE(detected.status == 0);
   CHECK(detected.out.find("data accesses (lackey; ") != std::string::npos);
   CHECK(detected.out.find(" of valgrind's own lines skipped") != std::string::npos);
   // A program's own line among lackey's, and a din line in a lackey trace: the line, what was expected.
   const fs::path mixed = write_file("mixed.lackey", "==7== Lackey\n L 10,4\nhello\n");
-  const auto m = run("simulate --format lackey --trace " + mixed.string() + " --cache L1=1K:2:64");
+  const auto m = run("simulate --trace-format lackey --trace " + mixed.string() + " --cache L1=1K:2:64");
   CHECK(m.status == 1);
   CHECK(m.err ==
         "raycurve: " + mixed.string() +
             ":3: 'hello': expected valgrind lackey's 'I  HEXADDR,SIZE', ' L|S|M HEXADDR,SIZE' or one of "
             "valgrind's '==PID==' lines\n");
   const fs::path din_in_lackey = write_file("din-in.lackey", " L 10,4\nr 20 4\n");
+  // --format, the older name of --trace-format, still works.
   const auto dl = run("simulate --trace - --format lackey --cache L1=1K:2:64", "", din_in_lackey.string());
   CHECK(dl.status == 1);
   CHECK(dl.err.find("standard input:2: 'r 20 4': expected valgrind lackey's") != std::string::npos);
-  CHECK(dl.err.find("(this line is din: --format din)") != std::string::npos);
+  CHECK(dl.err.find("(this line is din: --trace-format din)") != std::string::npos);
   const fs::path truncated = write_file("truncated.lackey", " L 10,4\n S 20,");
   const auto t = run("simulate --trace " + truncated.string() + " --cache L1=1K:2:64");
   CHECK(t.status == 1);
   CHECK(t.err == "raycurve: " + truncated.string() + ":2: size '' is not a decimal number\n");
-  const auto f = run("simulate --trace " + truncated.string() + " --format pin --cache L1=1K:2:64");
+  const auto f = run("simulate --trace " + truncated.string() + " --trace-format pin --cache L1=1K:2:64");
   CHECK(f.status == 2);
-  CHECK(f.err.find("--format: 'pin' (expected din, lackey or bin)") != std::string::npos);
+  CHECK(f.err.find("--trace-format: 'pin' (expected din, lackey or bin)") != std::string::npos);
 }
 
 namespace {
@@ -1892,4 +1894,112 @@ TEST_CASE("export writes a report as Google Benchmark JSON, CSV and a Markdown t
   REQUIRE(tc.status == 0);
   CHECK(lines(tc.out) == nlohmann::json::parse(slurp(thesis))["thesis"]["rows"].size() + 1);
   CHECK(tc.out.starts_with("volume,layout,filter,rays,cache_bytes,ways,line_bytes,accesses,misses,"));
+}
+
+namespace {
+
+// The subcommands `raycurve --help` lists, and the options `raycurve SUB --help` lists (but --help and
+// --help-all, which every subcommand has).
+std::vector<std::string> help_subcommands() {
+  const std::string help = run("--help", "COLUMNS=200").out;
+  std::vector<std::string> subs;
+  std::istringstream in(help.substr(help.find("Subcommands:\n") + 13));
+  for (std::string line; std::getline(in, line);)
+    if (line.size() > 2 && line.starts_with("  ") && line[2] != ' ')
+      subs.push_back(line.substr(2, line.find(' ', 2) - 2));
+  return subs;
+}
+
+// Every "--word" in `text`.
+std::set<std::string> long_options(const std::string& text) {
+  std::set<std::string> out;
+  for (size_t i = text.find("--"); i != std::string::npos; i = text.find("--", i + 2)) {
+    if (i > 0 && (std::isalnum(static_cast<unsigned char>(text[i - 1])) || text[i - 1] == '-')) continue;
+    size_t j = i + 2;
+    while (j < text.size() && (std::islower(static_cast<unsigned char>(text[j])) ||
+                               std::isdigit(static_cast<unsigned char>(text[j])) || text[j] == '-'))
+      ++j;
+    if (j > i + 2) out.insert(text.substr(i, j - i));
+  }
+  return out;
+}
+
+std::set<std::string> help_options(const std::string& sub) {
+  const std::string help = run(sub + " --help", "COLUMNS=200").out;
+  std::set<std::string> out;
+  std::istringstream in(help);
+  for (std::string line; std::getline(in, line);) {
+    if (!line.starts_with("  -")) continue;
+    std::string name = line.substr(2, line.find(' ', 2) - 2);
+    if (name.starts_with("-h,")) name = name.substr(3);
+    if (name != "--help" && name != "--help-all") out.insert(name);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("docs/commands.md has a section for every subcommand, its synopsis every option of --help",
+          "[cli][docs]") {
+  const std::string doc = slurp(std::string(RAYCURVE_TEST_DIR) + "/../docs/commands.md");
+  const auto subs = help_subcommands();
+  REQUIRE(subs.size() >= 12);
+  std::set<std::string> sections;
+  for (size_t at = doc.find("\n## `raycurve "); at != std::string::npos;
+       at = doc.find("\n## `raycurve ", at + 1))
+    sections.insert(doc.substr(at + 14, doc.find('`', at + 14) - at - 14));
+  CHECK(sections == std::set<std::string>(subs.begin(), subs.end()));
+  for (const std::string& sub : subs) {
+    INFO("raycurve " << sub);
+    const size_t at = doc.find("\n## `raycurve " + sub + "`");
+    REQUIRE(at != std::string::npos);
+    const size_t end = doc.find("\n## ", at + 1);
+    const std::string section = doc.substr(at, end == std::string::npos ? std::string::npos : end - at);
+    // The synopsis: the section's first code block.
+    const size_t open = section.find("```");
+    REQUIRE(open != std::string::npos);
+    const size_t body = section.find('\n', open) + 1;
+    const std::string synopsis = section.substr(body, section.find("```", body) - body);
+    CHECK(synopsis.find("raycurve " + sub) != std::string::npos);
+    CHECK(long_options(synopsis) == help_options(sub));  // each way: none missing, none extra
+  }
+}
+
+TEST_CASE("--help types every option, wraps to the terminal, and errors point to the subcommand's help",
+          "[cli][docs]") {
+  for (const std::string& sub : help_subcommands()) {
+    INFO("raycurve " << sub);
+    const auto h = run(sub + " --help", "COLUMNS=72");
+    REQUIRE(h.status == 0);
+    std::istringstream in(h.out);
+    for (std::string line; std::getline(in, line);) {
+      INFO(line);
+      CHECK(line.find(" TEXT") == std::string::npos);  // a value's kind, or its choices, not TEXT
+      // Wrapped at 72 but for a word that alone is longer.
+      if (line.size() > 72) CHECK(line.find(' ', line.find_first_not_of(' ')) == std::string::npos);
+    }
+  }
+  const auto r = run("run --help", "COLUMNS=72");
+  CHECK(r.out.find("--layout {scanline,morton,hilbert,bricked},...") != std::string::npos);
+  CHECK(r.out.find("--image W,H") != std::string::npos);
+  // Bad usage ends pointing to that subcommand's help, whether CLI11 or the subcommand refused it.
+  const auto e1 = run("render --out x.png --bogus");
+  CHECK(e1.status == 2);
+  CHECK(e1.err.ends_with(" (see raycurve render --help)\n"));
+  const auto e2 = run("run --layout peano");
+  CHECK(e2.status == 2);
+  CHECK(e2.err.ends_with(" (see raycurve run --help)\n"));
+  CHECK(lines(e2.err) == 1);
+  // One name per concept; the older names still work.
+  CHECK(run("curve --layout hilbert --order 2 --encode 3,1,2").out == "20\n");
+  CHECK(run("curve --curve hilbert --order 2 --encode 3,1,2").out == "20\n");
+  CHECK(run("curve --help").out.find("--curve") == std::string::npos);
+  CHECK(run("simulate --help").out.find("--trace-format") != std::string::npos);
+}
+
+TEST_CASE("CITATION.cff gives the version the build reports", "[cli][docs]") {
+  const std::string cff = slurp(std::string(RAYCURVE_TEST_DIR) + "/../CITATION.cff");
+  CHECK(cff.find("\nversion: " + std::string(raycurve::raycurve_version()) + "\n") != std::string::npos);
+  CHECK(cff.find("license: Apache-2.0") != std::string::npos);
+  CHECK(slurp(std::string(RAYCURVE_TEST_DIR) + "/../LICENSE").find("Apache License") != std::string::npos);
 }

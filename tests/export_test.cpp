@@ -133,7 +133,7 @@ TEST_CASE("A run's report as CSV: a header and a row per result, every field quo
   CHECK_FALSE(gb["benchmarks"][1].contains("measured_l1d_demand_misses"));
 }
 
-TEST_CASE("A report as a Markdown table; a thesis sweep as its rows", "[export]") {
+TEST_CASE("A report as a Markdown table, and a thesis sweep as its rows", "[export]") {
   const auto report = read_report(published("dev-vm-epyc-2core-run.json"));
   nlohmann::json odd = report;
   odd["results"][0]["scene"] = "a|b";

@@ -119,7 +119,7 @@ TEST_CASE("Malformed lackey lines are refused with the line and what was expecte
        "t.lackey:2: 'hello from the program': expected valgrind lackey's 'I  HEXADDR,SIZE', ' L|S|M "
        "HEXADDR,SIZE' or one of valgrind's '==PID==' lines"},
       {"r 10 4\n", "t.lackey:1: 'r 10 4': expected valgrind lackey's"},
-      {" L 10,4\nr 10 4\n", "(this line is din: --format din)"},
+      {" L 10,4\nr 10 4\n", "(this line is din: --trace-format din)"},
       {" L 10\n", "t.lackey:1: '10': expected HEXADDR,SIZE"},
       {" L 10,4 5\n", "t.lackey:1: expected 2 fields (L HEXADDR,SIZE), got 3"},
       {" L zz,4\n", "address 'zz' is not hexadecimal"},
@@ -150,11 +150,12 @@ TEST_CASE("Malformed din lines are refused with file and line", "[trace]") {
       {"r 10\n", "t.din:1: expected 3 fields"},
       {"0\n", "t.din:1: expected 2 fields"},
       {"r 10 4\nI  0401ab70,3\n",
-       "t.din:2: expected 3 fields (KIND HEXADDR HEXSIZE), got 2; this is valgrind lackey output: --format "
+       "t.din:2: expected 3 fields (KIND HEXADDR HEXSIZE), got 2; this is valgrind lackey output: "
+       "--trace-format "
        "lackey"},
       {"==12== Lackey\n",
        "t.din:1: unknown access type '==12==' (expected r, w, i, m, c or v followed by HEXADDR HEXSIZE, or a "
-       "label 0..5 followed by HEXADDR); this is valgrind lackey output: --format lackey"},
+       "label 0..5 followed by HEXADDR); this is valgrind lackey output: --trace-format lackey"},
       {"6 10\n", "t.din:1: unknown access type '6'"},
       {"rw 10 4\n", "t.din:1: unknown access type 'rw'"},
       {"c 10\n", "t.din:1: expected 3 fields"},
@@ -353,7 +354,7 @@ TEST_CASE("A din error shows the offending field as one printable, bounded line"
     w.access(0x1000, 4, false);
   }
   m = message(bin.str());
-  CHECK(m.find("this is a raycurve binary trace: --format bin") != std::string::npos);
+  CHECK(m.find("this is a raycurve binary trace: --trace-format bin") != std::string::npos);
   CHECK(m.find("'RCTRACE\\x01") != std::string::npos);
   for (const char c : m) CHECK((c >= 0x20 && c < 0x7f));
 }

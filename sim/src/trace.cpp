@@ -290,9 +290,9 @@ bool parse_line(std::string_view line, const std::string& name, size_t line_no, 
   if (!din_label(label, a.kind, extended)) {
     std::string hint;
     if (line.substr(0, kBinMagic.size()) == kBinMagic)
-      hint = "; this is a raycurve binary trace: --format bin";
+      hint = "; this is a raycurve binary trace: --trace-format bin";
     else if (valgrind_line(line) || lackey_form(line))
-      hint = "; this is valgrind lackey output: --format lackey";
+      hint = "; this is valgrind lackey output: --trace-format lackey";
     throw fail("unknown access type '" + detail::shown(label) +
                "' (expected r, w, i, m, c or v followed by HEXADDR HEXSIZE, or a label 0..5 followed by "
                "HEXADDR)" +
@@ -303,12 +303,13 @@ bool parse_line(std::string_view line, const std::string& name, size_t line_no, 
     throw fail("expected " + std::to_string(expected) + " fields (" +
                (expected == 3 ? "KIND HEXADDR HEXSIZE" : "LABEL HEXADDR") + "), got " +
                std::to_string(count) +
-               (lackey_form(line) ? "; this is valgrind lackey output: --format lackey" : ""));
+               (lackey_form(line) ? "; this is valgrind lackey output: --trace-format lackey" : ""));
   bool overflow = false;
   if (!parse_hex(fields[1], a.address, overflow))
-    throw fail(overflow ? "address " + detail::shown(fields[1]) + " overflows 64 bits"
-                        : "address '" + detail::shown(fields[1]) + "' is not hexadecimal" +
-                              (lackey_form(line) ? "; this is valgrind lackey output: --format lackey" : ""));
+    throw fail(
+        overflow ? "address " + detail::shown(fields[1]) + " overflows 64 bits"
+                 : "address '" + detail::shown(fields[1]) + "' is not hexadecimal" +
+                       (lackey_form(line) ? "; this is valgrind lackey output: --trace-format lackey" : ""));
   const bool control = a.kind == AccessKind::copy_back || a.kind == AccessKind::invalidate;
   if (!extended) {  // DineroIV's traditional din: the word holding the address
     a.address &= ~uint64_t{3};
@@ -364,7 +365,7 @@ bool parse_lackey_line(std::string_view line, const std::string& name, size_t li
     std::string why = detail::shown(line.substr(0, 40));
     why.insert(0, 1, '\'');
     why.append("': ").append(expected);
-    if (din_label(label, k, extended)) why.append(" (this line is din: --format din)");
+    if (din_label(label, k, extended)) why.append(" (this line is din: --trace-format din)");
     throw fail(why);
   }
   if (count != 2)

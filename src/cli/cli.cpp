@@ -1,5 +1,6 @@
 #include "cli.hpp"
 
+#include <sys/ioctl.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -7,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <tuple>
 
@@ -38,6 +40,95 @@ double now_seconds() {
 }
 
 }  // namespace
+
+size_t help_width() {
+  if (const char* c = std::getenv("COLUMNS"); c && *c) {
+    char* end = nullptr;
+    const long v = std::strtol(c, &end, 10);
+    if (*end == '\0' && v > 0) return size_t(std::clamp(v, 60L, 200L));
+  }
+  winsize ws{};
+  if (isatty(STDOUT_FILENO) && ioctl(STDOUT_FILENO, TIOCGWINSZ, &ws) == 0 && ws.ws_col > 0)
+    return std::clamp<size_t>(ws.ws_col, 60, 200);
+  return 100;
+}
+
+std::string wrap_text(const std::string& text, size_t width, size_t indent, size_t first) {
+  // Paragraphs and kept breaks first: a break stays before an indented line or after a line ending in
+  // ':', and before or after an empty line; any other joins its lines with a space.
+  std::vector<std::string> in = split(text, '\n'), lines;
+  for (size_t i = 0; i < in.size(); ++i) {
+    const bool keep =
+        i == 0 || in[i].empty() || in[i - 1].empty() || in[i][0] == ' ' || in[i - 1].back() == ':';
+    if (keep)
+      lines.push_back(in[i]);
+    else
+      lines.back() += (lines.back().back() == ' ' ? "" : " ") + in[i];
+  }
+  std::string out;
+  size_t column = first;  // where the first line starts (after a left column)
+  for (size_t l = 0; l < lines.size(); ++l) {
+    const std::string& line = lines[l];
+    const size_t lead = line.find_first_not_of(' ') == std::string::npos ? 0 : line.find_first_not_of(' ');
+    if (l > 0) out += "\n" + std::string(indent, ' '), column = indent;
+    // Words, greedily; a continuation of an indented line keeps its indent.
+    size_t at = column;
+    bool line_start = true;
+    for (size_t i = 0; i < line.size();) {
+      if (line_start && i == 0 && lead) {
+        out += line.substr(0, lead), at += lead, i = lead;
+        continue;
+      }
+      const size_t end = std::min(line.find(' ', i), line.size());
+      const std::string word = line.substr(i, end - i);
+      if (!line_start && at + 1 + word.size() > width) {
+        out += "\n" + std::string(indent + lead, ' ');
+        at = indent + lead;
+        line_start = true;
+      }
+      if (!line_start) out += ' ', ++at;
+      out += word;
+      at += word.size();
+      line_start = false;
+      i = end < line.size() ? end + 1 : end;
+    }
+  }
+  return out;
+}
+
+std::string HelpFormatter::make_option(const CLI::Option* opt, bool is_positional) const {
+  return two_columns(make_option_name(opt, is_positional) + make_option_opts(opt), make_option_desc(opt));
+}
+
+std::string HelpFormatter::make_subcommand(const CLI::App* sub) const {
+  return two_columns(sub->get_display_name(true), sub->get_description());
+}
+
+std::string HelpFormatter::make_description(const CLI::App* app) const {
+  const std::string d = CLI::Formatter::make_description(app);
+  return d.empty() ? d : wrap_text(d.substr(0, d.size() - 1), width_, 0, 0) + "\n";
+}
+
+std::string HelpFormatter::make_footer(const CLI::App* app) const {
+  const std::string f = app->get_footer();
+  return f.empty() ? f : wrap_text(f, width_, 0, 0) + "\n";
+}
+
+std::string HelpFormatter::two_columns(const std::string& left, const std::string& text) const {
+  const size_t column = get_column_width();
+  std::string out = "  " + left;
+  if (text.empty()) return out + "\n";
+  if (out.size() + 2 > column)
+    out += "\n" + std::string(column, ' ');
+  else
+    out += std::string(column - out.size(), ' ');
+  return out + wrap_text(text, width_, column, column) + "\n";
+}
+
+CLI::Option* add_old_name(CLI::App* sub, const std::string& old_name, std::string& value,
+                          const std::string& current) {
+  return sub->add_option(old_name, value, "The older name of " + current)->group("");
+}
 
 uint64_t parse_uint(const std::string& text, const std::string& option, uint64_t min, uint64_t max) {
   uint64_t v = 0;

@@ -16,6 +16,27 @@
 
 namespace raycurve::cli {
 
+// --help as CLI11 lays it out, each description wrapped to the terminal's width (help_width()): an
+// option's under its right column, a subcommand's description and footer as paragraphs.
+class HelpFormatter : public CLI::Formatter {
+ public:
+  explicit HelpFormatter(size_t width) : width_(width) { column_width(30); }
+  std::string make_option(const CLI::Option* opt, bool is_positional) const override;
+  std::string make_subcommand(const CLI::App* sub) const override;
+  std::string make_description(const CLI::App* app) const override;
+  std::string make_footer(const CLI::App* app) const override;
+
+ private:
+  size_t width_;
+  std::string two_columns(const std::string& left, const std::string& text) const;
+};
+// The width help is wrapped to: $COLUMNS where set (60..200), else the terminal's, else 100.
+size_t help_width();
+// `text` wrapped at `width` columns, its first line starting at column `first` and the others indented
+// to `indent`. A line break is kept before an indented line, after one ending in ':' and around an empty
+// line; other breaks are joined, so that text written with breaks reflows.
+std::string wrap_text(const std::string& text, size_t width, size_t indent, size_t first);
+
 // What a subcommand does once the whole command line parsed; returns the exit status.
 using Action = std::function<int()>;
 
@@ -34,6 +55,11 @@ void add_summary(CLI::App& app, Action& action);     // summary and export
 void print_report_summary(const nlohmann::json& report, const std::string& path, bool verbose);
 // Every subcommand above, in the order --help lists them.
 void add_all(CLI::App& app, Action& action);
+
+// An older name of an option, still accepted: it sets `value` as `current` does, and --help lists
+// `current` alone. Returns the hidden option.
+CLI::Option* add_old_name(CLI::App* sub, const std::string& old_name, std::string& value,
+                          const std::string& current);
 
 // The help of run's and probe's --fixed-addresses.
 inline constexpr const char* kFixedAddressesHelp =

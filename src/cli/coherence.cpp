@@ -74,16 +74,19 @@ void add_coherence(CLI::App& app, Action& action) {
       "voxel within that (Euclidean) distance, and the mean number of distinct cache lines the whole\n"
       "neighbourhood touches for each voxel size. Prints tables; --out writes the JSON report, --json prints "
       "it.");
-  sub->add_option("--dims", args->dims, "X,Y,Z of the volume (default 128,128,128)");
-  sub->add_option("--radii", args->radii, "Radii, comma-separated, 1..64 (default 1,2,3,4,6,8)");
+  sub->add_option("--dims", args->dims, "X,Y,Z of the volume (default 128,128,128)")->type_name("X,Y,Z");
+  sub->add_option("--radii", args->radii, "Radii, comma-separated, 1..64 (default 1,2,3,4,6,8)")
+      ->type_name("R,...");
   sub->add_option("--voxel-bytes", args->voxel_bytes,
-                  "Voxel sizes in bytes for the line counts (default 1,2,4,16)");
-  sub->add_option("--layout", args->layouts, "Layouts, comma-separated (default all four)");
-  sub->add_option("--samples", args->samples, "Number of sampled voxels (default 1000)");
-  sub->add_option("--seed", args->seed, "Seed of the sampled voxels (default 1)");
-  sub->add_option("--brick", args->brick, "Brick side of the bricked layout (default 8)");
-  sub->add_option("--line", args->line, "Cache line size in bytes (default 64)");
-  sub->add_option("--out", args->out, "Write the JSON report to this file (atomically)");
+                  "Voxel sizes in bytes for the line counts (default 1,2,4,16)")
+      ->type_name("BYTES,...");
+  sub->add_option("--layout", args->layouts, "Layouts, comma-separated (default all four)")
+      ->type_name("{scanline,morton,hilbert,bricked},...");
+  sub->add_option("--samples", args->samples, "Number of sampled voxels (default 1000)")->type_name("N");
+  sub->add_option("--seed", args->seed, "Seed of the sampled voxels (default 1)")->type_name("N");
+  sub->add_option("--brick", args->brick, "Brick side of the bricked layout (default 8)")->type_name("SIDE");
+  sub->add_option("--line", args->line, "Cache line size in bytes (default 64)")->type_name("BYTES");
+  sub->add_option("--out", args->out, "Write the JSON report to this file (atomically)")->type_name("FILE");
   sub->add_flag("--json", args->json, "Print the JSON report instead of the tables");
   sub->callback([args, sub, &action] {
     args->brick_given = sub->count("--brick") > 0;

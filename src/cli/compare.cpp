@@ -524,9 +524,10 @@ void add_compare(CLI::App& app, Action& action) {
       "The free fit's costs DIFFER beyond two standard errors of their difference and the threshold;\n"
       "the calibrated ones carry none and are shown; not counted in the exit status.\n"
       "Exit status: 0 nothing worse, 3 something slower or with more misses, 1 bad report, 2 bad usage.");
-  sub->add_option("A", args->a, "The baseline report")->required();
-  sub->add_option("B", args->b, "The report compared with it")->required();
-  sub->add_option("--threshold", args->threshold, "Relative change that counts (default 0.05)");
+  sub->add_option("A", args->a, "The baseline report")->required()->type_name("REPORT");
+  sub->add_option("B", args->b, "The report compared with it")->required()->type_name("REPORT");
+  sub->add_option("--threshold", args->threshold, "Relative change that counts (default 0.05)")
+      ->type_name("FRACTION");
   sub->add_flag("--json", args->json, "Print the comparison as one JSON object");
   sub->callback([args, &action] { action = [args] { return run_compare(*args); }; });
 
@@ -536,8 +537,8 @@ void add_compare(CLI::App& app, Action& action) {
       "Results are put back in experiment order; thesis claims and the cost model are recomputed over the\n"
       "whole. A missing shard makes the merged report partial (and says which); a shard given twice, or\n"
       "shards of different counts or kinds, are refused. The output is written atomically.");
-  msub->add_option("--out", margs->out, "The merged report")->required();
-  msub->add_option("SHARDS", margs->inputs, "The shards' reports")->required();
+  msub->add_option("--out", margs->out, "The merged report")->type_name("FILE")->required();
+  msub->add_option("SHARDS", margs->inputs, "The shards' reports")->required()->type_name("REPORT");
   msub->callback([margs, &action] { action = [margs] { return run_merge(*margs); }; });
 
   auto pargs = std::make_shared<PoolArgs>();
@@ -562,8 +563,8 @@ void add_compare(CLI::App& app, Action& action) {
       "The output is written atomically.\n"
       "  for i in 1 2 3 4 5; do raycurve run --out run-$i.json; sleep 600; done\n"
       "  raycurve pool --out pooled.json run-*.json");
-  psub->add_option("--out", pargs->out, "The pooled report")->required();
-  psub->add_option("RUNS", pargs->inputs, "The runs' reports (two or more)")->required();
+  psub->add_option("--out", pargs->out, "The pooled report")->type_name("FILE")->required();
+  psub->add_option("RUNS", pargs->inputs, "The runs' reports (two or more)")->required()->type_name("REPORT");
   psub->callback([pargs, &action] { action = [pargs] { return run_pool(*pargs); }; });
 }
 

@@ -384,18 +384,28 @@ void add_crosscheck(CLI::App& app, Action& action) {
       "simulator with the same two levels (LRU, non-inclusive), every load and the voxels alone. Needs\n"
       "valgrind, and a build that valgrind decodes (the default x86-64-v3, not -march=native on a CPU with\n"
       "AVX-512). Writes a JSON report and prints the table.");
-  sub->add_option("--scene", args->scenes, "Scenes, comma-separated: brain, engine (default), vessels");
-  sub->add_option("--layout", args->layouts, "Layouts (default all four)");
-  sub->add_option("--filter", args->filters, "Filters (default trilinear)");
-  sub->add_option("--gradient", args->gradients, "Gradients: none, central (default)");
-  sub->add_option("--rays", args->rays, "Ray models (default straight)");
-  sub->add_option("--camera", args->camera, "View 0..16 (default 5)");
-  sub->add_option("--image", args->image, "W,H of each render (default 64,64; about 5 s under cachegrind)");
-  sub->add_option("--step", args->step, "Sample spacing in voxels (default 1, as run's)");
-  sub->add_option("--l1", args->l1, "L1 data cache as SIZE:WAYS:LINE (default this machine's, from hwloc)");
-  sub->add_option("--ll", args->ll, "Last level as SIZE:WAYS:LINE (default this machine's last, from hwloc)");
-  sub->add_option("--jobs", args->jobs, "valgrind runs at once (default: one per core)");
-  sub->add_option("--out", args->out, "Write the report here instead of reports/crosscheck/");
+  sub->add_option("--scene", args->scenes, "Scenes, comma-separated: brain, engine (default), vessels")
+      ->type_name("{brain,engine,vessels},...");
+  sub->add_option("--layout", args->layouts, "Layouts (default all four)")
+      ->type_name("{scanline,morton,hilbert,bricked},...");
+  sub->add_option("--filter", args->filters, "Filters (default trilinear)")
+      ->type_name("{nearest,trilinear,tricubic,catmull-rom},...");
+  sub->add_option("--gradient", args->gradients, "Gradients: none, central (default)")
+      ->type_name("{none,central},...");
+  sub->add_option("--rays", args->rays, "Ray models (default straight)")
+      ->type_name("{straight,bent,scatter,refract},...");
+  sub->add_option("--camera", args->camera, "View 0..16 (default 5)")->type_name("0..16");
+  sub->add_option("--image", args->image, "W,H of each render (default 64,64; about 5 s under cachegrind)")
+      ->type_name("W,H");
+  sub->add_option("--step", args->step, "Sample spacing in voxels (default 1, as run's)")
+      ->type_name("VOXELS");
+  sub->add_option("--l1", args->l1, "L1 data cache as SIZE:WAYS:LINE (default this machine's, from hwloc)")
+      ->type_name("SIZE:WAYS:LINE");
+  sub->add_option("--ll", args->ll, "Last level as SIZE:WAYS:LINE (default this machine's last, from hwloc)")
+      ->type_name("SIZE:WAYS:LINE");
+  sub->add_option("--jobs", args->jobs, "valgrind runs at once (default: one per core)")->type_name("N");
+  sub->add_option("--out", args->out, "Write the report here instead of reports/crosscheck/")
+      ->type_name("FILE");
   sub->callback([args, &action] { action = [args] { return run_crosscheck(*args); }; });
 
   auto child = std::make_shared<ChildArgs>();

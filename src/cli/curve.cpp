@@ -66,14 +66,15 @@ int print_volume(LayoutKind kind, Dims dims, uint32_t brick) {
 }
 
 int run_curve(const CurveArgs& a) {
+  if (a.curve.empty()) throw UsageError("--layout is required");
   const auto kind = parse_layout_kind(a.curve);
   if (!kind)
-    throw UsageError("--curve: unknown curve '" + a.curve +
+    throw UsageError("--layout: unknown layout '" + a.curve +
                      "' (expected scanline, morton, hilbert or bricked)");
   const uint32_t brick = uint32_t(parse_uint(a.brick, "--brick", 1, uint64_t{1} << kMaxOrder));
   if ((brick & (brick - 1)) != 0) throw UsageError("--brick: " + a.brick + " is not a power of two");
   if (a.brick_given && *kind != LayoutKind::bricked)
-    throw UsageError("--brick applies to --curve bricked, not " + a.curve);
+    throw UsageError("--brick applies to --layout bricked, not " + a.curve);
   if (!a.dims.empty()) {
     if (!a.order.empty() || !a.encode.empty() || !a.decode.empty())
       throw UsageError(
@@ -135,17 +136,24 @@ void add_curve(CLI::App& app, Action& action) {
       app.add_subcommand("curve", "Print a layout's voxel order, or encode/decode one curve index");
   sub->footer(
       "Examples:\n"
-      "  raycurve curve --curve hilbert --dims 4,4,4      CSV 'offset,x,y,z', one row per voxel, by offset\n"
-      "  raycurve curve --curve hilbert --order 2 --encode 3,1,2   prints 20 (the thesis's worked example)\n"
-      "  raycurve curve --curve morton --order 5 --decode 7        prints 1,1,1\n"
+      "  raycurve curve --layout hilbert --dims 4,4,4      CSV 'offset,x,y,z', one row per voxel, by offset\n"
+      "  raycurve curve --layout hilbert --order 2 --encode 3,1,2   prints 20 (the thesis's worked example)\n"
+      "  raycurve curve --layout morton --order 5 --decode 7        prints 1,1,1\n"
       "Volumes of any dims are stored compactly: exactly X*Y*Z voxels, no padding to a cube.");
-  sub->add_option("--curve", args->curve, "scanline | morton | hilbert | bricked")->required();
+  sub->add_option("--layout", args->curve, "The layout whose order to print (required)")
+      ->type_name("{scanline,morton,hilbert,bricked}");
+  add_old_name(sub, "--curve", args->curve, "--layout");
   sub->add_option("--dims", args->dims,
-                  "X,Y,Z: print every voxel of a volume of these dims (1..2097152 each)");
-  sub->add_option("--brick", args->brick, "Brick side for bricked, a power of two (default 8)");
-  sub->add_option("--order", args->order, "N: bits per axis of the cube (1..21) for --encode/--decode");
-  sub->add_option("--encode", args->encode, "X,Y,Z: print the index of this point on the 2^N cube");
-  sub->add_option("--decode", args->decode, "I: print X,Y,Z of this index on the 2^N cube");
+                  "X,Y,Z: print every voxel of a volume of these dims (1..2097152 each)")
+      ->type_name("X,Y,Z");
+  sub->add_option("--brick", args->brick, "Brick side for bricked, a power of two (default 8)")
+      ->type_name("SIDE");
+  sub->add_option("--order", args->order, "N: bits per axis of the cube (1..21) for --encode/--decode")
+      ->type_name("N");
+  sub->add_option("--encode", args->encode, "X,Y,Z: print the index of this point on the 2^N cube")
+      ->type_name("X,Y,Z");
+  sub->add_option("--decode", args->decode, "I: print X,Y,Z of this index on the 2^N cube")
+      ->type_name("INDEX");
   sub->callback([args, sub, &action] {
     args->brick_given = sub->count("--brick") > 0;
     action = [args] { return run_curve(*args); };

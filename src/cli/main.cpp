@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
       "Run 'raycurve SUBCOMMAND --help' for the options of each subcommand.",
       "raycurve"};
   app.require_subcommand(1);
+  app.formatter(std::make_shared<cli::HelpFormatter>(cli::help_width()));
   app.set_help_all_flag("--help-all", "Print help for every subcommand");
   app.set_version_flag("--version",
                        std::string("raycurve ") + raycurve_version() + " (commit " + build_commit() + ")",
@@ -58,6 +59,9 @@ int main(int argc, char** argv) {
     if (!sub->get_group().empty()) known += (known.empty() ? "" : ", ") + sub->get_name();
     is_known |= argc > 1 && sub->get_name() == argv[1];
   }
+  // Bad usage points to the help of the subcommand it was given to.
+  const std::string see =
+      is_known ? std::string(" (see raycurve ") + argv[1] + " --help)" : " (see raycurve --help)";
   if (argc > 1 && argv[1][0] != '-' && !is_known) {
     say(("unknown subcommand '" + std::string(argv[1]) + "' (expected one of: " + known + ")").c_str());
     return 2;
@@ -71,19 +75,19 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    say(e.what(), " (see raycurve --help)");
+    say(e.what(), see.c_str());
     return 2;
   } catch (const UsageError& e) {
-    say(e.what());
+    say(e.what(), see.c_str());
     return 2;
   }
   try {
     return action ? action() : 0;
   } catch (const UsageError& e) {
-    say(e.what());
+    say(e.what(), see.c_str());
     return 2;
   } catch (const sim::SpecError& e) {
-    say(e.what());
+    say(e.what(), see.c_str());
     return 2;
   } catch (const InputError& e) {
     say(e.what());

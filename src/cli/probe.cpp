@@ -246,9 +246,11 @@ void add_probe(CLI::App& app, Action& action) {
                 "why they are empty");
   sub->add_option("--pause-sizes", args->pause_sizes,
                   "Ring sizes for the pause test, e.g. 2M,4M,8M,64M (default: the chase past the last "
-                  "level)");
+                  "level)")
+      ->type_name("SIZE,...");
   sub->add_option("--pauses", args->pauses,
-                  "The pause test's pauses in ns, from 0 ascending, at most 10000 (default 0,25,50,100,200)");
+                  "The pause test's pauses in ns, from 0 ascending, at most 10000 (default 0,25,50,100,200)")
+      ->type_name("NS,...");
   sub->callback([args, &action] { action = [args] { return run_probe(*args); }; });
 }
 

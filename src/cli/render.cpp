@@ -86,14 +86,15 @@ int run_render(const RenderArgs& a) {
     if (!a.dims.empty() || !a.type.empty()) {
       if (a.dims.empty() || a.type.empty()) throw UsageError("--dims and --type go together (for raw files)");
       RawSpec spec{parse_dims(a.dims, "--dims"), RawType::uint8};
-      if (a.type == "uint8")
+      // --voxel's names; the raw file names' (uint8, uint16, float32) as well.
+      if (a.type == "u8" || a.type == "uint8")
         spec.type = RawType::uint8;
-      else if (a.type == "uint16")
+      else if (a.type == "u16" || a.type == "uint16")
         spec.type = RawType::uint16;
-      else if (a.type == "float32")
+      else if (a.type == "f32" || a.type == "float32")
         spec.type = RawType::float32;
       else
-        throw UsageError("--type: '" + a.type + "' (expected uint8, uint16 or float32)");
+        throw UsageError("--type: '" + a.type + "' (expected u8, u16 or f32)");
       raw = spec;
     }
     field = load_volume(a.volume, raw);
@@ -162,32 +163,50 @@ void add_render(CLI::App& app, Action& action) {
       "tables, the transfer function's table), or with --trace-scope voxels the voxels alone; as extended\n"
       "din for raycurve simulate or other simulators, or in raycurve's binary format (t.bin, or\n"
       "--trace-format bin): about 2.7 bytes an access instead of 17, and 3x faster to read.");
-  sub->add_option("--scene", args->scene, "brain (the real UNC MR brain), engine or vessels");
-  sub->add_option("--volume", args->volume, "A volume file: .den, .raw, .nrrd/.nhdr, .nii/.nii.gz");
+  sub->add_option("--scene", args->scene, "brain (the real UNC MR brain), engine or vessels")
+      ->type_name("{brain,engine,vessels}");
+  sub->add_option("--volume", args->volume, "A volume file: .den, .raw, .nrrd/.nhdr, .nii/.nii.gz")
+      ->type_name("FILE");
   sub->add_option("--dims", args->dims,
-                  "X,Y,Z of a raw file (else from its name, e.g. head_256x256x128_uint8.raw)");
-  sub->add_option("--type", args->type, "Voxel type of a raw file: uint8, uint16 or float32");
-  sub->add_option("--layout", args->layout, "scanline (default), morton, hilbert or bricked");
-  sub->add_option("--brick", args->brick, "Brick side for bricked (default 8)");
-  sub->add_option("--voxel", args->voxel, "u8, u16, f32 (default) or rgba32f (density + gradient)");
-  sub->add_option("--filter", args->filter, "nearest, trilinear (default), tricubic or catmull-rom");
-  sub->add_option("--gradient", args->gradient, "none (default), central or precomputed (rgba32f)");
-  sub->add_option("--rays", args->rays, "straight (default), bent, scatter or refract");
-  sub->add_option("--projection", args->projection, "orthographic (default) or perspective");
-  sub->add_option("--camera", args->camera, "View 0..16 (default 0)");
-  sub->add_option("--image", args->image, "W,H in pixels (default 256,256)");
-  sub->add_option("--step", args->step, "Sample spacing in voxels (default 0.5)");
-  sub->add_option("--termination", args->termination, "Early ray termination opacity 0..1 (default 0.99)");
-  sub->add_option("--seed", args->seed, "Seed of scatter rays (default 1)");
-  sub->add_option("--threads", args->threads, "Threads (default 1; the image is the same for any count)");
-  sub->add_option("--tf", args->tf, "Transfer function JSON {\"points\": [[density, r, g, b, a], ...]}");
+                  "X,Y,Z of a raw file (else from its name, e.g. head_256x256x128_uint8.raw)")
+      ->type_name("X,Y,Z");
+  sub->add_option("--type", args->type,
+                  "Voxel type of a raw file: u8, u16 or f32, as --voxel names them (uint8, uint16 and "
+                  "float32, as file names do, also work)")
+      ->type_name("{u8,u16,f32}");
+  sub->add_option("--layout", args->layout, "scanline (default), morton, hilbert or bricked")
+      ->type_name("{scanline,morton,hilbert,bricked}");
+  sub->add_option("--brick", args->brick, "Brick side for bricked (default 8)")->type_name("SIDE");
+  sub->add_option("--voxel", args->voxel, "u8, u16, f32 (default) or rgba32f (density + gradient)")
+      ->type_name("{u8,u16,f32,rgba32f}");
+  sub->add_option("--filter", args->filter, "nearest, trilinear (default), tricubic or catmull-rom")
+      ->type_name("{nearest,trilinear,tricubic,catmull-rom}");
+  sub->add_option("--gradient", args->gradient, "none (default), central or precomputed (rgba32f)")
+      ->type_name("{none,central,precomputed}");
+  sub->add_option("--rays", args->rays, "straight (default), bent, scatter or refract")
+      ->type_name("{straight,bent,scatter,refract}");
+  sub->add_option("--projection", args->projection, "orthographic (default) or perspective")
+      ->type_name("{orthographic,perspective}");
+  sub->add_option("--camera", args->camera, "View 0..16 (default 0)")->type_name("0..16");
+  sub->add_option("--image", args->image, "W,H in pixels (default 256,256)")->type_name("W,H");
+  sub->add_option("--step", args->step, "Sample spacing in voxels (default 0.5)")->type_name("VOXELS");
+  sub->add_option("--termination", args->termination, "Early ray termination opacity 0..1 (default 0.99)")
+      ->type_name("OPACITY");
+  sub->add_option("--seed", args->seed, "Seed of scatter rays (default 1)")->type_name("N");
+  sub->add_option("--threads", args->threads, "Threads (default 1; the image is the same for any count)")
+      ->type_name("N");
+  sub->add_option("--tf", args->tf, "Transfer function JSON {\"points\": [[density, r, g, b, a], ...]}")
+      ->type_name("FILE");
   sub->add_option("--trace", args->trace,
                   "Write the render's loads to this file: extended din, or raycurve's binary format for a "
-                  "name ending in .bin");
-  sub->add_option("--trace-format", args->trace_format, "din or bin, whatever the --trace name");
+                  "name ending in .bin")
+      ->type_name("FILE");
+  sub->add_option("--trace-format", args->trace_format, "din or bin, whatever the --trace name")
+      ->type_name("{din,bin}");
   sub->add_option("--trace-scope", args->trace_scope,
-                  "all (default: every load the native render makes) or voxels (the voxel loads alone)");
-  sub->add_option("--out", args->out, "The PNG image to write")->required();
+                  "all (default: every load the native render makes) or voxels (the voxel loads alone)")
+      ->type_name("{all,voxels}");
+  sub->add_option("--out", args->out, "The PNG image to write")->type_name("FILE")->required();
   sub->callback([args, sub, &action] {
     args->brick_given = sub->count("--brick") > 0;
     args->seed_given = sub->count("--seed") > 0;

@@ -245,56 +245,72 @@ void add_run(CLI::App& app, Action& action) {
       "them.\n"
       "The report follows reports/schema.json; reports/plot.py draws its figures; raycurve compare A B "
       "compares two.");
-  sub->add_option("--out", args->out, "Write the report here instead of reports/runs/");
+  sub->add_option("--out", args->out, "Write the report here instead of reports/runs/")->type_name("FILE");
   sub->add_flag("--verbose", args->verbose,
                 "Print the whole summary: each pass's drift, each flagged fit's numbers, the cost model at "
                 "each volume size and at the floors, what each thesis claim measured");
   sub->add_flag("--quick", args->quick,
                 "Engine only, 3 cameras, 16x16 images, straight and bent rays, 1 repetition");
-  sub->add_option("--scene", args->scenes, "Scenes, comma-separated: brain, engine, vessels");
+  sub->add_option("--scene", args->scenes, "Scenes, comma-separated: brain, engine, vessels")
+      ->type_name("{brain,engine,vessels},...");
   sub->add_option(
-      "--volume", args->volumes,
-      "A volume file (.den, .raw named name_XxYxZ_type.raw, .nrrd/.nhdr, .nii/.nii.gz) to run as a "
-      "scene; repeatable; replaces the default scenes unless --scene is given too");
-  sub->add_option("--layout", args->layouts, "Layouts, comma-separated");
+         "--volume", args->volumes,
+         "A volume file (.den, .raw named name_XxYxZ_type.raw, .nrrd/.nhdr, .nii/.nii.gz) to run as a "
+         "scene; repeatable; replaces the default scenes unless --scene is given too")
+      ->type_name("FILE");
+  sub->add_option("--layout", args->layouts, "Layouts, comma-separated")
+      ->type_name("{scanline,morton,hilbert,bricked},...");
   sub->add_option("--filter", args->filters,
-                  "Filters, comma-separated: nearest, trilinear, tricubic, catmull-rom");
-  sub->add_option("--rays", args->rays, "Ray models, comma-separated: straight, bent, scatter, refract");
-  sub->add_option("--cameras", args->cameras, "Cameras, comma-separated 0..16 (default all 17)");
-  sub->add_option("--image", args->image, "W,H of each image (default 24,24)");
-  sub->add_option("--repetitions", args->repetitions, "Timed repetitions per experiment (default 3)");
+                  "Filters, comma-separated: nearest, trilinear, tricubic, catmull-rom")
+      ->type_name("{nearest,trilinear,tricubic,catmull-rom},...");
+  sub->add_option("--rays", args->rays, "Ray models, comma-separated: straight, bent, scatter, refract")
+      ->type_name("{straight,bent,scatter,refract},...");
+  sub->add_option("--cameras", args->cameras, "Cameras, comma-separated 0..16 (default all 17)")
+      ->type_name("0..16,...");
+  sub->add_option("--image", args->image, "W,H of each image (default 24,24)")->type_name("W,H");
+  sub->add_option("--repetitions", args->repetitions, "Timed repetitions per experiment (default 3)")
+      ->type_name("N");
   sub->add_option("--order", args->order,
                   "round-robin (default): a scene's experiments timed in turn, one repetition each per "
                   "pass, each repetition after one sequential read of its volume, so that drift slows every "
-                  "experiment alike; back-to-back: each experiment's repetitions in a row");
+                  "experiment alike; back-to-back: each experiment's repetitions in a row")
+      ->type_name("{round-robin,back-to-back}");
   sub->add_flag("--fixed-addresses", args->fixed_addresses, kFixedAddressesHelp);
   sub->add_flag("--no-chases", args->no_chases,
                 "Skip the load-latency chases (what a miss costs here, and whether memory changed during "
                 "the run): most of a short run's time; context.miss_costs then gives the reason and the "
                 "calibrated cost model has no prices");
   sub->add_option("--cache", args->caches,
-                  "Override a level of the discovered hierarchy: L2=512K:8:64 (repeatable)");
-  sub->add_option("--shard", args->shard, "I/N: run this slice of the experiments");
+                  "Override a level of the discovered hierarchy: L2=512K:8:64 (repeatable)")
+      ->type_name("NAME=SIZE:WAYS:LINE");
+  sub->add_option("--shard", args->shard, "I/N: run this slice of the experiments")->type_name("I/N");
   sub->add_option(
-      "--sweep", args->sweep,
-      "thesis: the thesis's experiments instead (3 volumes x 4 layouts x nearest/trilinear/"
-      "tricubic x straight/bent/scatter, LRU 1K..512K x 1/2/4 ways, 16-byte lines, rays 1 voxel "
-      "apart; --quick: 24x24 images), simulated in one pass each, with the thesis's claims checked");
+         "--sweep", args->sweep,
+         "thesis: the thesis's experiments instead (3 volumes x 4 layouts x nearest/trilinear/"
+         "tricubic x straight/bent/scatter, LRU 1K..512K x 1/2/4 ways, 16-byte lines, rays 1 voxel "
+         "apart; --quick: 24x24 images), simulated in one pass each, with the thesis's claims checked")
+      ->type_name("{thesis}");
   sub->add_option(
-      "--spacing", args->spacing,
-      "--sweep thesis: rays at most this many voxels apart (default 1); with --study, the spacing "
-      "where the ray models' parameters vary (default 2)");
+         "--spacing", args->spacing,
+         "--sweep thesis: rays at most this many voxels apart (default 1); with --study, the spacing "
+         "where the ray models' parameters vary (default 2)")
+      ->type_name("VOXELS");
   sub->add_option("--study", args->study,
                   "--sweep thesis: density: the sweep at each of --spacings, then bent rays at each of "
-                  "--bend-degrees and random rays at each of --scatter-every, every claim's verdict at each");
-  sub->add_option("--spacings", args->spacings, "--study: ray spacings in voxels (default 5,2,1,0.5)");
+                  "--bend-degrees and random rays at each of --scatter-every, every claim's verdict at each")
+      ->type_name("{density}");
+  sub->add_option("--spacings", args->spacings, "--study: ray spacings in voxels (default 5,2,1,0.5)")
+      ->type_name("VOXELS,...");
   sub->add_option("--bend-degrees", args->bend_degrees,
-                  "--study: bent rays' turns per step in degrees (default 0.25,0.5,1,2)");
+                  "--study: bent rays' turns per step in degrees (default 0.25,0.5,1,2)")
+      ->type_name("DEGREES,...");
   sub->add_option("--scatter-every", args->scatter_every,
-                  "--study: random rays' steps between turns (default 4,8,16,32)");
+                  "--study: random rays' steps between turns (default 4,8,16,32)")
+      ->type_name("STEPS,...");
   sub->add_option("--samples", args->samples,
                   "Sampled voxels of the coherence study (default 400; 100 with --quick); under --shard "
-                  "only shard 0 runs that study");
+                  "only shard 0 runs that study")
+      ->type_name("N");
   sub->callback([args, sub, &action] {
     args->samples_given = sub->count("--samples") > 0;
     action = [args] { return run_run(*args); };

@@ -104,7 +104,7 @@ int run_simulate(const SimulateArgs& a) {
   else if (a.format == "lackey")
     format = TraceFormat::lackey;
   else if (!detect && a.format != "din")
-    throw UsageError("--format: '" + a.format + "' (expected din, lackey or bin)");
+    throw UsageError("--trace-format: '" + a.format + "' (expected din, lackey or bin)");
   const uint32_t threads_asked = uint32_t(parse_uint(a.threads, "--threads", 1, 1024));
   const uint64_t skip = a.skip.empty() ? 0 : parse_uint(a.skip, "--skip", 0, UINT64_MAX);
   const bool limited = !a.limit.empty();
@@ -460,7 +460,8 @@ void add_simulate(CLI::App& app, Action& action) {
       "  raycurve simulate --trace t.din --sweep sizes=1K..512K,ways=1,2,4,line=16 --json\n"
       "  raycurve simulate --trace t.bin --cache L1=32K:8:64 --sample-sets 1/16\n"
       "  zcat t.din.gz | raycurve simulate --trace - --cache L1=48K:12:64   (or --trace t.din.gz)\n"
-      "  valgrind --tool=lackey --trace-mem=yes PROG 2>&1 >/dev/null | raycurve simulate --format lackey "
+      "  valgrind --tool=lackey --trace-mem=yes PROG 2>&1 >/dev/null | raycurve simulate --trace-format "
+      "lackey "
       "--trace -\n"
       "Cache spec: NAME=SIZE:WAYS:LINE[:POLICY]; SIZE with K/M/G; WAYS a number or 'full'; POLICY lru "
       "(default),\n"
@@ -474,24 +475,35 @@ void add_simulate(CLI::App& app, Action& action) {
       "whole.");
   sub->add_option("--trace", args->trace,
                   "Trace file, - for standard input; gzip-compressed ones are read as they are")
+      ->type_name("FILE")
       ->required();
-  sub->add_option("--format", args->format,
+  sub->add_option("--trace-format", args->format,
                   "din, lackey (valgrind --tool=lackey --trace-mem=yes) or bin (default: detected from the "
-                  "file's first bytes)");
+                  "file's first bytes)")
+      ->type_name("{din,lackey,bin}");
+  add_old_name(sub, "--format", args->format, "--trace-format");
   sub->add_option("--skip", args->skip,
-                  "Simulate the first N data accesses as a warm-up, without counting them");
-  sub->add_option("--limit", args->limit, "Count N data accesses (after any --skip) and stop");
+                  "Simulate the first N data accesses as a warm-up, without counting them")
+      ->type_name("N");
+  sub->add_option("--limit", args->limit, "Count N data accesses (after any --skip) and stop")
+      ->type_name("N");
   sub->add_option("--policy", args->policy,
-                  "Without --cache: the replacement policy of this machine's levels (default lru)");
+                  "Without --cache: the replacement policy of this machine's levels (default lru)")
+      ->type_name("{lru,plru,fifo,random}");
   sub->add_option("--cache", args->caches,
-                  "A level, from the top: NAME=SIZE:WAYS:LINE[:POLICY] (repeat per level)");
-  sub->add_option("--inclusion", args->inclusion, "non-inclusive (default), inclusive or exclusive");
-  sub->add_option("--sample-sets", args->sample, "Simulate 1/N of the sets (N = 1..64) and report the error");
-  sub->add_option("--sweep", args->sweep, "LRU sweep in one pass: sizes=A..B|list,ways=list,line=N");
-  sub->add_option("--seed", args->seed, "Seed of random replacement (default 1)");
+                  "A level, from the top: NAME=SIZE:WAYS:LINE[:POLICY] (repeat per level)")
+      ->type_name("NAME=SIZE:WAYS:LINE[:POLICY]");
+  sub->add_option("--inclusion", args->inclusion, "non-inclusive (default), inclusive or exclusive")
+      ->type_name("{non-inclusive,inclusive,exclusive}");
+  sub->add_option("--sample-sets", args->sample, "Simulate 1/N of the sets (N = 1..64) and report the error")
+      ->type_name("N");
+  sub->add_option("--sweep", args->sweep, "LRU sweep in one pass: sizes=A..B|list,ways=list,line=N")
+      ->type_name("sizes=A..B,ways=W,line=N");
+  sub->add_option("--seed", args->seed, "Seed of random replacement (default 1)")->type_name("N");
   sub->add_option("--threads", args->threads,
                   "Simulate on N threads, each a partition of every level's sets (exact counts; without "
-                  "miss classification)");
+                  "miss classification)")
+      ->type_name("N");
   sub->add_flag("--read-first", args->read_first,
                 "Read and parse the whole trace before simulating (16 bytes of memory per access), so "
                 "that the simulation has the cores to itself");

@@ -541,8 +541,9 @@ void add_summary(CLI::App& app, Action& action) {
                    "gbench: Google Benchmark's JSON (its compare.py reads it); csv: one row per result; "
                    "markdown: a table for papers")
       ->required()
-      ->check(CLI::IsMember({"gbench", "csv", "markdown"}));
+      ->type_name("{gbench,csv,markdown}");
   esub->add_option("--out", ex->out, "Write it to this file (replaced whole or not at all) instead of stdout")
+      ->type_name("FILE")
       ->type_name("FILE");
   esub->footer(
       "A thesis sweep's report exports its rows (csv, markdown); Google Benchmark's format needs times, "
