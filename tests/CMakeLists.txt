@@ -67,9 +67,20 @@ foreach(name cache_test hierarchy_test sweep_test distinct_test render_test)
                        PROPERTIES TIMEOUT 600 LABELS ${name} ENVIRONMENT RAYCURVE_KERNELS=build)
 endforeach()
 
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+# docs/reports.md's field reference names every field of reports/schema.json and no other, each described.
+add_test(NAME check_report_fields
+         COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/report_fields.py --check
+                 ${PROJECT_SOURCE_DIR}/reports/schema.json ${PROJECT_SOURCE_DIR}/docs/reports.md)
+set(test "report_fields.py finds a field missing, one without a description and one not in the schema")
+add_test(NAME ${test} COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/report_fields.py --check
+                              ${CMAKE_CURRENT_SOURCE_DIR}/docs/fields-schema.json
+                              ${CMAKE_CURRENT_SOURCE_DIR}/docs/fields-mismatched.md)
+set_tests_properties(${test} PROPERTIES PASS_REGULAR_EXPRESSION
+  "report: b: no description\nreport: c.d: not documented\nreport: e: documented but not in the schema\nunit item: not documented")
+
 # The presets that build some test programs only and select their tests by label name the same programs
 # in both places (tests/check_presets.py); and the check finds a mismatch where there is one.
-find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME "The presets that build some test programs select the tests of the same programs"
          COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_presets.py
                  ${PROJECT_SOURCE_DIR}/CMakePresets.json ${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt)
