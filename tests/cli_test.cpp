@@ -1838,8 +1838,6 @@ TEST_CASE("summary and export refuse what is not a report with exit 1, an unknow
              {not_json, ": not JSON"},
              {probe, ": not a raycurve report (no \"schema\")"},
              {newer, ": schema 'raycurve-report/9' is of a newer raycurve"},
-             {published("crosscheck-48K-12.json"),
-              ": schema 'raycurve-crosscheck', expected a raycurve report"},
              {(dir / "absent.json").string(), ": cannot open the report"}}) {
       const auto r = run(cmd + file);
       CHECK(r.status == 1);
@@ -1848,6 +1846,14 @@ TEST_CASE("summary and export refuse what is not a report with exit 1, an unknow
       CHECK(r.out.empty());
     }
   }
+  // A cross-check report has a summary (its table), but no results to export.
+  const auto cc = run("summary " + published("crosscheck-48K-12.json"));
+  CHECK(cc.status == 0);
+  CHECK(cc.out.find("L1 ranking, ") != std::string::npos);
+  const auto ce = run("export --format csv " + published("crosscheck-48K-12.json"));
+  CHECK(ce.status == 1);
+  CHECK(ce.err.starts_with("raycurve: " + published("crosscheck-48K-12.json") +
+                           ": schema 'raycurve-crosscheck', expected a raycurve report"));
   const auto f = run("export --format xml " + published("dev-vm-epyc-2core-run.json"));
   CHECK(f.status == 2);
   CHECK(f.err.find("--format") != std::string::npos);

@@ -53,6 +53,8 @@ void add_summary(CLI::App& app, Action& action);     // summary and export
 // What run prints when it finishes, from the report it wrote (summary.cpp): a run's, a merged or pooled
 // one, or a thesis sweep's. At most a screen unless `verbose`.
 void print_report_summary(const nlohmann::json& report, const std::string& path, bool verbose);
+// A cross-check report's table and rankings, as crosscheck prints them (crosscheck.cpp).
+void print_crosscheck_summary(const nlohmann::json& report);
 // Every subcommand above, in the order --help lists them.
 void add_all(CLI::App& app, Action& action);
 

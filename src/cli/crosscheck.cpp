@@ -187,7 +187,9 @@ void machine_levels(sim::LevelSpec* l1, sim::LevelSpec* ll, bool need_l1, bool n
   if (need_ll) *ll = h.levels.back();
 }
 
-void print_table(const nlohmann::json& report) {
+}  // namespace
+
+void print_crosscheck_summary(const nlohmann::json& report) {
   const nlohmann::json& c = report["context"]["crosscheck"];
   const auto bare = [](const nlohmann::json& spec) {  // "L1=48K:12:64:lru" -> "48K:12:64"
     std::string t = spec.get<std::string>();
@@ -227,6 +229,8 @@ void print_table(const nlohmann::json& report) {
                 a.c_str(), b.c_str(), g["agree"].get<bool>() ? "alike" : "differ");
   }
 }
+
+namespace {
 
 int run_crosscheck(const CrosscheckArgs& a) {
   SuiteOptions so;
@@ -344,7 +348,7 @@ int run_crosscheck(const CrosscheckArgs& a) {
   AtomicFile file(out);
   file.stream() << report.dump(2) << "\n";
   file.commit();
-  print_table(report);
+  print_crosscheck_summary(report);
   std::printf("report: %s\n", out.c_str());
   return 0;
 }

@@ -6,6 +6,7 @@
 // pass, each flagged fit's numbers, the cost model at each volume size and at the floors, what each
 // claim measured) come with --verbose.
 #include <cstdio>
+#include <fstream>
 #include <map>
 #include <set>
 #include <string>
@@ -511,7 +512,7 @@ void add_summary(CLI::App& app, Action& action) {
   auto args = std::make_shared<SummaryArgs>();
   CLI::App* sub =
       app.add_subcommand("summary", "Print a report's summary, as run printed it when it finished");
-  sub->add_option("report", args->report, "The report (run, merge, pool or --sweep thesis)")
+  sub->add_option("report", args->report, "The report (run, merge, pool, --sweep thesis or crosscheck)")
       ->required()
       ->type_name("REPORT");
   sub->add_flag("--verbose", args->verbose,
@@ -519,6 +520,21 @@ void add_summary(CLI::App& app, Action& action) {
                 "each volume size and at the floors, what each thesis claim measured");
   sub->callback([args, &action] {
     action = [args] {
+      // A cross-check report is its own kind (reports/crosscheck.schema.json).
+      if (std::ifstream in(args->report, std::ios::binary); in) {
+        const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+        if (j.is_object() && j.value("schema", nlohmann::json()) == "raycurve-crosscheck") {
+          try {
+            print_crosscheck_summary(j);
+          } catch (const nlohmann::json::exception& e) {
+            std::fflush(stdout);
+            throw InputError(args->report + ": a field of the cross-check report is not what one holds (" +
+                             e.what() + ")");
+          }
+          std::printf("report: %s\n", args->report.c_str());
+          return 0;
+        }
+      }
       const nlohmann::json report = read_report(args->report);
       try {
         print_report_summary(report, args->report, args->verbose);
