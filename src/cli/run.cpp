@@ -251,19 +251,19 @@ void add_run(CLI::App& app, Action& action) {
                 "each volume size and at the floors, what each thesis claim measured");
   sub->add_flag("--quick", args->quick,
                 "Engine only, 3 cameras, 16x16 images, straight and bent rays, 1 repetition");
-  sub->add_option("--scene", args->scenes, "Scenes, comma-separated: brain, engine, vessels")
+  sub->add_option("--scene", args->scenes, "Scenes (default brain,engine,vessels; --quick: engine)")
       ->type_name("{brain,engine,vessels},...");
   sub->add_option(
          "--volume", args->volumes,
          "A volume file (.den, .raw named name_XxYxZ_type.raw, .nrrd/.nhdr, .nii/.nii.gz) to run as a "
          "scene; repeatable; replaces the default scenes unless --scene is given too")
       ->type_name("FILE");
-  sub->add_option("--layout", args->layouts, "Layouts, comma-separated")
+  sub->add_option("--layout", args->layouts, "Layouts (default all four)")
       ->type_name("{scanline,morton,hilbert,bricked},...");
   sub->add_option("--filter", args->filters,
-                  "Filters, comma-separated: nearest, trilinear, tricubic, catmull-rom")
+                  "Filters (default trilinear,tricubic; --sweep thesis: nearest,trilinear,tricubic)")
       ->type_name("{nearest,trilinear,tricubic,catmull-rom},...");
-  sub->add_option("--rays", args->rays, "Ray models, comma-separated: straight, bent, scatter, refract")
+  sub->add_option("--rays", args->rays, "Ray models (default straight,bent,scatter; --quick: straight,bent)")
       ->type_name("{straight,bent,scatter,refract},...");
   sub->add_option("--cameras", args->cameras, "Cameras, comma-separated 0..16 (default all 17)")
       ->type_name("0..16,...");
