@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cctype>
+#include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -1113,11 +1115,16 @@ TEST_CASE("run that cannot write its report exits 1 and keeps the old one", "[cl
   fs::create_directories(dir);
   const fs::path file = dir / "plain-file";
   std::ofstream(file) << "keep";
-  const auto r = run("run --quick --no-chases --out " + (file / "report.json").string());
+  const auto r = run("run --quick --no-chases --quiet --out " + (file / "report.json").string());
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("plain-file") != std::string::npos);
   CHECK(slurp(file) == "keep");
+  // Without --quiet the progress lines come first (stderr is no terminal here), the error last.
+  const auto p = run("run --quick --no-chases --out " + (file / "report.json").string());
+  CHECK(p.status == 1);
+  CHECK(p.err.starts_with("run: "));
+  CHECK(p.err.substr(p.err.rfind('\n', p.err.size() - 2) + 1).starts_with("raycurve: "));
 }
 
 namespace {
@@ -2008,4 +2015,129 @@ TEST_CASE("CITATION.cff gives the version the build reports", "[cli][docs]") {
   CHECK(cff.find("\nversion: " + std::string(raycurve::raycurve_version()) + "\n") != std::string::npos);
   CHECK(cff.find("license: Apache-2.0") != std::string::npos);
   CHECK(slurp(std::string(RAYCURVE_TEST_DIR) + "/../LICENSE").find("Apache License") != std::string::npos);
+}
+
+namespace {
+
+// A real `raycurve ARGS` in the background, its stdout and stderr to files; once its stderr holds
+// `when`, each of `signals` is sent to it at once. The wait status comes back with what it wrote.
+struct Signalled {
+  int wait_status = 0;
+  std::string out, err;
+};
+
+Signalled run_and_signal(const std::string& args, const std::string& when, const std::vector<int>& signals) {
+  const fs::path dir = scratch() / "signalled";
+  fs::create_directories(dir);
+  const fs::path out = dir / "stdout", err = dir / "stderr";
+  fs::remove(out);  // what an earlier run wrote is not read as this one's
+  fs::remove(err);
+  const std::string cmd = std::string("exec ") + RAYCURVE_BINARY + " " + args + " >" + out.string() + " 2>" +
+                          err.string() + " </dev/null";
+  std::fflush(stdout);  // nothing of this process's buffers is written twice by the child
+  std::fflush(stderr);
+  const pid_t pid = fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    // The signals this test process handles (Catch2 does) go back to their defaults for the child.
+    for (int s : {SIGINT, SIGTERM, SIGHUP}) std::signal(s, SIG_DFL);
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  int status = 0;
+  bool exited = false;
+  for (int i = 0; i < 60000 && !exited; ++i) {  // a minute at most
+    if (fs::exists(err) && slurp(err).find(when) != std::string::npos) break;
+    exited = waitpid(pid, &status, WNOHANG) == pid;
+    usleep(1000);
+  }
+  if (!exited) {
+    for (int s : signals) kill(pid, s);
+    waitpid(pid, &status, 0);
+  }
+  INFO("stderr: " << slurp(err));
+  CHECK_FALSE(exited);  // it was still running when its stderr said `when`
+  return {status, slurp(out), slurp(err)};
+}
+
+// The last "run: K/N" step that stderr logged.
+size_t last_step(const std::string& err) {
+  const size_t at = err.rfind("run: ");
+  REQUIRE(at != std::string::npos);
+  return std::stoul(err.substr(at + 5));
+}
+
+}  // namespace
+
+TEST_CASE("SIGINT, SIGTERM and SIGHUP stop run after its step with every finished experiment kept",
+          "[cli][signals]") {
+  const fs::path report = scratch() / "signalled" / "report.json";
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+    INFO("signal " << sig);
+    fs::remove(report);
+    // Back to back with one repetition: three steps an experiment (warm-up, timing, simulation), each
+    // experiment reported as soon as its simulation ends. Stopped after its 7th step or a little later.
+    const auto r = run_and_signal(
+        "run --quick --no-chases --order back-to-back --progress-every 0 --out " + report.string(),
+        "run: 7/48", {sig});
+    REQUIRE(WIFEXITED(r.wait_status));
+    CHECK(WEXITSTATUS(r.wait_status) == 128 + sig);
+    CHECK(schema_violation(report) == "");
+    const auto j = nlohmann::json::parse(slurp(report));
+    CHECK(j.at("partial") == true);
+    // Every experiment whose last step was logged, and no other.
+    const size_t steps = last_step(r.err);
+    CHECK(steps >= 7);
+    CHECK(steps < 48);
+    CHECK(j.at("results").size() == steps / 3);
+    for (const auto& e : j["results"]) CHECK(e.at("time").at("repetitions") == 1);
+    CHECK(r.out.find("partial: interrupted") != std::string::npos);
+  }
+  // In a round robin an experiment is finished once every pass ran: stopped in the first pass, none is.
+  fs::remove(report);
+  const auto early = run_and_signal("run --quick --no-chases --progress-every 0 --out " + report.string(),
+                                    "run: 1/48", {SIGTERM});
+  REQUIRE(WIFEXITED(early.wait_status));
+  CHECK(WEXITSTATUS(early.wait_status) == 128 + SIGTERM);
+  CHECK(schema_violation(report) == "");
+  CHECK(nlohmann::json::parse(slurp(report)).at("results").empty());
+  // Stopped in the studies after the experiments: all of them kept, the report partial.
+  fs::remove(report);
+  const auto late =
+      run_and_signal("run --quick --no-chases --samples 20000 --progress-every 0 --out " + report.string(),
+                     "(coherence study)", {SIGHUP});
+  REQUIRE(WIFEXITED(late.wait_status));
+  CHECK(WEXITSTATUS(late.wait_status) == 128 + SIGHUP);
+  CHECK(schema_violation(report) == "");
+  const auto lj = nlohmann::json::parse(slurp(report));
+  CHECK(lj.at("partial") == true);
+  CHECK(lj.at("results").size() == 16);
+  // The thesis sweep likewise: stopped after its first configuration, with that one's rows.
+  fs::remove(report);
+  const auto t =
+      run_and_signal("run --sweep thesis --quick --scene engine --progress-every 0 --out " + report.string(),
+                     "thesis sweep: 1/", {SIGINT});
+  REQUIRE(WIFEXITED(t.wait_status));
+  CHECK(WEXITSTATUS(t.wait_status) == 128 + SIGINT);
+  CHECK(schema_violation(report) == "");
+  const auto tj = nlohmann::json::parse(slurp(report));
+  CHECK(tj.at("partial") == true);
+  CHECK_FALSE(tj.at("thesis").at("rows").empty());
+}
+
+TEST_CASE("A second signal ends run at once and leaves the report that was there", "[cli][signals]") {
+  const fs::path report = scratch() / "signalled" / "kept.json";
+  std::ofstream(report) << "the report that was there\n";
+  // Two different signals at once are both delivered (the same one twice may be merged into one).
+  const auto r = run_and_signal(
+      "run --quick --no-chases --order back-to-back --progress-every 0 --out " + report.string(), "run: 4/48",
+      {SIGTERM, SIGINT});
+  REQUIRE(WIFSIGNALED(r.wait_status));
+  CHECK((WTERMSIG(r.wait_status) == SIGTERM || WTERMSIG(r.wait_status) == SIGINT));
+  CHECK(slurp(report) == "the report that was there\n");
+  CHECK(r.out.find("report: ") == std::string::npos);
+  // --quiet: no progress at all, and a run that is not stopped exits 0.
+  const auto q = run("run --quick --no-chases --quiet --out " + report.string());
+  CHECK(q.status == 0);
+  CHECK(q.err.empty());
 }

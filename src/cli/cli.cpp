@@ -2,6 +2,7 @@
 
 #include <sys/ioctl.h>
 #include <unistd.h>
+#include <csignal>
 
 #include <algorithm>
 #include <charconv>
@@ -242,8 +243,51 @@ std::vector<uint64_t> parse_size_list(const std::string& text, const std::string
   return out;
 }
 
-Progress::Progress(std::string label)
-    : label_(std::move(label)), enabled_(isatty(STDERR_FILENO) == 1), start_(now_seconds()) {}
+namespace {
+
+std::atomic<bool> g_stop_requested{false};
+std::atomic<int> g_stop_signal{0};
+constexpr int kStopSignals[] = {SIGINT, SIGTERM, SIGHUP};
+struct sigaction g_previous[3];
+
+extern "C" void on_stop_signal(int sig) {
+  if (g_stop_requested.exchange(true)) {  // the second: at once, by the signal itself
+    ::signal(sig, SIG_DFL);
+    ::raise(sig);
+    return;
+  }
+  g_stop_signal = sig;
+}
+
+}  // namespace
+
+StopSignals::StopSignals() {
+  g_stop_requested = false;
+  g_stop_signal = 0;
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  for (size_t i = 0; i < 3; ++i) sigaction(kStopSignals[i], &sa, &g_previous[i]);
+}
+
+StopSignals::~StopSignals() {
+  for (size_t i = 0; i < 3; ++i) sigaction(kStopSignals[i], &g_previous[i], nullptr);
+}
+
+const std::atomic<bool>* StopSignals::requested() const {
+  return &g_stop_requested;
+}
+
+int StopSignals::signal() const {
+  return g_stop_signal.load();
+}
+
+Progress::Progress(std::string label, double log_every, bool quiet)
+    : label_(std::move(label)),
+      enabled_(!quiet && (log_every >= 0 || isatty(STDERR_FILENO) == 1)),
+      terminal_(isatty(STDERR_FILENO) == 1),
+      log_every_(log_every),
+      start_(now_seconds()) {}
 
 void Progress::update(size_t done, size_t total, const std::string& what) {
   draw(done, total, what, -1);
@@ -259,7 +303,10 @@ void Progress::draw(size_t done, size_t total, const std::string& what, double f
   const double now = now_seconds(), elapsed = now - start_;
   // A tenth of a second between lines at most, so that callers may report every small step (a render's
   // tiles) without the terminal's writes costing more than the step; a new stage is always shown.
-  if (drawn_ && done < total && what == what_ && now - drawn_at_ < 0.1) return;
+  if (drawn_ && done < total && what == what_ && now - drawn_at_ < (terminal_ ? 0.1 : log_every_)) return;
+  // Off a terminal the same step is not logged twice (a stage aside).
+  if (!terminal_ && drawn_ && done == logged_done_ && what == what_) return;
+  logged_done_ = done;
   what_ = what;
   // The estimate is the pace since the first line, so that what came before it (a volume built, the
   // machine's caches chased) does not count as a step's time.
@@ -276,13 +323,16 @@ void Progress::draw(size_t done, size_t total, const std::string& what, double f
   else if (fraction < 0 && done > first_done_ && total >= done)
     std::snprintf(left, sizeof left, ", about %.1f s left",
                   (now - first_at_) / double(done - first_done_) * double(total - done));
-  std::fprintf(stderr, "\r%s: %zu/%zu, %.1f s elapsed%s\x1b[K", label_.c_str(), done, total, elapsed, left);
+  if (terminal_)
+    std::fprintf(stderr, "\r%s: %zu/%zu, %.1f s elapsed%s\x1b[K", label_.c_str(), done, total, elapsed, left);
+  else
+    std::fprintf(stderr, "%s: %zu/%zu, %.1f s elapsed%s\n", label_.c_str(), done, total, elapsed, left);
   std::fflush(stderr);
   drawn_ = true;
 }
 
 void Progress::finish() {
-  if (enabled_ && drawn_) std::fprintf(stderr, "\r\x1b[K");
+  if (enabled_ && drawn_ && terminal_) std::fprintf(stderr, "\r\x1b[K");
   drawn_ = false;
 }
 

@@ -2,6 +2,7 @@
 // option and says what was expected, as a UsageError: exit status 2), and terminal progress.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -115,11 +116,31 @@ void print_flags(const nlohmann::json* flags, const char* indent = "", const cha
 // run's summary and pool's print them alike.
 void print_level_flags(const nlohmann::json& miss_costs, const char* indent = "");
 
-// Progress on stderr when it is a terminal, silent otherwise: "label: i/n, elapsed, estimate", or for a
-// stage "label: i/n, elapsed what".
+// SIGINT, SIGTERM and SIGHUP (Ctrl-C, Slurm, timeout, systemd, a closed terminal) while one is alive:
+// the first sets requested() and signal(), so that the work stops after the step under way and its
+// finished part is written; a second ends the process at once by that signal, leaving any report as it
+// was (reports are written atomically). The previous handlers come back when it goes.
+class StopSignals {
+ public:
+  StopSignals();
+  ~StopSignals();
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+  const std::atomic<bool>* requested() const;
+  int signal() const;  // the first signal's number, 0 while none came
+  // 128 + the signal where one came (the shell's status of a process it ended), else `status`.
+  int exit_status(int status) const { return signal() ? 128 + signal() : status; }
+};
+
+// Progress on stderr: on a terminal one line redrawn in place, "label: i/n, elapsed, estimate", or for a
+// stage "label: i/n, elapsed what". Off a terminal silent, unless `log_every` is 0 or more: then the
+// same as whole lines, at the first step, at each new stage, at the end, and otherwise at most every
+// `log_every` seconds (0: every step), so that a batch system's log shows how far a long run is. `quiet`
+// silences both.
 class Progress {
  public:
-  explicit Progress(std::string label);
+  static constexpr double kLogSeconds = 10;  // run's default
+  explicit Progress(std::string label, double log_every = -1, bool quiet = false);
   // `what`: the step under way, where steps differ (probe's stages).
   void update(size_t done, size_t total, const std::string& what = "");
   // As update(), the time left paced by `fraction` (0..1) of the work done rather than by the steps,
@@ -129,11 +150,13 @@ class Progress {
 
  private:
   std::string label_;
-  bool enabled_;
+  bool enabled_, terminal_;
+  double log_every_;
   double start_;
   double drawn_at_ = 0;  // when the last line was drawn
   double first_at_ = 0;  // when the first was, and at which step: the estimate's pace is since then
   size_t first_done_ = 0;
+  size_t logged_done_ = size_t(-1);  // off a terminal: the step last logged
   double first_fraction_ = 0;
   std::string what_;
   bool drawn_ = false;

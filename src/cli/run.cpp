@@ -1,8 +1,8 @@
 // raycurve run: the main job. Experiments (scene x layout x filter x ray model over the 17 cameras) are
 // timed natively with counters and replayed through the simulator of this machine's caches under lru and
 // plru; the coherence study of the layouts comes along. One JSON report (by default
-// reports/runs/<host>-<UTC time>.json, written atomically; on Ctrl-C the finished experiments are kept in
-// a report marked partial), a summary table, and the report's path.
+// reports/runs/<host>-<UTC time>.json, written atomically; on SIGINT, SIGTERM or SIGHUP the finished
+// experiments are kept in a report marked partial), a summary table, and the report's path.
 #include <algorithm>
 #include <csignal>
 #include <cstdio>
@@ -24,17 +24,15 @@ namespace raycurve::cli {
 
 namespace {
 
-std::atomic<bool> g_interrupted{false};
-extern "C" void on_interrupt(int) {
-  g_interrupted = true;
-}
-
 struct RunArgs {
   std::string out, scenes, layouts, filters, rays, image, repetitions, order, cameras, shard, samples = "400",
                                                                                               sweep;
   std::string spacing, study, spacings, bend_degrees, scatter_every;  // --sweep thesis's own
+  std::string progress_every_text;
   std::vector<std::string> caches, volumes;
-  bool quick = false, samples_given = false, fixed_addresses = false, no_chases = false, verbose = false;
+  bool quick = false, samples_given = false, fixed_addresses = false, no_chases = false, verbose = false,
+       quiet = false;
+  double progress_every = Progress::kLogSeconds;
 };
 
 SuiteOptions suite_options(const RunArgs& a) {
@@ -145,18 +143,17 @@ int run_thesis_sweep(const RunArgs& a, const SuiteOptions& so, const std::string
                                  : !a.bend_degrees.empty() ? "--bend-degrees"
                                                            : "--scatter-every") +
                      ": only with --study density");
-  g_interrupted = false;
-  auto previous = std::signal(SIGINT, on_interrupt);
-  Progress progress(study ? "thesis study" : "thesis sweep");
+  StopSignals stop;
+  Progress progress(study ? "thesis study" : "thesis sweep", a.progress_every, a.quiet);
   ThesisOutcome outcome;
   try {
-    const ThesisProgress p{[&](size_t d, size_t n) { progress.update(d, n); }, &g_interrupted};
+    const ThesisProgress p{[&](size_t d, size_t n) { progress.update(d, n); }, stop.requested()};
     outcome = study ? run_thesis_study(t, *study, p) : run_thesis(t, p);
   } catch (const sim::SpecError& e) {
     throw UsageError(std::string("--sweep: ") + e.what());
   }
   progress.finish();
-  std::signal(SIGINT, previous);
+  outcome.partial = outcome.partial || stop.signal() != 0;
   nlohmann::json context = report_context();
   context["suite"] = {{"sweep", "thesis"}, {"threads", t.threads}};
   const nlohmann::json doc = {{"schema", kReportSchema},
@@ -166,7 +163,7 @@ int run_thesis_sweep(const RunArgs& a, const SuiteOptions& so, const std::string
                               {"thesis", outcome.thesis}};
   write_file_atomically(path, doc.dump(1) + "\n");
   print_report_summary(doc, path, a.verbose);
-  return outcome.partial ? 130 : 0;
+  return stop.exit_status(0);
 }
 
 int run_run(const RunArgs& a) {
@@ -183,17 +180,16 @@ int run_run(const RunArgs& a) {
     if (!given->empty()) throw UsageError(std::string(name) + ": only with --sweep thesis");
   const uint32_t samples = uint32_t(parse_uint(a.samples, "--samples", 1, 1000000));
   const std::string path = a.out.empty() ? default_report_path() : a.out;
-  g_interrupted = false;
-  auto previous = std::signal(SIGINT, on_interrupt);
-  Progress progress("run");
+  StopSignals stop;
+  Progress progress("run", a.progress_every, a.quiet);
   size_t steps_done = 0, steps = 0;  // the experiments' steps, shown beside the studies after them
-  SuiteProgress sp{[&](size_t d, size_t n) { progress.update(steps_done = d, steps = n); }, &g_interrupted,
+  SuiteProgress sp{[&](size_t d, size_t n) { progress.update(steps_done = d, steps = n); }, stop.requested(),
                    [&](const std::string& what) { progress.update(steps_done, steps, what); }};
   SuiteOutcome outcome = run_suite(so, sp);
-  std::signal(SIGINT, previous);
 
   nlohmann::json coherence = nlohmann::json::array();
-  if (!outcome.partial && so.shard == 0) {  // a whole-run study: shard 0's (see suite.cpp)
+  if (!outcome.partial && stop.signal() == 0 &&
+      so.shard == 0) {  // a whole-run study: shard 0's (see suite.cpp)
     progress.update(steps_done, steps, "(coherence study)");
     CoherenceOptions co;
     co.samples = a.quick && !a.samples_given ? 100 : samples;  // --quick's own 100 unless --samples says
@@ -207,6 +203,8 @@ int run_run(const RunArgs& a) {
     }
   }
   progress.finish();
+  // Stopped by a signal after the experiments: the studies after them may be missing.
+  outcome.partial = outcome.partial || stop.signal() != 0;
   nlohmann::json context = report_context();
   for (auto& [k, v] : outcome.context_additions.items()) context[k] = v;
   const nlohmann::json doc = {{"schema", kReportSchema},
@@ -218,7 +216,7 @@ int run_run(const RunArgs& a) {
                               {"coherence", coherence}};
   write_file_atomically(path, doc.dump(2) + "\n");
   print_report_summary(doc, path, a.verbose);
-  return outcome.partial ? 130 : 0;
+  return stop.exit_status(0);
 }
 
 }  // namespace
@@ -234,9 +232,10 @@ void add_run(CLI::App& app, Action& action) {
       "step 1): native time (1 warm-up, 3 repetitions, median/min/max) with counters around it, the\n"
       "repetitions of a scene's experiments taken in turn (--order), and the same rays traced into this\n"
       "machine's cache hierarchy (from hwloc) under lru and plru. The report goes to\n"
-      "reports/runs/<host>-<UTC time>.json unless --out says otherwise; Ctrl-C keeps the finished "
-      "experiments in\n"
-      "a report marked partial. --shard I/N runs every N-th experiment from the I-th, for job arrays;\n"
+      "reports/runs/<host>-<UTC time>.json unless --out says otherwise; Ctrl-C, SIGTERM or SIGHUP keeps "
+      "the finished experiments in\n"
+      "a report marked partial (exit status 128 + the signal; a second signal stops at once, the report "
+      "left as it was). --shard I/N runs every N-th experiment from the I-th, for job arrays;\n"
       "raycurve merge joins their reports. After the experiments: speed_vs_error (set sampling; step and "
       "filter\n"
       "against image error) and a cost model of this machine (ns per sample per layout, ns per L1 and L2 "
@@ -246,6 +245,13 @@ void add_run(CLI::App& app, Action& action) {
       "The report follows reports/schema.json; reports/plot.py draws its figures; raycurve compare A B "
       "compares two.");
   sub->add_option("--out", args->out, "Write the report here instead of reports/runs/")->type_name("FILE");
+  sub->add_flag("--quiet", args->quiet,
+                "No progress on stderr (by default a line redrawn on a terminal, and off one a line at most "
+                "every --progress-every seconds, for batch logs)");
+  sub->add_option("--progress-every", args->progress_every_text,
+                  "Off a terminal, a progress line at most every S seconds, and at each stage (default 10; "
+                  "0: every step)")
+      ->type_name("SECONDS");
   sub->add_flag("--verbose", args->verbose,
                 "Print the whole summary: each pass's drift, each flagged fit's numbers, the cost model at "
                 "each volume size and at the floors, what each thesis claim measured");
@@ -313,6 +319,8 @@ void add_run(CLI::App& app, Action& action) {
       ->type_name("N");
   sub->callback([args, sub, &action] {
     args->samples_given = sub->count("--samples") > 0;
+    if (!args->progress_every_text.empty())
+      args->progress_every = parse_float(args->progress_every_text, "--progress-every", 0, 86400);
     action = [args] { return run_run(*args); };
   });
 }
