@@ -3,12 +3,15 @@
 # `raycurve --help`.
 file(REMOVE_RECURSE ${OUT})
 file(MAKE_DIRECTORY ${OUT})
-execute_process(COMMAND ${RAYCURVE} --help OUTPUT_VARIABLE help RESULT_VARIABLE rc)
+# Wide, so that no description wraps onto a line of its own.
+execute_process(COMMAND ${CMAKE_COMMAND} -E env COLUMNS=200 ${RAYCURVE} --help OUTPUT_VARIABLE help
+                RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "${RAYCURVE} --help failed (${rc})")
 endif()
-string(REGEX REPLACE ".*\nSubcommands:\n" "" list "${help}")
-string(REGEX MATCHALL "\n?  [a-z][a-z-]*" names "${list}")
+string(REGEX REPLACE ".*\nSubcommands:\n" "\n" list "${help}")
+# A subcommand's line starts with two spaces and its name; a wrapped description's, with more spaces.
+string(REGEX MATCHALL "\n  [a-z][a-z-]*" names "${list}")
 set(subs)
 foreach(n IN LISTS names)
   string(STRIP "${n}" n)
@@ -26,7 +29,7 @@ if(NOT rc EQUAL 0)
   message(FATAL_ERROR "help2man failed on ${RAYCURVE} (${rc})")
 endif()
 foreach(sub IN LISTS subs)
-  execute_process(COMMAND ${RAYCURVE} --help OUTPUT_VARIABLE top)
+  execute_process(COMMAND ${CMAKE_COMMAND} -E env COLUMNS=200 ${RAYCURVE} --help OUTPUT_VARIABLE top)
   string(REGEX MATCH "\n  ${sub} +([^\n]*)" line "${top}")
   set(what "${CMAKE_MATCH_1}")
   execute_process(COMMAND ${env} ${HELP2MAN} --no-info --section=1 --include=${INCLUDE} "--name=${what}"
