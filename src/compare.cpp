@@ -968,8 +968,52 @@ nlohmann::json to_json(const Comparison& c) {
           {"worse", c.worse()}};
 }
 
-nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards,
-                             const std::vector<std::string>& names) {
+namespace {
+
+// What every shard of one run has alike, by where it is in a report: the build, the run's whole matrix
+// of experiments (scenes first, so that a message names them), how they were timed and simulated, and,
+// for timed results, the kind of machine. A thesis sweep's are its configurations.
+const std::vector<std::vector<const char*>> kSuiteShardFields = {{"context", "git_commit"},
+                                                                 {"context", "suite", "matrix", "scenes"},
+                                                                 {"context", "suite", "matrix"},
+                                                                 {"context", "suite", "repetitions"},
+                                                                 {"context", "suite", "repetition_order"},
+                                                                 {"context", "traced_loads"},
+                                                                 {"context", "simulated_hierarchy"},
+                                                                 {"context", "cpu"}};
+const std::vector<std::vector<const char*>> kThesisShardFields = {
+    {"context", "git_commit"},  {"thesis", "matrix", "scenes"},
+    {"thesis", "matrix"},       {"thesis", "sweep"},
+    {"thesis", "ray_spacing"},  {"thesis", "images"},
+    {"thesis", "image"},        {"thesis", "step"},
+    {"thesis", "bend_degrees"}, {"thesis", "scatter_every"},
+    {"thesis", "cameras"},      {"thesis", "traced_loads"}};
+
+std::string field_name(const std::vector<const char*>& path) {
+  std::string out;
+  for (const char* k : path) out.append(out.empty() ? "" : ".").append(k);
+  return out;
+}
+
+nlohmann::json field_at(const nlohmann::json& report, const std::vector<const char*>& path) {
+  const nlohmann::json* v = &report;
+  for (const char* k : path) {
+    if (!v->is_object() || !v->contains(k)) return nullptr;
+    v = &(*v)[k];
+  }
+  return *v;
+}
+
+std::string shown_value(const nlohmann::json& v) {
+  std::string t = v.is_null() ? "absent" : v.dump();
+  if (t.size() > 60) t.resize(57), t.append("...");
+  return t;
+}
+
+}  // namespace
+
+nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const std::vector<std::string>& names,
+                             const MergeOptions& options) {
   if (shards.empty()) throw InputError("merge: no reports given");
   auto name = [&](size_t i) { return i < names.size() ? names[i] : "report " + std::to_string(i); };
   auto shard_of = [&](size_t i, uint32_t& index, uint32_t& count) {
@@ -998,6 +1042,25 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards,
       throw InputError(name(i) + ": shard " + std::to_string(index) + " given twice (also " +
                        name(by_index[index]) + ")");
     by_index[index] = i;
+  }
+  // Shards of one run, or joined by force (then each difference recorded).
+  nlohmann::json forced = nlohmann::json::array();
+  for (const auto& path : thesis ? kThesisShardFields : kSuiteShardFields) {
+    const nlohmann::json first = field_at(shards[0], path);
+    nlohmann::json values = nlohmann::json::object();
+    for (size_t i = 1; i < shards.size(); ++i) {
+      const nlohmann::json v = field_at(shards[i], path);
+      if (v == first) continue;
+      if (!options.force)
+        throw InputError(name(i) + " and " + name(0) + " differ in " + field_name(path) + " (" +
+                         shown_value(v) + " and " + shown_value(first) +
+                         "): not shards of one run (merge --force joins them anyway)");
+      values[name(i)] = v;
+    }
+    if (!values.empty()) {
+      values[name(0)] = first;
+      forced.push_back({{"field", field_name(path)}, {"values", values}});
+    }
   }
   nlohmann::json merged = shards[by_index.begin()->second];
   // Shard I holds experiments I, I+N, I+2N, ...: interleave them back into the full order.
@@ -1034,6 +1097,13 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards,
   for (uint32_t i = 0; i < count0; ++i)
     if (!by_index.count(i)) missing.push_back(std::to_string(i));
   merged["context"]["merged"] = {{"shards", count0}, {"present", by_index.size()}, {"missing", missing}};
+  if (!forced.empty()) {
+    std::string fields;
+    for (const auto& f : forced)
+      fields.append(fields.empty() ? "" : ", ").append(f["field"].get<std::string>());
+    merged["context"]["merged"]["forced"] = forced;
+    merged["context"]["merged"]["flags"] = {"forced: merged with --force, the shards differ in " + fields};
+  }
   if (merged["context"].contains("suite")) {
     nlohmann::json& suite = merged["context"]["suite"];
     suite["shard"] = "merged";

@@ -370,6 +370,26 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
 
   const std::vector<Experiment> experiments = build_experiments(o);
   const bool round_robin = o.order == RepetitionOrder::round_robin;
+  // The whole run's experiments (every shard's), so that merge can tell shards of one run apart from
+  // shards of others.
+  {
+    nlohmann::json layouts = nlohmann::json::array(), filters = nlohmann::json::array(),
+                   rays = nlohmann::json::array(), overrides = nlohmann::json::array();
+    for (LayoutKind l : o.layouts) layouts.push_back(layout_name(l));
+    for (Filter f : o.filters) filters.push_back(filter_name(f));
+    for (RayModel r : o.rays) rays.push_back(ray_model_name(r));
+    for (const sim::LevelSpec& c : o.cache_overrides) overrides.push_back(sim::to_string(c));
+    out.context_additions["suite"]["matrix"] = {{"scenes", o.scenes},
+                                                {"layouts", layouts},
+                                                {"filters", filters},
+                                                {"rays", rays},
+                                                {"cameras", o.cameras},
+                                                {"image", {o.width, o.height}},
+                                                {"step", o.step},
+                                                {"chases", o.chases},
+                                                {"quick_analysis", o.quick_analysis},
+                                                {"cache_overrides", overrides}};
+  }
   std::map<uint64_t, ChaseResult> before;  // by volume size
   nlohmann::json& suite = out.context_additions["suite"];
   suite["repetition_order"] = repetition_order_name(o.order);

@@ -249,7 +249,14 @@ SweepRows sweep_rows(const ThesisOptions& o, const ThesisProgress& progress) {
 // The report's thesis section around a sweep's rows.
 nlohmann::json thesis_section(const ThesisOptions& o, const SweepRows& r, const std::vector<int>& cameras,
                               const nlohmann::json& speed) {
+  nlohmann::json layouts = nlohmann::json::array(), filters = nlohmann::json::array(),
+                 rays = nlohmann::json::array();
+  for (LayoutKind l : o.layouts) layouts.push_back(layout_name(l));
+  for (Filter f : o.filters) filters.push_back(filter_name(f));
+  for (RayModel m : o.rays) rays.push_back(ray_model_name(m));
   return {{"sweep", o.sweep},
+          // The whole sweep's configurations (every shard's), which merge holds shards to.
+          {"matrix", {{"scenes", o.scenes}, {"layouts", layouts}, {"filters", filters}, {"rays", rays}}},
           {"traced_loads", trace_scope_name(TraceScope::voxels)},
           {"traced_loads_note",
            "the thesis's model: the voxel loads alone (16-byte lines of 4 voxels), not the layouts' lookups"},

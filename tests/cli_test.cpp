@@ -2127,7 +2127,9 @@ TEST_CASE("SIGINT, SIGTERM and SIGHUP stop run after its step with every finishe
 
 TEST_CASE("A second signal ends run at once and leaves the report that was there", "[cli][signals]") {
   const fs::path report = scratch() / "signalled" / "kept.json";
+  fs::create_directories(report.parent_path());
   std::ofstream(report) << "the report that was there\n";
+  REQUIRE(slurp(report) == "the report that was there\n");
   // Two different signals at once are both delivered (the same one twice may be merged into one).
   const auto r = run_and_signal(
       "run --quick --no-chases --order back-to-back --progress-every 0 --out " + report.string(), "run: 4/48",
@@ -2140,4 +2142,39 @@ TEST_CASE("A second signal ends run at once and leaves the report that was there
   const auto q = run("run --quick --no-chases --quiet --out " + report.string());
   CHECK(q.status == 0);
   CHECK(q.err.empty());
+}
+
+TEST_CASE("merge refuses a shard of another run with exit 1 naming it, joins it with --force, flagged",
+          "[cli][merge]") {
+  const fs::path dir = scratch() / "merge-check";
+  fs::create_directories(dir);
+  const std::string s0 = (dir / "s0.json").string(), s1 = (dir / "s1.json").string(),
+                    other = (dir / "other.json").string(), out = (dir / "merged.json").string();
+  const std::string quick = "run --quick --no-chases --quiet --layout scanline,morton --filter trilinear ";
+  REQUIRE(run(quick + "--shard 0/2 --out " + s0).status == 0);
+  REQUIRE(run(quick + "--shard 1/2 --out " + s1).status == 0);
+  REQUIRE(run(quick + "--shard 1/2 --image 8,8 --out " + other).status == 0);
+  const auto ok = run("merge --out " + out + " " + s0 + " " + s1);
+  CHECK(ok.status == 0);
+  CHECK(ok.out.find("merged 2 of 2 shards") != std::string::npos);
+  const auto bad = run("merge --out " + out + " " + s0 + " " + other);
+  CHECK(bad.status == 1);
+  CHECK(lines(bad.err) == 1);
+  CHECK(bad.err.starts_with("raycurve: " + other + " and " + s0 + " differ in context.suite.matrix ("));
+  const auto forced = run("merge --force --out " + out + " " + s0 + " " + other);
+  CHECK(forced.status == 0);
+  CHECK(forced.out.find("flagged: forced: merged with --force, the shards differ in context.suite.matrix") !=
+        std::string::npos);
+  CHECK(schema_violation(out) == "");
+  CHECK(nlohmann::json::parse(slurp(out))["context"]["merged"]["forced"][0]["field"] ==
+        "context.suite.matrix");
+  CHECK(run("summary " + out).out.find("flagged: forced: merged with --force") != std::string::npos);
+  // A missing shard: merged, partial, and named.
+  const auto half = run("merge --out " + out + " " + s0);
+  CHECK(half.status == 0);
+  CHECK(half.out.find("partial, missing shard 1") != std::string::npos);
+  // A shard index out of range is bad usage.
+  const auto range = run(quick + "--shard 2/2 --out " + s0);
+  CHECK(range.status == 2);
+  CHECK(range.err.find("--shard") != std::string::npos);
 }

@@ -21,7 +21,8 @@
 //   fit (CostModelComparison).
 // merge: the reports of the shards of one run (--shard I/N) joined into one: results (and thesis rows)
 //   concatenated in experiment order, claims and the cost model recomputed, partial when any shard was or
-//   one is missing. Shards from different schemas, sweeps or shard counts are refused.
+//   one is missing. Shards from different schemas, sweeps or shard counts, or that differ in what makes
+//   them one run (MergeOptions), are refused.
 // pool: repeated runs of the same experiments (separate processes, at other times) joined into one
 //   report whose spreads are those between the runs: each experiment's times all kept (the median, min
 //   and max over every repetition of every run, `time.runs` each run's median), each counter's value the
@@ -219,9 +220,17 @@ struct Comparison {
 Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, const CompareOptions& o = {});
 nlohmann::json to_json(const Comparison& c);
 
-// `names` label the reports in errors (file names). Throws InputError.
-nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards,
-                             const std::vector<std::string>& names);
+struct MergeOptions {
+  // Join shards that differ in what makes them one run (the commit, the run's matrix of experiments,
+  // the repetitions, the simulated hierarchy, the CPU of timed results; a thesis sweep's
+  // configurations): context.merged.forced then lists each difference, and context.merged.flags says so.
+  bool force = false;
+};
+
+// `names` label the reports in errors (file names). Throws InputError, also for shards that differ in
+// what makes them one run, naming the field and the two shards (unless options.force).
+nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const std::vector<std::string>& names,
+                             const MergeOptions& options = {});
 
 // Repeated runs pooled (above); `names` label the reports in errors and in context.pooled. At least two.
 // Throws InputError.

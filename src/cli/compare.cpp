@@ -342,17 +342,22 @@ int run_compare(const CompareArgs& a) {
 struct MergeArgs {
   std::string out;
   std::vector<std::string> inputs;
+  bool force = false;
 };
 
 int run_merge(const MergeArgs& a) {
   std::vector<nlohmann::json> shards;
   for (const std::string& p : a.inputs) shards.push_back(read_report(p));
-  const nlohmann::json merged = merge_reports(shards, a.inputs);
+  const nlohmann::json merged = merge_reports(shards, a.inputs, MergeOptions{a.force});
   write_file_atomically(a.out, merged.dump(1) + "\n");
   const auto& m = merged["context"]["merged"];
+  std::string missing;
+  for (const auto& i : m["missing"]) missing.append(missing.empty() ? "" : ", ").append(i.get<std::string>());
   std::printf("merged %zu of %d shards (%zu results%s) into %s\n", m["present"].get<size_t>(),
               m["shards"].get<int>(), merged["results"].size(),
-              merged["partial"].get<bool>() ? ", partial" : "", a.out.c_str());
+              merged["partial"].get<bool>() ? (", partial, missing shard " + missing).c_str() : "",
+              a.out.c_str());
+  print_flags(json_at(m, {"flags"}));
   return 0;
 }
 
@@ -536,9 +541,14 @@ void add_compare(CLI::App& app, Action& action) {
   msub->footer(
       "Results are put back in experiment order; thesis claims and the cost model are recomputed over the\n"
       "whole. A missing shard makes the merged report partial (and says which); a shard given twice, or\n"
-      "shards of different counts or kinds, are refused. The output is written atomically.");
+      "shards of different counts or kinds, are refused, and so are shards that differ in commit, the run's\n"
+      "experiments, repetitions, simulated hierarchy or (timed) CPU unless --force. The output is written\n"
+      "atomically.");
   msub->add_option("--out", margs->out, "The merged report")->type_name("FILE")->required();
   msub->add_option("SHARDS", margs->inputs, "The shards' reports")->required()->type_name("REPORT");
+  msub->add_flag("--force", margs->force,
+                 "Join shards that differ in commit, experiments, repetitions, simulated hierarchy or CPU; "
+                 "the merged report lists each difference and is flagged");
   msub->callback([margs, &action] { action = [margs] { return run_merge(*margs); }; });
 
   auto pargs = std::make_shared<PoolArgs>();

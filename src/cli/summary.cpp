@@ -444,6 +444,7 @@ void print_report_summary(const nlohmann::json& doc, const std::string& path, bo
   const bool partial = doc.value("partial", false);
   if (const nlohmann::json* t = json_at(doc, {"thesis"}); t && t->is_object()) {
     print_claims((*t)["claims"], verbose, hidden);
+    print_flags(json_at(context, {"merged", "flags"}));
     if (const nlohmann::json* study = json_at(*t, {"study"}); study && study->is_object())
       print_study(*study);
     std::printf("\nreport: %s (%zu rows%s)\n", path.c_str(), (*t)["rows"].size(),
@@ -455,6 +456,7 @@ void print_report_summary(const nlohmann::json& doc, const std::string& path, bo
   print_results_table(results);
   print_passes(context.value("suite", nlohmann::json::object()), verbose, hidden);
   print_volume_memory(results);
+  print_flags(json_at(context, {"merged", "flags"}));
   print_flags(json_at(context, {"miss_costs", "flags"}), "", "; that volume's times may have moved with it");
   if (const nlohmann::json* costs = json_at(context, {"miss_costs"}); costs && costs->is_object()) {
     print_level_flags(*costs);
