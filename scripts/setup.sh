@@ -9,6 +9,7 @@ packages=(
   libpng-dev libteem-dev libnifti-dev zlib1g-dev
   python3 python3-matplotlib python3-jsonschema
   libvolpack1-dev help2man
+  slurmctld slurmd slurm-client munge
   clang libclang-rt-14-dev
   valgrind
 )

@@ -16,6 +16,7 @@
 #include "raycurve/error.hpp"
 #include "raycurve/random.hpp"
 #include "raycurve/report.hpp"
+#include "raycurve/sim/cache.hpp"
 #include "raycurve/sim/sweep.hpp"
 #include "raycurve/statistics.hpp"
 #include "raycurve/suite.hpp"
@@ -87,7 +88,7 @@ SweepRows sweep_rows(const ThesisOptions& o, const ThesisProgress& progress) {
     if (i % o.shards == o.shard) jobs.push_back(all[i]);
 
   SweepRows out;
-  const unsigned threads = o.threads ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+  const unsigned threads = o.threads ? o.threads : sim::usable_cpus();
   std::mutex progress_mutex;
   size_t done = 0;
   // Each scene's field, its layouts and its image, made here (where a load error is thrown) before any

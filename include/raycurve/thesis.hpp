@@ -36,7 +36,7 @@ struct ThesisOptions {
   float bend_degrees = 0.5f;  // the ray models' free parameters (RenderOptions)
   int scatter_every = 8;
   std::string sweep = "sizes=1K..512K,ways=1,2,4,line=16";
-  unsigned threads = 0;  // 0: one per hardware thread
+  unsigned threads = 0;  // 0: one per CPU this process may run on (its affinity: a batch job's share)
   uint32_t shard = 0, shards = 1;
 };
 
