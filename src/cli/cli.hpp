@@ -64,6 +64,11 @@ void add_all(CLI::App& app, Action& action);
 CLI::Option* add_old_name(CLI::App* sub, const std::string& old_name, std::string& value,
                           const std::string& current);
 
+// The help of run's and summary's --verbose.
+inline constexpr const char* kVerboseHelp =
+    "Print the whole summary: each pass's drift, each flagged fit's numbers, the cost model at each volume "
+    "size and at the floors, what each thesis claim measured";
+
 // The help of run's and probe's --fixed-addresses.
 inline constexpr const char* kFixedAddressesHelp =
     "Run with address randomization off (ADDR_NO_RANDOMIZE, the program started again), so that code, "

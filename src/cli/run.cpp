@@ -252,9 +252,7 @@ void add_run(CLI::App& app, Action& action) {
                   "Off a terminal, a progress line at most every S seconds, and at each stage (default 10; "
                   "0: every step)")
       ->type_name("SECONDS");
-  sub->add_flag("--verbose", args->verbose,
-                "Print the whole summary: each pass's drift, each flagged fit's numbers, the cost model at "
-                "each volume size and at the floors, what each thesis claim measured");
+  sub->add_flag("--verbose", args->verbose, kVerboseHelp);
   sub->add_flag("--quick", args->quick,
                 "Engine only, 3 cameras, 16x16 images, straight and bent rays, 1 repetition");
   sub->add_option("--scene", args->scenes, "Scenes (default brain,engine,vessels; --quick: engine)")

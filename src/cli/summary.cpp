@@ -517,9 +517,7 @@ void add_summary(CLI::App& app, Action& action) {
   sub->add_option("report", args->report, "The report (run, merge, pool, --sweep thesis or crosscheck)")
       ->required()
       ->type_name("REPORT");
-  sub->add_flag("--verbose", args->verbose,
-                "Print the whole summary: each pass's drift, each flagged fit's numbers, the cost model at "
-                "each volume size and at the floors, what each thesis claim measured");
+  sub->add_flag("--verbose", args->verbose, kVerboseHelp);
   sub->callback([args, &action] {
     action = [args] {
       // A cross-check report is its own kind (reports/crosscheck.schema.json).
