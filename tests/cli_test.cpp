@@ -1120,11 +1120,15 @@ TEST_CASE("run that cannot write its report exits 1 and keeps the old one", "[cl
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("plain-file") != std::string::npos);
   CHECK(slurp(file) == "keep");
-  // Without --quiet the progress lines come first (stderr is no terminal here), the error last.
-  const auto p = run("run --quick --no-chases --out " + (file / "report.json").string());
-  CHECK(p.status == 1);
-  CHECK(p.err.starts_with("run: "));
-  CHECK(p.err.substr(p.err.rfind('\n', p.err.size() - 2) + 1).starts_with("raycurve: "));
+  // Found before the run: nothing ran (no progress, no summary), for the thesis sweep too.
+  for (const std::string& what :
+       {std::string("run --quick --no-chases"), std::string("run --sweep thesis --quick")}) {
+    const auto p = run(what + " --out " + (file / "report.json").string());
+    CHECK(p.status == 1);
+    CHECK(lines(p.err) == 1);
+    CHECK(p.err.starts_with("raycurve: "));
+    CHECK(p.out.empty());
+  }
 }
 
 namespace {

@@ -143,6 +143,7 @@ int run_thesis_sweep(const RunArgs& a, const SuiteOptions& so, const std::string
                                  : !a.bend_degrees.empty() ? "--bend-degrees"
                                                            : "--scatter-every") +
                      ": only with --study density");
+  { AtomicFile probe(path); }  // a report that cannot be written is found now, not after the sweep
   StopSignals stop;
   Progress progress(study ? "thesis study" : "thesis sweep", a.progress_every, a.quiet);
   ThesisOutcome outcome;
@@ -180,6 +181,7 @@ int run_run(const RunArgs& a) {
     if (!given->empty()) throw UsageError(std::string(name) + ": only with --sweep thesis");
   const uint32_t samples = uint32_t(parse_uint(a.samples, "--samples", 1, 1000000));
   const std::string path = a.out.empty() ? default_report_path() : a.out;
+  { AtomicFile probe(path); }  // a report that cannot be written is found now, not after the run
   StopSignals stop;
   Progress progress("run", a.progress_every, a.quiet);
   size_t steps_done = 0, steps = 0;  // the experiments' steps, shown beside the studies after them
