@@ -3,7 +3,9 @@
 // compare: experiments are matched by what defines them (scene, layout, voxel, filter, gradient, rays,
 //   cameras, image, step). For each match: the median time's ratio B/A with its noise (the larger relative
 //   spread (max - min) / median of the two), flagged beyond the noise when |ratio - 1| exceeds both the
-//   noise and the threshold; simulated misses (deterministic, so any change is real) per level and policy;
+//   noise and the threshold; simulated misses per level and policy, flagged beyond the threshold (with
+//   every load traced they move by a fraction of a percent with where address randomization puts the
+//   program's constant tables, and not at all under --fixed-addresses);
 //   the hardware counts both reports measured (L1 and L2 demand misses, L1 fills), each with its ratio
 //   and noise as the time has them, marked where they moved beyond both: shown, not counted as worse,
 //   since a measured L1 count can move with the process alone (docs/methodology.md).
