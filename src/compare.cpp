@@ -182,11 +182,19 @@ std::string experiment_key(const nlohmann::json& r) {
   return k.str();
 }
 
-nlohmann::json read_report(const std::string& path) {
+nlohmann::json read_json_report(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open the report");
   nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
   if (j.is_discarded()) throw InputError(path + ": not JSON");
+  return j;
+}
+
+nlohmann::json read_report(const std::string& path) {
+  return check_report(read_json_report(path), path);
+}
+
+nlohmann::json check_report(nlohmann::json j, const std::string& path) {
   if (!j.is_object() || !j.contains("schema") || !j["schema"].is_string())
     throw InputError(path + ": not a raycurve report (no \"schema\")");
   if (const std::string schema = j["schema"].get<std::string>(); schema != kReportSchema) {

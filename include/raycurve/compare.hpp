@@ -47,6 +47,10 @@ namespace raycurve {
 // comparing and merging read of the type they read (times, counts, the experiment's definition, shard,
 // thesis rows a list). Throws InputError naming the file and the field.
 nlohmann::json read_report(const std::string& path);
+// read_report in two steps, for a caller that looks at a file before knowing its kind: the file as
+// JSON (InputError where it cannot be opened or is not JSON), then the checks of a report on it.
+nlohmann::json read_json_report(const std::string& path);
+nlohmann::json check_report(nlohmann::json report, const std::string& path);
 
 // What matches an experiment across reports: "engine hilbert f32 tricubic central bent 24x24 step 1 cams
 // 0,6".

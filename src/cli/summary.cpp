@@ -6,7 +6,6 @@
 // pass, each flagged fit's numbers, the cost model at each volume size and at the floors, what each
 // claim measured) come with --verbose.
 #include <cstdio>
-#include <fstream>
 #include <map>
 #include <set>
 #include <string>
@@ -520,22 +519,20 @@ void add_summary(CLI::App& app, Action& action) {
   sub->add_flag("--verbose", args->verbose, kVerboseHelp);
   sub->callback([args, &action] {
     action = [args] {
+      nlohmann::json j = read_json_report(args->report);
       // A cross-check report is its own kind (reports/crosscheck.schema.json).
-      if (std::ifstream in(args->report, std::ios::binary); in) {
-        const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-        if (j.is_object() && j.value("schema", nlohmann::json()) == "raycurve-crosscheck") {
-          try {
-            print_crosscheck_summary(j);
-          } catch (const nlohmann::json::exception& e) {
-            std::fflush(stdout);
-            throw InputError(args->report + ": a field of the cross-check report is not what one holds (" +
-                             e.what() + ")");
-          }
-          std::printf("report: %s\n", args->report.c_str());
-          return 0;
+      if (j.is_object() && j.value("schema", nlohmann::json()) == "raycurve-crosscheck") {
+        try {
+          print_crosscheck_summary(j);
+        } catch (const nlohmann::json::exception& e) {
+          std::fflush(stdout);
+          throw InputError(args->report + ": a field of the cross-check report is not what one holds (" +
+                           e.what() + ")");
         }
+        std::printf("report: %s\n", args->report.c_str());
+        return 0;
       }
-      const nlohmann::json report = read_report(args->report);
+      const nlohmann::json report = check_report(std::move(j), args->report);
       try {
         print_report_summary(report, args->report, args->verbose);
       } catch (const nlohmann::json::exception& e) {
