@@ -1004,12 +1004,8 @@ std::string field_name(const std::vector<const char*>& path) {
 }
 
 nlohmann::json field_at(const nlohmann::json& report, const std::vector<const char*>& path) {
-  const nlohmann::json* v = &report;
-  for (const char* k : path) {
-    if (!v->is_object() || !v->contains(k)) return nullptr;
-    v = &(*v)[k];
-  }
-  return *v;
+  const nlohmann::json* v = json_at(report, path);
+  return v ? *v : nullptr;
 }
 
 std::string shown_value(const nlohmann::json& v) {

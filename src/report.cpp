@@ -59,6 +59,10 @@ std::string cpu_model() {
 }  // namespace
 
 const nlohmann::json* json_at(const nlohmann::json& j, std::initializer_list<const char*> keys) {
+  return json_at(j, std::span<const char* const>(keys.begin(), keys.size()));
+}
+
+const nlohmann::json* json_at(const nlohmann::json& j, std::span<const char* const> keys) {
   const nlohmann::json* v = &j;
   for (const char* k : keys) {
     if (!v->is_object()) return nullptr;

@@ -5,6 +5,7 @@
 #include <initializer_list>
 #include <memory>
 #include <ostream>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,8 @@ nlohmann::json report_context();
 // some value on the way is not an object: what reads a report uses it instead of operator[], which is
 // undefined for a missing key in a const object. json_number: the same, only for a number.
 const nlohmann::json* json_at(const nlohmann::json& j, std::initializer_list<const char*> keys);
+// The same for a path held in a list (a table of paths).
+const nlohmann::json* json_at(const nlohmann::json& j, std::span<const char* const> keys);
 const nlohmann::json* json_number(const nlohmann::json& j, std::initializer_list<const char*> keys);
 // A whole number >= 0, stored signed (built in memory) or unsigned (parsed).
 bool is_count(const nlohmann::json& v);
