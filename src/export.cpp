@@ -67,6 +67,12 @@ nlohmann::json at_or_null(const nlohmann::json& j, std::initializer_list<const c
   return v && !v->is_object() && !v->is_array() ? *v : nlohmann::json();
 }
 
+// The median task-clock of a result in seconds (its CPU time), null where none was counted.
+nlohmann::json cpu_seconds(const nlohmann::json& r) {
+  const nlohmann::json* tc = json_at(r, {"software", "task-clock", "value"});
+  return tc && tc->is_number() ? nlohmann::json(tc->get<double>() * 1e-9) : nlohmann::json();
+}
+
 // A run's results: one row per experiment, every column of the definition, times, counts, simulated
 // levels and measured events.
 Table results_table(const nlohmann::json& results) {
@@ -103,10 +109,8 @@ Table results_table(const nlohmann::json& results) {
                                        at_or_null(r, {"time", "median_s"}),
                                        at_or_null(r, {"time", "min_s"}),
                                        at_or_null(r, {"time", "max_s"}),
-                                       nlohmann::json(),
+                                       cpu_seconds(r),
                                        at_or_null(r, {"ns_per_sample"})};
-    if (const nlohmann::json* tc = json_at(r, {"software", "task-clock", "value"}); tc && tc->is_number())
-      row[17] = tc->get<double>() * 1e-9;
     for (const auto& [policy, level] : levels) {
       const char* p = policy.c_str();
       const char* l = level.c_str();
@@ -307,11 +311,14 @@ std::string gbench(const nlohmann::json& report, const std::string& source) {
                             {"cpu", text("cpu")}};
   nlohmann::json benchmarks = nlohmann::json::array();
   const Table t = results_table(results);
+  // The user counters: every numeric column from the time per sample on (the counts after the times).
+  const size_t counters =
+      size_t(std::find(t.columns.begin(), t.columns.end(), "ns_per_sample") - t.columns.begin());
   for (size_t i = 0; i < results.size(); ++i) {
     const nlohmann::json& r = results[i];
     const std::string name = benchmark_name(r);
     const double real_ns = r["time"]["median_s"].get<double>() * 1e9;
-    const nlohmann::json& cpu = t.rows[i][17];
+    const nlohmann::json cpu = cpu_seconds(r);
     nlohmann::json b = {{"name", name},
                         {"family_index", i},
                         {"per_family_instance_index", 0},
@@ -324,8 +331,7 @@ std::string gbench(const nlohmann::json& report, const std::string& source) {
                         {"real_time", real_ns},
                         {"cpu_time", cpu.is_number() ? cpu.get<double>() * 1e9 : real_ns},
                         {"time_unit", "ns"}};
-    // The user counters: every numeric column after the times.
-    for (size_t c = 18; c < t.columns.size(); ++c)
+    for (size_t c = counters; c < t.columns.size(); ++c)
       if (t.rows[i][c].is_number()) b[t.columns[c]] = t.rows[i][c];
     for (const char* k : {"samples", "filter_applications", "voxel_fetches"})
       if (r.contains(k) && r[k].is_number()) b[k] = r[k];
