@@ -2064,6 +2064,15 @@ Signalled run_and_signal(const std::string& args, const std::string& when, const
   return {status, slurp(out), slurp(err)};
 }
 
+// What a run stopped by `sig` must show: it exited 128 + sig, leaving a report that follows the schema.
+// Returns that report.
+nlohmann::json stopped_report(const Signalled& r, int sig, const fs::path& report) {
+  REQUIRE(WIFEXITED(r.wait_status));
+  CHECK(WEXITSTATUS(r.wait_status) == 128 + sig);
+  CHECK(schema_violation(report) == "");
+  return nlohmann::json::parse(slurp(report));
+}
+
 // The last "run: K/N" step that stderr logged.
 size_t last_step(const std::string& err) {
   const size_t at = err.rfind("run: ");
@@ -2084,10 +2093,7 @@ TEST_CASE("SIGINT, SIGTERM and SIGHUP stop run after its step with every finishe
     const auto r = run_and_signal(
         "run --quick --no-chases --order back-to-back --progress-every 0 --out " + report.string(),
         "run: 7/48", {sig});
-    REQUIRE(WIFEXITED(r.wait_status));
-    CHECK(WEXITSTATUS(r.wait_status) == 128 + sig);
-    CHECK(schema_violation(report) == "");
-    const auto j = nlohmann::json::parse(slurp(report));
+    const auto j = stopped_report(r, sig, report);
     CHECK(j.at("partial") == true);
     // Every experiment whose last step was logged, and no other.
     const size_t steps = last_step(r.err);
@@ -2101,19 +2107,13 @@ TEST_CASE("SIGINT, SIGTERM and SIGHUP stop run after its step with every finishe
   fs::remove(report);
   const auto early = run_and_signal("run --quick --no-chases --progress-every 0 --out " + report.string(),
                                     "run: 1/48", {SIGTERM});
-  REQUIRE(WIFEXITED(early.wait_status));
-  CHECK(WEXITSTATUS(early.wait_status) == 128 + SIGTERM);
-  CHECK(schema_violation(report) == "");
-  CHECK(nlohmann::json::parse(slurp(report)).at("results").empty());
+  CHECK(stopped_report(early, SIGTERM, report).at("results").empty());
   // Stopped in the studies after the experiments: all of them kept, the report partial.
   fs::remove(report);
   const auto late =
       run_and_signal("run --quick --no-chases --samples 20000 --progress-every 0 --out " + report.string(),
                      "(coherence study)", {SIGHUP});
-  REQUIRE(WIFEXITED(late.wait_status));
-  CHECK(WEXITSTATUS(late.wait_status) == 128 + SIGHUP);
-  CHECK(schema_violation(report) == "");
-  const auto lj = nlohmann::json::parse(slurp(report));
+  const auto lj = stopped_report(late, SIGHUP, report);
   CHECK(lj.at("partial") == true);
   CHECK(lj.at("results").size() == 16);
   // The thesis sweep likewise: stopped after its first configuration, with that one's rows.
@@ -2121,10 +2121,7 @@ TEST_CASE("SIGINT, SIGTERM and SIGHUP stop run after its step with every finishe
   const auto t =
       run_and_signal("run --sweep thesis --quick --scene engine --progress-every 0 --out " + report.string(),
                      "thesis sweep: 1/", {SIGINT});
-  REQUIRE(WIFEXITED(t.wait_status));
-  CHECK(WEXITSTATUS(t.wait_status) == 128 + SIGINT);
-  CHECK(schema_violation(report) == "");
-  const auto tj = nlohmann::json::parse(slurp(report));
+  const auto tj = stopped_report(t, SIGINT, report);
   CHECK(tj.at("partial") == true);
   CHECK_FALSE(tj.at("thesis").at("rows").empty());
 }

@@ -284,8 +284,8 @@ int StopSignals::signal() const {
 
 Progress::Progress(std::string label, double log_every, bool quiet)
     : label_(std::move(label)),
-      enabled_(!quiet && (log_every >= 0 || isatty(STDERR_FILENO) == 1)),
       terminal_(isatty(STDERR_FILENO) == 1),
+      enabled_(!quiet && (log_every >= 0 || terminal_)),
       log_every_(log_every),
       start_(now_seconds()) {}
 

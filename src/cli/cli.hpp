@@ -155,7 +155,7 @@ class Progress {
 
  private:
   std::string label_;
-  bool enabled_, terminal_;
+  bool terminal_, enabled_;  // stderr is a terminal; anything is drawn at all
   double log_every_;
   double start_;
   double drawn_at_ = 0;  // when the last line was drawn
