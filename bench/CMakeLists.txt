@@ -11,7 +11,6 @@ endfunction()
 raycurve_benchmark(raycurve-bench-curves curves_bench.cpp raycurve::core)
 raycurve_benchmark(raycurve-bench-layouts layouts_bench.cpp raycurve::core)
 # The simulator against the plain reference simulator of the tests.
-raycurve_benchmark(raycurve-bench-sim sim_bench.cpp raycurve::sim raycurve::core)
-target_include_directories(raycurve-bench-sim PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+raycurve_benchmark(raycurve-bench-sim sim_bench.cpp raycurve::sim raycurve::core raycurve_sim_reference)
 raycurve_benchmark(raycurve-bench-counters counters_bench.cpp raycurve::core)
 raycurve_benchmark(raycurve-bench-render render_bench.cpp raycurve::core)

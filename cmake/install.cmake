@@ -1,19 +1,21 @@
 # What `cmake --install` puts under the prefix: the raycurve program and its man pages, the headers of
-# raycurve::core (include/raycurve) and raycurve::sim (include/raycurve/sim), both static libraries with
-# the CMake package raycurve (find_package(raycurve) gives raycurve::core and raycurve::sim) and the
+# raycurve::core and raycurve::base (include/raycurve) and raycurve::sim (include/raycurve/sim), the three
+# static libraries with the CMake package raycurve (find_package(raycurve) gives raycurve::core,
+# raycurve::sim and raycurve::base, which both use) and the
 # pkg-config modules raycurve and raycurve-sim. The libraries' interfaces carry C++20 and their include
 # directory only: none of this project's warnings or -march flags.
 include(CMakePackageConfigHelpers)
 
 install(TARGETS raycurve RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/raycurve ${PROJECT_SOURCE_DIR}/sim/include/raycurve
+                  ${PROJECT_SOURCE_DIR}/base/include/raycurve
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
 # The static libraries' private dependencies travel in the export as link-only entries: the two local
 # interface targets go with them (as raycurve::pfm and raycurve::volume_formats), and raycurveConfig.cmake
 # finds the imported ones again.
 set_target_properties(raycurve_pfm PROPERTIES EXPORT_NAME pfm)
 set_target_properties(raycurve_volume_formats PROPERTIES EXPORT_NAME volume_formats)
-install(TARGETS raycurve_sim raycurve_core raycurve_pfm raycurve_volume_formats EXPORT raycurveTargets
+install(TARGETS raycurve_base raycurve_sim raycurve_core raycurve_pfm raycurve_volume_formats EXPORT raycurveTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 set(_rc_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/raycurve)

@@ -14,8 +14,7 @@ raycurve_fuzz(transfer raycurve::core)
 raycurve_fuzz(cli raycurve_cli)
 raycurve_fuzz(report raycurve::core)
 # The simulator against the plain reference simulator of the tests.
-raycurve_fuzz(sim raycurve::sim)
-target_include_directories(raycurve-fuzz-sim PRIVATE ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/include)
+raycurve_fuzz(sim raycurve::sim raycurve_sim_reference)
 # Its reference simulator (a header of the tests) compares 64-bit lines everywhere: without comparison
 # tracing in this file the target runs more inputs a second, the fast simulator's comparisons still traced.
 set_source_files_properties(sim_fuzz.cpp PROPERTIES COMPILE_OPTIONS "-fno-sanitize-coverage=trace-cmp")

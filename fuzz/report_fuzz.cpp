@@ -11,8 +11,12 @@
 
 #include "fuzz_input.hpp"
 #include "raycurve/compare.hpp"
+#include "raycurve/compare_json.hpp"
 #include "raycurve/error.hpp"
 #include "raycurve/export.hpp"
+#include "raycurve/merge.hpp"
+#include "raycurve/pool.hpp"
+#include "raycurve/report_read.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace raycurve;

@@ -9,7 +9,7 @@ scratch=$(mktemp -d)
 trap 'rm -rf "$scratch"' EXIT
 cmake --install "$build" --prefix "$scratch/prefix" >/dev/null
 for f in bin/raycurve share/man/man1/raycurve.1 share/man/man1/raycurve-run.1 lib/libraycurve_core.a \
-         lib/libraycurve_sim.a lib/cmake/raycurve/raycurveConfig.cmake lib/pkgconfig/raycurve.pc \
+         lib/libraycurve_sim.a lib/libraycurve_base.a lib/cmake/raycurve/raycurveConfig.cmake lib/pkgconfig/raycurve.pc \
          include/raycurve/curve.hpp include/raycurve/sim/hierarchy.hpp; do
   [ -e "$scratch/prefix/$f" ] || { echo "consumer.sh: the install lacks $f" >&2; exit 1; }
 done

@@ -16,7 +16,11 @@ add_library(raycurve_core
   latency.cpp
   thesis.cpp
   analysis.cpp
+  report_read.cpp
   compare.cpp
+  compare_json.cpp
+  merge.cpp
+  pool.cpp
   crosscheck.cpp
   export.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/build_commit.cpp
@@ -37,7 +41,7 @@ target_include_directories(raycurve_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOUR
                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(raycurve_core PUBLIC cxx_std_20)
 set_target_properties(raycurve_core PROPERTIES EXPORT_NAME core)
-target_link_libraries(raycurve_core PUBLIC raycurve::sim nlohmann_json::nlohmann_json
+target_link_libraries(raycurve_core PUBLIC raycurve::base raycurve::sim nlohmann_json::nlohmann_json
                                     PRIVATE $<BUILD_INTERFACE:raycurve_flags> PkgConfig::HWLOC raycurve_pfm PNG::PNG
                                             raycurve_volume_formats Threads::Threads ${CMAKE_DL_LIBS})
 # The native render once more for x86-64-v4 (render_wide.hpp). Its object's symbols are made local but for

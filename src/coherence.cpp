@@ -35,9 +35,9 @@ std::vector<BallOffset> ball(uint32_t radius) {
 // slots as lines, emptied in O(1) by a new generation. Counting distinct lines by insertion in ball order
 // replaced two sorts per neighbourhood (the study of the three scenes at 400 samples: 2.4 s to 0.38 s,
 // same counts).
-class LineSet {
+class NeighbourhoodLines {
  public:
-  explicit LineSet(size_t capacity) {
+  explicit NeighbourhoodLines(size_t capacity) {
     size_t n = 16;
     while (n < 2 * capacity) n *= 2;
     slots_.assign(n, Slot{0, 0});
@@ -115,7 +115,7 @@ std::vector<CoherenceRow> coherence_study(const CoherenceOptions& o,
 
   std::vector<CoherenceRow> rows;
   std::vector<uint64_t> off(offsets.size());
-  LineSet seen(offsets.size());
+  NeighbourhoodLines seen(offsets.size());
   for (size_t li = 0; li < o.layouts.size(); ++li) {
     const Layout layout = Layout::make(o.layouts[li], o.dims, o.brick);
     std::vector<double> diff_sum(radii.size(), 0.0);

@@ -73,6 +73,16 @@ const nlohmann::json* json_at(const nlohmann::json& j, std::span<const char* con
   return v;
 }
 
+std::string field_name(std::span<const char* const> keys) {
+  std::string out;
+  for (const char* k : keys) out.append(out.empty() ? "" : ".").append(k);
+  return out;
+}
+
+std::string value_text(const nlohmann::json* v) {
+  return !v || v->is_null() ? std::string("-") : v->is_string() ? v->get<std::string>() : v->dump();
+}
+
 const nlohmann::json* json_number(const nlohmann::json& j, std::initializer_list<const char*> keys) {
   const nlohmann::json* v = json_at(j, keys);
   return v && v->is_number() ? v : nullptr;

@@ -7,47 +7,82 @@ add_library(raycurve_test_main OBJECT test_main.cpp)
 target_link_libraries(raycurve_test_main PUBLIC Catch2::Catch2)
 target_compile_options(raycurve_test_main PRIVATE -O1)
 
+# tests/support: slurp, the scratch directory, running programs (support.hpp).
+add_library(raycurve_test_support STATIC support/support.cpp)
+target_include_directories(raycurve_test_support PUBLIC support)
+target_compile_definitions(raycurve_test_support PRIVATE RAYCURVE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+                                                           RAYCURVE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                           RAYCURVE_BINARY="$<TARGET_FILE:raycurve>")
+target_link_libraries(raycurve_test_support PRIVATE raycurve_flags)
+# The reports the tests of report reading, compare, its JSON, merge and pool start from (report_fixtures.hpp).
+add_library(raycurve_test_reports STATIC support/report_fixtures.cpp)
+target_link_libraries(raycurve_test_reports PUBLIC raycurve::core raycurve_test_support PRIVATE raycurve_flags)
+
 # One test program per header; each TEST_CASE becomes a ctest test. A ctest test runs its test case by
 # name, and with --warn NoTests a name that matches nothing fails instead of passing with no test run (a
-# ';' in a name splits it in two for CMake, so names use none). Each test is labelled with its program,
-# so that a build of some programs only (the sanitize-native preset) runs their tests by label.
+# ';' in a name splits it in two for CMake, so names use none).
+#
+#   raycurve_test(name library... [SUBSETS subset...])
+#
+# Each test is labelled with its program and with the subsets the program belongs to. A subset is the
+# one place that says which programs a partial build runs: the target raycurve_tests_<subset> builds
+# them, and the presets build that target and select the tests by the subset's label.
+#   native:  the code with inline BMI2 and AVX-512 paths (the sanitize-native preset)
+#   threads: the code that runs threads (the tsan preset)
+set(_rc_test_subsets native threads)
+foreach(subset ${_rc_test_subsets})
+  add_custom_target(raycurve_tests_${subset})
+endforeach()
 function(raycurve_test name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "SUBSETS")
+  foreach(subset ${arg_SUBSETS})
+    if(NOT subset IN_LIST _rc_test_subsets)
+      message(FATAL_ERROR "raycurve_test(${name}): no test subset ${subset} (${_rc_test_subsets})")
+    endif()
+    add_dependencies(raycurve_tests_${subset} ${name})
+  endforeach()
   add_executable(${name} ${name}.cpp $<TARGET_OBJECTS:raycurve_test_main>)
-  target_link_libraries(${name} PRIVATE Catch2::Catch2 raycurve_flags ${ARGN})
+  target_link_libraries(${name} PRIVATE Catch2::Catch2 raycurve_flags raycurve_test_support ${arg_UNPARSED_ARGUMENTS})
   target_compile_definitions(${name} PRIVATE RAYCURVE_BINARY="$<TARGET_FILE:raycurve>"
                                              RAYCURVE_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-  catch_discover_tests(${name} EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT 600 LABELS ${name})
+  set_property(TARGET ${name} PROPERTY RAYCURVE_TEST_LABELS ${name} ${arg_SUBSETS})
+  catch_discover_tests(${name} EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT 600 LABELS ${name} ${arg_SUBSETS})
 endfunction()
 
-raycurve_test(curve_test raycurve::core)
-raycurve_test(layout_test raycurve::core)
+raycurve_test(curve_test raycurve::core SUBSETS native)
+raycurve_test(layout_test raycurve::core SUBSETS native)
 raycurve_test(coherence_test raycurve::core)
 raycurve_test(report_test raycurve::core)
 target_compile_definitions(report_test PRIVATE RAYCURVE_CMAKE_COMMAND="${CMAKE_COMMAND}")  # runs cmake/build_commit.cmake
 raycurve_test(topology_test raycurve::core)
 raycurve_test(counters_test raycurve::core)
 raycurve_test(selfcheck_test raycurve::core)
-raycurve_test(render_test raycurve::core)
+raycurve_test(render_test raycurve::core SUBSETS native threads)
 raycurve_test(camera_test raycurve::core)
 raycurve_test(geometry_test raycurve::core)
 raycurve_test(transfer_test raycurve::core)
 raycurve_test(volume_io_test raycurve::core raycurve_volume_formats)
 raycurve_test(volume_test raycurve::core)
 raycurve_test(suite_test raycurve::core)
-raycurve_test(thesis_test raycurve::core)
+raycurve_test(thesis_test raycurve::core SUBSETS threads)
 raycurve_test(analysis_test raycurve::core)
 raycurve_test(latency_test raycurve::core)
-raycurve_test(compare_test raycurve::core)
+raycurve_test(report_read_test raycurve_test_reports)
+raycurve_test(compare_test raycurve_test_reports)
+raycurve_test(compare_json_test raycurve_test_reports)
+raycurve_test(merge_test raycurve_test_reports)
+raycurve_test(pool_test raycurve_test_reports)
 raycurve_test(export_test raycurve::core)
-raycurve_test(random_test raycurve::core)
+raycurve_test(random_test raycurve::base)
+raycurve_test(text_test raycurve::base)
 raycurve_test(statistics_test raycurve::core)
 raycurve_test(spec_test raycurve::sim)
-raycurve_test(cache_test raycurve::sim)
-raycurve_test(hierarchy_test raycurve::sim raycurve::core)
-raycurve_test(trace_test raycurve::sim raycurve::core ZLIB::ZLIB)
-raycurve_test(sweep_test raycurve::sim raycurve::core)
-raycurve_test(distinct_test raycurve::sim raycurve::core)
-raycurve_test(partition_test raycurve::sim raycurve::core)
+raycurve_test(cache_test raycurve::sim SUBSETS native)
+raycurve_test(hierarchy_test raycurve::sim raycurve_sim_reference raycurve::core SUBSETS native)
+raycurve_test(trace_test raycurve::sim raycurve_sim_reference raycurve::core ZLIB::ZLIB SUBSETS native threads)
+raycurve_test(sweep_test raycurve::sim raycurve_sim_reference raycurve::core SUBSETS native)
+raycurve_test(distinct_test raycurve::sim raycurve::core SUBSETS native)
+raycurve_test(partition_test raycurve::sim raycurve_sim_reference raycurve::core SUBSETS threads)
 raycurve_test(cli_test raycurve::core)
 add_dependencies(cli_test raycurve)
 raycurve_test(crosscheck_test raycurve::core)
@@ -63,8 +98,10 @@ endif()
 # a CPU with AVX-512 otherwise runs only the simulator's Avx512 kernels and the x86-64-v4 native render
 # (the extra argument makes the second discovery a file of its own).
 foreach(name cache_test hierarchy_test sweep_test distinct_test render_test)
+  get_property(labels TARGET ${name} PROPERTY RAYCURVE_TEST_LABELS)
+  list(REMOVE_ITEM labels threads)  # ThreadSanitizer runs each program once: the kernels do not run threads
   catch_discover_tests(${name} TEST_PREFIX "build kernels: " EXTRA_ARGS --warn NoTests --use-colour no
-                       PROPERTIES TIMEOUT 600 LABELS ${name} ENVIRONMENT RAYCURVE_KERNELS=build)
+                       PROPERTIES TIMEOUT 600 LABELS ${labels} ENVIRONMENT RAYCURVE_KERNELS=build)
 endforeach()
 
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
@@ -78,18 +115,6 @@ add_test(NAME ${test} COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts
                               ${CMAKE_CURRENT_SOURCE_DIR}/docs/fields-mismatched.md)
 set_tests_properties(${test} PROPERTIES PASS_REGULAR_EXPRESSION
   "report: b: no description\nreport: c.d: not documented\nreport: e: documented but not in the schema\nunit item: not documented")
-
-# The presets that build some test programs only and select their tests by label name the same programs
-# in both places (tests/check_presets.py); and the check finds a mismatch where there is one.
-add_test(NAME "The presets that build some test programs select the tests of the same programs"
-         COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_presets.py
-                 ${PROJECT_SOURCE_DIR}/CMakePresets.json ${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt)
-set(test "check_presets.py names each program that a preset builds or selects alone")
-add_test(NAME ${test} COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_presets.py
-                              ${CMAKE_CURRENT_SOURCE_DIR}/presets/mismatched.json
-                              ${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt)
-set_tests_properties(${test} PROPERTIES PASS_REGULAR_EXPRESSION
-  "preset partial: render_test is built but its tests are not selected by the label regex\npreset partial: the label regex selects layout_test, which the build preset does not build")
 
 # The simulator's AVX-512 translation unit defines its kernels alone (tests/check_kernels.py), and the check
 # finds a leaked definition where there is one.

@@ -19,19 +19,15 @@
 
 #include <nlohmann/json.hpp>
 
-#include "binary.hpp"
 #include "raycurve/report.hpp"
 #include "raycurve/sim/spec.hpp"
+#include "support.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-using raycurve::test::Result;
-using raycurve::test::run;
-using raycurve::test::run_program;
-using raycurve::test::scratch;
-using raycurve::test::slurp;
+using namespace raycurve::test;
 
 size_t lines(const std::string& s) {
   return size_t(std::count(s.begin(), s.end(), '\n'));
@@ -41,7 +37,7 @@ size_t lines(const std::string& s) {
 
 TEST_CASE("raycurve --version prints the version and the commit the build compiled, as reports record them",
           "[cli]") {
-  const auto r = run("--version");
+  const auto r = run({"--version"});
   CHECK(r.status == 0);
   CHECK(r.err.empty());
   INFO(r.out);
@@ -55,26 +51,27 @@ TEST_CASE("raycurve --version prints the version and the commit the build compil
   const std::string commit = raycurve::build_commit();
   CHECK((commit == "unknown" || (commit.size() >= 12 && commit.find_first_not_of("0123456789abcdef") >= 12)));
   // A subcommand's --version is not one.
-  CHECK(run("probe --version").status == 2);
+  CHECK(run({"probe", "--version"}).status == 2);
 }
 
 TEST_CASE("curve encodes and decodes the thesis's worked example", "[cli]") {
-  auto r = run("curve --layout hilbert --order 2 --encode 3,1,2");
+  auto r = run({"curve", "--layout", "hilbert", "--order", "2", "--encode", "3,1,2"});
   CHECK(r.status == 0);
   CHECK(r.out == "20\n");
-  r = run("curve --layout hilbert --order 2 --decode 20");
+  r = run({"curve", "--layout", "hilbert", "--order", "2", "--decode", "20"});
   CHECK(r.out == "3,1,2\n");
-  CHECK(run("curve --layout morton --order 21 --encode 2097151,2097151,2097151").out ==
+  CHECK(run({"curve", "--layout", "morton", "--order", "21", "--encode", "2097151,2097151,2097151"}).out ==
         "9223372036854775807\n");
-  CHECK(run("curve --layout scanline --order 3 --encode 1,2,3").out ==
+  CHECK(run({"curve", "--layout", "scanline", "--order", "3", "--encode", "1,2,3"}).out ==
         std::to_string(1 + 2 * 8 + 3 * 64) + "\n");
-  CHECK(run("curve --layout bricked --brick 2 --order 2 --decode 4").out == "0,0,1\n");
+  CHECK(run({"curve", "--layout", "bricked", "--brick", "2", "--order", "2", "--decode", "4"}).out ==
+        "0,0,1\n");
 }
 
 TEST_CASE("curve --dims prints every voxel once, in increasing offset", "[cli]") {
   for (const char* curve : {"scanline", "morton", "hilbert", "bricked"}) {
-    const std::string brick = std::string(curve) == "bricked" ? " --brick 2" : "";
-    const auto r = run(std::string("curve --layout ") + curve + " --dims 5,3,6" + brick);
+    const Args brick = std::string(curve) == "bricked" ? Args{"--brick", "2"} : Args{};
+    const auto r = run(Args{"curve", "--layout", curve, "--dims", "5,3,6"} + brick);
     INFO(curve);
     REQUIRE(r.status == 0);
     std::istringstream in(r.out);
@@ -229,7 +226,7 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
       {"", "subcommand"},
   };
   for (const auto& c : cases) {
-    const auto r = run(c.args);
+    const auto r = run(words(c.args));
     INFO(c.args << " -> " << r.err);
     CHECK(r.status == 2);
     CHECK(lines(r.err) == 1);
@@ -239,13 +236,13 @@ TEST_CASE("Bad usage exits 2 with one line naming the option", "[cli]") {
 
 TEST_CASE("Every error is one printable line, whatever bytes it quotes", "[cli]") {
   // An escape sequence in an unknown subcommand's name: written out, not sent to the terminal.
-  auto r = run("\"$(printf 'bo\\033[31mgus')\"");
+  auto r = run({"bo\x1b[31mgus"});
   CHECK(r.status == 2);
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("'bo\\x1b[31mgus'") != std::string::npos);
   CHECK(r.err.find('\x1b') == std::string::npos);
   // A line break in a file name, quoted back by the error: still one line.
-  r = run("simulate --cache L1=1K:1:64 --trace \"$(printf '/nonexistent/a\\nb')\"");
+  r = run({"simulate", "--cache", "L1=1K:1:64", "--trace", "/nonexistent/a\nb"});
   INFO(r.err);
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
@@ -256,37 +253,38 @@ TEST_CASE("--help explains each subcommand and exits 0", "[cli]") {
   for (const char* args :
        {"--help", "run --help", "curve --help", "coherence --help", "simulate --help", "render --help",
         "probe --help", "compare --help", "merge --help", "pool --help"}) {
-    const auto r = run(args);
+    const auto r = run(words(args));
     INFO(args);
     CHECK(r.status == 0);
     CHECK(r.out.find("Usage") != std::string::npos);
   }
-  CHECK(run("--help").out.find("coherence") != std::string::npos);
+  CHECK(run({"--help"}).out.find("coherence") != std::string::npos);
   // compare's help names every part it compares.
-  CHECK_THAT(run("compare --help").out,
+  CHECK_THAT(run({"compare", "--help"}).out,
              Catch::Contains("context.miss_costs") && Catch::Contains("speed_vs_error") &&
                  Catch::Contains("run --sweep thesis") && Catch::Contains("cost_model"));
 }
 
 TEST_CASE("coherence writes its JSON report and prints tables", "[cli]") {
   const fs::path report = scratch() / "coherence.json";
-  const auto r = run("coherence --dims 32,32,20 --radii 1,2 --samples 50 --out " + report.string());
+  const auto r =
+      run({"coherence", "--dims", "32,32,20", "--radii", "1,2", "--samples", "50", "--out", report.string()});
   REQUIRE(r.status == 0);
   CHECK(r.out.find("hilbert") != std::string::npos);
   const auto j = nlohmann::json::parse(slurp(report));
   CHECK(j.at("schema") == "raycurve-report/1");
   CHECK(j.at("results").size() == 4 * 2);
-  const auto printed =
-      nlohmann::json::parse(run("coherence --dims 32,32,20 --radii 1,2 --samples 50 --json").out);
+  const auto printed = nlohmann::json::parse(
+      run({"coherence", "--dims", "32,32,20", "--radii", "1,2", "--samples", "50", "--json"}).out);
   CHECK(printed.at("results") == j.at("results"));
 }
 
 TEST_CASE("Where hwloc finds no caches run simulates nothing and its summary says so", "[cli]") {
   // Without hwloc's x86 backend a machine whose kernel does not list its caches (this VM) has none.
   const fs::path report = scratch() / "run-no-caches" / "report.json";
-  const auto r = run(
-      "run --quick --no-chases --layout scanline --filter trilinear --rays straight --out " + report.string(),
-      "HWLOC_COMPONENTS=-x86");
+  const auto r = run({"run", "--quick", "--no-chases", "--layout", "scanline", "--filter", "trilinear",
+                      "--rays", "straight", "--out", report.string()},
+                     {{"HWLOC_COMPONENTS=-x86"}});
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(slurp(report));
   const auto& caches = j.at("context").at("caches");
@@ -317,7 +315,7 @@ TEST_CASE("Where hwloc finds no caches run simulates nothing and its summary say
 TEST_CASE("run writes a report with results and prints its path", "[cli]") {
   const fs::path report = scratch() / "run" / "report.json";
   // Without the chases, which take most of a quick run's time (the schema test below takes them).
-  const auto r = run("run --quick --no-chases --out " + report.string());
+  const auto r = run({"run", "--quick", "--no-chases", "--out", report.string()});
   REQUIRE(r.status == 0);
   CHECK(r.out.find("report: " + report.string()) != std::string::npos);
   CHECK(r.out.find("calibrated cost model: none (no miss costs: skipped by --no-chases)\n") !=
@@ -412,7 +410,7 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
     const std::string spec = l.get<std::string>();
     REQUIRE(spec.size() > 4);
     CHECK(spec.substr(spec.size() - 4) == ":lru");
-    levels += " " + spec.substr(0, spec.size() - 4);
+    levels.append(" ").append(spec, 0, spec.size() - 4);
   }
   CHECK(r.out.find("simulated hierarchy:" + levels + ", under lru and plru\n") != std::string::npos);
   for (const auto& n : c.at("simulated_hierarchy").at("lru").at("notes"))
@@ -421,10 +419,8 @@ TEST_CASE("run writes a report with results and prints its path", "[cli]") {
 
 TEST_CASE("run --cache overrides a level and says so of one no larger than the level above", "[cli]") {
   const fs::path report = scratch() / "run-cache" / "report.json";
-  const auto r =
-      run("run --quick --layout scanline --filter trilinear --cache L2=256K:8:64 --cache L9=1K:1:64 "
-          "--samples 150 --out " +
-          report.string());
+  const auto r = run({"run", "--quick", "--layout", "scanline", "--filter", "trilinear", "--cache",
+                      "L2=256K:8:64", "--cache", "L9=1K:1:64", "--samples", "150", "--out", report.string()});
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(slurp(report));
   for (const char* policy : {"lru", "plru"}) {
@@ -452,15 +448,13 @@ TEST_CASE("run --cache overrides a level and says so of one no larger than the l
   for (const auto& row : j.at("coherence")) CHECK(row.at("samples") == 150);
 }
 
-using raycurve::test::schema_violation;
-
 TEST_CASE("Reports of run and the thesis sweep and merge and pool follow reports/schema.json",
           "[cli][schema]") {
   const fs::path quick = scratch() / "schema-quick.json", thesis = scratch() / "schema-thesis.json",
                  s0 = scratch() / "schema-s0.json", s1 = scratch() / "schema-s1.json",
                  merged = scratch() / "schema-merged.json";
   // With --fixed-addresses: the program runs again with randomization off, which its report records.
-  const auto quick_run = run("run --quick --fixed-addresses --out " + quick.string());
+  const auto quick_run = run({"run", "--quick", "--fixed-addresses", "--out", quick.string()});
   REQUIRE(quick_run.status == 0);
   CHECK(schema_violation(quick) == "");
   const auto q = nlohmann::json::parse(slurp(quick));
@@ -486,10 +480,10 @@ TEST_CASE("Reports of run and the thesis sweep and merge and pool follow reports
   else
     CHECK(calibrated.contains("reason"));
   // The summary: `raycurve summary` prints what run did; --verbose adds the details.
-  const auto summary = run("summary " + quick.string());
+  const auto summary = run({"summary", quick.string()});
   REQUIRE(summary.status == 0);
   CHECK(summary.out == quick_run.out);
-  const auto verbose = run("summary --verbose " + quick.string());
+  const auto verbose = run({"summary", "--verbose", quick.string()});
   REQUIRE(verbose.status == 0);
   CHECK(lines(verbose.out) > lines(summary.out));
   // Priced by each volume's size: its own fits, or one line saying they would repeat the first.
@@ -510,19 +504,23 @@ TEST_CASE("Reports of run and the thesis sweep and merge and pool follow reports
     CHECK(summary.out.find("within [floor, dependent]:") == std::string::npos);
   }
   CHECK(q.at("context").at("counters").at("self_check").contains("ran"));
-  const std::string tiny =
-      " --scene engine --layout scanline,morton,hilbert --filter nearest --rays straight,scatter "
-      "--cameras 0 --image 6,6";
-  const auto t = run("run --sweep thesis" + tiny + " --out " + thesis.string());
+  const Args tiny = {"--scene",   "engine",  "--layout", "scanline,morton,hilbert",
+                     "--filter",  "nearest", "--rays",   "straight,scatter",
+                     "--cameras", "0",       "--image",  "6,6"};
+  const auto t = run(Args{"run", "--sweep", "thesis"} + tiny + Args{"--out", thesis.string()});
   REQUIRE(t.status == 0);
   CHECK(t.out.find("scanline_2_3x") != std::string::npos);
   CHECK(schema_violation(thesis) == "");
   const auto tj = nlohmann::json::parse(slurp(thesis));
   CHECK(tj.at("thesis").at("rows").size() == 3 * 2 * 30);
   CHECK(tj.at("thesis").at("claims").size() == 9);
-  REQUIRE(run("run --sweep thesis" + tiny + " --shard 0/2 --out " + s0.string()).status == 0);
-  REQUIRE(run("run --sweep thesis" + tiny + " --shard 1/2 --out " + s1.string()).status == 0);
-  const auto m = run("merge --out " + merged.string() + " " + s0.string() + " " + s1.string());
+  REQUIRE(
+      run(Args{"run", "--sweep", "thesis"} + tiny + Args{"--shard", "0/2", "--out", s0.string()}).status ==
+      0);
+  REQUIRE(
+      run(Args{"run", "--sweep", "thesis"} + tiny + Args{"--shard", "1/2", "--out", s1.string()}).status ==
+      0);
+  const auto m = run({"merge", "--out", merged.string(), s0.string(), s1.string()});
   REQUIRE(m.status == 0);
   CHECK(m.out.find("merged 2 of 2 shards") != std::string::npos);
   CHECK(schema_violation(merged) == "");
@@ -544,7 +542,7 @@ TEST_CASE("Reports of run and the thesis sweep and merge and pool follow reports
       row["seconds"] = row["seconds"].get<double>() * 1.1;
   const fs::path second = scratch() / "schema-quick-later.json", pooled = scratch() / "schema-pooled.json";
   std::ofstream(second) << later.dump();
-  const auto pl = run("pool --out " + pooled.string() + " " + quick.string() + " " + second.string());
+  const auto pl = run({"pool", "--out", pooled.string(), quick.string(), second.string()});
   REQUIRE(pl.status == 0);
   CHECK(pl.out.find("pooled 2 runs of " + std::to_string(q["results"].size()) + " experiments") !=
         std::string::npos);
@@ -566,11 +564,11 @@ TEST_CASE("Reports of run and the thesis sweep and merge and pool follow reports
   CHECK(pl.out.find("speed_vs_error, spread across the 2 runs") != std::string::npos);
   CHECK(pl.out.find("  renderer seconds ") != std::string::npos);
   // Bad usage (one report) exits 2, a bad report 1, each with one line; the pooled file is not written.
-  auto bad_pool = run("pool --out " + (scratch() / "pool-one.json").string() + " " + quick.string());
+  auto bad_pool = run({"pool", "--out", (scratch() / "pool-one.json").string(), quick.string()});
   CHECK(bad_pool.status == 2);
   CHECK(lines(bad_pool.err) == 1);
-  bad_pool = run("pool --out " + (scratch() / "pool-bad.json").string() + " " + quick.string() +
-                 " /nonexistent.json");
+  bad_pool =
+      run({"pool", "--out", (scratch() / "pool-bad.json").string(), quick.string(), "/nonexistent.json"});
   CHECK(bad_pool.status == 1);
   CHECK(lines(bad_pool.err) == 1);
   CHECK(bad_pool.err.find("/nonexistent.json") != std::string::npos);
@@ -596,9 +594,9 @@ TEST_CASE("Reports of run and the thesis sweep and merge and pool follow reports
 namespace {
 
 // reports/plot.py, as users run it.
-Result plot(const std::string& args, const std::string& env = "") {
-  return run_program("/usr/bin/python3 " + std::string(RAYCURVE_TEST_DIR) + "/../reports/plot.py", args, env,
-                     "/dev/null");
+Result plot(const Args& args, const RunOptions& options = {}) {
+  return run_program(Args{"/usr/bin/python3", std::string(RAYCURVE_TEST_DIR) + "/../reports/plot.py"} + args,
+                     options);
 }
 
 // Width and height of a PNG file from its IHDR chunk, or {0, 0} when it is not one.
@@ -618,10 +616,29 @@ std::pair<uint32_t, uint32_t> png_size(const fs::path& p) {
 TEST_CASE("run --sweep thesis --study density: a report of every setting, its verdicts printed and drawn",
           "[cli][plot][study]") {
   const fs::path report = scratch() / "study.json", figures = scratch() / "study-figures";
-  const auto r = run(
-      "run --sweep thesis --study density --scene engine --layout scanline,morton,hilbert --filter nearest "
-      "--cameras 0 --spacings 48,24 --bend-degrees 0.5,4 --scatter-every 3 --spacing 24 --out " +
-      report.string());
+  const auto r = run({"run",
+                      "--sweep",
+                      "thesis",
+                      "--study",
+                      "density",
+                      "--scene",
+                      "engine",
+                      "--layout",
+                      "scanline,morton,hilbert",
+                      "--filter",
+                      "nearest",
+                      "--cameras",
+                      "0",
+                      "--spacings",
+                      "48,24",
+                      "--bend-degrees",
+                      "0.5,4",
+                      "--scatter-every",
+                      "3",
+                      "--spacing",
+                      "24",
+                      "--out",
+                      report.string()});
   REQUIRE(r.status == 0);
   // One column per point of the study, one line per claim.
   CHECK_THAT(r.out,
@@ -640,24 +657,22 @@ TEST_CASE("run --sweep thesis --study density: a report of every setting, its ve
   }
   // A plain sweep reports its spacing and each scene's image.
   const fs::path plain = scratch() / "study-plain.json";
-  REQUIRE(run("run --sweep thesis --scene engine --layout morton,hilbert --filter nearest --rays straight "
-              "--cameras 0 --spacing 16 --out " +
-              plain.string())
+  REQUIRE(run({"run", "--sweep", "thesis", "--scene", "engine", "--layout", "morton,hilbert", "--filter",
+               "nearest", "--rays", "straight", "--cameras", "0", "--spacing", "16", "--out", plain.string()})
               .status == 0);
   const auto p = nlohmann::json::parse(slurp(plain));
   CHECK(p["thesis"]["ray_spacing"] == 16.0);
   CHECK(p["thesis"]["images"]["engine"] == nlohmann::json::array({12, 12}));
   // --quick: 24x24 images, the spacing not stated.
   const fs::path quick = scratch() / "study-quick.json";
-  REQUIRE(run("run --sweep thesis --quick --scene engine --layout morton,hilbert --filter nearest --rays "
-              "straight --cameras 0 --out " +
-              quick.string())
+  REQUIRE(run({"run", "--sweep", "thesis", "--quick", "--scene", "engine", "--layout", "morton,hilbert",
+               "--filter", "nearest", "--rays", "straight", "--cameras", "0", "--out", quick.string()})
               .status == 0);
   const auto q = nlohmann::json::parse(slurp(quick));
   CHECK(q["thesis"]["ray_spacing"].is_null());
   CHECK(q["thesis"]["images"]["engine"] == nlohmann::json::array({24, 24}));
   fs::remove_all(figures);
-  const auto f = plot("--out " + figures.string() + " " + report.string());
+  const auto f = plot({"--out", figures.string(), report.string()});
   REQUIRE(f.status == 0);
   CHECK_THAT(f.out, Catch::Contains("thesis_study.png"));
   const auto [w, h] = png_size(figures / "thesis_study.png");
@@ -670,13 +685,13 @@ TEST_CASE(
     "[cli][plot]") {
   const fs::path quick = scratch() / "plot-quick.json", thesis = scratch() / "plot-thesis.json",
                  figures = scratch() / "figures";
-  REQUIRE(run("run --quick --out " + quick.string()).status == 0);
-  REQUIRE(run("run --sweep thesis --scene engine --layout scanline,hilbert --filter nearest --rays "
-              "straight,scatter --cameras 0 --image 6,6 --out " +
-              thesis.string())
+  REQUIRE(run({"run", "--quick", "--out", quick.string()}).status == 0);
+  REQUIRE(run({"run", "--sweep", "thesis", "--scene", "engine", "--layout", "scanline,hilbert", "--filter",
+               "nearest", "--rays", "straight,scatter", "--cameras", "0", "--image", "6,6", "--out",
+               thesis.string()})
               .status == 0);
   fs::remove_all(figures);
-  const auto r = plot("--out " + figures.string() + " " + thesis.string() + " " + quick.string());
+  const auto r = plot({"--out", figures.string(), thesis.string(), quick.string()});
   REQUIRE(r.status == 0);
   CHECK(r.err.empty());
   // Every figure both reports make, each printed, each a PNG of a readable size; nothing else left behind.
@@ -699,7 +714,7 @@ TEST_CASE(
   }
   // A run alone makes only its own figures.
   fs::remove_all(figures);
-  const auto q = plot(quick.string() + " --out " + figures.string());
+  const auto q = plot({quick.string(), "--out", figures.string()});
   CHECK(q.status == 0);
   CHECK(lines(q.out) == (calibrated ? 4 : 3));
   // A calibrated fit whose memory share passes 1 (a negative addressing cost, as noisy trilinear fits
@@ -714,23 +729,22 @@ TEST_CASE(
     const fs::path wide_report = scratch() / "plot-wide-share.json";
     std::ofstream(wide_report) << wide.dump();
     fs::remove_all(figures);
-    const auto w = plot(wide_report.string() + " --out " + figures.string());
+    const auto w = plot({wide_report.string(), "--out", figures.string()});
     CHECK(w.status == 0);
     CHECK(w.err.empty());
   }
   // With repetitions to compare: their figure too, with the round robin's pass factors.
   const fs::path repeated = scratch() / "plot-repeated.json";
   // (without the chases: no miss costs, which the figures of repetitions do not need)
-  const auto repeated_run =
-      run("run --scene engine --layout scanline,hilbert --filter trilinear --rays straight --cameras 0 "
-          "--image 6,6 --repetitions 3 --no-chases --out " +
-          repeated.string());
+  const auto repeated_run = run({"run", "--scene", "engine", "--layout", "scanline,hilbert", "--filter",
+                                 "trilinear", "--rays", "straight", "--cameras", "0", "--image", "6,6",
+                                 "--repetitions", "3", "--no-chases", "--out", repeated.string()});
   REQUIRE(repeated_run.status == 0);
   CHECK_THAT(repeated_run.out,
              Catch::Contains("calibrated cost model: none (no miss costs: skipped by --no-chases)"));
   CHECK(schema_violation(repeated) == "");
   fs::remove_all(figures);
-  const auto rr = plot(repeated.string() + " --out " + figures.string());
+  const auto rr = plot({repeated.string(), "--out", figures.string()});
   CHECK(rr.status == 0);
   CHECK_THAT(rr.out, Catch::Contains("repetitions.png"));
   const auto [rw, rh] = png_size(figures / "repetitions.png");
@@ -741,16 +755,16 @@ TEST_CASE(
   again["context"]["date"] = "2030-01-01T00:00:00Z";
   const fs::path second = scratch() / "plot-repeated-2.json", pooled = scratch() / "plot-pooled.json";
   std::ofstream(second) << again.dump();
-  REQUIRE(run("pool --out " + pooled.string() + " " + repeated.string() + " " + second.string()).status == 0);
+  REQUIRE(run({"pool", "--out", pooled.string(), repeated.string(), second.string()}).status == 0);
   fs::remove_all(figures);
-  const auto pr = plot(pooled.string() + " --out " + figures.string());
+  const auto pr = plot({pooled.string(), "--out", figures.string()});
   CHECK(pr.status == 0);
   CHECK(pr.err.empty());
   CHECK_THAT(pr.out, Catch::Contains("repetitions.png") && Catch::Contains("speed_vs_error.png"));
   // Two runs: each one's figures named after its report, and the second against the first. Two files of
   // one name from different folders are told apart by their place on the command line.
   fs::remove_all(figures);
-  const auto two = plot("--out " + figures.string() + " " + repeated.string() + " " + second.string());
+  const auto two = plot({"--out", figures.string(), repeated.string(), second.string()});
   CHECK(two.status == 0);
   CHECK(two.err.empty());
   std::set<std::string> both;
@@ -806,7 +820,7 @@ TEST_CASE(
     with_fit(repeated, fa, 150);
     with_fit(second, fb, 300);
     fs::remove_all(figures);
-    const auto fitted = plot("--out " + figures.string() + " " + fa.string() + " " + fb.string());
+    const auto fitted = plot({"--out", figures.string(), fa.string(), fb.string()});
     CHECK(fitted.status == 0);
     CHECK(fitted.err.empty());
     const auto [fw, fh] = png_size(figures / "compare.png");
@@ -815,7 +829,7 @@ TEST_CASE(
     with_fit(repeated, fa, 150, true);
     with_fit(second, fb, 300, true);
     fs::remove_all(figures);
-    const auto both_fits = plot("--out " + figures.string() + " " + fa.string() + " " + fb.string());
+    const auto both_fits = plot({"--out", figures.string(), fa.string(), fb.string()});
     CHECK(both_fits.status == 0);
     CHECK(both_fits.err.empty());
     const auto [bw, bh] = png_size(figures / "compare.png");
@@ -826,8 +840,8 @@ TEST_CASE(
   fs::create_directories(elsewhere);
   fs::copy_file(repeated, elsewhere / repeated.filename(), fs::copy_options::overwrite_existing);
   fs::remove_all(figures);
-  const auto same_name = plot("--out " + figures.string() + " " + repeated.string() + " " +
-                              (elsewhere / repeated.filename()).string());
+  const auto same_name =
+      plot({"--out", figures.string(), repeated.string(), (elsewhere / repeated.filename()).string()});
   CHECK(same_name.status == 0);
   CHECK(fs::exists(figures / "ns_per_sample-1-plot-repeated.png"));
   CHECK(fs::exists(figures / "ns_per_sample-2-plot-repeated.png"));
@@ -844,42 +858,42 @@ TEST_CASE(
        std::vector<std::pair<fs::path, std::string>>{{missing, "cannot read the report"},
                                                      {array, "not a raycurve-report/1 report"},
                                                      {incomplete, "not a valid report"}}) {
-    const auto b = plot("--out " + figures.string() + " " + file.string());
+    const auto b = plot({"--out", figures.string(), file.string()});
     INFO(file);
     CHECK(b.status == 1);
     CHECK(lines(b.err) == 1);
     CHECK_THAT(b.err, Catch::Contains(file.string()) && Catch::Contains(says));
   }
-  CHECK_THAT(plot(incomplete.string()).err, Catch::Contains("results/0") && Catch::Contains("layout"));
+  CHECK_THAT(plot({incomplete.string()}).err, Catch::Contains("results/0") && Catch::Contains("layout"));
   // Without python3-jsonschema (an import that fails stands in for it) the same report still gets one
   // line, from what the figures could not find.
   const fs::path no_schema = scratch() / "no-jsonschema";
   fs::create_directories(no_schema);
   std::ofstream(no_schema / "jsonschema.py") << "raise ImportError('not installed')\n";
   const auto ns =
-      plot("--out " + figures.string() + " " + incomplete.string(), "PYTHONPATH=" + no_schema.string());
+      plot({"--out", figures.string(), incomplete.string()}, {{"PYTHONPATH=" + no_schema.string()}});
   CHECK(ns.status == 1);
   CHECK(lines(ns.err) == 1);
   CHECK_THAT(ns.err, Catch::Contains("lack what the figures need") && Catch::Contains("layout"));
 
   // Bad usage: exit 2, one line; --help anywhere explains and exits 0.
-  for (const std::string& args :
-       {std::string(""), std::string("--out"), "--out " + figures.string(), "--bogus " + quick.string()}) {
+  for (const Args& args :
+       {Args{}, Args{"--out"}, Args{"--out", figures.string()}, Args{"--bogus", quick.string()}}) {
     const auto u = plot(args);
     INFO(args);
     CHECK(u.status == 2);
     CHECK(lines(u.err) == 1);
     CHECK(u.out.empty());
   }
-  const auto h = plot(quick.string() + " --help");
+  const auto h = plot({quick.string(), "--help"});
   CHECK(h.status == 0);
   CHECK_THAT(h.out, Catch::Contains("usage: reports/plot.py") && Catch::Contains("thesis_fig3_1.png"));
 }
 
 TEST_CASE("compare matches experiments and says by its status whether anything got worse", "[cli][compare]") {
   const fs::path a = scratch() / "cmp-a.json", b = scratch() / "cmp-b.json";
-  REQUIRE(run("run --quick --layout scanline,hilbert --out " + a.string()).status == 0);
-  auto r = run("compare " + a.string() + " " + a.string());
+  REQUIRE(run({"run", "--quick", "--layout", "scanline,hilbert", "--out", a.string()}).status == 0);
+  auto r = run({"compare", a.string(), a.string()});
   CHECK(r.status == 0);
   CHECK(r.out.find("8 matched: 0 slower") != std::string::npos);
   // The run's speed against error study, row by row: the same report moves nothing; one whose renderer
@@ -894,11 +908,11 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
     for (auto& row : slow["speed_vs_error"]["renderer"]["rows"])
       row["seconds"] = 2 * row["seconds"].get<double>();
     std::ofstream(s) << slow.dump();
-    const auto st = run("compare " + a.string() + " " + s.string());
+    const auto st = run({"compare", a.string(), s.string()});
     CHECK(st.status == 0);
     CHECK_THAT(st.out, Catch::Contains("  renderer ") && Catch::Contains("  2.000       -") &&
                            Catch::Contains(" SLOWER\n") && Catch::Contains("8 matched: 0 slower"));
-    const auto sj = nlohmann::json::parse(run("compare --json " + a.string() + " " + s.string()).out);
+    const auto sj = nlohmann::json::parse(run({"compare", "--json", a.string(), s.string()}).out);
     CHECK(sj.at("speed_vs_error").at("renderer") == "compared");
     size_t moved = 0;
     for (const auto& row : sj["speed_vs_error"]["rows"])
@@ -920,11 +934,11 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
       h = 2 * h.get<double>();
     }
     std::ofstream(s) << dear.dump();
-    const auto st = run("compare " + a.string() + " " + s.string());
+    const auto st = run({"compare", a.string(), s.string()});
     CHECK(st.status == 0);
     CHECK_THAT(st.out,
                Catch::Contains("    hilbert ns per sample") && Catch::Contains("    2.000  memory share"));
-    const auto sj = nlohmann::json::parse(run("compare --json " + a.string() + " " + s.string()).out);
+    const auto sj = nlohmann::json::parse(run({"compare", "--json", a.string(), s.string()}).out);
     CHECK(sj.at("cost_model").at("compared") == "compared");
     size_t doubled = 0, positive = 0;
     for (const auto& c : sj["cost_model"]["costs"])
@@ -941,12 +955,10 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
   // other settings (denser rays) is not counted.
   {
     const fs::path ta = scratch() / "cmp-thesis-a.json", tb = scratch() / "cmp-thesis-b.json";
-    REQUIRE(
-        run("run --sweep thesis --scene engine --layout scanline,hilbert --filter nearest --rays straight "
-            "--cameras 0 --image 6,6 --out " +
-            ta.string())
-            .status == 0);
-    const auto same = run("compare " + ta.string() + " " + ta.string());
+    REQUIRE(run({"run", "--sweep", "thesis", "--scene", "engine", "--layout", "scanline,hilbert", "--filter",
+                 "nearest", "--rays", "straight", "--cameras", "0", "--image", "6,6", "--out", ta.string()})
+                .status == 0);
+    const auto same = run({"compare", ta.string(), ta.string()});
     CHECK(same.status == 0);
     CHECK_THAT(same.out, Catch::Contains("thesis sweeps (run --sweep thesis): 60 rows matched") &&
                              Catch::Contains("  scanline     1.000") &&
@@ -960,7 +972,7 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
     row["misses_per_filter_application"] =
         row["misses"].get<double>() / row["filter_applications"].get<double>();
     std::ofstream(tb) << t.dump();
-    const auto worse = run("compare " + ta.string() + " " + tb.string());
+    const auto worse = run({"compare", ta.string(), tb.string()});
     CHECK(worse.status == 3);
     CHECK_THAT(worse.out,
                Catch::Contains("  changed: engine scanline nearest straight 1K 1-way 16B") &&
@@ -968,7 +980,7 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
                                    "MISSES, counted as worse"));
     t["thesis"]["image"] = {12, 12};
     std::ofstream(tb) << t.dump();
-    const auto other = run("compare --json " + ta.string() + " " + tb.string());
+    const auto other = run({"compare", "--json", ta.string(), tb.string()});
     CHECK(other.status == 0);
     const auto oj = nlohmann::json::parse(other.out);
     CHECK(oj["thesis"]["settings_differ"][0]["field"] == "thesis.image");
@@ -982,7 +994,7 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
     e["simulated"]["lru"]["L1"]["misses"] = e["simulated"]["lru"]["L1"]["misses"].get<uint64_t>() * 2;
   }
   std::ofstream(b) << j.dump();
-  r = run("compare " + a.string() + " " + b.string());
+  r = run({"compare", a.string(), b.string()});
   CHECK(r.status == 3);
   CHECK(r.out.find("8 slower") != std::string::npos);
   CHECK(r.out.find("MORE MISSES") != std::string::npos);
@@ -1000,12 +1012,12 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
     };
     std::ofstream(ma) << with_counts(100).dump();
     std::ofstream(mb) << with_counts(300).dump();
-    const auto m = run("compare " + ma.string() + " " + mb.string());
+    const auto m = run({"compare", ma.string(), mb.string()});
     CHECK(m.status == 0);
     CHECK(m.out.find("measured L1 3.000*  measured L2 1.000  ") != std::string::npos);
     CHECK(m.out.find("8 with a hardware count moved beyond its noise (*)") != std::string::npos);
   }
-  r = run("compare --json " + a.string() + " " + b.string());
+  r = run({"compare", "--json", a.string(), b.string()});
   CHECK(r.status == 3);
   CHECK(nlohmann::json::parse(r.out).at("worse") == true);
   CHECK(nlohmann::json::parse(r.out).at("memory_differs") == false);
@@ -1025,8 +1037,8 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
   };
   std::ofstream(a1) << one_reading(nlohmann::json::parse(slurp(a)), 1).dump();
   std::ofstream(b) << one_reading(j, 4).dump();
-  const std::string pair = a1.string() + " " + b.string();
-  r = run("compare " + pair);
+  const Args pair = {a1.string(), b.string()};
+  r = run(Args{"compare"} + pair);
   CHECK(r.status == 3);
   CHECK(r.out.find("DIFFERS") != std::string::npos);
   CHECK(r.out.find("MEMORY 4.00x") != std::string::npos);
@@ -1037,36 +1049,36 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
          r.out.find("  pause test: A LOST IN TIME") != std::string::npos ||
          r.out.find("  pause test: A not judged") != std::string::npos));
   CHECK(r.out.find(", B ") != std::string::npos);
-  const auto jm = nlohmann::json::parse(run("compare --json " + pair).out);
+  const auto jm = nlohmann::json::parse(run(Args{"compare", "--json"} + pair).out);
   CHECK(jm.at("memory_differs") == true);
   CHECK(jm.at("rows").at(0).at("memory_ratio").get<double>() == Approx(4.0));
   // Bad input and usage.
-  r = run("compare " + a.string() + " /nonexistent.json");
+  r = run({"compare", a.string(), "/nonexistent.json"});
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("/nonexistent.json") != std::string::npos);
   for (const char* bad : {"compare", "compare --threshold x A B", "merge", "pool", "run --sweep nope"}) {
-    r = run(bad);
+    r = run(words(bad));
     INFO(bad << " -> " << r.err);
     CHECK(r.status == 2);
     CHECK(lines(r.err) == 1);
   }
-  r = run("compare --threshold nan " + a.string() + " " + a.string());
+  r = run({"compare", "--threshold", "nan", a.string(), a.string()});
   CHECK(r.status == 2);
 }
 
 TEST_CASE("run --volume runs a user's file as a scene, a bad file exits 1 naming it", "[cli]") {
   const fs::path out = scratch() / "volume-run.json";
   const std::string brain = "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den";
-  auto r =
-      run("run --quick --no-chases --layout scanline,morton --volume " + brain + " --out " + out.string());
+  auto r = run({"run", "--quick", "--no-chases", "--layout", "scanline,morton", "--volume", brain, "--out",
+                out.string()});
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(slurp(out));
   REQUIRE(j.at("results").size() == 2 * 2 * 2);
   for (const auto& e : j["results"]) CHECK(e.at("scene") == brain);
   CHECK(j.at("coherence").at(0).at("dims") == nlohmann::json::array({128, 128, 84}));
   std::ofstream(scratch() / "broken.nrrd") << "NRRD0004\ntype: float\n";
-  r = run("run --quick --volume " + (scratch() / "broken.nrrd").string() + " --out " + out.string());
+  r = run({"run", "--quick", "--volume", (scratch() / "broken.nrrd").string(), "--out", out.string()});
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("broken.nrrd") != std::string::npos);
@@ -1075,8 +1087,8 @@ TEST_CASE("run --volume runs a user's file as a scene, a bad file exits 1 naming
 
 TEST_CASE("run --shard splits the experiments, bad filters exit 2", "[cli]") {
   const fs::path a = scratch() / "shard0.json", b = scratch() / "shard1.json";
-  REQUIRE(run("run --quick --no-chases --shard 0/2 --out " + a.string()).status == 0);
-  const auto r1 = run("run --quick --no-chases --shard 1/2 --out " + b.string());
+  REQUIRE(run({"run", "--quick", "--no-chases", "--shard", "0/2", "--out", a.string()}).status == 0);
+  const auto r1 = run({"run", "--quick", "--no-chases", "--shard", "1/2", "--out", b.string()});
   REQUIRE(r1.status == 0);
   const auto ja = nlohmann::json::parse(slurp(a)), jb = nlohmann::json::parse(slurp(b));
   CHECK(ja.at("results").size() == 8);
@@ -1090,12 +1102,12 @@ TEST_CASE("run --shard splits the experiments, bad filters exit 2", "[cli]") {
   CHECK(jb["coherence"].empty());
   CHECK(r1.out.find("left to shard 0/2") != std::string::npos);
   const fs::path m = scratch() / "shards-merged.json", m1 = scratch() / "shard1-merged.json";
-  REQUIRE(run("merge --out " + m.string() + " " + b.string() + " " + a.string()).status == 0);
+  REQUIRE(run({"merge", "--out", m.string(), b.string(), a.string()}).status == 0);
   const auto jm = nlohmann::json::parse(slurp(m));
   CHECK(jm["speed_vs_error"] == ja["speed_vs_error"]);
   CHECK(jm["coherence"] == ja["coherence"]);
   CHECK(jm["context"]["suite"]["whole_run_studies"] == true);
-  REQUIRE(run("merge --out " + m1.string() + " " + b.string()).status == 0);
+  REQUIRE(run({"merge", "--out", m1.string(), b.string()}).status == 0);
   const auto jm1 = nlohmann::json::parse(slurp(m1));
   CHECK(jm1["partial"] == true);
   CHECK(jm1["speed_vs_error"].is_null());
@@ -1103,7 +1115,7 @@ TEST_CASE("run --shard splits the experiments, bad filters exit 2", "[cli]") {
   for (const char* bad :
        {"run --shard 2/2", "run --shard x", "run --scene teapot", "run --filter sharp", "run --rays zigzag",
         "run --cameras 17", "run --repetitions 0", "run --cache L2=3K:7:64"}) {
-    const auto r = run(bad);
+    const auto r = run(words(bad));
     INFO(bad << " -> " << r.err);
     CHECK(r.status == 2);
     CHECK(lines(r.err) == 1);
@@ -1115,15 +1127,15 @@ TEST_CASE("run that cannot write its report exits 1 and keeps the old one", "[cl
   fs::create_directories(dir);
   const fs::path file = dir / "plain-file";
   std::ofstream(file) << "keep";
-  const auto r = run("run --quick --no-chases --quiet --out " + (file / "report.json").string());
+  const auto r = run({"run", "--quick", "--no-chases", "--quiet", "--out", (file / "report.json").string()});
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("plain-file") != std::string::npos);
   CHECK(slurp(file) == "keep");
   // Found before the run: nothing ran (no progress, no summary), for the thesis sweep too.
-  for (const std::string& what :
-       {std::string("run --quick --no-chases"), std::string("run --sweep thesis --quick")}) {
-    const auto p = run(what + " --out " + (file / "report.json").string());
+  for (const Args& what :
+       {Args{"run", "--quick", "--no-chases"}, Args{"run", "--sweep", "thesis", "--quick"}}) {
+    const auto p = run(what + Args{"--out", (file / "report.json").string()});
     CHECK(p.status == 1);
     CHECK(lines(p.err) == 1);
     CHECK(p.err.starts_with("raycurve: "));
@@ -1131,32 +1143,26 @@ TEST_CASE("run that cannot write its report exits 1 and keeps the old one", "[cl
   }
 }
 
-namespace {
-
-fs::path write_file(const std::string& name, const std::string& content) {
-  const fs::path p = scratch() / name;
-  std::ofstream(p, std::ios::binary) << content;
-  return p;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 TEST_CASE("simulate reads din, prints a table or one JSON object", "[cli][simulate]") {
-  const fs::path trace = write_file("t.din",
-                                    "# two reads of one line, a write, an instruction fetch\n"
-                                    "r 0 4\nr 8 4\nw 1000 4\ni 400 4\n0 2000\n1 40\n");
-  auto r = run("simulate --trace " + trace.string() + " --cache L1=1K:2:64 --cache L2=8K:4:64:plru");
+  const fs::path trace = scratch_file("t.din",
+                                      "# two reads of one line, a write, an instruction fetch\n"
+                                      "r 0 4\nr 8 4\nw 1000 4\ni 400 4\n0 2000\n1 40\n");
+  auto r =
+      run({"simulate", "--trace", trace.string(), "--cache", "L1=1K:2:64", "--cache", "L2=8K:4:64:plru"});
   REQUIRE(r.status == 0);
   CHECK(r.out.find("L2=8K:4:64:plru") != std::string::npos);
   CHECK(r.out.find("1 instruction fetches skipped") != std::string::npos);
-  r = run("simulate --trace " + trace.string() + " --cache L1=1K:2:64 --cache L2=8K:4:64 --classify --json");
+  r = run({"simulate", "--trace", trace.string(), "--cache", "L1=1K:2:64", "--cache", "L2=8K:4:64",
+           "--classify", "--json"});
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(r.out);
   CHECK(j.at("trace_accesses") == 5);
   CHECK(j.at("instruction_fetches_skipped") == 1);
   CHECK(j.at("simulate_seconds").get<double>() >= 0);
   // The sweep's replay counts them as the hierarchy's does.
-  r = run("simulate --trace " + trace.string() + " --sweep sizes=1K..2K,ways=1,2,line=64 --json");
+  r = run({"simulate", "--trace", trace.string(), "--sweep", "sizes=1K..2K,ways=1,2,line=64", "--json"});
   REQUIRE(r.status == 0);
   const auto sj = nlohmann::json::parse(r.out);
   CHECK(sj.at("trace_accesses") == 5);
@@ -1181,57 +1187,58 @@ TEST_CASE("simulate --seed picks random replacement's sequence, reproducibly", "
   std::ostringstream text;
   for (int pass = 0; pass < 20; ++pass)
     for (int line = 0; line < 6; ++line) text << "r " << std::hex << line * 1024 << " 4\n";
-  const fs::path trace = write_file("random.din", text.str());
-  const auto misses = [&](const std::string& seed) {
-    const auto r = run("simulate --trace " + trace.string() + " --cache L1=4K:4:64:random --json" + seed);
+  const fs::path trace = scratch_file("random.din", text.str());
+  const auto misses = [&](const Args& seed) {
+    const auto r =
+        run(Args{"simulate", "--trace", trace.string(), "--cache", "L1=4K:4:64:random", "--json"} + seed);
     REQUIRE(r.status == 0);
     return nlohmann::json::parse(r.out).at("levels")[0].at("misses").get<uint64_t>();
   };
   std::set<uint64_t> seen;
   for (int seed = 1; seed <= 8; ++seed) {
-    const uint64_t m = misses(" --seed " + std::to_string(seed));
-    CHECK(m == misses(" --seed " + std::to_string(seed)));  // the same seed, the same counts
+    const uint64_t m = misses({"--seed", std::to_string(seed)});
+    CHECK(m == misses({"--seed", std::to_string(seed)}));  // the same seed, the same counts
     CHECK(m >= 6);
     CHECK(m <= 120);
     seen.insert(m);
   }
-  CHECK(seen.size() > 1);                    // the seed changes the sequence
-  CHECK(misses("") == misses(" --seed 1"));  // the default seed is 1
+  CHECK(seen.size() > 1);                        // the seed changes the sequence
+  CHECK(misses({}) == misses({"--seed", "1"}));  // the default seed is 1
 }
 
 TEST_CASE("simulate sweeps in one pass and samples with its error", "[cli][simulate]") {
   std::string text;
   for (int i = 0; i < 4000; ++i) text += "r " + std::to_string(100000 + (i * 37) % 5000 * 16) + " 4\n";
-  const fs::path trace = write_file("s.din", text);
-  auto r = run("simulate --trace " + trace.string() + " --sweep sizes=1K..8K,ways=1,2,line=16 --json");
+  const fs::path trace = scratch_file("s.din", text);
+  auto r = run({"simulate", "--trace", trace.string(), "--sweep", "sizes=1K..8K,ways=1,2,line=16", "--json"});
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(r.out);
   CHECK(j.at("results").size() == 4 * 2);
   for (const auto& row : j.at("results")) CHECK(row.at("accesses") == 4000);
-  r = run("simulate --trace " + trace.string() + " --cache L1=4K:4:16 --sample-sets 1/4 --json");
+  r = run({"simulate", "--trace", trace.string(), "--cache", "L1=4K:4:16", "--sample-sets", "1/4", "--json"});
   REQUIRE(r.status == 0);
   const auto s = nlohmann::json::parse(r.out);
   CHECK(s.at("sampling").at("fraction") == "1/4");
   CHECK(s.at("sampling").at("levels")[0].contains("relative_error"));
   CHECK(s.at("sampling").contains("speedup"));
   // 4000 accesses take microseconds: the summary gives no speed-up for them, only the error.
-  r = run("simulate --trace " + trace.string() + " --cache L1=4K:4:16 --sample-sets 1/4");
+  r = run({"simulate", "--trace", trace.string(), "--cache", "L1=4K:4:16", "--sample-sets", "1/4"});
   REQUIRE(r.status == 0);
   CHECK(r.out.find("too short to time a speed-up; error of the miss estimate: L1 ") != std::string::npos);
   CHECK(r.out.find("faster than the full run") == std::string::npos);
 }
 
 TEST_CASE("simulate refuses bad traces with the file and line, exit 1", "[cli][simulate]") {
-  const fs::path bad = write_file("bad.din", "r 0 4\nr 0 0\n");
-  auto r = run("simulate --trace " + bad.string() + " --cache L1=1K:2:64");
+  const fs::path bad = scratch_file("bad.din", "r 0 4\nr 0 0\n");
+  auto r = run({"simulate", "--trace", bad.string(), "--cache", "L1=1K:2:64"});
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("bad.din:2: size 0") != std::string::npos);
-  r = run("simulate --trace " + (scratch() / "missing.din").string() + " --cache L1=1K:2:64");
+  r = run({"simulate", "--trace", (scratch() / "missing.din").string(), "--cache", "L1=1K:2:64"});
   CHECK(r.status == 1);
   CHECK(r.err.find("missing.din") != std::string::npos);
-  const fs::path bin = write_file("bad.bin", std::string("RCTRACE\x01\x00", 9));
-  r = run("simulate --trace " + bin.string() + " --cache L1=1K:2:64");
+  const fs::path bin = scratch_file("bad.bin", std::string("RCTRACE\x01\x00", 9));
+  r = run({"simulate", "--trace", bin.string(), "--cache", "L1=1K:2:64"});
   CHECK(r.status == 1);
   CHECK(r.err.find("truncated") != std::string::npos);
 }
@@ -1240,25 +1247,25 @@ TEST_CASE("simulate without --cache models this machine's caches, as with their 
           "[cli][simulate]") {
   std::string text;
   for (int i = 0; i < 20000; ++i) text += "r " + std::to_string(100000 + (i * 7919) % 40000 * 64) + " 4\n";
-  const fs::path trace = write_file("machine.din", text);
-  const auto r = run("simulate --trace " + trace.string() + " --policy plru --json");
+  const fs::path trace = scratch_file("machine.din", text);
+  const auto r = run({"simulate", "--trace", trace.string(), "--policy", "plru", "--json"});
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(r.out);
   CHECK(j.at("hierarchy") == "this machine (hwloc)");
   CHECK(j.at("hierarchy_notes").is_array());
   REQUIRE_FALSE(j.at("levels").empty());
-  std::string caches;
+  Args caches;
   for (const auto& l : j.at("levels")) {
     CHECK(l.at("policy") == "plru");
-    caches += " --cache " + l.at("spec").get<std::string>();
+    caches += {"--cache", l.at("spec").get<std::string>()};
   }
   CHECK(j.at("levels")[0].at("name") == "L1");
-  const auto given = run("simulate --trace " + trace.string() + caches + " --json");
+  const auto given = run(Args{"simulate", "--trace", trace.string()} + caches + Args{"--json"});
   REQUIRE(given.status == 0);
   const auto g = nlohmann::json::parse(given.out);
   CHECK(g.at("hierarchy") == "--cache");
   CHECK(g.at("levels") == j.at("levels"));
-  const auto table = run("simulate --trace " + trace.string());
+  const auto table = run({"simulate", "--trace", trace.string()});
   REQUIRE(table.status == 0);
   CHECK(table.out.find("this machine's caches as hwloc reports them") != std::string::npos);
 }
@@ -1267,27 +1274,28 @@ TEST_CASE("simulate reads standard input and compressed traces as it reads files
   std::string text;
   for (int i = 0; i < 30000; ++i)
     text += (i % 7 ? "r " : "w ") + std::to_string(4096 + (i * 53) % 9000 * 8) + " 8\n";
-  const fs::path trace = write_file("plain.din", text);
-  const std::string cache = " --cache L1=4K:4:64 --cache L2=32K:8:64 --json";
-  const auto file = run("simulate --trace " + trace.string() + cache);
+  const fs::path trace = scratch_file("plain.din", text);
+  const Args cache = words("--cache L1=4K:4:64 --cache L2=32K:8:64 --json");
+  const auto file = run(Args{"simulate", "--trace", trace.string()} + cache);
   REQUIRE(file.status == 0);
   const auto expected = nlohmann::json::parse(file.out).at("levels");
-  const auto piped = run("simulate --trace -" + cache, "", trace.string());
+  const auto piped = run(Args{"simulate", "--trace", "-"} + cache, {{}, trace.string()});
   REQUIRE(piped.status == 0);
   CHECK(nlohmann::json::parse(piped.out).at("levels") == expected);
   CHECK(nlohmann::json::parse(piped.out).at("trace") == "-");
   // gzip through the gzip tool when it is there (Debian's is essential), and its output on stdin too.
-  if (std::system(("gzip -c " + trace.string() + " >" + (scratch() / "plain.din.gz").string()).c_str()) ==
-      0) {
-    const auto gz = run("simulate --trace " + (scratch() / "plain.din.gz").string() + cache);
+  if (const Result gzip = run_program({"gzip", "-c", trace.string()}); gzip.status == 0) {
+    write_file(scratch() / "plain.din.gz", gzip.out);
+    const auto gz = run(Args{"simulate", "--trace", (scratch() / "plain.din.gz").string()} + cache);
     REQUIRE(gz.status == 0);
     CHECK(nlohmann::json::parse(gz.out).at("levels") == expected);
-    const auto gz_piped = run("simulate --trace -" + cache, "", (scratch() / "plain.din.gz").string());
+    const auto gz_piped =
+        run(Args{"simulate", "--trace", "-"} + cache, {{}, (scratch() / "plain.din.gz").string()});
     REQUIRE(gz_piped.status == 0);
     CHECK(nlohmann::json::parse(gz_piped.out).at("levels") == expected);
   }
-  const fs::path bad = write_file("bad-stdin.din", "r 0 4\nq 1 2\n");
-  const auto r = run("simulate --trace - --cache L1=1K:2:64", "", bad.string());
+  const fs::path bad = scratch_file("bad-stdin.din", "r 0 4\nq 1 2\n");
+  const auto r = run({"simulate", "--trace", "-", "--cache", "L1=1K:2:64"}, {{}, bad.string()});
   CHECK(r.status == 1);
   CHECK(r.err ==
         "raycurve: standard input:2: unknown access type 'q' (expected r, w, i, m, c or v followed by "
@@ -1321,20 +1329,22 @@ TEST_CASE("simulate reads valgrind lackey's output, from a pipe too, as the same
           "[cli][simulate]") {
   // A real program's lackey trace where valgrind is installed; a recorded excerpt otherwise.
   const fs::path lackey = scratch() / "true.lackey";
-  const bool traced =
-      std::system(
-          ("valgrind --tool=lackey --trace-mem=yes true 2>" + lackey.string() + " >/dev/null").c_str()) == 0;
-  if (!traced)
-    write_file("true.lackey",
-               "==7== Lackey, an example Valgrind tool\n==7== Command: true\n==7== \nI  0401ab70,3\n"
-               " S 1fff0005a8,8\n L 04227d8,8\n M 0422a40,4\nI  0401ab73,5\n==7== \n==7== Exit code: 0\n");
+  const Result lackey_run = run_program({"valgrind", "--tool=lackey", "--trace-mem=yes", "true"});
+  const bool traced = lackey_run.status == 0;
+  if (traced)
+    write_file(lackey, lackey_run.err);
+  else
+    scratch_file("true.lackey",
+                 "==7== Lackey, an example Valgrind tool\n==7== Command: true\n==7== \nI  0401ab70,3\n"
+                 " S 1fff0005a8,8\n L 04227d8,8\n M 0422a40,4\nI  0401ab73,5\n==7== \n==7== Exit code: 0\n");
   const std::string text = slurp(lackey);
-  const fs::path din = write_file("true.din", lackey_as_din(text));
-  const std::string cache = " --cache L1=4K:4:64 --cache L2=32K:8:64 --json";
-  const auto piped = run("simulate --trace-format lackey --trace -" + cache, "", lackey.string());
+  const fs::path din = scratch_file("true.din", lackey_as_din(text));
+  const Args cache = words("--cache L1=4K:4:64 --cache L2=32K:8:64 --json");
+  const auto piped =
+      run(Args{"simulate", "--trace-format", "lackey", "--trace", "-"} + cache, {{}, lackey.string()});
   REQUIRE(piped.status == 0);
   const auto j = nlohmann::json::parse(piped.out);
-  const auto as_din = run("simulate --trace " + din.string() + cache);
+  const auto as_din = run(Args{"simulate", "--trace", din.string()} + cache);
   REQUIRE(as_din.status == 0);
   const auto d = nlohmann::json::parse(as_din.out);
   CHECK(j.at("format") == "lackey");
@@ -1345,29 +1355,32 @@ TEST_CASE("simulate reads valgrind lackey's output, from a pipe too, as the same
   CHECK(j.at("valgrind_lines_skipped").get<uint64_t>() >= 4);
   if (traced) CHECK(j.at("trace_accesses").get<uint64_t>() > 10000);
   // Detected from the first line, without --trace-format; and the table says what was skipped.
-  const auto detected = run("simulate --trace " + lackey.string() + " --cache L1=4K:4:64");
+  const auto detected = run({"simulate", "--trace", lackey.string(), "--cache", "L1=4K:4:64"});
   REQUIRE(detected.status == 0);
   CHECK(detected.out.find("data accesses (lackey; ") != std::string::npos);
   CHECK(detected.out.find(" of valgrind's own lines skipped") != std::string::npos);
   // A program's own line among lackey's, and a din line in a lackey trace: the line, what was expected.
-  const fs::path mixed = write_file("mixed.lackey", "==7== Lackey\n L 10,4\nhello\n");
-  const auto m = run("simulate --trace-format lackey --trace " + mixed.string() + " --cache L1=1K:2:64");
+  const fs::path mixed = scratch_file("mixed.lackey", "==7== Lackey\n L 10,4\nhello\n");
+  const auto m =
+      run({"simulate", "--trace-format", "lackey", "--trace", mixed.string(), "--cache", "L1=1K:2:64"});
   CHECK(m.status == 1);
   CHECK(m.err ==
         "raycurve: " + mixed.string() +
             ":3: 'hello': expected valgrind lackey's 'I  HEXADDR,SIZE', ' L|S|M HEXADDR,SIZE' or one of "
             "valgrind's '==PID==' lines\n");
-  const fs::path din_in_lackey = write_file("din-in.lackey", " L 10,4\nr 20 4\n");
+  const fs::path din_in_lackey = scratch_file("din-in.lackey", " L 10,4\nr 20 4\n");
   // --format, the older name of --trace-format, still works.
-  const auto dl = run("simulate --trace - --format lackey --cache L1=1K:2:64", "", din_in_lackey.string());
+  const auto dl = run({"simulate", "--trace", "-", "--format", "lackey", "--cache", "L1=1K:2:64"},
+                      {{}, din_in_lackey.string()});
   CHECK(dl.status == 1);
   CHECK(dl.err.find("standard input:2: 'r 20 4': expected valgrind lackey's") != std::string::npos);
   CHECK(dl.err.find("(this line is din: --trace-format din)") != std::string::npos);
-  const fs::path truncated = write_file("truncated.lackey", " L 10,4\n S 20,");
-  const auto t = run("simulate --trace " + truncated.string() + " --cache L1=1K:2:64");
+  const fs::path truncated = scratch_file("truncated.lackey", " L 10,4\n S 20,");
+  const auto t = run({"simulate", "--trace", truncated.string(), "--cache", "L1=1K:2:64"});
   CHECK(t.status == 1);
   CHECK(t.err == "raycurve: " + truncated.string() + ":2: size '' is not a decimal number\n");
-  const auto f = run("simulate --trace " + truncated.string() + " --trace-format pin --cache L1=1K:2:64");
+  const auto f =
+      run({"simulate", "--trace", truncated.string(), "--trace-format", "pin", "--cache", "L1=1K:2:64"});
   CHECK(f.status == 2);
   CHECK(f.err.find("--trace-format: 'pin' (expected din, lackey or bin)") != std::string::npos);
 }
@@ -1386,11 +1399,11 @@ TEST_CASE("simulate --skip warms the caches uncounted, --limit stops, both say w
   std::string text;
   for (int pass = 0; pass < 2; ++pass)
     for (int i = 0; i < 512; ++i) text += "r " + hex(0x10000 + i * 8) + " 8\ni 400 4\n";
-  const fs::path trace = write_file("twice.din", text);
-  const std::string cache = " --cache L1=4K:4:64 --classify --json";
-  const auto all = nlohmann::json::parse(run("simulate --trace " + trace.string() + cache).out);
+  const fs::path trace = scratch_file("twice.din", text);
+  const Args cache = words("--cache L1=4K:4:64 --classify --json");
+  const auto all = nlohmann::json::parse(run(Args{"simulate", "--trace", trace.string()} + cache).out);
   CHECK(all.at("levels")[0].at("misses") == 64);
-  const auto warm = run("simulate --trace " + trace.string() + " --skip 512" + cache);
+  const auto warm = run(Args{"simulate", "--trace", trace.string(), "--skip", "512"} + cache);
   REQUIRE(warm.status == 0);
   const auto w = nlohmann::json::parse(warm.out);
   CHECK(w.at("warm_up_accesses") == 512);
@@ -1402,32 +1415,34 @@ TEST_CASE("simulate --skip warms the caches uncounted, --limit stops, both say w
   // --limit N counts as a trace of its first N data accesses does.
   std::string first;
   for (int i = 0; i < 100; ++i) first += "r " + hex(0x10000 + i * 8) + " 8\ni 400 4\n";
-  const auto cut =
-      nlohmann::json::parse(run("simulate --trace " + write_file("first.din", first).string() + cache).out);
-  const auto limited = run("simulate --trace " + trace.string() + " --limit 100" + cache);
+  const auto cut = nlohmann::json::parse(
+      run(Args{"simulate", "--trace", scratch_file("first.din", first).string()} + cache).out);
+  const auto limited = run(Args{"simulate", "--trace", trace.string(), "--limit", "100"} + cache);
   REQUIRE(limited.status == 0);
   const auto l = nlohmann::json::parse(limited.out);
   CHECK(l.at("levels") == cut.at("levels"));
   CHECK(l.at("trace_accesses") == 100);
   CHECK(l.at("limit") == 100);
-  const auto both =
-      nlohmann::json::parse(run("simulate --trace " + trace.string() + " --skip 512 --limit 1" + cache).out);
+  const auto both = nlohmann::json::parse(
+      run(Args{"simulate", "--trace", trace.string(), "--skip", "512", "--limit", "1"} + cache).out);
   CHECK(both.at("levels")[0].at("accesses") == 1);
   CHECK(both.at("levels")[0].at("misses") == 0);
   // The same over a pipe and for the sweep.
   const auto sweep =
-      run("simulate --trace - --skip 512 --sweep sizes=1K..4K,ways=4,line=64 --json", "", trace.string());
+      run({"simulate", "--trace", "-", "--skip", "512", "--sweep", "sizes=1K..4K,ways=4,line=64", "--json"},
+          {{}, trace.string()});
   REQUIRE(sweep.status == 0);
   CHECK(nlohmann::json::parse(sweep.out).at("results")[2].at("misses") == 0);
   CHECK(nlohmann::json::parse(sweep.out).at("results")[2].at("accesses") == 512);
   // Beyond the trace: how many data accesses it holds.
-  const auto past = run("simulate --trace " + trace.string() + " --skip 1024" + cache);
+  const auto past = run(Args{"simulate", "--trace", trace.string(), "--skip", "1024"} + cache);
   CHECK(past.status == 1);
   CHECK(past.err == "raycurve: " + trace.string() +
                         ": --skip 1024 leaves nothing to count: the trace holds 1024 data accesses\n");
-  CHECK(run("simulate --trace " + trace.string() + " --skip 5000" + cache)
+  CHECK(run(Args{"simulate", "--trace", trace.string(), "--skip", "5000"} + cache)
             .err.find("holds 1024 data accesses") != std::string::npos);
-  const auto over = run("simulate --trace " + trace.string() + " --skip 24 --limit 1001" + cache);
+  const auto over =
+      run(Args{"simulate", "--trace", trace.string(), "--skip", "24", "--limit", "1001"} + cache);
   CHECK(over.status == 1);
   CHECK(
       over.err ==
@@ -1435,15 +1450,16 @@ TEST_CASE("simulate --skip warms the caches uncounted, --limit stops, both say w
           ": --limit 1001 reaches past the trace, which holds 1024 data accesses (24 of them the warm-up)\n");
   for (const char* bad : {" --limit 0", " --skip x", " --limit -1"}) {
     INFO(bad);
-    const auto u = run("simulate --trace " + trace.string() + bad + cache);
+    const auto u = run(Args{"simulate", "--trace", trace.string()} + words(bad) + cache);
     CHECK(u.status == 2);
   }
 }
 
 TEST_CASE("simulate applies DineroIV's copy-back and invalidate records, a sweep refuses them",
           "[cli][simulate]") {
-  const fs::path trace = write_file("control.din", "w 1000 8\nc 1000 1\nR 1000 4\nv 0 0\nr 1000 4\n");
-  const auto r = run("simulate --trace " + trace.string() + " --cache L1=1K:2:64 --cache L2=4K:4:64 --json");
+  const fs::path trace = scratch_file("control.din", "w 1000 8\nc 1000 1\nR 1000 4\nv 0 0\nr 1000 4\n");
+  const auto r = run(
+      {"simulate", "--trace", trace.string(), "--cache", "L1=1K:2:64", "--cache", "L2=4K:4:64", "--json"});
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(r.out);
   CHECK(j.at("trace_accesses") == 3);
@@ -1452,7 +1468,7 @@ TEST_CASE("simulate applies DineroIV's copy-back and invalidate records, a sweep
   CHECK(j.at("levels")[0].at("writebacks") == 1);
   CHECK(j.at("levels")[0].at("invalidations") == 1);
   CHECK(j.at("levels")[1].at("invalidations") == 1);
-  const auto s = run("simulate --trace " + trace.string() + " --sweep sizes=1K,ways=2,line=64");
+  const auto s = run({"simulate", "--trace", trace.string(), "--sweep", "sizes=1K,ways=2,line=64"});
   CHECK(s.status == 1);
   CHECK(s.err.find("copy-back records (DineroIV's c) need a simulator that holds lines") !=
         std::string::npos);
@@ -1460,7 +1476,7 @@ TEST_CASE("simulate applies DineroIV's copy-back and invalidate records, a sweep
 
 TEST_CASE("probe reports caches, counters with their reason, software counters and protocol facts",
           "[cli][probe]") {
-  const auto r = run("probe --json");
+  const auto r = run({"probe", "--json"});
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(r.out);
   REQUIRE(j.at("caches").is_array());
@@ -1497,7 +1513,7 @@ TEST_CASE("probe reports caches, counters with their reason, software counters a
   REQUIRE(costs.at("levels").size() == j.at("simulated").at("levels").size());
   CHECK(costs.at("beyond").at("ns_per_load").get<double>() >
         costs.at("levels")[0].at("chase").at("ns_per_load").get<double>());
-  const std::string text = run("probe").out;
+  const std::string text = run({"probe"}).out;
   CHECK(text.find("hardware counters:") != std::string::npos);
   CHECK(text.find("\n  address randomization ") != std::string::npos);
   CHECK(text.find("\nreading a counter group: software (") != std::string::npos);
@@ -1529,7 +1545,7 @@ TEST_CASE("probe reports caches, counters with their reason, software counters a
 
 TEST_CASE("probe takes the pause test at the sizes and pauses asked for and refuses bad ones",
           "[cli][probe]") {
-  const auto r = run("probe --json --pause-sizes 16K,2M --pauses 0,40,120");
+  const auto r = run({"probe", "--json", "--pause-sizes", "16K,2M", "--pauses", "0,40,120"});
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(r.out);
   REQUIRE(j.at("pause_tests").size() == 2);
@@ -1544,7 +1560,7 @@ TEST_CASE("probe takes the pause test at the sizes and pauses asked for and refu
   for (const char* bad :
        {"--pause-sizes 4Q", "--pause-sizes 0", "--pause-sizes 8", "--pause-sizes 4M,,8M", "--pause-sizes 2G",
         "--pauses 10,20", "--pauses 0", "--pauses 0,50,20", "--pauses 0,20000", "--pauses 0,x"}) {
-    const auto b = run(std::string("probe ") + bad);
+    const auto b = run({"probe", bad});
     INFO(bad << " -> " << b.err);
     CHECK(b.status == 2);
     CHECK(lines(b.err) == 1);
@@ -1554,7 +1570,7 @@ TEST_CASE("probe takes the pause test at the sizes and pauses asked for and refu
 }
 
 TEST_CASE("probe --no-chases gives caches and counters and says why it has no latencies", "[cli][probe]") {
-  const auto r = run("probe --json --no-chases");
+  const auto r = run({"probe", "--json", "--no-chases"});
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(r.out);
   CHECK_FALSE(j.at("caches").empty());
@@ -1572,14 +1588,14 @@ TEST_CASE("probe --no-chases gives caches and counters and says why it has no la
              : std::max<uint32_t>(8, raycurve::sim::parse_level_spec(top[0].get<std::string>()).line)));
   CHECK(j.at("pause_tests").empty());
   CHECK(j.at("pause_tests_reason") == "not taken: skipped by --no-chases");
-  const auto t = run("probe --no-chases");
+  const auto t = run({"probe", "--no-chases"});
   REQUIRE(t.status == 0);
   CHECK(t.out.find("hardware counters:") != std::string::npos);
   CHECK(t.out.find("\nload latency: not measured (skipped by --no-chases)\n") != std::string::npos);
   CHECK(t.out.find("\npause test: not taken: skipped by --no-chases\n") != std::string::npos);
   // A pause test cannot be asked for with it.
   for (const char* bad : {"--no-chases --pauses 0,20", "--no-chases --pause-sizes 2M"}) {
-    const auto b = run(std::string("probe ") + bad);
+    const auto b = run({"probe", bad});
     INFO(bad << " -> " << b.err);
     CHECK(b.status == 2);
     CHECK(lines(b.err) == 1);
@@ -1599,7 +1615,7 @@ TEST_CASE("Every event of every PMU table encodes with Debian's libpfm4 (PMU for
                 {"amd_zen2", {"amd64_fam17h_zen2"}}};
   for (const auto& t : tables)
     for (const char* pmu : t.pmus) {
-      const auto r = run("probe --json --no-chases", std::string("LIBPFM_FORCE_PMU=") + pmu);
+      const auto r = run({"probe", "--json", "--no-chases"}, {{std::string("LIBPFM_FORCE_PMU=") + pmu}});
       INFO(pmu << ": " << r.err);
       REQUIRE(r.status == 0);
       const auto j = nlohmann::json::parse(r.out);
@@ -1617,9 +1633,8 @@ TEST_CASE("render writes the same PNG for every layout and prints its counts", "
   std::string first;
   for (const char* layout : {"scanline", "morton", "hilbert", "bricked"}) {
     const fs::path png = scratch() / (std::string(layout) + ".png");
-    const auto r = run(
-        std::string("render --scene vessels --image 32,24 --filter tricubic --gradient central --layout ") +
-        layout + " --out " + png.string());
+    const auto r = run({"render", "--scene", "vessels", "--image", "32,24", "--filter", "tricubic",
+                        "--gradient", "central", "--layout", layout, "--out", png.string()});
     INFO(layout << ": " << r.err);
     REQUIRE(r.status == 0);
     CHECK(r.out.find("voxel fetches") != std::string::npos);
@@ -1629,26 +1644,26 @@ TEST_CASE("render writes the same PNG for every layout and prints its counts", "
     CHECK(bytes == first);
   }
   const fs::path trace = scratch() / "render.din";
-  const auto r = run("render --scene engine --image 8,8 --filter nearest --trace " + trace.string() +
-                     " --out " + (scratch() / "t.png").string());
+  const auto r = run({"render", "--scene", "engine", "--image", "8,8", "--filter", "nearest", "--trace",
+                      trace.string(), "--out", (scratch() / "t.png").string()});
   REQUIRE(r.status == 0);
-  const auto s = run("simulate --trace " + trace.string() + " --cache L1=32K:8:64 --json");
+  const auto s = run({"simulate", "--trace", trace.string(), "--cache", "L1=32K:8:64", "--json"});
   REQUIRE(s.status == 0);
   CHECK(nlohmann::json::parse(s.out).at("trace_accesses").get<uint64_t>() > 0);
   // The binary format, by name or by --trace-format: the same accesses, about a quarter of the bytes
   // (voxels and lookups alternate in size, so most records carry one).
   const fs::path bin = scratch() / "render.bin", named = scratch() / "render-bin.trace";
-  for (const std::string& args :
-       {"--trace " + bin.string(), "--trace-format bin --trace " + named.string()}) {
-    const auto b = run("render --scene engine --image 8,8 --filter nearest " + args + " --out " +
-                       (scratch() / "t.png").string());
+  for (const Args& args :
+       {Args{"--trace", bin.string()}, Args{"--trace-format", "bin", "--trace", named.string()}}) {
+    const auto b = run(Args{"render", "--scene", "engine", "--image", "8,8", "--filter", "nearest"} + args +
+                       Args{"--out", (scratch() / "t.png").string()});
     REQUIRE(b.status == 0);
   }
   CHECK(slurp(bin).substr(0, 7) == "RCTRACE");
   CHECK(slurp(named).substr(0, 7) == "RCTRACE");
   CHECK(slurp(bin).size() * 3 < slurp(trace).size());
   // The volume's address differs between runs, its 64-byte alignment does not: the same line accesses.
-  const auto sb = run("simulate --trace " + bin.string() + " --cache L1=32K:8:64 --json");
+  const auto sb = run({"simulate", "--trace", bin.string(), "--cache", "L1=32K:8:64", "--json"});
   REQUIRE(sb.status == 0);
   const auto jd = nlohmann::json::parse(s.out), jb = nlohmann::json::parse(sb.out);
   CHECK(jb.at("trace_accesses") == jd.at("trace_accesses"));
@@ -1661,49 +1676,49 @@ TEST_CASE("render keeps an existing trace when it fails, and leaves no partial f
   const fs::path trace = dir / "t.din";
   std::ofstream(trace) << "r 0 4\n";
   // The image cannot be written (its path is a directory): exit 1, after the trace was written.
-  const auto r =
-      run("render --scene engine --image 8,8 --trace " + trace.string() + " --out " + dir.string());
+  const auto r = run(
+      {"render", "--scene", "engine", "--image", "8,8", "--trace", trace.string(), "--out", dir.string()});
   CHECK(r.status == 1);
   CHECK(slurp(trace) == "r 0 4\n");
   CHECK(std::distance(fs::directory_iterator(dir), fs::directory_iterator()) == 1);
-  CHECK(run("render --scene engine --trace-format elf --trace " + trace.string() + " --out " +
-            (scratch() / "x.png").string())
+  CHECK(run({"render", "--scene", "engine", "--trace-format", "elf", "--trace", trace.string(), "--out",
+             (scratch() / "x.png").string()})
             .status == 2);
 }
 
 TEST_CASE("render refuses bad volume files with exit 1", "[cli][render]") {
-  const fs::path bad = write_file("bad.den", "not a density file at all, far too short");
-  auto r = run("render --volume " + bad.string() + " --out " + (scratch() / "x.png").string());
+  const fs::path bad = scratch_file("bad.den", "not a density file at all, far too short");
+  auto r = run({"render", "--volume", bad.string(), "--out", (scratch() / "x.png").string()});
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
-  r = run("render --volume " + (scratch() / "volume.nrrd").string() + " --out " +
-          (scratch() / "x.png").string());
+  r = run(
+      {"render", "--volume", (scratch() / "volume.nrrd").string(), "--out", (scratch() / "x.png").string()});
   CHECK(r.status == 1);
   CHECK(r.err.find("volume.nrrd") != std::string::npos);
-  r = run("render --volume " + write_file("x.nii", std::string(500, 'x')).string() + " --out " +
-          (scratch() / "x.png").string());
+  r = run({"render", "--volume", scratch_file("x.nii", std::string(500, 'x')).string(), "--out",
+           (scratch() / "x.png").string()});
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
-  const fs::path raw = write_file("cube_4x4x4_uint8.raw", std::string(64, char(200)));
-  r = run("render --volume " + raw.string() + " --image 8,8 --out " + (scratch() / "raw.png").string());
+  const fs::path raw = scratch_file("cube_4x4x4_uint8.raw", std::string(64, char(200)));
+  r = run({"render", "--volume", raw.string(), "--image", "8,8", "--out", (scratch() / "raw.png").string()});
   CHECK(r.status == 0);
-  r = run("render --volume " + raw.string() + " --dims 8,8,1 --type uint8 --image 8,8 --out " +
-          (scratch() / "raw.png").string());
+  r = run({"render", "--volume", raw.string(), "--dims", "8,8,1", "--type", "uint8", "--image", "8,8",
+           "--out", (scratch() / "raw.png").string()});
   CHECK(r.status == 0);
-  r = run("render --volume " + raw.string() + " --dims 8,8,2 --type uint8 --out " +
-          (scratch() / "raw.png").string());
+  r = run({"render", "--volume", raw.string(), "--dims", "8,8,2", "--type", "uint8", "--out",
+           (scratch() / "raw.png").string()});
   CHECK(r.status == 1);
-  r = run("render --volume " + raw.string() + " --dims 8,8,1 --out " + (scratch() / "raw.png").string());
+  r = run({"render", "--volume", raw.string(), "--dims", "8,8,1", "--out", (scratch() / "raw.png").string()});
   CHECK(r.status == 2);
-  r = run("render --scene engine --tf " + write_file("tf.json", "{\"points\": 3}").string() + " --out " +
-          (scratch() / "x.png").string());
+  r = run({"render", "--scene", "engine", "--tf", scratch_file("tf.json", "{\"points\": 3}").string(),
+           "--out", (scratch() / "x.png").string()});
   CHECK(r.status == 1);
   CHECK(r.err.find("tf.json") != std::string::npos);
 }
 
 TEST_CASE("crosscheck without valgrind says what is missing and how to install it", "[cli][crosscheck]") {
   const fs::path out = scratch() / "crosscheck-none.json";
-  const auto r = run("crosscheck --out " + out.string(), "PATH=/nonexistent");
+  const auto r = run({"crosscheck", "--out", out.string()}, {{"PATH=/nonexistent"}});
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("valgrind is not installed") != std::string::npos);
@@ -1713,14 +1728,14 @@ TEST_CASE("crosscheck without valgrind says what is missing and how to install i
 
 TEST_CASE("crosscheck reports a valgrind failure with valgrind's message and keeps the old report",
           "[cli][crosscheck]") {
-  if (std::system("command -v valgrind >/dev/null 2>&1") != 0) {
+  if (run_program({"valgrind", "--version"}).status != 0) {
     WARN("skipped: valgrind is not installed (bash scripts/setup.sh installs it)");
     return;
   }
   // 24K in 2 ways of 64 bytes is 192 sets: raycurve's simulator takes it, cachegrind does not.
-  const fs::path out = write_file("crosscheck-kept.json", "{\"kept\": true}\n");
-  const auto r =
-      run("crosscheck --layout scanline --image 2,2 --l1 24K:2:64 --ll 1M:16:64 --out " + out.string());
+  const fs::path out = scratch_file("crosscheck-kept.json", "{\"kept\": true}\n");
+  const auto r = run({"crosscheck", "--layout", "scanline", "--image", "2,2", "--l1", "24K:2:64", "--ll",
+                      "1M:16:64", "--out", out.string()});
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
   CHECK(r.err.find("valgrind failed on the engine/scanline/trilinear/central/straight render") !=
@@ -1733,7 +1748,7 @@ TEST_CASE("crosscheck refuses bad options with exit 2, one line each", "[cli][cr
   for (const char* args : {"--gradient precomputed", "--image 0,4", "--image 4", "--l1 48K:12", "--ll big",
                            "--camera 17", "--step 0", "--jobs 0", "--scene nowhere", "--layout zigzag"}) {
     INFO(args);
-    const auto r = run(std::string("crosscheck ") + args + " --out " + (scratch() / "never.json").string());
+    const auto r = run({"crosscheck", args, "--out", (scratch() / "never.json").string()});
     CHECK(r.status == 2);
     CHECK(lines(r.err) == 1);
   }
@@ -1744,13 +1759,13 @@ TEST_CASE("simulate --threads partitions the sets exactly, and says when it cann
   std::string text;
   for (int i = 0; i < 60000; ++i)
     text += (i % 5 ? "r " : "w ") + hex(0x100000 + uint64_t(i) * 7919 % 400000 * 4) + " 4\n";
-  const fs::path trace = write_file("threads.din", text);
-  const std::string cache = " --cache L1=8K:4:64 --cache L2=64K:8:64 --no-classify --json";
-  const auto one = nlohmann::json::parse(run("simulate --trace " + trace.string() + cache).out);
+  const fs::path trace = scratch_file("threads.din", text);
+  const Args cache = words("--cache L1=8K:4:64 --cache L2=64K:8:64 --no-classify --json");
+  const auto one = nlohmann::json::parse(run(Args{"simulate", "--trace", trace.string()} + cache).out);
   for (const char* how : {" --threads 2 --read-first", " --threads 4 --read-first", " --threads 2",
                           " --threads 2 --read-first --skip 100 --limit 50000"}) {
     INFO(how);
-    const auto r = run("simulate --trace " + trace.string() + cache + how);
+    const auto r = run(Args{"simulate", "--trace", trace.string()} + cache + words(how));
     REQUIRE(r.status == 0);
     const auto j = nlohmann::json::parse(r.out);
     CHECK(j.at("threads").at("asked").get<uint32_t>() >= 2);
@@ -1758,7 +1773,8 @@ TEST_CASE("simulate --threads partitions the sets exactly, and says when it cann
       CHECK(j.at("levels") == one.at("levels"));
     } else {
       const auto cut = nlohmann::json::parse(
-          run("simulate --trace " + trace.string() + cache + " --skip 100 --limit 50000").out);
+          run(Args{"simulate", "--trace", trace.string()} + cache + Args{"--skip", "100", "--limit", "50000"})
+              .out);
       CHECK(j.at("levels") == cut.at("levels"));
     }
     // As many as this process's CPUs allow (the reading thread takes one unless the trace is read first).
@@ -1767,22 +1783,22 @@ TEST_CASE("simulate --threads partitions the sets exactly, and says when it cann
       CHECK(j.at("threads").contains("why_fewer"));
   }
   // Miss classification and random replacement stay on one thread, saying why.
-  const auto classified =
-      run("simulate --trace " + trace.string() + " --cache L1=8K:4:64 --classify --threads 2 --read-first");
+  const auto classified = run({"simulate", "--trace", trace.string(), "--cache", "L1=8K:4:64", "--classify",
+                               "--threads", "2", "--read-first"});
   REQUIRE(classified.status == 0);
   CHECK(classified.out.find("threads: 1 of 2 asked, each simulating a partition of the sets; fewer: miss "
                             "classification's fully associative shadow spans every set") !=
         std::string::npos);
   const auto random =
-      nlohmann::json::parse(run("simulate --trace " + trace.string() +
-                                " --cache L1=8K:4:64:random --no-classify --threads 2 --read-first --json")
+      nlohmann::json::parse(run({"simulate", "--trace", trace.string(), "--cache", "L1=8K:4:64:random",
+                                 "--no-classify", "--threads", "2", "--read-first", "--json"})
                                 .out);
   CHECK(random.at("threads").at("used") == 1);
   CHECK(random.at("threads").at("why_fewer") ==
         "level L1 replaces at random, by one sequence for all its sets");
   for (const char* bad : {" --threads 0", " --threads x", " --threads 2 --sweep sizes=1K,ways=1,line=64"}) {
     INFO(bad);
-    CHECK(run("simulate --trace " + trace.string() + bad).status == 2);
+    CHECK(run(Args{"simulate", "--trace", trace.string()} + words(bad)).status == 2);
   }
 }
 
@@ -1797,37 +1813,37 @@ std::string published(const std::string& name) {
 TEST_CASE("summary prints a report's summary within a screen, the details with --verbose", "[cli][summary]") {
   for (const char* name : {"dev-vm-epyc-2core-run.json", "dev-vm-epyc-zen4-pmu-pooled-4-runs.json"}) {
     INFO(name);
-    const auto r = run("summary " + published(name));
+    const auto r = run({"summary", published(name)});
     REQUIRE(r.status == 0);
     CHECK(lines(r.out) <= 40);
     CHECK(r.out.find("L1 miss/filter app") != std::string::npos);
     CHECK(r.out.find("report: " + published(name) + " (72 experiments)") != std::string::npos);
     // A flagged fit is one line saying so, not its numbers.
     CHECK((r.out.find("+- ") == std::string::npos || r.out.find("flagged: negative") == std::string::npos));
-    const auto v = run("summary --verbose " + published(name));
+    const auto v = run({"summary", "--verbose", published(name)});
     REQUIRE(v.status == 0);
     CHECK(lines(v.out) > lines(r.out));
     CHECK(v.out.find("fed every load of the render") != std::string::npos);
     CHECK(r.out.find("fed every load of the render") == std::string::npos);
   }
   // On the 2-core run both fits are flagged: each one line naming its flags.
-  const auto r = run("summary " + published("dev-vm-epyc-2core-run.json"));
+  const auto r = run({"summary", published("dev-vm-epyc-2core-run.json")});
   CHECK(r.out.find("  tricubic   flagged: negative ns_per_L2_miss;") != std::string::npos);
-  const auto v = run("summary --verbose " + published("dev-vm-epyc-2core-run.json"));
+  const auto v = run({"summary", "--verbose", published("dev-vm-epyc-2core-run.json")});
   CHECK(v.out.find("  tricubic   36 results (30 degrees of freedom), R^2 ") != std::string::npos);
   // The pooled run's measured fits are determined: shown with their prices.
-  const auto p = run("summary " + published("dev-vm-epyc-zen4-pmu-pooled-4-runs.json"));
+  const auto p = run({"summary", published("dev-vm-epyc-zen4-pmu-pooled-4-runs.json")});
   CHECK(p.out.find("  tricubic   36 results (30 degrees of freedom), R^2 0.99, L1 miss 8.3 +- 3.5 ns") !=
         std::string::npos);
   CHECK(p.out.find("pooled: 4 runs") != std::string::npos);
   // A thesis sweep's summary is its claims' verdicts; --verbose adds what each measured.
-  const auto t = run("summary " + published("dev-vm-epyc-2core-thesis.json"));
+  const auto t = run({"summary", published("dev-vm-epyc-2core-thesis.json")});
   REQUIRE(t.status == 0);
   CHECK(t.out.find("thesis claim") != std::string::npos);
   CHECK(t.out.find("scanline_2_3x") != std::string::npos);
   CHECK(t.out.find("measured: {") == std::string::npos);
   CHECK(t.out.find("scanline_2_3x          yes ") != std::string::npos);  // an older report's `holds`
-  CHECK(run("summary --verbose " + published("dev-vm-epyc-2core-thesis.json")).out.find("measured: {") !=
+  CHECK(run({"summary", "--verbose", published("dev-vm-epyc-2core-thesis.json")}).out.find("measured: {") !=
         std::string::npos);
 }
 
@@ -1843,14 +1859,14 @@ TEST_CASE("summary and export refuse what is not a report with exit 1, an unknow
                     probe = published("dev-vm-epyc-zen4-pmu-probe.json");
   const std::string newer =
       write("newer.json", R"({"schema":"raycurve-report/9","context":{},"results":[]})");
-  for (const std::string& cmd : {std::string("summary "), std::string("export --format csv ")}) {
+  for (const Args& cmd : {Args{"summary"}, Args{"export", "--format", "csv"}}) {
     INFO(cmd);
     for (const auto& [file, says] : std::vector<std::pair<std::string, std::string>>{
              {not_json, ": not JSON"},
              {probe, ": not a raycurve report (no \"schema\")"},
              {newer, ": schema 'raycurve-report/9' is of a newer raycurve"},
              {(dir / "absent.json").string(), ": cannot open the report"}}) {
-      const auto r = run(cmd + file);
+      const auto r = run(cmd + Args{file});
       CHECK(r.status == 1);
       CHECK(r.err.starts_with("raycurve: " + file + says));
       CHECK(lines(r.err) == 1);
@@ -1858,23 +1874,23 @@ TEST_CASE("summary and export refuse what is not a report with exit 1, an unknow
     }
   }
   // A cross-check report has a summary (its table), but no results to export.
-  const auto cc = run("summary " + published("crosscheck-48K-12.json"));
+  const auto cc = run({"summary", published("crosscheck-48K-12.json")});
   CHECK(cc.status == 0);
   CHECK(cc.out.find("L1 ranking, ") != std::string::npos);
-  const auto ce = run("export --format csv " + published("crosscheck-48K-12.json"));
+  const auto ce = run({"export", "--format", "csv", published("crosscheck-48K-12.json")});
   CHECK(ce.status == 1);
   CHECK(ce.err.starts_with("raycurve: " + published("crosscheck-48K-12.json") +
                            ": schema 'raycurve-crosscheck', expected a raycurve report"));
-  const auto f = run("export --format xml " + published("dev-vm-epyc-2core-run.json"));
+  const auto f = run({"export", "--format", "xml", published("dev-vm-epyc-2core-run.json")});
   CHECK(f.status == 2);
   CHECK(f.err.find("--format") != std::string::npos);
   CHECK(f.err.find("gbench") != std::string::npos);
   CHECK(f.err.find("markdown") != std::string::npos);
   CHECK(lines(f.err) == 1);
-  CHECK(run("export " + published("dev-vm-epyc-2core-run.json")).status == 2);  // --format is required
-  CHECK(run("summary").status == 2);
+  CHECK(run({"export", published("dev-vm-epyc-2core-run.json")}).status == 2);  // --format is required
+  CHECK(run({"summary"}).status == 2);
   // A thesis sweep has no times for Google Benchmark's format: exit 1 saying so; csv has its rows.
-  const auto g = run("export --format gbench " + published("dev-vm-epyc-2core-thesis.json"));
+  const auto g = run({"export", "--format", "gbench", published("dev-vm-epyc-2core-thesis.json")});
   CHECK(g.status == 1);
   CHECK(g.err.find("simulated, not timed") != std::string::npos);
 }
@@ -1882,32 +1898,32 @@ TEST_CASE("summary and export refuse what is not a report with exit 1, an unknow
 TEST_CASE("export writes a report as Google Benchmark JSON, CSV and a Markdown table", "[cli][summary]") {
   const std::string report = published("dev-vm-epyc-zen4-pmu-run.json");
   const auto j = nlohmann::json::parse(slurp(report));
-  const auto g = run("export --format gbench " + report);
+  const auto g = run({"export", "--format", "gbench", report});
   REQUIRE(g.status == 0);
   const auto gb = nlohmann::json::parse(g.out);
   REQUIRE(gb.at("benchmarks").size() == j.at("results").size());
   CHECK(gb.at("benchmarks")[0].at("real_time") == j["results"][0]["time"]["median_s"].get<double>() * 1e9);
-  const auto c = run("export --format csv " + report);
+  const auto c = run({"export", "--format", "csv", report});
   REQUIRE(c.status == 0);
   CHECK(lines(c.out) == j.at("results").size() + 1);
   CHECK(c.out.starts_with("name,scene,layout,voxel,filter,gradient,rays,image,step,cameras,"));
-  const auto m = run("export --format markdown " + report);
+  const auto m = run({"export", "--format", "markdown", report});
   REQUIRE(m.status == 0);
   CHECK(lines(m.out) == j.at("results").size() + 2);
   CHECK(m.out.find("L1 demand miss/app (measured)") != std::string::npos);
   // --out writes the file whole and prints nothing; an unwritable one exits 1 and keeps what was there.
   const fs::path out = scratch() / "export" / "r.csv";
   fs::create_directories(out.parent_path());
-  const auto w = run("export --format csv --out " + out.string() + " " + report);
+  const auto w = run({"export", "--format", "csv", "--out", out.string(), report});
   REQUIRE(w.status == 0);
   CHECK(w.out.empty());
   CHECK(slurp(out) == c.out);
-  const auto bad = run("export --format csv --out " + out.string() + "/under-a-file.csv " + report);
+  const auto bad = run({"export", "--format", "csv", "--out", out.string() + "/under-a-file.csv", report});
   CHECK(bad.status == 1);
   CHECK(lines(bad.err) == 1);
   // The thesis sweep exports its rows.
   const std::string thesis = published("dev-vm-epyc-2core-thesis.json");
-  const auto tc = run("export --format csv " + thesis);
+  const auto tc = run({"export", "--format", "csv", thesis});
   REQUIRE(tc.status == 0);
   CHECK(lines(tc.out) == nlohmann::json::parse(slurp(thesis))["thesis"]["rows"].size() + 1);
   CHECK(tc.out.starts_with("volume,layout,filter,rays,cache_bytes,ways,line_bytes,accesses,misses,"));
@@ -1918,7 +1934,7 @@ namespace {
 // The subcommands `raycurve --help` lists, and the options `raycurve SUB --help` lists (but --help and
 // --help-all, which every subcommand has).
 std::vector<std::string> help_subcommands() {
-  const std::string help = run("--help", "COLUMNS=200").out;
+  const std::string help = run({"--help"}, {{"COLUMNS=200"}}).out;
   std::vector<std::string> subs;
   std::istringstream in(help.substr(help.find("Subcommands:\n") + 13));
   for (std::string line; std::getline(in, line);)
@@ -1942,7 +1958,7 @@ std::set<std::string> long_options(const std::string& text) {
 }
 
 std::set<std::string> help_options(const std::string& sub) {
-  const std::string help = run(sub + " --help", "COLUMNS=200").out;
+  const std::string help = run({sub, "--help"}, {{"COLUMNS=200"}}).out;
   std::set<std::string> out;
   std::istringstream in(help);
   for (std::string line; std::getline(in, line);) {
@@ -1986,7 +2002,7 @@ TEST_CASE("--help types every option, wraps to the terminal, and errors point to
           "[cli][docs]") {
   for (const std::string& sub : help_subcommands()) {
     INFO("raycurve " << sub);
-    const auto h = run(sub + " --help", "COLUMNS=72");
+    const auto h = run({sub, "--help"}, {{"COLUMNS=72"}});
     REQUIRE(h.status == 0);
     std::istringstream in(h.out);
     for (std::string line; std::getline(in, line);) {
@@ -1996,22 +2012,22 @@ TEST_CASE("--help types every option, wraps to the terminal, and errors point to
       if (line.size() > 72) CHECK(line.find(' ', line.find_first_not_of(' ')) == std::string::npos);
     }
   }
-  const auto r = run("run --help", "COLUMNS=72");
+  const auto r = run({"run", "--help"}, {{"COLUMNS=72"}});
   CHECK(r.out.find("--layout {scanline,morton,hilbert,bricked},...") != std::string::npos);
   CHECK(r.out.find("--image W,H") != std::string::npos);
   // Bad usage ends pointing to that subcommand's help, whether CLI11 or the subcommand refused it.
-  const auto e1 = run("render --out x.png --bogus");
+  const auto e1 = run({"render", "--out", "x.png", "--bogus"});
   CHECK(e1.status == 2);
   CHECK(e1.err.ends_with(" (see raycurve render --help)\n"));
-  const auto e2 = run("run --layout peano");
+  const auto e2 = run({"run", "--layout", "peano"});
   CHECK(e2.status == 2);
   CHECK(e2.err.ends_with(" (see raycurve run --help)\n"));
   CHECK(lines(e2.err) == 1);
   // One name per concept; the older names still work.
-  CHECK(run("curve --layout hilbert --order 2 --encode 3,1,2").out == "20\n");
-  CHECK(run("curve --curve hilbert --order 2 --encode 3,1,2").out == "20\n");
-  CHECK(run("curve --help").out.find("--curve") == std::string::npos);
-  CHECK(run("simulate --help").out.find("--trace-format") != std::string::npos);
+  CHECK(run({"curve", "--layout", "hilbert", "--order", "2", "--encode", "3,1,2"}).out == "20\n");
+  CHECK(run({"curve", "--curve", "hilbert", "--order", "2", "--encode", "3,1,2"}).out == "20\n");
+  CHECK(run({"curve", "--help"}).out.find("--curve") == std::string::npos);
+  CHECK(run({"simulate", "--help"}).out.find("--trace-format") != std::string::npos);
 }
 
 TEST_CASE("CITATION.cff gives the version the build reports", "[cli][docs]") {
@@ -2023,50 +2039,27 @@ TEST_CASE("CITATION.cff gives the version the build reports", "[cli][docs]") {
 
 namespace {
 
-// A real `raycurve ARGS` in the background, its stdout and stderr to files; once its stderr holds
-// `when`, each of `signals` is sent to it at once. The wait status comes back with what it wrote.
-struct Signalled {
-  int wait_status = 0;
-  std::string out, err;
-};
-
-Signalled run_and_signal(const std::string& args, const std::string& when, const std::vector<int>& signals) {
-  const fs::path dir = scratch() / "signalled";
-  fs::create_directories(dir);
-  const fs::path out = dir / "stdout", err = dir / "stderr";
-  fs::remove(out);  // what an earlier run wrote is not read as this one's
-  fs::remove(err);
-  const std::string cmd = std::string("exec ") + RAYCURVE_BINARY + " " + args + " >" + out.string() + " 2>" +
-                          err.string() + " </dev/null";
-  std::fflush(stdout);  // nothing of this process's buffers is written twice by the child
-  std::fflush(stderr);
-  const pid_t pid = fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    // The signals this test process handles (Catch2 does) go back to their defaults for the child.
-    for (int s : {SIGINT, SIGTERM, SIGHUP}) std::signal(s, SIG_DFL);
-    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  int status = 0;
+// A real `raycurve ARGS` in the background; once its stderr holds `when`, each of `signals` is sent to it at
+// once. Its wait status comes back with what it wrote.
+Result run_and_signal(const Args& args, const std::string& when, const std::vector<int>& signals) {
+  Started program(Args{RAYCURVE_BINARY} + args);
   bool exited = false;
   for (int i = 0; i < 60000 && !exited; ++i) {  // a minute at most
-    if (fs::exists(err) && slurp(err).find(when) != std::string::npos) break;
-    exited = waitpid(pid, &status, WNOHANG) == pid;
+    if (program.err_so_far().find(when) != std::string::npos) break;
+    exited = program.ended();
     usleep(1000);
   }
-  if (!exited) {
-    for (int s : signals) kill(pid, s);
-    waitpid(pid, &status, 0);
-  }
-  INFO("stderr: " << slurp(err));
+  if (!exited)
+    for (int sig : signals) kill(program.pid(), sig);
+  const Result r = program.wait();
+  INFO("stderr: " << r.err);
   CHECK_FALSE(exited);  // it was still running when its stderr said `when`
-  return {status, slurp(out), slurp(err)};
+  return r;
 }
 
 // What a run stopped by `sig` must show: it exited 128 + sig, leaving a report that follows the schema.
 // Returns that report.
-nlohmann::json stopped_report(const Signalled& r, int sig, const fs::path& report) {
+nlohmann::json stopped_report(const Result& r, int sig, const fs::path& report) {
   REQUIRE(WIFEXITED(r.wait_status));
   CHECK(WEXITSTATUS(r.wait_status) == 128 + sig);
   CHECK(schema_violation(report) == "");
@@ -2090,9 +2083,9 @@ TEST_CASE("SIGINT, SIGTERM and SIGHUP stop run after its step with every finishe
     fs::remove(report);
     // Back to back with one repetition: three steps an experiment (warm-up, timing, simulation), each
     // experiment reported as soon as its simulation ends. Stopped after its 7th step or a little later.
-    const auto r = run_and_signal(
-        "run --quick --no-chases --order back-to-back --progress-every 0 --out " + report.string(),
-        "run: 7/48", {sig});
+    const auto r = run_and_signal({"run", "--quick", "--no-chases", "--order", "back-to-back",
+                                   "--progress-every", "0", "--out", report.string()},
+                                  "run: 7/48", {sig});
     const auto j = stopped_report(r, sig, report);
     CHECK(j.at("partial") == true);
     // Every experiment whose last step was logged, and no other.
@@ -2105,22 +2098,23 @@ TEST_CASE("SIGINT, SIGTERM and SIGHUP stop run after its step with every finishe
   }
   // In a round robin an experiment is finished once every pass ran: stopped in the first pass, none is.
   fs::remove(report);
-  const auto early = run_and_signal("run --quick --no-chases --progress-every 0 --out " + report.string(),
-                                    "run: 1/48", {SIGTERM});
+  const auto early =
+      run_and_signal({"run", "--quick", "--no-chases", "--progress-every", "0", "--out", report.string()},
+                     "run: 1/48", {SIGTERM});
   CHECK(stopped_report(early, SIGTERM, report).at("results").empty());
   // Stopped in the studies after the experiments: all of them kept, the report partial.
   fs::remove(report);
-  const auto late =
-      run_and_signal("run --quick --no-chases --samples 20000 --progress-every 0 --out " + report.string(),
-                     "(coherence study)", {SIGHUP});
+  const auto late = run_and_signal({"run", "--quick", "--no-chases", "--samples", "20000", "--progress-every",
+                                    "0", "--out", report.string()},
+                                   "(coherence study)", {SIGHUP});
   const auto lj = stopped_report(late, SIGHUP, report);
   CHECK(lj.at("partial") == true);
   CHECK(lj.at("results").size() == 16);
   // The thesis sweep likewise: stopped after its first configuration, with that one's rows.
   fs::remove(report);
-  const auto t =
-      run_and_signal("run --sweep thesis --quick --scene engine --progress-every 0 --out " + report.string(),
-                     "thesis sweep: 1/", {SIGINT});
+  const auto t = run_and_signal({"run", "--sweep", "thesis", "--quick", "--scene", "engine",
+                                 "--progress-every", "0", "--out", report.string()},
+                                "thesis sweep: 1/", {SIGINT});
   const auto tj = stopped_report(t, SIGINT, report);
   CHECK(tj.at("partial") == true);
   CHECK_FALSE(tj.at("thesis").at("rows").empty());
@@ -2132,15 +2126,15 @@ TEST_CASE("A second signal ends run at once and leaves the report that was there
   std::ofstream(report) << "the report that was there\n";
   REQUIRE(slurp(report) == "the report that was there\n");
   // Two different signals at once are both delivered (the same one twice may be merged into one).
-  const auto r = run_and_signal(
-      "run --quick --no-chases --order back-to-back --progress-every 0 --out " + report.string(), "run: 4/48",
-      {SIGTERM, SIGINT});
+  const auto r = run_and_signal({"run", "--quick", "--no-chases", "--order", "back-to-back",
+                                 "--progress-every", "0", "--out", report.string()},
+                                "run: 4/48", {SIGTERM, SIGINT});
   REQUIRE(WIFSIGNALED(r.wait_status));
   CHECK((WTERMSIG(r.wait_status) == SIGTERM || WTERMSIG(r.wait_status) == SIGINT));
   CHECK(slurp(report) == "the report that was there\n");
   CHECK(r.out.find("report: ") == std::string::npos);
   // --quiet: no progress at all, and a run that is not stopped exits 0.
-  const auto q = run("run --quick --no-chases --quiet --out " + report.string());
+  const auto q = run({"run", "--quick", "--no-chases", "--quiet", "--out", report.string()});
   CHECK(q.status == 0);
   CHECK(q.err.empty());
 }
@@ -2151,31 +2145,31 @@ TEST_CASE("merge refuses a shard of another run with exit 1 naming it, joins it 
   fs::create_directories(dir);
   const std::string s0 = (dir / "s0.json").string(), s1 = (dir / "s1.json").string(),
                     other = (dir / "other.json").string(), out = (dir / "merged.json").string();
-  const std::string quick = "run --quick --no-chases --quiet --layout scanline,morton --filter trilinear ";
-  REQUIRE(run(quick + "--shard 0/2 --out " + s0).status == 0);
-  REQUIRE(run(quick + "--shard 1/2 --out " + s1).status == 0);
-  REQUIRE(run(quick + "--shard 1/2 --image 8,8 --out " + other).status == 0);
-  const auto ok = run("merge --out " + out + " " + s0 + " " + s1);
+  const Args quick = words("run --quick --no-chases --quiet --layout scanline,morton --filter trilinear");
+  REQUIRE(run(quick + Args{"--shard", "0/2", "--out", s0}).status == 0);
+  REQUIRE(run(quick + Args{"--shard", "1/2", "--out", s1}).status == 0);
+  REQUIRE(run(quick + Args{"--shard", "1/2", "--image", "8,8", "--out", other}).status == 0);
+  const auto ok = run({"merge", "--out", out, s0, s1});
   CHECK(ok.status == 0);
   CHECK(ok.out.find("merged 2 of 2 shards") != std::string::npos);
-  const auto bad = run("merge --out " + out + " " + s0 + " " + other);
+  const auto bad = run({"merge", "--out", out, s0, other});
   CHECK(bad.status == 1);
   CHECK(lines(bad.err) == 1);
   CHECK(bad.err.starts_with("raycurve: " + other + " and " + s0 + " differ in context.suite.matrix ("));
-  const auto forced = run("merge --force --out " + out + " " + s0 + " " + other);
+  const auto forced = run({"merge", "--force", "--out", out, s0, other});
   CHECK(forced.status == 0);
   CHECK(forced.out.find("flagged: forced: merged with --force, the shards differ in context.suite.matrix") !=
         std::string::npos);
   CHECK(schema_violation(out) == "");
   CHECK(nlohmann::json::parse(slurp(out))["context"]["merged"]["forced"][0]["field"] ==
         "context.suite.matrix");
-  CHECK(run("summary " + out).out.find("flagged: forced: merged with --force") != std::string::npos);
+  CHECK(run({"summary", out}).out.find("flagged: forced: merged with --force") != std::string::npos);
   // A missing shard: merged, partial, and named.
-  const auto half = run("merge --out " + out + " " + s0);
+  const auto half = run({"merge", "--out", out, s0});
   CHECK(half.status == 0);
   CHECK(half.out.find("partial, missing shard 1") != std::string::npos);
   // A shard index out of range is bad usage.
-  const auto range = run(quick + "--shard 2/2 --out " + s0);
+  const auto range = run(quick + Args{"--shard", "2/2", "--out", s0});
   CHECK(range.status == 2);
   CHECK(range.err.find("--shard") != std::string::npos);
 }

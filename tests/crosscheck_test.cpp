@@ -9,29 +9,26 @@
 
 #include <nlohmann/json.hpp>
 
-#include "binary.hpp"
 #include "raycurve/crosscheck.hpp"
 #include "raycurve/error.hpp"
 #include "raycurve/sim/spec.hpp"
+#include "support.hpp"
 
 namespace fs = std::filesystem;
-using raycurve::test::run;
-using raycurve::test::schema_violation;
-using raycurve::test::scratch;
-using raycurve::test::slurp;
+using namespace raycurve::test;
 
 namespace {
 
 const std::string kFixtures = std::string(RAYCURVE_TEST_DIR) + "/crosscheck/";
 
 bool have_valgrind() {
-  return std::system("command -v valgrind >/dev/null 2>&1") == 0;
+  return run_program({"valgrind", "--version"}).status == 0;
 }
 
 // The cross-check of `args` with its report parsed; fails the test where the command fails.
-nlohmann::json crosscheck(const std::string& args, const std::string& name) {
+nlohmann::json crosscheck(const Args& args, const std::string& name) {
   const fs::path out = scratch() / (name + ".json");
-  const auto r = run("crosscheck " + args + " --out " + out.string());
+  const auto r = run(Args{"crosscheck"} + args + Args{"--out", out.string()});
   INFO(r.err);
   REQUIRE(r.status == 0);
   CHECK(schema_violation(out) == "");
@@ -120,7 +117,8 @@ TEST_CASE("crosscheck_ranking orders each group's layouts by L1 misses and says 
 }
 
 TEST_CASE("Cross-check reports follow reports/crosscheck.schema.json, and the schema refuses a broken one") {
-  const std::string published = std::string(RAYCURVE_TEST_DIR) + "/../reports/published/crosscheck-48K-12.json";
+  const std::string published =
+      std::string(RAYCURVE_TEST_DIR) + "/../reports/published/crosscheck-48K-12.json";
   CHECK(schema_violation(published) == "");
   nlohmann::json broken = nlohmann::json::parse(slurp(published));
   broken["experiments"][0]["simulated"]["all"].erase("l1_ratio_one_way_less");
@@ -144,9 +142,8 @@ TEST_CASE(
   for (const char* l1 : {"48K:12:64", "32K:8:64"}) {
     const bool twelve = std::string(l1) == "48K:12:64";
     const nlohmann::json report =
-        crosscheck(std::string("--scene engine,vessels --filter trilinear,tricubic --gradient central,none "
-                               "--image 32,32 --ll 1M:16:64 --l1 ") +
-                       l1,
+        crosscheck({"--scene", "engine,vessels", "--filter", "trilinear,tricubic", "--gradient",
+                    "central,none", "--image", "32,32", "--ll", "1M:16:64", "--l1", l1},
                    std::string("grid-") + (twelve ? "12" : "8"));
     REQUIRE(report["experiments"].size() == 32);
     for (const nlohmann::json& x : report["experiments"]) {

@@ -12,6 +12,7 @@
 #include "raycurve/sim/error.hpp"
 #include "raycurve/sim/trace.hpp"
 #include "sim_traces.hpp"
+#include "support.hpp"
 
 using namespace raycurve::sim;
 using namespace raycurve::sim::testing;
@@ -185,9 +186,7 @@ TEST_CASE("A partition alone counts its own lines, and the partitions add up", "
 TEST_CASE("A trace read ahead and arranged on the reading thread counts as one thread does",
           "[sim][partition]") {
   const std::vector<Access> trace = mixed_trace(200000, 13);
-  const std::string path =
-      (std::filesystem::temp_directory_path() / ("raycurve-partition-" + std::to_string(::getpid()) + ".din"))
-          .string();
+  const std::string path = (raycurve::test::scratch() / "partition.din").string();
   {
     std::ofstream out(path);
     DinWriter din(out);

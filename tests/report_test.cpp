@@ -15,28 +15,13 @@
 #include <sstream>
 
 #include "raycurve/error.hpp"
+#include "support.hpp"
 
 using namespace raycurve;
+using namespace raycurve::test;
 namespace fs = std::filesystem;
 
 namespace {
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("raycurve-report-test-" + std::to_string(getpid()));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
 
 // True when `s` has the shape of `pattern`, where 'd' stands for any digit and other characters for
 // themselves.
@@ -61,24 +46,15 @@ bool is_commit_name(const std::string& s) {
   return s.size() == 27 && hex(0, 12) && s.compare(12, 7, "-dirty-") == 0 && hex(19, 8);
 }
 
-// Runs a shell command and returns its standard output with trailing newlines dropped; fails the test
-// when it exits non-zero.
-std::string shell(const std::string& cmd) {
-  FILE* p = popen(cmd.c_str(), "r");
-  REQUIRE(p != nullptr);
-  std::string out;
-  char buf[256];
-  while (std::fgets(buf, sizeof buf, p)) out += buf;
-  const int status = pclose(p);
-  INFO(cmd);
-  REQUIRE(status == 0);
+// Runs a program and returns its standard output with trailing newlines dropped; fails the test when it
+// exits non-zero.
+std::string output_of(const Args& argv) {
+  const Result r = run_program(argv);
+  INFO(argv << ": " << r.err);
+  REQUIRE(r.status == 0);
+  std::string out = r.out;
   while (!out.empty() && out.back() == '\n') out.pop_back();
   return out;
-}
-
-void write_file(const fs::path& p, const std::string& text) {
-  fs::create_directories(p.parent_path());
-  std::ofstream(p) << text;
 }
 
 size_t files_in(const fs::path& dir) {
@@ -149,13 +125,15 @@ TEST_CASE("The report names the commit recorded at build time", "[report]") {
 }
 
 TEST_CASE("cmake/build_commit.cmake names the commit and hashes the compiled files' changes", "[report]") {
-  TempDir tmp;
-  const fs::path repo = tmp.path / "repo";
-  const fs::path out = tmp.path / "build_commit.cpp";
-  const std::string git = "git -C '" + repo.string() + "' ";
+  ScratchDir tmp("tmp-dir");
+  const fs::path repo = tmp.path() / "repo";
+  const fs::path out = tmp.path() / "build_commit.cpp";
+  const Args git = {"git", "-C", repo.string()};
+  const Args commit =
+      git + Args{"-c", "user.name=t", "-c", "user.email=t@t", "-c", "commit.gpgsign=false", "commit", "-q"};
   auto record = [&](const fs::path& source) {
-    shell(std::string("'") + RAYCURVE_CMAKE_COMMAND + "' -DSOURCE_DIR='" + source.string() + "' -DOUTPUT='" +
-          out.string() + "' -P '" + RAYCURVE_TEST_DIR + "/../cmake/build_commit.cmake'");
+    output_of({RAYCURVE_CMAKE_COMMAND, "-DSOURCE_DIR=" + source.string(), "-DOUTPUT=" + out.string(), "-P",
+               std::string(RAYCURVE_TEST_DIR) + "/../cmake/build_commit.cmake"});
     const std::string text = slurp(out);
     const auto open = text.find("return \"");
     REQUIRE(open != std::string::npos);
@@ -170,9 +148,10 @@ TEST_CASE("cmake/build_commit.cmake names the commit and hashes the compiled fil
   write_file(repo / ".gitignore", "build/\n");
   write_file(repo / ".gitattributes", "cmake/archive_commit.txt export-subst\n");
   write_file(repo / "cmake" / "archive_commit.txt", "$Format:%H$\n");
-  shell(git + "init -q && " + git + "add -A && " + git +
-        "-c user.name=t -c user.email=t@t -c commit.gpgsign=false commit -q -m first");
-  const std::string head = shell(git + "rev-parse --short=12 HEAD");
+  output_of(git + Args{"init", "-q"});
+  output_of(git + Args{"add", "-A"});
+  output_of(commit + Args{"-m", "first"});
+  const std::string head = output_of(git + Args{"rev-parse", "--short=12", "HEAD"});
   REQUIRE(head.size() == 12);
 
   CHECK(record(repo) == head);
@@ -202,12 +181,12 @@ TEST_CASE("cmake/build_commit.cmake names the commit and hashes the compiled fil
   // The same edit gives the same name, staged or not.
   write_file(repo / "src" / "a.cpp", "int a() { return 2; }\n");
   CHECK(record(repo) == edit2);
-  shell(git + "add src/a.cpp");
+  output_of(git + Args{"add", "src/a.cpp"});
   CHECK(record(repo) == edit2);
 
   // Back to the commit's content: clean again. An untracked compiled file is a change too, and its
   // content counts.
-  shell(git + "checkout -q HEAD -- src/a.cpp");
+  output_of(git + Args{"checkout", "-q", "HEAD", "--", "src/a.cpp"});
   CHECK(record(repo) == head);
   write_file(repo / "src" / "b.cpp", "int b() { return 1; }\n");
   const std::string untracked1 = record(repo);
@@ -218,22 +197,24 @@ TEST_CASE("cmake/build_commit.cmake names the commit and hashes the compiled fil
   CHECK(untracked2 != untracked1);
 
   // A new commit is named as such, and a tree that is not a git checkout is "unknown".
-  shell(git + "add -A && " + git +
-        "-c user.name=t -c user.email=t@t -c commit.gpgsign=false commit -q -m second");
-  const std::string head2 = shell(git + "rev-parse --short=12 HEAD");
+  output_of(git + Args{"add", "-A"});
+  output_of(commit + Args{"-m", "second"});
+  const std::string head2 = output_of(git + Args{"rev-parse", "--short=12", "HEAD"});
   CHECK(head2 != head);
   CHECK(record(repo) == head2);
-  fs::create_directories(tmp.path / "plain");
-  CHECK(record(tmp.path / "plain") == "unknown");
+  fs::create_directories(tmp.path() / "plain");
+  CHECK(record(tmp.path() / "plain") == "unknown");
   // A copy of the tree that is not a checkout, with the archive file as the repository holds it: unknown.
-  fs::copy(repo, tmp.path / "copy", fs::copy_options::recursive);
-  fs::remove_all(tmp.path / "copy" / ".git");
-  CHECK(record(tmp.path / "copy") == "unknown");
+  fs::copy(repo, tmp.path() / "copy", fs::copy_options::recursive);
+  fs::remove_all(tmp.path() / "copy" / ".git");
+  CHECK(record(tmp.path() / "copy") == "unknown");
   // Unpacked from git archive, which writes the commit into cmake/archive_commit.txt: that commit, marked
   // as an archive, also where the archive lies inside another checkout (not that checkout's commit).
-  for (const fs::path& where : {tmp.path / "unpacked", repo / "build" / "unpacked"}) {
+  for (const fs::path& where : {tmp.path() / "unpacked", repo / "build" / "unpacked"}) {
     fs::create_directories(where);
-    shell(git + "archive HEAD | tar -x -C '" + where.string() + "'");
+    const fs::path tar = tmp.path() / "head.tar";
+    output_of(git + Args{"archive", "--output=" + tar.string(), "HEAD"});
+    output_of({"tar", "-x", "-f", tar.string(), "-C", where.string()});
     REQUIRE(fs::exists(where / "src" / "a.cpp"));
     INFO(where);
     CHECK(record(where) == head2 + "-archive");
@@ -249,8 +230,8 @@ TEST_CASE("Default report paths are named by host and UTC time under reports/run
 }
 
 TEST_CASE("Atomic writes create folders, replace files whole and leave no temporary", "[report]") {
-  TempDir t;
-  const fs::path target = t.path / "a" / "b" / "report.json";
+  ScratchDir t("t-dir");
+  const fs::path target = t.path() / "a" / "b" / "report.json";
   write_file_atomically(target.string(), "first");
   CHECK(slurp(target) == "first");
   write_file_atomically(target.string(), "second, longer");
@@ -259,8 +240,8 @@ TEST_CASE("Atomic writes create folders, replace files whole and leave no tempor
 }
 
 TEST_CASE("A failed write leaves the previous file intact", "[report]") {
-  TempDir t;
-  const fs::path target = t.path / "report.json";
+  ScratchDir t("t-dir");
+  const fs::path target = t.path() / "report.json";
   write_file_atomically(target.string(), "good report");
   // Make the write itself fail part-way: a 16-byte file size limit.
   const std::string message =
@@ -268,15 +249,15 @@ TEST_CASE("A failed write leaves the previous file intact", "[report]") {
   CHECK(!message.empty());
   CHECK(message.find(target.string()) != std::string::npos);
   CHECK(slurp(target) == "good report");
-  CHECK(files_in(t.path) == 1);
+  CHECK(files_in(t.path()) == 1);
 }
 
 TEST_CASE("Unwritable paths are refused with the path named", "[report]") {
-  TempDir t;
-  const fs::path file = t.path / "plain-file";
+  ScratchDir t("t-dir");
+  const fs::path file = t.path() / "plain-file";
   write_file_atomically(file.string(), "x");
   // A folder where a file is expected, and a file where a folder is expected.
-  CHECK_THROWS_WITH(write_file_atomically(t.path.string(), "y"), Catch::Contains("is a directory"));
+  CHECK_THROWS_WITH(write_file_atomically(t.path().string(), "y"), Catch::Contains("is a directory"));
   CHECK_THROWS_WITH(write_file_atomically((file / "report.json").string(), "y"),
                     Catch::Contains("plain-file"));
   CHECK(slurp(file) == "x");
@@ -284,8 +265,8 @@ TEST_CASE("Unwritable paths are refused with the path named", "[report]") {
 
 TEST_CASE("An AtomicFile streams, takes its name at commit, and leaves the old file when not committed",
           "[report]") {
-  TempDir t;
-  const fs::path target = t.path / "trace.din";
+  ScratchDir t("t-dir");
+  const fs::path target = t.path() / "trace.din";
   write_file_atomically(target.string(), "old trace");
   std::string expected;
   {
@@ -297,22 +278,22 @@ TEST_CASE("An AtomicFile streams, takes its name at commit, and leaves the old f
     f.stream().write(std::string(200000, 'x').data(), 200000);  // and one larger than the buffer
     expected += std::string(200000, 'x');
     CHECK(slurp(target) == "old trace");  // nothing replaced before commit
-    CHECK(files_in(t.path) == 2);         // the old file and the temporary beside it
+    CHECK(files_in(t.path()) == 2);       // the old file and the temporary beside it
     f.commit();
   }
   CHECK(slurp(target) == expected);
-  CHECK(files_in(t.path) == 1);
+  CHECK(files_in(t.path()) == 1);
   {
     AtomicFile f(target.string());
     f.stream() << "half a trace";
   }  // dropped, as when a render fails after the trace began
   CHECK(slurp(target) == expected);
-  CHECK(files_in(t.path) == 1);
+  CHECK(files_in(t.path()) == 1);
 }
 
 TEST_CASE("An AtomicFile whose writes fail part-way refuses to commit, with the reason", "[report]") {
-  TempDir t;
-  const fs::path target = t.path / "trace.bin";
+  ScratchDir t("t-dir");
+  const fs::path target = t.path() / "trace.bin";
   write_file_atomically(target.string(), "good");
   const std::string message = under_file_size_limit(100000, [&] {
     AtomicFile f(target.string());
@@ -322,12 +303,12 @@ TEST_CASE("An AtomicFile whose writes fail part-way refuses to commit, with the 
   CHECK(message.find(target.string()) != std::string::npos);
   CHECK(message.find(std::strerror(EFBIG)) != std::string::npos);
   CHECK(slurp(target) == "good");
-  CHECK(files_in(t.path) == 1);
+  CHECK(files_in(t.path()) == 1);
 }
 
 TEST_CASE("An AtomicFile not committed removes the folders it created, and only those", "[report]") {
-  TempDir t;
-  const fs::path kept = t.path / "kept";
+  ScratchDir t("t-dir");
+  const fs::path kept = t.path() / "kept";
   fs::create_directories(kept);
   {
     AtomicFile f((kept / "new" / "deeper" / "trace.din").string());

@@ -15,6 +15,7 @@
 #include "raycurve/sim/error.hpp"
 #include "raycurve/sim/sweep.hpp"
 #include "sim_traces.hpp"
+#include "support.hpp"
 
 using namespace raycurve::sim;
 
@@ -403,9 +404,8 @@ TEST_CASE("Malformed binary traces are refused with the byte offset", "[trace]")
 }
 
 TEST_CASE("din writer output reads back, files are read and formats detected", "[trace]") {
-  const auto dir =
-      std::filesystem::temp_directory_path() / ("raycurve-trace-test-" + std::to_string(getpid()));
-  std::filesystem::create_directories(dir);
+  const raycurve::test::ScratchDir scratch_dir("trace-files");
+  const std::filesystem::path& dir = scratch_dir.path();
   const auto rays = raycurve::sim::testing::ray_trace(5, 9);
   {
     std::ofstream f(dir / "t.din");
@@ -426,7 +426,6 @@ TEST_CASE("din writer output reads back, files are read and formats detected", "
   CHECK(read_trace((dir / "t.din").string(), TraceFormat::bin, true).size() == rays.size() + 1);
   CHECK_THROWS_WITH(read_trace((dir / "missing.din").string(), TraceFormat::din),
                     Catch::Contains("missing.din: cannot open"));
-  std::filesystem::remove_all(dir);
   // The text itself: DineroIV's form, lower-case hex without prefix, the extremes included; and a
   // writer's text reaches the stream by the time it is destroyed, across its 64 KiB flushes too.
   std::ostringstream text;
@@ -450,17 +449,11 @@ TEST_CASE("din writer output reads back, files are read and formats detected", "
 
 namespace {
 
-// A scratch directory removed at the end of the test.
-struct TempDir {
-  std::filesystem::path path =
-      std::filesystem::temp_directory_path() / ("raycurve-trace-stream-" + std::to_string(getpid()));
-  TempDir() { std::filesystem::create_directories(path); }
-  ~TempDir() { std::filesystem::remove_all(path); }
-  std::string write(const std::string& name, const std::string& bytes) const {
-    std::ofstream(path / name, std::ios::binary) << bytes;
-    return (path / name).string();
-  }
-};
+// `bytes` written to a file `name` of `dir`: its path.
+std::string write_in(const raycurve::test::ScratchDir& dir, const std::string& name,
+                     const std::string& bytes) {
+  return raycurve::test::write_file(dir.path() / name, bytes).string();
+}
 
 // A din text of every form the readers take (extended and traditional, comments, blank lines, 0x
 // prefixes, tabs, CRLF, leading zeros, upper case), one access per line but for the blank and comment
@@ -502,11 +495,11 @@ TEST_CASE("The streaming reader equals parsing the whole file, across block boun
   std::vector<Access> accesses = ray_trace(400, 11);
   const std::vector<Access> random = random_trace(60000, ~uint64_t{0} - 5000, 12);
   accesses.insert(accesses.end(), random.begin(), random.end());
-  const TempDir dir;
+  const raycurve::test::ScratchDir dir("trace-stream-1");
 
   const std::string text = mixed_din(accesses);
   REQUIRE(text.size() > 3 * (size_t{1} << 20));
-  const std::string din = dir.write("t.din", text);
+  const std::string din = write_in(dir, "t.din", text);
   CHECK(parse_din(text, "t.din") == accesses);
   CHECK(read_trace(din, TraceFormat::din) == accesses);
   // Traditional lines and a last line without its newline.
@@ -520,7 +513,7 @@ TEST_CASE("The streaming reader equals parsing the whole file, across block boun
   }
   traditional += "1 ffff";
   expected.push_back({0xfffc, 4, AccessKind::write});
-  CHECK(read_trace(dir.write("t2.din", traditional), TraceFormat::din, true) == expected);
+  CHECK(read_trace(write_in(dir, "t2.din", traditional), TraceFormat::din, true) == expected);
   {
     TraceReader din_reader(din, TraceFormat::din);
     size_t largest = 0;
@@ -535,7 +528,7 @@ TEST_CASE("The streaming reader equals parsing the whole file, across block boun
     for (int pass = 0; pass < 4; ++pass)
       for (const Access& a : accesses) w.put(a.address, a.size, a.kind);
   }
-  const std::string bin = dir.write("t.bin", out.str());
+  const std::string bin = write_in(dir, "t.bin", out.str());
   REQUIRE(out.str().size() > 2 * (size_t{1} << 20));
   TraceReader reader(bin, TraceFormat::din, true);
   CHECK(reader.format() == TraceFormat::bin);
@@ -559,17 +552,18 @@ TEST_CASE("The streaming reader equals parsing the whole file, across block boun
 }
 
 TEST_CASE("The streaming reader names the line or byte of an error past its first block", "[trace]") {
-  const TempDir dir;
+  const raycurve::test::ScratchDir dir("trace-stream-2");
   std::string text;
   for (int i = 0; i < 250000; ++i) text += "r " + std::to_string(1000 + i) + " 4\n";
   REQUIRE(text.size() > 2 * (size_t{1} << 20));
-  CHECK_THROWS_WITH(read_trace(dir.write("bad.din", text + "r zz 4\n"), TraceFormat::din),
+  CHECK_THROWS_WITH(read_trace(write_in(dir, "bad.din", text + "r zz 4\n"), TraceFormat::din),
                     Catch::Contains("bad.din:250001: address 'zz' is not hexadecimal"));
-  CHECK_THROWS_WITH(read_trace(dir.write("zero.din", text + "\n# x\nw 10 0"), TraceFormat::din),
+  CHECK_THROWS_WITH(read_trace(write_in(dir, "zero.din", text + "\n# x\nw 10 0"), TraceFormat::din),
                     Catch::Contains("zero.din:250003: size 0"));
-  CHECK_THROWS_WITH(read_trace(dir.write("long.din", text + "#" + std::string(size_t{1} << 20, 'x') + "\n"),
-                               TraceFormat::din),
-                    Catch::Contains("long.din:250001: line longer than 1048576 bytes"));
+  CHECK_THROWS_WITH(
+      read_trace(write_in(dir, "long.din", text + "#" + std::string(size_t{1} << 20, 'x') + "\n"),
+                 TraceFormat::din),
+      Catch::Contains("long.din:250001: line longer than 1048576 bytes"));
 
   std::ostringstream out;
   {
@@ -578,15 +572,15 @@ TEST_CASE("The streaming reader names the line or byte of an error past its firs
   }
   const std::string good = out.str();
   REQUIRE(good.size() > 2 * (size_t{1} << 20));
-  CHECK(read_trace(dir.write("good.bin", good), TraceFormat::bin).size() == 800000);
-  CHECK_THROWS_WITH(read_trace(dir.write("tag.bin", good + std::string("\x08\x00", 2)), TraceFormat::bin),
+  CHECK(read_trace(write_in(dir, "good.bin", good), TraceFormat::bin).size() == 800000);
+  CHECK_THROWS_WITH(read_trace(write_in(dir, "tag.bin", good + std::string("\x08\x00", 2)), TraceFormat::bin),
                     Catch::Contains("tag.bin: byte " + std::to_string(good.size()) + ": bad record tag 8"));
-  CHECK_THROWS_WITH(read_trace(dir.write("cut.bin", good + std::string("\x04\x02", 2)), TraceFormat::bin),
+  CHECK_THROWS_WITH(read_trace(write_in(dir, "cut.bin", good + std::string("\x04\x02", 2)), TraceFormat::bin),
                     Catch::Contains("cut.bin: byte " + std::to_string(good.size()) + ": record truncated"));
-  CHECK_THROWS_WITH(read_trace(dir.write("nomagic.bin", good.substr(1)), TraceFormat::bin),
+  CHECK_THROWS_WITH(read_trace(write_in(dir, "nomagic.bin", good.substr(1)), TraceFormat::bin),
                     Catch::Contains("not a raycurve binary trace"));
-  CHECK(read_trace(dir.write("empty.bin", std::string(kBinMagic)), TraceFormat::din, true).empty());
-  CHECK(read_trace(dir.write("empty.din", ""), TraceFormat::din, true).empty());
+  CHECK(read_trace(write_in(dir, "empty.bin", std::string(kBinMagic)), TraceFormat::din, true).empty());
+  CHECK(read_trace(write_in(dir, "empty.din", ""), TraceFormat::din, true).empty());
 }
 
 TEST_CASE("replay sends a trace's data accesses in batches, equal to one at a time", "[trace]") {
@@ -671,27 +665,27 @@ std::string gzip(const std::string& bytes, const std::filesystem::path& path) {
 }  // namespace
 
 TEST_CASE("Compressed traces read as they are, damaged ones are refused", "[trace]") {
-  const TempDir dir;
+  const raycurve::test::ScratchDir dir("trace-stream-3");
   const std::vector<Access> accesses = raycurve::sim::testing::ray_trace(300, 31);
   const std::string text = mixed_din(accesses);
-  const std::string packed = gzip(text, dir.path / "t.din.gz");
+  const std::string packed = gzip(text, dir.path() / "t.din.gz");
   CHECK(packed.size() < text.size() / 4);
-  CHECK(read_trace((dir.path / "t.din.gz").string(), TraceFormat::din) == accesses);
+  CHECK(read_trace((dir.path() / "t.din.gz").string(), TraceFormat::din) == accesses);
   std::ostringstream out;
   {
     BinWriter w(out);
     for (const Access& a : accesses) w.put(a.address, a.size, a.kind);
   }
-  gzip(out.str(), dir.path / "t.bin.gz");
-  CHECK(read_trace((dir.path / "t.bin.gz").string(), TraceFormat::din, true) == accesses);
+  gzip(out.str(), dir.path() / "t.bin.gz");
+  CHECK(read_trace((dir.path() / "t.bin.gz").string(), TraceFormat::din, true) == accesses);
 
   // Cut short, and a flipped byte in the compressed data: a read error naming the file, not a short trace.
   CHECK_THROWS_WITH(
-      read_trace(dir.write("cut.din.gz", packed.substr(0, packed.size() / 2)), TraceFormat::din),
+      read_trace(write_in(dir, "cut.din.gz", packed.substr(0, packed.size() / 2)), TraceFormat::din),
       Catch::Contains("cut.din.gz: read error"));
   std::string damaged = packed;
   for (size_t i = damaged.size() / 3; i < damaged.size() / 3 + 64; ++i) damaged[i] = char(damaged[i] ^ 0x5a);
-  CHECK_THROWS_AS(read_trace(dir.write("bad.din.gz", damaged), TraceFormat::din), TraceError);
+  CHECK_THROWS_AS(read_trace(write_in(dir, "bad.din.gz", damaged), TraceFormat::din), TraceError);
 }
 
 namespace {
@@ -710,7 +704,7 @@ TEST_CASE("Reading ahead on a thread gives the streaming reader's blocks, errors
   // On a thread of its own, and in the caller's thread (what it does where the process has one CPU).
   const auto threading = GENERATE(ReadAhead::Threading::always, ReadAhead::Threading::never);
   using raycurve::sim::testing::ray_trace;
-  const TempDir dir;
+  const raycurve::test::ScratchDir dir("trace-stream-4");
   const std::vector<Access> accesses = ray_trace(300, 5);
   std::ostringstream out;
   {
@@ -718,8 +712,8 @@ TEST_CASE("Reading ahead on a thread gives the streaming reader's blocks, errors
     for (int pass = 0; pass < 6; ++pass)
       for (const Access& a : accesses) w.put(a.address, a.size, a.kind);
   }
-  const std::string bin = dir.write("t.bin", out.str());
-  const std::string din = dir.write("t.din", mixed_din(accesses));
+  const std::string bin = write_in(dir, "t.bin", out.str());
+  const std::string din = write_in(dir, "t.din", mixed_din(accesses));
   for (const std::string& path : {bin, din}) {
     TraceReader plain(path, TraceFormat::din, true);
     const auto expected = blocks_of(plain);
@@ -745,7 +739,7 @@ TEST_CASE("Reading ahead on a thread gives the streaming reader's blocks, errors
   // An error past the first blocks: every block before it is given, then the error, then the error again.
   std::string text;
   for (int i = 0; i < 250000; ++i) text += "r " + std::to_string(1000 + i) + " 4\n";
-  const std::string bad = dir.write("bad.din", text + "r zz 4\nr 10 4\n");
+  const std::string bad = write_in(dir, "bad.din", text + "r zz 4\nr 10 4\n");
   TraceReader plain(bad, TraceFormat::din);
   size_t before = 0;
   try {
@@ -766,21 +760,21 @@ TEST_CASE("Reading ahead on a thread gives the streaming reader's blocks, errors
   CHECK_THROWS_WITH(ahead.next(), Catch::Contains("bad.din:250001"));
 
   // Opening fails in the constructor, in the caller's thread.
-  CHECK_THROWS_WITH(ReadAhead((dir.path / "missing.din").string(), TraceFormat::din, false, threading),
+  CHECK_THROWS_WITH(ReadAhead((dir.path() / "missing.din").string(), TraceFormat::din, false, threading),
                     Catch::Contains("missing.din: cannot open"));
   // Left early, or never asked, the reader stops its thread (the test would hang otherwise).
   for (int taken = 0; taken < 3; ++taken) {
     ReadAhead early(bin, TraceFormat::bin, false, threading);
     for (int k = 0; k < taken; ++k) CHECK_FALSE(early.next().empty());
   }
-  ReadAhead empty(dir.write("empty.bin", std::string(kBinMagic)), TraceFormat::bin, false, threading);
+  ReadAhead empty(write_in(dir, "empty.bin", std::string(kBinMagic)), TraceFormat::bin, false, threading);
   CHECK(empty.next().empty());
   CHECK(empty.next().empty());
   CHECK(empty.file_offset() == 0);
 }
 
 TEST_CASE("A lackey trace streams across blocks, is detected, and counts valgrind's lines", "[trace]") {
-  const TempDir dir;
+  const raycurve::test::ScratchDir dir("trace-stream-5");
   std::string text = "==42== Lackey, an example Valgrind tool\n==42== \n";
   std::vector<Access> expected;
   uint64_t valgrind_lines = 2;
@@ -806,7 +800,7 @@ TEST_CASE("A lackey trace streams across blocks, is detected, and counts valgrin
     }
   }
   REQUIRE(text.size() > 3 * (size_t{1} << 20));
-  const std::string path = dir.write("t.lackey", text);
+  const std::string path = write_in(dir, "t.lackey", text);
   CHECK(read_trace(path, TraceFormat::lackey) == expected);
   CHECK(read_trace(path, TraceFormat::din, true) == expected);  // detected from its first line
   for (const auto threading : {ReadAhead::Threading::always, ReadAhead::Threading::never}) {
@@ -822,11 +816,11 @@ TEST_CASE("A lackey trace streams across blocks, is detected, and counts valgrin
     CHECK(reader.skipped_lines() == valgrind_lines);
   }
   // A line of lackey's form first, with no valgrind header, is detected too; din stays din.
-  CHECK(TraceReader(dir.write("bare.lackey", " L 10,4\n"), TraceFormat::din, true).format() ==
+  CHECK(TraceReader(write_in(dir, "bare.lackey", " L 10,4\n"), TraceFormat::din, true).format() ==
         TraceFormat::lackey);
-  CHECK(TraceReader(dir.write("t.din", "r 10 4\n"), TraceFormat::din, true).format() == TraceFormat::din);
+  CHECK(TraceReader(write_in(dir, "t.din", "r 10 4\n"), TraceFormat::din, true).format() == TraceFormat::din);
   // An error past the first block names its line.
-  const std::string bad = dir.write("bad.lackey", text + " L 10,4\nI  oops\n");
+  const std::string bad = write_in(dir, "bad.lackey", text + " L 10,4\nI  oops\n");
   const size_t lines = size_t(std::count(text.begin(), text.end(), '\n'));
   CHECK_THROWS_WITH(read_trace(bad, TraceFormat::lackey),
                     bad + ":" + std::to_string(lines + 2) + ": 'oops': expected HEXADDR,SIZE");

@@ -8,24 +8,12 @@
 #include <fstream>
 
 #include "raycurve/error.hpp"
+#include "support.hpp"
 
 using namespace raycurve;
-
-namespace {
-
-std::string temp_file(const std::string& name, const std::string& content) {
-  const auto p =
-      std::filesystem::temp_directory_path() / ("raycurve-vio-" + std::to_string(getpid()) + "-" + name);
-  std::ofstream(p, std::ios::binary) << content;
-  return p.string();
-}
-
-std::string read_all(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
-}  // namespace
+using raycurve::test::scratch;
+using raycurve::test::scratch_file;
+using raycurve::test::slurp;
 
 TEST_CASE("The real UNC brain loads: 128x128x84 from Debian's libvolpack1-dev", "[volume_io]") {
   const ScalarField f = load_scene("brain");
@@ -42,19 +30,19 @@ TEST_CASE("The real UNC brain loads: 128x128x84 from Debian's libvolpack1-dev", 
 }
 
 TEST_CASE("Bad .den files are refused before anything large is allocated", "[volume_io]") {
-  const std::string good = read_all(kBrainPath);
+  const std::string good = slurp(kBrainPath);
   REQUIRE(good.size() == 62 + 128u * 128u * 84u);
-  const std::string truncated = temp_file("t.den", good.substr(0, good.size() - 100));
+  const std::string truncated = scratch_file("t.den", good.substr(0, good.size() - 100));
   CHECK_THROWS_WITH(load_den(truncated), Catch::Contains("bytes, but the header declares"));
-  CHECK_THROWS_WITH(load_den(temp_file("longer.den", good + "x")), Catch::Contains("header declares"));
+  CHECK_THROWS_WITH(load_den(scratch_file("longer.den", good + "x")), Catch::Contains("header declares"));
   std::string magic = good;
   magic[0] = 7;
-  CHECK_THROWS_WITH(load_den(temp_file("magic.den", magic)), Catch::Contains("bad magic"));
+  CHECK_THROWS_WITH(load_den(scratch_file("magic.den", magic)), Catch::Contains("bad magic"));
   std::string claim = good.substr(0, 62);
   claim[50] = char(0xff), claim[51] = char(0x7f);  // x length 32767
   claim[58] = char(0xff), claim[59] = char(0xff), claim[60] = char(0xff), claim[61] = char(0x7f);
-  CHECK_THROWS_WITH(load_den(temp_file("claim.den", claim)), Catch::Contains("inconsistent"));
-  CHECK_THROWS_WITH(load_den(temp_file("short.den", "ab")), Catch::Contains("shorter than a .den header"));
+  CHECK_THROWS_WITH(load_den(scratch_file("claim.den", claim)), Catch::Contains("inconsistent"));
+  CHECK_THROWS_WITH(load_den(scratch_file("short.den", "ab")), Catch::Contains("shorter than a .den header"));
   CHECK_THROWS_WITH(load_den("/nonexistent/x.den"), Catch::Contains("/nonexistent/x.den"));
   CHECK_THROWS_WITH(load_scene("teapot"), Catch::Contains("unknown scene"));
 }
@@ -90,11 +78,6 @@ TEST_CASE("Generated scenes are deterministic and shaped like the thesis's", "[v
 
 namespace {
 
-std::string temp_path(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / ("raycurve-vio-" + std::to_string(getpid()) + "-" + name))
-      .string();
-}
-
 // A 6x5x4 ramp written through teem.
 std::string write_nrrd(const std::string& name, unsigned dim) {
   static std::vector<uint16_t> data(6 * 5 * 4 * 2);
@@ -102,7 +85,7 @@ std::string write_nrrd(const std::string& name, unsigned dim) {
   Nrrd* n = nrrdNew();
   const size_t sizes[4] = {6, 5, 4, 2};
   REQUIRE(nrrdWrap_nva(n, data.data(), nrrdTypeUShort, dim, sizes) == 0);
-  const std::string path = temp_path(name);
+  const std::string path = (scratch() / name).string();
   REQUIRE(nrrdSave(path.c_str(), n, nullptr) == 0);
   nrrdNix(n);
   return path;
@@ -114,7 +97,7 @@ std::string write_nifti(const std::string& name, int ndim) {
   REQUIRE(nim != nullptr);
   float* v = static_cast<float*>(nim->data);
   for (size_t i = 0; i < nim->nvox; ++i) v[i] = float(i);
-  const std::string path = temp_path(name);
+  const std::string path = (scratch() / name).string();
   REQUIRE(nifti_set_filenames(nim, path.c_str(), 0, 1) == 0);
   nifti_image_write(nim);
   nifti_image_free(nim);
@@ -141,18 +124,19 @@ TEST_CASE("NRRD files load through teem, attached or detached, with their sizes 
   // A detached header whose data file is gone, or too short, is refused naming the file.
   std::string data_file;
   for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(nhdr).parent_path()))
-    if (e.path().string().rfind(temp_path("d."), 0) == 0 && e.path().extension() != ".nhdr")
+    if (e.path().string().rfind((scratch() / "d.").string(), 0) == 0 && e.path().extension() != ".nhdr")
       data_file = e.path().string();
   REQUIRE_FALSE(data_file.empty());
   std::filesystem::resize_file(data_file, 10);
   CHECK_THROWS_WITH(load_volume(nhdr), Catch::Contains(nhdr));
   std::filesystem::remove(data_file);
   CHECK_THROWS_WITH(load_volume(nhdr), Catch::Contains(nhdr));
-  CHECK_THROWS_WITH(load_volume(temp_file("junk.nrrd", "NRRD0004\ngarbage\n")), Catch::Contains("junk.nrrd"));
+  CHECK_THROWS_WITH(load_volume(scratch_file("junk.nrrd", "NRRD0004\ngarbage\n")),
+                    Catch::Contains("junk.nrrd"));
   // A header claiming terabytes is refused before anything is allocated.
-  CHECK_THROWS_WITH(load_volume(temp_file("huge.nrrd",
-                                          "NRRD0004\ntype: float\ndimension: 3\nsizes: 100000 100000 "
-                                          "100000\nendian: little\nencoding: raw\n\n")),
+  CHECK_THROWS_WITH(load_volume(scratch_file("huge.nrrd",
+                                             "NRRD0004\ntype: float\ndimension: 3\nsizes: 100000 100000 "
+                                             "100000\nendian: little\nencoding: raw\n\n")),
                     Catch::Contains("memory"));
 }
 
@@ -170,8 +154,8 @@ TEST_CASE("NIfTI files load through niftilib: .nii, .nii.gz, 4-D", "[volume_io]"
   const std::string nii = write_nifti("d.nii", 3);
   std::filesystem::resize_file(nii, 400);
   CHECK_THROWS_WITH(load_volume(nii), Catch::Contains("d.nii"));
-  CHECK_THROWS_AS(load_volume(temp_file("e.nii.gz", "this is not gzip at all")), InputError);
-  CHECK_THROWS_AS(load_volume(temp_file("f.nii", std::string(400, 'x'))), InputError);
+  CHECK_THROWS_AS(load_volume(scratch_file("e.nii.gz", "this is not gzip at all")), InputError);
+  CHECK_THROWS_AS(load_volume(scratch_file("f.nii", std::string(400, 'x'))), InputError);
 }
 
 TEST_CASE("NIfTI files of the other byte order read the same", "[volume_io]") {
@@ -192,7 +176,7 @@ TEST_CASE("NIfTI files of the other byte order read the same", "[volume_io]") {
   std::string bytes(reinterpret_cast<const char*>(&h), sizeof h);
   bytes.append(4, '\0');
   bytes.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(float));
-  const ScalarField swapped = load_volume(temp_file("swapped.nii", bytes));
+  const ScalarField swapped = load_volume(scratch_file("swapped.nii", bytes));
   CHECK(swapped.dims == Dims{6, 5, 4});
   CHECK(swapped.values == load_volume(write_nifti("native.nii", 3)).values);
 }
@@ -207,14 +191,14 @@ TEST_CASE("Raw files take dims and type from their name or from the caller", "[v
   CHECK_FALSE(raw_spec_from_name("head_8x4x2_int64.raw"));
   std::string bytes(8 * 4 * 2 * 2, '\0');
   bytes[2] = char(0xff), bytes[3] = char(0xff);  // voxel 1 = 65535
-  const std::string path = temp_file("vol_8x4x2_uint16.raw", bytes);
+  const std::string path = scratch_file("vol_8x4x2_uint16.raw", bytes);
   const ScalarField f = load_volume(path);
   CHECK(f.at(1, 0, 0) == 1.0f);
   CHECK(f.at(0, 0, 0) == 0.0f);
-  CHECK_THROWS_WITH(load_volume(temp_file("vol_9x4x2_uint16.raw", bytes)), Catch::Contains("bytes"));
+  CHECK_THROWS_WITH(load_volume(scratch_file("vol_9x4x2_uint16.raw", bytes)), Catch::Contains("bytes"));
   CHECK(load_volume(path, RawSpec{{16, 4, 2}, RawType::uint8}).dims == Dims{16, 4, 2});
-  CHECK_THROWS_WITH(load_volume(temp_file("plain.raw", bytes)), Catch::Contains("--dims"));
-  CHECK_THROWS_WITH(load_volume(temp_file("x.vtk", bytes)), Catch::Contains("unknown volume format"));
+  CHECK_THROWS_WITH(load_volume(scratch_file("plain.raw", bytes)), Catch::Contains("--dims"));
+  CHECK_THROWS_WITH(load_volume(scratch_file("x.vtk", bytes)), Catch::Contains("unknown volume format"));
 }
 
 TEST_CASE("Compressed NIfTI must decompress to what its header claims, checked before allocating",
@@ -222,39 +206,46 @@ TEST_CASE("Compressed NIfTI must decompress to what its header claims, checked b
   // A valid 6x5x4 float file, then its header edited to claim 1000x1000x500 floats (2 GB) and recompressed:
   // refused after counting the stream, without niftilib allocating the claim.
   const std::string nii = write_nifti("claim.nii", 3);
-  std::string bytes = read_all(nii);
+  std::string bytes = slurp(nii);
   REQUIRE(bytes.size() > 352);
   int16_t dim[8];
   std::memcpy(dim, bytes.data() + 40, sizeof dim);
   dim[1] = 1000, dim[2] = 1000, dim[3] = 500;
   std::memcpy(bytes.data() + 40, dim, sizeof dim);
-  const std::string gz = temp_path("claim.nii.gz");
+  const std::string gz = (scratch() / "claim.nii.gz").string();
   gzFile out = gzopen(gz.c_str(), "wb");
   REQUIRE(out != nullptr);
   REQUIRE(gzwrite(out, bytes.data(), unsigned(bytes.size())) == int(bytes.size()));
   gzclose(out);
   CHECK_THROWS_WITH(load_volume(gz), Catch::Contains("decompresses to") && Catch::Contains("2000000352"));
   // The same file uncompressed is refused by its size, and 2-D files read as one slice.
-  CHECK_THROWS_WITH(load_volume(temp_file("claim2.nii", bytes)), Catch::Contains("the header needs"));
+  CHECK_THROWS_WITH(load_volume(scratch_file("claim2.nii", bytes)), Catch::Contains("the header needs"));
   const ScalarField slice = load_volume(write_nifti("flat.nii", 2));
   CHECK(slice.dims.z == 1);
   CHECK_THAT(slice.notes.at(0), Catch::Contains("one slice"));
 }
 
-TEST_CASE("Unsupported voxel types, 5-D and 1-D files, zero and overflowing sizes are refused or read as said",
-          "[volume_io]") {
+TEST_CASE(
+    "Unsupported voxel types, 5-D and 1-D files, zero and overflowing sizes are refused or read as said",
+    "[volume_io]") {
   // NRRD: a 'block' type (opaque bytes) is refused naming the type; a 1-D file is refused; zero sizes too.
-  CHECK_THROWS_WITH(load_volume(temp_file("block.nrrd", "NRRD0004\ntype: block\nblock size: 2\ndimension: 3\n"
-                                                        "sizes: 2 2 2\nencoding: raw\n\n" + std::string(16, 'x'))),
+  CHECK_THROWS_WITH(load_volume(scratch_file("block.nrrd",
+                                             "NRRD0004\ntype: block\nblock size: 2\ndimension: 3\n"
+                                             "sizes: 2 2 2\nencoding: raw\n\n" +
+                                                 std::string(16, 'x'))),
                     Catch::Contains("block.nrrd"));
-  CHECK_THROWS_WITH(load_volume(temp_file("line.nrrd", "NRRD0004\ntype: uint8\ndimension: 1\nsizes: 8\n"
-                                                       "encoding: raw\n\n" + std::string(8, 'x'))),
+  CHECK_THROWS_WITH(load_volume(scratch_file("line.nrrd",
+                                             "NRRD0004\ntype: uint8\ndimension: 1\nsizes: 8\n"
+                                             "encoding: raw\n\n" +
+                                                 std::string(8, 'x'))),
                     Catch::Contains("1-D"));
-  CHECK_THROWS_AS(load_volume(temp_file("zero.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 0 2\n"
-                                                     "encoding: raw\n\n")),
+  CHECK_THROWS_AS(load_volume(scratch_file("zero.nrrd",
+                                           "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 0 2\n"
+                                           "encoding: raw\n\n")),
                   InputError);
-  CHECK_THROWS_AS(load_volume(temp_file("over.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: "
-                                                     "4294967296 4294967296 4294967296\nencoding: raw\n\n")),
+  CHECK_THROWS_AS(load_volume(scratch_file("over.nrrd",
+                                           "NRRD0004\ntype: uint8\ndimension: 3\nsizes: "
+                                           "4294967296 4294967296 4294967296\nencoding: raw\n\n")),
                   InputError);
   // NIfTI: 5-D gives its first 3-D volume; a complex datatype is refused naming it.
   const int dims5[8] = {5, 3, 2, 2, 2, 2, 1, 1};
@@ -262,7 +253,7 @@ TEST_CASE("Unsupported voxel types, 5-D and 1-D files, zero and overflowing size
   REQUIRE(nim != nullptr);
   float* v = static_cast<float*>(nim->data);
   for (size_t i = 0; i < nim->nvox; ++i) v[i] = float(i % 12);
-  const std::string five = temp_path("five.nii");
+  const std::string five = (scratch() / "five.nii").string();
   REQUIRE(nifti_set_filenames(nim, five.c_str(), 0, 1) == 0);
   nifti_image_write(nim);
   nifti_image_free(nim);
@@ -272,32 +263,40 @@ TEST_CASE("Unsupported voxel types, 5-D and 1-D files, zero and overflowing size
   const int dims3[8] = {3, 2, 2, 2, 1, 1, 1, 1};
   nim = nifti_make_new_nim(dims3, DT_COMPLEX64, 1);
   REQUIRE(nim != nullptr);
-  const std::string complex = temp_path("complex.nii");
+  const std::string complex = (scratch() / "complex.nii").string();
   REQUIRE(nifti_set_filenames(nim, complex.c_str(), 0, 1) == 0);
   nifti_image_write(nim);
   nifti_image_free(nim);
   CHECK_THROWS_WITH(load_volume(complex), Catch::Contains("datatype"));
 }
 
-TEST_CASE("NRRD data must fit in the bytes there are before teem allocates the header's claim", "[volume_io]") {
+TEST_CASE("NRRD data must fit in the bytes there are before teem allocates the header's claim",
+          "[volume_io]") {
   // 100 MB claimed, 10 bytes given: refused by the size check, for raw, hex, text and gzip encodings.
   for (const char* encoding : {"raw", "hex", "ascii", "gzip"}) {
     INFO(encoding);
-    const std::string text = std::string("NRRD0004\ntype: uint8\ndimension: 3\nsizes: 1000 1000 100\nencoding: ") +
-                             encoding + "\n\n0123456789";
-    CHECK_THROWS_WITH(load_volume(temp_file(std::string("claim-") + encoding + ".nrrd", text)),
+    const std::string text =
+        std::string("NRRD0004\ntype: uint8\ndimension: 3\nsizes: 1000 1000 100\nencoding: ") + encoding +
+        "\n\n0123456789";
+    CHECK_THROWS_WITH(load_volume(scratch_file(std::string("claim-") + encoding + ".nrrd", text)),
                       Catch::Contains("the header claims 100000000 bytes of " + std::string(encoding)));
   }
   // Detached: the data file's size counts, and a missing data file is named.
-  const std::string data = temp_file("claim-data.raw", std::string(64, 'x'));
-  const std::string nhdr = temp_file("claim.nhdr", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 8 8 2\nencoding: raw\n"
-                                                   "data file: " + data + "\n");
+  const std::string data = scratch_file("claim-data.raw", std::string(64, 'x'));
+  const std::string nhdr = scratch_file("claim.nhdr",
+                                        "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 8 8 2\nencoding: raw\n"
+                                        "data file: " +
+                                            data + "\n");
   CHECK_THROWS_WITH(load_volume(nhdr), Catch::Contains("its data files hold 64 bytes"));
-  const std::string gone = temp_file("gone.nhdr", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\n"
-                                                  "data file: /nonexistent/data.raw\n");
-  CHECK_THROWS_WITH(load_volume(gone), Catch::Contains("gone.nhdr") && Catch::Contains("/nonexistent/data.raw"));
+  const std::string gone = scratch_file("gone.nhdr",
+                                        "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\n"
+                                        "data file: /nonexistent/data.raw\n");
+  CHECK_THROWS_WITH(load_volume(gone),
+                    Catch::Contains("gone.nhdr") && Catch::Contains("/nonexistent/data.raw"));
   // Exactly enough is read.
-  const std::string fits = temp_file("fits.nhdr", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 8 8 1\nencoding: raw\n"
-                                                  "data file: " + data + "\n");
+  const std::string fits = scratch_file("fits.nhdr",
+                                        "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 8 8 1\nencoding: raw\n"
+                                        "data file: " +
+                                            data + "\n");
   CHECK(load_volume(fits).dims == Dims{8, 8, 1});
 }

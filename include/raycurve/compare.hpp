@@ -1,69 +1,35 @@
-// Working with reports after the fact: reading one (checked), comparing two, merging shards.
+// Two reports compared (docs/commands.md, "compare"): experiments matched by what defines them, each
+// one's median time B/A against its noise, its simulated misses and its measured hardware counts; the
+// two contexts' differences; what a load cost in each report's memory; and, shown beside them and not
+// counted in worse(), the two speed against error studies, thesis sweeps and cost models. Like Google
+// Benchmark's compare tool, but with the spread each report carries.
 //
-// compare: experiments are matched by what defines them (scene, layout, voxel, filter, gradient, rays,
-//   cameras, image, step). For each match: the median time's ratio B/A with its noise (the larger relative
-//   spread (max - min) / median of the two), flagged beyond the noise when |ratio - 1| exceeds both the
-//   noise and the threshold; simulated misses per level and policy, flagged beyond the threshold (with
-//   every load traced they move by a fraction of a percent with where address randomization puts the
-//   program's constant tables, and not at all under --fixed-addresses);
-//   the hardware counts both reports measured (L1 and L2 demand misses, L1 fills), each with its ratio
-//   and noise as the time has them, marked where they moved beyond both: shown, not counted as worse,
+// Time: the ratio B/A of the medians with its noise, the larger relative spread (max - min) / median of
+//   the two, flagged beyond the noise when |ratio - 1| exceeds both the noise and the threshold.
+// Simulated misses: per level and policy, flagged beyond the threshold. With every load traced they
+//   move by a fraction of a percent with where address randomization puts the program's constant
+//   tables, and not at all under --fixed-addresses.
+// Measured counts (L1 and L2 demand misses, L1 fills) that both reports measured: each with its ratio
+//   and noise as the time has them, marked where they moved beyond both; shown, not counted as worse,
 //   since a measured L1 count can move with the process alone (docs/methodology.md).
-//   Like Google Benchmark's compare tool, but with the spread each report carries. Also what a load cost
-//   in each report's memory: every pointer chase of context.miss_costs (the levels', the one past the
-//   last level, and past it at each volume's size before and after that volume's experiments), matched by
-//   size, dependent and at the overlapped floor. A host whose share of a cache or whose memory moved between
-//   the runs (on this development VM one chain over 8 MB takes 20 ns a load in some hours and 130 in
-//   others) may move the times with it: each row says whether its volume's chase differed, so a slower row is
-//   not read as a slower layout (the dependent chase alone can mislead: on that VM it once moved 6.6x at 8 MB
-//   with the floor the same and the renderer's times no further apart than on the volumes whose chases
-//   held). And the two runs' speed against error studies, row by row (StudyRow): shown, not counted as
-//   worse, since one run's study times each row as a median of 3 in milliseconds, with no spread. And
-//   two thesis sweeps' rows, matched by configuration (ThesisComparison), and the two cost models, fit by
-//   fit (CostModelComparison).
-// merge: the reports of the shards of one run (--shard I/N) joined into one: results (and thesis rows)
-//   concatenated in experiment order, claims and the cost model recomputed, partial when any shard was or
-//   one is missing. Shards from different schemas, sweeps or shard counts, or that differ in what makes
-//   them one run (MergeOptions), are refused.
-// pool: repeated runs of the same experiments (separate processes, at other times) joined into one
-//   report whose spreads are those between the runs: each experiment's times all kept (the median, min
-//   and max over every repetition of every run, `time.runs` each run's median), each counter's value the
-//   median of the runs' values with the min and max over all their repetitions (`runs` each run's
-//   value), relative errors and the cost model recomputed. compare then judges a change against how far
-//   the runs themselves lay apart, not only the repetitions within one process, which on a shared host
-//   is far less (docs/methodology.md). Reports from different machines, builds or
-//   simulated hierarchies, of different experiments, thesis sweeps and partial runs are refused.
+// Memory: every pointer chase of context.miss_costs (the levels', the one past the last level, and past
+//   it at each volume's size before and after that volume's experiments), matched by size, dependent
+//   and at the overlapped floor. A host whose share of a cache or whose memory moved between the runs
+//   may move the times with it: each row says whether its volume's chase differed, so that a slower row
+//   is not read as a slower layout.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "raycurve/report_read.hpp"
+
 namespace raycurve {
-
-// Reads and checks a report: JSON, schema "raycurve-report/1", results a list, and every field that
-// comparing and merging read of the type they read (times, counts, the experiment's definition, shard,
-// thesis rows a list). Throws InputError naming the file and the field.
-nlohmann::json read_report(const std::string& path);
-// read_report in two steps, for a caller that looks at a file before knowing its kind: the file as
-// JSON (InputError where it cannot be opened or is not JSON), then the checks of a report on it.
-nlohmann::json read_json_report(const std::string& path);
-nlohmann::json check_report(nlohmann::json report, const std::string& path);
-
-// What matches an experiment across reports: "engine hilbert f32 tricubic central bent 24x24 step 1 cams
-// 0,6".
-std::string experiment_key(const nlohmann::json& result);
-
-// (max - min) / middle of a reading: a time (median_s, min_s, max_s) or a counter value (value, min,
-// max); 0 where the middle is not positive, the bounds the middle where absent. compare's noise.
-double spread(const nlohmann::json& reading, const char* middle = "median_s", const char* min = "min_s",
-              const char* max = "max_s");
-
-// (max - min) / median of a pooled reading's `runs` (one number per run); none where it is not a list,
-// holds no numbers, or their median is not positive.
-std::optional<double> spread_of_runs(const nlohmann::json* runs);
 
 struct CompareOptions {
   double threshold = 0.05;  // relative change that counts, on top of the noise
@@ -98,12 +64,6 @@ struct LatencyRange {
   double a_min = 0, a_max = 0, b_min = 0, b_max = 0;
   double ratio = 1;      // the median of B's readings over the median of A's
   bool differs = false;  // the two ranges lie more than kMemoryChange apart
-};
-// A report's pause test at a chase size (latency.hpp): whether one chain's loads slowed with a pause.
-struct PauseVerdict {
-  bool present = false;  // the report took one at this size
-  bool lost_in_time = false;
-  double ratio = 0;  // the longest pause's time per load over no pause's; 0 not judged
 };
 struct MemoryReading {
   uint64_t bytes = 0;
@@ -224,22 +184,5 @@ struct Comparison {
 };
 
 Comparison compare_reports(const nlohmann::json& a, const nlohmann::json& b, const CompareOptions& o = {});
-nlohmann::json to_json(const Comparison& c);
-
-struct MergeOptions {
-  // Join shards that differ in what makes them one run (the commit, the run's matrix of experiments,
-  // the repetitions, the simulated hierarchy, the CPU of timed results; a thesis sweep's
-  // configurations): context.merged.forced then lists each difference, and context.merged.flags says so.
-  bool force = false;
-};
-
-// `names` label the reports in errors (file names). Throws InputError, also for shards that differ in
-// what makes them one run, naming the field and the two shards (unless options.force).
-nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const std::vector<std::string>& names,
-                             const MergeOptions& options = {});
-
-// Repeated runs pooled (above); `names` label the reports in errors and in context.pooled. At least two.
-// Throws InputError.
-nlohmann::json pool_reports(const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names);
 
 }  // namespace raycurve

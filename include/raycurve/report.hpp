@@ -35,6 +35,11 @@ const nlohmann::json* json_at(const nlohmann::json& j, std::initializer_list<con
 // The same for a path held in a list (a table of paths).
 const nlohmann::json* json_at(const nlohmann::json& j, std::span<const char* const> keys);
 const nlohmann::json* json_number(const nlohmann::json& j, std::initializer_list<const char*> keys);
+// A path of keys as a field's name: {"context", "suite", "matrix"} -> "context.suite.matrix".
+std::string field_name(std::span<const char* const> keys);
+// A value of a report as text: a string as it is, anything else as JSON, "-" where it is missing
+// (nullptr or null).
+std::string value_text(const nlohmann::json* v);
 // A whole number >= 0, stored signed (built in memory) or unsigned (parsed).
 bool is_count(const nlohmann::json& v);
 

@@ -11,7 +11,6 @@
 namespace raycurve::sim {
 
 namespace {
-__extension__ typedef unsigned __int128 Uint128;
 
 // v = n copies of value. A large array is first advised to use transparent huge pages (where the kernel
 // gives them on request), since filling it otherwise faults once per 4K page: a 256M level's tags
@@ -102,14 +101,7 @@ void CacheLevel::clear() {
   std::fill(plru_.begin(), plru_.end(), 0);
   std::fill(plru_words_.begin(), plru_words_.end(), 0);
   clock_ = 0;
-  rng_ = rng_seed_;  // random replacement starts its sequence again, as a new level would
-}
-
-uint64_t CacheLevel::next_random() {
-  uint64_t z = (rng_ += 0x9e3779b97f4a7c15ULL);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
+  rng_ = SplitMix64(rng_seed_);  // random replacement starts its sequence again, as a new level would
 }
 
 void CacheLevel::plru_touch(uint64_t set, uint32_t way) {
@@ -156,7 +148,7 @@ uint32_t CacheLevel::victim_way(uint64_t set) {
   for (uint32_t w = 0; w < ways_; ++w)
     if (tags_[base + w] == kInvalid) return w;
   if (spec_.policy == Policy::plru) return plru_victim(set);
-  return uint32_t((static_cast<Uint128>(next_random()) * ways_) >> 64);
+  return uint32_t(rng_.below(ways_));
 }
 
 CacheLevel::Victim CacheLevel::fill_indexed(uint64_t set, uint64_t line, bool dirty) {
@@ -240,7 +232,7 @@ std::vector<uint64_t> CacheLevel::dirty_lines() const {
 uint64_t CacheLevel::invalidate_all() {
   const uint64_t held =
       uint64_t(std::count_if(tags_.begin(), tags_.end(), [](uint64_t t) { return t != kInvalid; }));
-  const uint64_t rng = rng_;
+  const SplitMix64 rng = rng_;
   clear();
   rng_ = rng;
   return held;

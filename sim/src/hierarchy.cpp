@@ -24,9 +24,9 @@ uint64_t mix(uint64_t x) {
 // from a line's group of 64 neighbours to a word with a bit for each. A trace's lines cluster: where they
 // are dense this takes half a byte per line (the brain's trace: 344 K lines in 256 KB, where a table of
 // single lines took 8 MB and a cache miss for most inserts), and 32 bytes for a line alone in its group.
-class LineSet {
+class SeenLines {
  public:
-  LineSet() : slots_(256) {}
+  SeenLines() : slots_(256) {}
   // True when the line is new.
   bool insert(uint64_t line) {
     const uint64_t key = line >> 6, bit = uint64_t{1} << (line & 63);
@@ -198,7 +198,7 @@ class FullyAssociativeLru {
 // The classifier's shadow and the lines it has seen (kernels.hpp has the rest of it).
 struct Hierarchy::Classifier::State {
   explicit State(uint64_t lines) : shadow(lines) {}
-  LineSet seen;
+  SeenLines seen;
   FullyAssociativeLru shadow;
 };
 

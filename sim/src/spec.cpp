@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "raycurve/sim/error.hpp"
-#include "text.hpp"
+#include "raycurve/text.hpp"
 
 namespace raycurve::sim {
 
@@ -101,12 +101,11 @@ LevelSpec parse_level_spec(std::string_view text) {
   for (char c : s.name)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.'))
       throw fail("NAME may hold letters, digits, '_', '-' and '.' only");
-  const auto parts = detail::split(text.substr(eq + 1), ':');
+  const auto parts = split(text.substr(eq + 1), ':');
   if (parts.size() < 3 || parts.size() > 4) throw fail("wrong number of fields");
   s.size = parse_size_in(parts[0], spec);
   const uint64_t line = parse_number(parts[2], "LINE", spec);
-  if (line == 0 || (line & (line - 1)) != 0)
-    throw fail("LINE " + std::string(parts[2]) + " is not a power of two");
+  if (line == 0 || (line & (line - 1)) != 0) throw fail("LINE " + parts[2] + " is not a power of two");
   // A line number then stays below 2^63, clear of the all-ones mark of an empty way.
   if (line < 2) throw fail("LINE 1: lines are at least 2 bytes");
   if (line > s.size) throw fail("LINE is larger than SIZE");

@@ -8,7 +8,7 @@
 #include "lanes.hpp"
 #include "raycurve/sim/error.hpp"
 #include "raycurve/sim/spec.hpp"
-#include "text.hpp"
+#include "raycurve/text.hpp"
 
 namespace raycurve::sim {
 
@@ -27,8 +27,7 @@ SweepSpec parse_sweep(const std::string& text) {
   spec.line = 0;
   std::string key;
   std::map<std::string, std::vector<std::string>> values;
-  for (const std::string_view piece : detail::split(text, ',')) {
-    const std::string token(piece);
+  for (const std::string& token : split(text, ',')) {
     const size_t eq = token.find('=');
     if (eq != std::string::npos) {
       key = token.substr(0, eq);

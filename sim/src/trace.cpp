@@ -17,7 +17,7 @@
 #endif
 
 #include "raycurve/sim/error.hpp"
-#include "text.hpp"
+#include "raycurve/text.hpp"
 
 namespace raycurve::sim {
 
@@ -293,7 +293,7 @@ bool parse_line(std::string_view line, const std::string& name, size_t line_no, 
       hint = "; this is a raycurve binary trace: --trace-format bin";
     else if (valgrind_line(line) || lackey_form(line))
       hint = "; this is valgrind lackey output: --trace-format lackey";
-    throw fail("unknown access type '" + detail::shown(label) +
+    throw fail("unknown access type '" + shown(label) +
                "' (expected r, w, i, m, c or v followed by HEXADDR HEXSIZE, or a label 0..5 followed by "
                "HEXADDR)" +
                hint);
@@ -307,8 +307,8 @@ bool parse_line(std::string_view line, const std::string& name, size_t line_no, 
   bool overflow = false;
   if (!parse_hex(fields[1], a.address, overflow))
     throw fail(
-        overflow ? "address " + detail::shown(fields[1]) + " overflows 64 bits"
-                 : "address '" + detail::shown(fields[1]) + "' is not hexadecimal" +
+        overflow ? "address " + shown(fields[1]) + " overflows 64 bits"
+                 : "address '" + shown(fields[1]) + "' is not hexadecimal" +
                        (lackey_form(line) ? "; this is valgrind lackey output: --trace-format lackey" : ""));
   const bool control = a.kind == AccessKind::copy_back || a.kind == AccessKind::invalidate;
   if (!extended) {  // DineroIV's traditional din: the word holding the address
@@ -318,19 +318,18 @@ bool parse_line(std::string_view line, const std::string& name, size_t line_no, 
   }
   uint64_t size = 0;
   if (!parse_hex(fields[2], size, overflow))
-    throw fail(overflow ? "size " + detail::shown(fields[2]) + " overflows"
-                        : "size '" + detail::shown(fields[2]) + "' is not hexadecimal");
+    throw fail(overflow ? "size " + shown(fields[2]) + " overflows"
+                        : "size '" + shown(fields[2]) + "' is not hexadecimal");
   if (control) {  // only whether the size is 0 (every line) matters
     a.size = size != 0 ? 1 : 0;
     return true;
   }
   if (size == 0) throw fail("size 0: an access covers at least one byte");
   if (size > kMaxAccessBytes)
-    throw fail("size " + detail::shown(fields[2]) +
-               " exceeds 1000 (4096 bytes, the most one access may span)");
+    throw fail("size " + shown(fields[2]) + " exceeds 1000 (4096 bytes, the most one access may span)");
   a.size = uint32_t(size);
   if (a.address + (a.size - 1) < a.address)
-    throw fail("access at " + detail::shown(fields[1]) + " runs past the top of the address space");
+    throw fail("access at " + shown(fields[1]) + " runs past the top of the address space");
   return true;
 }
 
@@ -362,7 +361,7 @@ bool parse_lackey_line(std::string_view line, const std::string& name, size_t li
   else {
     AccessKind k;
     bool extended;
-    std::string why = detail::shown(line.substr(0, 40));
+    std::string why = shown(line.substr(0, 40));
     why.insert(0, 1, '\'');
     why.append("': ").append(expected);
     if (din_label(label, k, extended)) why.append(" (this line is din: --trace-format din)");
@@ -372,20 +371,20 @@ bool parse_lackey_line(std::string_view line, const std::string& name, size_t li
     throw fail("expected 2 fields (" + std::string(label) + " HEXADDR,SIZE), got " + std::to_string(count));
   const std::string_view value = fields[1];
   const size_t comma = value.find(',');
-  if (comma == std::string_view::npos) throw fail("'" + detail::shown(value) + "': expected HEXADDR,SIZE");
+  if (comma == std::string_view::npos) throw fail("'" + shown(value) + "': expected HEXADDR,SIZE");
   bool overflow = false;
   const std::string_view address = value.substr(0, comma), size = value.substr(comma + 1);
   if (address.substr(0, 2) == "0x" || !parse_hex(address, a.address, overflow))
-    throw fail(overflow ? "address " + detail::shown(address) + " overflows 64 bits"
-                        : "address '" + detail::shown(address) + "' is not hexadecimal");
+    throw fail(overflow ? "address " + shown(address) + " overflows 64 bits"
+                        : "address '" + shown(address) + "' is not hexadecimal");
   uint64_t bytes = 0;
   const auto [end, ec] = std::from_chars(size.data(), size.data() + size.size(), bytes);
   if (size.empty() || ec != std::errc() || end != size.data() + size.size())
-    throw fail("size '" + detail::shown(size) + "' is not a decimal number");
+    throw fail("size '" + shown(size) + "' is not a decimal number");
   if (bytes == 0 || bytes > kMaxAccessBytes) throw fail("size " + std::string(size) + " not in 1..4096");
   a.size = uint32_t(bytes);
   if (a.address + (a.size - 1) < a.address)
-    throw fail("access at " + detail::shown(address) + " runs past the top of the address space");
+    throw fail("access at " + shown(address) + " runs past the top of the address space");
   return true;
 }
 

@@ -19,22 +19,11 @@
 #include "raycurve/report.hpp"
 #include "raycurve/sim/error.hpp"
 #include "raycurve/sim/spec.hpp"
+#include "raycurve/text.hpp"
 
 namespace raycurve::cli {
 
 namespace {
-
-std::vector<std::string> split(const std::string& text, char sep) {
-  std::vector<std::string> parts;
-  size_t start = 0;
-  while (true) {
-    const size_t end = text.find(sep, start);
-    parts.push_back(text.substr(start, end == std::string::npos ? std::string::npos : end - start));
-    if (end == std::string::npos) break;
-    start = end + 1;
-  }
-  return parts;
-}
 
 double now_seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();

@@ -15,9 +15,13 @@
 
 #include "cli.hpp"
 #include "raycurve/compare.hpp"
+#include "raycurve/compare_json.hpp"
 #include "raycurve/error.hpp"
 #include "raycurve/latency.hpp"
+#include "raycurve/merge.hpp"
+#include "raycurve/pool.hpp"
 #include "raycurve/report.hpp"
+#include "raycurve/report_read.hpp"
 #include "raycurve/sim/spec.hpp"
 #include "raycurve/statistics.hpp"
 
@@ -198,82 +202,80 @@ void print_cost_model(const CostModelComparison& m) {
       m.differing(), m.judged());
 }
 
-int run_compare(const CompareArgs& a) {
-  CompareOptions o;
-  o.threshold = parse_fraction(a.threshold, "--threshold");
-  const nlohmann::json ra = read_report(a.a), rb = read_report(a.b);
-  const Comparison c = compare_reports(ra, rb, o);
-  if (a.json) {
-    std::printf("%s\n", to_json(c).dump(2).c_str());
-    return c.worse() ? 3 : 0;
-  }
-  std::printf("A: %s\nB: %s\nthreshold %.1f%% beyond the noise (larger relative spread of the two)\n\n",
-              a.a.c_str(), a.b.c_str(), 100 * o.threshold);
-  if (!c.context.empty()) {
-    std::printf("the reports differ in how or where they were measured:\n");
-    for (const ContextDifference& d : c.context)
-      std::printf("  %-38s A %s\n  %-38s B %s\n", d.field.c_str(), d.a.c_str(), "", d.b.c_str());
-    std::printf("\n");
-  }
-  if (!c.memory.empty()) {
-    std::printf(
-        "what a load took in each report's memory (its pointer chases, by size: one chain, and the\n"
-        "floor of independent chains at once where both have it; a range where a report chased a\n"
-        "size more than once, or pooled several runs' chases):\n");
-    std::printf("  %-10s %17s %17s %7s   %13s %13s %7s\n", "chase", "A ns", "B ns", "B/A", "A floor",
-                "B floor", "B/A");
-    // A range, or one value where the ends agree to the digits shown.
-    const auto text = [](double lo, double hi, int digits) {
-      char l[32], h[32], t[64];
-      std::snprintf(l, sizeof l, "%.*f", digits, lo);
-      std::snprintf(h, sizeof h, "%.*f", digits, hi);
-      std::snprintf(t, sizeof t, "%s%s%s", l, std::string(l) == h ? "" : "-", std::string(l) == h ? "" : h);
-      return std::string(t);
-    };
-    bool lost = false;
-    for (const MemoryReading& m : c.memory) {
-      const LatencyRange &d = m.dependent, &f = m.floor;
-      char floor[96] = "";
-      if (f.present)
-        std::snprintf(floor, sizeof floor, "   %13s %13s %7.2f", text(f.a_min, f.a_max, 2).c_str(),
-                      text(f.b_min, f.b_max, 2).c_str(), f.ratio);
-      // Each report's pause test at this size, where taken.
-      std::string paused;
-      for (const auto& [who, p] : {std::pair{"A", &m.paused_a}, std::pair{"B", &m.paused_b}}) {
-        if (!p->present) continue;
-        char t[48];
-        std::snprintf(t, sizeof t, "%s %s %s", paused.empty() ? "  pause test:" : ",", who,
-                      p->lost_in_time ? "LOST IN TIME"
-                      : p->ratio > 0  ? "held"
-                                      : "not judged");
+// The fields of the two contexts that differ: how or where the reports were measured.
+void print_context(const Comparison& c) {
+  if (c.context.empty()) return;
+  std::printf("the reports differ in how or where they were measured:\n");
+  for (const ContextDifference& d : c.context)
+    std::printf("  %-38s A %s\n  %-38s B %s\n", d.field.c_str(), d.a.c_str(), "", d.b.c_str());
+  std::printf("\n");
+}
+
+// Each chase size both reports took, A's and B's latencies with their floors and pause tests, and what a
+// difference means.
+void print_memory(const Comparison& c) {
+  if (c.memory.empty()) return;
+  std::printf(
+      "what a load took in each report's memory (its pointer chases, by size: one chain, and the\n"
+      "floor of independent chains at once where both have it; a range where a report chased a\n"
+      "size more than once, or pooled several runs' chases):\n");
+  std::printf("  %-10s %17s %17s %7s   %13s %13s %7s\n", "chase", "A ns", "B ns", "B/A", "A floor", "B floor",
+              "B/A");
+  // A range, or one value where the ends agree to the digits shown.
+  const auto text = [](double lo, double hi, int digits) {
+    char l[32], h[32], t[64];
+    std::snprintf(l, sizeof l, "%.*f", digits, lo);
+    std::snprintf(h, sizeof h, "%.*f", digits, hi);
+    std::snprintf(t, sizeof t, "%s%s%s", l, std::string(l) == h ? "" : "-", std::string(l) == h ? "" : h);
+    return std::string(t);
+  };
+  bool lost = false;
+  for (const MemoryReading& m : c.memory) {
+    const LatencyRange &d = m.dependent, &f = m.floor;
+    char floor[96] = "";
+    if (f.present)
+      std::snprintf(floor, sizeof floor, "   %13s %13s %7.2f", text(f.a_min, f.a_max, 2).c_str(),
+                    text(f.b_min, f.b_max, 2).c_str(), f.ratio);
+    // Each report's pause test at this size, where taken.
+    std::string paused;
+    for (const auto& [who, p] : {std::pair{"A", &m.paused_a}, std::pair{"B", &m.paused_b}}) {
+      if (!p->present) continue;
+      char t[48];
+      std::snprintf(t, sizeof t, "%s %s %s", paused.empty() ? "  pause test:" : ",", who,
+                    p->lost_in_time ? "LOST IN TIME"
+                    : p->ratio > 0  ? "held"
+                                    : "not judged");
+      paused += t;
+      if (p->ratio > 0) {
+        std::snprintf(t, sizeof t, " %.2fx", p->ratio);
         paused += t;
-        if (p->ratio > 0) {
-          std::snprintf(t, sizeof t, " %.2fx", p->ratio);
-          paused += t;
-        }
       }
-      std::printf("  %-10s %17s %17s %7.2f%s%s%s\n", sim::size_text(m.bytes).c_str(),
-                  text(d.a_min, d.a_max, 1).c_str(), text(d.b_min, d.b_max, 1).c_str(), d.ratio, floor,
-                  d.differs && f.differs ? "  BOTH DIFFER"
-                  : d.differs            ? "  DIFFERS"
-                  : f.differs            ? "  FLOOR DIFFERS"
-                                         : "",
-                  paused.c_str());
-      lost = lost || m.paused_a.lost_in_time || m.paused_b.lost_in_time;
     }
-    if (lost)
-      std::printf(
-          "a pause test LOST IN TIME: that report's machine lost cached lines at a rate in time (a cache\n"
-          "shared with other tenants), so one chain's latency at that size was the pace of the chase; the\n"
-          "floors are the steadier reading there.\n");
-    if (c.memory_differs())
-      std::printf(
-          "a chase marked DIFFERS moved by more than %.0f%% between the runs: experiments on volumes of\n"
-          "that size (MEMORY) ran on other memory, and their ratios need not be the change's alone. One\n"
-          "chain moving with the floor held says less: the renderer's misses overlap, as the floor's do.\n",
-          100 * kMemoryChange);
-    std::printf("\n");
+    std::printf("  %-10s %17s %17s %7.2f%s%s%s\n", sim::size_text(m.bytes).c_str(),
+                text(d.a_min, d.a_max, 1).c_str(), text(d.b_min, d.b_max, 1).c_str(), d.ratio, floor,
+                d.differs && f.differs ? "  BOTH DIFFER"
+                : d.differs            ? "  DIFFERS"
+                : f.differs            ? "  FLOOR DIFFERS"
+                                       : "",
+                paused.c_str());
+    lost = lost || m.paused_a.lost_in_time || m.paused_b.lost_in_time;
   }
+  if (lost)
+    std::printf(
+        "a pause test LOST IN TIME: that report's machine lost cached lines at a rate in time (a cache\n"
+        "shared with other tenants), so one chain's latency at that size was the pace of the chase; the\n"
+        "floors are the steadier reading there.\n");
+  if (c.memory_differs())
+    std::printf(
+        "a chase marked DIFFERS moved by more than %.0f%% between the runs: experiments on volumes of\n"
+        "that size (MEMORY) ran on other memory, and their ratios need not be the change's alone. One\n"
+        "chain moving with the floor held says less: the renderer's misses overlap, as the floor's do.\n",
+        100 * kMemoryChange);
+  std::printf("\n");
+}
+
+// The matched experiments, one line each: times, ratio, noise, misses and the verdicts.
+void print_rows(const Comparison& c) {
   if (!c.rows.empty())
     std::printf("%-60s %10s %10s %8s %7s  %s\n", "experiment", "A ms", "B ms", "B/A", "noise",
                 "misses (B/A)");
@@ -312,11 +314,10 @@ int run_compare(const CompareArgs& a) {
                                   : "",
                 memory, moved ? " measured moved" : "");
   }
-  for (const std::string& k : c.only_a) std::printf("only in A: %s\n", k.c_str());
-  for (const std::string& k : c.only_b) std::printf("only in B: %s\n", k.c_str());
-  print_thesis(c.thesis);
-  print_study(c.study);
-  print_cost_model(c.cost_model);
+}
+
+// The totals of the experiments' verdicts, and what moved measured counts and memory say about them.
+void print_totals(const Comparison& c) {
   size_t slower = 0, faster = 0, worse_m = 0, moved_by_memory = 0, measured_moved = 0;
   for (const ComparisonRow& r : c.rows) {
     slower += r.slower, faster += r.faster, worse_m += r.misses_worse;
@@ -336,6 +337,28 @@ int run_compare(const CompareArgs& a) {
   if (moved_by_memory)
     std::printf("%zu of the %zu slower or faster are on volumes whose memory latency differed (MEMORY)\n",
                 moved_by_memory, slower + faster);
+}
+
+int run_compare(const CompareArgs& a) {
+  CompareOptions o;
+  o.threshold = parse_fraction(a.threshold, "--threshold");
+  const nlohmann::json ra = read_report(a.a), rb = read_report(a.b);
+  const Comparison c = compare_reports(ra, rb, o);
+  if (a.json) {
+    std::printf("%s\n", to_json(c).dump(2).c_str());
+    return c.worse() ? 3 : 0;
+  }
+  std::printf("A: %s\nB: %s\nthreshold %.1f%% beyond the noise (larger relative spread of the two)\n\n",
+              a.a.c_str(), a.b.c_str(), 100 * o.threshold);
+  print_context(c);
+  print_memory(c);
+  print_rows(c);
+  for (const std::string& k : c.only_a) std::printf("only in A: %s\n", k.c_str());
+  for (const std::string& k : c.only_b) std::printf("only in B: %s\n", k.c_str());
+  print_thesis(c.thesis);
+  print_study(c.study);
+  print_cost_model(c.cost_model);
+  print_totals(c);
   return c.worse() ? 3 : 0;
 }
 
@@ -366,18 +389,10 @@ struct PoolArgs {
   std::vector<std::string> inputs;
 };
 
-int run_pool(const PoolArgs& a) {
-  if (a.inputs.size() < 2)
-    throw UsageError(
-        "pool: give at least two reports, runs of the same experiments (see raycurve pool --help)");
-  std::vector<nlohmann::json> runs;
-  for (const std::string& p : a.inputs) runs.push_back(read_report(p));
-  const nlohmann::json pooled = pool_reports(runs, a.inputs);
-  write_file_atomically(a.out, pooled.dump(1) + "\n");
+// How far apart the runs lay, against the spread one run's repetitions show: per reading, the median
+// over the experiments of (max - min) / middle within each run (the median of the runs') and pooled.
+void print_pooled_spreads(const std::vector<nlohmann::json>& runs, const nlohmann::json& pooled) {
   const nlohmann::json& results = pooled["results"];
-  std::printf("pooled %zu runs of %zu experiments into %s\n", runs.size(), results.size(), a.out.c_str());
-  // How far apart the runs lay, against the spread one run's repetitions show: per reading, the median
-  // over the experiments of (max - min) / middle within each run (the median of the runs') and pooled.
   std::vector<std::string> keys = {"time"};
   for (const auto& r : results)
     if (r.contains("measured") && r["measured"].is_object())
@@ -411,8 +426,11 @@ int run_pool(const PoolArgs& a) {
     if (within.empty()) continue;
     std::printf("  %-22s %7.1f%% -> %7.1f%%\n", key.c_str(), 100 * median(within), 100 * median(across));
   }
-  // The pointer chases: every chase's spread between the runs (one chain and the floor), or why the
-  // first run's were kept.
+}
+
+// The pointer chases: every chase's spread between the runs (one chain and the floor), or why the first
+// run's were kept.
+void print_pooled_chases(size_t runs, const nlohmann::json& pooled) {
   if (const nlohmann::json* how = json_at(pooled["context"], {"pooled", "miss_costs"});
       how && how->is_string()) {
     if (*how != "pooled") {
@@ -447,7 +465,7 @@ int run_pool(const PoolArgs& a) {
           }
       if (!one_chain.empty() || !floors.empty())
         std::printf("pointer chases (context.miss_costs), spread across the %zu runs: median, largest\n",
-                    runs.size());
+                    runs);
       for (const auto& [label, v] :
            {std::pair{"one chain", &one_chain}, std::pair{"overlapped floor", &floors}})
         if (!v->empty())
@@ -458,13 +476,16 @@ int run_pool(const PoolArgs& a) {
       print_flags(json_at(m, {"flags"}), "  ");
     }
   }
-  // The speed against error study: its timings' spread between the runs, or why the first run's was kept.
+}
+
+// The speed against error study: its timings' spread between the runs, or why the first run's was kept.
+void print_pooled_study(size_t runs, const nlohmann::json& pooled) {
   if (const nlohmann::json* how = json_at(pooled["context"], {"pooled", "speed_vs_error"});
       how && how->is_string()) {
     if (how->get<std::string>().rfind("pooled", 0) != 0) {
       std::printf("speed_vs_error: %s\n", how->get<std::string>().c_str());
     } else {
-      std::printf("speed_vs_error, spread across the %zu runs: median, largest\n", runs.size());
+      std::printf("speed_vs_error, spread across the %zu runs: median, largest\n", runs);
       // The seconds of each part's rows, and the speed-ups of the sampled rows (each run's against its own
       // full simulation: paired, so steadier than the seconds).
       const std::tuple<const char*, const char*, const char*> readings[] = {
@@ -487,6 +508,21 @@ int run_pool(const PoolArgs& a) {
       if (*how != "pooled") std::printf("  %s\n", how->get<std::string>().c_str() + std::strlen("pooled "));
     }
   }
+}
+
+int run_pool(const PoolArgs& a) {
+  if (a.inputs.size() < 2)
+    throw UsageError(
+        "pool: give at least two reports, runs of the same experiments (see raycurve pool --help)");
+  std::vector<nlohmann::json> runs;
+  for (const std::string& p : a.inputs) runs.push_back(read_report(p));
+  const nlohmann::json pooled = pool_reports(runs, a.inputs);
+  write_file_atomically(a.out, pooled.dump(1) + "\n");
+  std::printf("pooled %zu runs of %zu experiments into %s\n", runs.size(), pooled["results"].size(),
+              a.out.c_str());
+  print_pooled_spreads(runs, pooled);
+  print_pooled_chases(runs.size(), pooled);
+  print_pooled_study(runs.size(), pooled);
   if (const nlohmann::json* how = json_at(pooled["context"], {"pooled", "coherence"});
       how && how->is_string())
     std::printf("coherence study: %s\n", how->get<std::string>().c_str());

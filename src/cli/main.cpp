@@ -12,28 +12,13 @@
 #include "raycurve/error.hpp"
 #include "raycurve/report.hpp"
 #include "raycurve/sim/error.hpp"
+#include "raycurve/text.hpp"
 
 namespace {
 
-// An error as one line on stderr: line breaks become spaces and other control bytes \xNN, so that no
-// message (a library's, or one quoting a damaged file) can break the line or drive the terminal.
-// Bytes from 0x80 up pass, being UTF-8 in file names.
+// An error as one line on stderr (text.hpp's one_line).
 void say(const char* text, const char* tail = "") {
-  std::string line = "raycurve: ";
-  for (const char* p = text; *p; ++p) {
-    const unsigned char c = static_cast<unsigned char>(*p);
-    if (c == '\n' || c == '\r' || c == '\t') {
-      line += ' ';
-    } else if (c < 0x20 || c == 0x7f) {
-      char hex[8];
-      std::snprintf(hex, sizeof hex, "\\x%02x", c);
-      line += hex;
-    } else {
-      line += char(c);
-    }
-  }
-  while (line.back() == ' ') line.pop_back();
-  std::fprintf(stderr, "%s%s\n", line.c_str(), tail);
+  std::fprintf(stderr, "%s%s\n", raycurve::one_line(std::string("raycurve: ") + text).c_str(), tail);
 }
 
 }  // namespace

@@ -17,6 +17,7 @@
 #include "raycurve/report.hpp"
 #include "raycurve/sim/error.hpp"
 #include "raycurve/suite.hpp"
+#include "raycurve/text.hpp"
 #include "raycurve/thesis.hpp"
 #include "raycurve/volume_io.hpp"
 
@@ -64,10 +65,12 @@ SuiteOptions suite_options(const RunArgs& a) {
       o.cameras.push_back(int(c));
   }
   if (!a.shard.empty()) {
-    const size_t slash = a.shard.find('/');
-    if (slash == std::string::npos) throw UsageError("--shard: '" + a.shard + "' is not I/N");
-    o.shards = uint32_t(parse_uint(a.shard.substr(slash + 1), "--shard", 1, 100000));
-    o.shard = uint32_t(parse_uint(a.shard.substr(0, slash), "--shard", 0, o.shards - 1));
+    const auto shard = parse_shard(a.shard);
+    if (!shard) throw UsageError("--shard: '" + a.shard + "' is not I/N (whole numbers, 0 <= I < N)");
+    if (shard->count > 100000)
+      throw UsageError("--shard: " + a.shard + " is of too many shards (N <= 100000)");
+    o.shard = uint32_t(shard->index);
+    o.shards = uint32_t(shard->count);
   }
   for (const std::string& c : a.caches)
     if (const size_t eq = c.find('=');

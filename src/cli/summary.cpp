@@ -11,10 +11,10 @@
 #include <string>
 
 #include "cli.hpp"
-#include "raycurve/compare.hpp"
 #include "raycurve/error.hpp"
 #include "raycurve/export.hpp"
 #include "raycurve/report.hpp"
+#include "raycurve/report_read.hpp"
 #include "raycurve/sim/spec.hpp"
 
 namespace raycurve::cli {

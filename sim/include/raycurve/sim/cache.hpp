@@ -26,6 +26,7 @@
 #include <immintrin.h>
 #endif
 
+#include "raycurve/random.hpp"
 #include "raycurve/sim/spec.hpp"
 
 #if defined(__AVX512F__)
@@ -345,7 +346,6 @@ class CacheLevel {
   void plru_touch(uint64_t set, uint32_t way);
   uint32_t plru_victim(uint64_t set) const;
   uint32_t victim_way(uint64_t set);
-  uint64_t next_random();
 
   LevelSpec spec_;
   uint64_t sets_;
@@ -367,7 +367,8 @@ class CacheLevel {
   std::vector<uint64_t> path_mask_, path_bits_;
   std::vector<uint8_t> plru_;
   uint64_t clock_ = 0;
-  uint64_t rng_seed_, rng_;
+  uint64_t rng_seed_;
+  SplitMix64 rng_;
 };
 
 // The Dispatch kernels: where the inline paths leave for code of one instruction set or the other.

@@ -13,6 +13,7 @@
 #include <set>
 #include <vector>
 
+#include "raycurve/random.hpp"
 #include "raycurve/sim/hierarchy.hpp"
 
 namespace raycurve::sim::reference {
@@ -144,19 +145,13 @@ class Level {
         return lo;
       }
       case Policy::random: {
-        uint64_t z = (rng += 0x9e3779b97f4a7c15ULL);
-        z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-        z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-        z ^= z >> 31;
-        // floor(z * ways / 2^64), written with long division-free 128-bit arithmetic.
-        __extension__ typedef unsigned __int128 U128;
-        return size_t((U128(z) * spec.ways) >> 64);
+        return size_t(rng.below(spec.ways));  // floor(next * ways / 2^64)
       }
     }
     return 0;
   }
   std::vector<Set> sets;
-  uint64_t rng;
+  SplitMix64 rng;
 };
 
 class Hierarchy {
