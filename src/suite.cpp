@@ -317,26 +317,35 @@ nlohmann::json finish(const Running& run, const TransferFunction& tf, const Topo
   return j;
 }
 
-}  // namespace
-
-SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
-  SuiteOutcome out;
-  const int cpu = pin_to_current_cpu();
-  Topology topo = discover_topology(cpu);
-  if (!o.cache_overrides.empty()) apply_overrides(topo, o.cache_overrides);
-  const CounterSupport counters = counter_support();
-  const EventList hw = hardware_events(
-      counters, {"l1d_fills", "l1d_demand_misses", "l2_demand_misses", "l2_fills", "instructions", "cycles"});
+// The machine a run measures on: its caches (with the overrides), counters and hardware events, the
+// hierarchies it simulates (their specs and notes in `hierarchies`, by policy), and the known-answer
+// self-check on the hierarchy's L1, run before any hardware cache count is reported.
+struct SuiteMachine {
+  Topology topo;
+  CounterSupport counters;
+  EventList hw;
+  SimulatedHierarchy lru;
+  SelfCheck check;
   nlohmann::json hierarchies = nlohmann::json::object();
+};
+
+SuiteMachine suite_machine(const SuiteOptions& o) {
+  SuiteMachine m;
+  const int cpu = pin_to_current_cpu();
+  m.topo = discover_topology(cpu);
+  if (!o.cache_overrides.empty()) apply_overrides(m.topo, o.cache_overrides);
+  m.counters = counter_support();
+  m.hw = hardware_events(m.counters, {"l1d_fills", "l1d_demand_misses", "l2_demand_misses", "l2_fills",
+                                      "instructions", "cycles"});
   // Every policy's hierarchy is fed at once, twice (every load, and the voxels alone), from one traced
   // render.
   uint64_t state_bytes = 0;
   std::string simulated;
   for (sim::Policy p : o.policies) {
-    const SimulatedHierarchy h = to_simulated(topo, p);
+    const SimulatedHierarchy h = to_simulated(m.topo, p);
     nlohmann::json levels = nlohmann::json::array();
     for (const auto& l : h.levels) levels.push_back(sim::to_string(l));
-    hierarchies[sim::policy_name(p)] = {{"levels", levels}, {"notes", h.notes}};
+    m.hierarchies[sim::policy_name(p)] = {{"levels", levels}, {"notes", h.notes}};
     state_bytes += 2 * sim::Hierarchy::state_bytes(h.levels);
     simulated += std::string(simulated.empty() ? "" : " and ") + sim::policy_name(p);
   }
@@ -344,145 +353,170 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
   for (const sim::LevelSpec& c : o.cache_overrides) overrides += " --cache " + sim::to_string(c);
   sim::check_memory(state_bytes, "the " + simulated + " hierarchies of this machine's caches, twice," +
                                      (overrides.empty() ? "" : " with" + overrides));
-  // The known-answer self-check, on the hierarchy's L1, before any hardware cache count is reported.
-  const SimulatedHierarchy lru = to_simulated(topo, sim::Policy::lru);
-  const SelfCheck check = run_self_check(lru.levels, counters);
-  out.context_additions = {{"traced_loads", trace_scope_name(TraceScope::all)},
-                           {"caches", to_json(topo).at("caches")},
-                           {"topology_flags", topo.flags},
-                           {"simulated_hierarchy", hierarchies},
-                           {"counters", to_json(counters)},
-                           {"measured_events", nlohmann::json::array()},
-                           {"protocol", to_json(protocol_facts())},
-                           {"suite",
-                            {{"repetitions", o.repetitions},
-                             {"warmup_renders", 1},
-                             {"empty_region_subtracted", true},
-                             {"threads", 1},
-                             {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)},
-                             // speed_vs_error and the coherence study describe the whole run, not a
-                             // slice of it: shard 0 runs them, the other shards leave them out.
-                             {"whole_run_studies", o.shard == 0}}}};
-  out.context_additions["counters"]["self_check"] = to_json(check);
-  out.context_additions["counters"]["read_cost"] = read_costs(counters, hw);
-  for (const auto& [k, r] : hw)
-    out.context_additions["measured_events"].push_back({{"key", k}, {"request", r}});
+  m.lru = to_simulated(m.topo, sim::Policy::lru);
+  m.check = run_self_check(m.lru.levels, m.counters);
+  return m;
+}
 
-  const std::vector<Experiment> experiments = build_experiments(o);
-  const bool round_robin = o.order == RepetitionOrder::round_robin;
-  // The whole run's experiments (every shard's), so that merge can tell shards of one run apart from
-  // shards of others.
-  {
-    nlohmann::json layouts = nlohmann::json::array(), filters = nlohmann::json::array(),
-                   rays = nlohmann::json::array(), overrides = nlohmann::json::array();
-    for (LayoutKind l : o.layouts) layouts.push_back(layout_name(l));
-    for (Filter f : o.filters) filters.push_back(filter_name(f));
-    for (RayModel r : o.rays) rays.push_back(ray_model_name(r));
-    for (const sim::LevelSpec& c : o.cache_overrides) overrides.push_back(sim::to_string(c));
-    out.context_additions["suite"]["matrix"] = {{"scenes", o.scenes},
-                                                {"layouts", layouts},
-                                                {"filters", filters},
-                                                {"rays", rays},
-                                                {"cameras", o.cameras},
-                                                {"image", {o.width, o.height}},
-                                                {"step", o.step},
-                                                {"chases", o.chases},
-                                                {"quick_analysis", o.quick_analysis},
-                                                {"cache_overrides", overrides}};
-  }
-  std::map<uint64_t, ChaseResult> before;  // by volume size
-  nlohmann::json& suite = out.context_additions["suite"];
+// The whole run's experiments (every shard's), so that merge can tell shards of one run apart from
+// shards of others.
+nlohmann::json suite_matrix(const SuiteOptions& o) {
+  nlohmann::json layouts = nlohmann::json::array(), filters = nlohmann::json::array(),
+                 rays = nlohmann::json::array(), overrides = nlohmann::json::array();
+  for (LayoutKind l : o.layouts) layouts.push_back(layout_name(l));
+  for (Filter f : o.filters) filters.push_back(filter_name(f));
+  for (RayModel r : o.rays) rays.push_back(ray_model_name(r));
+  for (const sim::LevelSpec& c : o.cache_overrides) overrides.push_back(sim::to_string(c));
+  return {{"scenes", o.scenes},
+          {"layouts", layouts},
+          {"filters", filters},
+          {"rays", rays},
+          {"cameras", o.cameras},
+          {"image", {o.width, o.height}},
+          {"step", o.step},
+          {"chases", o.chases},
+          {"quick_analysis", o.quick_analysis},
+          {"cache_overrides", overrides}};
+}
+
+// What the run adds to its report's context: the machine, the simulated hierarchies, the counters, and
+// how the experiments are taken.
+nlohmann::json suite_context(const SuiteOptions& o, const SuiteMachine& m) {
+  nlohmann::json c = {{"traced_loads", trace_scope_name(TraceScope::all)},
+                      {"caches", to_json(m.topo).at("caches")},
+                      {"topology_flags", m.topo.flags},
+                      {"simulated_hierarchy", m.hierarchies},
+                      {"counters", to_json(m.counters)},
+                      {"measured_events", nlohmann::json::array()},
+                      {"protocol", to_json(protocol_facts())},
+                      {"suite",
+                       {{"repetitions", o.repetitions},
+                        {"warmup_renders", 1},
+                        {"empty_region_subtracted", true},
+                        {"threads", 1},
+                        {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)},
+                        // speed_vs_error and the coherence study describe the whole run, not a
+                        // slice of it: shard 0 runs them, the other shards leave them out.
+                        {"whole_run_studies", o.shard == 0}}}};
+  c["counters"]["self_check"] = to_json(m.check);
+  c["counters"]["read_cost"] = read_costs(m.counters, m.hw);
+  for (const auto& [k, r] : m.hw) c["measured_events"].push_back({{"key", k}, {"request", r}});
+  c["suite"]["matrix"] = suite_matrix(o);
+  nlohmann::json& suite = c["suite"];
   suite["repetition_order"] = repetition_order_name(o.order);
-  if (round_robin) {
+  if (o.order == RepetitionOrder::round_robin) {
     suite["round_robin_bytes"] = o.round_robin_bytes;
     suite["sequential_read_before_each_pass"] = true;
   }
   suite["passes"] = nlohmann::json::array();
-  Counting counting(counters, hw);
-  const size_t reps = size_t(std::max(1, o.repetitions));
-  const size_t total_steps = experiments.size() * (reps + 2);
-  size_t done = 0;
-  auto stepped = [&] {
+  return c;
+}
+
+// The experiments' protocol as it goes: its steps counted for the progress, and whether to stop.
+struct SuiteSteps {
+  const SuiteProgress& progress;
+  SuiteOutcome& out;
+  size_t done = 0, total = 0;
+  void stepped() {
     ++done;
-    if (progress.update) progress.update(done, total_steps);
-  };
-  auto interrupted = [&] {
+    if (progress.update) progress.update(done, total);
+  }
+  bool interrupted() {
     if (progress.interrupted && progress.interrupted->load()) out.partial = true;
     return out.partial;
-  };
-  // Experiments come ordered by scene, then layout. A unit is the experiments timed in one round robin
-  // (a scene's, or one layout's of it when the scene's volumes together are too large), or one
-  // experiment back to back.
-  for (size_t first = 0; first < experiments.size() && !out.partial;) {
-    const std::string& scene = experiments[first].scene;
-    size_t end = first;
-    while (end < experiments.size() && experiments[end].scene == scene) ++end;
-    const ScalarField field = load_scene_or_volume(scene);
-    out.scene_dims[scene] = field.dims;
-    // The chase past the last level at this volume's size, before its experiments: held against the one
-    // after all of them, it tells whether the memory system changed while they ran.
-    const uint64_t data = field.dims.voxels() * sizeof(float);
-    if (o.chases && !before.count(data) && !lru.levels.empty()) {
-      const uint64_t size = chase_sizes(lru.levels, data).back();
-      if (chase_allowed(size)) before[data] = chase_latency(size, chase_options_for(lru.levels));
-    }
-    const TransferFunction tf = TransferFunction::for_scene(scene);
-    std::vector<LayoutKind> layouts;
-    for (size_t i = first; i < end; ++i)
-      if (std::find(layouts.begin(), layouts.end(), experiments[i].layout) == layouts.end())
-        layouts.push_back(experiments[i].layout);
-    const bool whole_scene = round_robin && data * layouts.size() <= o.round_robin_bytes;
-    for (size_t u = first; u < end && !out.partial;) {
-      size_t v = u + 1;  // this unit: experiments [u, v)
-      if (round_robin)
-        while (v < end && (whole_scene || experiments[v].layout == experiments[u].layout)) ++v;
-      std::map<LayoutKind, std::unique_ptr<BoundVolume>> volumes;
-      std::vector<Running> runs;
-      for (size_t i = u; i < v; ++i) {
-        auto& vol = volumes[experiments[i].layout];
-        if (!vol) vol = bind_volume(experiments[i].layout, field);
-        runs.push_back({&experiments[i], vol.get(), {}, {}, {}, {}});
-      }
-      for (Running& r : runs) {  // the warm-ups, which also count the samples
-        if (interrupted()) break;
-        r.stats = r.vol->render(*r.e, tf, {});
-        stepped();
-        if (!round_robin)  // back to back: the repetitions right after the warm-up
-          for (size_t k = 0; k < reps && !interrupted(); ++k) {
-            timed_repetition(r, tf, counting);
-            stepped();
-          }
-      }
-      if (round_robin)
-        for (size_t k = 0; k < reps && !out.partial; ++k)
-          for (Running& r : runs) {
-            if (interrupted()) break;
-            r.vol->touch();
-            timed_repetition(r, tf, counting);
-            stepped();
-          }
-      if (out.partial) break;  // the unit's experiments are unfinished: none is reported
-      std::vector<std::vector<double>> seconds;
-      for (const Running& r : runs) {
-        if (interrupted()) break;
-        out.results.push_back(finish(r, tf, topo, o, counters, counting, hw, check.passed()));
-        seconds.push_back(r.seconds);
-        stepped();
-      }
-      if (round_robin && runs.size() > 1 && reps > 1 && !out.partial) {
-        nlohmann::json names = nlohmann::json::array();
-        for (const auto& [kind, vol] : volumes) names.push_back(layout_name(kind));
-        suite["passes"].push_back({{"scene", scene},
-                                   {"layouts", names},
-                                   {"experiments", runs.size()},
-                                   {"factors", pass_factors(seconds)}});
-      }
-      u = v;
-    }
-    first = end;
   }
-  // What a miss costs here, chased through the simulated levels and past them at each volume's size
-  // (where its misses go), after the experiments so that their timings came first.
+};
+
+// One unit of a scene, experiments [u, v): those timed in one round robin, or one experiment back to
+// back. Each is warmed up (which also counts its samples), timed `repetitions` times, simulated and
+// reported; a round robin's pass factors go into context.suite.passes. Stopped part-way, none of the
+// unit's experiments is reported.
+void run_unit(const std::vector<Experiment>& experiments, size_t u, size_t v, const ScalarField& field,
+              const TransferFunction& tf, const SuiteOptions& o, const SuiteMachine& m, Counting& counting,
+              SuiteSteps& steps) {
+  SuiteOutcome& out = steps.out;
+  const bool round_robin = o.order == RepetitionOrder::round_robin;
+  const size_t reps = size_t(std::max(1, o.repetitions));
+  std::map<LayoutKind, std::unique_ptr<BoundVolume>> volumes;
+  std::vector<Running> runs;
+  for (size_t i = u; i < v; ++i) {
+    auto& vol = volumes[experiments[i].layout];
+    if (!vol) vol = bind_volume(experiments[i].layout, field);
+    runs.push_back({&experiments[i], vol.get(), {}, {}, {}, {}});
+  }
+  for (Running& r : runs) {  // the warm-ups, which also count the samples
+    if (steps.interrupted()) break;
+    r.stats = r.vol->render(*r.e, tf, {});
+    steps.stepped();
+    if (!round_robin)  // back to back: the repetitions right after the warm-up
+      for (size_t k = 0; k < reps && !steps.interrupted(); ++k) {
+        timed_repetition(r, tf, counting);
+        steps.stepped();
+      }
+  }
+  if (round_robin)
+    for (size_t k = 0; k < reps && !out.partial; ++k)
+      for (Running& r : runs) {
+        if (steps.interrupted()) break;
+        r.vol->touch();
+        timed_repetition(r, tf, counting);
+        steps.stepped();
+      }
+  if (out.partial) return;  // the unit's experiments are unfinished: none is reported
+  std::vector<std::vector<double>> seconds;
+  for (const Running& r : runs) {
+    if (steps.interrupted()) break;
+    out.results.push_back(finish(r, tf, m.topo, o, m.counters, counting, m.hw, m.check.passed()));
+    seconds.push_back(r.seconds);
+    steps.stepped();
+  }
+  if (round_robin && runs.size() > 1 && reps > 1 && !out.partial) {
+    nlohmann::json names = nlohmann::json::array();
+    for (const auto& [kind, vol] : volumes) names.push_back(layout_name(kind));
+    out.context_additions["suite"]["passes"].push_back({{"scene", experiments[u].scene},
+                                                        {"layouts", names},
+                                                        {"experiments", runs.size()},
+                                                        {"factors", pass_factors(seconds)}});
+  }
+}
+
+// One scene's experiments [first, end), unit by unit. A unit is a scene's experiments (or one layout's
+// of them where the scene's volumes together are larger than a round robin's bytes) in a round robin, or
+// one experiment back to back. The chase past the last level at the scene's volume size is taken before
+// them (`before`), to be held against the one after all of them: whether the memory system changed
+// while they ran.
+void run_scene(const std::vector<Experiment>& experiments, size_t first, size_t end, const SuiteOptions& o,
+               const SuiteMachine& m, Counting& counting, SuiteSteps& steps,
+               std::map<uint64_t, ChaseResult>& before) {
+  const std::string& scene = experiments[first].scene;
+  const ScalarField field = load_scene_or_volume(scene);
+  steps.out.scene_dims[scene] = field.dims;
+  const uint64_t data = field.dims.voxels() * sizeof(float);
+  if (o.chases && !before.count(data) && !m.lru.levels.empty()) {
+    const uint64_t size = chase_sizes(m.lru.levels, data).back();
+    if (chase_allowed(size)) before[data] = chase_latency(size, chase_options_for(m.lru.levels));
+  }
+  const TransferFunction tf = TransferFunction::for_scene(scene);
+  std::vector<LayoutKind> layouts;
+  for (size_t i = first; i < end; ++i)
+    if (std::find(layouts.begin(), layouts.end(), experiments[i].layout) == layouts.end())
+      layouts.push_back(experiments[i].layout);
+  const bool round_robin = o.order == RepetitionOrder::round_robin;
+  const bool whole_scene = round_robin && data * layouts.size() <= o.round_robin_bytes;
+  for (size_t u = first; u < end && !steps.out.partial;) {
+    size_t v = u + 1;  // this unit: experiments [u, v)
+    if (round_robin)
+      while (v < end && (whole_scene || experiments[v].layout == experiments[u].layout)) ++v;
+    run_unit(experiments, u, v, field, tf, o, m, counting, steps);
+    u = v;
+  }
+}
+
+// After the experiments, so that their timings came first: what a miss costs here, chased through the
+// simulated levels and past them at each volume's size (where its misses go), with pause tests; and the
+// speed against error study and the cost model.
+void run_studies(const SuiteOptions& o, const SuiteMachine& m, const SuiteProgress& progress,
+                 const std::map<uint64_t, ChaseResult>& before, SuiteOutcome& out) {
   std::vector<uint64_t> data_sizes;
   for (const auto& [scene, dims] : out.scene_dims) data_sizes.push_back(dims.voxels() * sizeof(float));
   auto stage = [&progress](const std::string& what) {
@@ -491,7 +525,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
   if (!out.partial) {
     if (o.chases) stage("(chases through each level and past it)");
     MissCosts measured =
-        o.chases ? measure_miss_costs(lru.levels, data_sizes) : skipped_miss_costs(lru.levels);
+        o.chases ? measure_miss_costs(m.lru.levels, data_sizes) : skipped_miss_costs(m.lru.levels);
     // Whether a slow chain at a volume's size is the data living farther away or lines lost in time:
     // two pauses, none and 100 ns, keep this to a few seconds.
     if (measured.reason.empty()) {
@@ -507,7 +541,7 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
     se.scene = o.scenes.front();
     se.width = o.width;
     se.height = o.height;
-    se.levels = lru.levels;
+    se.levels = m.lru.levels;
     if (o.quick_analysis) {
       se.steps = {0.5f, 1.0f, 2.0f};
       se.filters = {Filter::trilinear, Filter::tricubic};
@@ -518,7 +552,26 @@ SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
     }
     out.cost_model = cost_model(out.results, out.context_additions["miss_costs"]);
   }
-  return out;
 }
 
+}  // namespace
+
+SuiteOutcome run_suite(const SuiteOptions& o, const SuiteProgress& progress) {
+  SuiteOutcome out;
+  const SuiteMachine m = suite_machine(o);
+  out.context_additions = suite_context(o, m);
+  const std::vector<Experiment> experiments = build_experiments(o);
+  Counting counting(m.counters, m.hw);
+  SuiteSteps steps{progress, out, 0, experiments.size() * (size_t(std::max(1, o.repetitions)) + 2)};
+  std::map<uint64_t, ChaseResult> before;  // by volume size
+  // Experiments come ordered by scene, then layout.
+  for (size_t first = 0; first < experiments.size() && !out.partial;) {
+    size_t end = first;
+    while (end < experiments.size() && experiments[end].scene == experiments[first].scene) ++end;
+    run_scene(experiments, first, end, o, m, counting, steps, before);
+    first = end;
+  }
+  run_studies(o, m, progress, before, out);
+  return out;
+}
 }  // namespace raycurve

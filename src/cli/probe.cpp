@@ -38,29 +38,49 @@ nlohmann::json software_check() {
   return {{"ok", ok}, {"events", values}};
 }
 
-int run_probe(const ProbeArgs& a) {
-  // The options first, so that a bad one is refused before anything is measured.
+// The pause test's pauses and sizes asked for, checked before anything is measured.
+struct PauseRequest {
   std::vector<double> pauses = kDefaultPausesNs;
+  std::vector<uint64_t> sizes;  // none: at the size of the chase past the last level
+};
+
+PauseRequest pause_request(const ProbeArgs& a) {
+  PauseRequest r;
   if (!a.pauses.empty()) {
-    pauses.clear();
-    for (uint32_t ns : parse_uint_list(a.pauses, "--pauses", 0, 10000)) pauses.push_back(ns);
-    check_pauses(pauses, "--pauses: ");
+    r.pauses.clear();
+    for (uint32_t ns : parse_uint_list(a.pauses, "--pauses", 0, 10000)) r.pauses.push_back(ns);
+    check_pauses(r.pauses, "--pauses: ");
   }
-  const std::vector<uint64_t> pause_sizes =
-      a.pause_sizes.empty() ? std::vector<uint64_t>{} : parse_size_list(a.pause_sizes, "--pause-sizes");
+  if (!a.pause_sizes.empty()) r.sizes = parse_size_list(a.pause_sizes, "--pause-sizes");
   if (a.no_chases && (!a.pause_sizes.empty() || !a.pauses.empty()))
     throw UsageError(std::string(a.pause_sizes.empty() ? "--pauses" : "--pause-sizes") +
                      ": no pause test is taken with --no-chases");
-  for (uint64_t s : pause_sizes)
+  for (uint64_t s : r.sizes)
     if (!chase_allowed(s))
       throw UsageError("--pause-sizes: " + sim::size_text(s) + " is more than a chase may take (at most " +
                        sim::size_text(kMaxChaseBytes) + " and a quarter of this machine's memory)");
-  if (a.fixed_addresses) run_again_with_fixed_addresses();  // returns in the image it starts
+  return r;
+}
+
+// What probe found: the caches, the hierarchy simulated from them, the counters with their self-check,
+// the miss costs and the pause tests, as its JSON holds them (`j`).
+struct ProbeFindings {
+  Topology topo;
+  SimulatedHierarchy sim;
+  CounterSupport counters;
+  SelfCheck check;
+  MissCosts costs;
+  std::vector<PauseTest> paused;
+  std::string pause_reason;
+  nlohmann::json j;
+};
+
+ProbeFindings probe_machine(const ProbeArgs& a, const PauseRequest& request) {
   const int cpu = pin_to_current_cpu();
   const Topology topo = discover_topology(cpu);
   const SimulatedHierarchy sim = to_simulated(topo, sim::Policy::lru);
   const ChaseOptions line = chase_options_for(sim.levels);
-  for (uint64_t s : pause_sizes)
+  for (uint64_t s : request.sizes)
     if (s / line.line < 2)
       throw UsageError("--pause-sizes: " + sim::size_text(s) + " is under two lines of " +
                        std::to_string(line.line) + " bytes");
@@ -86,10 +106,10 @@ int run_probe(const ProbeArgs& a) {
   std::vector<PauseTest> paused;
   std::string pause_reason;
   if (!a.no_chases) progress.update(2, stages, "(pause tests)");
-  if (!pause_sizes.empty()) {
-    for (uint64_t s : pause_sizes) paused.push_back(pause_test(s, pauses, line));
+  if (!request.sizes.empty()) {
+    for (uint64_t s : request.sizes) paused.push_back(pause_test(s, request.pauses, line));
   } else if (costs.reason.empty()) {
-    paused.push_back(pause_test(costs.beyond.bytes, pauses, line));
+    paused.push_back(pause_test(costs.beyond.bytes, request.pauses, line));
   } else {
     pause_reason = "not taken: " + costs.reason;
   }
@@ -97,10 +117,12 @@ int run_probe(const ProbeArgs& a) {
   j["pause_tests"] = nlohmann::json::array();
   for (const PauseTest& t : paused) j["pause_tests"].push_back(to_json(t));
   if (!pause_reason.empty()) j["pause_tests_reason"] = pause_reason;
-  if (a.json) {
-    std::printf("%s\n", j.dump(2).c_str());
-    return 0;
-  }
+  return {topo, sim, counters, check, costs, std::move(paused), pause_reason, std::move(j)};
+}
+
+void print_caches(const ProbeFindings& found) {
+  const Topology& topo = found.topo;
+  const SimulatedHierarchy& sim = found.sim;
   std::printf("caches (%s, processing unit %d):\n", topo.source.c_str(), topo.pu);
   for (const CacheInfo& c : topo.caches) {
     std::string flags;
@@ -118,6 +140,12 @@ int run_probe(const ProbeArgs& a) {
   for (const auto& l : sim.levels) std::printf(" %s", sim::to_string(l).c_str());
   std::printf("%s\n", sim.levels.empty() ? " none" : "");
   for (const auto& n : sim.notes) std::printf("  %s\n", n.c_str());
+}
+
+void print_counters(const ProbeFindings& found) {
+  const CounterSupport& counters = found.counters;
+  const SelfCheck& check = found.check;
+  const nlohmann::json& j = found.j;
   std::printf("hardware counters: %s\n",
               counters.reason.empty() ? "available" : ("unavailable: " + counters.reason).c_str());
   std::printf("  libpfm %s, PMU %s, event table %s\n", counters.libpfm_version.c_str(),
@@ -164,6 +192,10 @@ int run_probe(const ProbeArgs& a) {
                 static_cast<unsigned long long>(c.loads), static_cast<unsigned long long>(c.predicted),
                 c.measured ? std::to_string(*c.measured).c_str() : ("- (" + c.reason + ")").c_str(),
                 c.pass ? "ok" : "off");
+}
+
+void print_latency(const ProbeFindings& found) {
+  const MissCosts& costs = found.costs;
   if (!costs.reason.empty()) {
     std::printf("load latency: not measured (%s)\n", costs.reason.c_str());
   } else {
@@ -186,14 +218,18 @@ int run_probe(const ProbeArgs& a) {
                 costs.levels.back().level.c_str(), b.ns_per_load, b.overlapped_ns_per_load,
                 b.overlapped_chains, pages.c_str());
   }
-  for (const PauseTest& t : paused) {
+  for (const PauseTest& t : found.paused) {
     std::printf("pause test (a %s ring chased with a dependent pause after each load, taken off):\n",
                 sim::size_text(t.bytes).c_str());
     for (const PausedReading& r : t.readings)
       std::printf("  pause %6.1f ns  a load %7.1f ns  a lap %7.2f ms\n", r.pause_ns, r.ns_per_load, r.lap_ms);
     std::printf("  %s\n", t.verdict.c_str());
   }
-  if (!pause_reason.empty()) std::printf("pause test: %s\n", pause_reason.c_str());
+  if (!found.pause_reason.empty()) std::printf("pause test: %s\n", found.pause_reason.c_str());
+}
+
+void print_protocol(const ProbeFindings& found) {
+  const nlohmann::json& j = found.j;
   const auto p = j["protocol"];
   std::printf(
       "protocol: %s, pinned to CPU %d, perf_event_paranoid %s, NMI watchdog %s, THP %s, hypervisor %s,\n"
@@ -203,6 +239,20 @@ int run_probe(const ProbeArgs& a) {
                                          : std::to_string(p["perf_event_paranoid"].get<int>()).c_str(),
       p["nmi_watchdog"].get<std::string>().c_str(), p["transparent_hugepages"].get<std::string>().c_str(),
       p["hypervisor"].get<bool>() ? "yes" : "no", p["address_randomization"].get<std::string>().c_str());
+}
+
+int run_probe(const ProbeArgs& a) {
+  const PauseRequest request = pause_request(a);
+  if (a.fixed_addresses) run_again_with_fixed_addresses();  // returns in the image it starts
+  const ProbeFindings found = probe_machine(a, request);
+  if (a.json) {
+    std::printf("%s\n", found.j.dump(2).c_str());
+    return 0;
+  }
+  print_caches(found);
+  print_counters(found);
+  print_latency(found);
+  print_protocol(found);
   return 0;
 }
 
