@@ -1,7 +1,7 @@
 // Encoding and decoding cost of each curve: the same 65536 random points of a 128^3 volume per iteration.
 // encode/hilbert_seed and decode/hilbert_seed are the plain transcription of the thesis's code (and its
-// plain inverse); encode/hilbert is the state-table encoder. Targets (docs/measurements.md): fast Hilbert encode at least
-// 20x the transcription and within 4x of Morton, measured in one run.
+// plain inverse); encode/hilbert is the state-table encoder. Targets (docs/measurements.md): fast Hilbert
+// encode at least 20x the transcription and within 4x of Morton, measured in one run.
 #include <benchmark/benchmark.h>
 
 #include <vector>

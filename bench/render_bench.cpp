@@ -4,9 +4,9 @@
 // Each iteration renders one 64x64 orthographic view along a cube diagonal with straight rays and no
 // early termination. Counter per_sample = time / samples; hw_<event>/sample and sw_<event>/sample are the
 // counters (bench_counters.hpp; hardware where the machine has a PMU, the label says why not), and
-// sim_L1/sample, sim_L2/sample the simulator's misses for the same render through this machine's caches. sample/native_trilinear against
-// sample/plain_array_trilinear checks that the Native memory policy adds nothing to plain loads. Target: on
-// the resident volume, morton and hilbert at most 2x scanline per sample.
+// sim_L1/sample, sim_L2/sample the simulator's misses for the same render through this machine's caches.
+// sample/native_trilinear against sample/plain_array_trilinear checks that the Native memory policy adds
+// nothing to plain loads. Target: on the resident volume, morton and hilbert at most 2x scanline per sample.
 #include <benchmark/benchmark.h>
 
 #include <cmath>

@@ -21,8 +21,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       case 1: {
         // Dims and type from two bytes, then the voxels.
         if (size < 2) return 0;
-        const raycurve::RawSpec spec{{uint32_t(1 + data[0] % 16), uint32_t(1 + data[1] % 16), uint32_t(1 + (data[0] >> 4))},
-                                     raycurve::RawType(data[1] % 3)};
+        const raycurve::RawSpec spec{
+            {uint32_t(1 + data[0] % 16), uint32_t(1 + data[1] % 16), uint32_t(1 + (data[0] >> 4))},
+            raycurve::RawType(data[1] % 3)};
         raycurve::load_raw(raycurve::fuzz::as_file(data + 2, size - 2, ".raw"), spec);
         break;
       }
@@ -36,8 +37,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         const std::string data_file = raycurve::fuzz::as_file(data + split, size - split, ".raw");
         std::string header(reinterpret_cast<const char*>(data), split);
         header += "\ndata file: " + data_file + "\n";
-        raycurve::load_volume(raycurve::fuzz::as_file(reinterpret_cast<const uint8_t*>(header.data()),
-                                                      header.size(), ".nhdr"));
+        raycurve::load_volume(
+            raycurve::fuzz::as_file(reinterpret_cast<const uint8_t*>(header.data()), header.size(), ".nhdr"));
         break;
       }
       case 4:

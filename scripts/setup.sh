@@ -10,7 +10,7 @@ packages=(
   python3 python3-matplotlib python3-jsonschema
   libvolpack1-dev help2man
   slurmctld slurmd slurm-client munge
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-format
   valgrind
 )
 

@@ -328,15 +328,15 @@ ScalarField load_nrrd(const std::string& path) {
     std::string enc = encoding ? encoding->name : "";
     for (char& c : enc) c = char(std::tolower(static_cast<unsigned char>(c)));  // teem says "ASCII"
     const uint64_t need = all * elem;
-    const bool fits = enc == "raw"    ? need <= available
-                      : enc == "hex"  ? need <= available / 2
+    const bool fits = enc == "raw"     ? need <= available
+                      : enc == "hex"   ? need <= available / 2
                       : enc == "ascii" ? all <= available
-                      : enc == "gzip" ? need / 1032 <= available
+                      : enc == "gzip"  ? need / 1032 <= available
                                        : true;  // bzip2 and others: teem's own checks
     if (!fits)
-      throw InputError(path + ": the header claims " + std::to_string(need) + " bytes of " + enc + " data, but " +
-                       (data_files ? "its data files hold " : "the file holds ") + std::to_string(available) +
-                       " bytes");
+      throw InputError(path + ": the header claims " + std::to_string(need) + " bytes of " + enc +
+                       " data, but " + (data_files ? "its data files hold " : "the file holds ") +
+                       std::to_string(available) + " bytes");
   }
   Nrrd* n = nrrdNew();
   if (nrrdLoad(n, path.c_str(), nullptr)) {
@@ -435,7 +435,8 @@ ScalarField load_nifti(const std::string& path) {
     std::vector<char> chunk(1 << 16);
     uint64_t total = 0;
     int got = 0;
-    while (total < need && (got = gzread(gz, chunk.data(), unsigned(chunk.size()))) > 0) total += uint64_t(got);
+    while (total < need && (got = gzread(gz, chunk.data(), unsigned(chunk.size()))) > 0)
+      total += uint64_t(got);
     gzclose(gz);
     if (total < need)
       throw InputError(path + ": decompresses to " + std::to_string(total) + " bytes, the header needs " +

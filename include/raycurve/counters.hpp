@@ -118,8 +118,8 @@ class CounterGroup {
 
   // What reading the started group costs here, in microseconds a read: the median of `reads` timed reads
   // through read_raw(), and through read_user() where the kernel allows it (otherwise absent). Under a
-  // hypervisor that traps the counters both can cost tens of microseconds (docs/measurements.md). ok() only; starts
-  // the group if it was not, and leaves it counting.
+  // hypervisor that traps the counters both can cost tens of microseconds (docs/measurements.md). ok() only;
+  // starts the group if it was not, and leaves it counting.
   struct ReadCost {
     double read_us = 0;
     std::optional<double> user_us;

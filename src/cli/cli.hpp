@@ -47,7 +47,7 @@ void add_coherence(CLI::App& app, Action& action);
 void add_simulate(CLI::App& app, Action& action);
 void add_probe(CLI::App& app, Action& action);
 void add_render(CLI::App& app, Action& action);
-void add_compare(CLI::App& app, Action& action);  // compare and merge
+void add_compare(CLI::App& app, Action& action);     // compare and merge
 void add_crosscheck(CLI::App& app, Action& action);  // and its child, crosscheck-render (hidden)
 void add_summary(CLI::App& app, Action& action);     // summary and export
 
