@@ -1,54 +1,7 @@
-// Simulator speed, in accesses per second, on ray-like traces through a 128^3 float volume stored in
-// scanline order, each sample reading a trilinear footprint:
-//   image order: 96x96 orthographic rays in image (scanline) order along a tilted direction, as a
-//                raycaster casts them (about 19 M accesses, much reuse between neighbouring rays);
-//   scattered:   1500 rays from random points in random directions (about 2.3 M accesses, little reuse);
-//   rendered:    a real traced render: the brain in Hilbert order, tricubic with gradients, 32x32 rays.
-// Benchmarks:
-//   plain_c/lru[/scattered|/rendered]  the common design of a C simulator: per set a tag array in recency
-//   order,
-//                               linear search, array shift; the baseline of the 5x target
-//   reference/lru               the plain reference simulator of the tests (same design, every feature)
-//   hierarchy/<policy>[/scattered]  raycurve::sim, L1=48K:12:64 + L2=1M:8:64, no miss classification
-//   hierarchy/lru/batches       the same fed through AccessSink::reads in batches of 256, as the renderer's
-//                               traced loads feed it
-//   hierarchy/{plru,random}[/rendered]/batches  the way-indexed policies fed the same way (the main job
-//                               simulates plru beside lru, from the renderer's batches)
-//   hierarchy/lru_classified[/batches|/rendered/batches]  the same with the compulsory/capacity/conflict
-//                               breakdown
-//   sweep/thesis                the thesis sweep (sizes 1K..512K x ways 1,2,4, 16-byte lines), one pass
-//   sweep/thesis_8_sizes        the same for 1K..128K: the issue counts the thesis sweep as 8 sizes x 3
-//                               associativities, where 1K..512K is 10 sizes
-//   sweep/one_config            one of its configurations (32K, 4 ways) simulated alone by the hierarchy:
-//                               the baseline of the "sweep at most 2x one configuration" target
-//   sweep/.../batches           the same two fed through AccessSink::reads in batches of 256, as the
-//                               renderer feeds them
-//   sweep/{thesis,one_config}/rendered[/batches]  the same on the real render's trace (below)
-//   sweep/one_set_count         the same configuration through the sweep's own stack pass (hits and
-//                               misses only): the cost of one of the sweep's 12 set counts
-//   sample/<N>                  L1+L2 LRU simulating 1/N of the sets; l1_error and l2_error are the
-//                               relative errors of the miss estimates against the full run
-//   sample[/rendered]/batches/<N>  the same fed in batches of 256 (image order, or the real render's trace)
-//   target/5x_plain/...         the 5x target as one number: the plain design's time over raycurve::sim
-//                               lru's (L1+L2), paired in each iteration; image, scattered, rendered, and
-//                               raycurve fed in batches
-//   target/sweep_2x/...         the 2x target: the thesis sweep's time (1K..512K, or the 8 sizes
-//                               1K..128K) over one configuration's, paired; one access at a time or in
-//                               batches, image order or the real render
-//   target/sweep_2x/each/...    the same against every configuration of the sweep alone: the ratios to
-//                               the cheapest, the median and the dearest configuration, and to all 30
-//                               Both also give each side's rate (a_M_per_s, b_M_per_s), and the sweep
-//                               its time per line it runs through the stacks (sweep_ns_per_new_line)
-//                               and its lookups in some set count's stacks per access
-//                               (stack_visits_per_access; one configuration makes one):
-//                               the targets' other possible readings. The 5x target also times a loop
-//                               that only compares each access with the first entry of its L1 set
-//                               (c_ms): a_over_c, the plain design's time over that loop's, bounds the
-//                               ratio that any simulator doing that check could reach on the trace
-//   trace/din, trace/bin        parsing the first 2 M accesses of the image-order trace from extended din
-//                               text ("r 1c2a0 4") and from raycurve's binary format, in memory, as the
-//                               streaming reader does (blocks of at most TraceReader::kMaxAccesses):
-//                               lines (records) per second, and bytes_per_access
+// Simulator speed, in accesses per second, on ray-like traces (image order, scattered, and a real traced
+// render) through raycurve::sim, the plain C design and the reference simulator of the tests; the one-pass
+// sweep; set sampling with its error; and trace parsing. What each benchmark measures, and the targets
+// read from them: docs/simulator.md, "Benchmarks".
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
