@@ -231,6 +231,170 @@ double partial_correlation(const std::vector<FitObs>& obs) {
   return xx > 0 && yy > 0 ? xy / std::sqrt(xx * yy) : 0.0;
 }
 
+// A result as the bounded fit reads it: its layout, time, samples and each level's simulated misses.
+struct BoundedObs {
+  std::string layout;
+  double time, samples;
+  std::vector<double> misses;
+};
+
+// The results with every level's misses, by filter.
+std::map<std::string, std::vector<BoundedObs>> bounded_observations(
+    const nlohmann::json& results, const std::vector<std::pair<std::string, double>>& lo) {
+  const size_t m = lo.size();
+  std::map<std::string, std::vector<BoundedObs>> by_filter;
+  for (const auto& r : results) {
+    const nlohmann::json *filter = json_at(r, {"filter"}), *layout = json_at(r, {"layout"});
+    const nlohmann::json *time = json_number(r, {"time", "median_s"}), *samples = json_number(r, {"samples"});
+    if (!filter || !filter->is_string() || !layout || !layout->is_string() || !time || !samples) continue;
+    BoundedObs o{layout->get<std::string>(), time->get<double>(), samples->get<double>(), {}};
+    for (const auto& [level, c] : lo)
+      if (const nlohmann::json* n = json_number(r, {"simulated", "lru", level.c_str(), "misses"}))
+        o.misses.push_back(n->get<double>());
+    if (o.misses.size() == m) by_filter[filter->get<std::string>()].push_back(o);
+  }
+  return by_filter;
+}
+
+// The best bounded fit of one filter's results: each level's cost free, at its floor or at its
+// dependent cost (state 0, 1, 2), tried in every combination; the best whose free costs land within
+// their bounds. Also the residuals with every cost at its floor and at its dependent cost.
+struct BoundedFit {
+  double ss = std::numeric_limits<double>::infinity();
+  double ss_floors = std::numeric_limits<double>::quiet_NaN(), ss_dependent = ss_floors;
+  std::vector<double> a, c;  // ns per sample by layout (seconds), ns per miss by level
+  std::vector<int> state;
+};
+
+BoundedFit best_bounded_fit(const std::vector<BoundedObs>& obs, const std::vector<std::string>& layouts,
+                            const std::vector<std::pair<std::string, double>>& lo,
+                            const std::vector<std::pair<std::string, double>>& hi) {
+  const size_t m = lo.size();
+  const auto layout_of = [&](const BoundedObs& o) {
+    return size_t(std::find(layouts.begin(), layouts.end(), o.layout) - layouts.begin());
+  };
+  BoundedFit best;
+  // state[i]: 0 free, 1 at the floor, 2 at the dependent cost.
+  std::vector<int> state(m, 0);
+  for (;;) {
+    std::vector<size_t> free;
+    for (size_t i = 0; i < m; ++i)
+      if (state[i] == 0) free.push_back(i);
+    const size_t k = layouts.size() + free.size();
+    if (obs.size() > k) {
+      std::vector<std::vector<double>> x;
+      std::vector<double> y;
+      for (const BoundedObs& o : obs) {
+        std::vector<double> row(k, 0.0);
+        row[layout_of(o)] = o.samples;
+        double fixed = 0;
+        for (size_t i = 0; i < m; ++i)
+          if (state[i] != 0) fixed += (state[i] == 1 ? lo[i].second : hi[i].second) * 1e-9 * o.misses[i];
+        for (size_t f = 0; f < free.size(); ++f) row[layouts.size() + f] = o.misses[free[f]];
+        x.push_back(row);
+        y.push_back(o.time - fixed);
+      }
+      const LeastSquaresFit fit = least_squares_fit(x, y);
+      if (!fit.b.empty()) {
+        std::vector<double> c(m);
+        bool inside = true;
+        for (size_t i = 0; i < m; ++i) {
+          const double a = std::min(lo[i].second, hi[i].second), b = std::max(lo[i].second, hi[i].second);
+          if (state[i] == 1) c[i] = lo[i].second;
+          if (state[i] == 2) c[i] = hi[i].second;
+          if (state[i] == 0) {
+            c[i] =
+                fit.b[layouts.size() + size_t(std::find(free.begin(), free.end(), i) - free.begin())] * 1e9;
+            inside = inside && c[i] >= a * (1 - 1e-9) && c[i] <= b * (1 + 1e-9);
+          }
+        }
+        double ss = 0;
+        for (size_t r = 0; r < x.size(); ++r) {
+          double pred = 0;
+          for (size_t j = 0; j < k; ++j) pred += fit.b[j] * x[r][j];
+          ss += (y[r] - pred) * (y[r] - pred);
+        }
+        if (std::all_of(state.begin(), state.end(), [](int v) { return v == 1; })) best.ss_floors = ss;
+        if (std::all_of(state.begin(), state.end(), [](int v) { return v == 2; })) best.ss_dependent = ss;
+        if (inside && ss < best.ss) {
+          best.ss = ss;
+          best.a.assign(fit.b.begin(), fit.b.begin() + std::ptrdiff_t(layouts.size()));
+          best.c = c;
+          best.state = state;
+        }
+      }
+    }
+    size_t i = 0;  // the next assignment, counting in base 3
+    while (i < m && state[i] == 2) state[i++] = 0;
+    if (i == m) break;
+    ++state[i];
+  }
+  return best;
+}
+
+// One filter's bounded fit as the report holds it: its costs, where each lies in its bracket, each
+// layout's shares, R^2 and its flags; or why there is none.
+nlohmann::json bounded_fit_json(const std::string& filter, const std::vector<BoundedObs>& obs,
+                                const std::vector<std::string>& layouts,
+                                const std::vector<std::pair<std::string, double>>& lo,
+                                const BoundedFit& best) {
+  const size_t m = lo.size();
+  const auto layout_of = [&](const BoundedObs& o) {
+    return size_t(std::find(layouts.begin(), layouts.end(), o.layout) - layouts.begin());
+  };
+  nlohmann::json f = {{"filter", filter}, {"observations", obs.size()}};
+  if (best.c.empty()) {
+    f["reason"] = "no fit: too few results for the coefficients, or the columns are collinear";
+    return f;
+  }
+  double mean = 0, ss_tot = 0;
+  for (const BoundedObs& o : obs) mean += o.time / double(obs.size());
+  for (const BoundedObs& o : obs) ss_tot += (o.time - mean) * (o.time - mean);
+  nlohmann::json ns = nlohmann::json::object(), at = nlohmann::json::object();
+  for (size_t i = 0; i < m; ++i) {
+    ns[lo[i].first] = best.c[i];
+    at[lo[i].first] = best.state[i] == 1 ? "floor" : best.state[i] == 2 ? "dependent" : "between";
+  }
+  std::map<std::string, std::array<double, 3>> share;  // layout -> addressing, memory, total
+  for (const BoundedObs& o : obs) {
+    auto& sh = share[o.layout];
+    sh[0] += best.a[layout_of(o)] * o.samples;
+    for (size_t i = 0; i < m; ++i) sh[1] += best.c[i] * 1e-9 * o.misses[i];
+    sh[2] += o.time;
+  }
+  nlohmann::json per_layout = nlohmann::json::object(), flags = nlohmann::json::array();
+  for (size_t j = 0; j < layouts.size(); ++j) {
+    const auto& sh = share[layouts[j]];
+    per_layout[layouts[j]] = layout_entry(best.a[j], sh[0], sh[1], sh[2]);
+    if (best.a[j] < 0) flags.push_back("negative ns_per_sample of " + layouts[j]);
+  }
+  const auto r2 = [&](double ss) { return ss_tot > 0 ? 1.0 - ss / ss_tot : 1.0; };
+  f["r2"] = r2(best.ss);
+  // How far the results tell the bracket's ends apart: where both ends fit within the noise of the
+  // best (their extra squared residual under 3.84 times the residual variance, a 95% chi-square bound
+  // for one coefficient), the costs found are hardly determined.
+  if (std::isfinite(best.ss_floors) && std::isfinite(best.ss_dependent)) {
+    f["r2_at_floors"] = r2(best.ss_floors);
+    f["r2_at_dependent"] = r2(best.ss_dependent);
+    const size_t coefficients = layouts.size() + m;
+    const double variance = obs.size() > coefficients ? best.ss / double(obs.size() - coefficients) : 0.0;
+    if (std::max(best.ss_floors, best.ss_dependent) - best.ss <= 3.84 * variance) {
+      char text[240];
+      std::snprintf(text, sizeof text,
+                    "weakly determined: R^2 %.3f here, %.3f with every miss at its floor and %.3f at its "
+                    "dependent cost, within the results' noise of each other: they hardly say where in "
+                    "the bracket the costs lie",
+                    r2(best.ss), r2(best.ss_floors), r2(best.ss_dependent));
+      flags.push_back(text);
+    }
+  }
+  f["ns_per_miss"] = ns;
+  f["at"] = at;
+  f["layouts"] = per_layout;
+  f["flags"] = flags;
+  return f;
+}
+
 // Between the two pricings: per filter, each level's cost of a miss fitted together with each layout's
 // cost of a sample, every miss cost held within [floor, dependent] as the chases measured them (a
 // least-squares fit with bounds: the best of the fits with each level free, at its floor or at its
@@ -251,144 +415,162 @@ nlohmann::json bounded_model(const nlohmann::json& results,
     out["fits"] = nlohmann::json::array();
     return out;
   }
-  struct Obs {
-    std::string layout;
-    double time, samples;
-    std::vector<double> misses;
+  nlohmann::json fits = nlohmann::json::array();
+  for (const auto& [filter, obs] : bounded_observations(results, lo)) {
+    std::vector<std::string> layouts;
+    for (const BoundedObs& o : obs)
+      if (std::find(layouts.begin(), layouts.end(), o.layout) == layouts.end()) layouts.push_back(o.layout);
+    fits.push_back(bounded_fit_json(filter, obs, layouts, lo, best_bounded_fit(obs, layouts, lo, hi)));
+  }
+  out["fits"] = fits;
+  return out;
+}
+
+// A result as the calibrated fits read it: its layout, time, samples and its misses' time at the prices.
+struct CalibratedObs {
+  std::string layout;
+  double time, samples, memory;
+};
+
+// One filter's calibrated fit: each layout's cost of a sample fitted to what remains of its time.
+nlohmann::json calibrated_fit(const std::string& filter, const std::vector<CalibratedObs>& obs) {
+  struct Sums {
+    double ss = 0, s = 0, st = 0, m = 0, t = 0, a = 0;  // S^2, S, S*(t - m), m, t; the fitted a
   };
-  std::map<std::string, std::vector<Obs>> by_filter;
+  std::map<std::string, Sums> per;
+  for (const CalibratedObs& o : obs) {
+    Sums& p = per[o.layout];
+    p.ss += o.samples * o.samples;
+    p.s += o.samples;
+    p.st += o.samples * (o.time - o.memory);
+    p.m += o.memory;
+    p.t += o.time;
+  }
+  for (auto& [layout, p] : per) p.a = p.ss > 0 ? p.st / p.ss : 0.0;
+  double mean = 0, ss_tot = 0, ss_res = 0;
+  for (const CalibratedObs& o : obs) mean += o.time / double(obs.size());
+  for (const CalibratedObs& o : obs) {
+    const double pred = per[o.layout].a * o.samples + o.memory;
+    ss_res += (o.time - pred) * (o.time - pred);
+    ss_tot += (o.time - mean) * (o.time - mean);
+  }
+  nlohmann::json layouts = nlohmann::json::object(), flags = nlohmann::json::array();
+  for (const auto& [layout, p] : per) {
+    layouts[layout] = layout_entry(p.a, p.a * p.s, p.m, p.t);
+    if (p.a < 0)
+      flags.push_back("negative ns_per_sample of " + layout +
+                      ": its misses at the chased latencies take longer than it ran");
+  }
+  return {{"filter", filter},
+          {"observations", obs.size()},
+          {"r2", ss_tot > 0 ? 1.0 - ss_res / ss_tot : 1.0},
+          {"layouts", layouts},
+          {"flags", flags}};
+}
+
+// The calibrated fits with the levels priced at `costs` and the last level at its one cost, or
+// (by_size) at each result's volume's from `by_data`; `priced_by_data` counts the results so priced.
+nlohmann::json calibrated_fits(const nlohmann::json& results,
+                               const std::vector<std::pair<std::string, double>>& costs,
+                               const std::map<uint64_t, double>& by_data, bool by_size,
+                               size_t& priced_by_data) {
+  priced_by_data = 0;
+  std::map<std::string, std::vector<CalibratedObs>> by_filter;
   for (const auto& r : results) {
     const nlohmann::json *filter = json_at(r, {"filter"}), *layout = json_at(r, {"layout"});
     const nlohmann::json *time = json_number(r, {"time", "median_s"}), *samples = json_number(r, {"samples"});
     if (!filter || !filter->is_string() || !layout || !layout->is_string() || !time || !samples) continue;
-    Obs o{layout->get<std::string>(), time->get<double>(), samples->get<double>(), {}};
-    for (const auto& [level, c] : lo)
-      if (const nlohmann::json* n = json_number(r, {"simulated", "lru", level.c_str(), "misses"}))
-        o.misses.push_back(n->get<double>());
-    if (o.misses.size() == m) by_filter[filter->get<std::string>()].push_back(o);
+    double memory = 0;
+    bool complete = true;
+    const nlohmann::json* volume = json_number(r, {"volume_memory", "bytes"});
+    const auto own = by_size && volume && volume->is_number_unsigned() ? by_data.find(volume->get<uint64_t>())
+                                                                       : by_data.end();
+    for (size_t k = 0; k < costs.size(); ++k) {
+      const auto& [level, c] = costs[k];
+      const nlohmann::json* m = json_number(r, {"simulated", "lru", level.c_str(), "misses"});
+      if (!m) {
+        complete = false;
+        break;
+      }
+      const bool last = k + 1 == costs.size() && own != by_data.end();
+      memory += (last ? own->second : c) * 1e-9 * m->get<double>();
+    }
+    if (complete && own != by_data.end()) ++priced_by_data;
+    if (complete)
+      by_filter[filter->get<std::string>()].push_back(
+          {layout->get<std::string>(), time->get<double>(), samples->get<double>(), memory});
   }
   nlohmann::json fits = nlohmann::json::array();
-  for (const auto& [filter, obs] : by_filter) {
-    std::vector<std::string> layouts;
-    for (const Obs& o : obs)
-      if (std::find(layouts.begin(), layouts.end(), o.layout) == layouts.end()) layouts.push_back(o.layout);
-    const auto layout_of = [&](const Obs& o) {
-      return size_t(std::find(layouts.begin(), layouts.end(), o.layout) - layouts.begin());
-    };
-    // state[i]: 0 free, 1 at the floor, 2 at the dependent cost.
-    double best_ss = std::numeric_limits<double>::infinity();
-    double ss_floors = std::numeric_limits<double>::quiet_NaN(), ss_dependent = ss_floors;
-    std::vector<double> best_a, best_c;
-    std::vector<int> best_state;
-    std::vector<int> state(m, 0);
-    for (;;) {
-      std::vector<size_t> free;
-      for (size_t i = 0; i < m; ++i)
-        if (state[i] == 0) free.push_back(i);
-      const size_t k = layouts.size() + free.size();
-      if (obs.size() > k) {
-        std::vector<std::vector<double>> x;
-        std::vector<double> y;
-        for (const Obs& o : obs) {
-          std::vector<double> row(k, 0.0);
-          row[layout_of(o)] = o.samples;
-          double fixed = 0;
-          for (size_t i = 0; i < m; ++i)
-            if (state[i] != 0) fixed += (state[i] == 1 ? lo[i].second : hi[i].second) * 1e-9 * o.misses[i];
-          for (size_t f = 0; f < free.size(); ++f) row[layouts.size() + f] = o.misses[free[f]];
-          x.push_back(row);
-          y.push_back(o.time - fixed);
+  for (const auto& [filter, obs] : by_filter) fits.push_back(calibrated_fit(filter, obs));
+  return fits;
+}
+
+// The levels that did not hold their own chase (latency.hpp, flag_level_costs): their costs and the level
+// above's are that run's memory, not the hierarchy's.
+nlohmann::json levels_not_held(const nlohmann::json& miss_costs) {
+  nlohmann::json not_held = nlohmann::json::array();
+  for (const nlohmann::json& l : miss_costs["levels"])
+    if (const nlohmann::json* flags = json_at(l, {"flags"}); flags && flags->is_array())
+      for (const auto& f : *flags)
+        if (f.is_string() && f.get<std::string>().starts_with("not_held") && l.contains("level") &&
+            l["level"].is_string()) {
+          not_held.push_back(l["level"]);
+          break;
         }
-        const LeastSquaresFit fit = least_squares_fit(x, y);
-        if (!fit.b.empty()) {
-          std::vector<double> c(m);
-          bool inside = true;
-          for (size_t i = 0; i < m; ++i) {
-            const double a = std::min(lo[i].second, hi[i].second), b = std::max(lo[i].second, hi[i].second);
-            if (state[i] == 1) c[i] = lo[i].second;
-            if (state[i] == 2) c[i] = hi[i].second;
-            if (state[i] == 0) {
-              c[i] =
-                  fit.b[layouts.size() + size_t(std::find(free.begin(), free.end(), i) - free.begin())] * 1e9;
-              inside = inside && c[i] >= a * (1 - 1e-9) && c[i] <= b * (1 + 1e-9);
-            }
-          }
-          double ss = 0;
-          for (size_t r = 0; r < x.size(); ++r) {
-            double pred = 0;
-            for (size_t j = 0; j < k; ++j) pred += fit.b[j] * x[r][j];
-            ss += (y[r] - pred) * (y[r] - pred);
-          }
-          if (std::all_of(state.begin(), state.end(), [](int v) { return v == 1; })) ss_floors = ss;
-          if (std::all_of(state.begin(), state.end(), [](int v) { return v == 2; })) ss_dependent = ss;
-          if (inside && ss < best_ss) {
-            best_ss = ss;
-            best_a.assign(fit.b.begin(), fit.b.begin() + std::ptrdiff_t(layouts.size()));
-            best_c = c;
-            best_state = state;
-          }
-        }
-      }
-      size_t i = 0;  // the next assignment, counting in base 3
-      while (i < m && state[i] == 2) state[i++] = 0;
-      if (i == m) break;
-      ++state[i];
+  return not_held;
+}
+
+// The fits with the last level's misses as chased past it at each result's volume size.
+nlohmann::json by_volume_size_model(const nlohmann::json& results, const nlohmann::json& miss_costs,
+                                    const std::vector<std::pair<std::string, double>>& costs,
+                                    const std::map<uint64_t, double>& by_data) {
+  size_t priced = 0;
+  nlohmann::json last_by_data = nlohmann::json::object();
+  for (const auto& [bytes, c] : by_data) last_by_data[std::to_string(bytes)] = c;
+  // The volume sizes whose pause test lost lines in time: their one-chain prices are the chase's pace.
+  nlohmann::json lost = nlohmann::json::array();
+  if (const nlohmann::json* list = json_at(miss_costs, {"last_level_by_data"}); list && list->is_array())
+    for (const auto& d : *list) {
+      const nlohmann::json* bytes = json_number(d, {"data_bytes"});
+      const nlohmann::json* flag = json_at(d, {"paused", "lost_in_time"});
+      if (bytes && bytes->is_number_unsigned() && flag && flag->is_boolean() && flag->get<bool>())
+        lost.push_back(bytes->get<uint64_t>());
     }
-    nlohmann::json f = {{"filter", filter}, {"observations", obs.size()}};
-    if (best_c.empty()) {
-      f["reason"] = "no fit: too few results for the coefficients, or the columns are collinear";
-      fits.push_back(f);
-      continue;
-    }
-    double mean = 0, ss_tot = 0;
-    for (const Obs& o : obs) mean += o.time / double(obs.size());
-    for (const Obs& o : obs) ss_tot += (o.time - mean) * (o.time - mean);
-    nlohmann::json ns = nlohmann::json::object(), at = nlohmann::json::object();
-    for (size_t i = 0; i < m; ++i) {
-      ns[lo[i].first] = best_c[i];
-      at[lo[i].first] = best_state[i] == 1 ? "floor" : best_state[i] == 2 ? "dependent" : "between";
-    }
-    std::map<std::string, std::array<double, 3>> share;  // layout -> addressing, memory, total
-    for (const Obs& o : obs) {
-      auto& sh = share[o.layout];
-      sh[0] += best_a[layout_of(o)] * o.samples;
-      for (size_t i = 0; i < m; ++i) sh[1] += best_c[i] * 1e-9 * o.misses[i];
-      sh[2] += o.time;
-    }
-    nlohmann::json per_layout = nlohmann::json::object(), flags = nlohmann::json::array();
-    for (size_t j = 0; j < layouts.size(); ++j) {
-      const auto& sh = share[layouts[j]];
-      per_layout[layouts[j]] = layout_entry(best_a[j], sh[0], sh[1], sh[2]);
-      if (best_a[j] < 0) flags.push_back("negative ns_per_sample of " + layouts[j]);
-    }
-    const auto r2 = [&](double ss) { return ss_tot > 0 ? 1.0 - ss / ss_tot : 1.0; };
-    f["r2"] = r2(best_ss);
-    // How far the results tell the bracket's ends apart: where both ends fit within the noise of the
-    // best (their extra squared residual under 3.84 times the residual variance, a 95% chi-square bound
-    // for one coefficient), the costs found are hardly determined.
-    if (std::isfinite(ss_floors) && std::isfinite(ss_dependent)) {
-      f["r2_at_floors"] = r2(ss_floors);
-      f["r2_at_dependent"] = r2(ss_dependent);
-      const size_t coefficients = layouts.size() + m;
-      const double variance = obs.size() > coefficients ? best_ss / double(obs.size() - coefficients) : 0.0;
-      if (std::max(ss_floors, ss_dependent) - best_ss <= 3.84 * variance) {
-        char text[240];
-        std::snprintf(text, sizeof text,
-                      "weakly determined: R^2 %.3f here, %.3f with every miss at its floor and %.3f at its "
-                      "dependent cost, within the results' noise of each other: they hardly say where in "
-                      "the bracket the costs lie",
-                      r2(best_ss), r2(ss_floors), r2(ss_dependent));
-        flags.push_back(text);
-      }
-    }
-    f["ns_per_miss"] = ns;
-    f["at"] = at;
-    f["layouts"] = per_layout;
-    f["flags"] = flags;
-    fits.push_back(f);
+  // Where every volume is under 4x the last level, each size's chase is the one past it (latency.cpp's
+  // chase_sizes), so these fits are the first ones again: said, so that readers need not compare them.
+  bool same = true;
+  for (const auto& [bytes, c] : by_data) same = same && c == costs.back().second;
+  nlohmann::json fits = calibrated_fits(results, costs, by_data, true, priced);
+  return {{"last_level_ns_per_miss_by_data_bytes", last_by_data},
+          {"fits", fits},
+          {"priced_by_volume_size", priced},
+          {"lost_in_time_data_bytes", lost},
+          {"same_as_fits", same}};
+}
+
+// The same misses priced at the floor of overlapped chases: the memory share as small as overlap alone
+// can make it, so that it and the calibrated fits bracket the time the misses take.
+nlohmann::json overlapped_model(const nlohmann::json& results, const nlohmann::json& miss_costs,
+                                const std::vector<std::pair<std::string, double>>& floor) {
+  size_t unused = 0;
+  nlohmann::json overlapped = {
+      {"memory_share_is",
+       "at least, but for prefetching: each miss at the floor of independent chases, as many in flight as "
+       "helped"}};
+  if (floor.empty()) {
+    overlapped["reason"] = miss_costs.is_object() && miss_costs.contains("levels") &&
+                                   miss_costs["levels"].is_array() && !miss_costs["levels"].empty() &&
+                                   miss_costs["levels"][0].is_object() &&
+                                   !miss_costs["levels"][0].contains("overlapped_ns_per_miss")
+                               ? "no overlapped chases in the report (made before they were taken)"
+                               : "the overlapped miss costs are not all positive numbers";
+  } else {
+    nlohmann::json fns = nlohmann::json::object();
+    for (const auto& [level, c] : floor) fns[level] = c;
+    overlapped["ns_per_miss"] = fns;
+    overlapped["fits"] = calibrated_fits(results, floor, {}, false, unused);
   }
-  out["fits"] = fits;
-  return out;
+  return overlapped;
 }
 
 // The calibrated model: each level's misses priced at their chased latency, each layout's cost of a
@@ -415,153 +597,28 @@ nlohmann::json calibrated_model(const nlohmann::json& results, const nlohmann::j
   nlohmann::json ns = nlohmann::json::object();
   for (const auto& [level, c] : costs) ns[level] = c;
   out["ns_per_miss"] = ns;
-  // The levels that did not hold their own chase (latency.hpp, flag_level_costs): their costs and the
-  // level above's are that run's memory, not the hierarchy's.
-  nlohmann::json not_held = nlohmann::json::array();
-  for (const nlohmann::json& l : miss_costs["levels"])
-    if (const nlohmann::json* flags = json_at(l, {"flags"}); flags && flags->is_array())
-      for (const auto& f : *flags)
-        if (f.is_string() && f.get<std::string>().starts_with("not_held") && l.contains("level") &&
-            l["level"].is_string()) {
-          not_held.push_back(l["level"]);
-          break;
-        }
-  out["levels_not_held"] = not_held;
+  out["levels_not_held"] = levels_not_held(miss_costs);
   // The last level's misses as chased past it at each result's volume size, an alternative pricing
   // fitted beside the first where those chases were taken.
   const std::map<uint64_t, double> by_data = last_level_costs_by_data(miss_costs);
-  struct Obs {
-    std::string layout;
-    double time, samples, memory;
-  };
-  // The fits with the levels priced at `costs` and the last level at its one cost, or (by_size) at each
-  // result's volume's from `by_data`.
-  const auto fit = [&](const std::vector<std::pair<std::string, double>>& costs,
-                       const std::map<uint64_t, double>& by_data, bool by_size, size_t& priced_by_data) {
-    priced_by_data = 0;
-    std::map<std::string, std::vector<Obs>> by_filter;
-    for (const auto& r : results) {
-      const nlohmann::json *filter = json_at(r, {"filter"}), *layout = json_at(r, {"layout"});
-      const nlohmann::json *time = json_number(r, {"time", "median_s"}),
-                           *samples = json_number(r, {"samples"});
-      if (!filter || !filter->is_string() || !layout || !layout->is_string() || !time || !samples) continue;
-      double memory = 0;
-      bool complete = true;
-      const nlohmann::json* volume = json_number(r, {"volume_memory", "bytes"});
-      const auto own = by_size && volume && volume->is_number_unsigned()
-                           ? by_data.find(volume->get<uint64_t>())
-                           : by_data.end();
-      for (size_t k = 0; k < costs.size(); ++k) {
-        const auto& [level, c] = costs[k];
-        const nlohmann::json* m = json_number(r, {"simulated", "lru", level.c_str(), "misses"});
-        if (!m) {
-          complete = false;
-          break;
-        }
-        const bool last = k + 1 == costs.size() && own != by_data.end();
-        memory += (last ? own->second : c) * 1e-9 * m->get<double>();
-      }
-      if (complete && own != by_data.end()) ++priced_by_data;
-      if (complete)
-        by_filter[filter->get<std::string>()].push_back(
-            {layout->get<std::string>(), time->get<double>(), samples->get<double>(), memory});
-    }
-    nlohmann::json fits = nlohmann::json::array();
-    for (const auto& [filter, obs] : by_filter) {
-      struct Sums {
-        double ss = 0, s = 0, st = 0, m = 0, t = 0, a = 0;  // S^2, S, S*(t - m), m, t; the fitted a
-      };
-      std::map<std::string, Sums> per;
-      for (const Obs& o : obs) {
-        Sums& p = per[o.layout];
-        p.ss += o.samples * o.samples;
-        p.s += o.samples;
-        p.st += o.samples * (o.time - o.memory);
-        p.m += o.memory;
-        p.t += o.time;
-      }
-      for (auto& [layout, p] : per) p.a = p.ss > 0 ? p.st / p.ss : 0.0;
-      double mean = 0, ss_tot = 0, ss_res = 0;
-      for (const Obs& o : obs) mean += o.time / double(obs.size());
-      for (const Obs& o : obs) {
-        const double pred = per[o.layout].a * o.samples + o.memory;
-        ss_res += (o.time - pred) * (o.time - pred);
-        ss_tot += (o.time - mean) * (o.time - mean);
-      }
-      nlohmann::json layouts = nlohmann::json::object(), flags = nlohmann::json::array();
-      for (const auto& [layout, p] : per) {
-        layouts[layout] = layout_entry(p.a, p.a * p.s, p.m, p.t);
-        if (p.a < 0)
-          flags.push_back("negative ns_per_sample of " + layout +
-                          ": its misses at the chased latencies take longer than it ran");
-      }
-      fits.push_back({{"filter", filter},
-                      {"observations", obs.size()},
-                      {"r2", ss_tot > 0 ? 1.0 - ss_res / ss_tot : 1.0},
-                      {"layouts", layouts},
-                      {"flags", flags}});
-    }
-    return fits;
-  };
-  size_t unused = 0, priced = 0;
-  out["fits"] = fit(costs, by_data, false, unused);
-  if (!by_data.empty()) {
-    nlohmann::json last_by_data = nlohmann::json::object();
-    for (const auto& [bytes, c] : by_data) last_by_data[std::to_string(bytes)] = c;
-    // The volume sizes whose pause test lost lines in time: their one-chain prices are the chase's pace.
-    nlohmann::json lost = nlohmann::json::array();
-    if (const nlohmann::json* list = json_at(miss_costs, {"last_level_by_data"}); list && list->is_array())
-      for (const auto& d : *list) {
-        const nlohmann::json* bytes = json_number(d, {"data_bytes"});
-        const nlohmann::json* flag = json_at(d, {"paused", "lost_in_time"});
-        if (bytes && bytes->is_number_unsigned() && flag && flag->is_boolean() && flag->get<bool>())
-          lost.push_back(bytes->get<uint64_t>());
-      }
-    // Where every volume is under 4x the last level, each size's chase is the one past it (latency.cpp's
-    // chase_sizes), so these fits are the first ones again: said, so that readers need not compare them.
-    bool same = true;
-    for (const auto& [bytes, c] : by_data) same = same && c == costs.back().second;
-    out["by_volume_size"] = {{"last_level_ns_per_miss_by_data_bytes", last_by_data},
-                             {"fits", fit(costs, by_data, true, priced)},
-                             {"priced_by_volume_size", priced},
-                             {"lost_in_time_data_bytes", lost},
-                             {"same_as_fits", same}};
-  }
-  // The same misses priced at the floor of overlapped chases: the memory share as small as overlap
-  // alone can make it, so that the two fits bracket the time the misses take.
+  size_t unused = 0;
+  out["fits"] = calibrated_fits(results, costs, by_data, false, unused);
+  if (!by_data.empty()) out["by_volume_size"] = by_volume_size_model(results, miss_costs, costs, by_data);
   const std::vector<std::pair<std::string, double>> floor =
       miss_costs_ns(miss_costs, "overlapped_ns_per_miss");
-  nlohmann::json overlapped = {
-      {"memory_share_is",
-       "at least, but for prefetching: each miss at the floor of independent chases, as many in flight as "
-       "helped"}};
-  if (floor.empty()) {
-    overlapped["reason"] = miss_costs.is_object() && miss_costs.contains("levels") &&
-                                   miss_costs["levels"].is_array() && !miss_costs["levels"].empty() &&
-                                   miss_costs["levels"][0].is_object() &&
-                                   !miss_costs["levels"][0].contains("overlapped_ns_per_miss")
-                               ? "no overlapped chases in the report (made before they were taken)"
-                               : "the overlapped miss costs are not all positive numbers";
-  } else {
-    nlohmann::json fns = nlohmann::json::object();
-    for (const auto& [level, c] : floor) fns[level] = c;
-    overlapped["ns_per_miss"] = fns;
-    overlapped["fits"] = fit(floor, {}, false, unused);
-  }
-  out["overlapped"] = overlapped;
+  out["overlapped"] = overlapped_model(results, miss_costs, floor);
   if (!floor.empty()) out["bounded"] = bounded_model(results, floor, costs);
   return out;
 }
 
-}  // namespace
-
-nlohmann::json cost_model(const nlohmann::json& results, const nlohmann::json& miss_costs) {
-  using Obs = FitObs;
-  std::map<std::string, std::vector<Obs>> by_filter;
-  std::string source = "simulated lru";
+// The results the free fit reads, by filter: measured L1 fills and L2 demand misses where the result
+// has both (then `source` is "measured"), otherwise its simulated lru misses. A result without what the
+// model needs (it could not be simulated, or a report from elsewhere lacks a field) is left out.
+std::map<std::string, std::vector<FitObs>> fit_observations(const nlohmann::json& results,
+                                                            std::string& source) {
+  std::map<std::string, std::vector<FitObs>> by_filter;
+  source = "simulated lru";
   for (const auto& r : results) {
-    // A result without what the model needs (it could not be simulated, or a report from elsewhere
-    // lacks a field) is left out.
     const nlohmann::json* l1_sim = json_number(r, {"simulated", "lru", "L1", "misses"});
     const nlohmann::json *filter = json_at(r, {"filter"}), *layout = json_at(r, {"layout"});
     const nlohmann::json *time = json_number(r, {"time", "median_s"}), *samples = json_number(r, {"samples"});
@@ -579,89 +636,99 @@ nlohmann::json cost_model(const nlohmann::json& results, const nlohmann::json& m
     by_filter[filter->get<std::string>()].push_back(
         {layout->get<std::string>(), time->get<double>(), samples->get<double>(), l1, l2});
   }
-  nlohmann::json fits = nlohmann::json::array();
-  for (const auto& [filter, obs] : by_filter) {
-    nlohmann::json f = {{"filter", filter}, {"observations", obs.size()}};
-    // Columns: samples of each layout (its own addressing cost), then L1 and L2 misses (shared costs).
-    std::vector<std::string> layouts;
-    for (const Obs& o : obs)
-      if (std::find(layouts.begin(), layouts.end(), o.layout) == layouts.end()) layouts.push_back(o.layout);
-    const size_t k = layouts.size() + 2;
-    std::vector<std::vector<double>> x;
-    std::vector<double> y;
-    for (const Obs& o : obs) {
-      std::vector<double> row(k, 0.0);
-      row[size_t(std::find(layouts.begin(), layouts.end(), o.layout) - layouts.begin())] = o.samples;
-      row[k - 2] = o.l1;
-      row[k - 1] = o.l2;
-      x.push_back(row);
-      y.push_back(o.time);
-    }
-    const LeastSquaresFit fit = obs.size() > k ? least_squares_fit(x, y) : LeastSquaresFit{};
-    const std::vector<double>& b = fit.b;
-    if (b.empty()) {
-      f["fit"] = nullptr;
-      f["reason"] = obs.size() <= k ? "no more results than coefficients (" + std::to_string(k) + ")"
-                                    : "the columns are collinear (e.g. no L2 misses at all)";
-      fits.push_back(f);
-      continue;
-    }
-    double mean = 0, ss_tot = 0, ss_res = 0;
-    for (double v : y) mean += v / double(y.size());
-    for (size_t i = 0; i < y.size(); ++i) {
-      double pred = 0;
-      for (size_t j = 0; j < k; ++j) pred += b[j] * x[i][j];
-      ss_res += (y[i] - pred) * (y[i] - pred);
-      ss_tot += (y[i] - mean) * (y[i] - mean);
-    }
-    // Standard errors from the residual variance over the degrees of freedom (obs.size() > k here).
-    const size_t dof = obs.size() - k;
-    std::vector<double> se(k);
-    for (size_t j = 0; j < k; ++j)
-      se[j] = std::sqrt(std::max(0.0, ss_res / double(dof) * fit.inverse_diagonal[j]));
-    nlohmann::json flags = nlohmann::json::array();
-    for (size_t j = 0; j < k; ++j) {
-      const std::string name = j < layouts.size() ? "ns_per_sample of " + layouts[j]
-                               : j == k - 2       ? std::string("ns_per_L1_miss")
-                                                  : std::string("ns_per_L2_miss");
-      if (b[j] < 0)
-        flags.push_back("negative " + name);
-      else if (se[j] > b[j])
-        flags.push_back("undetermined " + name + " (its standard error exceeds it)");
-    }
-    const double together = partial_correlation(obs);
-    if (std::abs(together) > 0.9) {
-      char text[160];
-      std::snprintf(text, sizeof text,
-                    "L1 and L2 misses move together beyond what the samples explain (r = %.2f): the fit "
-                    "cannot tell their costs apart",
-                    together);
-      flags.push_back(text);
-    }
-    std::map<std::string, std::array<double, 3>> share;  // layout -> addressing, memory, total
-    for (const Obs& o : obs) {
-      auto& s = share[o.layout];
-      s[0] += b[size_t(std::find(layouts.begin(), layouts.end(), o.layout) - layouts.begin())] * o.samples;
-      s[1] += b[k - 2] * o.l1 + b[k - 1] * o.l2;
-      s[2] += o.time;
-    }
-    nlohmann::json per_layout = nlohmann::json::object();
-    for (size_t j = 0; j < layouts.size(); ++j) {
-      const auto& s = share[layouts[j]];
-      per_layout[layouts[j]] = layout_entry(b[j], s[0], s[1], s[2]);
-      per_layout[layouts[j]]["ns_per_sample_se"] = se[j] * 1e9;
-    }
-    f["fit"] = {{"ns_per_L1_miss", b[k - 2] * 1e9},
-                {"ns_per_L1_miss_se", se[k - 2] * 1e9},
-                {"ns_per_L2_miss", b[k - 1] * 1e9},
-                {"ns_per_L2_miss_se", se[k - 1] * 1e9},
-                {"r2", ss_tot > 0 ? 1.0 - ss_res / ss_tot : 1.0},
-                {"degrees_of_freedom", dof},
-                {"l1_l2_partial_correlation", together},
-                {"flags", flags}};
-    f["layouts"] = per_layout;
-    fits.push_back(f);
+  return by_filter;
+}
+
+// One filter's free fit: each layout's cost of a sample and the L1 and L2 costs of a miss by least
+// squares, with standard errors, R^2, the layouts' shares and flags; or why it could not fit.
+nlohmann::json free_fit(const std::string& filter, const std::vector<FitObs>& obs) {
+  nlohmann::json f = {{"filter", filter}, {"observations", obs.size()}};
+  // Columns: samples of each layout (its own addressing cost), then L1 and L2 misses (shared costs).
+  std::vector<std::string> layouts;
+  for (const FitObs& o : obs)
+    if (std::find(layouts.begin(), layouts.end(), o.layout) == layouts.end()) layouts.push_back(o.layout);
+  const size_t k = layouts.size() + 2;
+  std::vector<std::vector<double>> x;
+  std::vector<double> y;
+  for (const FitObs& o : obs) {
+    std::vector<double> row(k, 0.0);
+    row[size_t(std::find(layouts.begin(), layouts.end(), o.layout) - layouts.begin())] = o.samples;
+    row[k - 2] = o.l1;
+    row[k - 1] = o.l2;
+    x.push_back(row);
+    y.push_back(o.time);
   }
+  const LeastSquaresFit fit = obs.size() > k ? least_squares_fit(x, y) : LeastSquaresFit{};
+  const std::vector<double>& b = fit.b;
+  if (b.empty()) {
+    f["fit"] = nullptr;
+    f["reason"] = obs.size() <= k ? "no more results than coefficients (" + std::to_string(k) + ")"
+                                  : "the columns are collinear (e.g. no L2 misses at all)";
+    return f;
+  }
+  double mean = 0, ss_tot = 0, ss_res = 0;
+  for (double v : y) mean += v / double(y.size());
+  for (size_t i = 0; i < y.size(); ++i) {
+    double pred = 0;
+    for (size_t j = 0; j < k; ++j) pred += b[j] * x[i][j];
+    ss_res += (y[i] - pred) * (y[i] - pred);
+    ss_tot += (y[i] - mean) * (y[i] - mean);
+  }
+  // Standard errors from the residual variance over the degrees of freedom (obs.size() > k here).
+  const size_t dof = obs.size() - k;
+  std::vector<double> se(k);
+  for (size_t j = 0; j < k; ++j)
+    se[j] = std::sqrt(std::max(0.0, ss_res / double(dof) * fit.inverse_diagonal[j]));
+  nlohmann::json flags = nlohmann::json::array();
+  for (size_t j = 0; j < k; ++j) {
+    const std::string name = j < layouts.size() ? "ns_per_sample of " + layouts[j]
+                             : j == k - 2       ? std::string("ns_per_L1_miss")
+                                                : std::string("ns_per_L2_miss");
+    if (b[j] < 0)
+      flags.push_back("negative " + name);
+    else if (se[j] > b[j])
+      flags.push_back("undetermined " + name + " (its standard error exceeds it)");
+  }
+  const double together = partial_correlation(obs);
+  if (std::abs(together) > 0.9) {
+    char text[160];
+    std::snprintf(text, sizeof text,
+                  "L1 and L2 misses move together beyond what the samples explain (r = %.2f): the fit "
+                  "cannot tell their costs apart",
+                  together);
+    flags.push_back(text);
+  }
+  std::map<std::string, std::array<double, 3>> share;  // layout -> addressing, memory, total
+  for (const FitObs& o : obs) {
+    auto& s = share[o.layout];
+    s[0] += b[size_t(std::find(layouts.begin(), layouts.end(), o.layout) - layouts.begin())] * o.samples;
+    s[1] += b[k - 2] * o.l1 + b[k - 1] * o.l2;
+    s[2] += o.time;
+  }
+  nlohmann::json per_layout = nlohmann::json::object();
+  for (size_t j = 0; j < layouts.size(); ++j) {
+    const auto& s = share[layouts[j]];
+    per_layout[layouts[j]] = layout_entry(b[j], s[0], s[1], s[2]);
+    per_layout[layouts[j]]["ns_per_sample_se"] = se[j] * 1e9;
+  }
+  f["fit"] = {{"ns_per_L1_miss", b[k - 2] * 1e9},
+              {"ns_per_L1_miss_se", se[k - 2] * 1e9},
+              {"ns_per_L2_miss", b[k - 1] * 1e9},
+              {"ns_per_L2_miss_se", se[k - 1] * 1e9},
+              {"r2", ss_tot > 0 ? 1.0 - ss_res / ss_tot : 1.0},
+              {"degrees_of_freedom", dof},
+              {"l1_l2_partial_correlation", together},
+              {"flags", flags}};
+  f["layouts"] = per_layout;
+  return f;
+}
+
+}  // namespace
+
+nlohmann::json cost_model(const nlohmann::json& results, const nlohmann::json& miss_costs) {
+  std::string source;
+  nlohmann::json fits = nlohmann::json::array();
+  for (const auto& [filter, obs] : fit_observations(results, source)) fits.push_back(free_fit(filter, obs));
   return {{"model", "time_s = a[layout]*samples + b*L1_misses + c*L2_misses, per filter"},
           {"misses", source},
           {"fits", fits},

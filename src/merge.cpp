@@ -50,10 +50,18 @@ std::string shown_value(const nlohmann::json& v) {
 
 }  // namespace
 
-nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const std::vector<std::string>& names,
-                             const MergeOptions& options) {
-  if (shards.empty()) throw InputError("merge: no reports given");
-  auto name = [&](size_t i) { return i < names.size() ? names[i] : "report " + std::to_string(i); };
+namespace {
+
+// The name of shard i in messages: its file's, or "report i".
+std::string shard_name(const std::vector<std::string>& names, size_t i) {
+  return i < names.size() ? names[i] : "report " + std::to_string(i);
+}
+
+// The shards by their index (each index once), all of one count and one kind (suite runs or thesis
+// sweeps): throws InputError naming the shard where not. `count` is the shards' N.
+std::map<uint32_t, size_t> shards_by_index(const std::vector<nlohmann::json>& shards,
+                                           const std::vector<std::string>& names, uint32_t& count0) {
+  const auto name = [&](size_t i) { return shard_name(names, i); };
   auto shard_of = [&](size_t i, uint32_t& index, uint32_t& count) {
     const auto& ctx = shards[i].at("context");
     std::string s = "0/1";
@@ -67,7 +75,7 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const st
     count = uint32_t(shard->count);
   };
   const bool thesis = shards[0].contains("thesis") && shards[0]["thesis"].is_object();
-  uint32_t count0 = 0, dummy = 0;
+  uint32_t dummy = 0;
   shard_of(0, dummy, count0);
   std::map<uint32_t, size_t> by_index;
   for (size_t i = 0; i < shards.size(); ++i) {
@@ -83,7 +91,14 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const st
                        name(by_index[index]) + ")");
     by_index[index] = i;
   }
-  // Shards of one run, or joined by force (then each difference recorded).
+  return by_index;
+}
+
+// What makes the shards one run, field by field: refused where a field differs (unless forced); with
+// --force each difference, with every shard's value.
+nlohmann::json forced_differences(const std::vector<nlohmann::json>& shards,
+                                  const std::vector<std::string>& names, bool thesis, bool force) {
+  const auto name = [&](size_t i) { return shard_name(names, i); };
   nlohmann::json forced = nlohmann::json::array();
   for (const auto& path : thesis ? kThesisShardFields : kSuiteShardFields) {
     const nlohmann::json first = field_at(shards[0], path);
@@ -91,7 +106,7 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const st
     for (size_t i = 1; i < shards.size(); ++i) {
       const nlohmann::json v = field_at(shards[i], path);
       if (v == first) continue;
-      if (!options.force)
+      if (!force)
         throw InputError(name(i) + " and " + name(0) + " differ in " + field_name(path) + " (" +
                          shown_value(v) + " and " + shown_value(first) +
                          "): not shards of one run (merge --force joins them anyway)");
@@ -102,8 +117,12 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const st
       forced.push_back({{"field", field_name(path)}, {"values", values}});
     }
   }
-  nlohmann::json merged = shards[by_index.begin()->second];
-  // Shard I holds experiments I, I+N, I+2N, ...: interleave them back into the full order.
+  return forced;
+}
+
+// The shards' results in the run's order: shard I holds experiments I, I+N, I+2N, ...
+nlohmann::json interleaved_results(const std::vector<nlohmann::json>& shards,
+                                   const std::map<uint32_t, size_t>& by_index) {
   std::vector<const nlohmann::json*> lists;
   for (const auto& [index, i] : by_index) lists.push_back(&shards[i]["results"]);
   nlohmann::json results = nlohmann::json::array();
@@ -116,20 +135,15 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const st
       }
     if (!any) break;
   }
-  merged["results"] = results;
-  // The whole-run studies come from shard 0 (the lowest shard that has them, for reports of versions
-  // that ran them in every shard); with shard 0 missing they are absent, as the report is partial.
-  if (!thesis) {
-    const auto lowest_with = [&](const char* key, nlohmann::json none) {
-      for (const auto& [index, i] : by_index) {
-        const nlohmann::json v = shards[i].value(key, nlohmann::json());
-        if (!v.empty()) return v;  // neither null nor an empty list
-      }
-      return none;
-    };
-    merged["speed_vs_error"] = lowest_with("speed_vs_error", nullptr);
-    merged["coherence"] = lowest_with("coherence", nlohmann::json::array());
-  }
+  return results;
+}
+
+// The merged report's partial flag and context.merged (shards, present, missing, forced), and its suite
+// context: merged, whether it has the whole-run studies, and every shard's round robins, each marked with
+// its shard.
+void merged_context(nlohmann::json& merged, const std::vector<nlohmann::json>& shards,
+                    const std::map<uint32_t, size_t>& by_index, uint32_t count0,
+                    const nlohmann::json& forced) {
   bool partial = by_index.size() != count0;
   for (const auto& s : shards) partial = partial || s.value("partial", false);
   merged["partial"] = partial;
@@ -162,6 +176,34 @@ nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const st
       suite["passes"] = passes;
     }
   }
+}
+
+}  // namespace
+
+nlohmann::json merge_reports(const std::vector<nlohmann::json>& shards, const std::vector<std::string>& names,
+                             const MergeOptions& options) {
+  if (shards.empty()) throw InputError("merge: no reports given");
+  const bool thesis = shards[0].contains("thesis") && shards[0]["thesis"].is_object();
+  uint32_t count0 = 0;
+  const std::map<uint32_t, size_t> by_index = shards_by_index(shards, names, count0);
+  const nlohmann::json forced = forced_differences(shards, names, thesis, options.force);
+  nlohmann::json merged = shards[by_index.begin()->second];
+  const nlohmann::json results = interleaved_results(shards, by_index);
+  merged["results"] = results;
+  // The whole-run studies come from shard 0 (the lowest shard that has them, for reports of versions
+  // that ran them in every shard); with shard 0 missing they are absent, as the report is partial.
+  if (!thesis) {
+    const auto lowest_with = [&](const char* key, nlohmann::json none) {
+      for (const auto& [index, i] : by_index) {
+        const nlohmann::json v = shards[i].value(key, nlohmann::json());
+        if (!v.empty()) return v;  // neither null nor an empty list
+      }
+      return none;
+    };
+    merged["speed_vs_error"] = lowest_with("speed_vs_error", nullptr);
+    merged["coherence"] = lowest_with("coherence", nlohmann::json::array());
+  }
+  merged_context(merged, shards, by_index, count0, forced);
   if (thesis) {
     nlohmann::json rows = nlohmann::json::array();
     for (const auto& [index, i] : by_index)

@@ -763,18 +763,21 @@ void curve_claims(const ClaimCells& cells, Claims& out) {
   }
 }
 
-// The ray models, for the curves: bent fewest, random more; random rays alike for the curves, and with
-// little gain from bigger caches.
-void ray_claims(const ClaimCells& cells, Claims& out) {
-  const auto& cell = cells.cell;
-  const uint64_t smallest = cells.smallest, largest = cells.largest;
-  // Per (volume, layout, filter, size, ways) compare straight, bent, scatter.
-  using RayKey = std::tuple<std::string, std::string, std::string, uint64_t, uint32_t>;
-  std::map<RayKey, std::map<std::string, double>> by_rays;
-  for (const auto& [k, m] : cell)
+// The curves' misses per configuration (volume, layout, filter, cache bytes, ways) by ray model.
+using RayKey = std::tuple<std::string, std::string, std::string, uint64_t, uint32_t>;
+using ByRays = std::map<RayKey, std::map<std::string, double>>;
+
+ByRays by_ray_model(const ClaimCells& cells) {
+  ByRays by_rays;
+  for (const auto& [k, m] : cells.cell)
     for (const auto& [layout, v] : m)
       if (layout != "scanline")
         by_rays[{std::get<0>(k), layout, std::get<1>(k), std::get<3>(k), std::get<4>(k)}][std::get<2>(k)] = v;
+  return by_rays;
+}
+
+// The ray models, for the curves: bent rays give the fewest misses, random rays more than straight ones.
+void ray_model_claims(const ByRays& by_rays, Claims& out) {
   int bent_fewest = 0, scatter_more = 0, n_rays = 0;
   std::map<std::string, std::vector<double>> per_model;
   for (const auto& [k, m] : by_rays) {
@@ -817,7 +820,12 @@ void ray_claims(const ClaimCells& cells, Claims& out) {
                : std::nullopt);
     if (n_rays) out.paired(at, 2 * scatter_more > n_rays, std::optional<bool>(med_scatter > med_straight));
   }
+}
 
+// Random rays: the curves alike, and little gain from bigger caches.
+void random_ray_claims(const ClaimCells& cells, const ByRays& by_rays, Claims& out) {
+  const auto& cell = cells.cell;
+  const uint64_t smallest = cells.smallest, largest = cells.largest;
   auto spread = [&](const char* rays) {
     std::vector<double> d;
     for (const auto& [k, m] : cell)
@@ -860,6 +868,12 @@ void ray_claims(const ClaimCells& cells, Claims& out) {
           std::isfinite(gain_scatter) && std::isfinite(gain_straight) && largest > smallest
               ? std::optional<Verdict>(gain_scatter > gain_straight ? Verdict::holds : Verdict::does_not_hold)
               : std::nullopt);
+}
+
+void ray_claims(const ClaimCells& cells, Claims& out) {
+  const ByRays by_rays = by_ray_model(cells);
+  ray_model_claims(by_rays, out);
+  random_ray_claims(cells, by_rays, out);
 }
 
 // Index computation: the thesis's Hilbert code against a Z code.

@@ -265,33 +265,43 @@ ScalarField load_raw(const std::string& path, const RawSpec& spec) {
   return f;
 }
 
-ScalarField load_nrrd(const std::string& path) {
-  auto fail = [&path](const std::string& what) {
-    char* err = biffGetDone(NRRD);
-    std::string msg = err ? err : "";
-    free(err);
-    while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
-    for (char& c : msg)
-      if (c == '\n') c = ' ';
-    return InputError(path + ": " + what + (msg.empty() ? "" : " (teem: " + msg + ")"));
-  };
-  if (!std::filesystem::exists(path)) throw InputError(path + ": cannot open: no such file");
-  // Header first, without data: the sizes it claims are checked before anything is allocated.
+namespace {
+
+// A teem failure as an InputError naming the file, with teem's own message where it left one.
+InputError nrrd_error(const std::string& path, const std::string& what) {
+  char* err = biffGetDone(NRRD);
+  std::string msg = err ? err : "";
+  free(err);
+  while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+  for (char& c : msg)
+    if (c == '\n') c = ' ';
+  return InputError(path + ": " + what + (msg.empty() ? "" : " (teem: " + msg + ")"));
+}
+
+// What a NRRD header claims, read without its data, and the bytes its data can come from: the detached
+// data files, or the file itself.
+struct NrrdHeader {
+  unsigned dim = 0;
+  uint64_t size[5] = {1, 1, 1, 1, 1};
+  int type = 0;
+  std::string encoding;  // lower case: "raw", "ascii", "hex", "gzip", ...
+  std::string missing_file;
+  uint64_t available = 0, data_files = 0;
+};
+
+NrrdHeader read_nrrd_header(const std::string& path) {
   Nrrd* header = nrrdNew();
   NrrdIoState* nio = nrrdIoStateNew();
   nio->skipData = AIR_TRUE;
   if (nrrdLoad(header, path.c_str(), nio)) {
     nrrdIoStateNix(nio);
     nrrdNuke(header);
-    throw fail("not a readable NRRD header");
+    throw nrrd_error(path, "not a readable NRRD header");
   }
-  const unsigned dim = header->dim;
-  uint64_t size[5] = {1, 1, 1, 1, 1};
-  for (unsigned a = 0; a < std::min(dim, 5u); ++a) size[a] = header->axis[a].size;
-  const int type = header->type;
-  // The bytes the data can come from: the detached data files, or the file itself.
-  std::string missing_file;
-  uint64_t available = 0, data_files = 0;
+  NrrdHeader h;
+  h.dim = header->dim;
+  for (unsigned a = 0; a < std::min(h.dim, 5u); ++a) h.size[a] = header->axis[a].size;
+  h.type = header->type;
   if (nio->dataFNArr && nio->dataFNArr->len > 0) {
     const std::filesystem::path dir = std::filesystem::path(path).parent_path();
     for (unsigned i = 0; i < nio->dataFNArr->len; ++i) {
@@ -299,81 +309,99 @@ ScalarField load_nrrd(const std::string& path) {
       const std::filesystem::path full = name.is_absolute() ? name : dir / name;
       std::error_code ec;
       const auto bytes = std::filesystem::file_size(full, ec);
-      if (ec) missing_file = full.string();
-      available += ec ? 0 : uint64_t(bytes);
-      ++data_files;
+      if (ec) h.missing_file = full.string();
+      h.available += ec ? 0 : uint64_t(bytes);
+      ++h.data_files;
     }
   } else if (!nio->dataFNFormat) {
-    available = uint64_t(std::filesystem::file_size(path));
+    h.available = uint64_t(std::filesystem::file_size(path));
   }
-  const NrrdEncoding* encoding = nio->encoding;
+  h.encoding = nio->encoding ? nio->encoding->name : "";
+  for (char& c : h.encoding) c = char(std::tolower(static_cast<unsigned char>(c)));  // teem says "ASCII"
   nrrdIoStateNix(nio);
   nrrdNuke(header);
-  if (dim < 2 || dim > 5)
-    throw InputError(path + ": a " + std::to_string(dim) + "-D NRRD; expected 2-D to 5-D");
-  ScalarField f;
-  f.name = path;
-  if (dim == 2) f.notes.push_back("2-D file: read as one slice");
-  if (dim > 3) f.notes.push_back(std::to_string(dim) + "-D file: its first 3-D volume");
-  const size_t elem = nrrdTypeSize[type];
-  f.dims = checked_dims(path, size[0], size[1], size[2], elem);
-  uint64_t all = 0;
-  if (__builtin_mul_overflow(size[0] * size[1] * size[2], size[3] * size[4], &all))
-    throw InputError(path + ": sizes overflow");
-  checked_voxel_bytes(all, elem);
-  // What the header claims must fit in the bytes there are, before teem allocates it: raw data one to
-  // one, hex two characters a byte, text at least one character a value, deflate at most 1032:1.
-  if (!missing_file.empty()) throw InputError(path + ": its data file " + missing_file + " is missing");
-  if (available > 0 || data_files > 0) {
-    std::string enc = encoding ? encoding->name : "";
-    for (char& c : enc) c = char(std::tolower(static_cast<unsigned char>(c)));  // teem says "ASCII"
-    const uint64_t need = all * elem;
-    const bool fits = enc == "raw"     ? need <= available
-                      : enc == "hex"   ? need <= available / 2
-                      : enc == "ascii" ? all <= available
-                      : enc == "gzip"  ? need / 1032 <= available
-                                       : true;  // bzip2 and others: teem's own checks
-    if (!fits)
-      throw InputError(path + ": the header claims " + std::to_string(need) + " bytes of " + enc +
-                       " data, but " + (data_files ? "its data files hold " : "the file holds ") +
-                       std::to_string(available) + " bytes");
-  }
-  Nrrd* n = nrrdNew();
-  if (nrrdLoad(n, path.c_str(), nullptr)) {
-    nrrdNuke(n);
-    throw fail("cannot read the NRRD data");
-  }
-  const uint64_t count = f.dims.voxels();
+  return h;
+}
+
+// What the header claims must fit in the bytes there are, before teem allocates it: raw data one to one,
+// hex two characters a byte, text at least one character a value, deflate at most 1032:1.
+void check_nrrd_claim(const std::string& path, const NrrdHeader& h, uint64_t all, size_t elem) {
+  if (!h.missing_file.empty()) throw InputError(path + ": its data file " + h.missing_file + " is missing");
+  if (h.available == 0 && h.data_files == 0) return;
+  const std::string& enc = h.encoding;
+  const uint64_t need = all * elem;
+  const bool fits = enc == "raw"     ? need <= h.available
+                    : enc == "hex"   ? need <= h.available / 2
+                    : enc == "ascii" ? all <= h.available
+                    : enc == "gzip"  ? need / 1032 <= h.available
+                                     : true;  // bzip2 and others: teem's own checks
+  if (!fits)
+    throw InputError(path + ": the header claims " + std::to_string(need) + " bytes of " + enc +
+                     " data, but " + (h.data_files ? "its data files hold " : "the file holds ") +
+                     std::to_string(h.available) + " bytes");
+}
+
+// The first `count` values of a loaded NRRD, normalised; throws for a type it cannot hold (freeing `n`).
+std::vector<float> nrrd_values(Nrrd* n, uint64_t count, const std::string& path, int type) {
+  std::vector<float> values;
   switch (n->type) {
     case nrrdTypeUChar:
-      f.values = normalised(static_cast<const uint8_t*>(n->data), count);
+      values = normalised(static_cast<const uint8_t*>(n->data), count);
       break;
     case nrrdTypeChar:
-      f.values = normalised(static_cast<const int8_t*>(n->data), count);
+      values = normalised(static_cast<const int8_t*>(n->data), count);
       break;
     case nrrdTypeUShort:
-      f.values = normalised(static_cast<const uint16_t*>(n->data), count);
+      values = normalised(static_cast<const uint16_t*>(n->data), count);
       break;
     case nrrdTypeShort:
-      f.values = normalised(static_cast<const int16_t*>(n->data), count);
+      values = normalised(static_cast<const int16_t*>(n->data), count);
       break;
     case nrrdTypeUInt:
-      f.values = normalised(static_cast<const uint32_t*>(n->data), count);
+      values = normalised(static_cast<const uint32_t*>(n->data), count);
       break;
     case nrrdTypeInt:
-      f.values = normalised(static_cast<const int32_t*>(n->data), count);
+      values = normalised(static_cast<const int32_t*>(n->data), count);
       break;
     case nrrdTypeFloat:
-      f.values = normalised(static_cast<const float*>(n->data), count);
+      values = normalised(static_cast<const float*>(n->data), count);
       break;
     case nrrdTypeDouble:
-      f.values = normalised(static_cast<const double*>(n->data), count);
+      values = normalised(static_cast<const double*>(n->data), count);
       break;
     default:
       nrrdNuke(n);
       throw InputError(path + ": NRRD type " + std::to_string(type) +
                        " is not supported (integers, float or double)");
   }
+  return values;
+}
+
+}  // namespace
+
+ScalarField load_nrrd(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw InputError(path + ": cannot open: no such file");
+  // Header first, without data: the sizes it claims are checked before anything is allocated.
+  const NrrdHeader h = read_nrrd_header(path);
+  if (h.dim < 2 || h.dim > 5)
+    throw InputError(path + ": a " + std::to_string(h.dim) + "-D NRRD; expected 2-D to 5-D");
+  ScalarField f;
+  f.name = path;
+  if (h.dim == 2) f.notes.push_back("2-D file: read as one slice");
+  if (h.dim > 3) f.notes.push_back(std::to_string(h.dim) + "-D file: its first 3-D volume");
+  const size_t elem = nrrdTypeSize[h.type];
+  f.dims = checked_dims(path, h.size[0], h.size[1], h.size[2], elem);
+  uint64_t all = 0;
+  if (__builtin_mul_overflow(h.size[0] * h.size[1] * h.size[2], h.size[3] * h.size[4], &all))
+    throw InputError(path + ": sizes overflow");
+  checked_voxel_bytes(all, elem);
+  check_nrrd_claim(path, h, all, elem);
+  Nrrd* n = nrrdNew();
+  if (nrrdLoad(n, path.c_str(), nullptr)) {
+    nrrdNuke(n);
+    throw nrrd_error(path, "cannot read the NRRD data");
+  }
+  f.values = nrrd_values(n, f.dims.voxels(), path, h.type);
   nrrdNuke(n);
   return f;
 }

@@ -232,7 +232,13 @@ void print_crosscheck_summary(const nlohmann::json& report) {
 
 namespace {
 
-int run_crosscheck(const CrosscheckArgs& a) {
+// The experiments the options ask for: the suite's matrix, each experiment in every gradient mode.
+struct CrosscheckMatrix {
+  SuiteOptions so;
+  std::vector<GradientMode> gradients;
+};
+
+CrosscheckMatrix crosscheck_matrix(const CrosscheckArgs& a) {
   SuiteOptions so;
   so.scenes = parse_list<std::string>(a.scenes, "--scene", parse_scene, "brain, engine or vessels");
   so.layouts = parse_layouts(a.layouts, "--layout");
@@ -247,8 +253,22 @@ int run_crosscheck(const CrosscheckArgs& a) {
   so.cameras = {int(parse_uint(a.camera, "--camera", 0, kCameraCount - 1))};
   parse_image(a.image, 4096, &so.width, &so.height);
   so.step = parse_step(a.step);
-  const unsigned jobs = a.jobs.empty() ? std::max(1u, std::thread::hardware_concurrency())
-                                       : unsigned(parse_uint(a.jobs, "--jobs", 1, 256));
+  return {so, gradients};
+}
+
+std::vector<Experiment> crosscheck_experiments(const CrosscheckMatrix& m) {
+  std::vector<Experiment> experiments;
+  for (const Experiment& e : build_experiments(m.so))
+    for (GradientMode g : m.gradients) {
+      Experiment x = e;
+      x.gradient = g;
+      experiments.push_back(x);
+    }
+  return experiments;
+}
+
+// The caches cachegrind and the simulator model (given, or this machine's), valgrind, and this program.
+Setup crosscheck_setup(const CrosscheckArgs& a) {
   Setup s;
   if (!a.l1.empty()) s.l1 = level_from(a.l1, "L1", "--l1");
   if (!a.ll.empty()) s.ll = level_from(a.ll, "LL", "--ll");
@@ -263,28 +283,13 @@ int run_crosscheck(const CrosscheckArgs& a) {
   s.i1 = sim::parse_level_spec("I1=32K:8:64");
   s.flush = 2 * std::max(s.l1.size, s.ll.size);
   s.self = self_path();
-  const std::string out = a.out.empty() ? default_report_path("reports/crosscheck") : a.out;
+  return s;
+}
 
-  std::vector<Experiment> experiments;
-  for (const Experiment& e : build_experiments(so))
-    for (GradientMode g : gradients) {
-      Experiment x = e;
-      x.gradient = g;
-      experiments.push_back(x);
-    }
-  char tmpl[] = "/tmp/raycurve-crosscheck-XXXXXX";
-  if (!mkdtemp(tmpl))
-    throw InputError(std::string("cannot make a directory in /tmp: ") + std::strerror(errno));
-  s.dir = tmpl;
-  struct RemoveDir {
-    std::string dir;
-    ~RemoveDir() {
-      std::error_code ec;
-      std::filesystem::remove_all(dir, ec);
-    }
-  } remove_dir{s.dir};
-  const std::string version = valgrind_version(s);
-
+// Each experiment under cachegrind (the image, then one pixel) and simulated, on `jobs` threads; the first
+// failure is thrown once they stop.
+std::vector<CrosscheckRow> crosscheck_rows(const Setup& s, const std::vector<Experiment>& experiments,
+                                           unsigned jobs) {
   std::vector<CrosscheckRow> rows(experiments.size());
   std::atomic<size_t> next{0}, done{0};
   std::mutex lock;
@@ -323,6 +328,12 @@ int run_crosscheck(const CrosscheckArgs& a) {
   progress.finish();
   if (!failure.empty()) throw InputError(failure);
 
+  return rows;
+}
+
+// The cross-check report around its rows: the context, how it was measured, and the ranking.
+nlohmann::json crosscheck_report(const Setup& s, const std::string& version,
+                                 const std::vector<CrosscheckRow>& rows) {
   nlohmann::json report;
   report["schema"] = "raycurve-crosscheck";
   report["schema_version"] = 1;
@@ -345,6 +356,30 @@ int run_crosscheck(const CrosscheckArgs& a) {
   for (const CrosscheckRow& r : rows) list.push_back(to_json(r));
   report["experiments"] = list;
   report["ranking"] = crosscheck_ranking(list);
+  return report;
+}
+
+int run_crosscheck(const CrosscheckArgs& a) {
+  const CrosscheckMatrix matrix = crosscheck_matrix(a);
+  const unsigned jobs = a.jobs.empty() ? std::max(1u, std::thread::hardware_concurrency())
+                                       : unsigned(parse_uint(a.jobs, "--jobs", 1, 256));
+  Setup s = crosscheck_setup(a);
+  const std::string out = a.out.empty() ? default_report_path("reports/crosscheck") : a.out;
+  const std::vector<Experiment> experiments = crosscheck_experiments(matrix);
+  char tmpl[] = "/tmp/raycurve-crosscheck-XXXXXX";
+  if (!mkdtemp(tmpl))
+    throw InputError(std::string("cannot make a directory in /tmp: ") + std::strerror(errno));
+  s.dir = tmpl;
+  struct RemoveDir {
+    std::string dir;
+    ~RemoveDir() {
+      std::error_code ec;
+      std::filesystem::remove_all(dir, ec);
+    }
+  } remove_dir{s.dir};
+  const std::string version = valgrind_version(s);
+  const std::vector<CrosscheckRow> rows = crosscheck_rows(s, experiments, jobs);
+  const nlohmann::json report = crosscheck_report(s, version, rows);
   AtomicFile file(out);
   file.stream() << report.dump(2) << "\n";
   file.commit();

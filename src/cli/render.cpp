@@ -27,11 +27,21 @@ struct RenderArgs {
   bool brick_given = false, seed_given = false;
 };
 
-int run_render(const RenderArgs& a) {
+// The render the options ask for, every option checked before the volume is loaded.
+struct RenderPlan {
+  RenderOptions o;
+  LayoutKind layout = LayoutKind::scanline;
+  uint32_t brick = 0;
+  VoxelFormat format = VoxelFormat::f32;
+  TraceScope scope = TraceScope::all;
+};
+
+RenderPlan render_plan(const RenderArgs& a) {
+  RenderPlan plan;
+  RenderOptions& o = plan.o;
   if (a.scene.empty() == a.volume.empty())
     throw UsageError("give --scene brain|engine|vessels or --volume PATH");
   if (a.out.empty()) throw UsageError("--out IMAGE.png is required");
-  RenderOptions o;
   const auto layout = parse_layout_kind(a.layout);
   if (!layout)
     throw UsageError("--layout: unknown layout '" + a.layout +
@@ -75,8 +85,18 @@ int run_render(const RenderArgs& a) {
   if ((!a.dims.empty() || !a.type.empty()) && !a.volume.ends_with(".raw"))
     throw UsageError("--dims and --type apply to a raw --volume (a .raw file), which names no dims or type");
 
+  plan.layout = *layout;
+  plan.brick = brick;
+  plan.format = *format;
+  plan.scope = scope;
+  return plan;
+}
+
+// The scene or volume file to render; `scene` is the scene's name, or "volume" for a file (its notes
+// printed).
+ScalarField render_field_of(const RenderArgs& a, std::string& scene) {
   ScalarField field;
-  std::string scene = a.scene;
+  scene = a.scene;
   if (!a.scene.empty()) {
     if (a.scene != "brain" && a.scene != "engine" && a.scene != "vessels")
       throw UsageError("--scene: unknown scene '" + a.scene + "' (expected brain, engine or vessels)");
@@ -101,6 +121,14 @@ int run_render(const RenderArgs& a) {
     for (const std::string& note : field.notes) std::printf("note: %s\n", note.c_str());
     scene = "volume";
   }
+  return field;
+}
+
+int run_render(const RenderArgs& a) {
+  const RenderPlan plan = render_plan(a);
+  RenderOptions o = plan.o;
+  std::string scene;
+  const ScalarField field = render_field_of(a, scene);
   const TransferFunction tf =
       a.tf.empty() ? TransferFunction::for_scene(scene) : TransferFunction::load(a.tf);
   // The trace streams into an AtomicFile, which takes its name only once the image is written too: a
@@ -122,7 +150,8 @@ int run_render(const RenderArgs& a) {
     progress.update(p.tiles_done, p.tiles, p.work ? double(p.work_done) / double(p.work) : 1.0);
   };
   const auto t0 = std::chrono::steady_clock::now();
-  const RenderResult r = render_field(field, *layout, brick, *format, o, tf, trace_into(writer.get(), scope));
+  const RenderResult r =
+      render_field(field, plan.layout, plan.brick, plan.format, o, tf, trace_into(writer.get(), plan.scope));
   progress.finish();
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   write_png(r.image, a.out);
@@ -131,8 +160,8 @@ int run_render(const RenderArgs& a) {
     trace_file->commit();
   }
   std::printf("%s %ux%ux%u, %s %s, %s filter, %s gradient, %s rays, camera %d, %dx%d, step %g\n",
-              field.name.c_str(), field.dims.x, field.dims.y, field.dims.z, layout_name(*layout),
-              voxel_format_name(*format), filter_name(o.filter), gradient_name(o.gradient),
+              field.name.c_str(), field.dims.x, field.dims.y, field.dims.z, layout_name(plan.layout),
+              voxel_format_name(plan.format), filter_name(o.filter), gradient_name(o.gradient),
               ray_model_name(o.rays), o.camera, o.width, o.height, double(o.step));
   std::printf(
       "rays %llu, samples %llu, filter applications %llu, voxel fetches %llu, %.3f s (volume built and "
@@ -144,7 +173,8 @@ int run_render(const RenderArgs& a) {
       a.trace.empty()
           ? std::string()
           : ", trace: " + a.trace + " (" +
-                (scope == TraceScope::all ? "every load: voxels and lookups" : "voxel loads alone") + ")";
+                (plan.scope == TraceScope::all ? "every load: voxels and lookups" : "voxel loads alone") +
+                ")";
   std::printf("image: %s%s\n", a.out.c_str(), traced.c_str());
   return 0;
 }

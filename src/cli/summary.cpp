@@ -142,24 +142,101 @@ void print_study(const nlohmann::json& study) {
 }
 
 // The cost model with the misses priced at this machine's chased latencies (analysis.hpp).
+// "L1 miss 2.9 ns, L2 miss 15.7 ns" from {level: ns}.
+std::string per_level_costs(const nlohmann::json& ns_per_miss, int digits) {
+  std::string out;
+  for (const auto& [level, ns] : ns_per_miss.items()) {
+    char text[64];
+    std::snprintf(text, sizeof text, "%s%s miss %.*f ns", out.empty() ? "" : ", ", level.c_str(), digits,
+                  ns.get<double>());
+    out += text;
+  }
+  return out;
+}
+
+// A calibrated model's fits, a line each; a flagged one as one line saying why unless verbose (then
+// `hidden` is set).
+void print_calibrated_fits(const nlohmann::json& fits, bool verbose, bool& hidden) {
+  for (const auto& f : fits) {
+    if (!verbose && !f["flags"].empty()) {
+      std::printf("  %-10s %s\n", f["filter"].get<std::string>().c_str(), flagged_line(f["flags"]).c_str());
+      hidden = true;
+      continue;
+    }
+    std::string layouts;
+    for (const auto& [l, v] : f["layouts"].items()) {
+      char text[96];
+      std::snprintf(text, sizeof text, " %s %d ns (%.0f%%)", l.c_str(), int(v["ns_per_sample"].get<double>()),
+                    100 * v["memory_share"].get<double>());
+      layouts += text;
+    }
+    std::printf("  %-10s %d results, R^2 %.2f, per sample:%s\n", f["filter"].get<std::string>().c_str(),
+                f["observations"].get<int>(), f["r2"].get<double>(), layouts.c_str());
+    for (const auto& flag : f["flags"])
+      std::printf("             flagged: %s\n", flag.get<std::string>().c_str());
+  }
+}
+
+// The calibrated fits with the last level priced at each volume's size, or that they are the same.
+void print_by_volume_size(const nlohmann::json& b, bool verbose, bool& hidden) {
+  std::string sizes, names;  // "4M 138.6 ns, 8M 138.6 ns" and "4M, 8M"
+  for (const auto& [bytes, ns] : b["last_level_ns_per_miss_by_data_bytes"].items()) {
+    const std::string size = sim::size_text(std::stoull(bytes));
+    char text[64];
+    std::snprintf(text, sizeof text, "%s%s %.1f ns", sizes.empty() ? "" : ", ", size.c_str(),
+                  ns.get<double>());
+    sizes += text;
+    names += (names.empty() ? "" : ", ") + size;
+  }
+  if (const nlohmann::json* same = json_at(b, {"same_as_fits"});
+      same && same->is_boolean() && same->get<bool>()) {
+    std::printf(
+        "  priced at each volume's size, the same: every volume (%s) is under 4x the last level, whose\n"
+        "  chase past it is 4x its size, so each took the one price above\n",
+        names.c_str());
+  } else {
+    std::printf("  the same with the last level's misses at each volume's size (%s):\n", sizes.c_str());
+    std::string lost;
+    if (const nlohmann::json* l = json_at(b, {"lost_in_time_data_bytes"}); l && l->is_array())
+      for (const auto& bytes : *l)
+        if (bytes.is_number_unsigned())
+          lost += (lost.empty() ? "" : ", ") + sim::size_text(bytes.get<uint64_t>());
+    if (!lost.empty())
+      std::printf("  (at %s the pause test lost lines in time: those prices are the chase's pace)\n",
+                  lost.c_str());
+    print_calibrated_fits(b["fits"], verbose, hidden);
+  }
+}
+
+// The bounded fits: each level's cost fitted within [floor, dependent], and where it landed.
+void print_bounded(const nlohmann::json& fits) {
+  for (const auto& f : fits) {
+    if (!f.contains("ns_per_miss")) {
+      std::printf("  %-10s %s\n", f["filter"].get<std::string>().c_str(),
+                  f.value("reason", std::string("no fit")).c_str());
+      continue;
+    }
+    std::string levels;
+    for (const auto& [level, ns] : f["ns_per_miss"].items()) {
+      char text[96];
+      std::snprintf(text, sizeof text, "%s%s miss %.2f ns (%s)", levels.empty() ? "" : ", ", level.c_str(),
+                    ns.get<double>(), f["at"][level].get<std::string>().c_str());
+      levels += text;
+    }
+    std::printf("  %-10s R^2 %.2f: %s\n", f["filter"].get<std::string>().c_str(), f["r2"].get<double>(),
+                levels.c_str());
+    for (const auto& flag : f["flags"])
+      std::printf("             flagged: %s\n", flag.get<std::string>().c_str());
+  }
+}
+
 void print_calibrated(const nlohmann::json& c, bool verbose, bool& hidden) {
   if (!c.is_object()) return;
   if (c.contains("reason")) {
     std::printf("calibrated cost model: none (%s)\n", c["reason"].get<std::string>().c_str());
     return;
   }
-  // "L1 miss 2.9 ns, L2 miss 15.7 ns" from {level: ns}.
-  const auto per_level = [](const nlohmann::json& ns_per_miss, int digits) {
-    std::string out;
-    for (const auto& [level, ns] : ns_per_miss.items()) {
-      char text[64];
-      std::snprintf(text, sizeof text, "%s%s miss %.*f ns", out.empty() ? "" : ", ", level.c_str(), digits,
-                    ns.get<double>());
-      out += text;
-    }
-    return out;
-  };
-  const std::string costs = per_level(c["ns_per_miss"], 1);
+  const std::string costs = per_level_costs(c["ns_per_miss"], 1);
   std::printf(
       "calibrated: misses at the latencies chased here (%s), samples fitted to the rest;\n"
       "  memory share (in brackets) at most that, as if no miss overlapped another\n",
@@ -173,89 +250,23 @@ void print_calibrated(const nlohmann::json& c, bool verbose, bool& hidden) {
         "  memory, not the hierarchy's)\n",
         names.c_str());
   }
-  const auto print_fits = [&](const nlohmann::json& fits) {
-    for (const auto& f : fits) {
-      if (!verbose && !f["flags"].empty()) {
-        std::printf("  %-10s %s\n", f["filter"].get<std::string>().c_str(), flagged_line(f["flags"]).c_str());
-        hidden = true;
-        continue;
-      }
-      std::string layouts;
-      for (const auto& [l, v] : f["layouts"].items()) {
-        char text[96];
-        std::snprintf(text, sizeof text, " %s %d ns (%.0f%%)", l.c_str(),
-                      int(v["ns_per_sample"].get<double>()), 100 * v["memory_share"].get<double>());
-        layouts += text;
-      }
-      std::printf("  %-10s %d results, R^2 %.2f, per sample:%s\n", f["filter"].get<std::string>().c_str(),
-                  f["observations"].get<int>(), f["r2"].get<double>(), layouts.c_str());
-      for (const auto& flag : f["flags"])
-        std::printf("             flagged: %s\n", flag.get<std::string>().c_str());
-    }
-  };
-  print_fits(c["fits"]);
+  print_calibrated_fits(c["fits"], verbose, hidden);
   if (!verbose) {
     hidden = hidden || c.contains("by_volume_size") || c.contains("overlapped") || c.contains("bounded");
     return;
   }
-  if (c.contains("by_volume_size")) {
-    const nlohmann::json& b = c["by_volume_size"];
-    std::string sizes, names;  // "4M 138.6 ns, 8M 138.6 ns" and "4M, 8M"
-    for (const auto& [bytes, ns] : b["last_level_ns_per_miss_by_data_bytes"].items()) {
-      const std::string size = sim::size_text(std::stoull(bytes));
-      char text[64];
-      std::snprintf(text, sizeof text, "%s%s %.1f ns", sizes.empty() ? "" : ", ", size.c_str(),
-                    ns.get<double>());
-      sizes += text;
-      names += (names.empty() ? "" : ", ") + size;
-    }
-    if (const nlohmann::json* same = json_at(b, {"same_as_fits"});
-        same && same->is_boolean() && same->get<bool>()) {
-      std::printf(
-          "  priced at each volume's size, the same: every volume (%s) is under 4x the last level, whose\n"
-          "  chase past it is 4x its size, so each took the one price above\n",
-          names.c_str());
-    } else {
-      std::printf("  the same with the last level's misses at each volume's size (%s):\n", sizes.c_str());
-      std::string lost;
-      if (const nlohmann::json* l = json_at(b, {"lost_in_time_data_bytes"}); l && l->is_array())
-        for (const auto& bytes : *l)
-          if (bytes.is_number_unsigned())
-            lost += (lost.empty() ? "" : ", ") + sim::size_text(bytes.get<uint64_t>());
-      if (!lost.empty())
-        std::printf("  (at %s the pause test lost lines in time: those prices are the chase's pace)\n",
-                    lost.c_str());
-      print_fits(b["fits"]);
-    }
-  }
+  if (c.contains("by_volume_size")) print_by_volume_size(c["by_volume_size"], verbose, hidden);
   if (c.contains("overlapped") && c["overlapped"].contains("fits")) {
-    const std::string floor = per_level(c["overlapped"]["ns_per_miss"], 2);
+    const std::string floor = per_level_costs(c["overlapped"]["ns_per_miss"], 2);
     std::printf(
         "  the same with the misses at the floor of independent chases (%s):\n"
         "  memory share at least that, but for lines the prefetchers bring early\n",
         floor.c_str());
-    print_fits(c["overlapped"]["fits"]);
+    print_calibrated_fits(c["overlapped"]["fits"], verbose, hidden);
   }
   if (c.contains("bounded") && c["bounded"].contains("fits")) {
     std::printf("  the same with each level's cost fitted too, within [floor, dependent]:\n");
-    for (const auto& f : c["bounded"]["fits"]) {
-      if (!f.contains("ns_per_miss")) {
-        std::printf("  %-10s %s\n", f["filter"].get<std::string>().c_str(),
-                    f.value("reason", std::string("no fit")).c_str());
-        continue;
-      }
-      std::string levels;
-      for (const auto& [level, ns] : f["ns_per_miss"].items()) {
-        char text[96];
-        std::snprintf(text, sizeof text, "%s%s miss %.2f ns (%s)", levels.empty() ? "" : ", ", level.c_str(),
-                      ns.get<double>(), f["at"][level].get<std::string>().c_str());
-        levels += text;
-      }
-      std::printf("  %-10s R^2 %.2f: %s\n", f["filter"].get<std::string>().c_str(), f["r2"].get<double>(),
-                  levels.c_str());
-      for (const auto& flag : f["flags"])
-        std::printf("             flagged: %s\n", flag.get<std::string>().c_str());
-    }
+    print_bounded(c["bounded"]["fits"]);
   }
 }
 
