@@ -46,7 +46,17 @@ function(raycurve_test name)
   target_compile_definitions(${name} PRIVATE RAYCURVE_BINARY="$<TARGET_FILE:raycurve>"
                                              RAYCURVE_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   set_property(TARGET ${name} PROPERTY RAYCURVE_TEST_LABELS ${name} ${arg_SUBSETS})
-  catch_discover_tests(${name} EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT 600 LABELS ${name} ${arg_SUBSETS})
+  catch_discover_tests(${name} EXTRA_ARGS --warn NoTests TEST_LIST ${name}_tests PROPERTIES TIMEOUT 600)
+  raycurve_test_labels(${name}_tests ${name} ${arg_SUBSETS})
+endfunction()
+
+# The labels of the tests that catch_discover_tests found into the list `tests`. Its PROPERTIES pass each
+# value through lists, where a list of labels falls apart, so a file run by ctest after the discovered
+# tests' own sets them.
+function(raycurve_test_labels tests)
+  set(file "${CMAKE_CURRENT_BINARY_DIR}/${tests}_labels.cmake")
+  file(WRITE "${file}" "if(${tests})\n  set_tests_properties(\${${tests}} PROPERTIES LABELS \"${ARGN}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${file}")
 endfunction()
 
 raycurve_test(curve_test raycurve::core SUBSETS native)
@@ -101,7 +111,8 @@ foreach(name cache_test hierarchy_test sweep_test distinct_test render_test)
   get_property(labels TARGET ${name} PROPERTY RAYCURVE_TEST_LABELS)
   list(REMOVE_ITEM labels threads)  # ThreadSanitizer runs each program once: the kernels do not run threads
   catch_discover_tests(${name} TEST_PREFIX "build kernels: " EXTRA_ARGS --warn NoTests --use-colour no
-                       PROPERTIES TIMEOUT 600 LABELS ${labels} ENVIRONMENT RAYCURVE_KERNELS=build)
+                       TEST_LIST ${name}_kernel_tests PROPERTIES TIMEOUT 600 ENVIRONMENT RAYCURVE_KERNELS=build)
+  raycurve_test_labels(${name}_kernel_tests ${labels})
 endforeach()
 
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
