@@ -61,59 +61,60 @@ double image_rmse(const Image& a, const Image& b) {
   return std::sqrt(sum / double(a.rgba.size()));
 }
 
-nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
-  const ScalarField field = load_scene_or_volume(o.scene);
-  const TransferFunction tf = TransferFunction::for_scene(o.scene);
-  const Volume<float, ScanlineLayout> vol(field, ScanlineLayout(field.dims));
-  RenderOptions base;
-  base.gradient = GradientMode::central;
-  base.camera = o.camera;
-  base.width = o.width;
-  base.height = o.height;
-  base.threads = 1;
+namespace {
 
+// The set sampling rows: the trilinear render's trace simulated in full and at each fraction of the sets
+// (each timed as the median of 3), their misses and relative errors against the full simulation, and
+// each fraction's speed-up over it.
+nlohmann::json sampling_rows(const SpeedVsErrorOptions& o, const Volume<float, ScanlineLayout>& vol,
+                             const RenderOptions& base, const TransferFunction& tf) {
   nlohmann::json simulator = nlohmann::json::array();
-  if (!o.levels.empty()) {
-    Recorder trace;
-    RenderOptions ro = base;
-    ro.filter = Filter::trilinear;
-    ro.step = 1.0f;
-    render_volume(vol, ro, tf, trace_into(&trace));
-    std::vector<uint64_t> full;
-    for (uint32_t every : o.sample_every) {
-      sim::HierarchyOptions ho;
-      ho.classify_misses = false;
-      ho.sample_every = every;
-      std::vector<double> times;
-      std::vector<uint64_t> misses;
-      sim::Hierarchy h(o.levels, ho);  // built once: a large level costs more to build than to clear
-      for (int r = 0; r < 3; ++r) {
-        if (r > 0) h.reset();
-        const auto t0 = std::chrono::steady_clock::now();
-        replay_batches(h, trace);
-        times.push_back(seconds_since(t0));
-        misses.clear();
-        for (size_t l = 0; l < h.level_count(); ++l) misses.push_back(h.stats(l).misses);
-      }
-      if (every == 1 || full.empty()) full = misses;
-      nlohmann::json errors = nlohmann::json::object(), m = nlohmann::json::object();
-      for (size_t l = 0; l < misses.size(); ++l) {
-        m[o.levels[l].name] = misses[l];
-        errors[o.levels[l].name] =
-            full[l] ? std::abs(double(misses[l]) - double(full[l])) / double(full[l]) : 0.0;
-      }
-      simulator.push_back({{"sample_every", every},
-                           {"fraction", 1.0 / every},
-                           {"seconds", median(times)},
-                           {"accesses", trace.addresses.size()},
-                           {"misses", m},
-                           {"relative_error", errors}});
+  if (o.levels.empty()) return simulator;
+  Recorder trace;
+  RenderOptions ro = base;
+  ro.filter = Filter::trilinear;
+  ro.step = 1.0f;
+  render_volume(vol, ro, tf, trace_into(&trace));
+  std::vector<uint64_t> full;
+  for (uint32_t every : o.sample_every) {
+    sim::HierarchyOptions ho;
+    ho.classify_misses = false;
+    ho.sample_every = every;
+    std::vector<double> times;
+    std::vector<uint64_t> misses;
+    sim::Hierarchy h(o.levels, ho);  // built once: a large level costs more to build than to clear
+    for (int r = 0; r < 3; ++r) {
+      if (r > 0) h.reset();
+      const auto t0 = std::chrono::steady_clock::now();
+      replay_batches(h, trace);
+      times.push_back(seconds_since(t0));
+      misses.clear();
+      for (size_t l = 0; l < h.level_count(); ++l) misses.push_back(h.stats(l).misses);
     }
-    const double full_s = simulator.empty() ? 0.0 : simulator[0]["seconds"].get<double>();
-    for (auto& s : simulator)
-      s["speedup"] = s["seconds"].get<double>() > 0 ? full_s / s["seconds"].get<double>() : 0.0;
+    if (every == 1 || full.empty()) full = misses;
+    nlohmann::json errors = nlohmann::json::object(), m = nlohmann::json::object();
+    for (size_t l = 0; l < misses.size(); ++l) {
+      m[o.levels[l].name] = misses[l];
+      errors[o.levels[l].name] =
+          full[l] ? std::abs(double(misses[l]) - double(full[l])) / double(full[l]) : 0.0;
+    }
+    simulator.push_back({{"sample_every", every},
+                         {"fraction", 1.0 / every},
+                         {"seconds", median(times)},
+                         {"accesses", trace.addresses.size()},
+                         {"misses", m},
+                         {"relative_error", errors}});
   }
+  const double full_s = simulator.empty() ? 0.0 : simulator[0]["seconds"].get<double>();
+  for (auto& s : simulator)
+    s["speedup"] = s["seconds"].get<double>() > 0 ? full_s / s["seconds"].get<double>() : 0.0;
+  return simulator;
+}
 
+// The renderer's rows: each filter at each step, timed as the median of 3, with its image's RMSE
+// against the tricubic reference at step 0.25.
+nlohmann::json step_rows(const SpeedVsErrorOptions& o, const Volume<float, ScanlineLayout>& vol,
+                         const RenderOptions& base, const TransferFunction& tf) {
   RenderOptions ref_opts = base;
   ref_opts.filter = Filter::tricubic;
   ref_opts.step = 0.25f;
@@ -137,6 +138,23 @@ nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
                           {"samples", r.stats.samples},
                           {"rmse", image_rmse(r.image, reference.image)}});
     }
+  return renderer;
+}
+
+}  // namespace
+
+nlohmann::json speed_vs_error(const SpeedVsErrorOptions& o) {
+  const ScalarField field = load_scene_or_volume(o.scene);
+  const TransferFunction tf = TransferFunction::for_scene(o.scene);
+  const Volume<float, ScanlineLayout> vol(field, ScanlineLayout(field.dims));
+  RenderOptions base;
+  base.gradient = GradientMode::central;
+  base.camera = o.camera;
+  base.width = o.width;
+  base.height = o.height;
+  base.threads = 1;
+  const nlohmann::json simulator = sampling_rows(o, vol, base, tf);
+  const nlohmann::json renderer = step_rows(o, vol, base, tf);
   return {{"simulator",
            {{"scene", o.scene},
             {"layout", "scanline"},

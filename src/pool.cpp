@@ -237,6 +237,88 @@ std::string miss_costs_unlike(const nlohmann::json* a, const nlohmann::json* b) 
 // pause test the first run's with `runs`, each run's {ratio, lost_in_time}. Otherwise the first run's
 // (with nothing to pool where the first run's have a reason instead of chases, as under --no-chases).
 // `how` says which, for context.pooled.miss_costs.
+// `pick` of every run's miss costs.
+template <class Pick>
+std::vector<const nlohmann::json*> of_every_run(const std::vector<const nlohmann::json*>& costs,
+                                                Pick&& pick) {
+  std::vector<const nlohmann::json*> each;
+  for (const nlohmann::json* m : costs) each.push_back(pick(m));
+  return each;
+}
+
+// Each entry of the pooled miss costs' lists (the levels', and past the last level at each volume size),
+// pooled over the runs: its chases, its prices (the median of the runs'), its flags with the run that
+// raised each, and each run's pause test.
+void pool_cost_entries(nlohmann::json& out, const std::vector<const nlohmann::json*>& costs,
+                       const std::vector<std::string>& names) {
+  for (const char* list : {"levels", "last_level_by_data"}) {
+    if (!out.contains(list) || !out[list].is_array()) continue;
+    for (size_t i = 0; i < out[list].size(); ++i) {
+      nlohmann::json& e = out[list][i];
+      if (!e.is_object()) continue;
+      const auto in_entry = [&](const char* k) {
+        return of_every_run(costs, [&](const nlohmann::json* m) {
+          const nlohmann::json* x = element(m, list, i);
+          return x && x->is_object() ? json_at(*x, {k}) : nullptr;
+        });
+      };
+      for (const char* k : {"chase", "before"})
+        if (is_chase(json_at(e, {k}))) e[k] = pool_chase(in_entry(k));
+      for (const char* k : {"ns_per_miss", "overlapped_ns_per_miss"}) {
+        std::vector<double> v;
+        for (const nlohmann::json* x : in_entry(k))
+          if (x && x->is_number()) v.push_back(x->get<double>());
+        if (e.contains(k) && v.size() == costs.size()) e[k] = median(v);
+      }
+      // The runs' flags of a level, each with the run that raised it; the pooled readings' own are put
+      // before them below.
+      if (e.contains("flags") && e["flags"].is_array()) e["flags"] = flags_by_run(in_entry("flags"), names);
+      if (e.contains("paused") && e["paused"].is_object()) {
+        nlohmann::json each = nlohmann::json::array();
+        for (const nlohmann::json* t : in_entry("paused")) {
+          const nlohmann::json *ratio = t ? json_at(*t, {"ratio"}) : nullptr,
+                               *lost = t ? json_at(*t, {"lost_in_time"}) : nullptr;
+          each.push_back({{"ratio", ratio ? *ratio : nlohmann::json()},
+                          {"lost_in_time", lost ? *lost : nlohmann::json()}});
+        }
+        e["paused"]["runs"] = each;
+      }
+    }
+  }
+}
+
+// The levels' flags from the pooled readings themselves (latency.hpp, flag_level_costs), unmarked, put
+// before the runs' own, so that a level the runs' middle did not hold reads as such. Nothing where a
+// level lacks what the flags are judged on.
+void flag_pooled_levels(nlohmann::json& out) {
+  if (const nlohmann::json* beyond = json_number(out, {"beyond", "ns_per_load"});
+      beyond && out.contains("levels") && out["levels"].is_array()) {
+    std::vector<LevelMissCost> levels;
+    for (const nlohmann::json& e : out["levels"]) {
+      LevelMissCost l;
+      const nlohmann::json *name = json_at(e, {"level"}), *bytes = json_at(e, {"chase", "bytes"}),
+                           *ns = json_number(e, {"chase", "ns_per_load"}),
+                           *cost = json_number(e, {"ns_per_miss"});
+      if (!name || !name->is_string() || !bytes || !is_count(*bytes) || !ns || !cost) return;
+      l.level = name->get<std::string>();
+      l.resident.bytes = bytes->get<uint64_t>();
+      l.resident.ns_per_load = ns->get<double>();
+      l.ns_per_miss = cost->get<double>();
+      levels.push_back(std::move(l));
+    }
+    ChaseResult past;
+    past.ns_per_load = beyond->get<double>();
+    flag_level_costs(levels, past, "at the runs' middle");
+    for (size_t i = 0; i < levels.size(); ++i) {
+      nlohmann::json& flags = out["levels"][i]["flags"];
+      nlohmann::json all = levels[i].flags;
+      if (flags.is_array())
+        for (const auto& f : flags) all.push_back(f);
+      flags = all;
+    }
+  }
+}
+
 nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names,
                                std::string& how) {
   std::vector<const nlohmann::json*> costs;
@@ -259,78 +341,14 @@ nlohmann::json pool_miss_costs(const std::vector<nlohmann::json>& runs, const st
   }
   how = "pooled";
   nlohmann::json out = *first;
-  // `pick` of every run's miss costs.
-  const auto all = [&](auto&& pick) {
-    std::vector<const nlohmann::json*> each;
-    for (const nlohmann::json* m : costs) each.push_back(pick(m));
-    return each;
-  };
   if (out.contains("flags") && out["flags"].is_array())
-    out["flags"] = flags_by_run(all([](const nlohmann::json* m) { return json_at(*m, {"flags"}); }), names);
+    out["flags"] = flags_by_run(
+        of_every_run(costs, [](const nlohmann::json* m) { return json_at(*m, {"flags"}); }), names);
   if (is_chase(json_at(out, {"beyond"})))
-    out["beyond"] = pool_chase(all([](const nlohmann::json* m) { return json_at(*m, {"beyond"}); }));
-  for (const char* list : {"levels", "last_level_by_data"}) {
-    if (!out.contains(list) || !out[list].is_array()) continue;
-    for (size_t i = 0; i < out[list].size(); ++i) {
-      nlohmann::json& e = out[list][i];
-      if (!e.is_object()) continue;
-      const auto in_entry = [&](const char* k) {
-        return all([&](const nlohmann::json* m) {
-          const nlohmann::json* x = element(m, list, i);
-          return x && x->is_object() ? json_at(*x, {k}) : nullptr;
-        });
-      };
-      for (const char* k : {"chase", "before"})
-        if (is_chase(json_at(e, {k}))) e[k] = pool_chase(in_entry(k));
-      for (const char* k : {"ns_per_miss", "overlapped_ns_per_miss"}) {
-        std::vector<double> v;
-        for (const nlohmann::json* x : in_entry(k))
-          if (x && x->is_number()) v.push_back(x->get<double>());
-        if (e.contains(k) && v.size() == runs.size()) e[k] = median(v);
-      }
-      // The runs' flags of a level, each with the run that raised it; the pooled readings' own are put
-      // before them below.
-      if (e.contains("flags") && e["flags"].is_array()) e["flags"] = flags_by_run(in_entry("flags"), names);
-      if (e.contains("paused") && e["paused"].is_object()) {
-        nlohmann::json each = nlohmann::json::array();
-        for (const nlohmann::json* t : in_entry("paused")) {
-          const nlohmann::json *ratio = t ? json_at(*t, {"ratio"}) : nullptr,
-                               *lost = t ? json_at(*t, {"lost_in_time"}) : nullptr;
-          each.push_back({{"ratio", ratio ? *ratio : nlohmann::json()},
-                          {"lost_in_time", lost ? *lost : nlohmann::json()}});
-        }
-        e["paused"]["runs"] = each;
-      }
-    }
-  }
-  // The levels' flags from the pooled readings themselves (latency.hpp, flag_level_costs), unmarked, so
-  // that a level the runs' middle did not hold reads as such.
-  if (const nlohmann::json* beyond = json_number(out, {"beyond", "ns_per_load"});
-      beyond && out.contains("levels") && out["levels"].is_array()) {
-    std::vector<LevelMissCost> levels;
-    for (const nlohmann::json& e : out["levels"]) {
-      LevelMissCost l;
-      const nlohmann::json *name = json_at(e, {"level"}), *bytes = json_at(e, {"chase", "bytes"}),
-                           *ns = json_number(e, {"chase", "ns_per_load"}),
-                           *cost = json_number(e, {"ns_per_miss"});
-      if (!name || !name->is_string() || !bytes || !is_count(*bytes) || !ns || !cost) return out;
-      l.level = name->get<std::string>();
-      l.resident.bytes = bytes->get<uint64_t>();
-      l.resident.ns_per_load = ns->get<double>();
-      l.ns_per_miss = cost->get<double>();
-      levels.push_back(std::move(l));
-    }
-    ChaseResult past;
-    past.ns_per_load = beyond->get<double>();
-    flag_level_costs(levels, past, "at the runs' middle");
-    for (size_t i = 0; i < levels.size(); ++i) {
-      nlohmann::json& flags = out["levels"][i]["flags"];
-      nlohmann::json all = levels[i].flags;
-      if (flags.is_array())
-        for (const auto& f : flags) all.push_back(f);
-      flags = all;
-    }
-  }
+    out["beyond"] =
+        pool_chase(of_every_run(costs, [](const nlohmann::json* m) { return json_at(*m, {"beyond"}); }));
+  pool_cost_entries(out, costs, names);
+  flag_pooled_levels(out);
   return out;
 }
 

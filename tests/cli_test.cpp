@@ -541,7 +541,7 @@ TEST_CASE("Reports of run and the thesis sweep and merge and pool follow reports
     for (auto& row : later["speed_vs_error"][part]["rows"])
       row["seconds"] = row["seconds"].get<double>() * 1.1;
   const fs::path second = scratch() / "schema-quick-later.json", pooled = scratch() / "schema-pooled.json";
-  std::ofstream(second) << later.dump();
+  write_file(second, later.dump());
   const auto pl = run({"pool", "--out", pooled.string(), quick.string(), second.string()});
   REQUIRE(pl.status == 0);
   CHECK(pl.out.find("pooled 2 runs of " + std::to_string(q["results"].size()) + " experiments") !=
@@ -576,18 +576,18 @@ TEST_CASE("Reports of run and the thesis sweep and merge and pool follow reports
   // The schema rejects what it must: a wrong schema string, a negative count, a missing reason.
   auto broken = q;
   broken["schema"] = "raycurve-report/2";
-  std::ofstream(scratch() / "broken1.json") << broken.dump();
+  write_file(scratch() / "broken1.json", broken.dump());
   CHECK_THAT(schema_violation(scratch() / "broken1.json"), Catch::Contains("schema"));
   broken = q;
   broken["results"][0]["samples"] = -1;
-  std::ofstream(scratch() / "broken2.json") << broken.dump();
+  write_file(scratch() / "broken2.json", broken.dump());
   CHECK_THAT(schema_violation(scratch() / "broken2.json"), Catch::Contains("results/0/samples"));
   // (measured is set to null first: where the machine has hardware counters it holds them, and the
   // reason is required only where it does not)
   broken = q;
   broken["results"][0]["measured"] = nullptr;
   broken["results"][0].erase("measured_reason");
-  std::ofstream(scratch() / "broken3.json") << broken.dump();
+  write_file(scratch() / "broken3.json", broken.dump());
   CHECK_THAT(schema_violation(scratch() / "broken3.json"), Catch::Contains("measured_reason"));
 }
 
@@ -727,7 +727,7 @@ TEST_CASE(
         cost["memory_share"] = 2.3;
       }
     const fs::path wide_report = scratch() / "plot-wide-share.json";
-    std::ofstream(wide_report) << wide.dump();
+    write_file(wide_report, wide.dump());
     fs::remove_all(figures);
     const auto w = plot({wide_report.string(), "--out", figures.string()});
     CHECK(w.status == 0);
@@ -754,7 +754,7 @@ TEST_CASE(
   auto again = nlohmann::json::parse(slurp(repeated));
   again["context"]["date"] = "2030-01-01T00:00:00Z";
   const fs::path second = scratch() / "plot-repeated-2.json", pooled = scratch() / "plot-pooled.json";
-  std::ofstream(second) << again.dump();
+  write_file(second, again.dump());
   REQUIRE(run({"pool", "--out", pooled.string(), repeated.string(), second.string()}).status == 0);
   fs::remove_all(figures);
   const auto pr = plot({pooled.string(), "--out", figures.string()});
@@ -814,7 +814,7 @@ TEST_CASE(
                {"r2", 0.9},
                {"flags", nlohmann::json::array()},
                {"layouts", {{"scanline", layout(90)}, {"hilbert", layout(hilbert_ns - 10)}}}}}}};
-      std::ofstream(to) << r.dump();
+      write_file(to, r.dump());
     };
     const fs::path fa = scratch() / "plot-fit-a.json", fb = scratch() / "plot-fit-b.json";
     with_fit(repeated, fa, 150);
@@ -850,10 +850,10 @@ TEST_CASE(
   // Bad input: exit 1, one line naming the file and what is wrong.
   const fs::path missing = scratch() / "no-such-report.json", array = scratch() / "array.json",
                  incomplete = scratch() / "incomplete.json";
-  std::ofstream(array) << "[1, 2]";
+  write_file(array, "[1, 2]");
   auto j = nlohmann::json::parse(slurp(quick));
   j["results"][0].erase("layout");
-  std::ofstream(incomplete) << j.dump();
+  write_file(incomplete, j.dump());
   for (const auto& [file, says] :
        std::vector<std::pair<fs::path, std::string>>{{missing, "cannot read the report"},
                                                      {array, "not a raycurve-report/1 report"},
@@ -869,7 +869,7 @@ TEST_CASE(
   // line, from what the figures could not find.
   const fs::path no_schema = scratch() / "no-jsonschema";
   fs::create_directories(no_schema);
-  std::ofstream(no_schema / "jsonschema.py") << "raise ImportError('not installed')\n";
+  write_file(no_schema / "jsonschema.py", "raise ImportError('not installed')\n");
   const auto ns =
       plot({"--out", figures.string(), incomplete.string()}, {{"PYTHONPATH=" + no_schema.string()}});
   CHECK(ns.status == 1);
@@ -907,7 +907,7 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
     auto slow = nlohmann::json::parse(slurp(a));
     for (auto& row : slow["speed_vs_error"]["renderer"]["rows"])
       row["seconds"] = 2 * row["seconds"].get<double>();
-    std::ofstream(s) << slow.dump();
+    write_file(s, slow.dump());
     const auto st = run({"compare", a.string(), s.string()});
     CHECK(st.status == 0);
     CHECK_THAT(st.out, Catch::Contains("  renderer ") && Catch::Contains("  2.000       -") &&
@@ -933,7 +933,7 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
       auto& h = f["layouts"]["hilbert"]["ns_per_sample"];
       h = 2 * h.get<double>();
     }
-    std::ofstream(s) << dear.dump();
+    write_file(s, dear.dump());
     const auto st = run({"compare", a.string(), s.string()});
     CHECK(st.status == 0);
     CHECK_THAT(st.out,
@@ -971,7 +971,7 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
     row["misses"] = 3 * row["misses"].get<uint64_t>() + 3;
     row["misses_per_filter_application"] =
         row["misses"].get<double>() / row["filter_applications"].get<double>();
-    std::ofstream(tb) << t.dump();
+    write_file(tb, t.dump());
     const auto worse = run({"compare", ta.string(), tb.string()});
     CHECK(worse.status == 3);
     CHECK_THAT(worse.out,
@@ -979,7 +979,7 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
                    Catch::Contains("1 rows with more misses, 0 with fewer (beyond the threshold): MORE "
                                    "MISSES, counted as worse"));
     t["thesis"]["image"] = {12, 12};
-    std::ofstream(tb) << t.dump();
+    write_file(tb, t.dump());
     const auto other = run({"compare", "--json", ta.string(), tb.string()});
     CHECK(other.status == 0);
     const auto oj = nlohmann::json::parse(other.out);
@@ -993,7 +993,7 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
     for (const char* k : {"median_s", "min_s", "max_s"}) e["time"][k] = 2 * e["time"][k].get<double>();
     e["simulated"]["lru"]["L1"]["misses"] = e["simulated"]["lru"]["L1"]["misses"].get<uint64_t>() * 2;
   }
-  std::ofstream(b) << j.dump();
+  write_file(b, j.dump());
   r = run({"compare", a.string(), b.string()});
   CHECK(r.status == 3);
   CHECK(r.out.find("8 slower") != std::string::npos);
@@ -1010,8 +1010,8 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
                          {"l2_demand_misses", {{"value", 50.0}, {"min", 50.0}, {"max", 50.0}}}};
       return report;
     };
-    std::ofstream(ma) << with_counts(100).dump();
-    std::ofstream(mb) << with_counts(300).dump();
+    write_file(ma, with_counts(100).dump());
+    write_file(mb, with_counts(300).dump());
     const auto m = run({"compare", ma.string(), mb.string()});
     CHECK(m.status == 0);
     CHECK(m.out.find("measured L1 3.000*  measured L2 1.000  ") != std::string::npos);
@@ -1035,8 +1035,8 @@ TEST_CASE("compare matches experiments and says by its status whether anything g
     costs["beyond"] = costs["last_level_by_data"].back()["chase"];
     return report;
   };
-  std::ofstream(a1) << one_reading(nlohmann::json::parse(slurp(a)), 1).dump();
-  std::ofstream(b) << one_reading(j, 4).dump();
+  write_file(a1, one_reading(nlohmann::json::parse(slurp(a)), 1).dump());
+  write_file(b, one_reading(j, 4).dump());
   const Args pair = {a1.string(), b.string()};
   r = run(Args{"compare"} + pair);
   CHECK(r.status == 3);
@@ -1077,7 +1077,7 @@ TEST_CASE("run --volume runs a user's file as a scene, a bad file exits 1 naming
   REQUIRE(j.at("results").size() == 2 * 2 * 2);
   for (const auto& e : j["results"]) CHECK(e.at("scene") == brain);
   CHECK(j.at("coherence").at(0).at("dims") == nlohmann::json::array({128, 128, 84}));
-  std::ofstream(scratch() / "broken.nrrd") << "NRRD0004\ntype: float\n";
+  write_file(scratch() / "broken.nrrd", "NRRD0004\ntype: float\n");
   r = run({"run", "--quick", "--volume", (scratch() / "broken.nrrd").string(), "--out", out.string()});
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
@@ -1126,7 +1126,7 @@ TEST_CASE("run that cannot write its report exits 1 and keeps the old one", "[cl
   const fs::path dir = scratch() / "blocked";
   fs::create_directories(dir);
   const fs::path file = dir / "plain-file";
-  std::ofstream(file) << "keep";
+  write_file(file, "keep");
   const auto r = run({"run", "--quick", "--no-chases", "--quiet", "--out", (file / "report.json").string()});
   CHECK(r.status == 1);
   CHECK(lines(r.err) == 1);
@@ -1674,7 +1674,7 @@ TEST_CASE("render keeps an existing trace when it fails, and leaves no partial f
   const fs::path dir = scratch() / "keep";
   fs::create_directories(dir);
   const fs::path trace = dir / "t.din";
-  std::ofstream(trace) << "r 0 4\n";
+  write_file(trace, "r 0 4\n");
   // The image cannot be written (its path is a directory): exit 1, after the trace was written.
   const auto r = run(
       {"render", "--scene", "engine", "--image", "8,8", "--trace", trace.string(), "--out", dir.string()});
@@ -1852,7 +1852,7 @@ TEST_CASE("summary and export refuse what is not a report with exit 1, an unknow
   const fs::path dir = scratch() / "summary-bad";
   fs::create_directories(dir);
   const auto write = [&](const char* name, const std::string& text) {
-    std::ofstream(dir / name) << text;
+    write_file(dir / name, text);
     return (dir / name).string();
   };
   const std::string not_json = write("notjson.json", "{oops"),
@@ -2123,7 +2123,7 @@ TEST_CASE("SIGINT, SIGTERM and SIGHUP stop run after its step with every finishe
 TEST_CASE("A second signal ends run at once and leaves the report that was there", "[cli][signals]") {
   const fs::path report = scratch() / "signalled" / "kept.json";
   fs::create_directories(report.parent_path());
-  std::ofstream(report) << "the report that was there\n";
+  write_file(report, "the report that was there\n");
   REQUIRE(slurp(report) == "the report that was there\n");
   // Two different signals at once are both delivered (the same one twice may be merged into one).
   const auto r = run_and_signal({"run", "--quick", "--no-chases", "--order", "back-to-back",

@@ -123,7 +123,7 @@ TEST_CASE("Cross-check reports follow reports/crosscheck.schema.json, and the sc
   nlohmann::json broken = nlohmann::json::parse(slurp(published));
   broken["experiments"][0]["simulated"]["all"].erase("l1_ratio_one_way_less");
   const fs::path bad = scratch() / "crosscheck-broken.json";
-  std::ofstream(bad) << broken.dump();
+  write_file(bad, broken.dump());
   CHECK(schema_violation(bad).find("l1_ratio_one_way_less") != std::string::npos);
 }
 

@@ -329,7 +329,7 @@ TEST_CASE("An AtomicFile not committed removes the folders it created, and only 
   // A folder that something else filled meanwhile is left as it is.
   {
     AtomicFile f((kept / "e" / "trace.bin").string());
-    std::ofstream(kept / "e" / "other") << "someone else's";
+    write_file(kept / "e" / "other", "someone else's");
   }
   CHECK(slurp(kept / "e" / "other") == "someone else's");
   CHECK(files_in(kept / "e") == 1);
