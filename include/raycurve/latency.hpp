@@ -17,11 +17,9 @@
 // Each chase is therefore also taken as independent chains at once, 2, 4, 8 ... up to kMaxChains
 // (starting at points spread evenly along the same cycle, so that no two meet within a pass), until
 // doubling them gains under a tenth: the time per load with that many misses in flight, whose lowest is
-// the floor that overlap reaches on this machine (`overlapped`; on the development VM of
-// reports/published/ 8 chains gave 1/8 of the dependent latency and the floor came at 32-64, 5.6 ns a
-// load from DRAM against 170 dependent). A miss costs a renderer at least about that floor (less only
-// where the prefetchers bring lines faster than random misses arrive) and at most the dependent
-// latency; the two readings bracket it.
+// the floor that overlap reaches on this machine (`overlapped`; measured ones: docs/measurements.md). A
+// miss costs a renderer at least about that floor (less only where the prefetchers bring lines faster
+// than random misses arrive) and at most the dependent latency; the two readings bracket it.
 #pragma once
 
 #include <cstdint>
@@ -86,9 +84,8 @@ ChaseResult chase_latency(uint64_t bytes, const ChaseOptions& o = {});
 // longer that of where a buffer of its size lives. The pause test tells the two apart: the same ring
 // chased with a dependent pause after each load (a chain of ALU steps on the loaded pointer, timed alone
 // and taken off), at pauses of 0, 25, 50, 100 and 200 ns. Where lines live by size alone the time per
-// load stays the same; where they are lost in time it grows with the pause (on the development VM of
-// reports/published/, after 200 ns pauses: 4 MB 15.9 -> 31.5 ns, 8 MB 18.4 -> 138 ns, while a 16K ring
-// in L1 and a 64 MB one in DRAM held at 1.1-1.2 and 168-171 ns).
+// load stays the same; where they are lost in time it grows with the pause (docs/measurements.md has a
+// host where it did).
 struct PausedReading {
   double requested_ns = 0;  // the pause asked for
   uint64_t steps = 0;       // its dependent steps (two ALU operations each)

@@ -47,9 +47,9 @@ struct Topology {
 // Where hwloc finds no data or unified cache above the processing unit, discovery loads the topology
 // again, up to this many times in all, a pause before each (50, 200 and 750 ms). Where the kernel does
 // not list the caches (no /sys/devices/system/cpu/cpu*/cache, as in many virtual machines) hwloc reads
-// them by cpuid on each processing unit, and on the 2-core VM that came back empty for every run started
-// over one minute, then worked again. A topology found on a later attempt is flagged
-// caches_found_on_retry; one with none after them all, no_caches_found.
+// them by cpuid on each processing unit, which can come back empty for a while and then work again
+// (docs/measurements.md). A topology found on a later attempt is flagged caches_found_on_retry; one with
+// none after them all, no_caches_found.
 inline constexpr int kTopologyAttempts = 4;
 
 inline constexpr uint64_t kImplausibleBytesPerPu = uint64_t{256} << 20;
