@@ -48,20 +48,11 @@ std::string shown_value(const nlohmann::json& v) {
   return t;
 }
 
-}  // namespace
-
-namespace {
-
-// The name of shard i in messages: its file's, or "report i".
-std::string shard_name(const std::vector<std::string>& names, size_t i) {
-  return i < names.size() ? names[i] : "report " + std::to_string(i);
-}
-
 // The shards by their index (each index once), all of one count and one kind (suite runs or thesis
-// sweeps): throws InputError naming the shard where not. `count` is the shards' N.
+// sweeps): throws InputError naming the shard where not. `count0` is set to the shards' N.
 std::map<uint32_t, size_t> shards_by_index(const std::vector<nlohmann::json>& shards,
                                            const std::vector<std::string>& names, uint32_t& count0) {
-  const auto name = [&](size_t i) { return shard_name(names, i); };
+  const auto name = [&](size_t i) { return report_name(names, i); };
   auto shard_of = [&](size_t i, uint32_t& index, uint32_t& count) {
     const auto& ctx = shards[i].at("context");
     std::string s = "0/1";
@@ -98,7 +89,7 @@ std::map<uint32_t, size_t> shards_by_index(const std::vector<nlohmann::json>& sh
 // --force each difference, with every shard's value.
 nlohmann::json forced_differences(const std::vector<nlohmann::json>& shards,
                                   const std::vector<std::string>& names, bool thesis, bool force) {
-  const auto name = [&](size_t i) { return shard_name(names, i); };
+  const auto name = [&](size_t i) { return report_name(names, i); };
   nlohmann::json forced = nlohmann::json::array();
   for (const auto& path : thesis ? kThesisShardFields : kSuiteShardFields) {
     const nlohmann::json first = field_at(shards[0], path);

@@ -455,21 +455,12 @@ std::string coherence_same(const std::vector<nlohmann::json>& runs, const std::v
   return "the same in every run";
 }
 
-}  // namespace
-
-namespace {
-
-// The name of run i in messages: its file's, or "report i".
-std::string run_name(const std::vector<std::string>& names, size_t i) {
-  return i < names.size() ? names[i] : "report " + std::to_string(i);
-}
-
 // Refuses what cannot be pooled: fewer than two runs, thesis sweeps, partial or pooled reports, runs of
 // other machines, builds, simulated hierarchies or slices of the experiments, and one run given twice.
 void check_poolable(const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names) {
   if (runs.size() < 2)
     throw InputError("pool: at least two reports (runs of the same experiments) are needed");
-  const auto name = [&](size_t i) { return run_name(names, i); };
+  const auto name = [&](size_t i) { return report_name(names, i); };
   for (size_t i = 0; i < runs.size(); ++i) {
     const nlohmann::json& r = runs[i];
     if (r.contains("thesis") && r["thesis"].is_object())
@@ -518,7 +509,7 @@ void check_poolable(const std::vector<nlohmann::json>& runs, const std::vector<s
 // no other.
 std::vector<std::map<std::string, const nlohmann::json*>> experiments_by_key(
     const std::vector<nlohmann::json>& runs, const std::vector<std::string>& names) {
-  const auto name = [&](size_t i) { return run_name(names, i); };
+  const auto name = [&](size_t i) { return report_name(names, i); };
   std::vector<std::map<std::string, const nlohmann::json*>> by_key(runs.size());
   for (size_t i = 0; i < runs.size(); ++i)
     for (const auto& r : runs[i]["results"]) {
@@ -539,7 +530,7 @@ std::vector<std::map<std::string, const nlohmann::json*>> experiments_by_key(
 // min and max over all, and each run's median (`runs`).
 nlohmann::json pool_time(const std::vector<const nlohmann::json*>& each,
                          const std::vector<std::string>& names, const std::string& at) {
-  const auto name = [&](size_t i) { return run_name(names, i); };
+  const auto name = [&](size_t i) { return report_name(names, i); };
   std::vector<double> seconds, medians;
   bool every_time = true;
   double lo = 0, hi = 0;
@@ -574,7 +565,7 @@ nlohmann::json pool_time(const std::vector<const nlohmann::json*>& each,
 nlohmann::json pool_result(const std::vector<const nlohmann::json*>& each,
                            const std::vector<std::string>& names,
                            std::vector<std::string>& simulated_differs) {
-  const auto name = [&](size_t i) { return run_name(names, i); };
+  const auto name = [&](size_t i) { return report_name(names, i); };
   const nlohmann::json& first = *each[0];
   const std::string k = experiment_key(first);
   const std::string at = "experiment '" + k + "': ";
@@ -629,7 +620,7 @@ nlohmann::json pool_result(const std::vector<const nlohmann::json*>& each,
 // study and coherence, and every run's round robins, each marked with its run.
 void pool_context(nlohmann::json& pooled, const std::vector<nlohmann::json>& runs,
                   const std::vector<std::string>& names, const std::vector<std::string>& simulated_differs) {
-  const auto name = [&](size_t i) { return run_name(names, i); };
+  const auto name = [&](size_t i) { return report_name(names, i); };
   std::vector<std::string> dates;
   for (const auto& r : runs) {
     const nlohmann::json* d = json_at(r["context"], {"date"});

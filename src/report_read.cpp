@@ -150,6 +150,10 @@ double spread(const nlohmann::json& reading, const char* middle, const char* min
   return mid > 0 ? (reading.value(max, mid) - reading.value(min, mid)) / mid : 0.0;
 }
 
+std::string report_name(const std::vector<std::string>& names, size_t i) {
+  return i < names.size() ? names[i] : "report " + std::to_string(i);
+}
+
 std::string experiment_key(const nlohmann::json& r) {
   std::ostringstream k;
   k << r.value("scene", "?") << ' ' << r.value("layout", "?") << ' ' << r.value("voxel", "?") << ' '

@@ -22,6 +22,9 @@ nlohmann::json read_report(const std::string& path);
 nlohmann::json read_json_report(const std::string& path);
 nlohmann::json check_report(nlohmann::json report, const std::string& path);
 
+// Report i's name in messages of merge and pool: names[i] (its file's), or "report i" where none is given.
+std::string report_name(const std::vector<std::string>& names, size_t i);
+
 // What matches an experiment across reports: "engine hilbert f32 tricubic central bent 24x24 step 1 cams
 // 0,6".
 std::string experiment_key(const nlohmann::json& result);
